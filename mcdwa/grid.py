@@ -57,7 +57,9 @@ class GridMap:
     goal: tuple[float, float] | None = None
     moving_obstacles: tuple[MovingObstacle, ...] = ()
     blocked: np.ndarray = field(init=False, repr=False)
-    _nearest: np.ndarray = field(init=False, repr=False)  # (2, H, W) nearest blocked cell
+    # lower-left corner (x, y) of the blocked cell nearest to each cell of the framed grid
+    _corner_x: np.ndarray = field(init=False, repr=False)
+    _corner_y: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         occupancy = np.asarray(self.occupancy)
@@ -84,17 +86,18 @@ class GridMap:
         occupancy.setflags(write=False)
         blocked = (occupancy < 0) | (occupancy >= BLOCKED_AT)
         blocked.setflags(write=False)
-        if blocked.any():
-            _, nearest = ndimage.distance_transform_edt(~blocked, return_indices=True)
-        else:
-            nearest = np.full((2, *blocked.shape), -1, dtype=np.intp)
-        nearest = nearest.astype(np.int32)
-        nearest.setflags(write=False)
+        # The map is framed by a ring of blocked cells, so the map edge is an obstacle too.
+        framed = np.pad(blocked, 1, constant_values=True)
+        _, nearest = ndimage.distance_transform_edt(~framed, return_indices=True)
+        ox, oy = origin[0] - resolution, origin[1] - resolution  # corner of framed cell (0, 0)
+        corner_x = (ox + nearest[1] * resolution).ravel()
+        corner_y = (oy + nearest[0] * resolution).ravel()
         object.__setattr__(self, "occupancy", occupancy)
         object.__setattr__(self, "resolution", resolution)
         object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "blocked", blocked)
-        object.__setattr__(self, "_nearest", nearest)
+        object.__setattr__(self, "_corner_x", corner_x)
+        object.__setattr__(self, "_corner_y", corner_y)
 
     # ------------------------------------------------------------------ shape
     @property
@@ -170,25 +173,21 @@ class GridMap:
         """
         points = np.asarray(points, dtype=float)
         x_min, y_min, x_max, y_max = self.bounds
-        px, py = points[..., 0], points[..., 1]
-        edge = np.minimum(np.minimum(px - x_min, x_max - px), np.minimum(py - y_min, y_max - py))
-        edge = np.maximum(edge, 0.0)
-        if self._nearest[0, 0, 0] < 0:  # no blocked cell at all
-            return edge
-        rows, cols = self.world_to_cell(points)
-        rows = np.clip(rows, 0, self.shape[0] - 1)
-        cols = np.clip(cols, 0, self.shape[1] - 1)
-        near_row = self._nearest[0][rows, cols]
-        near_col = self._nearest[1][rows, cols]
-        cell_x0 = self.origin[0] + near_col * self.resolution
-        cell_y0 = self.origin[1] + near_row * self.resolution
-        dx = np.maximum(np.maximum(cell_x0 - px, px - (cell_x0 + self.resolution)), 0.0)
-        dy = np.maximum(np.maximum(cell_y0 - py, py - (cell_y0 + self.resolution)), 0.0)
-        return np.minimum(np.hypot(dx, dy), edge)
+        px = np.clip(points[..., 0], x_min, x_max)  # outside points project onto the edge
+        py = np.clip(points[..., 1], y_min, y_max)
+        inverse = 1.0 / self.resolution
+        cols = ((px - x_min) * inverse).astype(np.intp) + 1  # +1: the frame ring
+        rows = ((py - y_min) * inverse).astype(np.intp) + 1
+        flat = rows * (self.shape[1] + 2) + cols
+        corner_x = self._corner_x[flat]
+        corner_y = self._corner_y[flat]
+        dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
+        dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
+        return np.sqrt(dx * dx + dy * dy)
 
     def is_free(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres at each point touches no obstacle, shape (...)."""
-        return self.clearance_at(points) > radius
+        return self.clearance_at(points) > radius + 1e-9
 
     # --------------------------------------------------------------- factory
     @classmethod

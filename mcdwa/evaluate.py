@@ -1,0 +1,252 @@
+"""One planning cycle's evaluation: context, normalisation, weighting, the Decision.
+
+Nothing short-circuits: every candidate gets every term, every constraint
+mask is kept, and a rejected candidate records the first constraint (in
+:data:`mcdwa.window.CONSTRAINTS` order) that failed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .grid import GridMap
+from .params import Params
+from .terms import CycleContext
+from .window import CONSTRAINTS, Window
+
+
+def as_obstacle_array(obstacles: Any) -> np.ndarray:
+    """Moving obstacles as ndarray of shape (J, 5): [x, y, vx, vy, radius] (m, m/s, m)."""
+    if obstacles is None:
+        return np.zeros((0, 5))
+    array = np.asarray(obstacles, dtype=float)
+    if array.size == 0:
+        return np.zeros((0, 5))
+    if array.ndim != 2 or array.shape[1] != 5:
+        raise ValueError(f"obstacles must have shape (J, 5) [x, y, vx, vy, radius], "
+                         f"got {array.shape}")
+    if not np.all(np.isfinite(array)) or np.any(array[:, 4] <= 0):
+        raise ValueError("obstacles must be finite with radius > 0")
+    return array
+
+
+def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
+                   params: Params) -> np.ndarray:
+    """Robot-edge distance to the nearest static cell or moving obstacle, (K, N+1), m.
+
+    Moving obstacles are taken where they are now (snapshot), or, with
+    ``predict_obstacles``, where a constant-velocity prediction puts them at
+    the same time step as the rollout point.
+    """
+    points = rollouts[:, :, :2]
+    distance = grid.clearance_at(points)
+    if len(obstacles):
+        times = np.arange(rollouts.shape[1]) * params.dt  # (N+1,)
+        if not params.predict_obstacles:
+            times = np.zeros_like(times)
+        centres = obstacles[:, None, :2] + obstacles[:, None, 2:4] * times[None, :, None]  # (J,N+1,2)
+        gap = points[:, :, None, :] - centres.transpose(1, 0, 2)[None]  # (K, N+1, J, 2)
+        to_obstacle = np.hypot(gap[..., 0], gap[..., 1]) - obstacles[None, None, :, 4]
+        distance = np.minimum(distance, to_obstacle.min(axis=2))
+    return distance - params.robot_radius
+
+
+def local_path_segment(path: np.ndarray | None, position: np.ndarray,
+                       params: Params) -> tuple[np.ndarray, int]:
+    """P_local (Eq. 9-10): M points from the path point nearest the robot.
+
+    Returns
+    -------
+    local_path : ndarray of shape (M', 2), M' <= M (empty without a path)
+    nearest_index : int, i* (-1 without a path)
+    """
+    if path is None or len(path) == 0:
+        return np.zeros((0, 2)), -1
+    offsets = path - position[None, :2]
+    nearest = int(np.argmin(np.einsum("md,md->m", offsets, offsets)))
+    return path[nearest:nearest + params.path_points], nearest
+
+
+def path_heading(path: np.ndarray | None, local_path: np.ndarray, params: Params) -> float | None:
+    """θ_final (Eq. 5): direction of the last segment of the global path (literal)
+    or of the local path segment (``path_heading="local"``), rad."""
+    source = local_path if params.path_heading == "local" and len(local_path) >= 2 else path
+    if source is None or len(source) < 2:
+        return None
+    delta = source[-1] - source[-2]
+    return float(np.arctan2(delta[1], delta[0]))
+
+
+def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:
+    """Drop interior points that lie on the straight line through their neighbours.
+
+    Parameters
+    ----------
+    points : ndarray of shape (M, 2)
+
+    Returns
+    -------
+    vertices : ndarray of shape (S+1, 2), the same polyline (within ``tolerance`` m)
+    """
+    if len(points) <= 2:
+        return points
+    before = points[1:-1] - points[:-2]
+    after = points[2:] - points[1:-1]
+    cross = np.abs(before[:, 0] * after[:, 1] - before[:, 1] * after[:, 0])
+    forward = (before * after).sum(axis=1) > 0
+    length = np.hypot(after[:, 0], after[:, 1])
+    keep_inner = ~((cross <= tolerance * np.maximum(length, 1e-12)) & forward)
+    keep = np.concatenate([[True], keep_inner, [True]])
+    return points[keep]
+
+
+def build_context(state: np.ndarray, rollouts: np.ndarray, grid: GridMap,
+                  path: np.ndarray | None, goal: np.ndarray, obstacles: np.ndarray,
+                  history: np.ndarray, params: Params) -> CycleContext:
+    local, _ = local_path_segment(path, state, params)
+    return CycleContext(
+        state=state, goal=goal, params=params,
+        edge_clearance=edge_clearance(rollouts, grid, obstacles, params),
+        local_path=local, local_polyline=simplify_polyline(local), path_heading=path_heading(path, local, params),
+        velocity_history=history)
+
+
+def normalise(raw: np.ndarray, admissible: np.ndarray, method: str) -> np.ndarray:
+    """Normalise one term across candidates, using the admissible ones as reference.
+
+    - ``minmax``: (raw - min) / (max - min) -> [0, 1] on the admissible set;
+      a term that is constant there normalises to 0 for everyone.
+    - ``sum``: raw / Σ|raw| (classic DWA implementations); 0 if the sum is 0.
+    - ``none``: raw as is (the paper's Eq. 17 literally).
+
+    Parameters
+    ----------
+    raw : ndarray of shape (K,)
+    admissible : ndarray of shape (K,), bool; all-False means "use every candidate".
+    """
+    reference = raw[admissible] if admissible.any() else raw
+    if method == "none":
+        return raw.copy()
+    if method == "sum":
+        total = np.abs(reference).sum()
+        return raw / total if total > 0 else np.zeros_like(raw)
+    low, high = reference.min(), reference.max()
+    span = high - low
+    if not span > 1e-12 * max(1.0, abs(high)):
+        return np.zeros_like(raw)
+    return (raw - low) / span
+
+
+@dataclass
+class Decision:
+    """Everything about one planning cycle, for every candidate.
+
+    Attributes
+    ----------
+    controls : ndarray of shape (K, 2), [v, yaw_rate]
+    rollouts : ndarray of shape (K, N+1, 5)
+    raw, normalised, weighted : dict of term key -> ndarray of shape (K,)
+    weights : dict of term key -> float (this cycle's weights, after any hook)
+    total : ndarray of shape (K,), Σ weighted
+    constraints : dict of constraint name -> ndarray of shape (K,), bool, True = satisfied
+    admissible : ndarray of shape (K,), bool
+    rejected_by : ndarray of shape (K,), str; "" when admissible
+    best : int, index of the chosen candidate, -1 when none is admissible
+    runner_up : int, second-best admissible index, -1 if none
+    command : ndarray of shape (2,), the [v, yaw_rate] to execute
+    status : "ok" or "no_admissible" (then ``command`` brakes toward standstill)
+    window : Window
+    local_path : ndarray of shape (M, 2)
+    path_heading : float or None
+    """
+
+    planner: str
+    controls: np.ndarray
+    rollouts: np.ndarray
+    raw: dict[str, np.ndarray]
+    normalised: dict[str, np.ndarray]
+    weighted: dict[str, np.ndarray]
+    weights: dict[str, float]
+    total: np.ndarray
+    constraints: dict[str, np.ndarray]
+    admissible: np.ndarray
+    rejected_by: np.ndarray
+    best: int
+    runner_up: int
+    command: np.ndarray
+    status: str
+    window: Window
+    local_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    path_heading: float | None = None
+
+    @property
+    def term_keys(self) -> list[str]:
+        return list(self.raw)
+
+    def breakdown(self, index: int) -> dict[str, dict[str, float]]:
+        """Per-term raw / normalised / weight / contribution of one candidate."""
+        return {key: {"raw": float(self.raw[key][index]),
+                      "normalised": float(self.normalised[key][index]),
+                      "weight": float(self.weights[key]),
+                      "weighted": float(self.weighted[key][index])} for key in self.raw}
+
+    def to_dict(self, *, include_candidates: bool = False,
+                include_rollouts: bool = True) -> dict[str, Any]:
+        """Plain JSON-ready data (lists, floats, strings)."""
+        out: dict[str, Any] = {
+            "planner": self.planner,
+            "status": self.status,
+            "command": {"v": float(self.command[0]), "yaw_rate": float(self.command[1])},
+            "best": self.best,
+            "runner_up": self.runner_up,
+            "candidate_count": int(len(self.controls)),
+            "admissible_count": int(self.admissible.sum()),
+            "rejected_counts": {name: int((self.rejected_by == name).sum())
+                                for name in CONSTRAINTS},
+            "weights": {k: float(v) for k, v in self.weights.items()},
+            "window": self.window.to_dict(),
+            "best_breakdown": self.breakdown(self.best) if self.best >= 0 else None,
+            "local_path": self.local_path.tolist(),
+            "path_heading": self.path_heading,
+        }
+        if include_candidates:
+            candidates: dict[str, Any] = {
+                "controls": self.controls.tolist(),
+                "total": self.total.tolist(),
+                "admissible": self.admissible.tolist(),
+                "rejected_by": self.rejected_by.tolist(),
+                "terms": {key: {"raw": self.raw[key].tolist(),
+                                "normalised": self.normalised[key].tolist(),
+                                "weighted": self.weighted[key].tolist()} for key in self.raw},
+            }
+            if include_rollouts:
+                candidates["rollouts"] = self.rollouts.tolist()
+            out["candidates"] = candidates
+        return out
+
+
+def choose(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
+    """Indices of the best and second-best admissible totals (-1 where missing).
+
+    Ties go to the lowest index, so the choice is deterministic.
+    """
+    if not admissible.any():
+        return -1, -1
+    masked = np.where(admissible, total, -np.inf)
+    order = np.argsort(-masked, kind="stable")
+    best = int(order[0])
+    runner_up = int(order[1]) if admissible.sum() > 1 else -1
+    return best, runner_up
+
+
+def rejection_reasons(constraints: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(admissible (K,) bool, rejected_by (K,) str) from the constraint masks."""
+    count = len(next(iter(constraints.values())))
+    rejected_by = np.full(count, "", dtype="<U10")
+    for name in reversed(CONSTRAINTS):  # earlier constraints overwrite later ones
+        rejected_by[~constraints[name]] = name
+    admissible = rejected_by == ""
+    return admissible.astype(bool), rejected_by
