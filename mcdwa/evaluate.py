@@ -157,7 +157,8 @@ class Decision:
     best : int, index of the chosen candidate, -1 when none is admissible
     runner_up : int, second-best admissible index, -1 if none
     command : ndarray of shape (2,), the [v, yaw_rate] to execute
-    status : "ok" or "no_admissible" (then ``command`` brakes toward standstill)
+    status : "ok" or "no_admissible"; then ``command`` is the candidate with the smallest
+        braking deficit among those breaking only V_safe, else maximum braking
     window : Window
     local_path : ndarray of shape (M, 2)
     path_heading : float or None

@@ -25,7 +25,14 @@ from .evaluate import (
 from .grid import GridMap
 from .params import Params, ParameterError
 from .terms import CycleContext, term_values, wrap_angle
-from .window import braking_command, constraint_masks, dynamic_window, rollout, sample_controls
+from .window import (
+    braking_slack,
+    constraint_masks,
+    dynamic_window,
+    fallback_command,
+    rollout,
+    sample_controls,
+)
 
 WeightRule = Callable[[CycleContext, dict[str, float]], dict[str, float]]
 
@@ -194,7 +201,9 @@ class Planner:
         if best >= 0:
             command, status = controls[best].copy(), "ok"
         else:
-            command, status = braking_command(state, params), "no_admissible"
+            slack = braking_slack(controls[:, 0], ctx.edge_clearance, params)
+            command = fallback_command(controls, constraints, slack, state, params)
+            status = "no_admissible"
         return Decision(
             planner=self.name, controls=controls, rollouts=rollouts, raw=raw,
             normalised=normalised, weighted=weighted, weights=weights, total=total,

@@ -112,7 +112,7 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     - kinematic: V_kin (Eq. 1), the robot's velocity limits.
     - dynamic: V_dyn (Eq. 2), reachable within one period.
     - lateral: V_lat (Eq. 15), |v·ω| ≤ a_lat; all True unless ``use_lateral_limit``.
-    - braking: V_safe (Eq. 3), v²/(2 a_max) ≤ d_obs (see :func:`braking_distance_available`).
+    - braking: V_safe (Eq. 3), the robot can stop in the free distance (:func:`braking_slack`).
     - collision: the robot disc stays clear of every obstacle at rollout points 1..N.
 
     Parameters
@@ -133,23 +133,28 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
         lateral = np.abs(v * yaw_rate) <= params.lateral_accel_max + _TOL
     else:
         lateral = np.ones_like(kinematic)
-    braking_needed = v**2 / (2.0 * params.accel_max)
-    braking = braking_needed <= braking_distance_available(v, edge_clearance, params) + _TOL
+    braking = braking_slack(v, edge_clearance, params) >= -_TOL
     collision = edge_clearance[:, 1:].min(axis=1) > 0.0
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
             "braking": braking, "collision": collision}
 
 
-def braking_distance_available(v: np.ndarray, edge_clearance: np.ndarray,
-                               params: Params) -> np.ndarray:
-    """d_obs of Eq. 3 for each candidate, metres.
+def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> np.ndarray:
+    """V_safe (Eq. 3) as a margin: free distance d_obs minus the distance needed to stop, m.
 
-    ``braking_check="arc"`` (Fox 1997, default): the arc length travelled until
-    the first rollout point whose edge clearance falls below ``safety_margin``;
-    with no such point, the rollout's length plus the free distance left around
-    its end point (edge clearance - margin), since a disc that large is free.
-    ``braking_check="min_clearance"`` (the paper's words read literally): the
-    minimum edge clearance along the rollout.
+    ``braking_check="arc"`` (Fox 1997, default): d_obs is the arc length to the
+    first point where the edge clearance drops below the safety margin
+    (interpolated between rollout points); with no such point, the rollout's
+    length plus the free distance left around its end point (a disc of that
+    radius is obstacle-free). The distance needed is ``v·dt + v²/(2 a_max)``:
+    the candidate is held for one period before braking can begin, which keeps
+    the constraint recursively feasible (braking at the next cycle stays
+    admissible). If the robot is already inside the margin, the threshold
+    becomes half its current edge clearance, so it can still move away.
+
+    ``braking_check="min_clearance"`` (the paper's sentence read literally):
+    d_obs is the minimum edge clearance along the rollout and the distance
+    needed is ``v²/(2 a_max)``.
 
     Parameters
     ----------
@@ -158,23 +163,40 @@ def braking_distance_available(v: np.ndarray, edge_clearance: np.ndarray,
 
     Returns
     -------
-    d_obs : ndarray of shape (K,)
+    slack : ndarray of shape (K,), >= 0 where the candidate can stop in time
     """
-    ahead = edge_clearance[:, 1:]  # points 1..N
+    stopping = v**2 / (2.0 * params.accel_max)
     if params.braking_check == "min_clearance":
-        return ahead.min(axis=1)
-    steps = ahead.shape[1]
-    conflict = ahead < params.safety_margin
+        return edge_clearance[:, 1:].min(axis=1) - stopping
+    steps = edge_clearance.shape[1] - 1
+    threshold = min(params.safety_margin, 0.5 * float(edge_clearance[0, 0]))
+    conflict = edge_clearance[:, 1:] < threshold  # (K, N)
     has_conflict = conflict.any(axis=1)
     first = np.argmax(conflict, axis=1) + 1  # rollout index of the first conflict point
+    rows = np.arange(len(v))
+    before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
+    fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
     step_length = np.abs(v) * params.dt
-    free_end = steps * step_length + np.maximum(ahead[:, -1] - params.safety_margin, 0.0)
-    return np.where(has_conflict, first * step_length, free_end)
+    to_conflict = (first - 1 + fraction) * step_length
+    free_end = steps * step_length + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
+    available = np.where(has_conflict, to_conflict, free_end)
+    return available - (step_length + stopping)
 
 
-def braking_command(state: np.ndarray, params: Params) -> np.ndarray:
-    """The fallback when no candidate is admissible: decelerate both velocities toward 0
-    as fast as the limits allow. Returns ndarray of shape (2,)."""
+def fallback_command(controls: np.ndarray, constraints: dict[str, np.ndarray],
+                     slack: np.ndarray, state: np.ndarray, params: Params) -> np.ndarray:
+    """The command when no candidate is admissible, ndarray of shape (2,).
+
+    Among the candidates that break only the braking constraint, the one with
+    the smallest braking deficit (largest ``slack``); if there is none, brake
+    both velocities toward 0 as fast as the limits allow.
+    """
+    usable = np.ones(len(controls), dtype=bool)
+    for name in CONSTRAINTS:
+        if name != "braking":
+            usable &= constraints[name]
+    if usable.any():
+        return controls[int(np.argmax(np.where(usable, slack, -np.inf)))].copy()
     v0, yaw_rate0 = float(state[3]), float(state[4])
     v = np.sign(v0) * max(abs(v0) - params.accel_max * params.dt, 0.0)
     yaw_rate = np.sign(yaw_rate0) * max(abs(yaw_rate0) - params.yaw_accel_max * params.dt, 0.0)

@@ -1,0 +1,70 @@
+"""Episode metrics (Table II's MSD, PL, PC, TS, plus success and jerk), defined exactly.
+
+- **TS** (steps): control cycles executed.
+- **PL** (m): Σ ||p_{i+1} - p_i|| over the executed positions.
+- **MSD** (m): minimum over executed poses of the distance from the robot's
+  *edge* to the nearest static cell or moving obstacle (0 on contact).
+- **PC** (1/m): Σ |Δψ| / PL, where ψ_i is the direction of travel of segment
+  i and Δψ the wrapped change between consecutive moving segments (segments
+  shorter than 1 mm are skipped). This is the length-weighted mean of the
+  absolute curvature: a circle of radius R gives 1/R, a straight line 0.
+- **jerk_linear / jerk_angular** (m/s³, rad/s³): mean |Δ²v| / Δt² and
+  mean |Δ²ω| / Δt² of the executed velocities.
+- **planning_ms**: mean wall time of one planning cycle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .grid import GridMap
+from .terms import wrap_angle
+
+MIN_SEGMENT = 1e-3  # m; shorter segments carry no direction
+
+
+def path_length(positions: np.ndarray) -> float:
+    """PL: Σ segment lengths of positions (T, 2), metres."""
+    if len(positions) < 2:
+        return 0.0
+    step = np.diff(positions, axis=0)
+    return float(np.hypot(step[:, 0], step[:, 1]).sum())
+
+
+def path_curvature(positions: np.ndarray) -> float:
+    """PC: total absolute turning of the direction of travel per metre, 1/m."""
+    step = np.diff(positions, axis=0)
+    length = np.hypot(step[:, 0], step[:, 1])
+    moving = length > MIN_SEGMENT
+    if moving.sum() < 2:
+        return 0.0
+    direction = np.arctan2(step[moving, 1], step[moving, 0])
+    turning = np.abs(wrap_angle(np.diff(direction))).sum()
+    return float(turning / length.sum())
+
+
+def mean_jerk(series: np.ndarray, dt: float) -> float:
+    """Mean |second difference| / dt² of a velocity series (T,)."""
+    if len(series) < 3:
+        return 0.0
+    return float(np.abs(np.diff(series, n=2)).mean() / dt**2)
+
+
+def min_edge_clearance(positions: np.ndarray, grid: GridMap, robot_radius: float,
+                       obstacle_positions: np.ndarray | None = None,
+                       obstacle_radii: np.ndarray | None = None) -> float:
+    """MSD: smallest robot-edge distance to any obstacle over the positions, m.
+
+    Parameters
+    ----------
+    positions : ndarray of shape (T, 2)
+    obstacle_positions : ndarray of shape (T, J, 2), optional
+        Moving obstacle centres at the same instants.
+    obstacle_radii : ndarray of shape (J,), optional
+    """
+    distance = grid.clearance_at(positions)
+    if obstacle_positions is not None and obstacle_positions.shape[1] > 0:
+        gap = positions[:, None, :] - obstacle_positions
+        to_obstacle = np.hypot(gap[..., 0], gap[..., 1]) - obstacle_radii[None, :]
+        distance = np.minimum(distance, to_obstacle.min(axis=1))
+    return float(max(distance.min() - robot_radius, 0.0))
