@@ -1,0 +1,999 @@
+"""Loading and saving maps: Nav2 map YAML + image, MovingAI ``.map`` / ``.scen``, arrays.
+
+Nav2 map YAML
+    Read exactly like ``nav2_map_server``'s ``map_io.cpp`` (``loadMapYaml`` /
+    ``loadMapFromFile``, the GraphicsMagick per-pixel implementation used up to
+    and including ROS 2 Jazzy). Required keys: ``image`` (relative to the YAML's
+    directory unless absolute), ``resolution``, ``origin``, ``free_thresh``,
+    ``occupied_thresh`` and ``negate`` (an int, or a boolean); ``mode`` is
+    optional (``trinary``, the default, ``scale`` or ``raw``, case-insensitive).
+    For every pixel (image quantities in GraphicsMagick's 16-bit quantum)::
+
+        shade = mean(R, G, B [, A in trinary mode if the image has alpha]) / 65535
+        occ   = shade if negate else 1 - shade
+        trinary: 100 if occupied_thresh < occ, else 0 if occ < free_thresh, else -1
+        scale:   -1 if alpha is not fully opaque, else as trinary but the cells in
+                 between get rint((occ - free) / (occupied - free) * 100)
+        raw:     v = round(shade * 255) (half away from zero); v if 0 <= v <= 100 else -1
+
+    and image row ``y`` (0 = top) goes to map row ``H - 1 - y``. On top of what
+    ``map_io.cpp`` checks we require ``resolution`` > 0, finite values and
+    ``0 <= free_thresh < occupied_thresh <= 1`` (map_io.cpp enforces the latter
+    only when saving), and we also accept a 2-element ``origin`` (yaw 0).
+
+    Optional project keys: ``name``, ``description``, ``start: [x, y(, yaw)]``,
+    ``goal: [x, y]`` and ``moving_obstacles: [{start: [x, y], end: [x, y],
+    speed: s, radius: r, phase: p}, ...]``. Unknown keys are ignored, as Nav2 does.
+
+MovingAI
+    ``.map`` grids (``type octile``; ``.``, ``G``, ``S`` free, ``@``, ``O``,
+    ``T``, ``W`` blocked) with a chosen cell size, origin (0, 0) and the file's
+    top row at the highest y; ``.scen`` scenario lists.
+
+YAML files are read with :func:`parse_yaml_subset`, a small parser for the
+part of YAML that map files use (no PyYAML dependency).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from .grid import MAX_CELLS, GridMap, MapError
+from .imageio import read_image, write_pgm, write_png
+from .obstacles import MovingObstacle
+
+NAV2_MODES = ("trinary", "scale", "raw")
+QUANTUM_MAX = 65535  # GraphicsMagick Q16 MaxRGB: Nav2 does its pixel arithmetic in these units
+
+# What save_map_yaml writes: Nav2 map_saver's trinary pixel values and the classic
+# map_saver thresholds (0.196 keeps the unknown gray 205, occ = 0.196078..., unknown).
+SAVE_OCCUPIED_THRESH = 0.65
+SAVE_FREE_THRESH = 0.196
+PIXEL_OCCUPIED, PIXEL_FREE, PIXEL_UNKNOWN = 0, 254, 205
+
+MOVINGAI_FREE = frozenset(".GS")
+MOVINGAI_BLOCKED = frozenset("@OTW")
+
+_OBSTACLE_KEYS = ("start", "end", "speed", "radius", "phase")
+
+
+# ======================================================================== YAML
+_NULL_WORDS = frozenset({"", "~", "null", "Null", "NULL"})
+_TRUE_WORDS = frozenset({"true", "True", "TRUE", "yes", "Yes", "YES"})
+_FALSE_WORDS = frozenset({"false", "False", "FALSE", "no", "No", "NO"})
+_INT_RE = re.compile(r"[-+]?[0-9]+\Z")
+_FLOAT_RE = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?\Z")
+_INF_RE = re.compile(r"([-+]?)\.(inf|Inf|INF)\Z")
+_NAN_RE = re.compile(r"\.(nan|NaN|NAN)\Z")
+_ESCAPES = MappingProxyType({
+    '"': '"', "\\": "\\", "/": "/", "b": "\b", "f": "\f", "n": "\n", "r": "\r", "t": "\t",
+    "0": "\0", "a": "\a", "v": "\v", "e": "\x1b", " ": " ", "_": "\xa0",
+})
+_HEX_ESCAPES = MappingProxyType({"x": 2, "u": 4, "U": 8})
+_UNSUPPORTED_STARTS = MappingProxyType({
+    "&": "anchors", "*": "aliases", "!": "tags", "|": "block scalars", ">": "block scalars",
+    "%": "directives", "@": "reserved characters", "`": "reserved characters",
+    "?": "complex keys",
+})
+
+
+def parse_yaml_subset(text: str, *, source: str = "<string>") -> dict:
+    """Parse the subset of YAML used by map files.
+
+    Supported: ``#`` comments; top-level ``key: value`` lines (keys plain or
+    quoted, unique); plain scalars resolved to null (``~``, ``null``, empty),
+    booleans (``true``/``false``/``yes``/``no`` in lower, Title or UPPER case),
+    ints, floats (including ``.inf`` / ``.nan``) or strings; single- and
+    double-quoted strings (JSON escapes plus YAML's ``\\x``, ``\\U``, ``\\0``,
+    ...); nested flow sequences ``[a, b, [c, d]]`` and flow mappings
+    ``{key: value, "k": [1, 2]}``, which may span lines; a block sequence of
+    flow items (``- item`` lines) under a key with no inline value; a leading
+    ``---``. A whole-document flow mapping, i.e. JSON, is accepted too.
+    Everything else (nested block mappings, anchors, tags, block scalars,
+    multi-line plain or quoted scalars, several documents, ...) is refused.
+
+    Parameters
+    ----------
+    text : str
+        The YAML text.
+    source : str
+        Name used in error messages (normally the file name).
+
+    Returns
+    -------
+    dict
+        Top-level mapping; values are None, bool, int, float, str, list or dict.
+
+    Raises
+    ------
+    MapError
+        ``"<source>:<line>: <problem>"`` for anything outside the subset.
+    """
+    return _YamlSubsetParser(text, source).parse_document()
+
+
+class _YamlSubsetParser:
+    """Cursor over the whole text; flow values may cross line ends."""
+
+    def __init__(self, text: str, source: str) -> None:
+        self.text = text.lstrip("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
+        self.source = source
+        self.pos = 0
+
+    # ------------------------------------------------------------ plumbing
+    def error(self, message: str, pos: int | None = None) -> MapError:
+        where = self.pos if pos is None else pos
+        line = self.text.count("\n", 0, where) + 1
+        return MapError(f"{self.source}:{line}: {message}")
+
+    def peek(self, offset: int = 0) -> str:
+        index = self.pos + offset
+        return self.text[index] if index < len(self.text) else ""
+
+    def describe(self, char: str) -> str:
+        return {"": "end of file", "\n": "end of line"}.get(char, repr(char))
+
+    def at_comment(self) -> bool:
+        """Whether a ``#`` at the cursor starts a comment (it must follow whitespace)."""
+        return self.peek() == "#" and (self.pos == 0 or self.text[self.pos - 1] in " \t\n")
+
+    def skip_spaces(self) -> None:
+        while self.peek() in (" ", "\t"):
+            self.pos += 1
+
+    def skip_to_line_end(self) -> None:
+        end = self.text.find("\n", self.pos)
+        self.pos = len(self.text) if end < 0 else end
+
+    def finish_line(self) -> None:
+        """Allow only blanks and a comment before the end of the line, then move past it."""
+        self.skip_spaces()
+        if self.at_comment():
+            self.skip_to_line_end()
+        char = self.peek()
+        if char not in ("", "\n"):
+            raise self.error(f"unexpected {self.describe(char)} after the value")
+        self.pos += 1 if char else 0
+
+    def line_is_blank(self) -> bool:
+        """Whether the rest of the current line holds only blanks / a comment (cursor kept)."""
+        start = self.pos
+        self.skip_spaces()
+        blank = self.peek() in ("", "\n") or self.at_comment()
+        self.pos = start
+        return blank
+
+    def skip_flow_space(self) -> None:
+        """Skip blanks, line ends and comments inside a flow collection."""
+        while True:
+            char = self.peek()
+            if char in (" ", "\t", "\n"):
+                self.pos += 1
+            elif self.at_comment():
+                self.skip_to_line_end()
+            else:
+                return
+
+    # ----------------------------------------------------------- document
+    def parse_document(self) -> dict:
+        self.skip_blank_lines()
+        if self.text.startswith("---", self.pos) and self.peek(3) in ("", " ", "\t", "\n"):
+            self.pos += 3
+            self.finish_line()
+            self.skip_blank_lines()
+        if self.peek() in ("{", "["):  # a JSON / flow document
+            start = self.pos
+            value = self.parse_flow_value()
+            if not isinstance(value, dict):
+                raise self.error("the document must be a mapping of keys to values", start)
+            self.skip_flow_space()
+            self.check_document_end()
+            return value
+        result: dict = {}
+        while self.pos < len(self.text):
+            if self.line_is_blank():
+                self.skip_to_line_end()
+                self.pos += 1
+                continue
+            char = self.peek()
+            if char in (" ", "\t"):
+                raise self.error("unexpected indentation: only top-level 'key: value' lines and "
+                                 "'- item' lines under a key are supported")
+            if self.text.startswith(("---", "..."), self.pos):
+                self.check_document_end()
+                break
+            if char == "-" and self.peek(1) in ("", " ", "\t", "\n"):
+                raise self.error("a '- item' line must follow a 'key:' line with no value")
+            key_pos = self.pos
+            key = self.parse_block_key()
+            if key in result:
+                raise self.error(f"duplicate key {key!r}", key_pos)
+            result[key] = self.parse_block_value()
+        return result
+
+    def skip_blank_lines(self) -> None:
+        while self.pos < len(self.text) and self.line_is_blank():
+            self.skip_to_line_end()
+            self.pos += 1
+
+    def check_document_end(self) -> None:
+        """After the document: an optional ``...`` marker, then only blank / comment lines."""
+        if self.text.startswith("...", self.pos):
+            self.pos += 3
+            self.finish_line()
+        self.skip_blank_lines()
+        if self.pos < len(self.text):
+            if self.text.startswith("---", self.pos):
+                raise self.error("multiple YAML documents are not supported")
+            raise self.error(f"unexpected {self.describe(self.peek())} after the document")
+
+    def parse_block_key(self) -> str:
+        """A top-level key followed by ``:``; the cursor ends after the colon."""
+        char = self.peek()
+        if char in ("'", '"'):
+            key = self.parse_quoted()
+            self.skip_spaces()
+            if self.peek() != ":":
+                raise self.error(f"expected ':' after the key {key!r}, found "
+                                 f"{self.describe(self.peek())}")
+            self.pos += 1
+            return key
+        if char in _UNSUPPORTED_STARTS or char in "[]{},#":
+            raise self.error(f"expected 'key: value', found {self.describe(char)}")
+        start = self.pos
+        while True:
+            char = self.peek()
+            if char in ("", "\n") or self.at_comment():
+                raise self.error(f"expected 'key: value', found "
+                                 f"{self.text[start:self.pos].strip()!r} without ':'", start)
+            if char == ":" and self.peek(1) in ("", " ", "\t", "\n"):
+                key = self.text[start:self.pos].rstrip()
+                self.pos += 1
+                return key
+            self.pos += 1
+
+    def parse_block_value(self):
+        """The value after ``key:``: inline, a block sequence below, or null."""
+        self.skip_spaces()
+        if self.peek() in ("", "\n") or self.at_comment():
+            self.finish_line()
+            return self.parse_block_sequence()
+        value = self.parse_inline_value()
+        self.finish_line()
+        return value
+
+    def parse_block_sequence(self) -> list | None:
+        """``- item`` lines (same indentation, flow or scalar items); None if there are none."""
+        items: list = []
+        indent = None
+        while self.pos < len(self.text):
+            if self.line_is_blank():
+                self.skip_to_line_end()
+                self.pos += 1
+                continue
+            line_start = self.pos
+            self.skip_spaces()
+            if "\t" in self.text[line_start:self.pos]:
+                raise self.error("tabs cannot be used for indentation", line_start)
+            if not (self.peek() == "-" and self.peek(1) in ("", " ", "\t", "\n")):
+                self.pos = line_start
+                break
+            if indent is None:
+                indent = self.pos - line_start
+            elif self.pos - line_start != indent:
+                raise self.error("inconsistent indentation of '- ' sequence items")
+            self.pos += 1
+            self.skip_spaces()
+            if self.peek() in ("", "\n") or self.at_comment():
+                raise self.error("empty or nested block items are not supported; write each "
+                                 "item on its '- ' line (e.g. '- {key: value}')")
+            items.append(self.parse_inline_value())
+            self.finish_line()
+        return items if items else None
+
+    # ------------------------------------------------------------- values
+    def parse_inline_value(self):
+        """A value in block context (rest of a line, or a flow collection)."""
+        char = self.peek()
+        if char in ("[", "{", "'", '"'):
+            return self.parse_flow_value()
+        self.check_plain_start()
+        start = self.pos
+        while True:
+            char = self.peek()
+            if char in ("", "\n") or (char in " \t" and self.peek(1) == "#"):
+                break
+            if char == ":" and self.peek(1) in ("", " ", "\t", "\n"):
+                raise self.error("nested block mappings are not supported; use a flow "
+                                 "mapping such as {key: value}")
+            self.pos += 1
+        return _resolve_plain(self.text[start:self.pos].strip())
+
+    def parse_flow_value(self):
+        """A value inside (or opening) a flow collection."""
+        char = self.peek()
+        if char == "[":
+            return self.parse_flow_sequence()
+        if char == "{":
+            return self.parse_flow_mapping()
+        if char in ("'", '"'):
+            return self.parse_quoted()
+        return _resolve_plain(self.parse_flow_plain())
+
+    def parse_flow_plain(self) -> str:
+        """A plain scalar inside a flow collection (stops at ``,[]{}``, ``: `` and line end)."""
+        if self.peek() in ",]}":
+            raise self.error(f"missing value before {self.describe(self.peek())}")
+        self.check_plain_start()
+        start = self.pos
+        while True:
+            char = self.peek()
+            if char in ("", "\n", ",", "[", "]", "{", "}") or (
+                    char in " \t" and self.peek(1) == "#"):
+                break
+            if char == ":" and self.peek(1) in ("", " ", "\t", "\n", ",", "[", "]", "{", "}"):
+                break
+            self.pos += 1
+        return self.text[start:self.pos].strip()
+
+    def check_plain_start(self) -> None:
+        char = self.peek()
+        if char in _UNSUPPORTED_STARTS:
+            raise self.error(f"unsupported YAML syntax {char!r} ({_UNSUPPORTED_STARTS[char]} "
+                             "are not supported)")
+        if char == "#":
+            raise self.error("unexpected '#' (a comment must be preceded by a space)")
+        if char == "-" and self.peek(1) in ("", " ", "\t", "\n"):
+            raise self.error("nested block sequences are not supported; use a flow "
+                             "sequence such as [a, b]")
+
+    def parse_flow_sequence(self) -> list:
+        start = self.pos
+        self.pos += 1  # '['
+        items: list = []
+        while True:
+            self.skip_flow_space()
+            if self.peek() == "":
+                raise self.error("unterminated flow sequence '['", start)
+            if self.peek() == "]":
+                self.pos += 1
+                return items
+            items.append(self.parse_flow_value())
+            self.skip_flow_space()
+            char = self.peek()
+            if char == ",":
+                self.pos += 1
+            elif char == "]":
+                self.pos += 1
+                return items
+            elif char == "":
+                raise self.error("unterminated flow sequence '['", start)
+            else:
+                raise self.error(f"expected ',' or ']' in a flow sequence, found "
+                                 f"{self.describe(char)}")
+
+    def parse_flow_mapping(self) -> dict:
+        start = self.pos
+        self.pos += 1  # '{'
+        result: dict = {}
+        while True:
+            self.skip_flow_space()
+            char = self.peek()
+            if char == "":
+                raise self.error("unterminated flow mapping '{'", start)
+            if char == "}":
+                self.pos += 1
+                return result
+            key_pos = self.pos
+            if char in ("'", '"'):
+                key = self.parse_quoted()
+            elif char in ("[", "{"):
+                raise self.error("only scalar keys are supported in flow mappings")
+            else:
+                key = self.parse_flow_plain()
+                if not key:
+                    raise self.error("empty key in a flow mapping")
+            if key in result:
+                raise self.error(f"duplicate key {key!r}", key_pos)
+            self.skip_flow_space()
+            if self.peek() != ":":
+                raise self.error(f"expected ':' after the key {key!r}, found "
+                                 f"{self.describe(self.peek())}")
+            self.pos += 1
+            self.skip_flow_space()
+            result[key] = None if self.peek() in (",", "}") else self.parse_flow_value()
+            self.skip_flow_space()
+            char = self.peek()
+            if char == ",":
+                self.pos += 1
+            elif char == "}":
+                self.pos += 1
+                return result
+            elif char == "":
+                raise self.error("unterminated flow mapping '{'", start)
+            else:
+                raise self.error(f"expected ',' or '}}' in a flow mapping, found "
+                                 f"{self.describe(char)}")
+
+    def parse_quoted(self) -> str:
+        """A single- or double-quoted scalar on one line; the cursor ends after the quote."""
+        quote = self.peek()
+        start = self.pos
+        self.pos += 1
+        parts: list[str] = []
+        while True:
+            char = self.peek()
+            if char in ("", "\n"):
+                raise self.error("unterminated quoted string (quoted strings must end on the "
+                                 "line they start)", start)
+            self.pos += 1
+            if char == quote:
+                if quote == "'" and self.peek() == "'":  # '' is an escaped single quote
+                    parts.append("'")
+                    self.pos += 1
+                    continue
+                return "".join(parts)
+            if char == "\\" and quote == '"':
+                parts.append(self.parse_escape())
+            else:
+                parts.append(char)
+
+    def parse_escape(self) -> str:
+        """The escape after a backslash in a double-quoted string."""
+        char = self.peek()
+        escape_pos = self.pos - 1
+        self.pos += 1
+        if char in _ESCAPES:
+            return _ESCAPES[char]
+        if char not in _HEX_ESCAPES:
+            raise self.error(f"unknown escape sequence '\\{char}'", escape_pos)
+        digits = self.text[self.pos:self.pos + _HEX_ESCAPES[char]]
+        if len(digits) != _HEX_ESCAPES[char] or not all(
+                d in "0123456789abcdefABCDEF" for d in digits):
+            raise self.error(f"escape '\\{char}' needs {_HEX_ESCAPES[char]} hex digits",
+                             escape_pos)
+        self.pos += len(digits)
+        code = int(digits, 16)
+        if 0xD800 <= code <= 0xDBFF and self.text.startswith("\\u", self.pos):
+            low = self.text[self.pos + 2:self.pos + 6]
+            if len(low) == 4 and all(d in "0123456789abcdefABCDEF" for d in low) \
+                    and 0xDC00 <= int(low, 16) <= 0xDFFF:  # UTF-16 surrogate pair (JSON)
+                self.pos += 6
+                code = 0x10000 + ((code - 0xD800) << 10) + (int(low, 16) - 0xDC00)
+        if 0xD800 <= code <= 0xDFFF or code > 0x10FFFF:
+            raise self.error(f"escape '\\{char}{digits}' is not a valid character", escape_pos)
+        return chr(code)
+
+
+def _resolve_plain(text: str):
+    """YAML core-schema resolution of a plain scalar."""
+    if text in _NULL_WORDS:
+        return None
+    if text in _TRUE_WORDS:
+        return True
+    if text in _FALSE_WORDS:
+        return False
+    if _INT_RE.match(text):
+        return int(text)
+    if _FLOAT_RE.match(text):
+        return float(text)
+    inf = _INF_RE.match(text)
+    if inf:
+        return -math.inf if inf.group(1) == "-" else math.inf
+    if _NAN_RE.match(text):
+        return math.nan
+    return text
+
+
+# =================================================================== load_map
+def load_map(source: str | os.PathLike | np.ndarray, *,
+             resolution: float | None = None) -> GridMap:
+    """Load a map from a file or an array.
+
+    Parameters
+    ----------
+    source : str, path-like or ndarray
+        * ``.yaml`` / ``.yml``: Nav2 map YAML plus its image (see the module
+          docstring); ``resolution`` must not be given, the YAML holds it.
+        * ``.map``: MovingAI grid; ``resolution`` is the cell size in metres
+          (default 1.0), the origin is (0, 0) and the file's top row is the
+          highest y.
+        * ``.pgm`` / ``.png``: a bare map image. It has no resolution or origin, so
+          ``resolution`` is required; the image is read like a Nav2 trinary map
+          with ``negate: 0``, ``occupied_thresh: 0.65``, ``free_thresh: 0.196``
+          and origin (0, 0, 0).
+        * ndarray of shape (H, W): :meth:`GridMap.from_array` (row 0 = lowest y;
+          booleans mean blocked, numbers are occupancy percent, -1 unknown);
+          ``resolution`` is required.
+    resolution : float, optional
+        Cell size in metres, for the sources above that need it.
+
+    Returns
+    -------
+    GridMap
+
+    Raises
+    ------
+    MapError
+        Missing file, unsupported extension, or anything malformed; the message
+        names the file (and the line or field).
+    """
+    if isinstance(source, np.ndarray):
+        if resolution is None:
+            raise MapError("array map: resolution= (metres per cell) is required")
+        return GridMap.from_array(source, resolution)
+    if not isinstance(source, (str, os.PathLike)):
+        raise TypeError(f"load_map expects a path or a numpy array, got {type(source).__name__}")
+    path = Path(source)
+    suffix = path.suffix.lower()
+    if suffix not in (".yaml", ".yml", ".map", ".pgm", ".png"):
+        raise MapError(f"{path}: unsupported map file type {path.suffix!r}; expected a Nav2 "
+                       "map .yaml/.yml, a MovingAI .map, or a .pgm/.png image with resolution=")
+    if not path.is_file():
+        raise MapError(f"{path}: map file not found" if not path.exists()
+                       else f"{path}: is not a file")
+    if suffix in (".yaml", ".yml"):
+        if resolution is not None:
+            raise MapError(f"{path}: a Nav2 map YAML defines its own resolution; "
+                           "do not pass resolution=")
+        return _load_nav2_yaml(path)
+    if suffix == ".map":
+        return _load_movingai_map(path, 1.0 if resolution is None else resolution)
+    if resolution is None:
+        raise MapError(f"{path}: a bare image has no resolution or origin; load the Nav2 map "
+                       "YAML that references it, or pass resolution=")
+    occupancy = nav2_occupancy(read_image(path), mode="trinary", negate=False,
+                               free_thresh=SAVE_FREE_THRESH,
+                               occupied_thresh=SAVE_OCCUPIED_THRESH)
+    return _build_grid(path, occupancy[::-1], resolution=resolution, name=path.stem)
+
+
+# ======================================================================= Nav2
+def nav2_occupancy(image: np.ndarray, *, mode: str = "trinary", negate: bool = False,
+                   free_thresh: float = SAVE_FREE_THRESH,
+                   occupied_thresh: float = SAVE_OCCUPIED_THRESH) -> np.ndarray:
+    """Occupancy of each pixel by nav2_map_server's rules (no row flip).
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W) or (H, W, C), float in [0, 1]
+        As returned by :func:`mcdwa.imageio.read_image`; C = 1 gray, 2 gray +
+        alpha, 3 RGB, 4 RGBA. Values are snapped to GraphicsMagick's 16-bit
+        quantum (exact for 8- and 16-bit images).
+    mode : {"trinary", "scale", "raw"}
+    negate : bool
+        If true, dark pixels are free (ignored in raw mode, as in Nav2).
+    free_thresh, occupied_thresh : float
+        Thresholds on ``occ`` (see the module docstring).
+
+    Returns
+    -------
+    occupancy : ndarray of shape (H, W), int8
+        0..100 or -1 (unknown), in the image's row order (row 0 = top).
+    """
+    image = np.asarray(image, dtype=np.float64)
+    if image.ndim == 2:
+        image = image[:, :, None]
+    if image.ndim != 3 or image.shape[2] not in (1, 2, 3, 4):
+        raise ValueError(f"image must have shape (H, W) or (H, W, 1..4), got {image.shape}")
+    if mode not in NAV2_MODES:
+        raise ValueError(f"mode must be one of {NAV2_MODES}, got {mode!r}")
+    quantum = np.rint(np.clip(image, 0.0, 1.0) * QUANTUM_MAX)
+    n_channels = image.shape[2]
+    has_alpha = n_channels in (2, 4)
+    color = quantum[:, :, :1].repeat(3, axis=2) if n_channels <= 2 else quantum[:, :, :3]
+    alpha = quantum[:, :, -1] if has_alpha else np.full(image.shape[:2], float(QUANTUM_MAX))
+    # map_io.cpp: channels = {R, G, B} (+ MaxRGB - opacity, i.e. alpha, in trinary mode
+    # when img.matte()); shade = scaleQuantumToDouble(sum / channels.size())
+    if mode == "trinary" and has_alpha:
+        shade = ((color.sum(axis=2) + alpha) / 4.0) / QUANTUM_MAX
+    else:
+        shade = (color.sum(axis=2) / 3.0) / QUANTUM_MAX
+    if mode == "raw":
+        scaled = shade * 255.0
+        value = np.floor(scaled)
+        value += (scaled - value) >= 0.5  # std::round: halves away from zero (shade >= 0)
+        return np.where((value >= 0) & (value <= 100), value, -1).astype(np.int8)
+    occ = shade if negate else 1.0 - shade
+    occupied = occupied_thresh < occ
+    free = ~occupied & (occ < free_thresh)
+    out = np.full(occ.shape, -1, dtype=np.int8)
+    out[free] = 0
+    out[occupied] = 100
+    if mode == "scale":
+        between = ~occupied & ~free
+        scaled = np.rint((occ - free_thresh) / (occupied_thresh - free_thresh) * 100.0)
+        out[between] = scaled[between].astype(np.int8)
+        out[alpha != QUANTUM_MAX] = -1  # pixel.alphaQuantum() != OpaqueOpacity
+    return out
+
+
+def _load_nav2_yaml(path: Path) -> GridMap:
+    """Nav2 map YAML + image -> GridMap (see the module docstring for the rules)."""
+    src = str(path)
+    doc = parse_yaml_subset(_read_text(path), source=src)
+
+    image = _required(doc, "image", src)
+    if not isinstance(image, str) or not image:
+        raise MapError(f"{src}: field 'image' must be a non-empty file name, got {image!r}")
+    image_path = Path(image) if Path(image).is_absolute() else path.parent / image
+
+    resolution = _number(_required(doc, "resolution", src), "resolution", src)
+    if not resolution > 0:
+        raise MapError(f"{src}: field 'resolution' must be > 0 m/cell, got {resolution!r}")
+    origin = _vector(_required(doc, "origin", src), (2, 3), "origin", src,
+                     "[x, y, yaw] (or [x, y])")
+    free_thresh = _number(_required(doc, "free_thresh", src), "free_thresh", src)
+    occupied_thresh = _number(_required(doc, "occupied_thresh", src), "occupied_thresh", src)
+    if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
+        raise MapError(f"{src}: fields 'free_thresh' = {free_thresh!r} and 'occupied_thresh' "
+                       f"= {occupied_thresh!r} must satisfy 0 <= free_thresh < "
+                       "occupied_thresh <= 1")
+    mode = doc.get("mode", "trinary")  # map_io.cpp: absent -> MapMode::Trinary
+    if not isinstance(mode, str) or mode.lower() not in NAV2_MODES:
+        raise MapError(f"{src}: field 'mode' must be one of trinary, scale, raw; got {mode!r}")
+    negate = _required(doc, "negate", src)
+    if not isinstance(negate, int):  # bool is an int: both accepted, like map_io.cpp
+        raise MapError(f"{src}: field 'negate' must be 0/1 or true/false, got {negate!r}")
+
+    try:
+        pixels = read_image(image_path)
+    except MapError as exc:
+        raise MapError(f"{src}: cannot load field 'image' = {image!r}: {exc}") from None
+    occupancy = nav2_occupancy(pixels, mode=mode.lower(), negate=bool(negate),
+                               free_thresh=free_thresh, occupied_thresh=occupied_thresh)
+    return _build_grid(path, occupancy[::-1], resolution=resolution, origin=origin,
+                       **_project_metadata(doc, path))
+
+
+def _project_metadata(doc: dict, path: Path) -> dict:
+    """Our optional keys: name, description, start, goal, moving_obstacles."""
+    src = str(path)
+    name = doc.get("name", path.stem)
+    description = doc.get("description", "")
+    for field, value in (("name", name), ("description", description)):
+        if not isinstance(value, str):
+            raise MapError(f"{src}: field '{field}' must be a string (quote it), got {value!r}")
+    start = doc.get("start")
+    if start is not None:
+        start = _vector(start, (2, 3), "start", src, "[x, y] or [x, y, yaw]")
+    goal = doc.get("goal")
+    if goal is not None:
+        goal = _vector(goal, (2,), "goal", src, "[x, y]")
+    return dict(name=name, description=description, start=start, goal=goal,
+                moving_obstacles=_moving_obstacles(doc.get("moving_obstacles"), src))
+
+
+def _moving_obstacles(value, src: str) -> tuple[MovingObstacle, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        raise MapError(f"{src}: field 'moving_obstacles' must be a list of "
+                       f"{{start: [x, y], end: [x, y], ...}} mappings, got {value!r}")
+    obstacles = []
+    for index, item in enumerate(value):
+        field = f"moving_obstacles[{index}]"
+        if not isinstance(item, dict):
+            raise MapError(f"{src}: field '{field}' must be a mapping, got {item!r}")
+        unknown = sorted(set(item) - set(_OBSTACLE_KEYS))
+        if unknown:
+            raise MapError(f"{src}: field '{field}' has unknown keys {unknown}; "
+                           f"allowed: {', '.join(_OBSTACLE_KEYS)}")
+        kwargs = {}
+        for key in ("start", "end"):
+            if key not in item:
+                raise MapError(f"{src}: field '{field}' is missing '{key}'")
+            kwargs[key] = _vector(item[key], (2,), f"{field}.{key}", src, "[x, y]")
+        for key in ("speed", "radius", "phase"):
+            if key in item:
+                kwargs[key] = _number(item[key], f"{field}.{key}", src)
+        try:
+            obstacles.append(MovingObstacle(**kwargs))
+        except ValueError as exc:
+            raise MapError(f"{src}: field '{field}': {exc}") from None
+    return tuple(obstacles)
+
+
+def save_map_yaml(grid: GridMap, yaml_path: str | os.PathLike, *,
+                  image_name: str | None = None) -> Path:
+    """Save a map as a Nav2 map YAML plus a trinary image, with deterministic bytes.
+
+    The image uses Nav2 map_saver's trinary rule with ``free_thresh`` 0.196 and
+    ``occupied_thresh`` 0.65: unknown (-1) -> 205, 0..20 -> 254 (free),
+    65..100 -> 0 (occupied), 21..64 -> 205 (unknown). Occupancy values 0, 100
+    and -1 therefore survive :func:`load_map` exactly; values in between do not.
+    The YAML also holds our keys (name, description, start, goal,
+    moving_obstacles) in JSON-compatible flow style.
+
+    Parameters
+    ----------
+    grid : GridMap
+    yaml_path : str or path-like
+        ``.yaml`` / ``.yml`` file to write (overwritten).
+    image_name : str, optional
+        Image file name relative to the YAML's directory; ``.png`` (default
+        ``<yaml stem>.png``) or ``.pgm``.
+
+    Returns
+    -------
+    yaml_path : Path
+    """
+    yaml_path = Path(yaml_path)
+    if yaml_path.suffix.lower() not in (".yaml", ".yml"):
+        raise ValueError(f"{yaml_path}: the map file must end in .yaml or .yml")
+    image_name = image_name if image_name is not None else yaml_path.stem + ".png"
+    image_suffix = Path(image_name).suffix.lower()
+    if Path(image_name).is_absolute() or image_suffix not in (".png", ".pgm"):
+        raise ValueError(f"image_name must be a relative .png or .pgm path, got {image_name!r}")
+
+    occupancy = grid.occupancy
+    free_max = round(SAVE_FREE_THRESH * 100)  # map_io.cpp: std::rint(free_thresh * 100)
+    occupied_min = round(SAVE_OCCUPIED_THRESH * 100)
+    pixels = np.full(occupancy.shape, PIXEL_UNKNOWN, dtype=np.uint8)
+    pixels[(occupancy >= 0) & (occupancy <= free_max)] = PIXEL_FREE
+    pixels[occupancy >= occupied_min] = PIXEL_OCCUPIED
+    writer = write_png if image_suffix == ".png" else write_pgm
+    writer(yaml_path.parent / image_name, np.ascontiguousarray(pixels[::-1]))  # top row first
+
+    def dump(value) -> str:
+        return json.dumps(value, ensure_ascii=False)
+
+    lines = [
+        "# Nav2 map_server map; extra keys (name ... moving_obstacles) are mcdwa's.",
+        f"image: {dump(image_name)}",
+        "mode: trinary",
+        f"resolution: {dump(grid.resolution)}",
+        f"origin: {dump(list(grid.origin))}",
+        "negate: 0",
+        f"occupied_thresh: {dump(SAVE_OCCUPIED_THRESH)}",
+        f"free_thresh: {dump(SAVE_FREE_THRESH)}",
+        f"name: {dump(grid.name)}",
+        f"description: {dump(grid.description)}",
+    ]
+    if grid.start is not None:
+        lines.append(f"start: {dump([float(v) for v in grid.start])}")
+    if grid.goal is not None:
+        lines.append(f"goal: {dump([float(v) for v in grid.goal])}")
+    if grid.moving_obstacles:
+        lines.append("moving_obstacles:")
+        lines.extend(f"  - {dump(obstacle.to_dict())}" for obstacle in grid.moving_obstacles)
+    else:
+        lines.append("moving_obstacles: []")
+    yaml_path.write_text("\n".join(lines) + "\n", encoding="utf-8", newline="\n")
+    return yaml_path
+
+
+# ==================================================================== MovingAI
+def _load_movingai_map(path: Path, resolution: float) -> GridMap:
+    """MovingAI ``.map`` -> GridMap; file row 0 (top) becomes map row H-1."""
+    src = str(path)
+    lines = _read_bytes(path).replace(b"\r\n", b"\n").replace(b"\r", b"\n").split(b"\n")
+    if lines[-1] == b"":  # the newline ending the last line does not start another one
+        lines.pop()
+    index = 0
+
+    def header_line(expected: str) -> tuple[int, list[str]]:
+        nonlocal index
+        while index < len(lines) and not lines[index].strip():
+            index += 1
+        if index >= len(lines):
+            raise MapError(f"{src}: truncated header: the file ends before '{expected}'")
+        index += 1
+        try:
+            return index, lines[index - 1].decode("ascii").split()
+        except UnicodeDecodeError:
+            raise MapError(f"{src}:{index}: header line is not ASCII text") from None
+
+    lineno, tokens = header_line("type octile")
+    if tokens[:1] != ["type"] or len(tokens) != 2:
+        raise MapError(f"{src}:{lineno}: expected 'type octile', found {' '.join(tokens)!r}")
+    if tokens[1] != "octile":
+        raise MapError(f"{src}:{lineno}: unsupported map type {tokens[1]!r} (only 'octile')")
+    size: dict[str, int] = {}
+    while True:
+        lineno, tokens = header_line("map")
+        if tokens == ["map"]:
+            break
+        if len(tokens) != 2 or tokens[0] not in ("height", "width") or tokens[0] in size:
+            raise MapError(f"{src}:{lineno}: expected 'height H', 'width W' or 'map', found "
+                           f"{' '.join(tokens)!r}")
+        if not tokens[1].isdigit() or int(tokens[1]) < 1:
+            raise MapError(f"{src}:{lineno}: {tokens[0]} must be a positive integer, got "
+                           f"{tokens[1]!r}")
+        size[tokens[0]] = int(tokens[1])
+    for key in ("height", "width"):
+        if key not in size:
+            raise MapError(f"{src}: header has no '{key}' line before 'map'")
+    height, width = size["height"], size["width"]
+    if height * width > MAX_CELLS:
+        raise MapError(f"{src}: {height} x {width} cells exceeds the limit of {MAX_CELLS}")
+
+    first = index  # 0-based index of the first grid row; its line number is first + 1
+    rows = [line.rstrip() for line in lines[first:first + height]]
+    if len(rows) < height:
+        raise MapError(f"{src}: expected {height} map rows after 'map' (line {first}), "
+                       f"found only {len(rows)}")
+    for r, row in enumerate(rows):
+        if len(row) != width:
+            raise MapError(f"{src}:{first + r + 1}: map row {r + 1} has {len(row)} characters, "
+                           f"expected width {width}")
+    codes = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(height, width)
+    table = np.full(256, -2, dtype=np.int8)  # -2: not a terrain character
+    table[[ord(c) for c in MOVINGAI_FREE]] = 0
+    table[[ord(c) for c in MOVINGAI_BLOCKED]] = 100
+    occupancy = table[codes]
+    if (occupancy == -2).any():
+        r, c = (int(v) for v in np.argwhere(occupancy == -2)[0])
+        char = chr(codes[r, c]) if codes[r, c] < 128 else f"byte 0x{codes[r, c]:02x}"
+        raise MapError(f"{src}:{first + r + 1}: unknown terrain character {char!r} in column "
+                       f"{c + 1}; expected one of . G S (free) or @ O T W (blocked)")
+    return _build_grid(path, occupancy[::-1], resolution=resolution, name=path.stem)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One line of a MovingAI ``.scen`` file.
+
+    Parameters
+    ----------
+    bucket : int
+        Difficulty bucket.
+    map_name : str
+        The ``.map`` file the scenario belongs to.
+    map_width, map_height : int
+        Size of that map, cells.
+    start, goal : (x, y) of int
+        Cells as in the file: x = column, y = row counted from the file's TOP row.
+    optimal_length : float
+        Optimal octile path length in cells (sqrt(2) diagonals, no corner cutting).
+    """
+
+    bucket: int
+    map_name: str
+    map_width: int
+    map_height: int
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    optimal_length: float
+
+
+def load_scenario(path: str | os.PathLike) -> list[Scenario]:
+    """Read a MovingAI ``.scen`` file (``version 1``, tab-separated lines).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    list of Scenario
+        In file order.
+
+    Raises
+    ------
+    MapError
+        Missing file, wrong header, or a malformed line (file and line named).
+    """
+    path = Path(path)
+    src = str(path)
+    if not path.is_file():
+        raise MapError(f"{src}: scenario file not found" if not path.exists()
+                       else f"{src}: is not a file")
+    lines = _read_text(path).replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    body = [(n, line) for n, line in enumerate(lines, start=1) if line.strip()]
+    if not body:
+        raise MapError(f"{src}: empty scenario file (expected a 'version 1' header)")
+    lineno, header = body[0]
+    tokens = header.split()
+    if len(tokens) != 2 or tokens[0] != "version":
+        raise MapError(f"{src}:{lineno}: expected 'version 1', found {header.strip()!r}")
+    if tokens[1] not in ("1", "1.0"):
+        raise MapError(f"{src}:{lineno}: unsupported scenario version {tokens[1]!r} "
+                       "(only version 1)")
+    scenarios = []
+    for lineno, line in body[1:]:
+        fields = line.strip().split("\t") if "\t" in line else line.split()
+        if len(fields) != 9:
+            raise MapError(f"{src}:{lineno}: expected 9 tab-separated fields (bucket, map, "
+                           "width, height, start x, start y, goal x, goal y, optimal length), "
+                           f"found {len(fields)}")
+        bucket, map_name, *numbers, length = fields
+        try:
+            bucket_value = int(bucket)
+            width, height, sx, sy, gx, gy = (int(v) for v in numbers)
+            optimal = float(length)
+        except ValueError:
+            raise MapError(f"{src}:{lineno}: bucket, sizes and coordinates must be integers "
+                           "and the optimal length a number") from None
+        if width < 1 or height < 1:
+            raise MapError(f"{src}:{lineno}: map size {width} x {height} is empty")
+        for label, (x, y) in (("start", (sx, sy)), ("goal", (gx, gy))):
+            if not (0 <= x < width and 0 <= y < height):
+                raise MapError(f"{src}:{lineno}: {label} ({x}, {y}) is outside the "
+                               f"{width} x {height} map")
+        if not (math.isfinite(optimal) and optimal >= 0):
+            raise MapError(f"{src}:{lineno}: optimal length {length!r} must be finite and >= 0")
+        scenarios.append(Scenario(bucket_value, map_name.strip(), width, height, (sx, sy),
+                                  (gx, gy), optimal))
+    return scenarios
+
+
+def scenario_to_world(scenario: Scenario, grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    """World coordinates of a scenario's start and goal cells (cell centres).
+
+    The file's y counts rows from the top, so cell (x, y) is map cell
+    ``(row H - 1 - y, col x)`` of a grid loaded with :func:`load_map`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    grid : GridMap
+        The scenario's map, shape (map_height, map_width).
+
+    Returns
+    -------
+    start, goal : ndarray of shape (2,)
+        World (x, y) in metres.
+    """
+    height, width = grid.shape
+    if (scenario.map_height, scenario.map_width) != (height, width):
+        raise MapError(f"scenario for {scenario.map_name!r} expects a {scenario.map_width} x "
+                       f"{scenario.map_height} map, the grid {grid.name!r} is "
+                       f"{width} x {height}")
+    points = [grid.cell_to_world(height - 1 - y, x) for x, y in (scenario.start, scenario.goal)]
+    return points[0], points[1]
+
+
+# ==================================================================== helpers
+def _read_bytes(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise MapError(f"{path}: cannot read file ({exc.strerror or exc})") from None
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return _read_bytes(path).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MapError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+
+
+def _required(doc: dict, key: str, src: str):
+    if key not in doc:
+        raise MapError(f"{src}: missing required field '{key}'")
+    return doc[key]
+
+
+def _number(value, field: str, src: str) -> float:
+    """A finite int or float (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MapError(f"{src}: field '{field}' must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise MapError(f"{src}: field '{field}' must be finite, got {value!r}")
+    return float(value)
+
+
+def _vector(value, lengths: tuple[int, ...], field: str, src: str,
+            shape: str) -> tuple[float, ...]:
+    """A list of finite numbers; a missing third element (yaw) becomes 0."""
+    if not isinstance(value, list) or len(value) not in lengths:
+        raise MapError(f"{src}: field '{field}' must be a list {shape}, got {value!r}")
+    numbers = tuple(_number(v, field, src) for v in value)
+    return numbers + (0.0,) if len(numbers) == 2 and 3 in lengths else numbers
+
+
+def _build_grid(path: Path, occupancy: np.ndarray, **kwargs) -> GridMap:
+    """GridMap(...) with GridMap's own validation errors prefixed by the file name."""
+    try:
+        return GridMap(occupancy=np.ascontiguousarray(occupancy), **kwargs)
+    except MapError as exc:
+        raise MapError(f"{path}: {exc}") from None
