@@ -42,8 +42,8 @@ def resolve_map(name_or_path: str) -> Path:
         return maps[name_or_path]
     if path.suffix or os.sep in name_or_path:
         raise MapError(f"{name_or_path}: no such file")
-    raise MapError(f"{name_or_path!r} is neither a file nor a bundled map; "
-                   f"bundled: {', '.join(maps) or '(none found in ' + str(bundled_maps_dir()) + ')'}")
+    known = ", ".join(maps) or f"(none found in {bundled_maps_dir()})"
+    raise MapError(f"{name_or_path!r} is neither a file nor a bundled map; bundled: {known}")
 
 
 def parse_numbers(text: str, count: tuple[int, ...], name: str) -> list[float]:

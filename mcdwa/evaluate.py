@@ -47,7 +47,8 @@ def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
         times = np.arange(rollouts.shape[1]) * params.dt  # (N+1,)
         if not params.predict_obstacles:
             times = np.zeros_like(times)
-        centres = obstacles[:, None, :2] + obstacles[:, None, 2:4] * times[None, :, None]  # (J,N+1,2)
+        # (J, N+1, 2) obstacle centres at each rollout time
+        centres = obstacles[:, None, :2] + obstacles[:, None, 2:4] * times[None, :, None]
         gap = points[:, :, None, :] - centres.transpose(1, 0, 2)[None]  # (K, N+1, J, 2)
         to_obstacle = np.hypot(gap[..., 0], gap[..., 1]) - obstacles[None, None, :, 4]
         distance = np.minimum(distance, to_obstacle.min(axis=2))
@@ -107,18 +108,24 @@ def build_context(state: np.ndarray, rollouts: np.ndarray, grid: GridMap,
                   path: np.ndarray | None, goal: np.ndarray, obstacles: np.ndarray,
                   history: np.ndarray, params: Params) -> CycleContext:
     local, _ = local_path_segment(path, state, params)
+    if params.goal_source == "path_lookahead" and len(local):
+        goal = local[-1]
     return CycleContext(
         state=state, goal=goal, params=params,
         edge_clearance=edge_clearance(rollouts, grid, obstacles, params),
-        local_path=local, local_polyline=simplify_polyline(local), path_heading=path_heading(path, local, params),
+        local_path=local, local_polyline=simplify_polyline(local),
+        path_heading=path_heading(path, local, params),
         velocity_history=history)
 
 
-def normalise(raw: np.ndarray, admissible: np.ndarray, method: str) -> np.ndarray:
+def normalise(raw: np.ndarray, admissible: np.ndarray, method: str, *,
+              span_floor: float = 0.0) -> np.ndarray:
     """Normalise one term across candidates, using the admissible ones as reference.
 
-    - ``minmax``: (raw - min) / (max - min) -> [0, 1] on the admissible set;
-      a term that is constant there normalises to 0 for everyone.
+    - ``minmax``: 1 - (max - raw) / span with span = max(max - min, span_floor)
+      on the admissible set: the best candidate gets 1, the worst 0 (or more,
+      when the spread is below the term's floor); a term that is constant there
+      normalises to 0 for everyone.
     - ``sum``: raw / Σ|raw| (classic DWA implementations); 0 if the sum is 0.
     - ``none``: raw as is (the paper's Eq. 17 literally).
 
@@ -134,10 +141,9 @@ def normalise(raw: np.ndarray, admissible: np.ndarray, method: str) -> np.ndarra
         total = np.abs(reference).sum()
         return raw / total if total > 0 else np.zeros_like(raw)
     low, high = reference.min(), reference.max()
-    span = high - low
-    if not span > 1e-12 * max(1.0, abs(high)):
+    if not high - low > 1e-12 * max(1.0, abs(high)):
         return np.zeros_like(raw)
-    return (raw - low) / span
+    return 1.0 - (high - raw) / max(high - low, span_floor)
 
 
 @dataclass

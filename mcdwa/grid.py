@@ -70,7 +70,8 @@ class GridMap:
         if occupancy.size > MAX_CELLS:
             raise MapError(f"{source}: {occupancy.size} cells exceeds the limit of {MAX_CELLS}")
         if not np.issubdtype(occupancy.dtype, np.integer):
-            raise MapError(f"{source}: occupancy must be integers in -1..100, got {occupancy.dtype}")
+            raise MapError(f"{source}: occupancy must be integers in -1..100, "
+                           f"got {occupancy.dtype}")
         if occupancy.size and (occupancy.min() < -1 or occupancy.max() > 100):
             raise MapError(f"{source}: occupancy values must lie in -1..100")
         resolution = float(self.resolution)

@@ -79,6 +79,9 @@ class Params:
     path_heading: str = _choice("global_final", ("global_final", "local"), "terms",
                                 "θ_final: last segment of the global path (literal) or of the "
                                 "local path segment")
+    goal_source: str = _choice("final", ("final", "path_lookahead"), "terms",
+                               "goal the heading and goal terms aim at: the final goal (literal) "
+                               "or the last point of P_local (a carrot on the global path)")
     path_points: int = _num(40, 2, 2000, "", "terms",
                             "M, points in the local path segment P_local (Eq. 10)", integer=True)
     curvature_mode: str = _choice("y_only", ("y_only", "rotation_invariant"), "terms",

@@ -23,8 +23,8 @@ from .evaluate import (
     rejection_reasons,
 )
 from .grid import GridMap
-from .params import Params, ParameterError
-from .terms import CycleContext, term_values, wrap_angle
+from .params import ParameterError, Params
+from .terms import TERMS, CycleContext, term_values, wrap_angle
 from .window import (
     braking_slack,
     constraint_masks,
@@ -79,6 +79,11 @@ def fuzzy_weight_rule(ctx: CycleContext, weights: dict[str, float]) -> dict[str,
         if key in out:
             out[key] = out[key] * float(factor)
     return out
+
+
+def span_floor(key: str, params: Params) -> float:
+    floor = TERMS[key].span_floor
+    return floor(params) if floor is not None else 0.0
 
 
 @dataclass(frozen=True)
@@ -194,7 +199,9 @@ class Planner:
         if self.weight_rule is not None:
             weights = self.weight_rule(ctx, weights)
         raw = term_values(rollouts, ctx, weights)
-        normalised = {k: normalise(v, admissible, params.normalization) for k, v in raw.items()}
+        normalised = {key: normalise(values, admissible, params.normalization,
+                                     span_floor=span_floor(key, params))
+                      for key, values in raw.items()}
         weighted = {k: weights[k] * normalised[k] for k in raw}
         total = np.sum(list(weighted.values()), axis=0) if weighted else np.zeros(len(controls))
         best, runner_up = choose(total, admissible)

@@ -8,8 +8,8 @@ robot cannot tunnel through a thin wall. On a collision the episode ends at
 the last sub-sample that was still free: it never ends inside an obstacle.
 
 An episode ends on: ``goal`` (within ``goal_tolerance`` of the goal),
-``collision``, ``stuck`` (the best distance to the goal has not improved by
-``stuck_progress`` m in the last ``stuck_steps`` cycles) or ``max_steps``.
+``collision``, ``stuck`` (the robot's net displacement over the last
+``stuck_steps`` cycles is below ``stuck_distance`` m) or ``max_steps``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from .planners import Planner, as_point, as_state
 
 GOAL_TOLERANCE = 0.3  # m
 STUCK_STEPS = 100  # cycles (10 s at Δt = 0.1 s)
-STUCK_PROGRESS = 0.1  # m
+STUCK_DISTANCE = 0.5  # m
 MAX_EPISODE_STEPS = 20_000
 
 
@@ -132,7 +132,8 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
     points = start + fraction * (end - start)  # (S, 2)
     hit = grid.clearance_at(points) < robot_radius
     if len(radii):
-        centres = obstacles_from[None] + fraction[:, :, None] * (obstacles_to - obstacles_from)[None]
+        motion = (obstacles_to - obstacles_from)[None]  # (1, J, 2)
+        centres = obstacles_from[None] + fraction[:, :, None] * motion
         gap = points[:, None, :] - centres  # (S, J, 2)
         hit |= (np.hypot(gap[..., 0], gap[..., 1]) < robot_radius + radii[None]).any(axis=1)
     return (int(np.argmax(hit)) if hit.any() else -1), points
@@ -141,7 +142,7 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
 def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_steps: int = 500,
              obstacles: tuple[MovingObstacle, ...] | None = None, seed: int | None = None,
              path: np.ndarray | None = None, goal_tolerance: float = GOAL_TOLERANCE,
-             stuck_steps: int = STUCK_STEPS, stuck_progress: float = STUCK_PROGRESS,
+             stuck_steps: int = STUCK_STEPS, stuck_distance: float = STUCK_DISTANCE,
              on_step: Callable[[int, np.ndarray, Decision], None] | None = None) -> Episode:
     """Run one episode.
 
@@ -189,7 +190,6 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
     states, commands, planning_times = [state.copy()], [], []
     positions0, _, radii = obstacle_states(obstacles, 0.0)
     obstacle_track = [positions0]
-    best_distance = [float(np.hypot(*(state[:2] - goal)))]
     no_admissible = 0
     reason = "max_steps"
     for step in range(int(max_steps)):
@@ -222,9 +222,8 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
         if np.hypot(points[:, 0] - goal[0], points[:, 1] - goal[1]).min() <= goal_tolerance:
             reason = "goal"
             break
-        best_distance.append(min(best_distance[-1], float(np.hypot(*(state[:2] - goal)))))
-        if (len(best_distance) > stuck_steps
-                and best_distance[-stuck_steps - 1] - best_distance[-1] < stuck_progress):
+        if (len(states) > stuck_steps
+                and np.hypot(*(states[-1][:2] - states[-1 - stuck_steps][:2])) < stuck_distance):
             reason = "stuck"
             break
 

@@ -23,6 +23,7 @@ from .params import Params
 CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
 MAX_EXPONENT = 700.0  # α·d_goal is capped here so -exp() stays finite
 GRAVITY = 9.81  # m/s²
+CURVATURE_SPAN = 1.0  # 1/m, smallest C_var spread normalised to the full [0, 1]
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,8 @@ class CycleContext:
     ----------
     state : ndarray of shape (5,)
     goal : ndarray of shape (2,)
+        What the heading and goal terms aim at: the goal, or with
+        ``goal_source="path_lookahead"`` the last point of P_local.
     params : Params
     edge_clearance : ndarray of shape (K, N+1)
         Robot-edge distance to the nearest static or moving obstacle, m.
@@ -178,11 +181,26 @@ def energy(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -power.sum(axis=1) * p.dt
 
 
+def jerk_span(column: int, params: Params) -> float:
+    """Largest |mean jerk| the limits allow: a from -a_max to +a_max, then back to 0.
+
+    With the series [v_prev, v0, c, ..., c] the jerk samples are
+    (a_c - a_prev)/dt and -a_c/dt, so the worst case is 3 a_max / dt over N samples.
+    """
+    accel = params.accel_max if column == 0 else params.yaw_accel_max
+    return 3.0 * accel / params.dt / params.steps
+
+
 @dataclass(frozen=True)
 class TermSpec:
+    """A registered term: its function, unit, source equation and, optionally, the
+    smallest span its min-max normalisation may use (so that a negligible spread,
+    such as the jerk of starting from rest, is not blown up to the full [0, 1])."""
+
     function: Callable[[np.ndarray, CycleContext], np.ndarray]
     unit: str
     equation: str
+    span_floor: Callable[[Params], float] | None = None
 
     @property
     def description(self) -> str:
@@ -195,10 +213,11 @@ TERMS: MappingProxyType[str, TermSpec] = MappingProxyType({
     "velocity": TermSpec(velocity, "m/s", "Fox 1997"),
     "dual_heading": TermSpec(dual_heading, "", "Eq. 5-6"),
     "goal_attraction": TermSpec(goal_attraction, "", "Eq. 7"),
-    "path_adherence": TermSpec(path_adherence, "m", "Eq. 9-11"),
-    "curvature_variation": TermSpec(curvature_variation, "1/m", "Eq. 12"),
-    "jerk_linear": TermSpec(jerk_linear, "m/s³", "Eq. 13"),
-    "jerk_angular": TermSpec(jerk_angular, "rad/s³", "Eq. 13"),
+    "path_adherence": TermSpec(path_adherence, "m", "Eq. 9-11", lambda p: p.robot_radius),
+    "curvature_variation": TermSpec(curvature_variation, "1/m", "Eq. 12",
+                                    lambda p: CURVATURE_SPAN),
+    "jerk_linear": TermSpec(jerk_linear, "m/s³", "Eq. 13", lambda p: jerk_span(0, p)),
+    "jerk_angular": TermSpec(jerk_angular, "rad/s³", "Eq. 13", lambda p: jerk_span(1, p)),
     "energy": TermSpec(energy, "J", "E-DWA power model"),
 })
 

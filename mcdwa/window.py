@@ -13,7 +13,7 @@ import numpy as np
 from .params import Params
 
 # Hard constraints in the order a rejection is attributed (the first that fails).
-CONSTRAINTS = ("kinematic", "dynamic", "lateral", "braking", "collision")
+CONSTRAINTS = ("kinematic", "dynamic", "lateral", "collision", "braking")
 _TOL = 1e-9
 
 
@@ -112,8 +112,11 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     - kinematic: V_kin (Eq. 1), the robot's velocity limits.
     - dynamic: V_dyn (Eq. 2), reachable within one period.
     - lateral: V_lat (Eq. 15), |v·ω| ≤ a_lat; all True unless ``use_lateral_limit``.
-    - braking: V_safe (Eq. 3), the robot can stop in the free distance (:func:`braking_slack`).
-    - collision: the robot disc stays clear of every obstacle at rollout points 1..N.
+    - collision: the robot disc would touch an obstacle before it could stop, i.e. at a
+      rollout point within the stopping distance ``v·dt + v²/(2 a_max)`` (Fox 1997: a
+      rollout that hits something later than that is admissible, the robot brakes first).
+    - braking: V_safe (Eq. 3), the robot can stop before entering the safety margin
+      (:func:`braking_slack`).
 
     Parameters
     ----------
@@ -134,7 +137,11 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     else:
         lateral = np.ones_like(kinematic)
     braking = braking_slack(v, edge_clearance, params) >= -_TOL
-    collision = edge_clearance[:, 1:].min(axis=1) > 0.0
+    step_length = np.abs(v) * params.dt  # (K,)
+    stopping = step_length + v**2 / (2.0 * params.accel_max)
+    arc = step_length[:, None] * np.arange(1, edge_clearance.shape[1])[None, :]  # (K, N)
+    reached = arc <= (stopping + step_length)[:, None]  # up to the point just beyond the stop
+    collision = ~((edge_clearance[:, 1:] <= 0.0) & reached).any(axis=1)
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
             "braking": braking, "collision": collision}
 
@@ -150,7 +157,7 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> 
     the candidate is held for one period before braking can begin, which keeps
     the constraint recursively feasible (braking at the next cycle stays
     admissible). If the robot is already inside the margin, the threshold
-    becomes half its current edge clearance, so it can still move away.
+    becomes its current edge clearance: it may move along or away, not closer.
 
     ``braking_check="min_clearance"`` (the paper's sentence read literally):
     d_obs is the minimum edge clearance along the rollout and the distance
@@ -169,7 +176,7 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> 
     if params.braking_check == "min_clearance":
         return edge_clearance[:, 1:].min(axis=1) - stopping
     steps = edge_clearance.shape[1] - 1
-    threshold = min(params.safety_margin, 0.5 * float(edge_clearance[0, 0]))
+    threshold = min(params.safety_margin, float(edge_clearance[0, 0]))
     conflict = edge_clearance[:, 1:] < threshold  # (K, N)
     has_conflict = conflict.any(axis=1)
     first = np.argmax(conflict, axis=1) + 1  # rollout index of the first conflict point

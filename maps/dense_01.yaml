@@ -1,0 +1,13 @@
+# Nav2 map_server map; extra keys (name ... moving_obstacles) are mcdwa's.
+image: "dense_01.png"
+mode: trinary
+resolution: 0.1
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+name: "dense_01"
+description: "dense clutter, 22 % of the area blocked"
+start: [5.01, 5.56, 1.095]
+goal: [36.74, 35.22]
+moving_obstacles: []

@@ -1,0 +1,620 @@
+"""Global path planning on a :class:`~mcdwa.grid.GridMap`.
+
+The planner answers "which way round the obstacles?" for the local planner:
+an optimal path on the 8-connected cell graph of the *inflated* grid (the
+configuration space of a disc robot of radius ``clearance``), optionally
+smoothed into a polyline with evenly spaced points that a path-adherence
+score can follow.
+
+Search
+    Cells are nodes; a cell is traversable when its centre is at least
+    ``clearance`` metres from every blocked cell and from the map edge
+    (:func:`inflate`). Moves go to the 8 neighbours and cost 1 (orthogonal)
+    or sqrt(2) (diagonal) cells -- the *octile* metric. Corner cutting is
+    refused: a diagonal move needs both orthogonal cells it passes between
+    to be traversable, so the path never squeezes between two obstacles
+    that touch at a corner.
+
+    The default backend (``method="dijkstra"``) is **Dijkstra's algorithm**,
+    not A*: the graph is built vectorised as a :mod:`scipy.sparse` CSR
+    matrix and solved by :func:`scipy.sparse.csgraph.dijkstra` from the start
+    node, which runs in compiled code and is much faster than any
+    pure-Python A* despite exploring more nodes. Both find paths of the
+    minimum octile cost (A* with the consistent octile heuristic is exactly
+    as optimal); when several optimal paths exist they may return different
+    ones. ``method="astar"`` is a readable pure-Python :mod:`heapq` A*
+    reference implementation, used by the tests to cross-check the cost.
+
+Smoothing (``smooth=True``, the default)
+    The raw 8-connected path is a staircase of cell centres. It is
+    post-processed in two steps:
+
+    1. *Line-of-sight shortcutting*: from the current point jump to the
+       farthest later raw point whose straight segment is collision-free,
+       i.e. ``grid.clearance_at(p) >= clearance`` at samples no more than
+       ``resolution / 4`` apart (the exact clearance of each sample, not
+       only of cell centres), and ``d_k + d_(k+1) > h`` for consecutive
+       sample clearances ``h`` apart -- since the clearance is 1-Lipschitz
+       this proves that the segment touches no blocked cell, so it cannot
+       slip between two obstacles that touch at a corner even with
+       ``clearance=0``. Candidates are examined in forward windows of
+       doubling size (8, 16, 32, ... raw points), the farthest visible one
+       of a window winning; the next window is examined only while the last
+       point of the current one is visible, so "farthest" means farthest
+       within the windows reached. If no later point is visible (start
+       inside the inflated zone, see below) the next raw point is taken, so
+       shortcutting never makes the path worse than the raw one.
+    2. *Uniform resampling*: points are placed every ``spacing`` metres of
+       arc length along the shortcut polyline (default ``spacing =
+       max(resolution, 0.05 m)``), so M consecutive points cover
+       (M - 1) * spacing metres of path; the last piece before the goal is
+       in (0, 1.001 * spacing]. Where the straight chord between two
+       consecutive samples would cut a polyline corner and come closer to
+       an obstacle than the polyline itself (or than ``clearance``), that
+       corner vertex is kept as an extra point, splitting that one piece in
+       two; the cumulative arc length of every point is unchanged.
+
+    Every segment of the result therefore lies on a checked line-of-sight
+    segment or a raw grid step (which stays inside traversable cells), or is
+    a chord checked to be no worse; the total length is <= the raw path's
+    (triangle inequality). Between samples the clearance can be lower than
+    ``clearance`` by at most half the sample spacing (``resolution / 8``).
+    All of this is relative to ``GridMap.clearance_at``, which is trusted to
+    be the exact, 1-Lipschitz distance field.
+
+Start inside the inflated zone
+    A robot pressed against a wall is collision-free yet its cell may be
+    inflated. If the start cell is inflated but not blocked, the cells that
+    are inflated but not blocked within ``clearance + resolution`` metres of
+    the start (the *escape zone*, large enough to back away from one wall)
+    are also made traversable, at the normal cost, so the path can leave the
+    inflated zone by the shortest route. Pass ``start_escape=False`` to get a
+    :class:`NoPathError` instead. A goal in the inflated zone is always an
+    error.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from .grid import GridMap
+
+SQRT2 = math.sqrt(2.0)
+MIN_SPACING = 0.05  # m, lower bound of the default resampling spacing
+METHODS = ("dijkstra", "astar")
+# 8-neighbourhood (d_row, d_col) in increasing flat-index order, so CSR rows come out sorted
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+_WINDOW = 8  # first window of line-of-sight candidates, raw points
+_SUBDIVIDE = 4  # segment samples per cell length: spacing <= resolution / 4
+_COARSE_ABOVE = 256  # coarse pre-check of a window when its segments exceed ~this many cells
+_END_PIECE_MIN = 1e-3  # a final piece shorter than this fraction of `spacing` is merged
+
+
+class NoPathError(ValueError):
+    """No collision-free path exists, or the start or goal is unusable.
+
+    The message names the endpoint (start or goal), its coordinates and the
+    reason (outside the map, in a blocked cell, inside the inflated zone, or
+    not connected).
+    """
+
+
+@dataclass(frozen=True, eq=False)
+class GlobalPath:
+    """Result of :func:`plan_path`.
+
+    Attributes
+    ----------
+    points : ndarray of shape (M, 2)
+        The path in world metres: ``points[0]`` is the start position and
+        ``points[-1]`` the goal, exactly. Smoothed and resampled if
+        ``smooth=True``, else equal to ``raw_points``.
+    cells : ndarray of shape (K, 2), int
+        (row, col) of the cells of the optimal grid path, start cell first;
+        aligned with ``raw_points`` (K >= 2; a start and goal in the same cell
+        give that cell twice).
+    cost_m : float
+        Octile cost of the cell path in metres: (orthogonal moves + sqrt(2) *
+        diagonal moves) * resolution. This is the optimised quantity; it
+        differs from ``path_length(raw_points)`` by the start's and goal's
+        offsets from their cell centres.
+    raw_points : ndarray of shape (K, 2)
+        Cell centres of ``cells`` with the first replaced by the start and
+        the last by the goal, metres.
+    """
+
+    points: np.ndarray
+    cells: np.ndarray
+    cost_m: float
+    raw_points: np.ndarray
+
+    @property
+    def length_m(self) -> float:
+        """Length of ``points`` as a polyline, metres."""
+        return path_length(self.points)
+
+
+# ------------------------------------------------------------------ public API
+def path_length(points: np.ndarray) -> float:
+    """Sum of the segment lengths of a polyline.
+
+    Parameters
+    ----------
+    points : array_like of shape (M, 2)
+        Vertices in metres; M may be 0 or 1 (length 0).
+
+    Returns
+    -------
+    float
+        Length in metres.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ValueError(f"points must have shape (M, 2), got {points.shape}")
+    if len(points) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(points, axis=0).T).sum())
+
+
+def inflate(grid: GridMap, clearance: float) -> np.ndarray:
+    """Configuration space of a disc robot: cells too close to an obstacle.
+
+    A cell is inflated when it is blocked or its *centre* is closer than
+    ``clearance`` metres to a blocked cell or the map edge
+    (``grid.clearance_at(centre) < clearance``). A cell whose centre is
+    exactly ``clearance`` away stays free.
+
+    Parameters
+    ----------
+    grid : GridMap
+    clearance : float
+        Robot radius plus safety margin, metres, >= 0. With 0 the result
+        equals ``grid.blocked``.
+
+    Returns
+    -------
+    inflated : ndarray of shape (H, W), bool
+        True where the robot centre may not be.
+    """
+    clearance = _as_clearance(clearance)
+    if clearance == 0.0:  # clearance_at is never < 0
+        return grid.blocked.copy()
+    rows, cols = np.indices(grid.shape)
+    centre_clearance = grid.clearance_at(grid.cell_to_world(rows, cols))
+    return grid.blocked | (centre_clearance < clearance)
+
+
+def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
+              spacing: float | None = None, method: str = "dijkstra",
+              start_escape: bool = True) -> GlobalPath:
+    """Optimal 8-connected grid path from ``start`` to ``goal``, with details.
+
+    See the module docstring for the search, the smoothing and the escape
+    zone around a start inside the inflated zone.
+
+    Parameters
+    ----------
+    grid : GridMap
+    start : array_like of shape (2,) or (3,)
+        Start (x, y) in metres; a pose (x, y, yaw) is accepted, yaw ignored.
+    goal : array_like of shape (2,) or (3,)
+        Goal (x, y) in metres (a third element is ignored).
+    clearance : float
+        Required distance from obstacles and the map edge, metres, >= 0
+        (robot radius plus margin). 0 plans for a point robot.
+    smooth : bool
+        Shortcut and resample the raw path (default True).
+    spacing : float or None
+        Resampling step in metres, > 0; None means ``max(grid.resolution,
+        0.05)``. Ignored when ``smooth`` is False.
+    method : {"dijkstra", "astar"}
+        "dijkstra" (default): vectorised CSR graph + scipy's compiled
+        Dijkstra. "astar": pure-Python heapq A* with the octile heuristic
+        (slow; reference). Both return a minimum-cost path.
+    start_escape : bool
+        Allow leaving the inflated zone when the start cell is inflated but
+        not blocked (default True); if False that is a NoPathError.
+
+    Returns
+    -------
+    GlobalPath
+
+    Raises
+    ------
+    ValueError
+        A malformed argument (the message names it).
+    NoPathError
+        Start or goal outside the map, in a blocked cell, the goal (or with
+        ``start_escape=False`` the start) in the inflated zone, or no
+        connection.
+    """
+    if not isinstance(grid, GridMap):
+        raise TypeError(f"grid must be a GridMap, got {type(grid).__name__}")
+    start_xy = _as_xy(start, "start")
+    goal_xy = _as_xy(goal, "goal")
+    clearance = _as_clearance(clearance)
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if spacing is None:
+        spacing = max(grid.resolution, MIN_SPACING)
+    else:
+        try:
+            spacing = float(spacing)
+        except (TypeError, ValueError):
+            raise ValueError(f"spacing must be a finite number > 0 metres, "
+                             f"got {spacing!r}") from None
+        if not (math.isfinite(spacing) and spacing > 0.0):
+            raise ValueError(f"spacing must be a finite number > 0 metres, got {spacing!r}")
+
+    inflated = inflate(grid, clearance)
+    start_rc = _endpoint_cell(grid, start_xy, "start")
+    goal_rc = _endpoint_cell(grid, goal_xy, "goal")
+    if inflated[goal_rc]:
+        raise NoPathError(_inflated_message(grid, goal_xy, goal_rc, "goal", clearance))
+    passable = ~inflated
+    if inflated[start_rc]:
+        if not start_escape:
+            raise NoPathError(_inflated_message(grid, start_xy, start_rc, "start", clearance)
+                              + " (start_escape=False)")
+        _open_escape_zone(grid, passable, start_xy, clearance)
+
+    width = grid.shape[1]
+    source = start_rc[0] * width + start_rc[1]
+    target = goal_rc[0] * width + goal_rc[1]
+    search = _search_dijkstra if method == "dijkstra" else _search_astar
+    flat_cells = search(passable, source, target)
+    if flat_cells is None:
+        reason = (f"no collision-free path from start ({start_xy[0]:.6g}, {start_xy[1]:.6g}) "
+                  f"to goal ({goal_xy[0]:.6g}, {goal_xy[1]:.6g}) with clearance "
+                  f"{clearance:.6g} m: the goal is not connected to the start")
+        if inflated[start_rc]:
+            reason += (" (the start lies in the inflated zone; only cells within "
+                       f"{clearance + grid.resolution:.6g} m of it were opened to leave it)")
+        raise NoPathError(reason)
+
+    if len(flat_cells) == 1:
+        flat_cells = [flat_cells[0], flat_cells[0]]
+    cells = np.stack(np.divmod(np.asarray(flat_cells, dtype=np.intp), width), axis=1)
+    raw_points = grid.cell_to_world(cells[:, 0], cells[:, 1])
+    raw_points[0] = start_xy
+    raw_points[-1] = goal_xy
+    cost_m = _octile_cost(cells) * grid.resolution
+
+    if smooth:
+        step = grid.resolution  # segments are sampled every <= step / _SUBDIVIDE
+        vertices = _shortcut(grid, raw_points, clearance, step)
+        points = _resample(grid, vertices, spacing, clearance, step)
+    else:
+        points = raw_points.copy()
+    return GlobalPath(points=points, cells=cells, cost_m=cost_m, raw_points=raw_points)
+
+
+def astar(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
+          spacing: float | None = None, method: str = "dijkstra",
+          start_escape: bool = True) -> np.ndarray:
+    """Optimal grid path from ``start`` to ``goal`` as world points.
+
+    Despite the name the default backend is Dijkstra's algorithm (scipy,
+    compiled), which finds a path of the same minimum octile cost as A*;
+    ``method="astar"`` selects the pure-Python A* reference. Parameters,
+    behaviour and exceptions are those of :func:`plan_path`, which also
+    returns the cell path and its cost.
+
+    Returns
+    -------
+    points : ndarray of shape (M, 2)
+        Metres; first point = start position, last = goal, exactly.
+    """
+    return plan_path(grid, start, goal, clearance=clearance, smooth=smooth, spacing=spacing,
+                     method=method, start_escape=start_escape).points
+
+
+# ------------------------------------------------------------ input checking
+def _as_xy(value, name: str) -> np.ndarray:
+    """(x, y) from a 2- or 3-vector, as float array of shape (2,); ValueError naming ``name``."""
+    message = f"{name} must be a finite (x, y) or (x, y, yaw) in metres, got {value!r}"
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(message) from None
+    if array.shape not in ((2,), (3,)) or not np.all(np.isfinite(array[:2])):
+        raise ValueError(message)
+    return array[:2].copy()
+
+
+def _as_clearance(value) -> float:
+    """Validated clearance in metres (finite, >= 0)."""
+    message = f"clearance must be a finite number >= 0 metres, got {value!r}"
+    try:
+        clearance = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(message) from None
+    if not (math.isfinite(clearance) and clearance >= 0.0):
+        raise ValueError(message)
+    return clearance
+
+
+def _endpoint_cell(grid: GridMap, point: np.ndarray, name: str) -> tuple[int, int]:
+    """(row, col) of ``point``; NoPathError if it is outside the map or in a blocked cell."""
+    x, y = point
+    if not grid.in_bounds(point):
+        x_min, y_min, x_max, y_max = grid.bounds
+        raise NoPathError(f"{name} ({x:.6g}, {y:.6g}) is outside the map: x must be in "
+                          f"[{x_min:.6g}, {x_max:.6g}) and y in [{y_min:.6g}, {y_max:.6g}) m")
+    rows, cols = grid.world_to_cell(point)
+    row = int(np.clip(rows, 0, grid.shape[0] - 1))  # clip guards float rounding at the edge
+    col = int(np.clip(cols, 0, grid.shape[1] - 1))
+    if grid.blocked[row, col]:
+        raise NoPathError(f"{name} ({x:.6g}, {y:.6g}) lies in blocked cell (row {row}, "
+                          f"col {col}) (occupancy {int(grid.occupancy[row, col])}, "
+                          "occupied or unknown)")
+    return row, col
+
+
+def _inflated_message(grid: GridMap, point: np.ndarray, cell: tuple[int, int], name: str,
+                      clearance: float) -> str:
+    centre_clearance = float(grid.clearance_at(grid.cell_to_world(*cell)))
+    return (f"{name} ({point[0]:.6g}, {point[1]:.6g}) is in the inflated zone: the centre of "
+            f"its cell (row {cell[0]}, col {cell[1]}) is {centre_clearance:.6g} m from the "
+            f"nearest obstacle or map edge, less than clearance {clearance:.6g} m")
+
+
+def _open_escape_zone(grid: GridMap, passable: np.ndarray, start: np.ndarray,
+                      clearance: float) -> None:
+    """Make unblocked cells whose centre is within ``clearance + resolution`` of ``start``
+    traversable, in place."""
+    radius = clearance + grid.resolution
+    (row0, row1), (col0, col1) = grid.world_to_cell(np.array([start - radius, start + radius]))
+    row0, col0 = max(int(row0), 0), max(int(col0), 0)
+    row1, col1 = min(int(row1), grid.shape[0] - 1), min(int(col1), grid.shape[1] - 1)
+    rows, cols = np.mgrid[row0:row1 + 1, col0:col1 + 1]
+    centres = grid.cell_to_world(rows, cols)
+    near = np.hypot(*(centres - start).transpose(2, 0, 1)) <= radius
+    window = (slice(row0, row1 + 1), slice(col0, col1 + 1))
+    passable[window] |= near & ~grid.blocked[window]
+
+
+# -------------------------------------------------------------------- search
+def _octile_cost(cells: np.ndarray) -> float:
+    """Cost of a cell path (K, 2) in cells: orthogonal moves + sqrt(2) * diagonal moves."""
+    steps = np.abs(np.diff(cells, axis=0))
+    diagonal = int(np.count_nonzero((steps[:, 0] == 1) & (steps[:, 1] == 1)))
+    orthogonal = int(np.count_nonzero(steps.sum(axis=1) == 1))
+    return orthogonal + SQRT2 * diagonal
+
+
+def _grid_graph(passable: np.ndarray) -> csr_matrix:
+    """8-connected graph of the traversable cells, without corner cutting.
+
+    Parameters
+    ----------
+    passable : ndarray of shape (H, W), bool
+
+    Returns
+    -------
+    graph : csr_matrix of shape (H * W, H * W)
+        Node = flat cell index ``row * W + col``; edge weights 1 (orthogonal)
+        and sqrt(2) (diagonal), in cells. Untraversable cells have no edges.
+    """
+    height, width = passable.shape
+    n_cells = height * width
+    padded = np.zeros((height + 2, width + 2), dtype=bool)
+    padded[1:-1, 1:-1] = passable
+    valid = np.empty((height, width, len(_NEIGHBOURS)), dtype=bool)  # edge (cell, direction)
+    for k, (d_row, d_col) in enumerate(_NEIGHBOURS):
+        ok = passable & padded[1 + d_row:height + 1 + d_row, 1 + d_col:width + 1 + d_col]
+        if d_row and d_col:  # diagonal: both orthogonal cells must be free (no corner cutting)
+            ok &= padded[1 + d_row:height + 1 + d_row, 1:width + 1]
+            ok &= padded[1:height + 1, 1 + d_col:width + 1 + d_col]
+        valid[:, :, k] = ok
+    valid = valid.reshape(n_cells, len(_NEIGHBOURS))
+    offsets = np.array([d_row * width + d_col for d_row, d_col in _NEIGHBOURS], dtype=np.int32)
+    weights = np.array([SQRT2 if d_row and d_col else 1.0 for d_row, d_col in _NEIGHBOURS])
+    indptr = np.zeros(n_cells + 1, dtype=np.int32)
+    np.cumsum(valid.view(np.uint8).sum(axis=1, dtype=np.int32), out=indptr[1:])
+    edge = np.flatnonzero(valid)  # row-major: grouped by source, sorted within a row
+    indices = (np.arange(n_cells, dtype=np.int32)[:, None] + offsets).ravel()[edge]
+    data = np.tile(weights, n_cells)[edge]
+    return csr_matrix((data, indices, indptr), shape=(n_cells, n_cells))
+
+
+def _search_dijkstra(passable: np.ndarray, source: int, target: int) -> list[int] | None:
+    """Minimum-cost cell path (flat indices, source first) by scipy's Dijkstra, or None."""
+    distances, predecessors = dijkstra(_grid_graph(passable), directed=True, indices=source,
+                                       return_predecessors=True)
+    if not np.isfinite(distances[target]):
+        return None
+    path = [target]
+    while path[-1] != source:
+        path.append(int(predecessors[path[-1]]))
+    return path[::-1]
+
+
+def _search_astar(passable: np.ndarray, source: int, target: int) -> list[int] | None:
+    """Minimum-cost cell path (flat indices, source first) by pure-Python A*, or None.
+
+    Octile heuristic (consistent for these move costs, so the first time the
+    target is popped its cost is optimal); ties in f are broken towards the
+    larger cost-so-far, i.e. nodes closer to the goal.
+    """
+    height, width = passable.shape
+    free = passable.ravel().tolist()
+    goal_row, goal_col = divmod(target, width)
+    moves = [(d_row, d_col, SQRT2 if d_row and d_col else 1.0) for d_row, d_col in _NEIGHBOURS]
+
+    def heuristic(row: int, col: int) -> float:
+        d_row, d_col = abs(row - goal_row), abs(col - goal_col)
+        return d_row + d_col + (SQRT2 - 2.0) * min(d_row, d_col)
+
+    cost = {source: 0.0}
+    parent = {source: -1}
+    closed = bytearray(height * width)
+    heap = [(heuristic(*divmod(source, width)), -0.0, source)]
+    while heap:
+        _, neg_cost, node = heapq.heappop(heap)
+        if closed[node]:
+            continue
+        if node == target:
+            path = [node]
+            while parent[path[-1]] >= 0:
+                path.append(parent[path[-1]])
+            return path[::-1]
+        closed[node] = 1
+        row, col = divmod(node, width)
+        for d_row, d_col, step in moves:
+            n_row, n_col = row + d_row, col + d_col
+            if not (0 <= n_row < height and 0 <= n_col < width):
+                continue
+            neighbour = n_row * width + n_col
+            if not free[neighbour] or closed[neighbour]:
+                continue
+            if d_row and d_col and not (free[row * width + n_col] and free[n_row * width + col]):
+                continue
+            new_cost = -neg_cost + step
+            if new_cost < cost.get(neighbour, math.inf):
+                cost[neighbour] = new_cost
+                parent[neighbour] = node
+                heapq.heappush(heap, (new_cost + heuristic(n_row, n_col), -new_cost, neighbour))
+    return None
+
+
+# ---------------------------------------------------------------- smoothing
+def _segments_min_clearance(grid: GridMap, a: np.ndarray, b: np.ndarray, step: float,
+                            subdivide: int = _SUBDIVIDE) -> np.ndarray:
+    """Sampled clearance statistics of each segment a -> b.
+
+    A segment of length L is cut into ``n = ceil(L / step) * subdivide`` equal
+    intervals of length ``h = L / n`` and sampled at their ends (the samples
+    with ``subdivide=1`` are a subset of those with the default, so a coarse
+    pass only rejects what the fine pass would reject too).
+
+    Parameters
+    ----------
+    a, b : ndarray of shape (N, 2) or (2,)
+        Segment end points, metres (broadcast against each other).
+    step : float
+        Metres; the samples are at most ``step / subdivide`` apart.
+    subdivide : int
+        Samples per ``step``.
+
+    Returns
+    -------
+    ndarray of shape (N, 2)
+        Metres. Column 0: smallest sample clearance. Column 1: a lower bound
+        of the clearance everywhere on the segment, ``min_k (d_k + d_(k+1) -
+        h) / 2`` over consecutive samples, valid because the clearance is
+        1-Lipschitz; > 0 proves the segment touches no blocked cell.
+    """
+    a = np.atleast_2d(a)
+    delta = np.atleast_2d(b) - a
+    length = np.hypot(delta[:, 0], delta[:, 1])
+    intervals = np.maximum(np.ceil(length / step), 1.0) * subdivide
+    # (N, S) parameters; shorter segments repeat their end point, which leaves the minimum alone
+    k = np.arange(int(intervals.max()) + 1)
+    t = np.minimum(k / intervals[:, None], 1.0)
+    clear = grid.clearance_at(a[:, None, :] + t[:, :, None] * delta[:, None, :])
+    pair = clear[:, :-1] + clear[:, 1:] - (length / intervals)[:, None]
+    pair[k[None, :-1] >= intervals[:, None]] = np.inf  # padding pairs
+    return np.stack([clear.min(axis=1), 0.5 * pair.min(axis=1)], axis=1)
+
+
+def _is_clear(stats: np.ndarray, clearance: float) -> np.ndarray:
+    """Free test on segment statistics (N, 2): samples >= clearance, no blocked cell touched."""
+    return (stats[:, 0] >= clearance) & (stats[:, 1] > 0.0)
+
+
+def _shortcut(grid: GridMap, points: np.ndarray, clearance: float, step: float) -> np.ndarray:
+    """Greedy line-of-sight shortcutting of a polyline (K, 2) -> (V, 2), ends kept.
+
+    A window of long segments is first checked with samples ``step`` apart;
+    only the survivors, farthest first, get the fine check (``step /
+    _SUBDIVIDE``), which decides.
+    """
+    n_points = len(points)
+    keep = [0]
+    current = 0
+    while current < n_points - 1:
+        best = current + 1  # fallback: the next raw point (a grid step)
+        low, size = current + 1, _WINDOW
+        while low < n_points:
+            high = min(n_points, low + size)
+            survivors = np.arange(low, high)
+            batch_size = high - low  # one fine pass over the whole window ...
+            reach = np.hypot(*(points[high - 1] - points[current]))
+            if reach * (high - low) > _COARSE_ABOVE * step:  # ... unless its segments are long
+                coarse = _segments_min_clearance(grid, points[current], points[low:high], step, 1)
+                survivors = survivors[_is_clear(coarse, clearance)]
+                batch_size = _WINDOW
+            visible = None
+            for end in range(len(survivors), 0, -batch_size):  # farthest survivors first
+                batch = survivors[max(0, end - batch_size):end]
+                fine = _segments_min_clearance(grid, points[current], points[batch], step)
+                passed = batch[_is_clear(fine, clearance)]
+                if len(passed):
+                    visible = int(passed[-1])
+                    break
+            if visible is None:
+                break
+            best = max(best, visible)
+            if visible != high - 1:  # the line of sight ends inside this window
+                break
+            low, size = high, 2 * size
+        keep.append(best)
+        current = best
+    return points[keep]
+
+
+def _resample(grid: GridMap, vertices: np.ndarray, spacing: float, clearance: float,
+              step: float) -> np.ndarray:
+    """Points every ``spacing`` metres of arc length along a polyline (V, 2), ends exact.
+
+    Corner vertices are kept where the chord between two samples would pass
+    closer to obstacles than ``min(clearance, polyline)`` does.
+    """
+    lengths = np.hypot(*np.diff(vertices, axis=0).T)
+    vertices = vertices[np.concatenate([[True], lengths > 0.0])]  # drop repeated points
+    lengths = lengths[lengths > 0.0]
+    if len(vertices) < 2:  # start == goal
+        return np.array([vertices[0], vertices[0]])
+    arc = np.concatenate([[0.0], np.cumsum(lengths)])
+    total = arc[-1]
+    n_pieces = max(1, math.ceil(total / spacing - 1e-9))
+    inner = np.arange(1, n_pieces) * spacing
+    if len(inner) and total - inner[-1] < _END_PIECE_MIN * spacing:
+        inner = inner[:-1]
+    sample_arc = np.concatenate([[0.0], inner, [total]])
+    samples = np.stack([np.interp(sample_arc, arc, vertices[:, 0]),
+                        np.interp(sample_arc, arc, vertices[:, 1])], axis=1)
+    samples[0], samples[-1] = vertices[0], vertices[-1]
+
+    # Interior vertices strictly inside a piece make that piece's chord cut a corner.
+    inner_vertex = np.arange(1, len(vertices) - 1)
+    piece = np.searchsorted(sample_arc, arc[inner_vertex], side="right") - 1
+    on_sample = np.isclose(arc[inner_vertex], sample_arc[piece], rtol=0.0, atol=1e-12)
+    inner_vertex, piece = inner_vertex[~on_sample], piece[~on_sample]
+    if len(inner_vertex) == 0:
+        return samples
+    # Chain sample -> vertex ... vertex -> next sample of each such piece, as sub-segments.
+    pieces, first = np.unique(piece, return_index=True)
+    groups = np.split(inner_vertex, first[1:])
+    chains = [np.concatenate([samples[k:k + 1], vertices[group], samples[k + 1:k + 2]])
+              for k, group in zip(pieces, groups, strict=True)]
+    sub_stats = _segments_min_clearance(grid, np.concatenate([c[:-1] for c in chains]),
+                                        np.concatenate([c[1:] for c in chains]), step)
+    sub_starts = np.concatenate([[0], np.cumsum([len(g) + 1 for g in groups[:-1]])])
+    polyline = np.minimum.reduceat(sub_stats, sub_starts.astype(np.intp), axis=0)
+    chord = _segments_min_clearance(grid, samples[pieces], samples[pieces + 1], step)
+    # A chord must be free wherever the polyline is, and no closer than min(polyline, clearance).
+    cutting = ((chord[:, 0] < np.minimum(polyline[:, 0], clearance))
+               | ((chord[:, 1] <= 0.0) & (polyline[:, 1] > 0.0)))
+    keep_vertex = inner_vertex[np.isin(piece, pieces[cutting])]
+    if len(keep_vertex) == 0:
+        return samples
+    order = np.argsort(np.concatenate([sample_arc, arc[keep_vertex]]), kind="stable")
+    return np.concatenate([samples, vertices[keep_vertex]])[order]
