@@ -186,7 +186,7 @@ def inflate(grid: GridMap, clearance: float) -> np.ndarray:
     if clearance == 0.0:  # clearance_at is never < 0
         return grid.blocked.copy()
     rows, cols = np.indices(grid.shape)
-    centre_clearance = grid.clearance_at(grid.cell_to_world(rows, cols))
+    centre_clearance = grid.clearance_at(grid.cell_to_world(rows, cols), window=3)
     return grid.blocked | (centre_clearance < clearance)
 
 
@@ -359,7 +359,7 @@ def _endpoint_cell(grid: GridMap, point: np.ndarray, name: str) -> tuple[int, in
 
 def _inflated_message(grid: GridMap, point: np.ndarray, cell: tuple[int, int], name: str,
                       clearance: float) -> str:
-    centre_clearance = float(grid.clearance_at(grid.cell_to_world(*cell)))
+    centre_clearance = float(grid.clearance_at(grid.cell_to_world(*cell), window=3))
     return (f"{name} ({point[0]:.6g}, {point[1]:.6g}) is in the inflated zone: the centre of "
             f"its cell (row {cell[0]}, col {cell[1]}) is {centre_clearance:.6g} m from the "
             f"nearest obstacle or map edge, less than clearance {clearance:.6g} m")

@@ -47,11 +47,11 @@ def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
         times = np.arange(rollouts.shape[1]) * params.dt  # (N+1,)
         if not params.predict_obstacles:
             times = np.zeros_like(times)
-        # (J, N+1, 2) obstacle centres at each rollout time
-        centres = obstacles[:, None, :2] + obstacles[:, None, 2:4] * times[None, :, None]
-        gap = points[:, :, None, :] - centres.transpose(1, 0, 2)[None]  # (K, N+1, J, 2)
-        to_obstacle = np.hypot(gap[..., 0], gap[..., 1]) - obstacles[None, None, :, 4]
-        distance = np.minimum(distance, to_obstacle.min(axis=2))
+        x, y = rollouts[:, :, 0], rollouts[:, :, 1]
+        for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
+            dx = x - (obstacle_x + vx * times)[None, :]
+            dy = y - (obstacle_y + vy * times)[None, :]
+            distance = np.minimum(distance, np.sqrt(dx * dx + dy * dy) - radius)
     return distance - params.robot_radius
 
 
@@ -77,12 +77,19 @@ def path_heading(path: np.ndarray | None, local_path: np.ndarray, params: Params
     source = local_path if params.path_heading == "local" and len(local_path) >= 2 else path
     if source is None or len(source) < 2:
         return None
-    delta = source[-1] - source[-2]
+    steps = np.diff(source, axis=0)
+    moving = np.flatnonzero(np.hypot(steps[:, 0], steps[:, 1]) > 1e-9)
+    if len(moving) == 0:
+        return None
+    delta = steps[moving[-1]]  # the last segment of non-zero length
     return float(np.arctan2(delta[1], delta[0]))
 
 
 def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:
-    """Drop interior points that lie on the straight line through their neighbours.
+    """Drop interior points where the polyline does not turn (same segment direction).
+
+    A point is dropped only if the segments on both sides have the same
+    direction within ``tolerance`` rad, so a gently curving path keeps its points.
 
     Parameters
     ----------
@@ -90,16 +97,15 @@ def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndar
 
     Returns
     -------
-    vertices : ndarray of shape (S+1, 2), the same polyline (within ``tolerance`` m)
+    vertices : ndarray of shape (S+1, 2), the same polyline
     """
     if len(points) <= 2:
         return points
-    before = points[1:-1] - points[:-2]
-    after = points[2:] - points[1:-1]
-    cross = np.abs(before[:, 0] * after[:, 1] - before[:, 1] * after[:, 0])
-    forward = (before * after).sum(axis=1) > 0
-    length = np.hypot(after[:, 0], after[:, 1])
-    keep_inner = ~((cross <= tolerance * np.maximum(length, 1e-12)) & forward)
+    step = np.diff(points, axis=0)
+    direction = np.arctan2(step[:, 1], step[:, 0])
+    turn = np.abs((np.diff(direction) + np.pi) % (2.0 * np.pi) - np.pi)
+    moving = np.hypot(step[:, 0], step[:, 1]) > 1e-12
+    keep_inner = (turn > tolerance) | ~moving[:-1] | ~moving[1:]
     keep = np.concatenate([[True], keep_inner, [True]])
     return points[keep]
 

@@ -154,18 +154,24 @@ class GridMap:
                 & (points[..., 1] >= y_min) & (points[..., 1] < y_max))
 
     # ------------------------------------------------------------- clearance
-    def clearance_at(self, points: np.ndarray) -> np.ndarray:
+    def clearance_at(self, points: np.ndarray, *, window: int = 1) -> np.ndarray:
         """Distance from each point to the nearest blocked cell or the map edge.
 
         The nearest blocked cell is looked up in the precomputed Euclidean
-        distance transform (O(1) per point); the returned distance is the exact
-        point-to-square distance to that cell. Points inside a blocked cell or
-        outside the map get 0.
+        distance transform (O(1) per point) and the exact point-to-square
+        distance to it is returned. The transform records the blocked cell
+        nearest to a cell's *centre*, which can be farther from an off-centre
+        point than another blocked cell (an overestimate of up to ~1.4 cells);
+        ``window=3`` or ``5`` takes the minimum over the cells recorded for the
+        3x3 / 5x5 neighbourhood, which is exact in practice (5x5: no error in
+        random trials). Points inside a blocked cell or outside the map get 0.
 
         Parameters
         ----------
         points : ndarray of shape (..., 2)
             World (x, y), metres.
+        window : {1, 3, 5}
+            Neighbourhood of cells whose nearest blocked cell is considered.
 
         Returns
         -------
@@ -177,18 +183,26 @@ class GridMap:
         px = np.clip(points[..., 0], x_min, x_max)  # outside points project onto the edge
         py = np.clip(points[..., 1], y_min, y_max)
         inverse = 1.0 / self.resolution
+        framed_rows, framed_cols = self.shape[0] + 2, self.shape[1] + 2
         cols = ((px - x_min) * inverse).astype(np.intp) + 1  # +1: the frame ring
         rows = ((py - y_min) * inverse).astype(np.intp) + 1
-        flat = rows * (self.shape[1] + 2) + cols
-        corner_x = self._corner_x[flat]
-        corner_y = self._corner_y[flat]
-        dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
-        dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
-        return np.sqrt(dx * dx + dy * dy)
+        best = None
+        half = window // 2
+        for d_row in range(-half, half + 1):
+            for d_col in range(-half, half + 1):
+                flat = (np.clip(rows + d_row, 0, framed_rows - 1) * framed_cols
+                        + np.clip(cols + d_col, 0, framed_cols - 1))
+                corner_x = self._corner_x[flat]
+                corner_y = self._corner_y[flat]
+                dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
+                dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
+                distance_sq = dx * dx + dy * dy
+                best = distance_sq if best is None else np.minimum(best, distance_sq)
+        return np.sqrt(best)
 
     def is_free(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres at each point touches no obstacle, shape (...)."""
-        return self.clearance_at(points) > radius + 1e-9
+        return self.clearance_at(points, window=5) > radius + 1e-9
 
     # --------------------------------------------------------------- factory
     @classmethod

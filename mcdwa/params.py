@@ -115,7 +115,10 @@ class Params:
         specs = {f.name: f for f in dataclasses.fields(self)}
         for key, value in overrides.items():
             if key == "weights":
-                for term, weight in dict(value).items():
+                if not hasattr(value, "items"):
+                    raise ParameterError(f"weights must be a mapping of term key -> weight, "
+                                         f"got {value!r}")
+                for term, weight in value.items():
                     weights[_check_term(term, TERMS)] = _check_weight(term, weight)
             elif key in specs and key != "weights":
                 changes[key] = _coerce(key, value, specs[key].metadata)

@@ -130,7 +130,7 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
     count = max(2, math.ceil(max(robot_move, obstacle_move) / spacing) + 1)
     fraction = np.linspace(0.0, 1.0, count)[:, None]
     points = start + fraction * (end - start)  # (S, 2)
-    hit = grid.clearance_at(points) < robot_radius
+    hit = grid.clearance_at(points, window=5) < robot_radius
     if len(radii):
         motion = (obstacles_to - obstacles_from)[None]  # (1, J, 2)
         centres = obstacles_from[None] + fraction[:, :, None] * motion
@@ -178,7 +178,7 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
     for name, point in (("start", state[:2]), ("goal", goal)):
         if not grid.in_bounds(point):
             raise ValueError(f"{name} {tuple(point)} is outside the map {grid.bounds}")
-    if grid.clearance_at(state[:2]) < params.robot_radius:
+    if grid.clearance_at(state[:2], window=5) < params.robot_radius:
         raise ValueError(f"start {tuple(state[:2])} is in collision: the robot disc of radius "
                          f"{params.robot_radius} m overlaps an obstacle")
     if path is None:

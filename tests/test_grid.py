@@ -1,0 +1,137 @@
+"""GridMap: exact clearance, edges, conversions and input validation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mcdwa.grid import GridMap, MapError
+
+
+def hand_grid():
+    """6 x 6 cells of 1 m with one blocked cell at row 2, col 3: the square [3, 4] x [2, 3]."""
+    occ = np.zeros((6, 6), dtype=bool)
+    occ[2, 3] = True
+    return GridMap.from_array(occ, 1.0)
+
+
+@pytest.mark.parametrize("point, expected", [
+    ((2.5, 2.5), 0.5),                    # left of the square: 3 - 2.5
+    ((3.5, 1.6), 0.4),                    # below it: 2 - 1.6
+    ((2.7, 3.4), math.hypot(0.3, 0.4)),   # off its top-left corner (3, 3): 0.5
+    ((4.2, 3.3), math.hypot(0.2, 0.3)),   # off its top-right corner (4, 3)
+    ((3.5, 2.5), 0.0),                    # inside the blocked cell
+])
+def test_clearance_exact_point_to_square(point, expected):
+    assert hand_grid().clearance_at(np.array(point)) == pytest.approx(expected, abs=1e-12)
+
+
+def test_map_edge_counts_as_obstacle():
+    grid = hand_grid()
+    # (0.3, 4.5): 0.3 to the left edge x = 0, the blocked square is farther (hypot(2.7, 1.5))
+    # (5.5, 5.8): 0.2 to the top edge y = 6
+    got = grid.clearance_at(np.array([[0.3, 4.5], [5.5, 5.8]]))
+    assert got == pytest.approx([0.3, 0.2], abs=1e-12)
+
+
+def test_points_outside_the_map_get_zero():
+    got = hand_grid().clearance_at(np.array([[-1.0, 3.0], [3.0, 7.5], [6.0, 1.0], [-2.0, -2.0]]))
+    assert got.tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_clearance_keeps_batch_shape():
+    points = np.full((4, 3, 2), 2.5)
+    assert hand_grid().clearance_at(points).shape == (4, 3)
+
+
+def test_unknown_and_high_occupancy_are_blocked():
+    occ = np.array([[0, 49, 50], [-1, 100, 0]])
+    grid = GridMap.from_array(occ, 1.0)
+    # BLOCKED_AT = 50; -1 (unknown) is blocked too
+    assert grid.blocked.tolist() == [[False, False, True], [True, True, False]]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "clearance_at uses the blocked cell nearest to the CENTRE of the point's cell "
+    "(distance_transform_edt indices), which need not be the cell nearest to the point: "
+    "the clearance is overestimated by up to ~sqrt(2) cells"))
+def test_clearance_uses_the_cell_nearest_to_the_point():
+    # 8 x 8 cells of 1 m, blocked squares A = [7, 8] x [4, 5] (row 4, col 7) and
+    # B = [6, 7] x [2, 3] (row 2, col 6). The point (4.99, 4.99) lies in cell (4, 4), centre
+    # (4.5, 4.5): B's centre is nearer (hypot(2, 2) = 2.83 < 3.0), but the point is nearer
+    # to A: 7 - 4.99 = 2.01, against hypot(1.01, 1.99) = 2.2316 to B. Map edges are >= 3.01.
+    occ = np.zeros((8, 8), dtype=bool)
+    occ[4, 7] = occ[2, 6] = True
+    grid = GridMap.from_array(occ, 1.0)
+    assert grid.clearance_at(np.array([4.99, 4.99])) == pytest.approx(2.01, abs=1e-9)
+
+
+def test_world_to_cell_and_back():
+    grid = GridMap.from_array(np.zeros((4, 5), dtype=bool), 0.5, origin=(1.0, -2.0, 0.3))
+    rows, cols = grid.world_to_cell(np.array([[1.0, -2.0], [1.74, -1.26], [0.9, -2.1]]))
+    # col = floor((x - 1) / 0.5), row = floor((y + 2) / 0.5); unclipped outside the map
+    assert cols.tolist() == [0, 1, -1]
+    assert rows.tolist() == [0, 1, -1]
+    centres = grid.cell_to_world(np.array([0, 3]), np.array([0, 4]))
+    # centre = origin + (index + 0.5) * res
+    assert centres == pytest.approx(np.array([[1.25, -1.75], [3.25, -0.25]]))
+    assert grid.bounds == pytest.approx((1.0, -2.0, 3.5, 0.0))  # yaw 0.3 is not applied
+    assert (grid.width, grid.height) == pytest.approx((2.5, 2.0))
+    assert grid.in_bounds(np.array([[1.0, -2.0], [3.5, -1.0], [2.0, 0.0]])).tolist() == [
+        True, False, False]
+
+
+def test_from_array_bool_and_float():
+    from_bool = GridMap.from_array(np.array([[True, False], [False, False]]), 1.0)
+    assert from_bool.occupancy.tolist() == [[100, 0], [0, 0]]
+    assert from_bool.occupancy.dtype == np.int8
+    from_float = GridMap.from_array(np.array([[0.0, 50.0], [-1.0, 100.0]]), 1.0)
+    assert from_float.occupancy.tolist() == [[0, 50], [-1, 100]]
+    assert from_float.blocked.tolist() == [[False, True], [True, True]]
+    assert from_float.origin == (0.0, 0.0, 0.0)
+    two = GridMap.from_array(np.zeros((2, 2)), 1.0, origin=(1.0, 2.0))
+    assert two.origin == (1.0, 2.0, 0.0)  # a 2-vector origin gets yaw 0
+
+
+def test_is_free_uses_radius():
+    grid = hand_grid()
+    # clearance at (2.5, 2.5) is 0.5: a 0.4 m disc fits, a 0.5 m disc touches
+    assert grid.is_free(np.array([[2.5, 2.5], [2.5, 2.5]]), radius=0.4).tolist() == [True, True]
+    assert grid.is_free(np.array([2.5, 2.5]), radius=0.5).item() is False
+
+
+@pytest.mark.parametrize("array", [np.zeros(5), np.zeros((1, 5)), np.zeros((2, 2, 2))])
+def test_bad_shape(array):
+    with pytest.raises(MapError, match="2-D"):
+        GridMap.from_array(array, 1.0)
+
+
+@pytest.mark.parametrize("resolution", [0.0, -1.0, 1e-5, 101.0, float("nan")])
+def test_bad_resolution(resolution):
+    with pytest.raises(MapError, match="resolution"):
+        GridMap.from_array(np.zeros((2, 2)), resolution)
+
+
+def test_nan_and_non_integer_floats():
+    with pytest.raises(MapError, match="NaN"):
+        GridMap.from_array(np.array([[0.0, np.nan], [0.0, 0.0]]), 1.0)
+    with pytest.raises(MapError, match="integers"):
+        GridMap.from_array(np.array([[0.0, 50.5], [0.0, 0.0]]), 1.0)
+
+
+@pytest.mark.parametrize("value", [-2, 101, 255])
+def test_values_out_of_range(value):
+    with pytest.raises(MapError, match="-1..100"):
+        GridMap.from_array(np.array([[0, value], [0, 0]]), 1.0)
+    with pytest.raises(MapError, match="-1..100"):
+        GridMap.from_array(np.array([[0.0, float(value)], [0.0, 0.0]]), 1.0)
+
+
+def test_error_names_the_source():
+    with pytest.raises(MapError, match="^corridor: "):
+        GridMap.from_array(np.zeros((2, 2)), 0.0, name="corridor")
+
+
+def test_bad_origin():
+    with pytest.raises(MapError, match="origin"):
+        GridMap.from_array(np.zeros((2, 2)), 1.0, origin=(0.0, np.inf, 0.0))

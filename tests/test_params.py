@@ -1,0 +1,187 @@
+"""Params: Table I defaults, validated replace(), errors and the spec table."""
+
+import json
+import math
+
+import pytest
+
+from mcdwa.params import MAX_CANDIDATES, ParameterError, Params, parameter_specs
+
+
+def test_defaults_are_table_one():
+    p = Params()
+    # Table I: Δt 0.1 s, T 2.0 s, v 0..2 m/s, ω ±1.57 rad/s, a_v 0.4, a_ω 0.78, a_lat 1.0,
+    # robot radius 0.4, safe margin 0.2
+    assert p.dt == 0.1
+    assert p.horizon == 2.0
+    assert p.v_min == 0.0
+    assert p.v_max == 2.0
+    assert p.yaw_rate_min == -1.57
+    assert p.yaw_rate_max == 1.57
+    assert p.accel_max == 0.4
+    assert p.yaw_accel_max == 0.78
+    assert p.lateral_accel_max == 1.0
+    assert p.robot_radius == 0.4
+    assert p.safety_margin == 0.2
+    # Eq. 6: λ1 = λ2 = 0.5; Eq. 7: α = 0.5
+    assert (p.lambda_goal, p.lambda_path, p.goal_alpha) == (0.5, 0.5, 0.5)
+
+
+def test_steps_and_candidates_from_defaults():
+    p = Params()
+    assert p.steps == 20  # 2.0 s / 0.1 s
+    assert p.candidates == 800  # 20 v samples x 40 yaw-rate samples
+
+
+def test_replace_float_int_bool_choice():
+    p = Params().replace(v_max="1.5", v_samples=7.0, use_lateral_limit="true",
+                         curvature_mode="rotation_invariant", horizon=1.0)
+    assert p.v_max == 1.5 and isinstance(p.v_max, float)  # string "1.5" -> 1.5
+    assert p.v_samples == 7 and isinstance(p.v_samples, int)  # 7.0 is an integer value
+    assert p.use_lateral_limit is True  # "true" -> True
+    assert p.curvature_mode == "rotation_invariant"
+    assert p.steps == 10  # 1.0 / 0.1
+    assert p.candidates == 7 * 40
+
+
+@pytest.mark.parametrize("text, expected", [("True", True), ("yes", True), ("on", True),
+                                            ("1", True), ("false", False), ("OFF", False),
+                                            ("0", False), ("no", False)])
+def test_bool_strings(text, expected):
+    assert Params().replace(predict_obstacles=text).predict_obstacles is expected
+
+
+def test_bool_rejects_other_strings():
+    with pytest.raises(ParameterError, match="use_lateral_limit"):
+        Params().replace(use_lateral_limit="maybe")
+
+
+def test_replace_does_not_mutate_original():
+    base = Params()
+    base.replace(v_max=1.0, heading=3.0)
+    assert base.v_max == 2.0
+    assert dict(base.weights) == {}
+
+
+def test_term_weights_by_key_and_by_mapping():
+    p = Params().replace(heading=2.5, weights={"clearance": "0.25"})
+    assert dict(p.weights) == {"heading": 2.5, "clearance": 0.25}
+    # a later replace merges weights rather than dropping the earlier ones
+    q = p.replace(velocity=0.0)
+    assert dict(q.weights) == {"heading": 2.5, "clearance": 0.25, "velocity": 0.0}
+
+
+def test_unknown_parameter():
+    with pytest.raises(ParameterError, match="unknown parameter 'speed'"):
+        Params().replace(speed=1.0)
+
+
+def test_unknown_term_in_weights_mapping():
+    with pytest.raises(ParameterError, match="unknown score term 'bogus'"):
+        Params().replace(weights={"bogus": 1.0})
+
+
+@pytest.mark.parametrize("weight", [-0.1, 100.5, float("nan"), float("inf"), "heavy"])
+def test_bad_weight(weight):
+    with pytest.raises(ParameterError, match="heading"):
+        Params().replace(heading=weight)
+
+
+def test_out_of_range_message_names_field_and_range():
+    with pytest.raises(ParameterError) as info:
+        Params().replace(dt=5.0)
+    message = str(info.value)
+    assert "dt" in message and "[0.01, 1.0]" in message  # dt range from its metadata
+
+
+def test_out_of_range_int_message():
+    with pytest.raises(ParameterError, match=r"v_samples .*\[1, 200\]"):
+        Params().replace(v_samples=201)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf"), "nan"])
+def test_nan_and_inf_rejected(value):
+    with pytest.raises(ParameterError, match="accel_max"):
+        Params().replace(accel_max=value)
+
+
+@pytest.mark.parametrize("value", [2.5, "3.5", float("nan"), True])
+def test_int_field_rejects_non_integers(value):
+    with pytest.raises(ParameterError, match="yaw_rate_samples"):
+        Params().replace(yaw_rate_samples=value)
+
+
+def test_float_field_rejects_bool_and_garbage():
+    with pytest.raises(ParameterError, match="v_max"):
+        Params().replace(v_max=True)
+    with pytest.raises(ParameterError, match="v_max"):
+        Params().replace(v_max="fast")
+
+
+def test_choice_rejects_unknown_value():
+    with pytest.raises(ParameterError, match="normalization.*minmax, sum, none"):
+        Params().replace(normalization="zscore")
+
+
+def test_v_min_above_v_max():
+    with pytest.raises(ParameterError, match="v_min = 1.5 must be <= v_max = 1.0"):
+        Params().replace(v_min=1.5, v_max=1.0)
+
+
+def test_v_min_equal_v_max_is_allowed():
+    p = Params().replace(v_min=1.0, v_max=1.0)
+    assert (p.v_min, p.v_max) == (1.0, 1.0)
+
+
+def test_horizon_dt_too_few_steps():
+    # 0.5 s / 0.25 s = 2 steps < 3
+    with pytest.raises(ParameterError, match="2 rollout steps"):
+        Params().replace(horizon=0.5, dt=0.25)
+    # 0.3 / 0.1 = 3 steps is the smallest allowed
+    assert Params().replace(horizon=0.3).steps == 3
+
+
+def test_too_many_steps():
+    # 10 s / 0.01 s = 1000 > 200
+    with pytest.raises(ParameterError, match="1000 rollout steps"):
+        Params().replace(horizon=10.0, dt=0.01)
+
+
+def test_too_many_candidates():
+    # 200 * 101 = 20200 > 20000
+    assert MAX_CANDIDATES == 20_000
+    with pytest.raises(ParameterError, match="20200 candidates"):
+        Params().replace(v_samples=200, yaw_rate_samples=101)
+    assert Params().replace(v_samples=200, yaw_rate_samples=100).candidates == 20_000
+
+
+def test_parameter_specs_numeric_fields_have_ranges_and_units():
+    specs = parameter_specs()
+    assert "weights" not in specs
+    for name, spec in specs.items():
+        assert spec["kind"] in {"float", "int", "bool", "choice"}, name
+        assert spec["help"], name
+        if spec["kind"] in {"float", "int"}:
+            assert spec["min"] <= spec["default"] <= spec["max"], name
+            assert "unit" in spec, name
+        if spec["kind"] == "choice":
+            assert spec["default"] in spec["choices"], name
+    assert specs["dt"]["unit"] == "s"
+    assert (specs["dt"]["min"], specs["dt"]["max"]) == (0.01, 1.0)
+    assert specs["v_max"]["unit"] == "m/s"
+    assert specs["yaw_rate_max"]["unit"] == "rad/s"
+    assert specs["v_samples"]["kind"] == "int"
+    assert specs["braking_check"]["choices"] == ("arc", "min_clearance")
+
+
+def test_to_dict_is_json_and_round_trips_weights():
+    p = Params().replace(heading=2.0)
+    data = json.loads(json.dumps(p.to_dict()))
+    assert data["weights"] == {"heading": 2.0}
+    assert data["dt"] == 0.1
+    assert math.isclose(data["yaw_rate_max"], 1.57)
+
+
+def test_weights_must_be_a_mapping():
+    with pytest.raises(ParameterError, match="weights"):
+        Params().replace(weights=5)

@@ -1,0 +1,319 @@
+"""The five presets, Planner.step on hand scenes, the fuzzy rule and property tests."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mcdwa.grid import GridMap
+from mcdwa.params import ParameterError, Params
+from mcdwa.planners import (
+    PLANNER_NAMES,
+    PRESETS,
+    as_path,
+    as_point,
+    as_state,
+    fuzzy_weight_rule,
+    make_planner,
+)
+from mcdwa.terms import CycleContext
+from mcdwa.window import CONSTRAINTS
+
+FOX = {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}
+MC = {"dual_heading": 1.0, "goal_attraction": 1.0, "path_adherence": 1.0,
+      "curvature_variation": 1.0, "jerk_linear": 1.0, "jerk_angular": 1.0}
+CENTRE = [5.0, 5.0, 0.0, 0.0, 0.0]  # at rest in the middle of the 10 m open map
+
+
+# ------------------------------------------------------------------ presets
+def test_planner_names():
+    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa")
+    assert set(PRESETS) == set(PLANNER_NAMES)
+
+
+@pytest.mark.parametrize("name, weights, lateral, predict, has_rule", [
+    ("dwa", FOX, False, False, False),
+    ("e-dwa", {**FOX, "energy": 0.3}, False, False, False),
+    ("fuzzy-dwa", FOX, False, False, True),
+    ("pred-dwa", FOX, False, True, False),
+    ("mc-dwa", MC, True, False, False),
+])
+def test_make_planner_presets(name, weights, lateral, predict, has_rule):
+    planner = make_planner(name)
+    assert planner.name == name
+    assert dict(planner.params.weights) == weights
+    assert planner.params.use_lateral_limit is lateral  # only MC-DWA applies V_lat (Eq. 16)
+    assert planner.params.predict_obstacles is predict
+    assert (planner.weight_rule is not None) is has_rule
+    assert planner.description == PRESETS[name].description
+    # every other field keeps the Table I default
+    assert planner.params.v_max == 2.0 and planner.params.dt == 0.1
+
+
+def test_make_planner_unknown_name():
+    with pytest.raises(ParameterError, match="unknown planner 'rrt'"):
+        make_planner("rrt")
+
+
+def test_make_planner_overrides_by_field_and_term_key():
+    planner = make_planner("mc-dwa", v_max=1.0, path_adherence=2.0, energy=0.5)
+    assert planner.params.v_max == 1.0
+    assert planner.params.use_lateral_limit is True  # the preset's override survives
+    assert dict(planner.params.weights) == {**MC, "path_adherence": 2.0, "energy": 0.5}
+
+
+def test_make_planner_out_of_range_override():
+    with pytest.raises(ParameterError, match=r"v_max .*\[0.0, 5.0\]"):
+        make_planner("dwa", v_max=9.0)
+    with pytest.raises(ParameterError, match="unknown parameter 'turbo'"):
+        make_planner("dwa", turbo=1)
+
+
+def test_with_params_keeps_name_and_rule():
+    planner = make_planner("fuzzy-dwa").with_params(v_samples=5, heading=1.0)
+    assert planner.name == "fuzzy-dwa"
+    assert planner.weight_rule is fuzzy_weight_rule
+    assert planner.params.v_samples == 5
+    assert planner.params.weights["heading"] == 1.0
+
+
+# -------------------------------------------------------------- input checks
+def test_as_state_point_path():
+    assert as_state([1, 2, 0.5]).tolist() == [1.0, 2.0, 0.5, 0.0, 0.0]  # v = ω = 0
+    with pytest.raises(ValueError, match="state"):
+        as_state([1, 2, 3, 4])
+    with pytest.raises(ValueError, match="state"):
+        as_state([1, 2, 3, np.nan, 0])
+    assert as_point((3, 4, 9), "goal").tolist() == [3.0, 4.0]  # a pose's yaw is dropped
+    with pytest.raises(ValueError, match="goal"):
+        as_point([1.0], "goal")
+    assert as_path(None) is None and as_path([]) is None
+    with pytest.raises(ValueError, match="path"):
+        as_path([[1.0, 2.0, 3.0]])
+
+
+# --------------------------------------------------------------------- step
+@pytest.mark.parametrize("name", PLANNER_NAMES)
+def test_step_open_map(open_grid, name):
+    planner = make_planner(name)
+    decision = planner.step(CENTRE, open_grid, None, (8.0, 5.0))
+    assert decision.planner == name
+    assert decision.status == "ok"
+    assert decision.controls.shape == (800, 2)  # K = 20 * 40
+    assert decision.rollouts.shape == (800, 21, 5)  # N = 2.0 / 0.1 = 20
+    assert set(decision.raw) == set(PRESETS[name].weights)
+    for key in decision.raw:
+        assert decision.raw[key].shape == decision.normalised[key].shape == (800,)
+    # from rest the window is v in [0, 0.04], ω in [-0.078, 0.078]
+    v, w = decision.command
+    assert 0.0 <= v <= 0.04 + 1e-12
+    assert -0.078 - 1e-12 <= w <= 0.078 + 1e-12
+    assert decision.admissible.all()  # nothing within 4.6 m: every candidate is admissible
+    assert decision.runner_up >= 0 and decision.runner_up != decision.best
+
+
+def test_dwa_from_rest_goes_full_speed_nearly_straight(open_grid):
+    decision = make_planner("dwa").step(CENTRE, open_grid, None, (8.0, 5.0))
+    # clearance is capped (2.0) for everyone -> constant -> 0; velocity favours v = 0.04;
+    # the yaw-rate samples are -0.078 + 0.004 k, the smallest |ω| is 0.002 (k = 19, 20)
+    assert decision.command[0] == pytest.approx(0.04)
+    assert abs(decision.command[1]) == pytest.approx(0.002)
+    assert decision.normalised["clearance"].tolist() == [0.0] * 800
+
+
+def test_step_is_deterministic(open_grid):
+    planner = make_planner("mc-dwa")
+    path = np.array([[5.0, 5.0], [6.0, 5.0], [7.0, 6.0], [8.0, 6.0]])
+    args = ([5.0, 5.0, 0.2, 0.5, 0.1], open_grid, path, (8.0, 6.0))
+    kwargs = dict(obstacles=[[7.0, 4.0, 0.0, 0.5, 0.3]], history=[[0.48, 0.05]])
+    first, second = planner.step(*args, **kwargs), planner.step(*args, **kwargs)
+    assert np.array_equal(first.total, second.total)
+    assert np.array_equal(first.rollouts, second.rollouts)
+    assert np.array_equal(first.rejected_by, second.rejected_by)
+    assert (first.best, first.runner_up) == (second.best, second.runner_up)
+    assert np.array_equal(first.command, second.command)
+
+
+def test_v0_above_lowered_v_max_is_no_admissible(open_grid):
+    planner = make_planner("dwa", v_max=1.0)
+    decision = planner.step([5.0, 5.0, 0.0, 1.5, 0.0], open_grid, None, (9.0, 5.0))
+    assert decision.status == "no_admissible"
+    assert decision.window.feasible is False
+    assert decision.best == -1 and decision.runner_up == -1
+    assert set(decision.rejected_by.tolist()) == {"kinematic"}
+    # nothing usable: brake at a_max: 1.5 - 0.4 * 0.1 = 1.46, ω stays 0
+    assert decision.command == pytest.approx([1.46, 0.0])
+
+
+def test_mc_dwa_lateral_limit_rejects_fast_turns(open_grid):
+    # v0 = 1.5, ω0 = 1.0: window v in [1.46, 1.54], ω in [0.922, 1.078];
+    # |v ω| >= 1.46 * 0.922 = 1.346 > a_lat = 1.0 for every sample
+    state = [5.0, 5.0, 0.0, 1.5, 1.0]
+    mc = make_planner("mc-dwa", v_samples=3, yaw_rate_samples=3)
+    decision = mc.step(state, open_grid, None, (9.0, 5.0))
+    assert set(decision.rejected_by.tolist()) == {"lateral"}
+    # the classic preset has no V_lat: the lateral mask is all True
+    dwa = make_planner("dwa", v_samples=3, yaw_rate_samples=3)
+    assert dwa.step(state, open_grid, None, (9.0, 5.0)).constraints["lateral"].all()
+
+
+def test_pred_dwa_predicts_moving_obstacles(open_grid):
+    # robot at (5, 5) driving +x at ~1 m/s, obstacle at (8, 5) driving -x at 1.5 m/s.
+    # snapshot: the robot gets at most 20 * 0.104 = 2.08 m ahead, edge gap >= 3 - 2.08 - 0.7
+    # = 0.22 > 0 -> no collision anywhere. predicted: at step 10 the gap is about
+    # 3 - 10 * (0.104 + 0.15) = 0.46 < 0.7 (radii 0.4 + 0.3), within the ~1.3 m stopping reach
+    state = [5.0, 5.0, 0.0, 1.0, 0.0]
+    obstacles = [[8.0, 5.0, -1.5, 0.0, 0.3]]
+    small = dict(v_samples=3, yaw_rate_samples=5)
+    snap = make_planner("dwa", **small).step(state, open_grid, None, (9.0, 5.0),
+                                              obstacles=obstacles)
+    pred = make_planner("pred-dwa", **small).step(state, open_grid, None, (9.0, 5.0),
+                                                   obstacles=obstacles)
+    assert snap.constraints["collision"].all()
+    assert not pred.constraints["collision"].any()
+
+
+# --------------------------------------------------------------- fuzzy rule
+def fuzzy_ctx(obstacle_edge, yaw, goal):
+    return CycleContext(
+        state=np.array([0.0, 0.0, yaw, 0.0, 0.0]), goal=np.asarray(goal, float),
+        params=Params(), edge_clearance=np.full((1, 3), obstacle_edge),
+        local_path=np.zeros((0, 2)), local_polyline=np.zeros((0, 2)), path_heading=None,
+        velocity_history=np.zeros((0, 2)))
+
+
+def test_fuzzy_far_aligned_goal_far():
+    # near = 0 (3 m > 1.5), off = 0 (aligned), close = 0 (10 m > 4):
+    # firing (0, 1, 0, 0) -> multipliers (1.0, 0.5, 2.0)
+    out = fuzzy_weight_rule(fuzzy_ctx(3.0, 0.0, (10.0, 0.0)), dict(FOX))
+    assert out == pytest.approx({"heading": 2.0, "clearance": 0.1, "velocity": 0.4})
+
+
+def test_fuzzy_half_memberships():
+    # obstacle 0.85 m: near = (0.85 - 1.5) / (0.2 - 1.5) = 0.5
+    # heading error π/3: off = (π/3 - π/6) / (π/2 - π/6) = 0.5
+    # goal 2.5 m: close = (2.5 - 4) / (1 - 4) = 0.5
+    # firing (0.5, min(0.5, 0.5), min(0.5, 0.5), 0.5) -> plain mean of the four rules:
+    # heading (0.5 + 1 + 2 + 2) / 4 = 1.375, clearance (3 + .5 + .5 + 1) / 4 = 1.25,
+    # velocity (.5 + 2 + .5 + .5) / 4 = 0.875
+    goal = (2.5 * math.cos(-math.pi / 3), 2.5 * math.sin(-math.pi / 3))  # 60° right of yaw 0
+    out = fuzzy_weight_rule(fuzzy_ctx(0.85, 0.0, goal), {**FOX, "energy": 0.3})
+    assert out == pytest.approx({"heading": 2.75, "clearance": 0.25, "velocity": 0.175,
+                                 "energy": 0.3})  # terms outside the rule are untouched
+
+
+def test_fuzzy_obstacle_near_goal_close():
+    # obstacle 0.1 m (near = 1), heading off by π (off = 1), goal 0.5 m (close = 1):
+    # firing (1, 0, 0, 1) -> mean of "obstacle near" and "goal close":
+    # heading (0.5 + 2) / 2 = 1.25, clearance (3 + 1) / 2 = 2, velocity (0.5 + 0.5) / 2 = 0.5
+    out = fuzzy_weight_rule(fuzzy_ctx(0.1, math.pi, (0.5, 0.0)), dict(FOX))
+    assert out == pytest.approx({"heading": 2.5, "clearance": 0.4, "velocity": 0.1})
+
+
+def test_fuzzy_planner_uses_rule_weights(open_grid):
+    # edge clearance now 5 - 0.4 = 4.6 (far), aligned with the goal 4 m ahead (close = 0)
+    decision = make_planner("fuzzy-dwa").step(CENTRE, open_grid, None, (9.0, 5.0))
+    assert decision.weights == pytest.approx({"heading": 2.0, "clearance": 0.1, "velocity": 0.4})
+    for key, weight in decision.weights.items():
+        assert np.allclose(decision.weighted[key], weight * decision.normalised[key])
+
+
+# ---------------------------------------------------------- property tests
+SMALL = dict(v_samples=4, yaw_rate_samples=5, horizon=1.0)  # K = 20, N = 10
+
+
+def random_grid(seed: int) -> GridMap:
+    rng = np.random.default_rng(seed)
+    return GridMap.from_array(rng.random((40, 40)) < 0.04, 0.25)  # 10 m x 10 m
+
+
+scene = dict(
+    seed=st.integers(0, 2**16),
+    x=st.floats(1.0, 9.0), y=st.floats(1.0, 9.0), yaw=st.floats(-math.pi, math.pi),
+    v_frac=st.floats(0.0, 1.0), w0=st.floats(-1.5, 1.5),
+    v_max=st.floats(0.3, 2.0), accel=st.floats(0.1, 2.0), a_lat=st.floats(0.1, 2.0),
+    obstacles=st.lists(st.tuples(st.floats(0.0, 10.0), st.floats(0.0, 10.0),
+                                 st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),
+                                 st.floats(0.1, 0.5)), max_size=3),
+)
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(PLANNER_NAMES), **scene)
+def test_property_command_in_window(name, seed, x, y, yaw, v_frac, w0, v_max, accel, a_lat,
+                                    obstacles):
+    planner = make_planner(name, v_max=v_max, accel_max=accel, lateral_accel_max=a_lat,
+                           **SMALL)
+    v0 = v_frac * v_max
+    decision = planner.step([x, y, yaw, v0, w0], random_grid(seed), None, (5.0, 5.0),
+                            obstacles=obstacles or None)
+    if decision.status != "ok":
+        assert decision.best == -1
+        return
+    v, w = decision.command
+    tol = 1e-9
+    # V_kin ∩ V_dyn (Eq. 1-2)
+    assert max(0.0, v0 - accel * 0.1) - tol <= v <= min(v_max, v0 + accel * 0.1) + tol
+    assert max(-1.57, w0 - 0.078) - tol <= w <= min(1.57, w0 + 0.078) + tol
+    if name == "mc-dwa":
+        assert abs(v * w) <= a_lat + tol  # V_lat (Eq. 15)
+    assert decision.admissible[decision.best]
+    assert decision.total[decision.best] == decision.total[decision.admissible].max()
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(PLANNER_NAMES), **scene)
+def test_property_decision_shapes(name, seed, x, y, yaw, v_frac, w0, v_max, accel, a_lat,
+                                  obstacles):
+    planner = make_planner(name, v_max=v_max, accel_max=accel, lateral_accel_max=a_lat,
+                           **SMALL)
+    path = np.array([[x, y], [5.0, y], [5.0, 5.0]])
+    decision = planner.step([x, y, yaw, v_frac * v_max, w0], random_grid(seed), path,
+                            (5.0, 5.0), obstacles=obstacles or None, history=[[0.1, 0.0]])
+    k, n = 20, 10
+    assert decision.controls.shape == (k, 2)
+    assert decision.rollouts.shape == (k, n + 1, 5)
+    assert decision.total.shape == decision.admissible.shape == decision.rejected_by.shape == (k,)
+    assert set(decision.raw) == set(decision.normalised) == set(decision.weighted)
+    assert set(decision.raw) == set(planner.params.weights)
+    for key in decision.raw:
+        assert decision.raw[key].shape == decision.weighted[key].shape == (k,)
+    assert set(decision.constraints) == set(CONSTRAINTS)
+    every = np.logical_and.reduce([decision.constraints[c] for c in CONSTRAINTS])
+    assert np.array_equal(decision.admissible, every)
+    assert np.array_equal(decision.admissible, decision.rejected_by == "")
+    assert np.allclose(decision.total, np.sum([decision.weighted[key] for key in decision.raw],
+                                              axis=0))
+    assert decision.command.shape == (2,) and np.all(np.isfinite(decision.command))
+    assert (decision.best >= 0) == (decision.status == "ok") == decision.admissible.any()
+
+
+@settings(max_examples=50, deadline=None)
+@given(x=st.floats(3.0, 7.0), y=st.floats(3.0, 7.0), yaw=st.floats(-math.pi, math.pi),
+       v_frac=st.floats(0.0, 1.0), w0=st.floats(-1.5, 1.5), a_lat=st.floats(0.1, 1.0),
+       goal_angle=st.floats(-math.pi, math.pi))
+def test_property_mc_dwa_lateral_limit_in_open_space(open_grid, x, y, yaw, v_frac, w0, a_lat,
+                                                     goal_angle):
+    # V_lat is exactly |v ω| <= a_lat on every sampled candidate, and the chosen one obeys it
+    planner = make_planner("mc-dwa", lateral_accel_max=a_lat, **SMALL)
+    v0 = v_frac * 2.0
+    goal = (5.0 + 2.0 * math.cos(goal_angle), 5.0 + 2.0 * math.sin(goal_angle))
+    decision = planner.step([x, y, yaw, v0, w0], open_grid, None, goal)
+    lateral_ok = np.abs(decision.controls[:, 0] * decision.controls[:, 1]) <= a_lat + 1e-9
+    assert np.array_equal(decision.constraints["lateral"], lateral_ok)
+    if decision.status == "ok":
+        v, w = decision.command
+        assert abs(v * w) <= a_lat + 1e-9
+        assert abs(v - v0) <= 0.04 + 1e-9 and abs(w - w0) <= 0.078 + 1e-9
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "with v_min > a_max*dt the window from rest is infeasible and fallback_command brakes "
+    "toward v = 0, i.e. away from V_kin: the robot never starts"))
+def test_positive_v_min_from_rest_accelerates_toward_v_kin(open_grid):
+    # V_kin starts at 0.2 m/s; from rest the best reachable speed is 0 + 0.4 * 0.1 = 0.04
+    planner = make_planner("dwa", v_min=0.2)
+    decision = planner.step(CENTRE, open_grid, None, (9.0, 5.0))
+    assert decision.command[0] == pytest.approx(0.04)

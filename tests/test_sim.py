@@ -1,0 +1,128 @@
+"""Simulator: tunnelling-free collision, determinism, end conditions, metrics wiring."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mcdwa import GridMap, MovingObstacle, make_planner, simulate
+from mcdwa.sim import _first_contact
+
+
+def open_map(size_cells: int = 200, resolution: float = 0.1) -> GridMap:
+    return GridMap.from_array(np.zeros((size_cells, size_cells), dtype=bool), resolution)
+
+
+def test_first_contact_catches_a_thin_wall_between_two_free_end_points():
+    # A 1-cell (0.1 m) wall at x in [5.0, 5.1]; a 0.1 m robot jumps from x = 4.5 to x = 5.6.
+    # Both end points are 0.4-0.5 m from the wall, i.e. free for r = 0.1, so a check of the end
+    # pose alone would miss the crossing; sub-sampling at 0.025 m must find it.
+    blocked = np.zeros((100, 100), dtype=bool)
+    blocked[:, 50] = True
+    grid = GridMap.from_array(blocked, 0.1)
+    start, end = np.array([4.5, 5.0]), np.array([5.6, 5.0])
+    assert grid.clearance_at(start) > 0.1 and grid.clearance_at(end) > 0.1
+    contact, points = _first_contact(grid, start, end, 0.1, np.zeros((0, 2)), np.zeros((0, 2)),
+                                     np.zeros(0))
+    assert contact > 0
+    # the first colliding sub-sample is where the disc first reaches the wall face x = 5.0
+    assert points[contact, 0] == pytest.approx(4.9, abs=0.03)
+    assert grid.clearance_at(points[contact - 1]) >= 0.1
+
+
+def test_first_contact_with_a_crossing_moving_obstacle():
+    # Robot moves +x from (0,0) to (1,0); an obstacle (radius 0.2) moves -x from (1.5,0) to (0.5,0).
+    # Relative closing speed 2 m per period: they touch (distance 0.3 = 0.1 + 0.2) at fraction
+    # (1.5 - 0.3) / 2 = 0.6 of the period, though both end positions are 0.5 m apart (> 0.3).
+    grid = open_map()
+    start, end = np.array([5.0, 5.0]), np.array([6.0, 5.0])
+    contact, points = _first_contact(grid, start, end, 0.1, np.array([[6.5, 5.0]]),
+                                     np.array([[5.5, 5.0]]), np.array([0.2]))
+    count = len(points)
+    assert contact >= 0
+    assert contact / (count - 1) == pytest.approx(0.6, abs=2.0 / (count - 1))
+
+
+def test_open_map_episode_reaches_the_goal_and_metrics_are_consistent():
+    grid = open_map()
+    episode = simulate(grid, (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"),
+                       path=np.array([[3.0, 10.0], [13.0, 10.0]]))
+    metrics = episode.metrics
+    assert episode.reason == "goal" and metrics["success"]
+    assert np.hypot(*(episode.states[-1, :2] - [13.0, 10.0])) <= 0.3 + 0.2
+    # straight run along y = 10: PL close to the 10 m less the 0.3 m goal tolerance
+    assert 9.4 <= metrics["PL"] <= 10.3
+    assert metrics["TS"] == len(episode.commands) == len(episode.states) - 1
+    # the closest obstacle is the map edge: y = 10 is 10 m from it, minus the robot radius
+    assert metrics["MSD"] == pytest.approx(min(np.min(episode.states[:, :2]),
+                                               20.0 - np.max(episode.states[:, :2])) - 0.4,
+                                           abs=1e-6)
+
+
+def test_same_seed_same_episode_and_seed_shifts_obstacle_phase():
+    grid = open_map()
+    obstacle = (MovingObstacle((8.0, 6.0), (8.0, 14.0), speed=0.5, radius=0.3),)
+    runs = [simulate(grid, (3.0, 10.0, 0.0), (15.0, 10.0), make_planner("pred-dwa"),
+                     path=np.array([[3.0, 10.0], [15.0, 10.0]]), obstacles=obstacle, seed=seed,
+                     max_steps=150) for seed in (7, 7, 8)]
+    np.testing.assert_array_equal(runs[0].states, runs[1].states)
+    np.testing.assert_array_equal(runs[0].obstacle_positions, runs[1].obstacle_positions)
+    assert not np.array_equal(runs[0].obstacle_positions[0], runs[2].obstacle_positions[0])
+
+
+def test_stuck_and_max_steps_end_conditions():
+    # A wall across the whole map between start and goal: no path; give a straight path anyway.
+    blocked = np.zeros((200, 200), dtype=bool)
+    blocked[:, 100:103] = True
+    grid = GridMap.from_array(blocked, 0.1)
+    episode = simulate(grid, (5.0, 10.0, 0.0), (15.0, 10.0), make_planner("dwa"),
+                       path=np.array([[5.0, 10.0], [15.0, 10.0]]), max_steps=400)
+    assert episode.reason == "stuck"
+    assert not episode.collided
+    assert grid.clearance_at(episode.states[-1, :2]) >= 0.4  # ended outside the wall
+    short = simulate(grid, (5.0, 10.0, 0.0), (15.0, 10.0), make_planner("dwa"),
+                     path=np.array([[5.0, 10.0], [15.0, 10.0]]), max_steps=5)
+    assert short.reason == "max_steps" and short.metrics["TS"] == 5
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(max_steps=0), "max_steps"),
+    (dict(goal_tolerance=0.0), "goal_tolerance"),
+])
+def test_bad_simulate_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        simulate(open_map(), (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"), **kwargs)
+
+
+def test_start_outside_or_in_collision_is_refused():
+    blocked = np.zeros((100, 100), dtype=bool)
+    blocked[50, 50] = True
+    grid = GridMap.from_array(blocked, 0.1)
+    with pytest.raises(ValueError, match="outside the map"):
+        simulate(grid, (-1.0, 5.0, 0.0), (8.0, 8.0), make_planner("dwa"))
+    with pytest.raises(ValueError, match="in collision"):
+        simulate(grid, (5.05, 5.3, 0.0), (8.0, 8.0), make_planner("dwa"))
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), planner=st.sampled_from(["dwa", "mc-dwa", "pred-dwa"]))
+def test_an_episode_never_ends_inside_an_obstacle(seed, planner):
+    rng = np.random.default_rng(seed)
+    blocked = np.zeros((120, 120), dtype=bool)
+    for _ in range(12):
+        row, col = rng.integers(0, 110, 2)
+        blocked[row:row + 10, col:col + 10] = True
+    blocked[:20, :20] = False
+    blocked[100:, 100:] = False
+    grid = GridMap.from_array(blocked, 0.1)
+    obstacles = (MovingObstacle((6.0, 2.0), (6.0, 10.0), speed=0.6, radius=0.3),)
+    episode = simulate(grid, (1.0, 1.0, 0.7), (11.0, 11.0), make_planner(planner, v_samples=6,
+                                                                         yaw_rate_samples=9),
+                       path=np.array([[1.0, 1.0], [11.0, 11.0]]), obstacles=obstacles,
+                       seed=seed, max_steps=120)
+    final = episode.states[-1, :2]
+    assert grid.clearance_at(final) >= 0.4 - 1e-9
+    gap = np.hypot(*(final - episode.obstacle_positions[-1, 0]))
+    assert gap >= 0.4 + 0.3 - 0.05  # not inside the moving disc (one sub-sample of slack)
