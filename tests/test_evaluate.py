@@ -18,6 +18,7 @@ from mcdwa.evaluate import (
     rejection_reasons,
     simplify_polyline,
 )
+from mcdwa.grid import GridMap
 from mcdwa.params import Params
 from mcdwa.planners import make_planner
 from mcdwa.window import CONSTRAINTS, Window
@@ -225,15 +226,16 @@ def _distance_to_polyline(points, vertices):
     return np.sqrt((e * e).sum(-1)).min(axis=1)
 
 
-def test_simplify_polyline_stays_within_tolerance_on_dense_arc():
-    # 40 points 1 cm apart on a circle of radius 1000 m: each cross product is
-    # s² · (s / R) = 1e-9 <= 1e-6 · s = 1e-8, so every interior point is dropped;
-    # the chord's sagitta is L² / (8 R) = 0.39² / 8000 = 1.9e-5 m >> 1e-6 m
+def test_simplify_polyline_keeps_a_dense_gentle_arc():
+    # 40 points 1 cm apart on a circle of radius 1000 m turn by s / R = 1e-5 rad at each
+    # point, more than the 1e-6 rad tolerance: nothing may be dropped (dropping them all
+    # would leave a chord with a sagitta of L² / (8 R) = 0.39² / 8000 = 1.9e-5 m)
     radius, spacing = 1000.0, 0.01
     angles = np.arange(40) * spacing / radius
     pts = np.stack([radius * np.sin(angles), radius * (1 - np.cos(angles))], axis=1)
     simplified = simplify_polyline(pts)
-    assert _distance_to_polyline(pts, simplified).max() <= 1e-6
+    assert len(simplified) == 40
+    assert _distance_to_polyline(pts, simplified).max() <= 1e-9
 
 
 # ----------------------------------------------------------- build_context
@@ -249,6 +251,42 @@ def test_build_context(open_grid):
     assert ctx.local_polyline.tolist() == [[5, 5], [7, 5], [7, 6]]
     assert ctx.path_heading == pytest.approx(math.pi / 2)  # last global segment points +y
     assert ctx.edge_clearance[0] == pytest.approx([4.6, 4.5, 4.4])
+    assert ctx.goal.tolist() == [7.0, 6.0]  # goal_source "final": the goal itself
+
+
+def test_build_context_goal_source_path_lookahead(open_grid):
+    path = np.array([[4.0, 5.0], [5.0, 5.0], [6.0, 5.0], [7.0, 5.0], [7.0, 6.0]])
+    p = P.replace(path_points=2, goal_source="path_lookahead")
+    ctx = build_context(np.array([5.1, 5.2, 0.0, 0.0, 0.0]), line_rollout(), open_grid, path,
+                        np.array([7.0, 6.0]), np.zeros((0, 5)), np.zeros((0, 2)), p)
+    # P_local = (5, 5), (6, 5): the terms aim at its last point instead of the goal
+    assert ctx.local_path.tolist() == [[5.0, 5.0], [6.0, 5.0]]
+    assert ctx.goal.tolist() == [6.0, 5.0]
+    # without a path there is no lookahead point: the goal stays
+    ctx = build_context(np.array([5.1, 5.2, 0.0, 0.0, 0.0]), line_rollout(), open_grid, None,
+                        np.array([7.0, 6.0]), np.zeros((0, 5)), np.zeros((0, 2)), p)
+    assert ctx.goal.tolist() == [7.0, 6.0]
+
+
+def two_cell_grid():
+    """8 x 8 cells of 1 m, blocked A = [7, 8] x [4, 5] (row 4, col 7), B = [6, 7] x [2, 3]."""
+    occ = np.zeros((8, 8), dtype=bool)
+    occ[4, 7] = occ[2, 6] = True
+    return GridMap.from_array(occ, 1.0)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "evaluate.edge_clearance calls grid.clearance_at(points) with the default window=1, "
+    "which may overestimate clearance by up to ~1.4 cells; the simulator's contact check and "
+    "the MSD metric use window=5, so the planner can believe it is clear where the referee "
+    "reports contact"))
+def test_edge_clearance_uses_exact_map_clearance():
+    # (4.99, 4.99) is 7 - 4.99 = 2.01 m from A, hypot(1.01, 1.99) = 2.2316 m from B;
+    # the centre of its cell (4.5, 4.5) is nearer to B. Edge clearance = 2.01 - 0.4 = 1.61
+    rollouts = np.zeros((1, 2, 5))
+    rollouts[0, :, :2] = 4.99
+    ec = edge_clearance(rollouts, two_cell_grid(), np.zeros((0, 5)), P)
+    assert ec[0] == pytest.approx([1.61, 1.61], abs=1e-9)
 
 
 # --------------------------------------------------------------- Decision

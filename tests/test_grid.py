@@ -51,11 +51,7 @@ def test_unknown_and_high_occupancy_are_blocked():
     assert grid.blocked.tolist() == [[False, False, True], [True, True, False]]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "clearance_at uses the blocked cell nearest to the CENTRE of the point's cell "
-    "(distance_transform_edt indices), which need not be the cell nearest to the point: "
-    "the clearance is overestimated by up to ~sqrt(2) cells"))
-def test_clearance_uses_the_cell_nearest_to_the_point():
+def test_clearance_window_finds_the_cell_nearest_to_the_point():
     # 8 x 8 cells of 1 m, blocked squares A = [7, 8] x [4, 5] (row 4, col 7) and
     # B = [6, 7] x [2, 3] (row 2, col 6). The point (4.99, 4.99) lies in cell (4, 4), centre
     # (4.5, 4.5): B's centre is nearer (hypot(2, 2) = 2.83 < 3.0), but the point is nearer
@@ -63,7 +59,14 @@ def test_clearance_uses_the_cell_nearest_to_the_point():
     occ = np.zeros((8, 8), dtype=bool)
     occ[4, 7] = occ[2, 6] = True
     grid = GridMap.from_array(occ, 1.0)
-    assert grid.clearance_at(np.array([4.99, 4.99])) == pytest.approx(2.01, abs=1e-9)
+    point = np.array([4.99, 4.99])
+    # window 1 (documented approximation): the cell recorded for the centre, B
+    assert grid.clearance_at(point) == pytest.approx(math.hypot(1.01, 1.99), abs=1e-9)
+    # the neighbour cell (4, 5) records A, so 3x3 and 5x5 windows find the true 2.01
+    assert grid.clearance_at(point, window=3) == pytest.approx(2.01, abs=1e-9)
+    assert grid.clearance_at(point, window=5) == pytest.approx(2.01, abs=1e-9)
+    # is_free uses the 5x5 window: a 2.1 m disc touches A
+    assert grid.is_free(point, radius=2.1).item() is False
 
 
 def test_world_to_cell_and_back():
