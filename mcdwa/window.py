@@ -204,7 +204,10 @@ def fallback_command(controls: np.ndarray, constraints: dict[str, np.ndarray],
             usable &= constraints[name]
     if usable.any():
         return controls[int(np.argmax(np.where(usable, slack, -np.inf)))].copy()
+    # Head for standstill, or for the nearest allowed velocity when 0 is outside the limits.
     v0, yaw_rate0 = float(state[3]), float(state[4])
-    v = np.sign(v0) * max(abs(v0) - params.accel_max * params.dt, 0.0)
-    yaw_rate = np.sign(yaw_rate0) * max(abs(yaw_rate0) - params.yaw_accel_max * params.dt, 0.0)
-    return np.array([v, yaw_rate])
+    v_target = float(np.clip(0.0, params.v_min, params.v_max))
+    w_target = float(np.clip(0.0, params.yaw_rate_min, params.yaw_rate_max))
+    dv, dw = params.accel_max * params.dt, params.yaw_accel_max * params.dt
+    return np.array([v0 + np.clip(v_target - v0, -dv, dv),
+                     yaw_rate0 + np.clip(w_target - yaw_rate0, -dw, dw)])

@@ -309,9 +309,6 @@ def test_property_mc_dwa_lateral_limit_in_open_space(open_grid, x, y, yaw, v_fra
         assert abs(v - v0) <= 0.04 + 1e-9 and abs(w - w0) <= 0.078 + 1e-9
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "with v_min > a_max*dt the window from rest is infeasible and fallback_command brakes "
-    "toward v = 0, i.e. away from V_kin: the robot never starts"))
 def test_positive_v_min_from_rest_accelerates_toward_v_kin(open_grid):
     # V_kin starts at 0.2 m/s; from rest the best reachable speed is 0 + 0.4 * 0.1 = 0.04
     planner = make_planner("dwa", v_min=0.2)
