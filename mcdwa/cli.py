@@ -134,6 +134,9 @@ def main(argv: list[str] | None = None) -> int:
     except (MapError, ParameterError, NoPathError, ValueError) as error:
         print(f"mcdwa {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and closed early
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
