@@ -17,18 +17,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .astar import path_length
 from .grid import GridMap
 from .terms import wrap_angle
 
+__all__ = ["mean_jerk", "min_edge_clearance", "path_curvature", "path_length"]
+
 MIN_SEGMENT = 1e-3  # m; shorter segments carry no direction
-
-
-def path_length(positions: np.ndarray) -> float:
-    """PL: Σ segment lengths of positions (T, 2), metres."""
-    if len(positions) < 2:
-        return 0.0
-    step = np.diff(positions, axis=0)
-    return float(np.hypot(step[:, 0], step[:, 1]).sum())
 
 
 def path_curvature(positions: np.ndarray) -> float:

@@ -9,6 +9,7 @@ import pytest
 
 from mcdwa import astar, load_map
 from mcdwa.cli import bundled_maps, main, resolve_map
+from mcdwa.metrics import path_length
 from mcdwa.suite import CATEGORIES, CLEARANCE, generate_map, write_suite
 
 
@@ -79,7 +80,7 @@ def test_every_bundled_map_is_feasible_and_paper_scale():
     for name, path in bundled_maps().items():
         grid = load_map(path)
         points = astar(grid, grid.start[:2], grid.goal, clearance=CLEARANCE)
-        length = float(np.hypot(*np.diff(points, axis=0).T).sum())
+        length = path_length(points)
         assert 28.0 <= length <= 80.0, (name, length)
 
 
