@@ -107,8 +107,12 @@ def cmd_maps(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mcdwa", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    add_core_commands(parser.add_subparsers(dest="command", required=True))
+    return parser
 
+
+def add_core_commands(sub: argparse._SubParsersAction) -> None:
+    """Add the core's commands (run, maps, bench) to a subcommand table."""
     run = sub.add_parser("run", help="simulate one episode and print its metrics")
     run.add_argument("--map", required=True, help="map file (.yaml/.map) or bundled map name")
     run.add_argument("--planner", default="mc-dwa", choices=PLANNER_NAMES)
@@ -124,11 +128,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     maps = sub.add_parser("maps", help="list the bundled maps")
     maps.set_defaults(handler=cmd_maps)
-    return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def run_parsed(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen command, turning known errors into exit code 2."""
+    args = parser.parse_args(argv)
     try:
         return args.handler(args)
     except (MapError, ParameterError, NoPathError, ValueError) as error:
@@ -137,6 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed early
         sys.stderr.close()
         return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_parsed(build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,55 @@
+"""The ``mcdwa`` command: the core's commands plus the surfaces' start commands.
+
+``mcdwa run / maps / bench`` come from :mod:`mcdwa.cli` (the core never imports ``app``);
+this module adds ``mcdwa api`` (REST service alone) and ``mcdwa serve`` (viewer + API).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mcdwa import cli as core_cli
+
+
+def cmd_api(args: argparse.Namespace) -> int:
+    from app.api import serve
+
+    serve(host=args.host, port=args.port)
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    from app.serve import serve_all
+
+    serve_all(host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
+              map_name=args.map, planner_name=args.planner)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mcdwa", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    core_cli.add_core_commands(sub)
+
+    api = sub.add_parser("api", help="start the REST planning service alone")
+    api.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+    api.add_argument("--port", type=int, default=8000)
+    api.set_defaults(handler=cmd_api)
+
+    serve = sub.add_parser("serve", help="start the 3D playground and the REST API")
+    serve.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+    serve.add_argument("--viewer-port", type=int, default=8080)
+    serve.add_argument("--api-port", type=int, default=8000)
+    serve.add_argument("--map", default="moving_00", help="bundled map name or map file path")
+    serve.add_argument("--planner", default="mc-dwa", choices=core_cli.PLANNER_NAMES)
+    serve.set_defaults(handler=cmd_serve)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    return core_cli.run_parsed(build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
