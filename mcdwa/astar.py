@@ -25,6 +25,17 @@ Search
     ones. ``method="astar"`` is a readable pure-Python :mod:`heapq` A*
     reference implementation, used by the tests to cross-check the cost.
 
+Preferred clearance (``preferred_clearance``, optional)
+    A shortest path on the inflated grid grazes every inflated corner, so a
+    robot tracking it runs at exactly ``clearance`` from obstacles. With
+    ``preferred_clearance = c_p > clearance`` every move costs its length times
+    ``1 + CLEARANCE_COST * p`` where ``p = clip((c_p - c) / (c_p - clearance), 0, 1)``
+    is the mean of its two cells' shortfall (``c`` = cell-centre clearance):
+    the path keeps ``c_p`` where the map allows and narrows to ``clearance``
+    only where it must (doors). Shortcutting then keeps, on every shortcut,
+    at least the smallest clearance of the raw points it replaces (capped at
+    ``c_p``), so the smoothing does not undo it. Both backends use the same costs.
+
 Smoothing (``smooth=True``, the default)
     The raw 8-connected path is a staircase of cell centres. It is
     post-processed in two steps:
@@ -94,6 +105,7 @@ _WINDOW = 8  # first window of line-of-sight candidates, raw points
 _SUBDIVIDE = 4  # segment samples per cell length: spacing <= resolution / 4
 _COARSE_ABOVE = 256  # coarse pre-check of a window when its segments exceed ~this many cells
 _END_PIECE_MIN = 1e-3  # a final piece shorter than this fraction of `spacing` is merged
+CLEARANCE_COST = 4.0  # extra cost per metre of a move with the full clearance shortfall
 
 
 class NoPathError(ValueError):
@@ -192,7 +204,8 @@ def inflate(grid: GridMap, clearance: float) -> np.ndarray:
 
 def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
               spacing: float | None = None, method: str = "dijkstra",
-              start_escape: bool = True) -> GlobalPath:
+              start_escape: bool = True,
+              preferred_clearance: float | None = None) -> GlobalPath:
     """Optimal 8-connected grid path from ``start`` to ``goal``, with details.
 
     See the module docstring for the search, the smoothing and the escape
@@ -220,6 +233,9 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
     start_escape : bool
         Allow leaving the inflated zone when the start cell is inflated but
         not blocked (default True); if False that is a NoPathError.
+    preferred_clearance : float or None
+        Metres; > ``clearance`` makes moves closer than this to obstacles cost
+        more (see the module docstring). None or <= ``clearance``: shortest path.
 
     Returns
     -------
@@ -267,8 +283,10 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
     width = grid.shape[1]
     source = start_rc[0] * width + start_rc[1]
     target = goal_rc[0] * width + goal_rc[1]
+    preferred = _preferred(preferred_clearance, clearance)
+    cell_cost = None if preferred is None else _cell_cost(grid, clearance, preferred)
     search = _search_dijkstra if method == "dijkstra" else _search_astar
-    flat_cells = search(passable, source, target)
+    flat_cells = search(passable, source, target, cell_cost)
     if flat_cells is None:
         reason = (f"no collision-free path from start ({start_xy[0]:.6g}, {start_xy[1]:.6g}) "
                   f"to goal ({goal_xy[0]:.6g}, {goal_xy[1]:.6g}) with clearance "
@@ -288,7 +306,10 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
 
     if smooth:
         step = grid.resolution  # segments are sampled every <= step / _SUBDIVIDE
-        vertices = _shortcut(grid, raw_points, clearance, step)
+        wanted = np.full(len(raw_points), clearance)
+        if preferred is not None:
+            wanted = np.clip(grid.clearance_at(raw_points), clearance, preferred)
+        vertices = _shortcut(grid, raw_points, wanted, step)
         points = _resample(grid, vertices, spacing, clearance, step)
     else:
         points = raw_points.copy()
@@ -297,7 +318,7 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
 
 def astar(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
           spacing: float | None = None, method: str = "dijkstra",
-          start_escape: bool = True) -> np.ndarray:
+          start_escape: bool = True, preferred_clearance: float | None = None) -> np.ndarray:
     """Optimal grid path from ``start`` to ``goal`` as world points.
 
     Despite the name the default backend is Dijkstra's algorithm (scipy,
@@ -312,7 +333,8 @@ def astar(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = 
         Metres; first point = start position, last = goal, exactly.
     """
     return plan_path(grid, start, goal, clearance=clearance, smooth=smooth, spacing=spacing,
-                     method=method, start_escape=start_escape).points
+                     method=method, start_escape=start_escape,
+                     preferred_clearance=preferred_clearance).points
 
 
 # ------------------------------------------------------------ input checking
@@ -389,7 +411,25 @@ def _octile_cost(cells: np.ndarray) -> float:
     return orthogonal + SQRT2 * diagonal
 
 
-def _grid_graph(passable: np.ndarray) -> csr_matrix:
+def _preferred(value, clearance: float) -> float | None:
+    """Validated preferred clearance, or None when it adds nothing."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"preferred_clearance = {value!r}: expected a finite number of metres")
+    return float(value) if value > clearance else None
+
+
+def _cell_cost(grid: GridMap, clearance: float, preferred: float) -> np.ndarray:
+    """Per-cell cost multiplier ``1 + CLEARANCE_COST * shortfall``, ndarray of shape (H*W,)."""
+    rows, cols = np.indices(grid.shape)
+    centre_clearance = grid.clearance_at(grid.cell_to_world(rows.ravel(), cols.ravel()),
+                                         window=3)
+    shortfall = np.clip((preferred - centre_clearance) / (preferred - clearance), 0.0, 1.0)
+    return 1.0 + CLEARANCE_COST * shortfall
+
+
+def _grid_graph(passable: np.ndarray, cell_cost: np.ndarray | None = None) -> csr_matrix:
     """8-connected graph of the traversable cells, without corner cutting.
 
     Parameters
@@ -400,7 +440,8 @@ def _grid_graph(passable: np.ndarray) -> csr_matrix:
     -------
     graph : csr_matrix of shape (H * W, H * W)
         Node = flat cell index ``row * W + col``; edge weights 1 (orthogonal)
-        and sqrt(2) (diagonal), in cells. Untraversable cells have no edges.
+        and sqrt(2) (diagonal), in cells, times the mean ``cell_cost`` of the
+        two cells when given. Untraversable cells have no edges.
     """
     height, width = passable.shape
     n_cells = height * width
@@ -421,13 +462,17 @@ def _grid_graph(passable: np.ndarray) -> csr_matrix:
     edge = np.flatnonzero(valid)  # row-major: grouped by source, sorted within a row
     indices = (np.arange(n_cells, dtype=np.int32)[:, None] + offsets).ravel()[edge]
     data = np.tile(weights, n_cells)[edge]
+    if cell_cost is not None:
+        sources = np.repeat(np.arange(n_cells), len(_NEIGHBOURS))[edge]
+        data = data * 0.5 * (cell_cost[sources] + cell_cost[indices])
     return csr_matrix((data, indices, indptr), shape=(n_cells, n_cells))
 
 
-def _search_dijkstra(passable: np.ndarray, source: int, target: int) -> list[int] | None:
+def _search_dijkstra(passable: np.ndarray, source: int, target: int,
+                     cell_cost: np.ndarray | None = None) -> list[int] | None:
     """Minimum-cost cell path (flat indices, source first) by scipy's Dijkstra, or None."""
-    distances, predecessors = dijkstra(_grid_graph(passable), directed=True, indices=source,
-                                       return_predecessors=True)
+    distances, predecessors = dijkstra(_grid_graph(passable, cell_cost), directed=True,
+                                       indices=source, return_predecessors=True)
     if not np.isfinite(distances[target]):
         return None
     path = [target]
@@ -436,7 +481,8 @@ def _search_dijkstra(passable: np.ndarray, source: int, target: int) -> list[int
     return path[::-1]
 
 
-def _search_astar(passable: np.ndarray, source: int, target: int) -> list[int] | None:
+def _search_astar(passable: np.ndarray, source: int, target: int,
+                  cell_cost: np.ndarray | None = None) -> list[int] | None:
     """Minimum-cost cell path (flat indices, source first) by pure-Python A*, or None.
 
     Octile heuristic (consistent for these move costs, so the first time the
@@ -445,6 +491,7 @@ def _search_astar(passable: np.ndarray, source: int, target: int) -> list[int] |
     """
     height, width = passable.shape
     free = passable.ravel().tolist()
+    factor = [1.0] * len(free) if cell_cost is None else cell_cost.tolist()
     goal_row, goal_col = divmod(target, width)
     moves = [(d_row, d_col, SQRT2 if d_row and d_col else 1.0) for d_row, d_col in _NEIGHBOURS]
 
@@ -476,7 +523,7 @@ def _search_astar(passable: np.ndarray, source: int, target: int) -> list[int] |
                 continue
             if d_row and d_col and not (free[row * width + n_col] and free[n_row * width + col]):
                 continue
-            new_cost = -neg_cost + step
+            new_cost = -neg_cost + step * 0.5 * (factor[node] + factor[neighbour])
             if new_cost < cost.get(neighbour, math.inf):
                 cost[neighbour] = new_cost
                 parent[neighbour] = node
@@ -524,13 +571,16 @@ def _segments_min_clearance(grid: GridMap, a: np.ndarray, b: np.ndarray, step: f
     return np.stack([clear.min(axis=1), 0.5 * pair.min(axis=1)], axis=1)
 
 
-def _is_clear(stats: np.ndarray, clearance: float) -> np.ndarray:
+def _is_clear(stats: np.ndarray, clearance: float | np.ndarray) -> np.ndarray:
     """Free test on segment statistics (N, 2): samples >= clearance, no blocked cell touched."""
     return (stats[:, 0] >= clearance) & (stats[:, 1] > 0.0)
 
 
-def _shortcut(grid: GridMap, points: np.ndarray, clearance: float, step: float) -> np.ndarray:
+def _shortcut(grid: GridMap, points: np.ndarray, wanted: np.ndarray, step: float) -> np.ndarray:
     """Greedy line-of-sight shortcutting of a polyline (K, 2) -> (V, 2), ends kept.
+
+    A shortcut from point i to point j must keep ``min(wanted[i..j])`` metres
+    of clearance (``wanted`` of shape (K,)).
 
     A window of long segments is first checked with samples ``step`` apart;
     only the survivors, farthest first, get the fine check (``step /
@@ -542,6 +592,8 @@ def _shortcut(grid: GridMap, points: np.ndarray, clearance: float, step: float) 
     while current < n_points - 1:
         best = current + 1  # fallback: the next raw point (a grid step)
         low, size = current + 1, _WINDOW
+        needed = np.empty(n_points)
+        needed[current:] = np.minimum.accumulate(wanted[current:])
         while low < n_points:
             high = min(n_points, low + size)
             survivors = np.arange(low, high)
@@ -549,13 +601,13 @@ def _shortcut(grid: GridMap, points: np.ndarray, clearance: float, step: float) 
             reach = np.hypot(*(points[high - 1] - points[current]))
             if reach * (high - low) > _COARSE_ABOVE * step:  # ... unless its segments are long
                 coarse = _segments_min_clearance(grid, points[current], points[low:high], step, 1)
-                survivors = survivors[_is_clear(coarse, clearance)]
+                survivors = survivors[_is_clear(coarse, needed[survivors])]
                 batch_size = _WINDOW
             visible = None
             for end in range(len(survivors), 0, -batch_size):  # farthest survivors first
                 batch = survivors[max(0, end - batch_size):end]
                 fine = _segments_min_clearance(grid, points[current], points[batch], step)
-                passed = batch[_is_clear(fine, clearance)]
+                passed = batch[_is_clear(fine, needed[batch])]
                 if len(passed):
                     visible = int(passed[-1])
                     break

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .astar import path_length
 from .grid import GridMap
 from .params import Params
 from .terms import CycleContext
@@ -71,10 +72,22 @@ def local_path_segment(path: np.ndarray | None, position: np.ndarray,
     return path[nearest:nearest + params.path_points], nearest
 
 
+TANGENT_POINTS = 6  # path points (0.5 m at 0.1 m spacing) that define the tangent at i*
+
+
 def path_heading(path: np.ndarray | None, local_path: np.ndarray, params: Params) -> float | None:
-    """θ_final (Eq. 5): direction of the last segment of the global path (literal)
-    or of the local path segment (``path_heading="local"``), rad."""
-    source = local_path if params.path_heading == "local" and len(local_path) >= 2 else path
+    """θ_final (Eq. 5), rad: direction of the last segment of the global path
+    (``path_heading="global_final"``, literal), of P_local (``"local"``), or the
+    path's own direction where the robot is, over its first ``TANGENT_POINTS``
+    points from i* (``"tangent"``)."""
+    source = path
+    if params.path_heading == "local" and len(local_path) >= 2:
+        source = local_path
+    elif params.path_heading == "tangent" and len(local_path) >= 2:
+        ahead = local_path[:TANGENT_POINTS]
+        delta = ahead[-1] - ahead[0]
+        if np.hypot(*delta) > 1e-9:
+            return float(np.arctan2(delta[1], delta[0]))
     if source is None or len(source) < 2:
         return None
     steps = np.diff(source, axis=0)
@@ -113,14 +126,17 @@ def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndar
 def build_context(state: np.ndarray, rollouts: np.ndarray, grid: GridMap,
                   path: np.ndarray | None, goal: np.ndarray, obstacles: np.ndarray,
                   history: np.ndarray, params: Params) -> CycleContext:
-    local, _ = local_path_segment(path, state, params)
-    if params.goal_source == "path_lookahead" and len(local):
+    local, nearest = local_path_segment(path, state, params)
+    remaining = None
+    if params.goal_source != "final" and len(local):
         goal = local[-1]
+        if params.goal_source == "path_progress":
+            remaining = path_length(path[nearest:])
     return CycleContext(
         state=state, goal=goal, params=params,
         edge_clearance=edge_clearance(rollouts, grid, obstacles, params),
         local_path=local, local_polyline=simplify_polyline(local),
-        path_heading=path_heading(path, local, params),
+        path_heading=path_heading(path, local, params), path_remaining=remaining,
         velocity_history=history)
 
 

@@ -58,10 +58,17 @@ class Params:
     robot_radius: float = _num(0.4, 0.01, 5.0, "m", "limits", "robot disc radius")
     safety_margin: float = _num(0.2, 0.0, 5.0, "m", "limits",
                                 "extra clearance kept from obstacles (A* inflation, braking)")
+    path_clearance: float = _num(1.0, 0.0, 10.0, "m", "limits",
+                                 "global path keeps this centre distance from obstacles where "
+                                 "the map allows (A* cost; at least radius + margin)")
     # --- sampling of the dynamic window
     v_samples: int = _num(20, 1, 200, "", "sampling", "linear velocity samples", integer=True)
     yaw_rate_samples: int = _num(40, 1, 400, "", "sampling", "angular velocity samples",
                                  integer=True)
+    rollout_model: str = _choice("constant", ("constant", "ramp"), "sampling",
+                                 "candidates held constant from the first period over a window "
+                                 "of one Δt (DWA, Eq. 2), or ramped at the acceleration limits "
+                                 "toward targets reachable within the horizon")
     # --- window constraints
     use_lateral_limit: bool = _flag(False, "constraints", "apply V_lat, |v·ω| ≤ a_lat (Eq. 15-16)")
     braking_check: str = _choice("arc", ("arc", "min_clearance"), "constraints",
@@ -76,16 +83,20 @@ class Params:
     goal_alpha: float = _num(0.5, 0.0, 5.0, "1/m", "terms", "α of G_att = -exp(α·d_goal) (Eq. 7)")
     lambda_goal: float = _num(0.5, 0.0, 1.0, "", "terms", "λ1, goal direction part of H (Eq. 6)")
     lambda_path: float = _num(0.5, 0.0, 1.0, "", "terms", "λ2, path direction part of H (Eq. 6)")
-    path_heading: str = _choice("global_final", ("global_final", "local"), "terms",
-                                "θ_final: last segment of the global path (literal) or of the "
-                                "local path segment")
-    goal_source: str = _choice("final", ("final", "path_lookahead"), "terms",
-                               "goal the heading and goal terms aim at: the final goal (literal) "
-                               "or the last point of P_local (a carrot on the global path)")
+    path_heading: str = _choice("global_final", ("global_final", "local", "tangent"), "terms",
+                                "θ_final: last segment of the global path (literal), of the "
+                                "local path segment, or the path's direction at the robot")
+    goal_source: str = _choice("final", ("final", "path_lookahead", "path_progress"), "terms",
+                               "goal the heading and goal terms aim at: the final goal (literal), "
+                               "the last point of P_local (a carrot on the global path), or the "
+                               "carrot for heading and the distance left along the path for G_att")
     path_points: int = _num(40, 2, 2000, "", "terms",
                             "M, points in the local path segment P_local (Eq. 10)", integer=True)
     curvature_mode: str = _choice("y_only", ("y_only", "rotation_invariant"), "terms",
                                   "Eq. 12 second difference of y only (literal) or of (x, y)")
+    jerk_series: str = _choice("command", ("command", "rollout"), "terms",
+                               "Eq. 13 jerk of the command after the recent history, or "
+                               "the mean over the whole constant-velocity rollout")
     clearance_cap: float = _num(2.0, 0.1, 50.0, "m", "terms",
                                 "clearance term saturates at this edge distance")
     robot_mass: float = _num(20.0, 0.1, 1000.0, "kg", "terms", "mass in the E-DWA power model")

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .astar import astar
 from .evaluate import (
     Decision,
     as_obstacle_array,
@@ -32,6 +33,7 @@ from .window import (
     fallback_command,
     rollout,
     sample_controls,
+    step_lengths,
 )
 
 WeightRule = Callable[[CycleContext, dict[str, float]], dict[str, float]]
@@ -113,7 +115,21 @@ PRESETS: MappingProxyType[str, Preset] = MappingProxyType({
                                        "path_adherence": 1.0, "curvature_variation": 1.0,
                                        "jerk_linear": 1.0, "jerk_angular": 1.0}),
                      MappingProxyType({"use_lateral_limit": True})),
+    "mc-dwa-path": Preset("MC-DWA read as a path follower (this project's variant): the same "
+                          "terms with ramped rollouts, G_att measured along the global path, "
+                          "heading toward the path, rotation-invariant curvature and w_S "
+                          "shared by its three smoothness sub-terms",
+                          MappingProxyType({"dual_heading": 1.0, "goal_attraction": 1.0,
+                                            "path_adherence": 1.0,
+                                            "curvature_variation": 1.0 / 3.0,
+                                            "jerk_linear": 1.0 / 3.0, "jerk_angular": 1.0 / 3.0}),
+                          MappingProxyType({"use_lateral_limit": True, "rollout_model": "ramp",
+                                            "goal_source": "path_progress",
+                                            "path_heading": "tangent",
+                                            "curvature_mode": "rotation_invariant"})),
 })
+# The paper's Table II compares these five; "mc-dwa-path" is this project's addition.
+PAPER_PLANNERS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa")
 
 
 def as_state(state: Any) -> np.ndarray:
@@ -160,6 +176,18 @@ class Planner:
         """A copy with parameters (or term weights, by term key) changed and validated."""
         return Planner(self.name, self.params.replace(**overrides), self.weight_rule)
 
+    def plan_path(self, grid: GridMap, start: Any, goal: Any) -> np.ndarray:
+        """The global path this planner follows: A* inflated by radius + margin, kept
+        ``path_clearance`` from obstacles where the map allows, smoothed.
+
+        Returns
+        -------
+        path : ndarray of shape (M, 2), m
+        """
+        p = self.params
+        return astar(grid, start, goal, clearance=p.robot_radius + p.safety_margin,
+                     preferred_clearance=p.path_clearance)
+
     def step(self, state: Any, grid: GridMap, path: Any, goal: Any, *, obstacles: Any = None,
              history: Any = None) -> Decision:
         """Run one planning cycle.
@@ -190,7 +218,10 @@ class Planner:
 
         window = dynamic_window(state, params)
         controls = sample_controls(window, params)
-        rollouts = rollout(state, controls, dt=params.dt, steps=params.steps)
+        ramp = ((params.accel_max, params.yaw_accel_max)
+                if params.rollout_model == "ramp" else None)
+        rollouts = rollout(state, controls, dt=params.dt, steps=params.steps, accel_limits=ramp)
+        first_step = rollouts[:, 1, 3:5]  # what each candidate commands in this period
         ctx = build_context(state, rollouts, grid, path, goal, obstacles, history, params)
         constraints = constraint_masks(controls, rollouts, ctx.edge_clearance, state, params)
         admissible, rejected_by = rejection_reasons(constraints)
@@ -206,10 +237,11 @@ class Planner:
         total = np.sum(list(weighted.values()), axis=0) if weighted else np.zeros(len(controls))
         best, runner_up = choose(total, admissible)
         if best >= 0:
-            command, status = controls[best].copy(), "ok"
+            command, status = first_step[best].copy(), "ok"
         else:
-            slack = braking_slack(controls[:, 0], ctx.edge_clearance, params)
-            command = fallback_command(controls, constraints, slack, state, params)
+            slack = braking_slack(first_step[:, 0], ctx.edge_clearance, params,
+                                  lengths=step_lengths(rollouts, params.dt))
+            command = fallback_command(first_step, constraints, slack, state, params)
             status = "no_admissible"
         return Decision(
             planner=self.name, controls=controls, rollouts=rollouts, raw=raw,

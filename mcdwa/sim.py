@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 
-from .astar import astar
 from .evaluate import Decision
 from .grid import GridMap
 from .metrics import mean_jerk, min_edge_clearance, path_curvature, path_length
@@ -182,7 +181,7 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
         raise ValueError(f"start {tuple(state[:2])} is in collision: the robot disc of radius "
                          f"{params.robot_radius} m overlaps an obstacle")
     if path is None:
-        path = astar(grid, state[:2], goal, clearance=params.robot_radius + params.safety_margin)
+        path = planner.plan_path(grid, state[:2], goal)
     path = np.asarray(path, dtype=float)
     obstacles = _seeded_obstacles(grid.moving_obstacles if obstacles is None else obstacles, seed)
     dt = params.dt

@@ -47,6 +47,9 @@ class CycleContext:
         θ_final (Eq. 5), rad; None without a path.
     velocity_history : ndarray of shape (H, 2)
         The robot's previous [v, yaw_rate], oldest first (may be empty).
+    path_remaining : float or None
+        Path length from P_local's first point to the goal, m; set only with
+        ``goal_source="path_progress"`` (G_att then measures d_goal along the path).
     """
 
     state: np.ndarray
@@ -57,6 +60,7 @@ class CycleContext:
     local_polyline: np.ndarray
     path_heading: float | None
     velocity_history: np.ndarray
+    path_remaining: float | None = None
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -100,10 +104,47 @@ def dual_heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 
 
 def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
-    """G_att (Eq. 7): -exp(α · d_goal) of the end point (exponent capped at 700)."""
+    """G_att (Eq. 7): -exp(α · d_goal) of the end point (exponent capped at 700).
+
+    d_goal is the straight distance to ``ctx.goal``; with
+    ``goal_source="path_progress"`` it is the distance still to go along the
+    path: the end point's offset from P_local plus the path length from its
+    projection onto P_local to the goal.
+    """
     end = rollouts[:, -1, :2]
-    distance = np.hypot(end[:, 0] - ctx.goal[0], end[:, 1] - ctx.goal[1])
+    if ctx.path_remaining is not None and len(ctx.local_polyline) >= 2:
+        offset, along = project_onto_polyline(end, ctx.local_polyline)
+        distance = offset + (ctx.path_remaining - along)
+    else:
+        distance = np.hypot(end[:, 0] - ctx.goal[0], end[:, 1] - ctx.goal[1])
     return -np.exp(np.minimum(ctx.params.goal_alpha * distance, MAX_EXPONENT))
+
+
+def project_onto_polyline(points: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
+    """Distance of each point to a polyline and the arc length of its nearest point.
+
+    Parameters
+    ----------
+    points : ndarray of shape (..., 2)
+    vertices : ndarray of shape (S+1, 2), S >= 1
+
+    Returns
+    -------
+    distance, along : ndarrays of shape (...), m
+    """
+    px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
+    ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
+    ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
+    length_sq = np.maximum(ux * ux + uy * uy, 1e-18)
+    t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (..., S)
+    ex, ey = px - ax - t * ux, py - ay - t * uy
+    distance_sq = ex * ex + ey * ey
+    nearest = np.argmin(distance_sq, axis=-1)[..., None]
+    start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(ux * ux + uy * uy))[:-1]])
+    along = (start_arc + t * np.sqrt(length_sq))
+    return (np.sqrt(np.take_along_axis(distance_sq, nearest, axis=-1)[..., 0]),
+            np.take_along_axis(along, nearest, axis=-1)[..., 0])
 
 
 def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -116,46 +157,50 @@ def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     vertices = ctx.local_polyline
     if len(vertices) == 0:
         return np.zeros(rollouts.shape[0])
-    px, py = rollouts[:, 1:, 0, None], rollouts[:, 1:, 1, None]  # (K, N, 1)
+    points = rollouts[:, 1:, :2]
     if len(vertices) == 1:
-        nearest_sq = ((px - vertices[0, 0]) ** 2 + (py - vertices[0, 1]) ** 2)[..., 0]
-        return -np.sqrt(nearest_sq.max(axis=1))
-    ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
-    ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
-    length_sq = np.maximum(ux * ux + uy * uy, 1e-18)
-    t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (K, N, S)
-    ex, ey = px - ax - t * ux, py - ay - t * uy
-    nearest_sq = (ex * ex + ey * ey).min(axis=2)  # (K, N)
-    return -np.sqrt(nearest_sq.max(axis=1))
+        distance = np.hypot(points[..., 0] - vertices[0, 0], points[..., 1] - vertices[0, 1])
+    else:
+        distance, _ = project_onto_polyline(points, vertices)
+    return -distance.max(axis=1)
 
 
 def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     """C_var (Eq. 12) over points t_1..t_N, 1/m.
 
     ``curvature_mode="y_only"`` is the paper's formula (second difference of y
-    only, not rotation invariant); ``"rotation_invariant"`` uses the norm of
-    the (x, y) second difference instead.
+    only, not rotation invariant); ``"rotation_invariant"`` uses the part of the
+    (x, y) second difference perpendicular to the motion, so a straight line
+    scores 0 at any speed profile and an arc of radius R scores about 1/R.
     """
     x, y = rollouts[:, 1:, 0], rollouts[:, 1:, 1]  # (K, N)
-    second_y = y[:, 2:] - 2.0 * y[:, 1:-1] + y[:, :-2]  # (K, N-2)
-    step_x, step_y = x[:, 1:-1] - x[:, :-2], y[:, 1:-1] - y[:, :-2]
-    denominator = step_x * step_x + step_y * step_y + CURVATURE_EPS
+    step_x, step_y = x[:, 1:] - x[:, :-1], y[:, 1:] - y[:, :-1]  # (K, N-1)
+    before_x, before_y = step_x[:, :-1], step_y[:, :-1]  # d_i, (K, N-2)
+    squared = before_x * before_x + before_y * before_y
     if ctx.params.curvature_mode == "y_only":
-        bend = np.abs(second_y)
-    else:
-        second_x = x[:, 2:] - 2.0 * x[:, 1:-1] + x[:, :-2]
-        bend = np.sqrt(second_x * second_x + second_y * second_y)
-    return -(bend / denominator).mean(axis=1)
+        bend = np.abs(step_y[:, 1:] - before_y)
+    else:  # |d_i × d_{i+1}| / |d_i|
+        cross = before_x * step_y[:, 1:] - before_y * step_x[:, 1:]
+        bend = np.abs(cross) / np.sqrt(squared + CURVATURE_EPS)
+    return -(bend / (squared + CURVATURE_EPS)).mean(axis=1)
 
 
-def _jerk(column: np.ndarray, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
-    """-mean |Δa/Δt| over [previous velocity, current, candidate x N], shape (K,)."""
+def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    """Jerk penalty of velocity column 0 (v) or 1 (ω), shape (K,).
+
+    The series is [previous velocity, current, candidate, ...]. With
+    ``jerk_series="command"`` only the command's own jerk counts,
+    -|a_candidate - a_previous| / Δt; with ``"rollout"`` it is -mean |Δa/Δt| over
+    the whole constant-velocity rollout, whose end-of-ramp sample also
+    penalises the acceleration itself.
+    """
     history = ctx.velocity_history
     previous = history[-1, column] if len(history) else ctx.state[3 + column]
+    length = 2 if ctx.params.jerk_series == "command" else rollouts.shape[1]
     series = np.concatenate(
-        [np.full((rollouts.shape[0], 1), previous), rollouts[:, :, 3 + column]], axis=1)
+        [np.full((rollouts.shape[0], 1), previous), rollouts[:, :length, 3 + column]], axis=1)
     dt = ctx.params.dt
-    accel = np.diff(series, axis=1) / dt  # (K, N+1)
+    accel = np.diff(series, axis=1) / dt  # (K, length)
     return -np.abs(np.diff(accel, axis=1) / dt).mean(axis=1)
 
 
@@ -182,12 +227,15 @@ def energy(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 
 
 def jerk_span(column: int, params: Params) -> float:
-    """Largest |mean jerk| the limits allow: a from -a_max to +a_max, then back to 0.
+    """Largest |jerk penalty| the limits allow.
 
-    With the series [v_prev, v0, c, ..., c] the jerk samples are
-    (a_c - a_prev)/dt and -a_c/dt, so the worst case is 3 a_max / dt over N samples.
+    ``"command"``: a from -a_max to +a_max in one period, 2 a_max / Δt.
+    ``"rollout"``: the series [v_prev, v0, c, ..., c] has jerk samples
+    (a_c - a_prev)/Δt and -a_c/Δt, so at most 3 a_max / Δt over N samples.
     """
     accel = params.accel_max if column == 0 else params.yaw_accel_max
+    if params.jerk_series == "command":
+        return 2.0 * accel / params.dt
     return 3.0 * accel / params.dt / params.steps
 
 

@@ -37,10 +37,23 @@ class Window:
                 "feasible": self.feasible}
 
 
+def reach_time(params: Params) -> float:
+    """How long the candidates may take to reach their velocity, s.
+
+    ``rollout_model="constant"`` (DWA, Eq. 2): one period Δt. ``"ramp"``
+    (trajectory rollout): the whole horizon T, accelerating at the limits.
+    """
+    return params.horizon if params.rollout_model == "ramp" else params.dt
+
+
 def dynamic_window(state: np.ndarray, params: Params) -> Window:
-    """V_kin ∩ V_dyn (Eq. 1-2) around the current velocity ``state[3:5]``."""
+    """V_kin ∩ V_dyn (Eq. 1-2) around the current velocity ``state[3:5]``.
+
+    V_dyn spans the velocities reachable within :func:`reach_time`.
+    """
     v0, yaw_rate0 = float(state[3]), float(state[4])
-    dv, dw = params.accel_max * params.dt, params.yaw_accel_max * params.dt
+    reach = reach_time(params)
+    dv, dw = params.accel_max * reach, params.yaw_accel_max * reach
     v_lo, v_hi = max(params.v_min, v0 - dv), min(params.v_max, v0 + dv)
     w_lo, w_hi = max(params.yaw_rate_min, yaw_rate0 - dw), min(params.yaw_rate_max, yaw_rate0 + dw)
     feasible = v_lo <= v_hi + _TOL and w_lo <= w_hi + _TOL
@@ -67,17 +80,20 @@ def sample_controls(window: Window, params: Params) -> np.ndarray:
     return np.stack([vv.ravel(), ww.ravel()], axis=1)
 
 
-def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int) -> np.ndarray:
-    """Forward-simulate every control held constant for ``steps`` periods (unicycle, Euler).
+def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
+            accel_limits: tuple[float, float] | None = None) -> np.ndarray:
+    """Forward-simulate every candidate for ``steps`` periods (unicycle, Euler).
 
-    ``x[i+1] = x[i] + v cos(yaw[i]) dt``, ``y[i+1] = y[i] + v sin(yaw[i]) dt``,
-    ``yaw[i+1] = yaw[i] + yaw_rate dt``; the commanded velocity is reached in
-    the first period (it lies in the dynamic window).
+    ``x[i+1] = x[i] + v[i+1] cos(yaw[i]) dt``, ``y[i+1] = y[i] + v[i+1] sin(yaw[i]) dt``,
+    ``yaw[i+1] = yaw[i] + yaw_rate[i+1] dt``. Without ``accel_limits`` the control
+    is held constant from the first period on (DWA: it lies in the dynamic
+    window); with ``accel_limits = (a_max, yaw_accel_max)`` the velocities ramp
+    from the current ones toward the control at those limits.
 
     Parameters
     ----------
     state : ndarray of shape (5,)
-    controls : ndarray of shape (K, 2)
+    controls : ndarray of shape (K, 2), target [v, yaw_rate]
 
     Returns
     -------
@@ -87,22 +103,30 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int) -
     state = np.asarray(state, dtype=float)
     controls = np.asarray(controls, dtype=float)
     count = controls.shape[0]
-    v, yaw_rate = controls[:, :1], controls[:, 1:]  # (K, 1)
-    step_index = np.arange(steps + 1)[None, :]  # (1, N+1)
-    yaw = state[2] + yaw_rate * dt * step_index  # (K, N+1)
-    # float32 trigonometry is ~5x faster; its 1e-7 error moves a 20-step rollout by < 1 µm
-    heading = yaw[:, :-1].astype(np.float32)
-    dx = v * dt * np.cos(heading)
-    dy = v * dt * np.sin(heading)
+    if accel_limits is None:
+        v = np.broadcast_to(controls[:, :1], (count, steps))  # (K, N)
+        yaw_rate = np.broadcast_to(controls[:, 1:], (count, steps))
+    else:
+        elapsed = dt * np.arange(1, steps + 1)[None, :]  # (1, N)
+        v = state[3] + np.clip(controls[:, :1] - state[3], -accel_limits[0] * elapsed,
+                               accel_limits[0] * elapsed)
+        yaw_rate = state[4] + np.clip(controls[:, 1:] - state[4], -accel_limits[1] * elapsed,
+                                      accel_limits[1] * elapsed)
     out = np.empty((count, steps + 1, 5))
-    out[:, 0, 0], out[:, 0, 1] = state[0], state[1]
-    out[:, 1:, 0] = state[0] + np.cumsum(dx, axis=1)
-    out[:, 1:, 1] = state[1] + np.cumsum(dy, axis=1)
-    out[:, :, 2] = yaw
-    out[:, 0, 3:5] = state[3:5]
+    out[:, 0] = state
     out[:, 1:, 3] = v
     out[:, 1:, 4] = yaw_rate
+    out[:, 1:, 2] = state[2] + np.cumsum(yaw_rate * dt, axis=1)
+    # float32 trigonometry is ~5x faster; its 1e-7 error moves a 20-step rollout by < 1 µm
+    heading = out[:, :-1, 2].astype(np.float32)
+    out[:, 1:, 0] = state[0] + np.cumsum(v * dt * np.cos(heading), axis=1)
+    out[:, 1:, 1] = state[1] + np.cumsum(v * dt * np.sin(heading), axis=1)
     return out
+
+
+def step_lengths(rollouts: np.ndarray, dt: float) -> np.ndarray:
+    """Distance driven in each period of every rollout, ndarray of shape (K, N), m."""
+    return np.abs(rollouts[:, 1:, 3]) * dt
 
 
 def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance: np.ndarray,
@@ -130,23 +154,27 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     kinematic = ((v >= params.v_min - _TOL) & (v <= params.v_max + _TOL)
                  & (yaw_rate >= params.yaw_rate_min - _TOL)
                  & (yaw_rate <= params.yaw_rate_max + _TOL))
-    dynamic = ((np.abs(v - v0) <= params.accel_max * params.dt + _TOL)
-               & (np.abs(yaw_rate - yaw_rate0) <= params.yaw_accel_max * params.dt + _TOL))
+    reach = reach_time(params)
+    dynamic = ((np.abs(v - v0) <= params.accel_max * reach + _TOL)
+               & (np.abs(yaw_rate - yaw_rate0) <= params.yaw_accel_max * reach + _TOL))
     if params.use_lateral_limit:
-        lateral = np.abs(v * yaw_rate) <= params.lateral_accel_max + _TOL
+        centripetal = np.abs(rollouts[:, 1:, 3] * rollouts[:, 1:, 4]).max(axis=1)
+        lateral = centripetal <= params.lateral_accel_max + _TOL
     else:
         lateral = np.ones_like(kinematic)
-    braking = braking_slack(v, edge_clearance, params) >= -_TOL
-    step_length = np.abs(v) * params.dt  # (K,)
-    stopping = step_length + v**2 / (2.0 * params.accel_max)
-    arc = step_length[:, None] * np.arange(1, edge_clearance.shape[1])[None, :]  # (K, N)
-    reached = arc <= (stopping + step_length)[:, None]  # up to the point just beyond the stop
+    lengths = step_lengths(rollouts, params.dt)  # (K, N)
+    command_v = rollouts[:, 1, 3]
+    braking = braking_slack(command_v, edge_clearance, params, lengths=lengths) >= -_TOL
+    stopping = lengths[:, 0] + command_v**2 / (2.0 * params.accel_max)
+    arc = np.cumsum(lengths, axis=1)  # (K, N), distance to points 1..N
+    reached = arc <= (stopping + lengths[:, 0])[:, None]  # up to the point just beyond the stop
     collision = ~((edge_clearance[:, 1:] <= 0.0) & reached).any(axis=1)
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
             "braking": braking, "collision": collision}
 
 
-def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> np.ndarray:
+def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
+                  lengths: np.ndarray | None = None) -> np.ndarray:
     """V_safe (Eq. 3) as a margin: free distance d_obs minus the distance needed to stop, m.
 
     ``braking_check="arc"`` (Fox 1997, default): d_obs is the arc length to the
@@ -166,7 +194,10 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> 
     Parameters
     ----------
     v : ndarray of shape (K,)
+        The command held during the first period (the braking starts from it).
     edge_clearance : ndarray of shape (K, N+1)
+    lengths : ndarray of shape (K, N), optional
+        Distance driven in each period (:func:`step_lengths`); default |v|·dt throughout.
 
     Returns
     -------
@@ -176,6 +207,8 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> 
     if params.braking_check == "min_clearance":
         return edge_clearance[:, 1:].min(axis=1) - stopping
     steps = edge_clearance.shape[1] - 1
+    if lengths is None:
+        lengths = np.repeat((np.abs(v) * params.dt)[:, None], steps, axis=1)
     threshold = min(params.safety_margin, float(edge_clearance[0, 0]))
     conflict = edge_clearance[:, 1:] < threshold  # (K, N)
     has_conflict = conflict.any(axis=1)
@@ -183,11 +216,11 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params) -> 
     rows = np.arange(len(v))
     before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
     fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
-    step_length = np.abs(v) * params.dt
-    to_conflict = (first - 1 + fraction) * step_length
-    free_end = steps * step_length + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
+    arc = np.concatenate([np.zeros((len(v), 1)), np.cumsum(lengths, axis=1)], axis=1)
+    to_conflict = arc[rows, first - 1] + fraction * lengths[rows, first - 1]
+    free_end = arc[:, -1] + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
     available = np.where(has_conflict, to_conflict, free_end)
-    return available - (step_length + stopping)
+    return available - (np.abs(v) * params.dt + stopping)
 
 
 def fallback_command(controls: np.ndarray, constraints: dict[str, np.ndarray],

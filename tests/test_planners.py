@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from mcdwa.grid import GridMap
 from mcdwa.params import ParameterError, Params
 from mcdwa.planners import (
+    PAPER_PLANNERS,
     PLANNER_NAMES,
     PRESETS,
     as_path,
@@ -29,8 +30,9 @@ CENTRE = [5.0, 5.0, 0.0, 0.0, 0.0]  # at rest in the middle of the 10 m open map
 
 # ------------------------------------------------------------------ presets
 def test_planner_names():
-    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa")
+    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-path")
     assert set(PRESETS) == set(PLANNER_NAMES)
+    assert PAPER_PLANNERS == PLANNER_NAMES[:5]
 
 
 @pytest.mark.parametrize("name, weights, lateral, predict, has_rule", [
@@ -110,7 +112,16 @@ def test_step_open_map(open_grid, name):
     v, w = decision.command
     assert 0.0 <= v <= 0.04 + 1e-12
     assert -0.078 - 1e-12 <= w <= 0.078 + 1e-12
-    assert decision.admissible.all()  # nothing within 4.6 m: every candidate is admissible
+    if PRESETS[name].overrides.get("rollout_model") == "ramp":
+        # targets reachable within T = 2 s: v in [0, 0.8], ω in [-1.56, 1.56]; only the
+        # targets whose ramp ends above |v·ω| = a_lat = 1 m/s² are rejected
+        assert decision.controls[:, 0].max() == pytest.approx(0.8)
+        assert decision.controls[:, 1].max() == pytest.approx(1.56)
+        bad = np.abs(decision.controls[:, 0] * decision.controls[:, 1]) > 1.0 + 1e-9
+        assert bad.any() and set(decision.rejected_by[bad]) == {"lateral"}
+        assert decision.admissible[~bad].all()
+    else:
+        assert decision.admissible.all()  # nothing within 4.6 m: every candidate is admissible
     assert decision.runner_up >= 0 and decision.runner_up != decision.best
 
 

@@ -190,21 +190,36 @@ def test_curvature_y_only_is_blind_to_x_bends_rotation_invariant_is_not():
     bent = -(1 / (1 + CURVATURE_EPS) + 1 / (2 + CURVATURE_EPS)) / 2
     y_only = curvature_variation(rolls, make_ctx(2, 4))
     assert y_only == pytest.approx([0.0, bent], rel=1e-12, abs=1e-15)
-    # rotation_invariant: |(x, y) second difference| = 1 at both inner points, for both
+    # rotation_invariant: |d_i x d_(i+1)| / |d_i| / (|d_i|² + ε) with steps (0,1), (1,1), (0,1):
+    # |cross| = 1 at both inner points -> 1/sqrt(1+ε)/(1+ε) and 1/sqrt(2+ε)/(2+ε), for both
+    turned = -(1 / math.sqrt(1 + CURVATURE_EPS) / (1 + CURVATURE_EPS)
+               + 1 / math.sqrt(2 + CURVATURE_EPS) / (2 + CURVATURE_EPS)) / 2
     rot = curvature_variation(rolls, make_ctx(2, 4, params=P.replace(
         curvature_mode="rotation_invariant")))
-    assert rot == pytest.approx([bent, bent], rel=1e-12)
+    assert rot == pytest.approx([turned, turned], rel=1e-12)
 
 
 def test_curvature_rotation_invariant_diagonal_step():
-    # t1..t4 = (0,0), (1,0), (1,1), (1,2): second differences (-1, 1) then (0, 0)
+    # t1..t4 = (0,0), (1,0), (1,1), (1,2): steps (1,0), (0,1), (0,1); a 90° turn then straight
     rolls = poses([(0, 0, 0), (0, 0, 0), (1, 0, 0), (1, 1, 0), (1, 2, 0)])
     p = P.replace(curvature_mode="rotation_invariant")
     got = curvature_variation(rolls, make_ctx(1, 4, params=p))
-    assert got == pytest.approx([-(math.sqrt(2) / (1 + CURVATURE_EPS)) / 2], rel=1e-12)
+    first = 1 / math.sqrt(1 + CURVATURE_EPS) / (1 + CURVATURE_EPS)  # |(1,0) x (0,1)| = 1
+    assert got == pytest.approx([-first / 2], rel=1e-12)
     # literal y only: |1| / (1 + ε) and 0
     assert curvature_variation(rolls, make_ctx(1, 4)) == pytest.approx(
         [-(1 / (1 + CURVATURE_EPS)) / 2], rel=1e-12)
+
+
+def test_curvature_rotation_invariant_ignores_speed_changes_on_a_line():
+    # accelerating along a 30° line: y-only sees the growing steps as bending, the
+    # rotation-invariant form sees a straight line
+    arc = np.cumsum([0.0, 0.01, 0.03, 0.06, 0.10])
+    line = [(0, 0, 0)] + [(s * math.cos(0.5), s * math.sin(0.5), 0) for s in arc]
+    rolls = poses(line)
+    p = P.replace(curvature_mode="rotation_invariant")
+    assert curvature_variation(rolls, make_ctx(1, 5, params=p)) == pytest.approx([0.0], abs=1e-9)
+    assert curvature_variation(rolls, make_ctx(1, 5))[0] < -0.1
 
 
 def test_curvature_straight_and_standing_are_zero():
@@ -222,46 +237,75 @@ def speed_rollout(v0, candidate, n=20, column=3):
     return out
 
 
-def test_jerk_linear_with_history():
+ROLLOUT_JERK = P.replace(jerk_series="rollout")
+
+
+def test_command_jerk_with_history():
     rolls = speed_rollout(0.54, 0.58)
     ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0], history=[[9.0, 9.0], [0.5, 0.0]])
+    # series [0.5, 0.54, 0.58] -> accel [0.4, 0.4] -> jerk 0: going on accelerating is smooth
+    assert jerk_linear(rolls, ctx) == pytest.approx([0.0], abs=1e-9)
+    # without history [0.54, 0.54, 0.58] -> accel [0, 0.4] -> jerk 4 m/s³
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0])
+    assert jerk_linear(rolls, ctx) == pytest.approx([-4.0])
+
+
+def test_command_jerk_angular():
+    rolls = speed_rollout(0.2, 0.5, column=4)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0, 0.2], history=[[0.0, 0.1]])
+    # series [0.1, 0.2, 0.5] -> accel [1, 3] -> jerk 20 rad/s³
+    assert jerk_angular(rolls, ctx) == pytest.approx([-20.0])
+    assert jerk_linear(rolls, ctx) == pytest.approx([0.0], abs=1e-12)
+
+
+def test_rollout_jerk_with_history():
+    rolls = speed_rollout(0.54, 0.58)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0], history=[[9.0, 9.0], [0.5, 0.0]],
+                   params=ROLLOUT_JERK)
     # series [0.5, 0.54, 0.58 x 20] -> accel [0.4, 0.4, 0 x 19] -> jerk [0, -4, 0 x 18]
     # J = -4 / 20 = -0.2 (only the newest history row counts)
     assert jerk_linear(rolls, ctx) == pytest.approx([-0.2])
 
 
-def test_jerk_linear_without_history_uses_current_velocity():
+def test_rollout_jerk_without_history_uses_current_velocity():
     rolls = speed_rollout(0.54, 0.58)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0])
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0], params=ROLLOUT_JERK)
     # series [0.54, 0.54, 0.58 x 20] -> accel [0, 0.4, 0 ...] -> jerk [4, -4, 0 ...] -> -8/20
     assert jerk_linear(rolls, ctx) == pytest.approx([-0.4])
 
 
-def test_jerk_angular_with_history():
+def test_rollout_jerk_angular_with_history():
     rolls = speed_rollout(0.2, 0.3, column=4)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0, 0.2], history=[[0.5, 0.1]])
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0, 0.2], history=[[0.5, 0.1]], params=ROLLOUT_JERK)
     # series [0.1, 0.2, 0.3 x 20] -> accel [1, 1, 0 ...] -> jerk [0, -10, 0 ...] -> -10/20
     assert jerk_angular(rolls, ctx) == pytest.approx([-0.5])
     # the linear column is constant (0) here
     assert jerk_linear(rolls, ctx) == pytest.approx([-abs(0.0 - 0.5) / 0.1 / 0.1 / 20])
 
 
-def test_jerk_constant_motion_is_zero():
+@pytest.mark.parametrize("params", [P, ROLLOUT_JERK], ids=["command", "rollout"])
+def test_jerk_constant_motion_is_zero(params):
     rolls = speed_rollout(0.5, 0.5)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=[[0.5, 0.0]])
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=[[0.5, 0.0]], params=params)
     assert jerk_linear(rolls, ctx) == pytest.approx([0.0])
 
 
 def test_jerk_span_is_the_worst_case_jerk():
     from mcdwa.terms import jerk_span
 
-    # 3 a_max / dt / N = 3 * 0.4 / 0.1 / 20 = 0.6 and 3 * 0.78 / 0.1 / 20 = 1.17
-    assert jerk_span(0, P) == pytest.approx(0.6)
-    assert jerk_span(1, P) == pytest.approx(1.17)
     # decelerate at a_max, then accelerate at a_max: series [0.54, 0.5, 0.54 x 20]
-    # accel [-0.4, 0.4, 0 ...] -> jerk [8, -4, 0 ...] -> -12 / 20 = -0.6
     rolls = speed_rollout(0.5, 0.54)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=[[0.54, 0.0]])
+    history = [[0.54, 0.0]]
+    # command: 2 a_max / dt = 8 and 2 * 0.78 / 0.1 = 15.6; accel [-0.4, 0.4] -> jerk 8
+    assert jerk_span(0, P) == pytest.approx(8.0)
+    assert jerk_span(1, P) == pytest.approx(15.6)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=history)
+    assert jerk_linear(rolls, ctx) == pytest.approx([-8.0])
+    # rollout: 3 a_max / dt / N = 3 * 0.4 / 0.1 / 20 = 0.6 and 3 * 0.78 / 0.1 / 20 = 1.17
+    assert jerk_span(0, ROLLOUT_JERK) == pytest.approx(0.6)
+    assert jerk_span(1, ROLLOUT_JERK) == pytest.approx(1.17)
+    # accel [-0.4, 0.4, 0 ...] -> jerk [8, -4, 0 ...] -> -12 / 20 = -0.6
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=history, params=ROLLOUT_JERK)
     assert jerk_linear(rolls, ctx) == pytest.approx([-0.6])
 
 
