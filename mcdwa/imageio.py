@@ -88,6 +88,15 @@ def read_image(path: str | os.PathLike, *, max_pixels: int = MAX_CELLS) -> np.nd
                    f"{data[:8]!r}")
 
 
+def decode_png(data: bytes, *, source: str = "<bytes>", max_pixels: int = MAX_CELLS) -> np.ndarray:
+    """Decode PNG bytes into an (H, W, C) float array (the formats :func:`read_image` reads).
+
+    ``source`` names the data in error messages; images over ``max_pixels`` are refused
+    from their header, before decompression.
+    """
+    return _decode_png(data, source, max_pixels)
+
+
 def write_png(path: str | os.PathLike, array: np.ndarray) -> Path:
     """Write an 8-bit grayscale PNG with deterministic bytes.
 

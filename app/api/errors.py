@@ -1,0 +1,138 @@
+"""One error format for every 4xx: ``{"detail": [{"loc": [...], "msg": "...", "type": "..."}]}``.
+
+``loc`` names the offending field (``["body", "params", "v_max"]``). Core
+exceptions are mapped to 4xx here, so a bad value the core rejects never
+becomes a 500: :class:`~mcdwa.ParameterError`, :class:`~mcdwa.MapError`,
+:class:`~mcdwa.NoPathError` and any other ``ValueError`` give 422.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from mcdwa.astar import NoPathError
+from mcdwa.grid import MapError
+from mcdwa.params import ParameterError
+
+from .state import UnknownMapError
+
+ERROR_EXAMPLE = {"detail": [{"loc": ["body", "params", "v_max"],
+                             "msg": "v_max = 9.0 m/s is outside [0.0, 5.0]",
+                             "type": "parameter_error"}]}
+
+
+def _example(loc: list, msg: str, kind: str) -> dict:
+    return {"application/json": {"example": {"detail": [{"loc": loc, "msg": msg,
+                                                          "type": kind}]}}}
+
+
+BODY_ERRORS: dict[int | str, dict] = {
+    400: {"description": "the body is not UTF-8 text, or a bad Content-Length header",
+          "content": _example(["body"], "malformed request body: not UTF-8 encoded JSON",
+                              "body_invalid")},
+    404: {"description": "unknown map id or planner name",
+          "content": _example(["body", "map_id"], "unknown map id 'x'; known: ...",
+                              "not_found")},
+    413: {"description": "request body larger than the limit (see `GET /limits`)",
+          "content": _example(["body"], "request body exceeds the limit of 20971520 bytes",
+                              "body_too_large")},
+    422: {"description": "invalid input, no path, or a limit exceeded: the message names the "
+                         "field and the allowed range",
+          "content": {"application/json": {"example": ERROR_EXAMPLE}}},
+}
+
+
+class ApiError(Exception):
+    """A 4xx with a field location.
+
+    Parameters
+    ----------
+    status : int
+        HTTP status code.
+    loc : sequence of str or int
+        Where the problem is, e.g. ``("body", "goal")``.
+    msg : str
+        What is wrong and what is allowed.
+    kind : str
+        Machine-readable error type (``"not_found"``, ``"limit_exceeded"``, ...).
+    """
+
+    def __init__(self, status: int, loc: Sequence[str | int], msg: str, kind: str) -> None:
+        super().__init__(msg)
+        self.status, self.loc, self.msg, self.kind = status, list(loc), msg, kind
+
+
+def error_body(loc: Sequence[str | int], msg: str, kind: str) -> dict:
+    return {"detail": [{"loc": list(loc), "msg": msg, "type": kind}]}
+
+
+def _response(status: int, loc: Sequence[str | int], msg: str, kind: str) -> JSONResponse:
+    return JSONResponse(error_body(loc, msg, kind), status_code=status)
+
+
+def _plain_loc(loc: Sequence) -> list[str | int]:
+    return [part if isinstance(part, int | str) else str(part) for part in loc]
+
+
+async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
+    return _response(exc.status, exc.loc, exc.msg, exc.kind)
+
+
+async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+    # The offending input is not echoed: it can be a multi-megabyte array.
+    detail = [{"loc": _plain_loc(error.get("loc", ())), "msg": str(error.get("msg", "")),
+               "type": str(error.get("type", "value_error"))} for error in exc.errors()]
+    for item, error in zip(detail, exc.errors(), strict=True):
+        if error.get("type") == "json_invalid" and error.get("ctx"):
+            item["msg"] = f"malformed JSON: {error['ctx'].get('error')} at character " \
+                          f"{item['loc'][-1]}"
+    return JSONResponse({"detail": detail}, status_code=422)
+
+
+async def _unknown_map(request: Request, exc: UnknownMapError) -> JSONResponse:
+    return _response(404, ["body", "map_id"], str(exc), "not_found")
+
+
+async def _parameter_error(request: Request, exc: ParameterError) -> JSONResponse:
+    return _response(422, ["body", "params"], str(exc), "parameter_error")
+
+
+async def _map_error(request: Request, exc: MapError) -> JSONResponse:
+    return _response(422, ["body", "map"], str(exc), "map_error")
+
+
+async def _no_path(request: Request, exc: NoPathError) -> JSONResponse:
+    message = str(exc)
+    field = next((name for name in ("start", "goal") if message.startswith(name)), None)
+    return _response(422, ["body", field] if field else ["body"], message, "no_path")
+
+
+async def _value_error(request: Request, exc: ValueError) -> JSONResponse:
+    return _response(422, ["body"], str(exc) or type(exc).__name__, "value_error")
+
+
+async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
+        return _response(400, ["body"], "malformed request body: not UTF-8 encoded JSON",
+                         "body_invalid")
+    response = _response(exc.status_code, [], str(exc.detail), "http_error")
+    if exc.headers:
+        response.headers.update(exc.headers)
+    return response
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Register the handlers above on ``app``."""
+    app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(UnknownMapError, _unknown_map)
+    app.add_exception_handler(ParameterError, _parameter_error)
+    app.add_exception_handler(NoPathError, _no_path)
+    app.add_exception_handler(MapError, _map_error)
+    app.add_exception_handler(ValueError, _value_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)

@@ -1,0 +1,23 @@
+"""Request limits of the REST service (documented in docs/API.md).
+
+They bound every request's memory and CPU time: a request that exceeds one
+gets a 4xx naming the field and the limit, never a hang.
+"""
+
+from mcdwa.grid import MAX_CELLS as CORE_MAX_CELLS
+
+MAX_BODY_BYTES = 20 * 1024 * 1024  # request body, bytes (413 beyond)
+MAX_MAP_CELLS = CORE_MAX_CELLS  # cells of one inline map (2000 x 2000)
+MAX_INLINE_CELLS_TOTAL = 4 * CORE_MAX_CELLS  # cells of all maps registered by POST /maps
+MAX_CANDIDATES = 5_000  # K = v_samples * yaw_rate_samples per request
+MAX_ROLLOUT_STEPS = 100  # N = horizon / dt per request
+MAX_ROLLOUT_POINTS = 200_000  # K * (N + 1) per planning cycle
+MAX_DUMPED_POINTS = 50_000  # K * (N + 1) when include_rollouts is true (response size)
+MAX_SIM_STEPS = 2_000  # max_steps of /simulate
+MAX_SIM_WORK = 40_000_000  # K * (N + 1) * max_steps of /simulate (~10 s of CPU at worst)
+MAX_PATH_POINTS = 50_000  # points of a path sent with /step or /simulate
+MAX_HISTORY = 100  # rows of command history
+MAX_OBSTACLES = 100  # moving obstacles in one request
+MAX_COORDINATE = 1e6  # |x|, |y| of any position or map origin, m
+MAX_SPEED = 100.0  # |v| m/s and |yaw_rate| rad/s of a state, history row or obstacle velocity
+MAX_ANGLE = 1e4  # |yaw| of a state or pose, rad (unwrapped yaw grows over long episodes)

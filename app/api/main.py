@@ -1,0 +1,73 @@
+"""App factory: routers, shared state in ``lifespan``, error handlers, body-size limit."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI
+
+from mcdwa import __version__
+
+from .errors import install_error_handlers
+from .middleware import BodySizeLimit
+from .routers import health, maps, planners, planning, scene
+from .state import MapRegistry
+
+STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+
+DESCRIPTION = """\
+The mcdwa planner core over HTTP: A* global paths, one DWA / MC-DWA planning
+cycle with every candidate's score terms, whole simulated episodes.
+
+Stateless: everything a request needs is in its body, or referenced by a map
+id the server already holds (bundled maps by name, inline maps registered with
+`POST /maps` by a content-derived id). The same request always gets the same
+answer. Errors are `{"detail": [{"loc": [...], "msg": "...", "type": "..."}]}`
+with `loc` naming the offending field. Limits: see `GET /limits`.
+"""
+
+
+def create_app(*, maps_dir: str | Path | None = None,
+               scene_provider: Callable[[], dict] | None = None,
+               viewer_url: str | None = None) -> FastAPI:
+    """Build the REST app.
+
+    Parameters
+    ----------
+    maps_dir : path, optional
+        Folder of bundled map YAML files (default ``mcdwa.cli.bundled_maps_dir()``).
+    scene_provider : callable returning dict, optional
+        The viewer's current scene, served at ``GET /scene``.
+    viewer_url : str, optional
+        Linked from the landing page ``/``.
+
+    Returns
+    -------
+    fastapi.FastAPI
+        ``app.state.maps`` is the :class:`~app.api.state.MapRegistry`
+        (available right away, also before startup).
+    """
+    if maps_dir is None:
+        from mcdwa.cli import bundled_maps_dir
+
+        maps_dir = bundled_maps_dir()
+    registry = MapRegistry(maps_dir)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        app.state.maps = registry  # the same object, whether or not lifespan ran
+        yield
+
+    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION,
+                  lifespan=lifespan)
+    app.state.maps = registry
+    app.state.scene_provider = scene_provider
+    app.state.viewer_url = viewer_url
+    app.state.static_dir = STATIC_DIR
+    install_error_handlers(app)
+    app.add_middleware(BodySizeLimit)
+    for router in (health.router, planners.router, maps.router, planning.router, scene.router):
+        app.include_router(router)
+    return app

@@ -1,0 +1,345 @@
+"""Request and response models (pydantic v2). Units: metres, seconds, radians.
+
+Every float field refuses NaN and infinity (``allow_inf_nan=False``) and
+positions, angles and speeds are bounded (``limits.MAX_COORDINATE`` ...); unknown
+fields are refused (``extra="forbid"``), so a misspelt option is an error, not
+a silently ignored one.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from mcdwa.params import Params
+from mcdwa.planners import PLANNER_NAMES
+
+from . import limits
+
+_DEFAULTS = Params()
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Coord = Annotated[float, Field(ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE,
+                               allow_inf_nan=False)]
+Angle = Annotated[float, Field(ge=-limits.MAX_ANGLE, le=limits.MAX_ANGLE, allow_inf_nan=False)]
+Rate = Annotated[float, Field(ge=-limits.MAX_SPEED, le=limits.MAX_SPEED, allow_inf_nan=False)]
+Radius = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
+Point = Annotated[list[Coord], Field(min_length=2, max_length=2, description="(x, y), metres")]
+State = Annotated[tuple[Coord, Coord, Angle, Rate, Rate],
+                  Field(description="[x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s)")]
+Pose = Annotated[tuple[Coord, Coord, Angle], Field(description="(x, y, yaw), m and rad")]
+MapId = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+                             description="a registered map id: a bundled map name such as "
+                                         "`moving_00` or an id returned by `POST /maps`",
+                             examples=["moving_00"])]
+ParamValue = bool | int | FiniteFloat | Annotated[str, Field(max_length=100)]
+ParamOverrides = Annotated[
+    dict[Annotated[str, Field(max_length=100)], ParamValue],
+    Field(max_length=100, description="parameter overrides by field name (`v_max`, "
+                                      "`v_samples`, ...) or score-term key (sets that term's "
+                                      "weight); see `GET /planners` for names and ranges",
+          examples=[{"v_max": 1.5, "path_adherence": 2.0}])]
+PlannerName = Annotated[str, Field(description="planner preset", max_length=100,
+                                   json_schema_extra={"enum": list(PLANNER_NAMES)})]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class MovingObstacleIn(Strict):
+    """A disc patrolling between two points (ping-pong at constant speed)."""
+
+    start: Point
+    end: Point
+    speed: Annotated[float, Field(ge=0.0, le=10.0, description="m/s")] = 0.5
+    radius: Annotated[float, Field(ge=0.01, le=10.0, description="m")] = 0.3
+    phase: Annotated[float, Field(ge=0.0, lt=1.0, description="fraction of a round trip "
+                                                             "done at t = 0")] = 0.0
+
+
+class InlineMap(Strict):
+    """A map sent in the request: an occupancy array or a base64 PNG, plus its geometry."""
+
+    occupancy: Annotated[
+        list[Annotated[list[Annotated[int, Field(ge=-1, le=100)]],
+                       Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)]],
+        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] | None = Field(
+        None, description="rows of occupancy percent (0 free .. 100 occupied, -1 unknown; "
+                          ">= 50 is an obstacle); row 0 is the LOWEST y. All rows the same "
+                          f"length; at most {limits.MAX_MAP_CELLS} cells.",
+        examples=[[[0, 0, 0, 0], [0, 100, 100, 0], [0, 0, 0, 0]]])
+    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES)] | None = Field(
+        None, description="a PNG image, base64: dark = occupied, light = free (Nav2 trinary "
+                          "rules, thresholds 0.65 / 0.196); the image's top row is the "
+                          "highest y. Give this or `occupancy`, not both.")
+    resolution: Annotated[float, Field(ge=1e-4, le=100.0, description="cell size, m/cell",
+                                       examples=[0.1])]
+    origin: Annotated[list[Coord], Field(min_length=2, max_length=3)] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0],
+        description="world (x, y[, yaw]) of the lower-left corner of cell (0, 0); yaw is "
+                    "stored, not applied")
+    name: Annotated[str, Field(max_length=100)] = ""
+    description: Annotated[str, Field(max_length=1000)] = ""
+    start: Pose | None = Field(None, description="suggested start pose (x, y, yaw)")
+    goal: Point | None = Field(None, description="suggested goal (x, y)")
+    moving_obstacles: Annotated[list[MovingObstacleIn],
+                                Field(max_length=limits.MAX_OBSTACLES)] = []
+
+    @model_validator(mode="after")
+    def _one_source(self) -> InlineMap:
+        if (self.occupancy is None) == (self.png_base64 is None):
+            raise ValueError("give exactly one of `occupancy` (2-D array) or `png_base64`")
+        if self.occupancy is not None:
+            width = len(self.occupancy[0])
+            for row, values in enumerate(self.occupancy):
+                if len(values) != width:
+                    raise ValueError(f"occupancy row {row} has {len(values)} cells, row 0 has "
+                                     f"{width}: all rows must have the same length")
+            cells = width * len(self.occupancy)
+            if cells > limits.MAX_MAP_CELLS:
+                raise ValueError(f"occupancy has {cells} cells, the limit is "
+                                 f"{limits.MAX_MAP_CELLS}")
+        return self
+
+
+class MapRequest(Strict):
+    """Either a registered map id or an inline map (exactly one)."""
+
+    map_id: MapId | None = None
+    map: InlineMap | None = Field(None, description="an inline map (registered as a side "
+                                                    "effect; the response gives its id)")
+
+    @model_validator(mode="after")
+    def _one_map(self) -> MapRequest:
+        if (self.map_id is None) == (self.map is None):
+            raise ValueError("give exactly one of `map_id` or `map`")
+        return self
+
+
+class MapInfo(BaseModel):
+    """What a map is: id, geometry, suggested start and goal, moving obstacles."""
+
+    id: str
+    name: str
+    description: str
+    bundled: bool = Field(description="one of the server's bundled maps")
+    shape: list[int] = Field(description="[rows, cols] in cells")
+    resolution: float = Field(description="m/cell")
+    origin: list[float] = Field(description="(x, y, yaw) of the lower-left corner")
+    bounds: list[float] = Field(description="[x_min, y_min, x_max, y_max], m")
+    start: list[float] | None
+    goal: list[float] | None
+    moving_obstacles: list[dict[str, Any]]
+    occupancy: list[list[int]] | None = Field(
+        None, description="rows of occupancy percent, row 0 = lowest y (only with "
+                          "`include_grid=true`)")
+
+
+class MapList(BaseModel):
+    maps: list[MapInfo]
+
+
+class PlanRequest(MapRequest):
+    """A global path request."""
+
+    start: Annotated[list[Coord], Field(min_length=2, max_length=3)] | None = Field(
+        None, description="(x, y[, yaw]); default the map's start")
+    goal: Point | None = Field(None, description="(x, y); default the map's goal")
+    robot_radius: Annotated[float, Field(ge=0.01, le=5.0, description="m")] = \
+        _DEFAULTS.robot_radius
+    safety_margin: Annotated[float, Field(ge=0.0, le=5.0, description="m")] = \
+        _DEFAULTS.safety_margin
+    path_clearance: Annotated[float, Field(ge=0.0, le=10.0, description=(
+        "m; the path keeps this centre distance from obstacles where the map allows "
+        "(the planners' `path_clearance`)"))] = _DEFAULTS.path_clearance
+    smooth: bool = Field(True, description="line-of-sight shortcutting and resampling")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"map_id": "moving_00", "start": [3.37, 6.01], "goal": [34.15, 36.32]}]})
+
+
+class PlanResponse(BaseModel):
+    map_id: str
+    start: list[float]
+    goal: list[float]
+    clearance: float = Field(description="robot_radius + safety_margin, m (A* inflation)")
+    path: list[list[float]] = Field(description="(M, 2) points, m; first = start, last = goal")
+    length: float = Field(description="polyline length of `path`, m")
+    grid_cost: float = Field(description="octile cost of the optimal cell path, m")
+    point_count: int
+
+
+class StepRequest(MapRequest):
+    """One planning cycle; everything it needs is here (stateless)."""
+
+    state: State
+    goal: Point | None = Field(None, description="(x, y); default the map's goal")
+    path: Annotated[list[Point], Field(min_length=2, max_length=limits.MAX_PATH_POINTS)] | None \
+        = Field(None, description="global path (M, 2); if absent it is planned with A* from "
+                                  "the state's position to the goal, inflated by robot_radius "
+                                  "+ safety_margin, as the simulator does (returned as "
+                                  "`planned_path`)")
+    planner: PlannerName = "mc-dwa"
+    params: ParamOverrides = {}
+    history: Annotated[list[tuple[Rate, Rate]], Field(max_length=limits.MAX_HISTORY)] = Field(
+        [], description="previous commands [v, yaw_rate], oldest first (jerk terms)")
+    obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
+                         Field(max_length=limits.MAX_OBSTACLES)] = Field(
+        [], description="moving obstacles [x, y, vx, vy, radius] now")
+    include_candidates: bool = Field(False, description="every candidate's control, terms, "
+                                                        "admissibility and rejecting constraint")
+    include_rollouts: bool = Field(False, description="with include_candidates: every "
+                                                      "candidate's rollout (K, N+1, 5)")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"map_id": "moving_00", "state": [3.37, 6.01, 0.532, 0.0, 0.0],
+         "goal": [34.15, 36.32], "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
+
+
+class Command(BaseModel):
+    v: float = Field(description="m/s")
+    yaw_rate: float = Field(description="rad/s")
+
+
+class TermValues(BaseModel):
+    raw: list[float | None]
+    normalised: list[float | None]
+    weighted: list[float | None]
+
+
+class Candidates(BaseModel):
+    controls: list[list[float]] = Field(description="(K, 2) [v, yaw_rate]")
+    total: list[float | None]
+    admissible: list[bool]
+    rejected_by: list[str] = Field(description='first failing constraint, "" if admissible')
+    terms: dict[str, TermValues]
+    rollouts: list[list[list[float]]] | None = Field(
+        None, description="(K, N+1, 5) [x, y, yaw, v, yaw_rate] (with include_rollouts)")
+
+
+class StepResponse(BaseModel):
+    """A Decision (``mcdwa.Decision.to_dict``) plus the map id and any planned path."""
+
+    map_id: str
+    planner: str
+    status: str = Field(description='"ok" or "no_admissible"')
+    fallback: bool = Field(description="no candidate was admissible; `command` is the "
+                                       "fallback (least braking deficit, else full braking)")
+    command: Command
+    best: int = Field(description="index of the chosen candidate, -1 if none")
+    runner_up: int
+    candidate_count: int
+    admissible_count: int
+    rejected_counts: dict[str, int]
+    weights: dict[str, float]
+    window: dict[str, Any]
+    best_breakdown: dict[str, dict[str, float | None]] | None
+    local_path: list[list[float]]
+    path_heading: float | None
+    planned_path: list[list[float]] | None = Field(
+        None, description="the A* path used when the request had none (send it back with the "
+                          "next step to keep the same path)")
+    candidates: Candidates | None = None
+
+
+class SimulateRequest(MapRequest):
+    """A whole episode."""
+
+    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=5)] | None = Field(
+        None, description="(x, y, yaw) or (x, y, yaw, v, yaw_rate); default the map's start")
+    goal: Point | None = Field(None, description="(x, y); default the map's goal")
+    planner: PlannerName = "mc-dwa"
+    params: ParamOverrides = {}
+    max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = 500
+    seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] | None = Field(
+        None, description="shifts the moving obstacles' starting phases reproducibly")
+    moving_obstacles: bool = Field(True, description="use the map's moving obstacles")
+    path: Annotated[list[Point], Field(min_length=2, max_length=limits.MAX_PATH_POINTS)] | None \
+        = Field(None, description="global path; planned with A* if absent")
+    include_trajectory: bool = True
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"map_id": "moving_00", "planner": "mc-dwa", "max_steps": 200, "seed": 1}]})
+
+    @field_validator("start")
+    @classmethod
+    def _start_bounds(cls, start: list[float] | None) -> list[float] | None:
+        if start is None:
+            return None
+        if len(start) == 4:
+            raise ValueError("start must be (x, y, yaw) or (x, y, yaw, v, yaw_rate), got 4 "
+                             "numbers")
+        bounds = [("x", limits.MAX_COORDINATE, "m"), ("y", limits.MAX_COORDINATE, "m"),
+                  ("yaw", limits.MAX_ANGLE, "rad"), ("v", limits.MAX_SPEED, "m/s"),
+                  ("yaw_rate", limits.MAX_SPEED, "rad/s")]
+        for index, (value, (name, bound, unit)) in enumerate(zip(start, bounds, strict=False)):
+            if abs(value) > bound:
+                raise ValueError(f"start[{index}] ({name}) = {value:g} {unit} is outside "
+                                 f"[{-bound:g}, {bound:g}]")
+        return start
+
+
+class SimulateResponse(BaseModel):
+    """An Episode (``mcdwa.Episode.to_dict``) plus the map id."""
+
+    map_id: str
+    map: str
+    planner: str
+    seed: int | None
+    reason: str = Field(description='"goal", "collision", "stuck" or "max_steps"')
+    metrics: dict[str, Any]
+    states: list[list[float]] | None = None
+    commands: list[list[float]] | None = None
+    path: list[list[float]] | None = None
+    goal: list[float] | None = None
+    obstacle_positions: list[list[list[float]]] | None = None
+    obstacle_radii: list[float] | None = None
+
+
+class Health(BaseModel):
+    status: str
+    version: str
+    maps: int
+    planners: list[str]
+
+
+class ParameterSpec(BaseModel):
+    kind: str = Field(description='"float", "int", "bool" or "choice"')
+    default: Any
+    min: float | None = None
+    max: float | None = None
+    choices: list[str] | None = None
+    unit: str
+    group: str
+    help: str
+
+
+class TermInfo(BaseModel):
+    unit: str
+    equation: str
+    description: str
+
+
+class PlannerInfo(BaseModel):
+    name: str
+    description: str
+    weights: dict[str, float] = Field(description="term key -> weight of the preset")
+    defaults: dict[str, Any] = Field(description="every parameter's value in this preset")
+
+
+class PlannerList(BaseModel):
+    planners: list[PlannerInfo]
+    parameters: dict[str, ParameterSpec]
+    terms: dict[str, TermInfo]
+    weight_range: list[float]
+
+
+class ErrorItem(BaseModel):
+    loc: list[str | int]
+    msg: str
+    type: str
+
+
+class ErrorBody(BaseModel):
+    detail: list[ErrorItem]

@@ -1,0 +1,58 @@
+"""``GET /maps``, ``GET /maps/{map_id}``, ``POST /maps``."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Query, Request, Response
+
+from ..errors import BODY_ERRORS, ApiError
+from ..models import InlineMap, MapInfo, MapList
+from ..service import grid_from_inline, map_info
+from ..state import UnknownMapError, content_id
+
+router = APIRouter(prefix="/maps", tags=["maps"])
+
+_NOT_FOUND = {404: {"description": "unknown map id", "content": {"application/json": {
+    "example": {"detail": [{"loc": ["path", "map_id"], "msg": "unknown map id 'x'; known: ...",
+                            "type": "not_found"}]}}}},
+    422: BODY_ERRORS[422]}
+
+
+@router.get("", response_model=MapList, summary="Every registered map (metadata)")
+def list_maps(request: Request) -> MapList:
+    registry = request.app.state.maps
+    return MapList(maps=[map_info(registry, map_id, registry.get(map_id))
+                         for map_id in registry.ids()])
+
+
+@router.get("/{map_id}", response_model=MapInfo, responses=_NOT_FOUND,
+            summary="One map's metadata (and its occupancy grid on request)")
+def get_map(request: Request,
+            map_id: Annotated[str, Path(max_length=100, examples=["moving_00"])],
+            include_grid: Annotated[bool, Query(description="add the occupancy rows")] = False,
+            ) -> MapInfo:
+    registry = request.app.state.maps
+    try:
+        grid = registry.get(map_id)
+    except UnknownMapError as exc:
+        raise ApiError(404, ["path", "map_id"], str(exc), "not_found") from None
+    return map_info(registry, map_id, grid, include_grid=include_grid)
+
+
+@router.post("", response_model=MapInfo, status_code=201, responses={
+    200: {"description": "already registered (same content, same id)", "model": MapInfo},
+    **{k: v for k, v in BODY_ERRORS.items() if k != 404}},
+    summary="Register an inline map; returns its content-derived id")
+def register_map(request: Request, response: Response, body: InlineMap) -> MapInfo:
+    """Occupancy rows (row 0 = lowest y) or a base64 PNG, resolution, origin, optional
+    start / goal / moving obstacles. The id is `sha256-<16 hex>` of the content, so posting
+    the same map again returns the same id (200 instead of 201). Server-side memory for
+    posted maps is bounded; the least recently used are dropped (then post again)."""
+    registry = request.app.state.maps
+    grid = grid_from_inline(body)
+    existed = content_id(grid) in registry
+    map_id = registry.add(grid, evictable=True)
+    if existed:
+        response.status_code = 200
+    return map_info(registry, map_id, registry.get(map_id))

@@ -1,0 +1,48 @@
+"""``POST /plan``, ``POST /step``, ``POST /simulate`` (plain ``def``: run in the threadpool)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+
+from ..errors import BODY_ERRORS
+from ..models import (
+    PlanRequest,
+    PlanResponse,
+    SimulateRequest,
+    SimulateResponse,
+    StepRequest,
+    StepResponse,
+)
+from ..service import run_plan, run_simulate, run_step
+
+router = APIRouter(tags=["planning"])
+
+_ERRORS = BODY_ERRORS
+
+
+@router.post("/plan", response_model=PlanResponse, responses=_ERRORS,
+             summary="Global path (A* / Dijkstra on the inflated grid, smoothed)")
+def plan(request: Request, body: PlanRequest) -> dict:
+    """The path the simulator and the viewer would plan: optimal 8-connected grid path on
+    the map inflated by `robot_radius + safety_margin`, line-of-sight shortcut, resampled.
+    422 with the reason when there is none (endpoint outside the map, in an obstacle, in
+    the inflated zone, or not connected)."""
+    return run_plan(request.app.state.maps, body)
+
+
+@router.post("/step", response_model=StepResponse, response_model_exclude_none=False,
+             responses=_ERRORS, summary="One planning cycle: the command and why")
+def step(request: Request, body: StepRequest) -> dict:
+    """Exactly `mcdwa.make_planner(planner, **params).step(state, grid, path, goal,
+    obstacles=obstacles, history=history).to_dict(...)`. With `include_candidates`,
+    every candidate's control, total, admissibility, rejecting constraint and each term's
+    raw / normalised / weighted value (and rollouts with `include_rollouts`)."""
+    return run_step(request.app.state.maps, body)
+
+
+@router.post("/simulate", response_model=SimulateResponse, responses=_ERRORS,
+             summary="A whole episode: trajectory, commands, metrics")
+def simulate(request: Request, body: SimulateRequest) -> dict:
+    """`mcdwa.simulate` on the map with the map's moving obstacles (seeded phases);
+    ends on goal, collision, stuck or max_steps."""
+    return run_simulate(request.app.state.maps, body)

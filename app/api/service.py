@@ -1,0 +1,254 @@
+"""The work behind the routes: map resolution, planner building, limit checks.
+
+Pure functions of the request (plus the map registry), so the same request
+always gives the same answer. Routes call these from FastAPI's threadpool.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import functools
+import math
+from typing import Any
+
+import numpy as np
+
+from mcdwa.astar import NoPathError, plan_path
+from mcdwa.grid import GridMap, MapError
+from mcdwa.imageio import PNG_SIGNATURE, decode_png
+from mcdwa.mapio import nav2_occupancy
+from mcdwa.obstacles import MovingObstacle
+from mcdwa.params import ParameterError, Params
+from mcdwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
+from mcdwa.sim import simulate
+
+from . import limits
+from .errors import ApiError
+from .models import InlineMap, MapInfo, MapRequest, PlanRequest, SimulateRequest, StepRequest
+from .state import MapRegistry
+
+
+# ------------------------------------------------------------------ maps
+def grid_from_inline(spec: InlineMap) -> GridMap:
+    """Build a GridMap from an inline map; ApiError / MapError naming the field."""
+    if spec.occupancy is not None:
+        occupancy = np.asarray(spec.occupancy, dtype=np.int16)
+    else:
+        occupancy = _png_occupancy(spec.png_base64 or "")
+    obstacles = tuple(MovingObstacle(tuple(o.start), tuple(o.end), o.speed, o.radius, o.phase)
+                      for o in spec.moving_obstacles)
+    grid = GridMap(occupancy=occupancy, resolution=spec.resolution, origin=tuple(spec.origin),
+                   name=spec.name, description=spec.description,
+                   start=tuple(spec.start) if spec.start is not None else None,
+                   goal=tuple(spec.goal) if spec.goal is not None else None,
+                   moving_obstacles=obstacles)
+    for name, point in (("start", grid.start), ("goal", grid.goal)):
+        if point is not None and not grid.in_bounds(np.asarray(point[:2])):
+            raise ApiError(422, ["body", "map", name],
+                           f"{name} {tuple(point[:2])} is outside the map {_bounds(grid)}",
+                           "out_of_map")
+    return grid
+
+
+def _png_occupancy(text: str) -> np.ndarray:
+    loc = ["body", "map", "png_base64"]
+    try:
+        data = base64.b64decode(text, validate=True)
+    except (binascii.Error, ValueError):
+        raise ApiError(422, loc, "png_base64 is not valid base64", "invalid_image") from None
+    if not data.startswith(PNG_SIGNATURE):
+        raise ApiError(422, loc, "png_base64 does not decode to a PNG image (bad signature)",
+                       "invalid_image")
+    try:
+        image = decode_png(data, source="png_base64", max_pixels=limits.MAX_MAP_CELLS)
+    except MapError as exc:
+        raise ApiError(422, loc, str(exc), "invalid_image") from None
+    return nav2_occupancy(image, mode="trinary")[::-1]  # image top row = highest y
+
+
+def resolve_map(registry: MapRegistry, request: MapRequest) -> tuple[str, GridMap]:
+    """(id, grid) of the request's map; an inline map is registered (evictable)."""
+    if request.map is not None:
+        grid = grid_from_inline(request.map)
+        return registry.add(grid, evictable=True), grid
+    return request.map_id, registry.get(request.map_id)
+
+
+def _bounds(grid: GridMap) -> str:
+    x0, y0, x1, y1 = grid.bounds
+    return f"x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g})"
+
+
+def map_info(registry: MapRegistry, map_id: str, grid: GridMap, *,
+             include_grid: bool = False) -> MapInfo:
+    return MapInfo(
+        id=map_id, name=grid.name, description=grid.description,
+        bundled=registry.is_bundled(map_id), shape=list(grid.shape),
+        resolution=grid.resolution, origin=list(grid.origin), bounds=list(grid.bounds),
+        start=list(grid.start) if grid.start is not None else None,
+        goal=list(grid.goal) if grid.goal is not None else None,
+        moving_obstacles=[o.to_dict() for o in grid.moving_obstacles],
+        occupancy=grid.occupancy.tolist() if include_grid else None)
+
+
+def check_point(grid: GridMap, point: np.ndarray, field: str, *, radius: float = 0.0) -> None:
+    """ApiError if ``point`` is outside the map, in a blocked cell or (radius > 0) in collision."""
+    loc = ["body", field]
+    xy = (float(point[0]), float(point[1]))
+    if not grid.in_bounds(np.asarray(xy)):
+        raise ApiError(422, loc, f"{field} {xy} is outside the map: {_bounds(grid)}",
+                       "out_of_map")
+    row, col = grid.world_to_cell(np.asarray(xy))
+    if grid.blocked[int(row), int(col)]:
+        raise ApiError(422, loc, f"{field} {xy} lies in an obstacle (cell row {int(row)}, col "
+                                 f"{int(col)})", "in_obstacle")
+    if radius > 0 and _clearance(grid, np.asarray(xy), radius) < radius:
+        raise ApiError(422, loc, f"{field} {xy} is in collision: the robot disc of radius "
+                                 f"{radius:g} m overlaps an obstacle", "in_obstacle")
+
+
+def _clearance(grid: GridMap, point: np.ndarray, radius: float) -> float:
+    """``grid.clearance_at(point, window=5)`` (the simulator's collision test), skipped
+    when the O(1) lookup, which overestimates by under 1.5 cells, is clear by 2 cells more."""
+    quick = float(grid.clearance_at(point))
+    if quick - 2.0 * grid.resolution >= radius:
+        return quick
+    return float(grid.clearance_at(point, window=5))
+
+
+def _default_point(value: list[float] | None, default: Any, field: str) -> np.ndarray:
+    if value is not None:
+        return np.asarray(value, dtype=float)
+    if default is None:
+        raise ApiError(422, ["body", field], f"{field} is required: the map defines no {field}",
+                       "missing")
+    return np.asarray(default, dtype=float)
+
+
+# -------------------------------------------------------------- planners
+def build_planner(name: str, overrides: dict[str, Any]) -> Planner:
+    """make_planner with each override checked alone first, so the error names its field.
+
+    Planners are immutable and a pure function of (name, overrides), so built
+    ones are memoised; the key carries each value's type, so ``True`` and ``1``
+    (equal in Python) are not confused.
+    """
+    if name not in PRESETS:
+        raise ApiError(404, ["body", "planner"],
+                       f"unknown planner {name!r}; known: {', '.join(PLANNER_NAMES)}",
+                       "not_found")
+    key = tuple(sorted((k, type(v).__name__, v) for k, v in overrides.items()))
+    return _cached_planner(name, key)
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_planner(name: str, key: tuple[tuple[str, str, Any], ...]) -> Planner:
+    overrides = {k: v for k, _, v in key}
+    base = make_planner(name)
+    for field, value in overrides.items():
+        try:
+            base.params.replace(**{field: value})
+        except ParameterError as exc:
+            raise ApiError(422, ["body", "params", field], str(exc), "parameter_error") from None
+    try:
+        planner = make_planner(name, **overrides)
+    except ParameterError as exc:
+        raise ApiError(422, ["body", "params"], str(exc), "parameter_error") from None
+    check_work(planner.params)
+    return planner
+
+
+def check_work(params: Params, *, dumped: bool = False, sim_steps: int = 0) -> None:
+    """The API's per-request work limits on K, N, K*(N+1) (and episode length)."""
+    k, n = params.candidates, params.steps
+    loc = ["body", "params"]
+    if k > limits.MAX_CANDIDATES:
+        raise ApiError(422, [*loc, "v_samples"],
+                       f"v_samples * yaw_rate_samples = {k} candidates exceeds the API limit "
+                       f"of {limits.MAX_CANDIDATES}", "limit_exceeded")
+    if n > limits.MAX_ROLLOUT_STEPS:
+        raise ApiError(422, [*loc, "horizon"],
+                       f"horizon / dt = {n} rollout steps exceeds the API limit of "
+                       f"{limits.MAX_ROLLOUT_STEPS}", "limit_exceeded")
+    points = k * (n + 1)
+    if points > limits.MAX_ROLLOUT_POINTS:
+        raise ApiError(422, loc, f"K * (N + 1) = {k} * {n + 1} = {points} rollout points "
+                                 f"exceeds the API limit of {limits.MAX_ROLLOUT_POINTS}",
+                       "limit_exceeded")
+    if dumped and points > limits.MAX_DUMPED_POINTS:
+        raise ApiError(422, ["body", "include_rollouts"],
+                       f"include_rollouts with K * (N + 1) = {points} rollout points exceeds "
+                       f"the limit of {limits.MAX_DUMPED_POINTS}; lower v_samples, "
+                       "yaw_rate_samples or horizon, or leave include_rollouts false",
+                       "limit_exceeded")
+    if sim_steps and points * sim_steps > limits.MAX_SIM_WORK:
+        raise ApiError(422, ["body", "max_steps"],
+                       f"max_steps * K * (N + 1) = {sim_steps} * {points} exceeds the limit of "
+                       f"{limits.MAX_SIM_WORK}; lower max_steps or the sample counts",
+                       "limit_exceeded")
+
+
+# -------------------------------------------------------------- planning
+def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
+    map_id, grid = resolve_map(registry, request)
+    start = _default_point(request.start, grid.start, "start")[:2]
+    goal = _default_point(request.goal, grid.goal, "goal")[:2]
+    check_point(grid, start, "start")
+    check_point(grid, goal, "goal")
+    clearance = request.robot_radius + request.safety_margin
+    result = plan_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
+                       preferred_clearance=request.path_clearance)
+    return {"map_id": map_id, "start": start.tolist(), "goal": goal.tolist(),
+            "clearance": clearance, "path": result.points.tolist(), "length": result.length_m,
+            "grid_cost": result.cost_m, "point_count": len(result.points)}
+
+
+def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
+    """One Planner.step; returns Decision.to_dict plus map_id, fallback, planned_path."""
+    planner = build_planner(request.planner, request.params)
+    check_work(planner.params, dumped=request.include_candidates and request.include_rollouts)
+    map_id, grid = resolve_map(registry, request)
+    state = np.asarray(request.state, dtype=float)
+    goal = _default_point(request.goal, grid.goal, "goal")
+    check_point(grid, state[:2], "state", radius=planner.params.robot_radius)
+    check_point(grid, goal, "goal")
+    obstacles = np.asarray(request.obstacles, dtype=float).reshape(-1, 5)
+    planned = None
+    if request.path is None:
+        try:
+            planned = planner.plan_path(grid, state[:2], goal)
+        except NoPathError as exc:  # the path starts at the state: name that field
+            message = str(exc)
+            field = "goal" if message.startswith("goal") else "state"
+            raise ApiError(422, ["body", field], "no path planned from the state: " + message,
+                           "no_path") from None
+        path = planned
+    else:
+        path = np.asarray(request.path, dtype=float)
+    history = np.asarray(request.history, dtype=float).reshape(-1, 2) if request.history else None
+    decision = planner.step(state, grid, path, goal, obstacles=obstacles, history=history)
+    out = decision.to_dict(include_candidates=request.include_candidates,
+                           include_rollouts=request.include_rollouts)
+    out.update(map_id=map_id, fallback=decision.status != "ok",
+               planned_path=planned.tolist() if planned is not None else None)
+    return out
+
+
+def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, Any]:
+    planner = build_planner(request.planner, request.params)
+    check_work(planner.params, sim_steps=request.max_steps)
+    map_id, grid = resolve_map(registry, request)
+    start = _default_point(request.start, grid.start, "start")
+    goal = _default_point(request.goal, grid.goal, "goal")
+    check_point(grid, start[:2], "start", radius=planner.params.robot_radius)
+    check_point(grid, goal, "goal")
+    path = np.asarray(request.path, dtype=float) if request.path is not None else None
+    episode = simulate(grid, start, goal, planner, max_steps=request.max_steps,
+                       obstacles=None if request.moving_obstacles else (), seed=request.seed,
+                       path=path)
+    out = episode.to_dict(include_trajectory=request.include_trajectory)
+    out["metrics"] = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                      for k, v in out["metrics"].items()}
+    out["map_id"] = map_id
+    return out

@@ -1,0 +1,200 @@
+"""Latency and throughput of ``POST /step`` over loopback HTTP.
+
+Starts the API on uvicorn in a separate process on a free loopback port (or
+uses ``--url``), then posts the same stateless ``/step`` request: bundled map
+``moving_00`` by id, the robot at the map's start, the global path sent in
+the request (planned once with ``POST /plan``, so no A* per request),
+planner ``mc-dwa`` with K = 20 x 40 = 800 candidates, N = 20 rollout steps,
+no candidate dump. Prints
+
+* the median and p99 latency of ``--requests`` sequential requests on one
+  keep-alive httpx client;
+* the throughput (steps/s) of 4 concurrent keep-alive clients (threads);
+* for comparison, the median time of the same ``Planner.step`` in-process,
+  and of ``/health`` (the HTTP + framework floor);
+* CPU time per request of the server process(es) (Linux ``/proc``, only when
+  this script started the server) and of the client, and the 1-minute load
+  average before and after: on a shared machine the wall-clock figures
+  depend on what else runs, the CPU figures much less.
+
+Target: median <= 10 ms, >= 200 steps/s on a 2-core machine.
+
+Run:  python benchmarks/api_latency.py [--requests 500] [--clients 4] [--workers 1]
+      python benchmarks/api_latency.py --url http://127.0.0.1:8000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+import mcdwa
+from mcdwa.cli import bundled_maps
+
+MAP_ID = "moving_00"
+PARAMS = {"v_samples": 20, "yaw_rate_samples": 40, "horizon": 2.0, "dt": 0.1}  # K 800, N 20
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def start_server(workers: int) -> tuple[subprocess.Popen, str]:
+    """uvicorn in a child process; returns (process, base URL) once /health answers."""
+    port = free_port()
+    repo = Path(__file__).resolve().parents[1]
+    command = [sys.executable, "-m", "uvicorn", "app.api:create_app", "--factory",
+               "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning",
+               "--workers", str(workers)]
+    pythonpath = os.pathsep.join(filter(None, [str(repo), os.environ.get("PYTHONPATH")]))
+    process = subprocess.Popen(command, cwd=repo, env={**os.environ, "PYTHONPATH": pythonpath})
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.perf_counter() + 30
+    while time.perf_counter() < deadline:
+        try:
+            if httpx.get(f"{url}/health", timeout=1).status_code == 200:
+                return process, url
+        except httpx.TransportError:
+            time.sleep(0.05)
+    process.kill()
+    raise SystemExit("server did not start within 30 s")
+
+
+def process_cpu_s(pid: int) -> float:
+    """User + system CPU seconds of ``pid`` and its waited-for children (uvicorn workers)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return sum(int(v) for v in fields[11:15]) / os.sysconf("SC_CLK_TCK")
+
+
+def tree_cpu_s(pid: int) -> float:
+    """CPU seconds of ``pid`` plus its live child processes."""
+    total = process_cpu_s(pid)
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as children:
+            total += sum(process_cpu_s(int(child)) for child in children.read().split())
+    except OSError:
+        pass
+    return total
+
+
+def timed_posts(client: httpx.Client, path: str, body: dict | None, count: int) -> list[float]:
+    """Wall time of each of ``count`` requests, seconds."""
+    times = []
+    content = json.dumps(body).encode() if body is not None else b""  # encoded once
+    headers = {"content-type": "application/json"}
+    for _ in range(count):
+        began = time.perf_counter()
+        response = (client.post(path, content=content, headers=headers) if body is not None
+                    else client.get(path))
+        times.append(time.perf_counter() - began)
+        if response.status_code != 200:
+            raise SystemExit(f"{path}: HTTP {response.status_code}: {response.text[:500]}")
+    return times
+
+
+def throughput(url: str, body: dict, clients: int, per_client: int) -> float:
+    """Steps per second of ``clients`` concurrent keep-alive clients."""
+    barrier = threading.Barrier(clients + 1)
+
+    def worker() -> None:
+        with httpx.Client(base_url=url, timeout=30) as client:
+            timed_posts(client, "/step", body, 5)  # connect + warm up
+            barrier.wait()
+            timed_posts(client, "/step", body, per_client)
+
+    threads = [threading.Thread(target=worker) for _ in range(clients)]
+    for thread in threads:
+        thread.start()
+    barrier.wait()
+    began = time.perf_counter()
+    for thread in threads:
+        thread.join()
+    return clients * per_client / (time.perf_counter() - began)
+
+
+def in_process_step_ms(body: dict, repeats: int = 200) -> float:
+    grid = mcdwa.load_map(bundled_maps()[MAP_ID])
+    planner = mcdwa.make_planner("mc-dwa", **PARAMS)
+    path = np.asarray(body["path"])
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        planner.step(body["state"], grid, path, body["goal"])
+        times.append(time.perf_counter() - began)
+    return statistics.median(times) * 1e3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--url", help="use a running server instead of starting one")
+    parser.add_argument("--requests", type=int, default=500)
+    parser.add_argument("--clients", type=int, default=4)
+    parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    args = parser.parse_args()
+
+    process = None
+    if args.url:
+        url = args.url.rstrip("/")
+    else:
+        process, url = start_server(args.workers)
+    try:
+        with httpx.Client(base_url=url, timeout=30) as client:
+            info = client.get(f"/maps/{MAP_ID}").json()
+            state = [*info["start"], 0.0, 0.0]
+            plan = client.post("/plan", json={"map_id": MAP_ID}).json()
+            body = {"map_id": MAP_ID, "state": state, "goal": info["goal"], "path": plan["path"],
+                    "planner": "mc-dwa", "params": PARAMS}
+            first = client.post("/step", json=body)
+            if first.status_code != 200:
+                raise SystemExit(f"/step: HTTP {first.status_code}: {first.text[:500]}")
+            decision = first.json()
+            timed_posts(client, "/step", body, 30)  # warm up
+            health = timed_posts(client, "/health", None, 200)
+            load_before = os.getloadavg()[0]
+            server_began = tree_cpu_s(process.pid) if process else 0.0
+            client_began = time.process_time()
+            latencies = np.array(timed_posts(client, "/step", body, args.requests)) * 1e3
+            client_cpu = time.process_time() - client_began
+            server_cpu = (tree_cpu_s(process.pid) if process else 0.0) - server_began
+        steps_per_s = throughput(url, body, args.clients, max(args.requests // args.clients, 50))
+    finally:
+        if process is not None:
+            process.terminate()
+            process.wait(timeout=10)
+
+    print(f"POST /step  map {MAP_ID}, mc-dwa, K = {decision['candidate_count']}, N = 20, "
+          f"path of {len(body['path'])} points sent, no candidate dump; server {url}, "
+          f"{args.workers if not args.url else '?'} worker(s)")
+    print(f"  sequential, 1 keep-alive client, {args.requests} requests: "
+          f"median {np.median(latencies):.2f} ms, p99 {np.percentile(latencies, 99):.2f} ms "
+          f"(target median <= 10 ms)")
+    print(f"  {args.clients} concurrent keep-alive clients: {steps_per_s:.0f} steps/s "
+          f"(target >= 200)")
+    print(f"  for comparison: Planner.step in-process median {in_process_step_ms(body):.2f} ms; "
+          f"GET /health median {statistics.median(health) * 1e3:.2f} ms")
+    if process is not None:
+        print(f"  CPU per sequential /step: server {server_cpu / args.requests * 1e3:.2f} ms, "
+              f"client {client_cpu / args.requests * 1e3:.2f} ms")
+    print(f"  load average (1 min) before / after: {load_before:.2f} / {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} CPUs")
+
+
+if __name__ == "__main__":
+    main()

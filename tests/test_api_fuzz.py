@@ -1,0 +1,100 @@
+"""Property-based fuzz of the OpenAPI schema (schemathesis): no request gets a 5xx.
+
+Deterministic (``derandomize=True``) and small (a few dozen examples per
+operation) so it stays well under a minute on two cores. Both schema-valid
+and schema-violating bodies are generated (schemathesis's positive and
+negative modes); every answer must be < 500, conform to the documented status
+codes and, when it is a success, to the documented response schema.
+"""
+
+from __future__ import annotations
+
+import math
+
+import schemathesis
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from schemathesis.checks import not_a_server_error
+from schemathesis.specs.openapi.checks import (
+    content_type_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
+
+import mcdwa
+from app.api import create_app
+
+APP = create_app()
+schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
+
+
+@schema.parametrize()
+@settings(max_examples=30, derandomize=True, deadline=None, database=None,
+          suppress_health_check=list(HealthCheck))
+def test_no_server_errors(case):
+    response = case.call()
+    assert response.status_code < 500, (case.method, case.path, case.body, response.text)
+    case.validate_response(response, checks=[not_a_server_error, status_code_conformance,
+                                             content_type_conformance,
+                                             response_schema_conformance])
+
+
+# ------------------------------------------------ hypothesis: valid-looking /step bodies
+
+SPECS = mcdwa.parameter_specs()
+
+
+def _parameter_value(name: str, inside: bool) -> st.SearchStrategy:
+    """A value inside a parameter's range (bounds included), or one just outside it."""
+    spec = SPECS[name]
+    if spec["kind"] == "bool":
+        return st.booleans()
+    if spec["kind"] == "choice":
+        return st.sampled_from(spec["choices"]) if inside else st.just("bogus")
+    lo, hi = spec["min"], spec["max"]
+    if not inside:
+        return st.sampled_from([lo - 1, hi + 1])
+    if spec["kind"] == "int":
+        return st.integers(lo, min(hi, 30))
+    return st.floats(lo, hi, allow_nan=False)
+
+
+@st.composite
+def step_bodies(draw) -> dict:
+    """/step bodies on a bundled map: mostly valid (so the planner runs), some values off."""
+    names = draw(st.lists(st.sampled_from(sorted(SPECS)), max_size=4, unique=True))
+    params = {name: draw(_parameter_value(name, draw(st.integers(0, 9)) > 0)) for name in names}
+    if draw(st.booleans()):
+        params[draw(st.sampled_from(sorted(mcdwa.TERMS)))] = draw(st.floats(-1, 120))
+    if draw(st.integers(0, 4)) > 0:  # near the map's start, which is free
+        position = draw(st.tuples(st.floats(2.9, 3.9), st.floats(5.5, 6.5)))
+    else:
+        position = draw(st.tuples(st.floats(-1, 41), st.floats(-1, 41)))
+    state = [*position, draw(st.floats(-7, 7)), draw(st.floats(-3, 6)), draw(st.floats(-7, 7))]
+    obstacles = draw(st.lists(st.tuples(st.floats(0, 40), st.floats(0, 40), st.floats(-2, 2),
+                                        st.floats(-2, 2), st.floats(-0.5, 3)), max_size=3))
+    history = draw(st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), max_size=3))
+    return {"map_id": "moving_00", "state": state, "goal": [34.15, 36.32],
+            "path": [[3.37, 6.01], [34.15, 36.32]] if draw(st.booleans()) else None,
+            "planner": draw(st.sampled_from(mcdwa.PLANNER_NAMES)), "params": params,
+            "obstacles": [list(o) for o in obstacles], "history": [list(h) for h in history],
+            "include_candidates": draw(st.booleans())}
+
+
+@given(body=step_bodies())
+@settings(max_examples=60, derandomize=True, deadline=None, database=None,
+          suppress_health_check=list(HealthCheck))
+def test_random_step_bodies_get_a_decision_or_a_named_4xx(body):
+    with TestClient(APP) as client:
+        response = client.post("/step", json=body)
+    assert response.status_code in (200, 404, 422), (body, response.text)
+    if response.status_code == 200:
+        decision = response.json()
+        assert all(math.isfinite(v) for v in decision["command"].values())
+        assert 0 <= decision["admissible_count"] <= decision["candidate_count"]
+    else:
+        detail = response.json()["detail"]
+        assert detail and all(item["msg"] for item in detail)
+        assert detail[0]["loc"][0] == "body", detail
+        assert all(isinstance(item["loc"], list) for item in detail)
