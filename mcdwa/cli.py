@@ -1,11 +1,13 @@
-"""Command line: ``mcdwa run``, ``mcdwa maps`` (and the surfaces' start commands)."""
+"""Command line: ``mcdwa run``, ``maps``, ``bench`` (and the surfaces' start commands)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import shlex
 import sys
+import time
 from pathlib import Path
 
 from .astar import NoPathError
@@ -105,6 +107,75 @@ def cmd_maps(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_progress(quiet: bool):
+    """A stderr counter (rewritten in place) when stderr is a terminal, else None."""
+    if quiet or not sys.stderr.isatty():
+        return None
+    began = time.perf_counter()
+
+    def show(maps_done: int, maps_total: int, episodes: int) -> None:
+        end = "\n" if maps_done == maps_total else ""
+        print(f"\rbench: {maps_done}/{maps_total} maps, {episodes} episodes, "
+              f"{time.perf_counter() - began:.0f} s", end=end, file=sys.stderr, flush=True)
+    return show
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from . import bench
+
+    patterns = args.maps or [str(bundled_maps_dir())]
+    map_paths = bench.find_maps(patterns)
+    planners = bench.parse_planners(args.planners)
+    seeds = bench.parse_seeds(args.seeds)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.episodes_per_map < 1:
+        raise ValueError(f"--episodes-per-map must be >= 1, got {args.episodes_per_map}")
+    if args.resolution is not None and not args.resolution > 0:
+        raise ValueError(f"--resolution must be > 0 m, got {args.resolution}")
+    if args.scen is not None and not Path(args.scen).is_file():
+        raise ValueError(f"--scen {args.scen!r}: no such file")
+    if args.address and args.executor != "ray":
+        raise ValueError("--address needs --executor ray")
+    report_maps = [m.strip() for m in (args.report_maps or "").split(",") if m.strip()]
+    if report_maps and not args.report:
+        raise ValueError("--report-maps needs --report DIR")
+    tasks = bench.make_tasks(
+        map_paths, planners, seeds, overrides=parse_overrides(args.set),
+        max_steps=args.max_steps, resolution=args.resolution, start_goal=args.start_goal,
+        scen_path=args.scen, pairs=args.episodes_per_map, sample_seed=args.sample_seed,
+        min_distance=args.min_distance, keep_trajectories=bool(args.report))
+    if args.report:  # fail before the run if matplotlib is missing
+        from . import report
+        report.require_matplotlib()
+    result = bench.run_tasks(tasks, executor=args.executor, workers=args.workers,
+                             address=args.address, progress=_bench_progress(args.quiet))
+    command = "mcdwa " + shlex.join(args.argv) if args.argv is not None else None
+    settings = {"command": command, "maps": [str(p) for p in map_paths],
+                "planners": list(planners), "seeds": list(seeds),
+                "overrides": parse_overrides(args.set), "max_steps": args.max_steps,
+                "start_goal": args.start_goal, "episodes_per_map": args.episodes_per_map,
+                "sample_seed": args.sample_seed, "executor": args.executor}
+    files = bench.write_outputs(result, args.out, planners, settings=settings)
+    table = bench.aggregate(result.rows, planners)
+    errors = [row for row in result.rows if row["reason"] == "error"]
+    if errors:
+        print(f"mcdwa bench: warning: {len(errors)} of {len(result.rows)} episodes ended in an "
+              f"error (reason 'error' in episodes.csv), first: {errors[0]['map']} "
+              f"{errors[0]['planner']}: {errors[0]['message']}", file=sys.stderr)
+    if args.report:
+        report_path = report.write_report(args.report, result, table, planners,
+                                          maps=report_maps or None, command=command)
+        files["report"] = report_path
+    if args.json:
+        print(json.dumps(bench.to_jsonable(table)))
+    else:
+        print(bench.summary_markdown(table, paper=False), end="")
+        print(f"\n{len(result.rows)} episodes on {len(map_paths)} maps in "
+              f"{result.wall_time:.1f} s; wrote " + ", ".join(str(p) for p in files.values()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mcdwa", description=__doc__)
     add_core_commands(parser.add_subparsers(dest="command", required=True))
@@ -126,6 +197,49 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
     run.set_defaults(handler=cmd_run)
 
+    bench = sub.add_parser(
+        "bench", help="run planners x maps x seeds; write episode rows and the aggregate table",
+        description="Run every planner on every map (and seed), in parallel; write "
+        "episodes.csv / episodes.json (one row per episode) and summary.json / summary.md "
+        "(per planner: success, collision, stuck and timeout rates; MSD, PL, PC, TS means over "
+        "its own successes and over the episodes every planner solved) to --out.")
+    bench.add_argument("--maps", action="append", metavar="DIR_OR_GLOB",
+                       help="folder of .yaml/.map files, glob or file; repeatable "
+                       "(default: the bundled suite)")
+    bench.add_argument("--planners", help=f"comma-separated (default: {','.join(PLANNER_NAMES)})")
+    bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="parameter or term-weight override for every planner, repeatable")
+    bench.add_argument("--seeds", default="1",
+                       help="N (seeds 0..N-1) or a comma list such as 0,5,7 (default 1: seed 0)")
+    bench.add_argument("--max-steps", type=int, default=500, help="step limit (Table I: 500)")
+    bench.add_argument("--workers", type=int, default=None,
+                       help="local processes (default: CPU count; 1 = no pool)")
+    bench.add_argument("--executor", choices=("local", "ray"), default="local")
+    bench.add_argument("--address", help="Ray cluster address (with --executor ray)")
+    bench.add_argument("--out", default="bench-results", help="output folder (default "
+                       "bench-results)")
+    bench.add_argument("--json", action="store_true",
+                       help="print the aggregate (planner -> metrics) as JSON, nothing else")
+    bench.add_argument("--report", metavar="DIR",
+                       help="also write DIR/report.md with PNG figures (needs matplotlib)")
+    bench.add_argument("--report-maps", metavar="NAMES",
+                       help="comma-separated maps to draw (default: one per category)")
+    bench.add_argument("--resolution", type=float, help="cell size for MovingAI .map files, m")
+    bench.add_argument("--start-goal", choices=("auto", "map", "scen", "sample"),
+                       default="auto", help="where start/goal come from (default auto: the "
+                       "map's own, else a .scen file, else sampled)")
+    bench.add_argument("--scen", help="MovingAI .scen file (default: foo.map.scen next to "
+                       "foo.map)")
+    bench.add_argument("--episodes-per-map", type=int, default=1, metavar="N",
+                       help="start/goal pairs per map from .scen rows or sampling (default 1; "
+                       "a map's own start/goal is one pair)")
+    bench.add_argument("--sample-seed", type=int, default=0, help="seed of sampled pairs")
+    bench.add_argument("--min-distance", type=float, default=None, metavar="M",
+                       help="shortest start-goal distance of a sampled pair, m "
+                       "(default: a quarter of the map diagonal)")
+    bench.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    bench.set_defaults(handler=cmd_bench)
+
     maps = sub.add_parser("maps", help="list the bundled maps")
     maps.set_defaults(handler=cmd_maps)
 
@@ -133,6 +247,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
 def run_parsed(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen command, turning known errors into exit code 2."""
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return args.handler(args)
     except (MapError, ParameterError, NoPathError, ValueError) as error:
