@@ -129,13 +129,68 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
     count = max(2, math.ceil(max(robot_move, obstacle_move) / spacing) + 1)
     fraction = np.linspace(0.0, 1.0, count)[:, None]
     points = start + fraction * (end - start)  # (S, 2)
-    hit = grid.clearance_at(points, window=5) < robot_radius
+    # window=1 overestimates by < 1.5 cells (GridMap.clearance_at): exact lookups only near
+    clear = grid.clearance_at(points)
+    near = clear < robot_radius + 1.5 * grid.resolution
+    if near.any():
+        clear[near] = grid.clearance_at(points[near], window=5)
+    hit = clear < robot_radius
     if len(radii):
         motion = (obstacles_to - obstacles_from)[None]  # (1, J, 2)
         centres = obstacles_from[None] + fraction[:, :, None] * motion
         gap = points[:, None, :] - centres  # (S, J, 2)
         hit |= (np.hypot(gap[..., 0], gap[..., 1]) < robot_radius + radii[None]).any(axis=1)
     return (int(np.argmax(hit)) if hit.any() else -1), points
+
+
+def advance(grid: GridMap, state: np.ndarray, command: np.ndarray, dt: float,
+            robot_radius: float, obstacles_from: np.ndarray, obstacles_to: np.ndarray,
+            radii: np.ndarray) -> tuple[np.ndarray, bool, np.ndarray]:
+    """Execute ``command`` for one period: the rollout model's first step, checked for contact.
+
+    Parameters
+    ----------
+    state : ndarray of shape (5,), [x, y, yaw, v, yaw_rate]
+    command : ndarray of shape (2,), [v, yaw_rate]
+    obstacles_from, obstacles_to : ndarray of shape (J, 2)
+        Moving-obstacle centres at the start and the end of the period, m.
+    radii : ndarray of shape (J,)
+
+    Returns
+    -------
+    new_state : ndarray of shape (5,)
+        On contact, the last collision-free sub-sample of the motion.
+    collided : bool
+    swept : ndarray of shape (S, 2), the sub-sampled positions of the period
+    """
+    v, yaw_rate = float(command[0]), float(command[1])
+    new_state = np.array([state[0] + v * math.cos(state[2]) * dt,
+                          state[1] + v * math.sin(state[2]) * dt,
+                          state[2] + yaw_rate * dt, v, yaw_rate])
+    contact, swept = _first_contact(grid, state[:2], new_state[:2], robot_radius,
+                                    obstacles_from, obstacles_to, radii)
+    if contact >= 0:
+        new_state[:2] = swept[max(contact - 1, 0)]
+    return new_state, contact >= 0, swept
+
+
+def episode_end(states: list[np.ndarray], swept: np.ndarray, goal: np.ndarray, *,
+                goal_tolerance: float = GOAL_TOLERANCE, stuck_steps: int = STUCK_STEPS,
+                stuck_distance: float = STUCK_DISTANCE) -> str | None:
+    """"goal", "stuck" or None (still running) after a collision-free period.
+
+    Parameters
+    ----------
+    states : list of ndarray of shape (5,), the episode so far, newest last
+    swept : ndarray of shape (S, 2), the last period's sub-sampled positions
+    goal : ndarray of shape (2,)
+    """
+    if np.hypot(swept[:, 0] - goal[0], swept[:, 1] - goal[1]).min() <= goal_tolerance:
+        return "goal"
+    if (len(states) > stuck_steps
+            and np.hypot(*(states[-1][:2] - states[-1 - stuck_steps][:2])) < stuck_distance):
+        return "stuck"
+    return None
 
 
 def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_steps: int = 500,
@@ -202,28 +257,17 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
         no_admissible += decision.status != "ok"
         if on_step is not None:
             on_step(step, state, decision)
-        v, yaw_rate = decision.command
-        new_state = np.array([state[0] + v * math.cos(state[2]) * dt,
-                              state[1] + v * math.sin(state[2]) * dt,
-                              state[2] + yaw_rate * dt, v, yaw_rate])
         next_positions, _, _ = obstacle_states(obstacles, t + dt)
-        contact, points = _first_contact(grid, state[:2], new_state[:2], params.robot_radius,
+        state, collided, swept = advance(grid, state, decision.command, dt, params.robot_radius,
                                          positions, next_positions, radii)
         commands.append(decision.command.copy())
-        if contact >= 0:
-            new_state[:2] = points[max(contact - 1, 0)]
-            reason = "collision"
-        states.append(new_state)
+        states.append(state)
         obstacle_track.append(next_positions)
-        state = new_state
-        if reason == "collision":
-            break
-        if np.hypot(points[:, 0] - goal[0], points[:, 1] - goal[1]).min() <= goal_tolerance:
-            reason = "goal"
-            break
-        if (len(states) > stuck_steps
-                and np.hypot(*(states[-1][:2] - states[-1 - stuck_steps][:2])) < stuck_distance):
-            reason = "stuck"
+        end = "collision" if collided else episode_end(
+            states, swept, goal, goal_tolerance=goal_tolerance, stuck_steps=stuck_steps,
+            stuck_distance=stuck_distance)
+        if end is not None:
+            reason = end
             break
 
     episode = Episode(

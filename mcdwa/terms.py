@@ -120,14 +120,15 @@ def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -np.exp(np.minimum(ctx.params.goal_alpha * distance, MAX_EXPONENT))
 
 
-def project_onto_polyline(points: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray,
-                                                                              np.ndarray]:
+def project_onto_polyline(points: np.ndarray, vertices: np.ndarray, *, along: bool = True):
     """Distance of each point to a polyline and the arc length of its nearest point.
 
     Parameters
     ----------
     points : ndarray of shape (..., 2)
     vertices : ndarray of shape (S+1, 2), S >= 1
+    along : bool
+        False returns the distance only (cheaper).
 
     Returns
     -------
@@ -140,11 +141,13 @@ def project_onto_polyline(points: np.ndarray, vertices: np.ndarray) -> tuple[np.
     t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (..., S)
     ex, ey = px - ax - t * ux, py - ay - t * uy
     distance_sq = ex * ex + ey * ey
+    if not along:
+        return np.sqrt(distance_sq.min(axis=-1))
     nearest = np.argmin(distance_sq, axis=-1)[..., None]
-    start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(ux * ux + uy * uy))[:-1]])
-    along = (start_arc + t * np.sqrt(length_sq))
+    start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(length_sq))[:-1]])
+    arc = start_arc + t * np.sqrt(length_sq)
     return (np.sqrt(np.take_along_axis(distance_sq, nearest, axis=-1)[..., 0]),
-            np.take_along_axis(along, nearest, axis=-1)[..., 0])
+            np.take_along_axis(arc, nearest, axis=-1)[..., 0])
 
 
 def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -161,7 +164,7 @@ def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     if len(vertices) == 1:
         distance = np.hypot(points[..., 0] - vertices[0, 0], points[..., 1] - vertices[0, 1])
     else:
-        distance, _ = project_onto_polyline(points, vertices)
+        distance = project_onto_polyline(points, vertices, along=False)
     return -distance.max(axis=1)
 
 

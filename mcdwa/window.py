@@ -103,24 +103,29 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
     state = np.asarray(state, dtype=float)
     controls = np.asarray(controls, dtype=float)
     count = controls.shape[0]
+    step_index = np.arange(1, steps + 1)[None, :]  # (1, N)
     if accel_limits is None:
-        v = np.broadcast_to(controls[:, :1], (count, steps))  # (K, N)
-        yaw_rate = np.broadcast_to(controls[:, 1:], (count, steps))
+        v, yaw_rate = controls[:, :1], controls[:, 1:]  # (K, 1), held from the first period
+        yaw = state[2] + yaw_rate * dt * step_index  # (K, N), yaw at points 1..N
     else:
-        elapsed = dt * np.arange(1, steps + 1)[None, :]  # (1, N)
+        elapsed = dt * step_index
         v = state[3] + np.clip(controls[:, :1] - state[3], -accel_limits[0] * elapsed,
                                accel_limits[0] * elapsed)
         yaw_rate = state[4] + np.clip(controls[:, 1:] - state[4], -accel_limits[1] * elapsed,
                                       accel_limits[1] * elapsed)
+        yaw = state[2] + np.cumsum(yaw_rate * dt, axis=1)
+    # heading during each period = yaw at its start; float32 trigonometry is ~5x faster
+    # and its 1e-7 error moves a 20-step rollout by < 1 µm
+    heading = np.empty((count, steps), dtype=np.float32)
+    heading[:, 0] = state[2]
+    heading[:, 1:] = yaw[:, :-1]
     out = np.empty((count, steps + 1, 5))
     out[:, 0] = state
-    out[:, 1:, 3] = v
-    out[:, 1:, 4] = yaw_rate
-    out[:, 1:, 2] = state[2] + np.cumsum(yaw_rate * dt, axis=1)
-    # float32 trigonometry is ~5x faster; its 1e-7 error moves a 20-step rollout by < 1 µm
-    heading = out[:, :-1, 2].astype(np.float32)
     out[:, 1:, 0] = state[0] + np.cumsum(v * dt * np.cos(heading), axis=1)
     out[:, 1:, 1] = state[1] + np.cumsum(v * dt * np.sin(heading), axis=1)
+    out[:, 1:, 2] = yaw
+    out[:, 1:, 3] = v
+    out[:, 1:, 4] = yaw_rate
     return out
 
 
@@ -216,8 +221,9 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     rows = np.arange(len(v))
     before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
     fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
-    arc = np.concatenate([np.zeros((len(v), 1)), np.cumsum(lengths, axis=1)], axis=1)
-    to_conflict = arc[rows, first - 1] + fraction * lengths[rows, first - 1]
+    arc = np.cumsum(lengths, axis=1)  # (K, N), distance to points 1..N
+    previous = np.where(first >= 2, arc[rows, first - 2], 0.0)  # distance to point first-1
+    to_conflict = previous + fraction * lengths[rows, first - 1]
     free_end = arc[:, -1] + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
     available = np.where(has_conflict, to_conflict, free_end)
     return available - (np.abs(v) * params.dt + stopping)
