@@ -23,7 +23,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from app.serve import serve_all
 
     serve_all(host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
-              map_name=args.map, planner_name=args.planner)
+              map_name=args.map, planner_name=args.planner,
+              overrides=core_cli.parse_overrides(args.set))
     return 0
 
 
@@ -42,7 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--viewer-port", type=int, default=8080)
     serve.add_argument("--api-port", type=int, default=8000)
     serve.add_argument("--map", default="moving_00", help="bundled map name or map file path")
-    serve.add_argument("--planner", default="mc-dwa", choices=core_cli.PLANNER_NAMES)
+    serve.add_argument("--planner", default="mc-dwa-path", choices=core_cli.PLANNER_NAMES)
+    serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="start-up parameter or term-weight override, repeatable")
     serve.set_defaults(handler=cmd_serve)
     return parser
 

@@ -180,6 +180,7 @@ def parameter_specs() -> dict[str, dict[str, Any]]:
 
 
 WEIGHT_RANGE = (0.0, 100.0)
+WEIGHT_SLIDER_MAX = 10.0  # the GUI slider's end; larger weights are set through the API or CLI
 
 
 def _check_term(term: str, terms) -> str:

@@ -1,0 +1,86 @@
+"""``mcdwa serve``: the 3D playground (viser) and the REST API (uvicorn) in one process.
+
+Both share one :class:`~app.viewer.Playground`: the API's ``GET /scene`` returns
+the viewer's current scene as a ``POST /step`` body, and the viewer's map is
+registered in the API's map registry, so a map file given with ``--map path``
+has an id a client can use.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from typing import Any
+
+
+def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int = 8000,
+              map_name: str = "moving_00", planner_name: str = "mc-dwa",
+              overrides: dict[str, Any] | None = None,
+              stop_event: threading.Event | None = None) -> None:
+    """Start the viewer and the API, print both URLs, block until Ctrl-C (or ``stop_event``).
+
+    Parameters
+    ----------
+    host : str
+        Bind address of both servers.
+    viewer_port, api_port : int
+        TCP ports of the viser viewer and the REST API.
+    map_name : str
+        Bundled map name or map file path.
+    planner_name : str
+        One of :data:`mcdwa.PLANNER_NAMES`.
+    overrides : dict, optional
+        Parameter overrides (field names or term keys) applied at start and kept by
+        "reset to paper defaults" (``mcdwa serve --set key=value``).
+    stop_event : threading.Event, optional
+        Set it to shut both servers down (tests).
+    """
+    import uvicorn
+
+    _check_port(host, api_port, "API")
+    _check_port(host, viewer_port, "viewer")
+
+    from app.api import create_app
+    from app.viewer import Playground
+    from app.viewer.viewer import Viewer
+
+    display_host = "localhost" if host in ("0.0.0.0", "127.0.0.1") else host
+    viewer_url = f"http://{display_host}:{viewer_port}"
+    holder: dict[str, Playground] = {}
+    app = create_app(scene_provider=lambda: holder["playground"].scene_dict(),
+                     viewer_url=viewer_url)
+    playground = Playground(map_name, planner_name, overrides=overrides,
+                            map_registrar=app.state.maps.add)
+    holder["playground"] = playground
+    viewer = Viewer(playground, host=host, port=viewer_port)
+    server = uvicorn.Server(uvicorn.Config(app, host=host, port=api_port, log_level="warning"))
+    api_thread = threading.Thread(target=server.run, name="mcdwa-api", daemon=True)
+    api_thread.start()
+    api_url = f"http://{display_host}:{api_port}"
+    print(f"mcdwa playground: {viewer.url}\nmcdwa REST API:   {api_url}  (docs: {api_url}/docs)",
+          flush=True)
+    stop_event = stop_event or threading.Event()
+    try:
+        while not stop_event.is_set() and api_thread.is_alive():
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.should_exit = True
+        api_thread.join(timeout=5.0)
+        viewer.stop()
+    if not api_thread.is_alive() and not stop_event.is_set() and not server.started:
+        raise ValueError(f"the REST API could not start on {host}:{api_port}")
+
+
+def _check_port(host: str, port: int, what: str) -> None:
+    """Refuse a port that is out of range or already taken, naming it."""
+    if not 0 < int(port) < 65536:
+        raise ValueError(f"{what} port {port} is outside 1..65535")
+    with socket.socket() as sock:
+        try:
+            sock.bind((host, int(port)))
+        except OSError as error:
+            raise ValueError(f"{what} port {host}:{port} is not available ({error.strerror})") \
+                from None

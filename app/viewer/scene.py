@@ -1,0 +1,265 @@
+"""Scene layers of the playground: one draw function per layer, viser calls only.
+
+World frame = map frame: x east, y north, z up, metres. The ground image sits
+at z = 0, candidates a few centimetres above it. All candidate rollouts of a
+cycle are one ``add_line_segments`` node; the chosen and runner-up rollouts
+are a second, thicker node on top.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import viser
+
+from mcdwa import Decision, GridMap
+
+from .state import (
+    CHOSEN_COLOR,
+    RUNNER_UP_COLOR,
+    Coloring,
+    Run,
+    segment_colors,
+    segments,
+    speed_colors,
+)
+
+WALL_HEIGHT = 0.4  # m, height of the raised obstacle blocks
+MAX_IMAGE_PX = 2048  # longest side of the ground image after the integer upsample
+FREE_RGB = (236, 236, 232)
+BLOCKED_RGB = (40, 44, 52)
+BLOCK_RGB = (48, 52, 62)  # raised blocks (lit, so they look lighter)
+UNKNOWN_RGB = (150, 150, 160)
+ROBOT_RGB = (0, 150, 255)
+GOAL_RGB = (46, 204, 113)
+START_RGB = (180, 180, 180)
+OBSTACLE_RGB = (220, 60, 60)
+PATH_RGB = (25, 25, 25)
+LOCAL_PATH_RGB = (255, 140, 0)
+GHOST_RGBS = ((255, 99, 132), (255, 206, 86), (153, 102, 255), (75, 192, 192), (201, 203, 207))
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """wxyz of a rotation by ``yaw`` rad about +z."""
+    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+def ground_image(grid: GridMap) -> np.ndarray:
+    """The occupancy grid as an RGB image, cells upsampled by an integer factor.
+
+    viser's image texture is filtered linearly, so one texel per cell would be
+    smeared when zoomed; repeating each cell ``f`` times (nearest neighbour)
+    keeps cell edges sharp. Image row 0 = grid row 0 = lowest y (viser draws
+    image row 0 at -y of the node).
+
+    Returns
+    -------
+    ndarray of shape (H*f, W*f, 3), uint8
+    """
+    image = np.empty((*grid.shape, 3), dtype=np.uint8)
+    image[:] = FREE_RGB
+    image[grid.blocked] = BLOCKED_RGB
+    image[grid.occupancy < 0] = UNKNOWN_RGB
+    factor = max(1, MAX_IMAGE_PX // max(grid.shape))
+    return np.repeat(np.repeat(image, factor, axis=0), factor, axis=1)
+
+
+def blocked_boxes(grid: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    """Blocked cells as few boxes: horizontal runs, merged with identical runs in the
+    rows above (so a rectangular obstacle is one box and shows no seams).
+
+    Returns
+    -------
+    centres : ndarray of shape (B, 3), box centres (m), z = WALL_HEIGHT / 2
+    sizes : ndarray of shape (B, 3), box extents along x, y, z (m)
+    """
+    padded = np.pad(grid.blocked, ((0, 0), (1, 1)), constant_values=False).astype(np.int8)
+    change = np.diff(padded, axis=1)
+    rows, starts = np.nonzero(change == 1)
+    _, ends = np.nonzero(change == -1)  # same order as the starts (row-major scan)
+    order = np.lexsort((rows, ends, starts))  # group equal (start, end), rows ascending
+    rows, starts, ends = rows[order], starts[order], ends[order]
+    new_box = np.ones(len(rows), dtype=bool)
+    new_box[1:] = ((starts[1:] != starts[:-1]) | (ends[1:] != ends[:-1])
+                   | (rows[1:] != rows[:-1] + 1))
+    first = np.flatnonzero(new_box)
+    last = np.append(first[1:] - 1, len(rows) - 1)
+    res = grid.resolution
+    ox, oy, _ = grid.origin
+    width = (ends[first] - starts[first]) * res
+    depth = (rows[last] - rows[first] + 1) * res
+    centres = np.stack([ox + starts[first] * res + width / 2, oy + rows[first] * res + depth / 2,
+                        np.full(len(first), WALL_HEIGHT / 2)], axis=1)
+    sizes = np.stack([width, depth, np.full(len(first), WALL_HEIGHT)], axis=1)
+    return centres, sizes
+
+
+_BOX_VERTICES = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5)
+                          for z in (-0.5, 0.5)], dtype=np.float32)
+_BOX_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                       [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+                      dtype=np.uint32)
+
+
+MAX_CANDIDATE_SEGMENTS = 100_000  # beyond this an evenly spaced subset of rollouts is drawn
+
+
+def drawn_candidates(count: int, steps: int) -> np.ndarray:
+    """Indices of the rollouts drawn: all of them, or an evenly spaced subset keeping
+    K_drawn * N <= MAX_CANDIDATE_SEGMENTS (a browser chokes on millions of segments).
+
+    Returns
+    -------
+    ndarray of shape (K_drawn,), int
+    """
+    keep = max(1, MAX_CANDIDATE_SEGMENTS // max(steps, 1))
+    if count <= keep:
+        return np.arange(count)
+    return np.unique(np.linspace(0, count - 1, keep).round().astype(int))
+
+
+class SceneLayers:
+    """Handles of the scene nodes; each ``draw_*`` replaces or moves one layer."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.scene = server.scene
+        self.obstacle_handles: list[Any] = []
+        self.robot_handles: dict[str, Any] = {}
+        self.scene.set_up_direction("+z")
+
+    # ---------------------------------------------------------------- static
+    def draw_map(self, grid: GridMap, *, raised: bool = True) -> None:
+        """Ground image (crisp cells) plus, optionally, blocked cells as raised blocks."""
+        x0, y0, x1, y1 = grid.bounds
+        self.scene.add_image("/map/ground", ground_image(grid), render_width=grid.width,
+                             render_height=grid.height, format="png",
+                             position=((x0 + x1) / 2, (y0 + y1) / 2, 0.0),
+                             cast_shadow=False, receive_shadow=False)
+        centres, sizes = blocked_boxes(grid)
+        if raised and len(centres):
+            self.scene.add_batched_meshes_simple(
+                "/map/blocks", _BOX_VERTICES, _BOX_FACES,
+                batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(centres), 1)),
+                batched_positions=centres, batched_scales=sizes,
+                batched_colors=np.array(BLOCK_RGB, dtype=np.uint8), lod="off",
+                flat_shading=True, cast_shadow=False, receive_shadow=False)
+        else:
+            self.scene.remove_by_name("/map/blocks")
+
+    def draw_path(self, path: np.ndarray, *, name: str = "/path/global",
+                  color: tuple[int, int, int] = PATH_RGB, height: float = 0.02,
+                  thickness: float = 0.05) -> None:
+        """A polyline (M, 2) as line segments at ``height`` m."""
+        if len(path) < 2:
+            path = np.repeat(np.asarray(path).reshape(-1, 2)[:1], 2, axis=0) if len(path) else \
+                np.zeros((2, 2))
+        xyz = np.column_stack([path, np.full(len(path), height)])
+        points = np.stack([xyz[:-1], xyz[1:]], axis=1)
+        self.scene.add_line_segments(name, points, colors=color, thickness=thickness)
+
+    def draw_goal(self, goal: np.ndarray, start: np.ndarray) -> None:
+        self.scene.add_cylinder("/goal", radius=0.5, height=0.05, color=GOAL_RGB,
+                                position=(goal[0], goal[1], 0.025), cast_shadow=False)
+        self.scene.add_cylinder("/goal/pole", radius=0.08, height=2.0, color=GOAL_RGB,
+                                position=(0.0, 0.0, 1.0), cast_shadow=False)
+        self.scene.add_cylinder("/start", radius=0.25, height=0.02, color=START_RGB,
+                                opacity=0.8, position=(start[0], start[1], 0.01),
+                                cast_shadow=False)
+
+    # --------------------------------------------------------------- dynamic
+    def draw_robot(self, key: str, state: np.ndarray, radius: float, *,
+                   color: tuple[int, int, int] = ROBOT_RGB, opacity: float | None = None) -> None:
+        """A disc of the robot's real radius with a heading bar, at pose ``state[:3]``."""
+        name = f"/robots/{key or 'main'}"
+        handle = self.robot_handles.get(name)
+        if handle is None or handle[1] != (radius, color, opacity):
+            frame = self.scene.add_frame(name, show_axes=False)
+            self.scene.add_cylinder(f"{name}/body", radius=radius, height=0.25, color=color,
+                                    opacity=opacity, position=(0.0, 0.0, 0.125),
+                                    cast_shadow=False)
+            self.scene.add_box(f"{name}/heading", color=(255, 255, 255),
+                               dimensions=(radius, 0.08, 0.04), opacity=opacity,
+                               position=(radius / 2, 0.0, 0.27), cast_shadow=False)
+            handle = (frame, (radius, color, opacity))
+            self.robot_handles[name] = handle
+        frame = handle[0]
+        frame.position = (float(state[0]), float(state[1]), 0.0)
+        frame.wxyz = yaw_quaternion(float(state[2]))
+
+    def remove_robots(self, keep: set[str]) -> None:
+        for name in list(self.robot_handles):
+            if name.rsplit("/", 1)[-1] not in keep:
+                self.robot_handles.pop(name)[0].remove()
+                trajectory = f"/trajectory/{name.rsplit('/', 1)[-1]}"
+                self.scene.add_line_segments(trajectory, np.zeros((1, 2, 3)), colors=(0, 0, 0),
+                                             visible=False)
+
+    def draw_obstacles(self, obstacles: np.ndarray) -> None:
+        """Moving obstacles (J, 5) [x, y, vx, vy, radius] as red discs."""
+        if len(self.obstacle_handles) != len(obstacles) or any(
+                abs(h[1] - o[4]) > 1e-9 for h, o in zip(self.obstacle_handles, obstacles,
+                                                       strict=True)):
+            for handle, _ in self.obstacle_handles:
+                handle.remove()
+            self.obstacle_handles = [
+                (self.scene.add_cylinder(f"/obstacles/{j}", radius=float(o[4]), height=0.5,
+                                         color=OBSTACLE_RGB, position=(o[0], o[1], 0.25),
+                                         cast_shadow=False), float(o[4]))
+                for j, o in enumerate(obstacles)]
+            return
+        for (handle, _), o in zip(self.obstacle_handles, obstacles, strict=True):
+            handle.position = (float(o[0]), float(o[1]), 0.25)
+
+    def draw_trajectory(self, key: str, states: np.ndarray, v_max: float,
+                        color: tuple[int, int, int] | None = None) -> None:
+        """Executed path coloured by speed (viridis over [0, v_max]), or in one ``color``."""
+        name = f"/trajectory/{key or 'main'}"
+        if len(states) < 2:
+            self.scene.add_line_segments(name, np.zeros((1, 2, 3)), colors=(0, 0, 0),
+                                         visible=False)
+            return
+        xyz = np.column_stack([states[:, :2], np.full(len(states), 0.04)])
+        points = np.stack([xyz[:-1], xyz[1:]], axis=1)
+        colors = speed_colors(states, v_max) if color is None else color
+        self.scene.add_line_segments(name, points, colors=colors,
+                                     thickness=0.08 if color is None else 0.05)
+
+    def draw_candidates(self, decision: Decision | None, coloring: Coloring | None, *,
+                        lift_scale: float = 0.0, visible: bool = True) -> None:
+        """Every rollout of the cycle in one line-segment node, the chosen one on top.
+
+        ``lift_scale`` (m) raises each rollout by its colour-scale score × scale.
+        """
+        if decision is None or coloring is None or not visible:
+            for name in ("/candidates/all", "/candidates/chosen"):
+                self.scene.add_line_segments(name, np.zeros((1, 2, 3)), colors=(0, 0, 0),
+                                             visible=False)
+            return
+        lift = coloring.score * lift_scale
+        steps = decision.rollouts.shape[1] - 1
+        shown = drawn_candidates(len(decision.rollouts), steps)
+        self.scene.add_line_segments(
+            "/candidates/all", segments(decision.rollouts[shown], lift=lift[shown]),
+            colors=segment_colors(coloring.colors[shown], steps), thickness=1.5,
+            thickness_units="screen")  # legible at any zoom
+        picked = [i for i in (decision.runner_up, decision.best) if i >= 0]
+        if picked:
+            colors = np.array([RUNNER_UP_COLOR if i == decision.runner_up else CHOSEN_COLOR
+                               for i in picked], dtype=np.uint8)
+            self.scene.add_line_segments(
+                "/candidates/chosen", segments(decision.rollouts[picked], lift=lift[picked],
+                                               height=0.05),
+                colors=segment_colors(colors, steps), thickness=4.0, thickness_units="screen")
+        else:
+            self.scene.add_line_segments("/candidates/chosen", np.zeros((1, 2, 3)),
+                                         colors=(0, 0, 0), visible=False)
+
+    def draw_run(self, key: str, run: Run, v_max: float, *,
+                 color: tuple[int, int, int] = ROBOT_RGB, opacity: float | None = None) -> None:
+        """Robot and its executed trajectory."""
+        self.draw_robot(key, run.state, run.planner.params.robot_radius, color=color,
+                        opacity=opacity)
+        self.draw_trajectory(key, run.trajectory, v_max)

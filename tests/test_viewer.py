@@ -1,0 +1,399 @@
+"""The playground's logic without a browser: state, colours, layer data, GUI wiring, /scene."""
+
+from __future__ import annotations
+
+import json
+import socket
+
+import numpy as np
+import pytest
+
+from app.viewer.state import (
+    CONSTRAINT_COLORS,
+    INADMISSIBLE_GREY,
+    VALUE_KINDS,
+    Playground,
+    candidate_colors,
+    colormap,
+    ground_point,
+    quantities,
+    segment_colors,
+    segments,
+    speed_colors,
+    velocity_space_image,
+)
+from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner, simulate
+from mcdwa.cli import resolve_map
+from mcdwa.window import Window
+
+SMALL = {"v_samples": 5, "yaw_rate_samples": 9}  # K = 45
+
+
+@pytest.fixture
+def playground() -> Playground:
+    return Playground("moving_00", "mc-dwa", overrides=SMALL)
+
+
+def fake_decision(total, admissible, rejected_by) -> Decision:
+    """A hand-made Decision with K straight rollouts of N = 2 steps and one term."""
+    count = len(total)
+    rollouts = np.zeros((count, 3, 5))
+    rollouts[:, :, 0] = np.arange(3)[None, :]  # x = 0, 1, 2 m
+    rollouts[:, :, 1] = np.arange(count)[:, None]  # y = k m
+    total = np.asarray(total, float)
+    admissible = np.asarray(admissible, bool)
+    best = int(np.argmax(np.where(admissible, total, -np.inf))) if admissible.any() else -1
+    return Decision(
+        planner="dwa", controls=np.zeros((count, 2)), rollouts=rollouts,
+        raw={"heading": total * 10}, normalised={"heading": total / 10},
+        weighted={"heading": total}, weights={"heading": 1.0}, total=total,
+        constraints={name: np.ones(count, bool) for name in CONSTRAINTS},
+        admissible=admissible, rejected_by=np.asarray(rejected_by, dtype="<U10"), best=best,
+        runner_up=-1, command=np.zeros(2), status="ok" if best >= 0 else "no_admissible",
+        window=Window(0.0, 1.0, -1.0, 1.0, True))
+
+
+# ------------------------------------------------------------------ parameters
+def test_weight_change_reaches_the_planner_and_the_next_decision(playground):
+    playground.set_param("path_adherence", 2.5)
+    assert playground.planner.params.weights["path_adherence"] == 2.5
+    decision = playground.decision  # replanned for the current state
+    assert decision.weights["path_adherence"] == 2.5
+    np.testing.assert_allclose(decision.weighted["path_adherence"],
+                               2.5 * decision.normalised["path_adherence"])
+    assert playground.scene_dict()["params"]["path_adherence"] == 2.5
+
+
+def test_invalid_combination_is_refused_and_the_planner_kept(playground):
+    before = playground.planner
+    with pytest.raises(ParameterError, match="v_min"):
+        playground.set_param("v_min", 3.0)  # v_max is 2.0
+    assert playground.planner is before
+    assert "v_min" not in playground.overrides
+
+
+def test_reset_params_returns_to_the_paper_defaults_plus_command_line(playground):
+    playground.set_param("goal_attraction", 7.0)
+    playground.set_param("v_max", 1.0)
+    playground.reset_params()
+    assert playground.planner.params.weights["goal_attraction"] == 1.0  # Eq. 17
+    assert playground.planner.params.v_max == 2.0  # Table I
+    assert playground.planner.params.v_samples == 5  # the start-up override stays
+
+
+def test_planner_switch_drops_weights_keeps_limits(playground):
+    playground.set_param("v_max", 1.2)
+    playground.set_param("path_adherence", 3.0)
+    playground.set_planner("dwa")
+    assert dict(playground.planner.params.weights) == {"heading": 2.0, "clearance": 0.2,
+                                                       "velocity": 0.2}
+    assert playground.planner.params.v_max == 1.2
+    assert playground.decision.planner == "dwa"
+
+
+# ------------------------------------------------------------------- layer data
+def test_step_gives_one_coloured_segment_per_rollout_step(playground):
+    playground.step()
+    decision = playground.decision
+    assert decision.rollouts.shape == (45, 21, 5)
+    lines = segments(decision.rollouts, lift=0.0, height=0.03)
+    colors = segment_colors(candidate_colors(decision, "total").colors, 20)
+    assert lines.shape == (45 * 20, 2, 3) and colors.shape == (45 * 20, 2, 3)
+    assert colors.dtype == np.uint8
+    k, i = 7, 12  # segment k*N + i joins rollout k's points i and i + 1
+    np.testing.assert_allclose(lines[k * 20 + i, 0, :2], decision.rollouts[k, i, :2], rtol=1e-6)
+    np.testing.assert_allclose(lines[k * 20 + i, 1, :2], decision.rollouts[k, i + 1, :2],
+                               rtol=1e-6)
+    assert np.all(lines[:, :, 2] == np.float32(0.03))
+
+
+def test_lift_raises_each_rollout_by_its_score():
+    decision = fake_decision([1.0, 3.0, 2.0], [True, True, True], ["", "", ""])
+    coloring = candidate_colors(decision, "total")
+    np.testing.assert_allclose(coloring.score, [0.0, 1.0, 0.5])  # (t - 1) / (3 - 1)
+    lines = segments(decision.rollouts, lift=coloring.score * 2.0, height=0.0)
+    np.testing.assert_allclose(lines[:, 0, 2], [0.0, 0.0, 2.0, 2.0, 1.0, 1.0])  # N = 2 each
+
+
+def test_total_colours_span_the_admissible_range():
+    decision = fake_decision([1.0, 3.0, 2.0, 0.0], [True, True, False, True],
+                             ["", "", "collision", ""])
+    coloring = candidate_colors(decision, "total")
+    assert (coloring.low, coloring.high) == (0.0, 3.0)
+    np.testing.assert_array_equal(coloring.colors[3], [68, 1, 84])  # lowest: scale start
+    np.testing.assert_array_equal(coloring.colors[1], [253, 231, 37])  # highest: scale end
+    np.testing.assert_array_equal(coloring.colors[2], INADMISSIBLE_GREY)
+    # 1/3 of the scale = position 4/3 between the 5 control points: 2/3 of 59 + 1/3 of 33
+    np.testing.assert_array_equal(coloring.colors[0], [50, 103, 139])
+    assert "<b>0</b>" in coloring.legend and "<b>3</b>" in coloring.legend
+    assert "inadmissible: 1" in coloring.legend
+
+
+def test_colormap_quarter_point_is_the_second_control_point():
+    np.testing.assert_array_equal(colormap(np.array([0.25])), [[59, 82, 139]])
+
+
+def test_rejected_by_gives_one_colour_per_constraint():
+    names = ["", *CONSTRAINTS]
+    decision = fake_decision([1.0] * 6, [True] + [False] * 5, names)
+    coloring = candidate_colors(decision, "rejected_by")
+    expected = [CONSTRAINT_COLORS["admissible"], *(CONSTRAINT_COLORS[c] for c in CONSTRAINTS)]
+    np.testing.assert_array_equal(coloring.colors, np.array(expected, dtype=np.uint8))
+    assert len({tuple(c) for c in coloring.colors}) == 6
+    for name in CONSTRAINTS:
+        assert f"<b>{name}</b>: 1" in coloring.legend
+
+
+def test_every_quantity_colours_every_candidate(playground):
+    decision = playground.decision
+    assert quantities(decision)[:2] == ["total", "rejected_by"]
+    for quantity in quantities(decision):
+        for kind in VALUE_KINDS:
+            coloring = candidate_colors(decision, quantity, kind)
+            assert coloring.colors.shape == (45, 3) and coloring.colors.dtype == np.uint8
+            assert np.all((coloring.score >= 0) & (coloring.score <= 1))
+            assert quantity in coloring.label
+    with pytest.raises(ValueError, match="energy"):
+        candidate_colors(decision, "energy")  # not a term of mc-dwa
+
+
+def test_speed_colours_follow_v_over_v_max():
+    states = np.zeros((3, 5))
+    states[1:, 3] = [0.0, 2.0]
+    np.testing.assert_array_equal(speed_colors(states, 2.0)[:, 0], [[68, 1, 84], [253, 231, 37]])
+
+
+def test_velocity_space_image_marks_the_chosen_cell(playground):
+    decision = playground.decision
+    image = velocity_space_image(decision, 5, 9, cell_px=8)
+    assert image.shape == (40, 72, 3)
+    row = 5 - 1 - decision.best // 9  # v grows upwards
+    col = decision.best % 9
+    np.testing.assert_array_equal(image[row * 8 + 4, col * 8 + 4], [255, 255, 255])
+
+
+# --------------------------------------------------------------- goal, start, map
+def test_click_ray_meets_the_ground():
+    # from (1, 2, 10) along (0.3, 0.4, -1): z = 0 after 10 units -> (1 + 3, 2 + 4)
+    np.testing.assert_allclose(ground_point((1, 2, 10), (0.3, 0.4, -1)), [4.0, 6.0])
+    assert ground_point((0, 0, 10), (1, 0, 0)) is None  # parallel
+    assert ground_point((0, 0, 10), (0, 0, 1)) is None  # away from the ground
+
+
+def test_goal_click_moves_the_goal_and_replans(playground):
+    playground.step()
+    position = playground.main.state[:2].copy()
+    playground.set_goal(20.0, 20.0)  # free: 2.8 m from the nearest obstacle
+    np.testing.assert_array_equal(playground.goal, [20.0, 20.0])
+    np.testing.assert_allclose(playground.main.path[0], position)
+    np.testing.assert_allclose(playground.main.path[-1], [20.0, 20.0])
+    assert playground.scene_dict()["goal"] == [20.0, 20.0]
+
+
+def test_bad_goal_is_refused_with_a_message(playground):
+    with pytest.raises(ValueError, match=r"goal \(50.00, 5.00\) m is outside the map"):
+        playground.set_goal(50.0, 5.0)
+    with pytest.raises(ValueError, match="too close to an obstacle"):
+        playground.set_goal(0.05, 20.0)  # the map's edge
+    np.testing.assert_array_equal(playground.goal, [34.15, 36.32])
+
+
+def test_start_click_moves_the_start_and_resets(playground):
+    playground.step()
+    playground.set_start(5.0, 5.0)
+    np.testing.assert_allclose(playground.main.state, [5.0, 5.0, 0.532, 0.0, 0.0])
+    assert playground.steps == 0
+
+
+def test_reset_puts_the_robot_back(playground):
+    for _ in range(5):
+        playground.step()
+    assert playground.steps == 5 and len(playground.main.states) == 6
+    playground.reset()
+    np.testing.assert_allclose(playground.main.state, [3.37, 6.01, 0.532, 0.0, 0.0])
+    assert playground.steps == 0 and playground.sim_time == 0.0
+    assert len(playground.main.states) == 1
+
+
+def test_map_switch_and_a_bad_map(playground):
+    playground.load_map("trap_02")
+    assert playground.grid.name == "trap_02" and playground.map_name == "trap_02"
+    np.testing.assert_allclose(playground.main.state[:3], [4.0, 17.42, 0.0])
+    with pytest.raises(MapError, match="no_such_map"):
+        playground.load_map("no_such_map")
+    assert playground.map_name == "trap_02"
+
+
+# ------------------------------------------------------------ the same simulation
+def test_stepping_matches_mcdwa_simulate():
+    """The viewer advances robot and obstacles exactly as mcdwa.simulate does."""
+    grid = load_map(resolve_map("moving_00"))
+    planner = make_planner("mc-dwa", **SMALL)
+    episode = simulate(grid, grid.start, grid.goal, planner, max_steps=15)
+    playground = Playground("moving_00", "mc-dwa", overrides=SMALL)
+    for _ in range(15):
+        playground.step()
+    np.testing.assert_array_equal(playground.main.trajectory, episode.states)
+    metrics = playground.metrics()
+    assert metrics["TS"] == 15 and metrics["PL"] == episode.metrics["PL"]
+
+
+def test_compare_mode_runs_ghosts(playground):
+    playground.set_compare(["dwa", "pred-dwa"])
+    for _ in range(3):
+        playground.step()
+    assert set(playground.ghosts) == {"dwa", "pred-dwa"}
+    assert all(len(g.states) == 4 for g in playground.ghosts.values())
+    assert playground.ghosts["dwa"].planner.params.v_samples == 5  # shared limits
+    with pytest.raises(ParameterError, match="nope"):
+        playground.set_compare(["nope"])
+
+
+def test_scene_dict_reproduces_the_decision(playground):
+    for _ in range(8):
+        playground.step()
+    playground.set_param("clearance_cap", 1.5)
+    body = json.loads(json.dumps(playground.scene_dict()))  # what a client receives
+    grid = load_map(resolve_map(body["map_id"]))
+    decision = make_planner(body["planner"], **body["params"]).step(
+        body["state"], grid, np.array(body["path"]), body["goal"],
+        obstacles=np.array(body["obstacles"]), history=np.array(body["history"]))
+    np.testing.assert_array_equal(decision.total, playground.decision.total)
+    np.testing.assert_array_equal(decision.command, playground.decision.command)
+
+
+def test_scene_posted_to_the_api_gives_the_viewer_decision():
+    pytest.importorskip("fastapi")
+    from fastapi.testclient import TestClient
+
+    from app.api import create_app
+
+    holder = {}
+    app = create_app(scene_provider=lambda: holder["pg"].scene_dict())
+    playground = Playground("moving_00", "mc-dwa", overrides=SMALL,
+                            map_registrar=app.state.maps.add)
+    holder["pg"] = playground
+    for _ in range(4):
+        playground.step()
+    playground.set_param("path_adherence", 3.0)
+    with TestClient(app) as client:
+        scene = client.get("/scene").json()
+        response = client.post("/step", json=scene)
+    assert response.status_code == 200, response.text
+    step = response.json()
+    assert step["best"] == playground.decision.best
+    assert [step["command"]["v"], step["command"]["yaw_rate"]] == \
+        playground.decision.command.tolist()
+    assert step["weights"]["path_adherence"] == 3.0
+
+
+# ------------------------------------------------------------------ GUI wiring
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture
+def viewer():
+    pytest.importorskip("viser")
+    from app.viewer.viewer import Viewer
+
+    instance = Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port(),
+                      threads=False)  # the test draws; no background redraws
+    yield instance
+    instance.stop()
+
+
+def test_gui_slider_sets_the_weight_and_reverts_a_bad_value(viewer):
+    gui, playground = viewer.gui, viewer.playground
+    gui.weight_controls["path_adherence"].value = 2.0  # as a browser's slider would
+    assert playground.planner.params.weights["path_adherence"] == 2.0
+    assert gui.message.content == ""
+    gui.param_controls["v_min"].value = 3.0  # above v_max = 2.0
+    assert "v_min" in gui.message.content
+    assert gui.param_controls["v_min"].value == 0.0  # back to what the planner uses
+    assert playground.planner.params.v_min == 0.0
+
+
+def test_gui_controls_come_from_parameter_specs(viewer):
+    from mcdwa import TERMS, parameter_specs
+
+    specs = parameter_specs()
+    assert set(viewer.gui.param_controls) == set(specs)
+    assert set(viewer.gui.weight_controls) == set(TERMS)
+    slider = viewer.gui.param_controls["v_max"]
+    assert (slider.min, slider.max) == (specs["v_max"]["min"], specs["v_max"]["max"])
+
+
+def test_lesson_loads_its_case(viewer):
+    from app.viewer.lessons import LESSONS
+
+    lesson = LESSONS["Narrow door"]
+    viewer.gui.lesson.value = lesson.title
+    playground = viewer.playground
+    assert playground.map_name == "door_00" and playground.planner_name == "dwa"
+    assert set(playground.ghosts) == {"mc-dwa"}
+    assert viewer.color_by == "rejected_by"
+    assert "door" in viewer.gui.lesson_note.content
+
+
+def test_every_lesson_map_is_bundled():
+    from app.viewer.lessons import LESSONS
+    from mcdwa.cli import bundled_maps
+
+    assert {lesson.map_name for lesson in LESSONS.values()} <= set(bundled_maps())
+    prefixes = {lesson.map_name.split("_")[0] for lesson in LESSONS.values()}
+    assert prefixes == {"trap", "blocking", "door", "moving"}
+
+
+def test_camera_views():
+    from app.viewer.state import camera_pose
+
+    grid = load_map(resolve_map("moving_00"))  # 40 m x 40 m
+    position, look_at = camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "robot")
+    np.testing.assert_allclose(look_at, [1.8, 2.4, 0.0])  # 3 m along (0.6, 0.8)
+    np.testing.assert_allclose(position, [1.8 - 5.4, 2.4 - 7.2, 9.0])  # 9 m back, 9 m up
+    _, look_at = camera_pose(grid, (1.0, 1.0, np.pi / 2), (30.0, 1.0), "follow robot")
+    np.testing.assert_allclose(look_at, [1.0, 4.0, 0.0], atol=1e-12)  # along the heading
+    position, look_at = camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "map overview")
+    np.testing.assert_allclose(look_at, [20.0, 20.0, 0.0])
+    np.testing.assert_allclose(position, [20.0, 20.0 - 22.0, 34.0])
+    with pytest.raises(ValueError, match="known: robot"):
+        camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "side")
+
+
+def test_breakdown_names_chosen_and_runner_up(playground):
+    from app.viewer.state import breakdown_table
+
+    decision = playground.decision
+    html = breakdown_table(decision)
+    assert f"#{decision.best}" in html and f"#{decision.runner_up}" in html
+    for key in decision.term_keys:
+        assert f">{key}</td>" in html
+    stuck = fake_decision([1.0, 2.0], [False, False], ["collision", "braking"])
+    assert "No admissible candidate" in breakdown_table(stuck)
+    assert "collision 1, braking 1" in breakdown_table(stuck)
+
+
+def test_huge_candidate_sets_are_thinned_for_drawing():
+    from app.viewer.scene import MAX_CANDIDATE_SEGMENTS, drawn_candidates
+
+    np.testing.assert_array_equal(drawn_candidates(800, 20), np.arange(800))  # 16 000 segments
+    shown = drawn_candidates(20_000, 100)  # 2 000 000 segments -> 1 000 rollouts
+    assert len(shown) == MAX_CANDIDATE_SEGMENTS // 100 == 1000
+    assert shown[0] == 0 and shown[-1] == 19_999
+
+
+def test_colouring_controls_reach_the_drawing(viewer):
+    gui = viewer.gui
+    viewer.draw()  # fills the colour-by options from the decision's terms
+    assert gui.color_by.options[:2] == ("total", "rejected_by")
+    assert "path_adherence" in gui.color_by.options
+    gui.color_by.value = "rejected_by"
+    gui.lift.value = 1.5
+    assert (viewer.color_by, viewer.lift_scale) == ("rejected_by", 1.5)
+    before = viewer.frames_drawn
+    viewer.draw()
+    assert viewer.frames_drawn == before + 1
+    assert "<b>collision</b>" in gui.legend.content
