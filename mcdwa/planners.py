@@ -109,26 +109,26 @@ PRESETS: MappingProxyType[str, Preset] = MappingProxyType({
     "pred-dwa": Preset("Predictive DWA: classic terms, moving obstacles predicted at constant "
                        "velocity and checked at matched time steps",
                        MappingProxyType(_FOX), MappingProxyType({"predict_obstacles": True})),
-    "mc-dwa": Preset("MC-DWA (the paper): dual heading, goal attraction, path adherence, "
-                     "curvature variation and jerk terms, lateral-acceleration limit",
+    "mc-dwa": Preset("MC-DWA: the paper's terms, window and weights, its open points read as "
+                     "a path follower (ramped rollouts, G_att measured along the global path, "
+                     "heading toward the path, rotation-invariant curvature, w_S shared by "
+                     "its three smoothness sub-terms)",
                      MappingProxyType({"dual_heading": 1.0, "goal_attraction": 1.0,
-                                       "path_adherence": 1.0, "curvature_variation": 1.0,
-                                       "jerk_linear": 1.0, "jerk_angular": 1.0}),
-                     MappingProxyType({"use_lateral_limit": True})),
-    "mc-dwa-path": Preset("MC-DWA read as a path follower (this project's variant): the same "
-                          "terms with ramped rollouts, G_att measured along the global path, "
-                          "heading toward the path, rotation-invariant curvature and w_S "
-                          "shared by its three smoothness sub-terms",
-                          MappingProxyType({"dual_heading": 1.0, "goal_attraction": 1.0,
-                                            "path_adherence": 1.0,
-                                            "curvature_variation": 1.0 / 3.0,
-                                            "jerk_linear": 1.0 / 3.0, "jerk_angular": 1.0 / 3.0}),
-                          MappingProxyType({"use_lateral_limit": True, "rollout_model": "ramp",
-                                            "goal_source": "path_progress",
-                                            "path_heading": "tangent",
-                                            "curvature_mode": "rotation_invariant"})),
+                                       "path_adherence": 1.0, "curvature_variation": 1.0 / 3.0,
+                                       "jerk_linear": 1.0 / 3.0, "jerk_angular": 1.0 / 3.0}),
+                     MappingProxyType({"use_lateral_limit": True, "rollout_model": "ramp",
+                                       "goal_source": "path_progress", "path_heading": "tangent",
+                                       "curvature_mode": "rotation_invariant"})),
+    "mc-dwa-literal": Preset("MC-DWA with every formula read literally: dual heading, goal "
+                             "attraction, path adherence, curvature variation and jerk terms "
+                             "(weight 1 each), constant-velocity rollouts, lateral limit",
+                             MappingProxyType({"dual_heading": 1.0, "goal_attraction": 1.0,
+                                               "path_adherence": 1.0,
+                                               "curvature_variation": 1.0,
+                                               "jerk_linear": 1.0, "jerk_angular": 1.0}),
+                             MappingProxyType({"use_lateral_limit": True})),
 })
-# The paper's Table II compares these five; "mc-dwa-path" is this project's addition.
+# The paper's Table II compares these five; "mc-dwa-literal" is MC-DWA read literally.
 PAPER_PLANNERS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa")
 
 

@@ -173,8 +173,12 @@ def test_playground_in_chromium(served, tmp_path):
             scene = moved
 
             page.get_by_role("button", name="Step").click()
-            wait_for(lambda: get_json(f"{api}/scene")["state"][:2] != scene["state"][:2], 10,
-                     "a single step to move the robot")
+            # one cycle executed: its command joins the history (with path_adherence at 3.5
+            # and only 5 x 9 candidates, standing still can be the best command)
+            before = scene["history"]
+            stepped = wait_for(lambda: (s := get_json(f"{api}/scene"))["history"] != before
+                               and s, 10, "a single step to execute one cycle")
+            assert len(stepped["history"]) == len(scene["history"]) + 1
             page.get_by_role("button", name="Play").click()  # run ~3 s for the screenshot
             time.sleep(3.0)
             page.get_by_role("button", name="Pause").click()

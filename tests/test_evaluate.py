@@ -347,7 +347,7 @@ def test_decision_without_best_has_no_breakdown():
 
 
 def test_real_decision_is_json_serialisable(open_grid):
-    planner = make_planner("mc-dwa", v_samples=3, yaw_rate_samples=4)
+    planner = make_planner("mc-dwa-literal", v_samples=3, yaw_rate_samples=4)
     path = np.array([[5.0, 5.0], [6.0, 5.0], [7.0, 5.0], [7.0, 6.0]])
     decision = planner.step([5.0, 5.0, 0.0, 0.5, 0.0], open_grid, path, (7.0, 6.0),
                             obstacles=[[8.0, 8.0, 0.0, -0.5, 0.3]], history=[[0.46, 0.0]])

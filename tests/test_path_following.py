@@ -1,5 +1,5 @@
 """The path-following options: ramped rollouts, G_att along the path, the path
-tangent, the clearance-preferring global path and the ``mc-dwa-path`` preset."""
+tangent, the clearance-preferring global path and the ``mc-dwa`` preset."""
 
 import math
 
@@ -65,7 +65,7 @@ def test_braking_slack_follows_the_ramped_distances():
 
 def test_ramp_planner_commands_only_the_first_period():
     grid = GridMap.from_array(np.zeros((100, 100), dtype=bool), 0.1)
-    decision = mcdwa.make_planner("mc-dwa-path").step([5, 5, 0, 0, 0], grid, None, (8, 5))
+    decision = mcdwa.make_planner("mc-dwa").step([5, 5, 0, 0, 0], grid, None, (8, 5))
     best = decision.best
     assert decision.command == pytest.approx(decision.rollouts[best, 1, 3:5])
     v, yaw_rate = decision.command
@@ -160,7 +160,7 @@ def test_path_variant_solves_the_figure_2_cases_classic_dwa_does_not(map_name):
     from mcdwa.cli import bundled_maps
 
     grid = mcdwa.load_map(bundled_maps()[map_name])
-    variant = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("mc-dwa-path"))
+    variant = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("mc-dwa"))
     classic = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("dwa"))
     assert variant.metrics["reason"] == "goal"
     assert classic.metrics["reason"] != "goal"

@@ -25,12 +25,14 @@ from mcdwa.window import CONSTRAINTS
 FOX = {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}
 MC = {"dual_heading": 1.0, "goal_attraction": 1.0, "path_adherence": 1.0,
       "curvature_variation": 1.0, "jerk_linear": 1.0, "jerk_angular": 1.0}
+# mc-dwa: w_S = 1 shared by C_var, J_v, J_ω
+MC_PATH = {**MC, "curvature_variation": 1 / 3, "jerk_linear": 1 / 3, "jerk_angular": 1 / 3}
 CENTRE = [5.0, 5.0, 0.0, 0.0, 0.0]  # at rest in the middle of the 10 m open map
 
 
 # ------------------------------------------------------------------ presets
 def test_planner_names():
-    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-path")
+    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal")
     assert set(PRESETS) == set(PLANNER_NAMES)
     assert PAPER_PLANNERS == PLANNER_NAMES[:5]
 
@@ -40,7 +42,8 @@ def test_planner_names():
     ("e-dwa", {**FOX, "energy": 0.3}, False, False, False),
     ("fuzzy-dwa", FOX, False, False, True),
     ("pred-dwa", FOX, False, True, False),
-    ("mc-dwa", MC, True, False, False),
+    ("mc-dwa", MC_PATH, True, False, False),
+    ("mc-dwa-literal", MC, True, False, False),
 ])
 def test_make_planner_presets(name, weights, lateral, predict, has_rule):
     planner = make_planner(name)
@@ -60,7 +63,7 @@ def test_make_planner_unknown_name():
 
 
 def test_make_planner_overrides_by_field_and_term_key():
-    planner = make_planner("mc-dwa", v_max=1.0, path_adherence=2.0, energy=0.5)
+    planner = make_planner("mc-dwa-literal", v_max=1.0, path_adherence=2.0, energy=0.5)
     assert planner.params.v_max == 1.0
     assert planner.params.use_lateral_limit is True  # the preset's override survives
     assert dict(planner.params.weights) == {**MC, "path_adherence": 2.0, "energy": 0.5}
@@ -162,7 +165,7 @@ def test_mc_dwa_lateral_limit_rejects_fast_turns(open_grid):
     # v0 = 1.5, ω0 = 1.0: window v in [1.46, 1.54], ω in [0.922, 1.078];
     # |v ω| >= 1.46 * 0.922 = 1.346 > a_lat = 1.0 for every sample
     state = [5.0, 5.0, 0.0, 1.5, 1.0]
-    mc = make_planner("mc-dwa", v_samples=3, yaw_rate_samples=3)
+    mc = make_planner("mc-dwa-literal", v_samples=3, yaw_rate_samples=3)
     decision = mc.step(state, open_grid, None, (9.0, 5.0))
     assert set(decision.rejected_by.tolist()) == {"lateral"}
     # the classic preset has no V_lat: the lateral mask is all True
@@ -268,7 +271,7 @@ def test_property_command_in_window(name, seed, x, y, yaw, v_frac, w0, v_max, ac
     # V_kin ∩ V_dyn (Eq. 1-2)
     assert max(0.0, v0 - accel * 0.1) - tol <= v <= min(v_max, v0 + accel * 0.1) + tol
     assert max(-1.57, w0 - 0.078) - tol <= w <= min(1.57, w0 + 0.078) + tol
-    if name == "mc-dwa":
+    if name.startswith("mc-dwa"):
         assert abs(v * w) <= a_lat + tol  # V_lat (Eq. 15)
     assert decision.admissible[decision.best]
     assert decision.total[decision.best] == decision.total[decision.admissible].max()
@@ -307,17 +310,23 @@ def test_property_decision_shapes(name, seed, x, y, yaw, v_frac, w0, v_max, acce
        goal_angle=st.floats(-math.pi, math.pi))
 def test_property_mc_dwa_lateral_limit_in_open_space(open_grid, x, y, yaw, v_frac, w0, a_lat,
                                                      goal_angle):
-    # V_lat is exactly |v ω| <= a_lat on every sampled candidate, and the chosen one obeys it
-    planner = make_planner("mc-dwa", lateral_accel_max=a_lat, **SMALL)
+    # V_lat is exactly |v ω| <= a_lat on every sampled candidate (all along a ramped
+    # rollout), and the chosen command obeys it and Eq. 2
     v0 = v_frac * 2.0
     goal = (5.0 + 2.0 * math.cos(goal_angle), 5.0 + 2.0 * math.sin(goal_angle))
-    decision = planner.step([x, y, yaw, v0, w0], open_grid, None, goal)
-    lateral_ok = np.abs(decision.controls[:, 0] * decision.controls[:, 1]) <= a_lat + 1e-9
-    assert np.array_equal(decision.constraints["lateral"], lateral_ok)
-    if decision.status == "ok":
-        v, w = decision.command
-        assert abs(v * w) <= a_lat + 1e-9
-        assert abs(v - v0) <= 0.04 + 1e-9 and abs(w - w0) <= 0.078 + 1e-9
+    for name in ("mc-dwa-literal", "mc-dwa"):
+        planner = make_planner(name, lateral_accel_max=a_lat, **SMALL)
+        decision = planner.step([x, y, yaw, v0, w0], open_grid, None, goal)
+        speeds = decision.rollouts[:, 1:, 3] * decision.rollouts[:, 1:, 4]
+        lateral_ok = np.abs(speeds).max(axis=1) <= a_lat + 1e-9
+        if name == "mc-dwa-literal":  # constant rollouts: the sampled pair itself
+            pair = np.abs(decision.controls[:, 0] * decision.controls[:, 1])
+            assert np.array_equal(lateral_ok, pair <= a_lat + 1e-9)
+        assert np.array_equal(decision.constraints["lateral"], lateral_ok)
+        if decision.status == "ok":
+            v, w = decision.command
+            assert abs(v * w) <= a_lat + 1e-9
+            assert abs(v - v0) <= 0.04 + 1e-9 and abs(w - w0) <= 0.078 + 1e-9
 
 
 def test_positive_v_min_from_rest_accelerates_toward_v_kin(open_grid):
