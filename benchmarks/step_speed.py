@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from mcdwa import GridMap, make_planner
+from mcdwa import PLANNER_NAMES, GridMap, make_planner
 
 
 def build_map(seed: int = 0) -> GridMap:
@@ -30,7 +30,7 @@ def main(repeats: int = 300) -> None:
     state = np.array([5.0, 20.0, 0.1, 1.0, 0.05])
     obstacles = np.array([[12.0, 21.0, -0.3, 0.0, 0.4], [15.0, 18.0, 0.0, 0.4, 0.4]])
     history = np.array([[0.96, 0.05]])
-    for name in ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa"):
+    for name in PLANNER_NAMES:
         planner = make_planner(name, v_samples=20, yaw_rate_samples=40)
         times = []
         for _ in range(repeats):

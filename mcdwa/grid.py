@@ -186,19 +186,26 @@ class GridMap:
         framed_rows, framed_cols = self.shape[0] + 2, self.shape[1] + 2
         cols = ((px - x_min) * inverse).astype(np.intp) + 1  # +1: the frame ring
         rows = ((py - y_min) * inverse).astype(np.intp) + 1
+        if window == 1:  # rows/cols of clipped points already lie inside the framed grid
+            flat = rows * framed_cols + cols
+            return np.sqrt(self._square_distance_sq(flat, px, py))
         best = None
         half = window // 2
         for d_row in range(-half, half + 1):
             for d_col in range(-half, half + 1):
                 flat = (np.clip(rows + d_row, 0, framed_rows - 1) * framed_cols
                         + np.clip(cols + d_col, 0, framed_cols - 1))
-                corner_x = self._corner_x[flat]
-                corner_y = self._corner_y[flat]
-                dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
-                dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
-                distance_sq = dx * dx + dy * dy
+                distance_sq = self._square_distance_sq(flat, px, py)
                 best = distance_sq if best is None else np.minimum(best, distance_sq)
         return np.sqrt(best)
+
+    def _square_distance_sq(self, flat: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Squared distance from points to the blocked cell the EDT recorded at ``flat``, m²."""
+        corner_x = self._corner_x[flat]
+        corner_y = self._corner_y[flat]
+        dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
+        dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
+        return dx * dx + dy * dy
 
     def is_free(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres at each point touches no obstacle, shape (...)."""

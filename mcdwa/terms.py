@@ -179,13 +179,13 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     x, y = rollouts[:, 1:, 0], rollouts[:, 1:, 1]  # (K, N)
     step_x, step_y = x[:, 1:] - x[:, :-1], y[:, 1:] - y[:, :-1]  # (K, N-1)
     before_x, before_y = step_x[:, :-1], step_y[:, :-1]  # d_i, (K, N-2)
-    squared = before_x * before_x + before_y * before_y
+    denominator = before_x * before_x + before_y * before_y + CURVATURE_EPS
     if ctx.params.curvature_mode == "y_only":
         bend = np.abs(step_y[:, 1:] - before_y)
     else:  # |d_i × d_{i+1}| / |d_i|
         cross = before_x * step_y[:, 1:] - before_y * step_x[:, 1:]
-        bend = np.abs(cross) / np.sqrt(squared + CURVATURE_EPS)
-    return -(bend / (squared + CURVATURE_EPS)).mean(axis=1)
+        bend = np.abs(cross) / np.sqrt(denominator)
+    return -(bend / denominator).mean(axis=1)
 
 
 def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:

@@ -109,10 +109,10 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
         yaw = state[2] + yaw_rate * dt * step_index  # (K, N), yaw at points 1..N
     else:
         elapsed = dt * step_index
-        v = state[3] + np.clip(controls[:, :1] - state[3], -accel_limits[0] * elapsed,
-                               accel_limits[0] * elapsed)
-        yaw_rate = state[4] + np.clip(controls[:, 1:] - state[4], -accel_limits[1] * elapsed,
-                                      accel_limits[1] * elapsed)
+        reach_v, reach_w = accel_limits[0] * elapsed, accel_limits[1] * elapsed  # (1, N)
+        v = state[3] + np.minimum(np.maximum(controls[:, :1] - state[3], -reach_v), reach_v)
+        yaw_rate = state[4] + np.minimum(np.maximum(controls[:, 1:] - state[4], -reach_w),
+                                         reach_w)
         yaw = state[2] + np.cumsum(yaw_rate * dt, axis=1)
     # heading during each period = yaw at its start; float32 trigonometry is ~5x faster
     # and its 1e-7 error moves a 20-step rollout by < 1 µm
