@@ -125,4 +125,7 @@ def test_an_episode_never_ends_inside_an_obstacle(seed, planner):
     final = episode.states[-1, :2]
     assert grid.clearance_at(final) >= 0.4 - 1e-9
     gap = np.hypot(*(final - episode.obstacle_positions[-1, 0]))
-    assert gap >= 0.4 + 0.3 - 0.05  # not inside the moving disc (one sub-sample of slack)
+    # not inside the moving disc: the robot stops at its last free sub-sample (relative
+    # motion <= 2 x 0.025 m per sub-sample) while the recorded obstacle position is the one
+    # at the end of the period, up to 0.6 m/s x 0.1 s further on
+    assert gap >= 0.4 + 0.3 - 0.05 - 0.06
