@@ -42,18 +42,22 @@ def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
     ``predict_obstacles``, where a constant-velocity prediction puts them at
     the same time step as the rollout point.
     """
-    points = rollouts[:, :, :2]
-    distance = grid.clearance_at(points)
+    distance = grid.clearance_at(rollouts[:, :, :2])
     if len(obstacles):
         times = np.arange(rollouts.shape[1]) * params.dt  # (N+1,)
-        if not params.predict_obstacles:
-            times = np.zeros_like(times)
         x, y = rollouts[:, :, 0], rollouts[:, :, 1]
         for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
-            dx = x - (obstacle_x + vx * times)[None, :]
-            dy = y - (obstacle_y + vy * times)[None, :]
-            distance = np.minimum(distance, np.sqrt(dx * dx + dy * dy) - radius)
-    return distance - params.robot_radius
+            if params.predict_obstacles:
+                centre_x, centre_y = obstacle_x + vx * times, obstacle_y + vy * times
+            else:  # the snapshot: where the obstacle is now, at every rollout point
+                centre_x, centre_y = obstacle_x, obstacle_y
+            gap_sq = np.square(x - centre_x)  # (K, N+1), then squared centre distance
+            gap_sq += np.square(y - centre_y)
+            gap = np.sqrt(gap_sq, out=gap_sq)
+            gap -= radius
+            np.minimum(distance, gap, out=distance)
+    distance -= params.robot_radius
+    return distance
 
 
 def local_path_segment(path: np.ndarray | None, position: np.ndarray,

@@ -63,6 +63,16 @@ class CycleContext:
     path_remaining: float | None = None
 
 
+def row_mean(values: np.ndarray) -> np.ndarray:
+    """Mean over axis 1, (K, M) -> (K,), summed in the same order whatever the memory layout.
+
+    The rollouts are stored time-major (:func:`mcdwa.window.rollout`), and numpy sums a
+    strided axis sequentially but a contiguous one pairwise; copying to C order first keeps
+    the pairwise order, so a score never depends on how its input happens to be laid out.
+    """
+    return np.ascontiguousarray(values).mean(axis=1)
+
+
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Wrap radians to [-π, π)."""
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
@@ -128,12 +138,14 @@ def project_onto_polyline(points: np.ndarray, vertices: np.ndarray, *, along: bo
     points : ndarray of shape (..., 2)
     vertices : ndarray of shape (S+1, 2), S >= 1
     along : bool
-        False returns the distance only (cheaper).
+        False returns the distance only (:func:`polyline_distance`, cheaper).
 
     Returns
     -------
     distance, along : ndarrays of shape (...), m
     """
+    if not along:
+        return polyline_distance(points, vertices)
     px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
     ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
     ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
@@ -141,13 +153,43 @@ def project_onto_polyline(points: np.ndarray, vertices: np.ndarray, *, along: bo
     t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (..., S)
     ex, ey = px - ax - t * ux, py - ay - t * uy
     distance_sq = ex * ex + ey * ey
-    if not along:
-        return np.sqrt(distance_sq.min(axis=-1))
     nearest = np.argmin(distance_sq, axis=-1)[..., None]
     start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(length_sq))[:-1]])
     arc = start_arc + t * np.sqrt(length_sq)
     return (np.sqrt(np.take_along_axis(distance_sq, nearest, axis=-1)[..., 0]),
             np.take_along_axis(arc, nearest, axis=-1)[..., 0])
+
+
+def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Distance of each point to a polyline, as :func:`project_onto_polyline` computes it.
+
+    Meant for large batches such as every rollout point: the segments are visited in
+    turn, each over all points at once, keeping the running minimum, so the working
+    arrays stay of shape (...) instead of (..., S) (several times faster once S > 1).
+
+    Parameters
+    ----------
+    points : ndarray of shape (..., 2)
+    vertices : ndarray of shape (S+1, 2), S >= 1
+
+    Returns
+    -------
+    distance : ndarray of shape (...), m
+    """
+    px, py = points[..., 0], points[..., 1]  # (...)
+    nearest_sq = None
+    for (ax, ay), (bx, by) in zip(vertices[:-1].tolist(), vertices[1:].tolist(), strict=True):
+        ux, uy = bx - ax, by - ay
+        length_sq = max(ux * ux + uy * uy, 1e-18)
+        ex, ey = px - ax, py - ay  # offsets from the segment start, then from the foot point
+        t = np.clip((ex * ux + ey * uy) / length_sq, 0.0, 1.0)
+        ex -= t * ux
+        ey -= t * uy
+        ex *= ex
+        ey *= ey
+        ex += ey  # squared distance to this segment
+        nearest_sq = ex if nearest_sq is None else np.minimum(nearest_sq, ex)
+    return np.sqrt(nearest_sq)
 
 
 def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -185,7 +227,7 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     else:  # |d_i × d_{i+1}| / |d_i|
         cross = before_x * step_y[:, 1:] - before_y * step_x[:, 1:]
         bend = np.abs(cross) / np.sqrt(denominator)
-    return -(bend / denominator).mean(axis=1)
+    return -row_mean(bend / denominator)
 
 
 def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -204,7 +246,7 @@ def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
         [np.full((rollouts.shape[0], 1), previous), rollouts[:, :length, 3 + column]], axis=1)
     dt = ctx.params.dt
     accel = np.diff(series, axis=1) / dt  # (K, length)
-    return -np.abs(np.diff(accel, axis=1) / dt).mean(axis=1)
+    return -row_mean(np.abs(np.diff(accel, axis=1) / dt))
 
 
 def jerk_linear(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -226,7 +268,7 @@ def energy(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     v_next, yaw_rate = v[:, 1:], rollouts[:, 1:, 4]
     power = (p.robot_mass * GRAVITY * p.rolling_coeff * np.abs(v_next)
              + p.robot_mass * np.abs(accel * v_next) + p.turn_coeff * yaw_rate**2)
-    return -power.sum(axis=1) * p.dt
+    return -np.ascontiguousarray(power).sum(axis=1) * p.dt  # pairwise order, see row_mean
 
 
 def jerk_span(column: int, params: Params) -> float:

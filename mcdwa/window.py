@@ -76,8 +76,10 @@ def sample_controls(window: Window, params: Params) -> np.ndarray:
 
     v = axis(window.v_lo, window.v_hi, params.v_samples)
     yaw_rate = axis(window.yaw_rate_lo, window.yaw_rate_hi, params.yaw_rate_samples)
-    vv, ww = np.meshgrid(v, yaw_rate, indexing="ij")
-    return np.stack([vv.ravel(), ww.ravel()], axis=1)
+    grid = np.empty((len(v), len(yaw_rate), 2))
+    grid[:, :, 0] = v[:, None]
+    grid[:, :, 1] = yaw_rate[None, :]
+    return grid.reshape(-1, 2)
 
 
 def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
@@ -98,34 +100,72 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
     Returns
     -------
     rollouts : ndarray of shape (K, N+1, 5)
-        Index 0 is the current state; columns [x, y, yaw, v, yaw_rate].
+        Index 0 is the current state; columns [x, y, yaw, v, yaw_rate]. A view of
+        a time-major (5, N+1, K) array (not C-contiguous; same values either way).
     """
     state = np.asarray(state, dtype=float)
     controls = np.asarray(controls, dtype=float)
     count = controls.shape[0]
+    # Stored time-major, (5, N+1, K) in memory, and returned as the (K, N+1, 5) view: each
+    # (K, N) column below is then contiguous along K, so every per-step operation (here
+    # and in the terms and constraints) runs over all K candidates in one inner loop.
+    out = np.empty((5, steps + 1, count)).transpose(2, 1, 0)
+    out[:, 0] = state
+    x, y, yaw, v, yaw_rate = (out[:, 1:, column] for column in range(5))  # (K, N) views
     step_index = np.arange(1, steps + 1)[None, :]  # (1, N)
     if accel_limits is None:
-        v, yaw_rate = controls[:, :1], controls[:, 1:]  # (K, 1), held from the first period
-        yaw = state[2] + yaw_rate * dt * step_index  # (K, N), yaw at points 1..N
+        v[:] = controls[:, :1]  # (K, 1), held from the first period
+        yaw_rate[:] = controls[:, 1:]
+        np.multiply(controls[:, 1:] * dt, step_index, out=yaw)  # yaw at points 1..N
+        yaw += state[2]
     else:
         elapsed = dt * step_index
         reach_v, reach_w = accel_limits[0] * elapsed, accel_limits[1] * elapsed  # (1, N)
-        v = state[3] + np.minimum(np.maximum(controls[:, :1] - state[3], -reach_v), reach_v)
-        yaw_rate = state[4] + np.minimum(np.maximum(controls[:, 1:] - state[4], -reach_w),
-                                         reach_w)
-        yaw = state[2] + np.cumsum(yaw_rate * dt, axis=1)
+        # current + (target - current) clamped to ±reach, written straight into the views
+        np.maximum(controls[:, :1] - state[3], -reach_v, out=v)
+        np.minimum(v, reach_v, out=v)
+        v += state[3]
+        np.maximum(controls[:, 1:] - state[4], -reach_w, out=yaw_rate)
+        np.minimum(yaw_rate, reach_w, out=yaw_rate)
+        yaw_rate += state[4]
+        cumulative_sum(yaw_rate * dt, out=yaw)
+        yaw += state[2]
     # heading during each period = yaw at its start; float32 trigonometry is ~5x faster
     # and its 1e-7 error moves a 20-step rollout by < 1 µm
-    heading = np.empty((count, steps), dtype=np.float32)
+    heading = np.empty((steps, count), dtype=np.float32).T  # (K, N), time-major like out
     heading[:, 0] = state[2]
     heading[:, 1:] = yaw[:, :-1]
-    out = np.empty((count, steps + 1, 5))
-    out[:, 0] = state
-    out[:, 1:, 0] = state[0] + np.cumsum(v * dt * np.cos(heading), axis=1)
-    out[:, 1:, 1] = state[1] + np.cumsum(v * dt * np.sin(heading), axis=1)
-    out[:, 1:, 2] = yaw
-    out[:, 1:, 3] = v
-    out[:, 1:, 4] = yaw_rate
+    distance = v * dt
+    cumulative_sum(distance * np.cos(heading), out=x)
+    x += state[0]
+    cumulative_sum(distance * np.sin(heading), out=y)
+    y += state[1]
+    return out
+
+
+def cumulative_sum(values: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    """``np.cumsum(values, axis=1)``, bit for bit, as one vectorised addition per step.
+
+    ``np.cumsum`` along a short axis runs a separate loop per candidate; adding step
+    after step (the same order of additions) is several times faster, most of all on
+    the time-major arrays of :func:`rollout`, where each step is contiguous along K.
+
+    Parameters
+    ----------
+    values : ndarray of shape (K, N)
+    out : ndarray of shape (K, N), optional
+        Where to write; default a new array with the memory layout of ``values``.
+
+    Returns
+    -------
+    sums : ndarray of shape (K, N), ``sums[:, i] = values[:, 0] + ... + values[:, i]``
+    """
+    if out is None:
+        out = np.empty_like(values)
+    steps, sums = values.T, out.T  # (N, K) views: row i is step i of every candidate
+    sums[0] = steps[0]
+    for previous, step, total in zip(sums[:-1], steps[1:], sums[1:], strict=True):
+        np.add(previous, step, out=total)
     return out
 
 
@@ -168,10 +208,10 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     else:
         lateral = np.ones_like(kinematic)
     lengths = step_lengths(rollouts, params.dt)  # (K, N)
+    arc = cumulative_sum(lengths)  # (K, N), distance to points 1..N
     command_v = rollouts[:, 1, 3]
-    braking = braking_slack(command_v, edge_clearance, params, lengths=lengths) >= -_TOL
+    braking = braking_slack(command_v, edge_clearance, params, lengths=lengths, arc=arc) >= -_TOL
     stopping = lengths[:, 0] + command_v**2 / (2.0 * params.accel_max)
-    arc = np.cumsum(lengths, axis=1)  # (K, N), distance to points 1..N
     reached = arc <= (stopping + lengths[:, 0])[:, None]  # up to the point just beyond the stop
     collision = ~((edge_clearance[:, 1:] <= 0.0) & reached).any(axis=1)
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
@@ -179,7 +219,7 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
 
 
 def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
-                  lengths: np.ndarray | None = None) -> np.ndarray:
+                  lengths: np.ndarray | None = None, arc: np.ndarray | None = None) -> np.ndarray:
     """V_safe (Eq. 3) as a margin: free distance d_obs minus the distance needed to stop, m.
 
     ``braking_check="arc"`` (Fox 1997, default): d_obs is the arc length to the
@@ -203,6 +243,8 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     edge_clearance : ndarray of shape (K, N+1)
     lengths : ndarray of shape (K, N), optional
         Distance driven in each period (:func:`step_lengths`); default |v|·dt throughout.
+    arc : ndarray of shape (K, N), optional
+        ``cumulative_sum(lengths)``, the distance to points 1..N, if already computed.
 
     Returns
     -------
@@ -221,7 +263,8 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     rows = np.arange(len(v))
     before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
     fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
-    arc = np.cumsum(lengths, axis=1)  # (K, N), distance to points 1..N
+    if arc is None:
+        arc = cumulative_sum(lengths)  # (K, N), distance to points 1..N
     previous = np.where(first >= 2, arc[rows, first - 2], 0.0)  # distance to point first-1
     to_conflict = previous + fraction * lengths[rows, first - 1]
     free_end = arc[:, -1] + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
