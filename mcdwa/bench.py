@@ -201,7 +201,6 @@ class _Pair:
     source: str
     start: tuple[float, float, float] | None
     goal: tuple[float, float] | None
-    path: np.ndarray | None = None
     message: str = ""
 
 
@@ -485,13 +484,13 @@ def _start_goal_pairs(task: MapTask, grid: GridMap, clearance: float) -> list[_P
             try:
                 route = astar(grid, start, goal, clearance=clearance)
             except NoPathError as error:
-                pairs.append(_Pair("scen", (*start_xy, 0.0), goal_xy, None, f"no_path: {error}"))
+                pairs.append(_Pair("scen", (*start_xy, 0.0), goal_xy, f"no_path: {error}"))
                 continue
-            pairs.append(_Pair("scen", (*start_xy, _path_yaw(route)), goal_xy, route))
+            pairs.append(_Pair("scen", (*start_xy, _path_yaw(route)), goal_xy))
         return pairs
     sampled = sample_start_goal(grid, task.pairs, clearance=clearance, seed=task.sample_seed,
                                 min_distance=task.min_distance)
-    return [_Pair("sample", start, goal, route) for start, goal, route in sampled]
+    return [_Pair("sample", start, goal) for start, goal, _ in sampled]
 
 
 # ================================================================== one map

@@ -130,22 +130,21 @@ def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -np.exp(np.minimum(ctx.params.goal_alpha * distance, MAX_EXPONENT))
 
 
-def project_onto_polyline(points: np.ndarray, vertices: np.ndarray, *, along: bool = True):
+def project_onto_polyline(points: np.ndarray,
+                          vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance of each point to a polyline and the arc length of its nearest point.
+
+    For the distance alone, :func:`polyline_distance` is cheaper.
 
     Parameters
     ----------
     points : ndarray of shape (..., 2)
     vertices : ndarray of shape (S+1, 2), S >= 1
-    along : bool
-        False returns the distance only (:func:`polyline_distance`, cheaper).
 
     Returns
     -------
     distance, along : ndarrays of shape (...), m
     """
-    if not along:
-        return polyline_distance(points, vertices)
     px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
     ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
     ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
@@ -206,7 +205,7 @@ def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     if len(vertices) == 1:
         distance = np.hypot(points[..., 0] - vertices[0, 0], points[..., 1] - vertices[0, 1])
     else:
-        distance = project_onto_polyline(points, vertices, along=False)
+        distance = polyline_distance(points, vertices)
     return -distance.max(axis=1)
 
 
