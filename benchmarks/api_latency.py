@@ -40,7 +40,7 @@ import httpx
 import numpy as np
 
 import mcdwa
-from mcdwa.cli import bundled_maps
+from mcdwa.maps.bundled import bundled_maps
 
 MAP_ID = "moving_00"
 PARAMS = {"v_samples": 20, "yaw_rate_samples": 40, "horizon": 2.0, "dt": 0.1}  # K 800, N 20

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from mcdwa.astar import NoPathError, astar, plan_path
-from mcdwa.grid import GridMap
+from mcdwa.maps.grid import GridMap
 
 SIZE = 400  # cells per side
 RESOLUTION = 0.1  # m / cell

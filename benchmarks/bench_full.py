@@ -17,9 +17,16 @@ import resource
 
 import numpy as np
 
-from mcdwa.bench import aggregate, find_maps, make_tasks, run_tasks, summary_markdown, write_outputs
-from mcdwa.cli import bundled_maps_dir
-from mcdwa.planners import PLANNER_NAMES
+from mcdwa.dwa.planners import PLANNER_NAMES
+from mcdwa.experiments.bench import (
+    aggregate,
+    find_maps,
+    make_tasks,
+    run_tasks,
+    summary_markdown,
+    write_outputs,
+)
+from mcdwa.maps.bundled import bundled_maps_dir
 
 
 def _cpu_seconds() -> float:

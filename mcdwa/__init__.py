@@ -9,16 +9,16 @@ Quick use::
     print(episode.metrics)
 """
 
-from .astar import NoPathError, astar, inflate
-from .evaluate import Decision
-from .grid import GridMap, MapError
-from .mapio import load_map, load_scenario, save_map_yaml
-from .obstacles import MovingObstacle, obstacle_states
-from .params import ParameterError, Params, parameter_specs
-from .planners import PLANNER_NAMES, PRESETS, Planner, make_planner
-from .sim import Episode, simulate
-from .terms import TERMS
-from .window import CONSTRAINTS
+from mcdwa.astar import NoPathError, astar, inflate
+from mcdwa.dwa.evaluate import Decision
+from mcdwa.dwa.params import ParameterError, Params, parameter_specs
+from mcdwa.dwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
+from mcdwa.dwa.terms import TERMS
+from mcdwa.dwa.window import CONSTRAINTS
+from mcdwa.experiments.sim import Episode, simulate
+from mcdwa.maps.formats import load_map, load_scenario, save_map_yaml
+from mcdwa.maps.grid import GridMap, MapError
+from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 
 __all__ = [
     "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "Decision", "Episode", "GridMap",

@@ -1,4 +1,4 @@
-"""Global path planning on a :class:`~mcdwa.grid.GridMap`.
+"""Global path planning on a :class:`~mcdwa.maps.grid.GridMap`.
 
 The planner answers "which way round the obstacles?" for the local planner:
 an optimal path on the 8-connected cell graph of the *inflated* grid (the
@@ -94,7 +94,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .grid import GridMap
+from mcdwa.geometry import path_length
+from mcdwa.maps.grid import GridMap
 
 SQRT2 = math.sqrt(2.0)
 MIN_SPACING = 0.05  # m, lower bound of the default resampling spacing
@@ -153,27 +154,6 @@ class GlobalPath:
 
 
 # ------------------------------------------------------------------ public API
-def path_length(points: np.ndarray) -> float:
-    """Sum of the segment lengths of a polyline.
-
-    Parameters
-    ----------
-    points : array_like of shape (M, 2)
-        Vertices in metres; M may be 0 or 1 (length 0).
-
-    Returns
-    -------
-    float
-        Length in metres.
-    """
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 2 or points.shape[1] != 2:
-        raise ValueError(f"points must have shape (M, 2), got {points.shape}")
-    if len(points) < 2:
-        return 0.0
-    return float(np.hypot(*np.diff(points, axis=0).T).sum())
-
-
 def inflate(grid: GridMap, clearance: float) -> np.ndarray:
     """Configuration space of a disc robot: cells too close to an obstacle.
 

@@ -4,48 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import sys
 import time
 from pathlib import Path
 
-from .astar import NoPathError
-from .grid import MapError
-from .params import ParameterError
-from .planners import PLANNER_NAMES, make_planner
-
-
-def bundled_maps_dir() -> Path:
-    """The map suite folder: $MCDWA_MAPS, the source checkout's maps/, or the installed copy."""
-    if os.environ.get("MCDWA_MAPS"):
-        return Path(os.environ["MCDWA_MAPS"])
-    checkout = Path(__file__).resolve().parents[1] / "maps"
-    if checkout.is_dir():
-        return checkout
-    return Path(sys.prefix) / "share" / "mcdwa" / "maps"
-
-
-def bundled_maps() -> dict[str, Path]:
-    """Map name -> YAML path for every bundled map, sorted by name."""
-    folder = bundled_maps_dir()
-    if not folder.is_dir():
-        return {}
-    return {path.stem: path for path in sorted(folder.glob("*.yaml"))}
-
-
-def resolve_map(name_or_path: str) -> Path:
-    """A file path as given, or a bundled map's name (without extension)."""
-    path = Path(name_or_path)
-    if path.exists():
-        return path
-    maps = bundled_maps()
-    if name_or_path in maps:
-        return maps[name_or_path]
-    if path.suffix or os.sep in name_or_path:
-        raise MapError(f"{name_or_path}: no such file")
-    known = ", ".join(maps) or f"(none found in {bundled_maps_dir()})"
-    raise MapError(f"{name_or_path!r} is neither a file nor a bundled map; bundled: {known}")
+from mcdwa.astar import NoPathError
+from mcdwa.dwa.params import ParameterError
+from mcdwa.dwa.planners import PLANNER_NAMES, make_planner
+from mcdwa.maps.bundled import bundled_maps, bundled_maps_dir, resolve_map
+from mcdwa.maps.grid import MapError
 
 
 def parse_numbers(text: str, count: tuple[int, ...], name: str) -> list[float]:
@@ -77,8 +45,8 @@ def _summary(metrics: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .mapio import load_map
-    from .sim import simulate
+    from mcdwa.experiments.sim import simulate
+    from mcdwa.maps.formats import load_map
 
     grid = load_map(resolve_map(args.map), **({"resolution": args.resolution}
                                               if args.resolution else {}))
@@ -99,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_maps(args: argparse.Namespace) -> int:
-    from .mapio import load_map
+    from mcdwa.maps.formats import load_map
 
     for name, path in bundled_maps().items():
         grid = load_map(path)
@@ -121,7 +89,7 @@ def _bench_progress(quiet: bool):
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from . import bench
+    from mcdwa.experiments import bench
 
     patterns = args.maps or [str(bundled_maps_dir())]
     map_paths = bench.find_maps(patterns)
@@ -146,7 +114,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         scen_path=args.scen, pairs=args.episodes_per_map, sample_seed=args.sample_seed,
         min_distance=args.min_distance, keep_trajectories=bool(args.report))
     if args.report:  # fail before the run if matplotlib is missing
-        from . import report
+        from mcdwa.experiments import report
         report.require_matplotlib()
     result = bench.run_tasks(tasks, executor=args.executor, workers=args.workers,
                              address=args.address, progress=_bench_progress(args.quiet))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mcdwa.grid import GridMap
+from mcdwa.maps.grid import GridMap
 
 
 @pytest.fixture(scope="session")

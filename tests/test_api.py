@@ -14,9 +14,9 @@ from fastapi.testclient import TestClient
 import mcdwa
 from app.api import create_app, limits
 from app.api.state import MapRegistry, content_id
-from mcdwa.astar import path_length
-from mcdwa.cli import bundled_maps
-from mcdwa.imageio import write_png
+from mcdwa.geometry import path_length
+from mcdwa.maps.bundled import bundled_maps
+from mcdwa.maps.images import write_png
 
 MAP_ID = "moving_00"
 

@@ -13,8 +13,8 @@ import uvicorn
 import mcdwa
 from app.api import create_app
 from app.client import ApiError, Client
-from mcdwa.astar import path_length
-from mcdwa.cli import bundled_maps
+from mcdwa.geometry import path_length
+from mcdwa.maps.bundled import bundled_maps
 
 
 def free_port() -> int:

@@ -10,15 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mcdwa.astar import (
-    GlobalPath,
-    NoPathError,
-    astar,
-    inflate,
-    path_length,
-    plan_path,
-)
-from mcdwa.grid import GridMap
+from mcdwa.astar import GlobalPath, NoPathError, astar, inflate, plan_path
+from mcdwa.geometry import path_length
+from mcdwa.maps.grid import GridMap
 
 SQRT2 = math.sqrt(2.0)
 MOVES = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]

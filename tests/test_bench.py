@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from mcdwa import GridMap, astar, load_map, load_scenario, make_planner, save_map_yaml, simulate
-from mcdwa.bench import (
+from mcdwa.cli import main
+from mcdwa.experiments.bench import (
     ROW_COLUMNS,
     ROW_SCHEMA,
     MapTask,
@@ -30,8 +31,7 @@ from mcdwa.bench import (
     write_json,
     write_rows_csv,
 )
-from mcdwa.cli import main
-from mcdwa.mapio import scenario_to_world
+from mcdwa.maps.formats import scenario_to_world
 
 FAST = ("v_samples=5", "yaw_rate_samples=7")  # 35 candidates: episodes in milliseconds
 

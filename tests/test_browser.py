@@ -26,7 +26,7 @@ import pytest
 
 from app.viewer.state import camera_pose
 from mcdwa import load_map
-from mcdwa.cli import resolve_map
+from mcdwa.maps.bundled import resolve_map
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from mcdwa import astar, load_map
-from mcdwa.cli import bundled_maps, main, resolve_map
-from mcdwa.metrics import path_length
-from mcdwa.suite import CATEGORIES, CLEARANCE, generate_map, write_suite
+from mcdwa.cli import main
+from mcdwa.geometry import path_length
+from mcdwa.maps.bundled import bundled_maps, resolve_map
+from mcdwa.maps.suite import CATEGORIES, CLEARANCE, generate_map, write_suite
 
 
 def test_maps_lists_every_bundled_map_name_first(capsys):
@@ -59,7 +60,7 @@ def test_generator_is_deterministic_byte_for_byte(tmp_path):
         # two categories are enough to check byte identity; the full suite is in maps/
         for grid in (generate_map("trap", 1), generate_map("moving", 2)):
             out.mkdir(exist_ok=True)
-            from mcdwa.mapio import save_map_yaml
+            from mcdwa.maps.formats import save_map_yaml
             save_map_yaml(grid, out / f"{grid.name}.yaml")
     for path in first.iterdir():
         assert path.read_bytes() == (second / path.name).read_bytes()
@@ -85,7 +86,7 @@ def test_every_bundled_map_is_feasible_and_paper_scale():
 
 
 def test_write_suite_writes_a_readme(tmp_path, monkeypatch):
-    import mcdwa.suite as suite
+    import mcdwa.maps.suite as suite
 
     monkeypatch.setattr(suite, "generate_suite", lambda seed: [generate_map("door", 0)])
     write_suite(tmp_path)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from mcdwa.evaluate import (
+from mcdwa.dwa.evaluate import (
     Decision,
     as_obstacle_array,
     build_context,
@@ -16,12 +16,12 @@ from mcdwa.evaluate import (
     normalise,
     path_heading,
     rejection_reasons,
-    simplify_polyline,
 )
-from mcdwa.grid import GridMap
-from mcdwa.params import Params
-from mcdwa.planners import make_planner
-from mcdwa.window import CONSTRAINTS, Window
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.planners import make_planner
+from mcdwa.dwa.window import CONSTRAINTS, Window
+from mcdwa.geometry import simplify_polyline
+from mcdwa.maps.grid import GridMap
 
 P = Params()
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mcdwa.grid import GridMap, MapError
+from mcdwa.maps.grid import GridMap, MapError
 
 
 def hand_grid():

@@ -1,7 +1,7 @@
-"""Tests for mcdwa.imageio and mcdwa.mapio.
+"""Tests for mcdwa.maps.images and mcdwa.maps.formats.
 
 Fixtures are built by hand in tmp_path. PNGs come from a small PNG writer in
-this file (independent of mcdwa.imageio, with its own forward filters), and
+this file (independent of mcdwa.maps.images, with its own forward filters), and
 expected occupancies are worked out from nav2_map_server's rules in the
 comments next to each assertion. The real Nav2 / MovingAI fixtures in
 ../shared/fixtures are read in place, never copied; those tests skip when
@@ -20,9 +20,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mcdwa.grid import GridMap, MapError
-from mcdwa.imageio import read_image, write_pgm, write_png
-from mcdwa.mapio import (
+from mcdwa.maps.formats import (
     Scenario,
     load_map,
     load_scenario,
@@ -31,7 +29,9 @@ from mcdwa.mapio import (
     save_map_yaml,
     scenario_to_world,
 )
-from mcdwa.obstacles import MovingObstacle
+from mcdwa.maps.grid import GridMap, MapError
+from mcdwa.maps.images import read_image, write_pgm, write_png
+from mcdwa.maps.obstacles import MovingObstacle
 
 SHARED_FIXTURES = Path(__file__).resolve().parents[2] / "shared" / "fixtures"
 

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from mcdwa.metrics import mean_jerk, min_edge_clearance, path_curvature, path_length
+from mcdwa.experiments.metrics import mean_jerk, min_edge_clearance, path_curvature
+from mcdwa.geometry import path_length
 
 
 def test_path_length():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mcdwa.obstacles import MovingObstacle, obstacle_states
+from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 
 # patrol (0, 0) <-> (2, 0) at 0.5 m/s: L = 2 m, a round trip of 4 m takes 8 s
 PATROL = MovingObstacle(start=(0.0, 0.0), end=(2.0, 0.0), speed=0.5, radius=0.3)

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from mcdwa.params import MAX_CANDIDATES, ParameterError, Params, parameter_specs
+from mcdwa.dwa.params import MAX_CANDIDATES, ParameterError, Params, parameter_specs
 
 
 def test_defaults_are_table_one():

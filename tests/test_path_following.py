@@ -8,11 +8,12 @@ import pytest
 
 import mcdwa
 from mcdwa.astar import plan_path
-from mcdwa.evaluate import path_heading
-from mcdwa.grid import GridMap
-from mcdwa.params import Params
-from mcdwa.terms import CycleContext, goal_attraction, project_onto_polyline
-from mcdwa.window import braking_slack, dynamic_window, rollout
+from mcdwa.dwa.evaluate import path_heading
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.terms import CycleContext, goal_attraction
+from mcdwa.dwa.window import braking_slack, dynamic_window, rollout
+from mcdwa.geometry import project_onto_polyline
+from mcdwa.maps.grid import GridMap
 
 RAMP = Params().replace(rollout_model="ramp")
 
@@ -157,7 +158,7 @@ def test_planner_plans_with_its_own_clearances(block_grid):
 # ------------------------------------------------------------------ episodes
 @pytest.mark.parametrize("map_name", ["trap_00", "blocking_00"])
 def test_path_variant_solves_the_figure_2_cases_classic_dwa_does_not(map_name):
-    from mcdwa.cli import bundled_maps
+    from mcdwa.maps.bundled import bundled_maps
 
     grid = mcdwa.load_map(bundled_maps()[map_name])
     variant = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("mc-dwa"))

@@ -7,9 +7,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mcdwa.grid import GridMap
-from mcdwa.params import ParameterError, Params
-from mcdwa.planners import (
+from mcdwa.dwa.params import ParameterError, Params
+from mcdwa.dwa.planners import (
     PAPER_PLANNERS,
     PLANNER_NAMES,
     PRESETS,
@@ -19,8 +18,9 @@ from mcdwa.planners import (
     fuzzy_weight_rule,
     make_planner,
 )
-from mcdwa.terms import CycleContext
-from mcdwa.window import CONSTRAINTS
+from mcdwa.dwa.terms import CycleContext
+from mcdwa.dwa.window import CONSTRAINTS
+from mcdwa.maps.grid import GridMap
 
 FOX = {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}
 MC = {"dual_heading": 1.0, "goal_attraction": 1.0, "path_adherence": 1.0,

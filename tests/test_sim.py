@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mcdwa import GridMap, MovingObstacle, make_planner, simulate
-from mcdwa.sim import _first_contact
+from mcdwa.experiments.sim import _first_contact
 
 
 def open_map(size_cells: int = 200, resolution: float = 0.1) -> GridMap:

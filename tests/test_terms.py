@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from mcdwa.params import Params
-from mcdwa.terms import (
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.terms import (
     CURVATURE_EPS,
     TERMS,
     CycleContext,
@@ -21,8 +21,8 @@ from mcdwa.terms import (
     path_adherence,
     term_values,
     velocity,
-    wrap_angle,
 )
+from mcdwa.geometry import wrap_angle
 
 P = Params()
 PI = math.pi
@@ -291,7 +291,7 @@ def test_jerk_constant_motion_is_zero(params):
 
 
 def test_jerk_span_is_the_worst_case_jerk():
-    from mcdwa.terms import jerk_span
+    from mcdwa.dwa.terms import jerk_span
 
     # decelerate at a_max, then accelerate at a_max: series [0.54, 0.5, 0.54 x 20]
     rolls = speed_rollout(0.5, 0.54)

@@ -23,8 +23,8 @@ from app.viewer.state import (
     velocity_space_image,
 )
 from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner, simulate
-from mcdwa.cli import resolve_map
-from mcdwa.window import Window
+from mcdwa.dwa.window import Window
+from mcdwa.maps.bundled import resolve_map
 
 SMALL = {"v_samples": 5, "yaw_rate_samples": 9}  # K = 45
 
@@ -340,7 +340,7 @@ def test_lesson_loads_its_case(viewer):
 
 def test_every_lesson_map_is_bundled():
     from app.viewer.lessons import LESSONS
-    from mcdwa.cli import bundled_maps
+    from mcdwa.maps.bundled import bundled_maps
 
     assert {lesson.map_name for lesson in LESSONS.values()} <= set(bundled_maps())
     prefixes = {lesson.map_name.split("_")[0] for lesson in LESSONS.values()}

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mcdwa.params import Params
-from mcdwa.window import (
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.window import (
     CONSTRAINTS,
     Window,
     braking_slack,

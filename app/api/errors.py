@@ -16,8 +16,8 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mcdwa.astar import NoPathError
-from mcdwa.grid import MapError
-from mcdwa.params import ParameterError
+from mcdwa.dwa.params import ParameterError
+from mcdwa.maps.grid import MapError
 
 from .state import UnknownMapError
 

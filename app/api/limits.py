@@ -4,7 +4,7 @@ They bound every request's memory and CPU time: a request that exceeds one
 gets a 4xx naming the field and the limit, never a hang.
 """
 
-from mcdwa.grid import MAX_CELLS as CORE_MAX_CELLS
+from mcdwa.maps.grid import MAX_CELLS as CORE_MAX_CELLS
 
 MAX_BODY_BYTES = 20 * 1024 * 1024  # request body, bytes (413 beyond)
 MAX_MAP_CELLS = CORE_MAX_CELLS  # cells of one inline map (2000 x 2000)

@@ -37,7 +37,7 @@ def create_app(*, maps_dir: str | Path | None = None,
     Parameters
     ----------
     maps_dir : path, optional
-        Folder of bundled map YAML files (default ``mcdwa.cli.bundled_maps_dir()``).
+        Folder of bundled map YAML files (default ``mcdwa.maps.bundled.bundled_maps_dir()``).
     scene_provider : callable returning dict, optional
         The viewer's current scene, served at ``GET /scene``.
     viewer_url : str, optional
@@ -50,7 +50,7 @@ def create_app(*, maps_dir: str | Path | None = None,
         (available right away, also before startup).
     """
     if maps_dir is None:
-        from mcdwa.cli import bundled_maps_dir
+        from mcdwa.maps.bundled import bundled_maps_dir
 
         maps_dir = bundled_maps_dir()
     registry = MapRegistry(maps_dir)

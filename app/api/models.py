@@ -12,8 +12,8 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from mcdwa.params import Params
-from mcdwa.planners import PLANNER_NAMES
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.planners import PLANNER_NAMES
 
 from . import limits
 

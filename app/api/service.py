@@ -15,13 +15,13 @@ from typing import Any
 import numpy as np
 
 from mcdwa.astar import NoPathError, plan_path
-from mcdwa.grid import GridMap, MapError
-from mcdwa.imageio import PNG_SIGNATURE, decode_png
-from mcdwa.mapio import nav2_occupancy
-from mcdwa.obstacles import MovingObstacle
-from mcdwa.params import ParameterError, Params
-from mcdwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
-from mcdwa.sim import simulate
+from mcdwa.dwa.params import ParameterError, Params
+from mcdwa.dwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
+from mcdwa.experiments.sim import simulate
+from mcdwa.maps.formats import nav2_occupancy
+from mcdwa.maps.grid import GridMap, MapError
+from mcdwa.maps.images import PNG_SIGNATURE, decode_png
+from mcdwa.maps.obstacles import MovingObstacle
 
 from . import limits
 from .errors import ApiError

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mcdwa.grid import GridMap
-from mcdwa.mapio import load_map
+from mcdwa.maps.formats import load_map
+from mcdwa.maps.grid import GridMap
 
 from .limits import MAX_INLINE_CELLS_TOTAL
 

@@ -2,7 +2,7 @@
 
 Every parameter control is generated from :func:`mcdwa.parameter_specs` (range,
 unit, group, help) and every weight slider from the term registry and
-``mcdwa.params.WEIGHT_RANGE``; the label of a control is the parameter's key.
+``mcdwa.dwa.params.WEIGHT_RANGE``; the label of a control is the parameter's key.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mcdwa import CONSTRAINTS, PLANNER_NAMES, PRESETS, TERMS, ParameterError, parameter_specs
-from mcdwa.params import WEIGHT_RANGE, WEIGHT_SLIDER_MAX
+from mcdwa.dwa.params import WEIGHT_RANGE, WEIGHT_SLIDER_MAX
 
 from .lessons import LESSONS
 from .scene import (

@@ -42,9 +42,9 @@ from mcdwa import (
     obstacle_states,
     parameter_specs,
 )
-from mcdwa.cli import bundled_maps, resolve_map
-from mcdwa.obstacles import MovingObstacle
-from mcdwa.sim import Episode, advance, episode_end, episode_metrics
+from mcdwa.experiments.sim import Episode, advance, episode_end, episode_metrics
+from mcdwa.maps.bundled import bundled_maps, resolve_map
+from mcdwa.maps.obstacles import MovingObstacle
 
 RUNNING = "running"
 OUTCOMES = (RUNNING, "goal", "collision", "stuck", "max_steps")
@@ -475,7 +475,7 @@ class Playground:
     # ------------------------------------------------------------- reports
     @_locked
     def metrics(self, which: str = "") -> dict[str, Any]:
-        """TS, PL, MSD, PC, jerk and outcome of a robot's episode so far (see mcdwa.metrics).
+        """TS, PL, MSD, PC, jerk and outcome of a robot's episode so far.
 
         ``which`` is "" for the main robot or a ghost's planner name.
         """

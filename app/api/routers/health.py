@@ -8,7 +8,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse
 
 from mcdwa import __version__
-from mcdwa.planners import PLANNER_NAMES
+from mcdwa.dwa.planners import PLANNER_NAMES
 
 from .. import limits
 from ..models import Health

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from mcdwa.params import WEIGHT_RANGE, parameter_specs
-from mcdwa.planners import PLANNER_NAMES, make_planner
-from mcdwa.terms import TERMS
+from mcdwa.dwa.params import WEIGHT_RANGE, parameter_specs
+from mcdwa.dwa.planners import PLANNER_NAMES, make_planner
+from mcdwa.dwa.terms import TERMS
 
 from ..models import PlannerList
 

@@ -56,11 +56,12 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
-from .astar import NoPathError, astar, inflate, path_length
-from .grid import GridMap, MapError
-from .mapio import load_map, load_scenario, scenario_to_world
-from .planners import PLANNER_NAMES, make_planner
-from .sim import simulate
+from mcdwa.astar import NoPathError, astar, inflate
+from mcdwa.dwa.planners import PLANNER_NAMES, make_planner
+from mcdwa.experiments.sim import simulate
+from mcdwa.geometry import path_length
+from mcdwa.maps.formats import load_map, load_scenario, scenario_to_world
+from mcdwa.maps.grid import GridMap, MapError
 
 START_GOAL_SOURCES = ("auto", "map", "scen", "sample")
 SIMULATED_REASONS = ("goal", "collision", "stuck", "max_steps")
@@ -430,7 +431,7 @@ def select_scenarios(scenarios: Sequence[Any], map_file: str, count: int) -> lis
 
     Parameters
     ----------
-    scenarios : sequence of mcdwa.mapio.Scenario
+    scenarios : sequence of mcdwa.maps.formats.Scenario
     map_file : str
         The ``.map`` file name; rows for other maps are skipped (compared by
         base name). A file whose rows all name one other map is used as is.

@@ -27,8 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from .bench import PAPER_TABLE_II, BenchResult, Trajectory, map_category, summary_markdown
-from .mapio import load_map
+from mcdwa.experiments.bench import (
+    PAPER_TABLE_II,
+    BenchResult,
+    Trajectory,
+    map_category,
+    summary_markdown,
+)
+from mcdwa.maps.formats import load_map
 
 PLANNER_COLOURS = (("dwa", "tab:blue"), ("e-dwa", "tab:orange"), ("fuzzy-dwa", "tab:green"),
                    ("pred-dwa", "tab:purple"), ("mc-dwa", "tab:red"))
@@ -201,7 +207,7 @@ def write_report(out_dir: str | os.PathLike, result: BenchResult, table: dict[st
     result : BenchResult
         Rows and trajectories (run with ``keep_trajectories=True``).
     table : dict
-        :func:`mcdwa.bench.aggregate` of the rows.
+        :func:`mcdwa.experiments.bench.aggregate` of the rows.
     planners : sequence of str
         Order of the tables and legends.
     maps : sequence of str, optional

@@ -22,11 +22,12 @@ from typing import Any
 
 import numpy as np
 
-from .evaluate import Decision
-from .grid import GridMap
-from .metrics import mean_jerk, min_edge_clearance, path_curvature, path_length
-from .obstacles import MovingObstacle, obstacle_states
-from .planners import Planner, as_point, as_state
+from mcdwa.dwa.evaluate import Decision
+from mcdwa.dwa.planners import Planner, as_point, as_state
+from mcdwa.experiments.metrics import mean_jerk, min_edge_clearance, path_curvature
+from mcdwa.geometry import path_length
+from mcdwa.maps.grid import GridMap
+from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 
 GOAL_TOLERANCE = 0.3  # m
 STUCK_STEPS = 100  # cycles (10 s at Δt = 0.1 s)
@@ -48,7 +49,7 @@ class Episode:
     reason : "goal", "collision", "stuck" or "max_steps"
     planning_times : ndarray of shape (T,), seconds per cycle
     no_admissible_steps : int, cycles where no candidate was admissible
-    metrics : dict, see :mod:`mcdwa.metrics`
+    metrics : dict, see :mod:`mcdwa.experiments.metrics`
     """
 
     map_name: str
@@ -85,7 +86,7 @@ class Episode:
 
 
 def episode_metrics(episode: Episode, grid: GridMap, robot_radius: float, dt: float) -> dict:
-    """Table II's metrics plus success, reason, jerk and planning time (see mcdwa.metrics)."""
+    """Table II's metrics plus success, reason, jerk and planning time (see metrics)."""
     positions = episode.states[:, :2]
     msd = 0.0 if episode.collided else min_edge_clearance(
         positions, grid, robot_radius, episode.obstacle_positions, episode.obstacle_radii)

@@ -46,9 +46,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .grid import MAX_CELLS, GridMap, MapError
-from .imageio import read_image, write_pgm, write_png
-from .obstacles import MovingObstacle
+from mcdwa.maps.grid import MAX_CELLS, GridMap, MapError
+from mcdwa.maps.images import read_image, write_pgm, write_png
+from mcdwa.maps.obstacles import MovingObstacle
 
 NAV2_MODES = ("trinary", "scale", "raw")
 QUANTUM_MAX = 65535  # GraphicsMagick Q16 MaxRGB: Nav2 does its pixel arithmetic in these units
@@ -565,7 +565,7 @@ def nav2_occupancy(image: np.ndarray, *, mode: str = "trinary", negate: bool = F
     Parameters
     ----------
     image : ndarray of shape (H, W) or (H, W, C), float in [0, 1]
-        As returned by :func:`mcdwa.imageio.read_image`; C = 1 gray, 2 gray +
+        As returned by :func:`mcdwa.maps.images.read_image`; C = 1 gray, 2 gray +
         alpha, 3 RGB, 4 RGBA. Values are snapped to GraphicsMagick's 16-bit
         quantum (exact for 8- and 16-bit images).
     mode : {"trinary", "scale", "raw"}

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import Params
+from mcdwa.dwa.params import Params
 
 # Hard constraints in the order a rejection is attributed (the first that fails).
 CONSTRAINTS = ("kinematic", "dynamic", "lateral", "collision", "braking")

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from .astar import astar
-from .evaluate import (
+from mcdwa.astar import astar
+from mcdwa.dwa.evaluate import (
     Decision,
     as_obstacle_array,
     build_context,
@@ -23,10 +23,9 @@ from .evaluate import (
     normalise,
     rejection_reasons,
 )
-from .grid import GridMap
-from .params import ParameterError, Params
-from .terms import TERMS, CycleContext, term_values, wrap_angle
-from .window import (
+from mcdwa.dwa.params import ParameterError, Params
+from mcdwa.dwa.terms import TERMS, CycleContext, term_values
+from mcdwa.dwa.window import (
     braking_slack,
     constraint_masks,
     dynamic_window,
@@ -35,6 +34,8 @@ from .window import (
     sample_controls,
     step_lengths,
 )
+from mcdwa.geometry import wrap_angle
+from mcdwa.maps.grid import GridMap
 
 WeightRule = Callable[[CycleContext, dict[str, float]], dict[str, float]]
 

@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .astar import path_length
-from .grid import GridMap
-from .terms import wrap_angle
+from mcdwa.geometry import wrap_angle
+from mcdwa.maps.grid import GridMap
 
-__all__ = ["mean_jerk", "min_edge_clearance", "path_curvature", "path_length"]
+__all__ = ["mean_jerk", "min_edge_clearance", "path_curvature"]
 
 MIN_SEGMENT = 1e-3  # m; shorter segments carry no direction
 

@@ -2,7 +2,7 @@
 
 Nothing short-circuits: every candidate gets every term, every constraint
 mask is kept, and a rejected candidate records the first constraint (in
-:data:`mcdwa.window.CONSTRAINTS` order) that failed.
+:data:`mcdwa.dwa.window.CONSTRAINTS` order) that failed.
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from .astar import path_length
-from .grid import GridMap
-from .params import Params
-from .terms import CycleContext
-from .window import CONSTRAINTS, Window
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.terms import CycleContext
+from mcdwa.dwa.window import CONSTRAINTS, Window
+from mcdwa.geometry import path_length, simplify_polyline
+from mcdwa.maps.grid import GridMap
 
 
 def as_obstacle_array(obstacles: Any) -> np.ndarray:
@@ -100,31 +100,6 @@ def path_heading(path: np.ndarray | None, local_path: np.ndarray, params: Params
         return None
     delta = steps[moving[-1]]  # the last segment of non-zero length
     return float(np.arctan2(delta[1], delta[0]))
-
-
-def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:
-    """Drop interior points where the polyline does not turn (same segment direction).
-
-    A point is dropped only if the segments on both sides have the same
-    direction within ``tolerance`` rad, so a gently curving path keeps its points.
-
-    Parameters
-    ----------
-    points : ndarray of shape (M, 2)
-
-    Returns
-    -------
-    vertices : ndarray of shape (S+1, 2), the same polyline
-    """
-    if len(points) <= 2:
-        return points
-    step = np.diff(points, axis=0)
-    direction = np.arctan2(step[:, 1], step[:, 0])
-    turn = np.abs((np.diff(direction) + np.pi) % (2.0 * np.pi) - np.pi)
-    moving = np.hypot(step[:, 0], step[:, 1]) > 1e-12
-    keep_inner = (turn > tolerance) | ~moving[:-1] | ~moving[1:]
-    keep = np.concatenate([[True], keep_inner, [True]])
-    return points[keep]
 
 
 def build_context(state: np.ndarray, rollouts: np.ndarray, grid: GridMap,

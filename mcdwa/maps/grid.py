@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from .obstacles import MovingObstacle
+from mcdwa.maps.obstacles import MovingObstacle
 
 BLOCKED_AT = 50  # occupancy percent from which a cell counts as an obstacle
 MAX_CELLS = 4_000_000  # 2000 x 2000; larger grids are refused

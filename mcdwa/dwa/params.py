@@ -119,7 +119,7 @@ class Params:
 
     def replace(self, **overrides: Any) -> Params:
         """A validated copy with some fields (or term weights, by term key) changed."""
-        from .terms import TERMS
+        from mcdwa.dwa.terms import TERMS
 
         changes: dict[str, Any] = {}
         weights = dict(self.weights)

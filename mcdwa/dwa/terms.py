@@ -2,9 +2,9 @@
 
 Every term returns a *raw score where higher is better* (penalties are
 negative, as in the paper). Weights live outside the terms; normalisation and
-weighting happen once, in :mod:`mcdwa.evaluate`. Shared per-cycle work (edge
+weighting happen once, in :mod:`mcdwa.dwa.evaluate`. Shared per-cycle work (edge
 clearance of every rollout point, the local path segment, θ_final) is done
-once in :func:`mcdwa.evaluate.build_context` and only read here.
+once in :func:`mcdwa.dwa.evaluate.build_context` and only read here.
 
 Rollout layout: ``rollouts[k, i] = [x, y, yaw, v, yaw_rate]`` for candidate k
 at time ``i * dt``, i = 0..N (index 0 is the current state).
@@ -18,7 +18,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .params import Params
+from mcdwa.dwa.params import Params
+from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
 
 CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
 MAX_EXPONENT = 700.0  # α·d_goal is capped here so -exp() stays finite
@@ -66,16 +67,11 @@ class CycleContext:
 def row_mean(values: np.ndarray) -> np.ndarray:
     """Mean over axis 1, (K, M) -> (K,), summed in the same order whatever the memory layout.
 
-    The rollouts are stored time-major (:func:`mcdwa.window.rollout`), and numpy sums a
+    The rollouts are stored time-major (:func:`mcdwa.dwa.window.rollout`), and numpy sums a
     strided axis sequentially but a contiguous one pairwise; copying to C order first keeps
     the pairwise order, so a score never depends on how its input happens to be laid out.
     """
     return np.ascontiguousarray(values).mean(axis=1)
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap radians to [-π, π)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _goal_direction_error(rollouts: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -128,67 +124,6 @@ def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     else:
         distance = np.hypot(end[:, 0] - ctx.goal[0], end[:, 1] - ctx.goal[1])
     return -np.exp(np.minimum(ctx.params.goal_alpha * distance, MAX_EXPONENT))
-
-
-def project_onto_polyline(points: np.ndarray,
-                          vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance of each point to a polyline and the arc length of its nearest point.
-
-    For the distance alone, :func:`polyline_distance` is cheaper.
-
-    Parameters
-    ----------
-    points : ndarray of shape (..., 2)
-    vertices : ndarray of shape (S+1, 2), S >= 1
-
-    Returns
-    -------
-    distance, along : ndarrays of shape (...), m
-    """
-    px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
-    ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
-    ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
-    length_sq = np.maximum(ux * ux + uy * uy, 1e-18)
-    t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (..., S)
-    ex, ey = px - ax - t * ux, py - ay - t * uy
-    distance_sq = ex * ex + ey * ey
-    nearest = np.argmin(distance_sq, axis=-1)[..., None]
-    start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(length_sq))[:-1]])
-    arc = start_arc + t * np.sqrt(length_sq)
-    return (np.sqrt(np.take_along_axis(distance_sq, nearest, axis=-1)[..., 0]),
-            np.take_along_axis(arc, nearest, axis=-1)[..., 0])
-
-
-def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Distance of each point to a polyline, as :func:`project_onto_polyline` computes it.
-
-    Meant for large batches such as every rollout point: the segments are visited in
-    turn, each over all points at once, keeping the running minimum, so the working
-    arrays stay of shape (...) instead of (..., S) (several times faster once S > 1).
-
-    Parameters
-    ----------
-    points : ndarray of shape (..., 2)
-    vertices : ndarray of shape (S+1, 2), S >= 1
-
-    Returns
-    -------
-    distance : ndarray of shape (...), m
-    """
-    px, py = points[..., 0], points[..., 1]  # (...)
-    nearest_sq = None
-    for (ax, ay), (bx, by) in zip(vertices[:-1].tolist(), vertices[1:].tolist(), strict=True):
-        ux, uy = bx - ax, by - ay
-        length_sq = max(ux * ux + uy * uy, 1e-18)
-        ex, ey = px - ax, py - ay  # offsets from the segment start, then from the foot point
-        t = np.clip((ex * ux + ey * uy) / length_sq, 0.0, 1.0)
-        ex -= t * ux
-        ey -= t * uy
-        ex *= ex
-        ey *= ey
-        ex += ey  # squared distance to this segment
-        nearest_sq = ex if nearest_sq is None else np.minimum(nearest_sq, ex)
-    return np.sqrt(nearest_sq)
 
 
 def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:

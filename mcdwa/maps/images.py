@@ -15,7 +15,7 @@ Writing is limited to 8-bit grayscale (what map files need) and is
 byte-for-byte deterministic: fixed zlib level, filter type 0, no timestamps
 or text chunks.
 
-Every problem with a file raises :class:`~mcdwa.grid.MapError` with a message
+Every problem with a file raises :class:`~mcdwa.maps.grid.MapError` with a message
 that starts with the file name.
 """
 
@@ -30,7 +30,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .grid import MAX_CELLS, MapError
+from mcdwa.maps.grid import MAX_CELLS, MapError
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 ZLIB_LEVEL = 9  # fixed so that written files are reproducible

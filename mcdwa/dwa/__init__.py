@@ -1,0 +1,1 @@
+"""The DWA planner: parameters, dynamic window, score terms, evaluation, presets."""

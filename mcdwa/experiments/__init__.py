@@ -1,0 +1,1 @@
+"""Experiments: the simulation stepper, episode metrics, the benchmark and its report."""

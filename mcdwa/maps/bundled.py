@@ -1,0 +1,41 @@
+"""The bundled map suite: where it lives and how a name or a path resolves to a file."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from mcdwa.maps.grid import MapError
+
+
+def bundled_maps_dir() -> Path:
+    """The map suite folder: $MCDWA_MAPS, the source checkout's maps/, or the installed copy."""
+    if os.environ.get("MCDWA_MAPS"):
+        return Path(os.environ["MCDWA_MAPS"])
+    checkout = Path(__file__).resolve().parents[2] / "maps"
+    if checkout.is_dir():
+        return checkout
+    return Path(sys.prefix) / "share" / "mcdwa" / "maps"
+
+
+def bundled_maps() -> dict[str, Path]:
+    """Map name -> YAML path for every bundled map, sorted by name."""
+    folder = bundled_maps_dir()
+    if not folder.is_dir():
+        return {}
+    return {path.stem: path for path in sorted(folder.glob("*.yaml"))}
+
+
+def resolve_map(name_or_path: str) -> Path:
+    """A file path as given, or a bundled map's name (without extension)."""
+    path = Path(name_or_path)
+    if path.exists():
+        return path
+    maps = bundled_maps()
+    if name_or_path in maps:
+        return maps[name_or_path]
+    if path.suffix or os.sep in name_or_path:
+        raise MapError(f"{name_or_path}: no such file")
+    known = ", ".join(maps) or f"(none found in {bundled_maps_dir()})"
+    raise MapError(f"{name_or_path!r} is neither a file nor a bundled map; bundled: {known}")
