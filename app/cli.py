@@ -46,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--viewer-port", type=int, default=8080)
     serve.add_argument("--api-port", type=int, default=8000)
     serve.add_argument("--map", default="moving_00", help="bundled map name or map file path")
-    serve.add_argument("--planner", default="mc-dwa", choices=core_cli.PLANNER_NAMES)
+    serve.add_argument("--planner", default="mc-dwa", metavar="NAME_OR_YAML",
+                       help="preset name or preset YAML file (default mc-dwa)")
     serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="start-up parameter or term-weight override, repeatable")
     serve.set_defaults(handler=cmd_serve)

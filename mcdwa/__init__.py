@@ -4,16 +4,41 @@ Quick use::
 
     import mcdwa
     grid = mcdwa.load_map("maps/dense_00.yaml")
-    planner = mcdwa.make_planner("mc-dwa", v_max=1.5)
+    planner = mcdwa.make_planner("mc-dwa", v_max=1.5)      # or a preset file: "my.yaml"
     episode = mcdwa.simulate(grid, grid.start, grid.goal, planner)
     print(episode.metrics)
+
+Subpackages: :mod:`mcdwa.dwa` (parameters, window, terms, registry, evaluation,
+presets, planners), :mod:`mcdwa.maps` (grid, formats, suite, bundled maps),
+:mod:`mcdwa.experiments` (simulation, metrics, bench, report), plus
+:mod:`mcdwa.astar` and :mod:`mcdwa.geometry`.
 """
 
 from mcdwa.astar import NoPathError, astar, inflate
 from mcdwa.dwa.evaluate import Decision
-from mcdwa.dwa.params import ParameterError, Params, parameter_specs
-from mcdwa.dwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
-from mcdwa.dwa.terms import TERMS
+from mcdwa.dwa.params import ParameterError, Params
+from mcdwa.dwa.planners import PLANNER_NAMES, Planner, make_planner, planner_names
+from mcdwa.dwa.presets import (
+    PRESETS,
+    Preset,
+    PresetError,
+    TermUse,
+    load_preset,
+    register_preset,
+    register_weight_rule,
+    save_preset,
+)
+from mcdwa.dwa.registry import (
+    TERMS,
+    CycleContext,
+    Option,
+    Term,
+    TermError,
+    load_plugins,
+    parameter_specs,
+    register_term,
+    unregister_term,
+)
 from mcdwa.dwa.window import CONSTRAINTS
 from mcdwa.experiments.sim import Episode, simulate
 from mcdwa.maps.formats import load_map, load_scenario, save_map_yaml
@@ -21,9 +46,13 @@ from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 
 __all__ = [
-    "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "Decision", "Episode", "GridMap",
-    "MapError", "MovingObstacle", "NoPathError", "ParameterError", "Params", "Planner", "astar",
-    "inflate", "load_map", "load_scenario", "make_planner", "obstacle_states", "parameter_specs",
-    "save_map_yaml", "simulate",
+    "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "CycleContext", "Decision", "Episode",
+    "GridMap", "MapError", "MovingObstacle", "NoPathError", "Option", "ParameterError", "Params",
+    "Planner", "Preset", "PresetError", "Term", "TermError", "TermUse", "astar", "inflate",
+    "load_map", "load_plugins", "load_preset", "load_scenario", "make_planner",
+    "obstacle_states", "parameter_specs", "planner_names", "register_preset", "register_term",
+    "register_weight_rule", "save_map_yaml", "save_preset", "simulate", "unregister_term",
 ]
 __version__ = "0.1.0"
+
+load_plugins()  # terms of installed packages (entry point group "mcdwa.terms")

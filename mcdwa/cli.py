@@ -154,11 +154,14 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     """Add the core's commands (run, maps, bench) to a subcommand table."""
     run = sub.add_parser("run", help="simulate one episode and print its metrics")
     run.add_argument("--map", required=True, help="map file (.yaml/.map) or bundled map name")
-    run.add_argument("--planner", default="mc-dwa", choices=PLANNER_NAMES)
+    run.add_argument("--planner", default="mc-dwa", metavar="NAME_OR_YAML",
+                     help=f"preset name ({', '.join(PLANNER_NAMES)}, or any registered one) "
+                     "or a preset YAML file (default mc-dwa)")
     run.add_argument("--start", help="x,y[,yaw] in metres/radians (default: the map's)")
     run.add_argument("--goal", help="x,y in metres (default: the map's)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="parameter or term-weight override, repeatable")
+                     help="parameter, term weight (KEY is a term key) or term option "
+                     "(KEY is <term>.<option>) override, repeatable")
     run.add_argument("--max-steps", type=int, default=500)
     run.add_argument("--seed", type=int, default=None)
     run.add_argument("--resolution", type=float, help="cell size for MovingAI .map files, m")

@@ -105,11 +105,14 @@ def test_openapi_documents_every_endpoint_with_examples(client):
 # -------------------------------------------------------------------- planners
 def test_planners_lists_presets_defaults_and_parameter_specs(client):
     body = client.get("/planners").json()
-    assert [p["name"] for p in body["planners"]] == list(mcdwa.PLANNER_NAMES)
+    assert [p["name"] for p in body["planners"]] == list(mcdwa.PRESETS)
     by_name = {p["name"]: p for p in body["planners"]}
-    expected = mcdwa.make_planner("mc-dwa").params.to_dict()
-    assert by_name["mc-dwa"]["weights"] == expected.pop("weights")
-    assert by_name["mc-dwa"]["defaults"] == as_json(expected)
+    mc_dwa = mcdwa.make_planner("mc-dwa")
+    assert by_name["mc-dwa"]["weights"] == mc_dwa.weights
+    assert by_name["mc-dwa"]["defaults"] == as_json(mc_dwa.params.to_dict())
+    assert by_name["mc-dwa"]["terms"][3] == {"term": "curvature_variation", "weight": 1 / 3,
+                                             "options": {"mode": "rotation_invariant"}}
+    assert by_name["fuzzy-dwa"]["weight_rule"] == "fuzzy"
     assert by_name["mc-dwa"]["defaults"]["use_lateral_limit"] is True
     assert by_name["dwa"]["weights"] == {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}
     v_max = body["parameters"]["v_max"]
@@ -118,7 +121,9 @@ def test_planners_lists_presets_defaults_and_parameter_specs(client):
         spec["min"], spec["max"], "m/s", "limits")
     assert body["parameters"]["normalization"]["choices"] == ["minmax", "sum", "none"]
     assert set(body["terms"]) == set(mcdwa.TERMS)
-    assert body["terms"]["goal_attraction"]["equation"] == "Eq. 7"
+    assert body["terms"]["goal_attraction"]["source"] == "Eq. 7"
+    assert body["terms"]["goal_attraction"]["options"]["alpha"]["default"] == 0.5
+    assert body["parameters"]["goal_attraction.alpha"]["term"] == "goal_attraction"
 
 
 # ------------------------------------------------------------------------ maps
@@ -476,9 +481,38 @@ def test_rollout_dump_limit(client, grid, core_path):
     assert client.post("/step", json=body).status_code == 200
 
 
-def test_unknown_planner_is_404(client, grid):
+def test_unknown_planner_is_422(client, grid):
     response = client.post("/step", json=step_body(grid, planner="teb"))
-    assert_error(response, 404, ["body", "planner"], contains="unknown planner 'teb'")
+    assert_error(response, 422, ["body", "planner"], contains="unknown planner 'teb'")
+
+
+def test_inline_preset_answers_as_the_same_preset_by_name(client, grid, core_path):
+    # the body carries the fields of a preset file; it decides exactly as the named preset
+    inline = mcdwa.PRESETS["mc-dwa"].to_dict()
+    by_name = client.post("/step", json=step_body(grid, path=core_path.tolist())).json()
+    body = step_body(grid, path=core_path.tolist(), planner=inline)
+    inline_answer = client.post("/step", json=body).json()
+    assert inline_answer["command"] == by_name["command"]
+    assert inline_answer["weights"] == by_name["weights"]
+
+
+@pytest.mark.parametrize("terms, contains", [
+    ([{"term": "bogus", "weight": 1.0}], "unknown score term 'bogus'"),
+    ([{"term": "heading", "weight": 1.0, "options": {"cap": 1}}], "term heading has no option"),
+    ([{"term": "clearance", "weight": 1.0, "options": {"cap": 99}}],
+     "clearance.cap = 99 m is outside [0.1, 50.0]"),
+])
+def test_inline_preset_errors_name_the_entry(client, grid, terms, contains):
+    body = step_body(grid, planner={"name": "mine", "terms": terms})
+    assert_error(client.post("/step", json=body), 422, ["body", "planner"], contains=contains)
+
+
+def test_term_option_in_params_and_its_range(client, grid, core_path):
+    body = step_body(grid, path=core_path.tolist(), params={"goal_attraction.alpha": 9.0})
+    assert_error(client.post("/step", json=body), 422, ["body", "params", "goal_attraction.alpha"],
+                 contains="[0.0, 5.0]")
+    body["params"] = {"goal_attraction.alpha": 0.25}
+    assert client.post("/step", json=body).status_code == 200
 
 
 @pytest.mark.parametrize("field,count", [("history", limits.MAX_HISTORY + 1),

@@ -1,11 +1,12 @@
-"""Params: Table I defaults, validated replace(), errors and the spec table."""
+"""Params (robot, window, sampling, path use): Table I defaults, validated replace(), errors."""
 
 import json
 import math
 
 import pytest
 
-from mcdwa.dwa.params import MAX_CANDIDATES, ParameterError, Params, parameter_specs
+from mcdwa.dwa.params import MAX_CANDIDATES, ParameterError, Params, check_weight
+from mcdwa.dwa.registry import TERMS, parameter_specs
 
 
 def test_defaults_are_table_one():
@@ -23,8 +24,10 @@ def test_defaults_are_table_one():
     assert p.lateral_accel_max == 1.0
     assert p.robot_radius == 0.4
     assert p.safety_margin == 0.2
-    # Eq. 6: λ1 = λ2 = 0.5; Eq. 7: α = 0.5
-    assert (p.lambda_goal, p.lambda_path, p.goal_alpha) == (0.5, 0.5, 0.5)
+    # Eq. 6: λ1 = λ2 = 0.5 and Eq. 7: α = 0.5 are the defaults of the terms' own options
+    heading, attraction = TERMS["dual_heading"], TERMS["goal_attraction"]
+    assert heading.default_options() == {"lambda_goal": 0.5, "lambda_path": 0.5}
+    assert attraction.default_options() == {"alpha": 0.5}
 
 
 def test_steps_and_candidates_from_defaults():
@@ -35,11 +38,11 @@ def test_steps_and_candidates_from_defaults():
 
 def test_replace_float_int_bool_choice():
     p = Params().replace(v_max="1.5", v_samples=7.0, use_lateral_limit="true",
-                         curvature_mode="rotation_invariant", horizon=1.0)
+                         path_heading="tangent", horizon=1.0)
     assert p.v_max == 1.5 and isinstance(p.v_max, float)  # string "1.5" -> 1.5
     assert p.v_samples == 7 and isinstance(p.v_samples, int)  # 7.0 is an integer value
     assert p.use_lateral_limit is True  # "true" -> True
-    assert p.curvature_mode == "rotation_invariant"
+    assert p.path_heading == "tangent"
     assert p.steps == 10  # 1.0 / 0.1
     assert p.candidates == 7 * 40
 
@@ -58,17 +61,8 @@ def test_bool_rejects_other_strings():
 
 def test_replace_does_not_mutate_original():
     base = Params()
-    base.replace(v_max=1.0, heading=3.0)
+    base.replace(v_max=1.0)
     assert base.v_max == 2.0
-    assert dict(base.weights) == {}
-
-
-def test_term_weights_by_key_and_by_mapping():
-    p = Params().replace(heading=2.5, weights={"clearance": "0.25"})
-    assert dict(p.weights) == {"heading": 2.5, "clearance": 0.25}
-    # a later replace merges weights rather than dropping the earlier ones
-    q = p.replace(velocity=0.0)
-    assert dict(q.weights) == {"heading": 2.5, "clearance": 0.25, "velocity": 0.0}
 
 
 def test_unknown_parameter():
@@ -76,15 +70,26 @@ def test_unknown_parameter():
         Params().replace(speed=1.0)
 
 
-def test_unknown_term_in_weights_mapping():
-    with pytest.raises(ParameterError, match="unknown score term 'bogus'"):
-        Params().replace(weights={"bogus": 1.0})
+def test_params_hold_no_term_weights_or_options():
+    # weights live in a planner's term list and options in their terms (the registry)
+    for name in ("heading", "weights", "goal_alpha", "clearance_cap", "curvature_mode"):
+        with pytest.raises(ParameterError, match=f"unknown parameter '{name}'"):
+            Params().replace(**{name: 1.0})
 
 
 @pytest.mark.parametrize("weight", [-0.1, 100.5, float("nan"), float("inf"), "heavy"])
 def test_bad_weight(weight):
-    with pytest.raises(ParameterError, match="heading"):
-        Params().replace(heading=weight)
+    with pytest.raises(ParameterError, match=r"heading .*\[0.0, 100.0\]"):
+        check_weight("heading", weight)
+
+
+@pytest.mark.parametrize("value", [10**400, -(10**400)])
+def test_an_integer_too_large_for_a_float_is_a_parameter_error(value):
+    # float(10**400) raises OverflowError; the message names the field and the range
+    with pytest.raises(ParameterError, match=r"v_samples = -?1000.*\.\.\. is not a number in \[1"):
+        Params().replace(v_samples=value)
+    with pytest.raises(ParameterError, match=r"weight path_adherence = .* \[0.0, 100.0\]"):
+        check_weight("path_adherence", value)
 
 
 def test_out_of_range_message_names_field_and_range():
@@ -172,16 +177,16 @@ def test_parameter_specs_numeric_fields_have_ranges_and_units():
     assert specs["yaw_rate_max"]["unit"] == "rad/s"
     assert specs["v_samples"]["kind"] == "int"
     assert specs["braking_check"]["choices"] == ("arc", "min_clearance")
+    # term options are listed as <term>.<option>, with the term named
+    alpha = specs["goal_attraction.alpha"]
+    assert (alpha["default"], alpha["min"], alpha["max"], alpha["unit"]) == (0.5, 0.0, 5.0, "1/m")
+    assert alpha["term"] == "goal_attraction" and alpha["group"] == "term"
+    assert specs["curvature_variation.mode"]["choices"] == ("y_only", "rotation_invariant")
 
 
-def test_to_dict_is_json_and_round_trips_weights():
-    p = Params().replace(heading=2.0)
-    data = json.loads(json.dumps(p.to_dict()))
-    assert data["weights"] == {"heading": 2.0}
+def test_to_dict_is_json():
+    data = json.loads(json.dumps(Params().replace(v_max=1.25).to_dict()))
+    assert data["v_max"] == 1.25
     assert data["dt"] == 0.1
     assert math.isclose(data["yaw_rate_max"], 1.57)
-
-
-def test_weights_must_be_a_mapping():
-    with pytest.raises(ParameterError, match="weights"):
-        Params().replace(weights=5)
+    assert "weights" not in data

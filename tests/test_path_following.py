@@ -91,7 +91,8 @@ def test_goal_attraction_along_the_path():
                        params=Params().replace(goal_source="path_progress"),
                        edge_clearance=np.zeros((2, 3)), local_path=vertices,
                        local_polyline=vertices, path_heading=None,
-                       velocity_history=np.zeros((0, 2)), path_remaining=10.0)
+                       velocity_history=np.zeros((0, 2)), path_remaining=10.0,
+                       options={"alpha": 0.5})
     # d = offset + (10 - along): 9.5 and 7.5 m; α = 0.5
     assert goal_attraction(rollouts, ctx) == pytest.approx([-math.exp(4.75), -math.exp(3.75)])
 

@@ -9,16 +9,14 @@ from hypothesis import strategies as st
 
 from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.planners import (
-    PAPER_PLANNERS,
     PLANNER_NAMES,
-    PRESETS,
     as_path,
     as_point,
     as_state,
-    fuzzy_weight_rule,
     make_planner,
 )
-from mcdwa.dwa.terms import CycleContext
+from mcdwa.dwa.presets import PAPER_PLANNERS, PRESETS, fuzzy_weight_rule
+from mcdwa.dwa.registry import CycleContext
 from mcdwa.dwa.window import CONSTRAINTS
 from mcdwa.maps.grid import GridMap
 
@@ -33,7 +31,7 @@ CENTRE = [5.0, 5.0, 0.0, 0.0, 0.0]  # at rest in the middle of the 10 m open map
 # ------------------------------------------------------------------ presets
 def test_planner_names():
     assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal")
-    assert set(PRESETS) == set(PLANNER_NAMES)
+    assert tuple(PRESETS)[:6] == PLANNER_NAMES  # the shipped presets come first
     assert PAPER_PLANNERS == PLANNER_NAMES[:5]
 
 
@@ -48,7 +46,7 @@ def test_planner_names():
 def test_make_planner_presets(name, weights, lateral, predict, has_rule):
     planner = make_planner(name)
     assert planner.name == name
-    assert dict(planner.params.weights) == weights
+    assert dict(planner.weights) == weights
     assert planner.params.use_lateral_limit is lateral  # only MC-DWA applies V_lat (Eq. 16)
     assert planner.params.predict_obstacles is predict
     assert (planner.weight_rule is not None) is has_rule
@@ -66,7 +64,7 @@ def test_make_planner_overrides_by_field_and_term_key():
     planner = make_planner("mc-dwa-literal", v_max=1.0, path_adherence=2.0, energy=0.5)
     assert planner.params.v_max == 1.0
     assert planner.params.use_lateral_limit is True  # the preset's override survives
-    assert dict(planner.params.weights) == {**MC, "path_adherence": 2.0, "energy": 0.5}
+    assert dict(planner.weights) == {**MC, "path_adherence": 2.0, "energy": 0.5}
 
 
 def test_make_planner_out_of_range_override():
@@ -79,9 +77,9 @@ def test_make_planner_out_of_range_override():
 def test_with_params_keeps_name_and_rule():
     planner = make_planner("fuzzy-dwa").with_params(v_samples=5, heading=1.0)
     assert planner.name == "fuzzy-dwa"
-    assert planner.weight_rule is fuzzy_weight_rule
+    assert planner.weight_rule == "fuzzy"
     assert planner.params.v_samples == 5
-    assert planner.params.weights["heading"] == 1.0
+    assert planner.weights["heading"] == 1.0
 
 
 # -------------------------------------------------------------- input checks
@@ -115,7 +113,7 @@ def test_step_open_map(open_grid, name):
     v, w = decision.command
     assert 0.0 <= v <= 0.04 + 1e-12
     assert -0.078 - 1e-12 <= w <= 0.078 + 1e-12
-    if PRESETS[name].overrides.get("rollout_model") == "ramp":
+    if PRESETS[name].params.get("rollout_model") == "ramp":
         # targets reachable within T = 2 s: v in [0, 0.8], ω in [-1.56, 1.56]; only the
         # targets whose ramp ends above |v·ω| = a_lat = 1 m/s² are rejected
         assert decision.controls[:, 0].max() == pytest.approx(0.8)
@@ -291,7 +289,7 @@ def test_property_decision_shapes(name, seed, x, y, yaw, v_frac, w0, v_max, acce
     assert decision.rollouts.shape == (k, n + 1, 5)
     assert decision.total.shape == decision.admissible.shape == decision.rejected_by.shape == (k,)
     assert set(decision.raw) == set(decision.normalised) == set(decision.weighted)
-    assert set(decision.raw) == set(planner.params.weights)
+    assert set(decision.raw) == set(planner.weights)
     for key in decision.raw:
         assert decision.raw[key].shape == decision.weighted[key].shape == (k,)
     assert set(decision.constraints) == set(CONSTRAINTS)

@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 from mcdwa.dwa.params import Params
+from mcdwa.dwa.registry import TERMS, CycleContext
 from mcdwa.dwa.terms import (
     CURVATURE_EPS,
-    TERMS,
-    CycleContext,
     clearance,
     curvature_variation,
     dual_heading,
@@ -19,17 +18,19 @@ from mcdwa.dwa.terms import (
     jerk_angular,
     jerk_linear,
     path_adherence,
-    term_values,
     velocity,
 )
 from mcdwa.geometry import wrap_angle
 
 P = Params()
 PI = math.pi
+# every built-in term's default options (their names do not collide)
+DEFAULT_OPTIONS = {name: value for term in TERMS.values()
+                   for name, value in term.default_options().items()}
 
 
 def make_ctx(k, n, *, goal=(10.0, 0.0), params=P, state=None, edge_clearance=None,
-             polyline=None, path_heading=None, history=None):
+             polyline=None, path_heading=None, history=None, **options):
     polyline = np.zeros((0, 2)) if polyline is None else np.asarray(polyline, dtype=float)
     return CycleContext(
         state=np.zeros(5) if state is None else np.asarray(state, dtype=float),
@@ -41,6 +42,7 @@ def make_ctx(k, n, *, goal=(10.0, 0.0), params=P, state=None, edge_clearance=Non
         local_polyline=polyline,
         path_heading=path_heading,
         velocity_history=np.zeros((0, 2)) if history is None else np.asarray(history, float),
+        options={**DEFAULT_OPTIONS, **options},
     )
 
 
@@ -90,8 +92,7 @@ def test_clearance_min_over_points_one_to_n_capped():
     got = clearance(rolls, make_ctx(3, 3, edge_clearance=ec))
     # min(0.3, 0.2, 0.7) = 0.2; min(3, 4, 2.5) = 2.5 capped at 2.0; point 0 (0.1) ignored -> 1.0
     assert got == pytest.approx([0.2, 2.0, 1.0])
-    capped = clearance(rolls, make_ctx(3, 3, edge_clearance=ec, params=P.replace(
-        clearance_cap=0.5)))
+    capped = clearance(rolls, make_ctx(3, 3, edge_clearance=ec, cap=0.5))
     assert capped == pytest.approx([0.2, 0.5, 0.5])
 
 
@@ -113,8 +114,8 @@ def test_dual_heading_eq6():
 
 def test_dual_heading_lambdas_and_no_path():
     rolls = poses(end_pose(0, 0, 0.0), end_pose(0, 0, PI / 2))
-    lam = P.replace(lambda_goal=0.8, lambda_path=0.2)
-    got = dual_heading(rolls, make_ctx(2, 2, params=lam, path_heading=PI / 2))
+    got = dual_heading(rolls, make_ctx(2, 2, lambda_goal=0.8, lambda_path=0.2,
+                                       path_heading=PI / 2))
     # yaw 0: 0.8*1 + 0.2*0.5 = 0.9; yaw π/2: 0.8*0.5 + 0.2*1 = 0.6
     assert got == pytest.approx([0.9, 0.6])
     # without a path θ_final = θ_goal: yaw 0 -> 0.5 + 0.5 = 1; yaw π/2 -> 0.25 + 0.25 = 0.5
@@ -131,7 +132,7 @@ def test_goal_attraction_eq7():
 
 def test_goal_attraction_alpha_and_cap():
     rolls = poses(end_pose(0, 0, 0))
-    zero = goal_attraction(rolls, make_ctx(1, 2, goal=(3, 4), params=P.replace(goal_alpha=0.0)))
+    zero = goal_attraction(rolls, make_ctx(1, 2, goal=(3, 4), alpha=0.0))
     assert zero == pytest.approx([-1.0])  # exp(0 * 5)
     far = goal_attraction(rolls, make_ctx(1, 2, goal=(2000, 0)))
     # 0.5 * 2000 = 1000 is capped at 700: -exp(700) ~ -1.0142e304, finite
@@ -194,16 +195,14 @@ def test_curvature_y_only_is_blind_to_x_bends_rotation_invariant_is_not():
     # |cross| = 1 at both inner points -> 1/sqrt(1+ε)/(1+ε) and 1/sqrt(2+ε)/(2+ε), for both
     turned = -(1 / math.sqrt(1 + CURVATURE_EPS) / (1 + CURVATURE_EPS)
                + 1 / math.sqrt(2 + CURVATURE_EPS) / (2 + CURVATURE_EPS)) / 2
-    rot = curvature_variation(rolls, make_ctx(2, 4, params=P.replace(
-        curvature_mode="rotation_invariant")))
+    rot = curvature_variation(rolls, make_ctx(2, 4, mode="rotation_invariant"))
     assert rot == pytest.approx([turned, turned], rel=1e-12)
 
 
 def test_curvature_rotation_invariant_diagonal_step():
     # t1..t4 = (0,0), (1,0), (1,1), (1,2): steps (1,0), (0,1), (0,1); a 90° turn then straight
     rolls = poses([(0, 0, 0), (0, 0, 0), (1, 0, 0), (1, 1, 0), (1, 2, 0)])
-    p = P.replace(curvature_mode="rotation_invariant")
-    got = curvature_variation(rolls, make_ctx(1, 4, params=p))
+    got = curvature_variation(rolls, make_ctx(1, 4, mode="rotation_invariant"))
     first = 1 / math.sqrt(1 + CURVATURE_EPS) / (1 + CURVATURE_EPS)  # |(1,0) x (0,1)| = 1
     assert got == pytest.approx([-first / 2], rel=1e-12)
     # literal y only: |1| / (1 + ε) and 0
@@ -217,8 +216,8 @@ def test_curvature_rotation_invariant_ignores_speed_changes_on_a_line():
     arc = np.cumsum([0.0, 0.01, 0.03, 0.06, 0.10])
     line = [(0, 0, 0)] + [(s * math.cos(0.5), s * math.sin(0.5), 0) for s in arc]
     rolls = poses(line)
-    p = P.replace(curvature_mode="rotation_invariant")
-    assert curvature_variation(rolls, make_ctx(1, 5, params=p)) == pytest.approx([0.0], abs=1e-9)
+    rotation_invariant = make_ctx(1, 5, mode="rotation_invariant")
+    assert curvature_variation(rolls, rotation_invariant) == pytest.approx([0.0], abs=1e-9)
     assert curvature_variation(rolls, make_ctx(1, 5))[0] < -0.1
 
 
@@ -237,7 +236,7 @@ def speed_rollout(v0, candidate, n=20, column=3):
     return out
 
 
-ROLLOUT_JERK = P.replace(jerk_series="rollout")
+ROLLOUT_JERK = {"series": "rollout"}
 
 
 def test_command_jerk_with_history():
@@ -261,7 +260,7 @@ def test_command_jerk_angular():
 def test_rollout_jerk_with_history():
     rolls = speed_rollout(0.54, 0.58)
     ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0], history=[[9.0, 9.0], [0.5, 0.0]],
-                   params=ROLLOUT_JERK)
+                   **ROLLOUT_JERK)
     # series [0.5, 0.54, 0.58 x 20] -> accel [0.4, 0.4, 0 x 19] -> jerk [0, -4, 0 x 18]
     # J = -4 / 20 = -0.2 (only the newest history row counts)
     assert jerk_linear(rolls, ctx) == pytest.approx([-0.2])
@@ -269,24 +268,24 @@ def test_rollout_jerk_with_history():
 
 def test_rollout_jerk_without_history_uses_current_velocity():
     rolls = speed_rollout(0.54, 0.58)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0], params=ROLLOUT_JERK)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.54, 0], **ROLLOUT_JERK)
     # series [0.54, 0.54, 0.58 x 20] -> accel [0, 0.4, 0 ...] -> jerk [4, -4, 0 ...] -> -8/20
     assert jerk_linear(rolls, ctx) == pytest.approx([-0.4])
 
 
 def test_rollout_jerk_angular_with_history():
     rolls = speed_rollout(0.2, 0.3, column=4)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0, 0.2], history=[[0.5, 0.1]], params=ROLLOUT_JERK)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0, 0.2], history=[[0.5, 0.1]], **ROLLOUT_JERK)
     # series [0.1, 0.2, 0.3 x 20] -> accel [1, 1, 0 ...] -> jerk [0, -10, 0 ...] -> -10/20
     assert jerk_angular(rolls, ctx) == pytest.approx([-0.5])
     # the linear column is constant (0) here
     assert jerk_linear(rolls, ctx) == pytest.approx([-abs(0.0 - 0.5) / 0.1 / 0.1 / 20])
 
 
-@pytest.mark.parametrize("params", [P, ROLLOUT_JERK], ids=["command", "rollout"])
-def test_jerk_constant_motion_is_zero(params):
+@pytest.mark.parametrize("series", ["command", "rollout"])
+def test_jerk_constant_motion_is_zero(series):
     rolls = speed_rollout(0.5, 0.5)
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=[[0.5, 0.0]], params=params)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=[[0.5, 0.0]], series=series)
     assert jerk_linear(rolls, ctx) == pytest.approx([0.0])
 
 
@@ -297,15 +296,15 @@ def test_jerk_span_is_the_worst_case_jerk():
     rolls = speed_rollout(0.5, 0.54)
     history = [[0.54, 0.0]]
     # command: 2 a_max / dt = 8 and 2 * 0.78 / 0.1 = 15.6; accel [-0.4, 0.4] -> jerk 8
-    assert jerk_span(0, P) == pytest.approx(8.0)
-    assert jerk_span(1, P) == pytest.approx(15.6)
+    assert jerk_span(0, P, "command") == pytest.approx(8.0)
+    assert jerk_span(1, P, "command") == pytest.approx(15.6)
     ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=history)
     assert jerk_linear(rolls, ctx) == pytest.approx([-8.0])
     # rollout: 3 a_max / dt / N = 3 * 0.4 / 0.1 / 20 = 0.6 and 3 * 0.78 / 0.1 / 20 = 1.17
-    assert jerk_span(0, ROLLOUT_JERK) == pytest.approx(0.6)
-    assert jerk_span(1, ROLLOUT_JERK) == pytest.approx(1.17)
+    assert jerk_span(0, P, "rollout") == pytest.approx(0.6)
+    assert jerk_span(1, P, "rollout") == pytest.approx(1.17)
     # accel [-0.4, 0.4, 0 ...] -> jerk [8, -4, 0 ...] -> -12 / 20 = -0.6
-    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=history, params=ROLLOUT_JERK)
+    ctx = make_ctx(1, 20, state=[0, 0, 0, 0.5, 0], history=history, **ROLLOUT_JERK)
     assert jerk_linear(rolls, ctx) == pytest.approx([-0.6])
 
 
@@ -328,9 +327,9 @@ def test_energy_power_sum():
 
 
 # -------------------------------------------------------------- term values
-def test_term_values_only_requested_keys():
+def test_registered_terms_evaluate_checked_values():
     rolls = poses(end_pose(0, 0, 0.0))
-    out = term_values(rolls, make_ctx(1, 2, goal=(10, 0)), ["heading", "goal_attraction"])
-    assert set(out) == {"heading", "goal_attraction"}
-    assert out["heading"] == pytest.approx([PI])
-    assert out["goal_attraction"] == pytest.approx([-math.exp(5.0)])  # d = 10, α = 0.5
+    ctx = make_ctx(1, 2, goal=(10, 0))
+    assert TERMS["heading"].evaluate(rolls, ctx) == pytest.approx([PI])
+    ctx.options = TERMS["goal_attraction"].default_options()
+    assert TERMS["goal_attraction"].evaluate(rolls, ctx) == pytest.approx([-math.exp(5.0)])

@@ -56,7 +56,7 @@ def fake_decision(total, admissible, rejected_by) -> Decision:
 # ------------------------------------------------------------------ parameters
 def test_weight_change_reaches_the_planner_and_the_next_decision(playground):
     playground.set_param("path_adherence", 2.5)
-    assert playground.planner.params.weights["path_adherence"] == 2.5
+    assert playground.planner.weights["path_adherence"] == 2.5
     decision = playground.decision  # replanned for the current state
     assert decision.weights["path_adherence"] == 2.5
     np.testing.assert_allclose(decision.weighted["path_adherence"],
@@ -76,7 +76,7 @@ def test_reset_params_returns_to_the_paper_defaults_plus_command_line(playground
     playground.set_param("goal_attraction", 7.0)
     playground.set_param("v_max", 1.0)
     playground.reset_params()
-    assert playground.planner.params.weights["goal_attraction"] == 1.0  # Eq. 17
+    assert playground.planner.weights["goal_attraction"] == 1.0  # Eq. 17
     assert playground.planner.params.v_max == 2.0  # Table I
     assert playground.planner.params.v_samples == 5  # the start-up override stays
 
@@ -85,7 +85,7 @@ def test_planner_switch_drops_weights_keeps_limits(playground):
     playground.set_param("v_max", 1.2)
     playground.set_param("path_adherence", 3.0)
     playground.set_planner("dwa")
-    assert dict(playground.planner.params.weights) == {"heading": 2.0, "clearance": 0.2,
+    assert dict(playground.planner.weights) == {"heading": 2.0, "clearance": 0.2,
                                                        "velocity": 0.2}
     assert playground.planner.params.v_max == 1.2
     assert playground.decision.planner == "dwa"
@@ -252,7 +252,7 @@ def test_compare_mode_runs_ghosts(playground):
 def test_scene_dict_reproduces_the_decision(playground):
     for _ in range(8):
         playground.step()
-    playground.set_param("clearance_cap", 1.5)
+    playground.set_param("clearance.cap", 1.5)
     body = json.loads(json.dumps(playground.scene_dict()))  # what a client receives
     grid = load_map(resolve_map(body["map_id"]))
     decision = make_planner(body["planner"], **body["params"]).step(
@@ -308,7 +308,7 @@ def viewer():
 def test_gui_slider_sets_the_weight_and_reverts_a_bad_value(viewer):
     gui, playground = viewer.gui, viewer.playground
     gui.weight_controls["path_adherence"].value = 2.0  # as a browser's slider would
-    assert playground.planner.params.weights["path_adherence"] == 2.0
+    assert playground.planner.weights["path_adherence"] == 2.0
     assert gui.message.content == ""
     gui.param_controls["v_min"].value = 3.0  # above v_max = 2.0
     assert "v_min" in gui.message.content

@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import PLANNER_NAMES
+from mcdwa.dwa.presets import PRESET_KEYS
 
 from . import limits
 
@@ -36,11 +37,39 @@ ParamValue = bool | int | FiniteFloat | Annotated[str, Field(max_length=100)]
 ParamOverrides = Annotated[
     dict[Annotated[str, Field(max_length=100)], ParamValue],
     Field(max_length=100, description="parameter overrides by field name (`v_max`, "
-                                      "`v_samples`, ...) or score-term key (sets that term's "
-                                      "weight); see `GET /planners` for names and ranges",
+                                      "`v_samples`, ...), score-term key (sets that term's "
+                                      "weight) or `<term>.<option>` (`goal_attraction.alpha`); "
+                                      "see `GET /planners` for names and ranges",
           examples=[{"v_max": 1.5, "path_adherence": 2.0}])]
-PlannerName = Annotated[str, Field(description="planner preset", max_length=100,
-                                   json_schema_extra={"enum": list(PLANNER_NAMES)})]
+PlannerName = Annotated[str, Field(description="a registered preset name (shipped: "
+                                   + ", ".join(PLANNER_NAMES) + "; `GET /planners` lists all)",
+                                   max_length=100, examples=["mc-dwa"])]
+
+
+class TermEntry(BaseModel):
+    """One term of an inline preset: a registered term key, its weight, its options."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    term: Annotated[str, Field(max_length=100)]
+    weight: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] | None = None
+    options: Annotated[dict[Annotated[str, Field(max_length=100)], ParamValue],
+                       Field(max_length=100)] = {}
+
+
+class PresetIn(BaseModel):
+    """A whole preset in the request body, the same fields a preset YAML file holds."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    name: Annotated[str, Field(min_length=1, max_length=100)] = "inline"
+    description: Annotated[str, Field(max_length=2000)] = ""
+    params: ParamOverrides = {}
+    terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)]
+    weight_rule: Annotated[str, Field(max_length=100)] | None = None
+
+
+assert tuple(PresetIn.model_fields) == PRESET_KEYS  # one preset format everywhere
+PlannerField = Annotated[PlannerName | PresetIn, Field(
+    description="a preset name, or a whole preset (the fields of a preset YAML file)")]
 
 
 class Strict(BaseModel):
@@ -180,7 +209,7 @@ class StepRequest(MapRequest):
                                   "the state's position to the goal, inflated by robot_radius "
                                   "+ safety_margin, as the simulator does (returned as "
                                   "`planned_path`)")
-    planner: PlannerName = "mc-dwa"
+    planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
     history: Annotated[list[tuple[Rate, Rate]], Field(max_length=limits.MAX_HISTORY)] = Field(
         [], description="previous commands [v, yaw_rate], oldest first (jerk terms)")
@@ -249,7 +278,7 @@ class SimulateRequest(MapRequest):
     start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=5)] | None = Field(
         None, description="(x, y, yaw) or (x, y, yaw, v, yaw_rate); default the map's start")
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
-    planner: PlannerName = "mc-dwa"
+    planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
     max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = 500
     seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] | None = Field(
@@ -313,18 +342,26 @@ class ParameterSpec(BaseModel):
     unit: str
     group: str
     help: str
+    term: str | None = Field(None, description="for `<term>.<option>`: the term it belongs to")
+    tunable: bool | None = None
 
 
 class TermInfo(BaseModel):
     unit: str
-    equation: str
+    source: str
     description: str
+    default_weight: float
+    options: dict[str, dict[str, Any]] = Field(description="option -> its spec (default, kind, "
+                                                           "range, unit, help)")
 
 
 class PlannerInfo(BaseModel):
     name: str
     description: str
     weights: dict[str, float] = Field(description="term key -> weight of the preset")
+    terms: list[dict[str, Any]] = Field(description="the preset's term list: term, weight, "
+                                                    "options")
+    weight_rule: str | None
     defaults: dict[str, Any] = Field(description="every parameter's value in this preset")
 
 

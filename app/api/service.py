@@ -9,14 +9,17 @@ from __future__ import annotations
 import base64
 import binascii
 import functools
+import json
 import math
 from typing import Any
 
 import numpy as np
 
 from mcdwa.astar import NoPathError, plan_path
-from mcdwa.dwa.params import ParameterError, Params
-from mcdwa.dwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
+from mcdwa.dwa.params import ParameterError, Params, check_weight, coerce
+from mcdwa.dwa.planners import Planner, make_planner
+from mcdwa.dwa.presets import PRESETS, Preset
+from mcdwa.dwa.registry import TERMS, parameter_specs
 from mcdwa.experiments.sim import simulate
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
@@ -25,7 +28,15 @@ from mcdwa.maps.obstacles import MovingObstacle
 
 from . import limits
 from .errors import ApiError
-from .models import InlineMap, MapInfo, MapRequest, PlanRequest, SimulateRequest, StepRequest
+from .models import (
+    InlineMap,
+    MapInfo,
+    MapRequest,
+    PlanRequest,
+    PresetIn,
+    SimulateRequest,
+    StepRequest,
+)
 from .state import MapRegistry
 
 
@@ -127,32 +138,46 @@ def _default_point(value: list[float] | None, default: Any, field: str) -> np.nd
 
 
 # -------------------------------------------------------------- planners
-def build_planner(name: str, overrides: dict[str, Any]) -> Planner:
+def build_planner(planner: str | PresetIn, overrides: dict[str, Any]) -> Planner:
     """make_planner with each override checked alone first, so the error names its field.
 
-    Planners are immutable and a pure function of (name, overrides), so built
-    ones are memoised; the key carries each value's type, so ``True`` and ``1``
-    (equal in Python) are not confused.
+    ``planner`` is a registered preset name or an inline preset. Planners are immutable
+    and a pure function of (preset, overrides), so built ones are memoised; the key
+    carries each value's type, so ``True`` and ``1`` (equal in Python) are not confused.
     """
-    if name not in PRESETS:
-        raise ApiError(404, ["body", "planner"],
-                       f"unknown planner {name!r}; known: {', '.join(PLANNER_NAMES)}",
-                       "not_found")
+    if isinstance(planner, PresetIn):
+        try:
+            preset = Preset.from_dict(planner.model_dump(), source="planner")
+        except ParameterError as exc:
+            raise ApiError(422, ["body", "planner"], str(exc), "parameter_error") from None
+        planner_key: Any = json.dumps(preset.to_dict(), sort_keys=True)  # hashable
+    elif planner in PRESETS:
+        planner_key = planner
+    else:
+        raise ApiError(422, ["body", "planner"],
+                       f"unknown planner {planner!r}; known: {', '.join(PRESETS)}",
+                       "unknown_planner")
+    specs = parameter_specs()
+    for field, value in overrides.items():
+        try:
+            if field in TERMS:
+                check_weight(field, value)
+            elif field in specs:
+                coerce(field, value, specs[field])
+            else:
+                make_planner(PRESETS["dwa"]).with_params(**{field: value})  # names the field
+        except ParameterError as exc:
+            raise ApiError(422, ["body", "params", field], str(exc), "parameter_error") from None
     key = tuple(sorted((k, type(v).__name__, v) for k, v in overrides.items()))
-    return _cached_planner(name, key)
+    return _cached_planner(planner_key, key)
 
 
 @functools.lru_cache(maxsize=256)
-def _cached_planner(name: str, key: tuple[tuple[str, str, Any], ...]) -> Planner:
-    overrides = {k: v for k, _, v in key}
-    base = make_planner(name)
-    for field, value in overrides.items():
-        try:
-            base.params.replace(**{field: value})
-        except ParameterError as exc:
-            raise ApiError(422, ["body", "params", field], str(exc), "parameter_error") from None
+def _cached_planner(preset: str, key: tuple[tuple[str, str, Any], ...]) -> Planner:
+    """``preset``: a registered name, or an inline preset's JSON."""
+    source = json.loads(preset) if preset.startswith("{") else preset
     try:
-        planner = make_planner(name, **overrides)
+        planner = make_planner(source, **{k: v for k, _, v in key})
     except ParameterError as exc:
         raise ApiError(422, ["body", "params"], str(exc), "parameter_error") from None
     check_work(planner.params)

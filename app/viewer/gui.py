@@ -177,7 +177,7 @@ class Gui:
             with main if key in used else other:
                 control = self.gui.add_slider(
                     key, low, high, slider_step(low, high, False), self.pg.param_value(key),
-                    hint=f"weight of {key}: {TERMS[key].description} ({TERMS[key].equation})")
+                    hint=f"weight of {key}: {TERMS[key].description} ({TERMS[key].source})")
             control.on_update(lambda event, k=key: self._on_param(k, event.target.value))
             self.weight_controls[key] = control
 

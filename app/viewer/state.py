@@ -276,10 +276,9 @@ class Playground:
         self._replan_preview()
 
     def param_value(self, name: str) -> Any:
-        """Current value of a parameter field or a term weight (0 when the term is unused)."""
-        if name in TERMS:
-            return float(self.planner.params.weights.get(name, 0.0))
-        return getattr(self.planner.params, name)
+        """Current value of a parameter field, a term weight (0 when the term is unused) or a
+        term option ``<term>.<option>``."""
+        return self.planner.value(name)
 
     @_locked
     def reset_params(self) -> None:

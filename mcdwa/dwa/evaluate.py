@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from mcdwa.dwa.params import Params
-from mcdwa.dwa.terms import CycleContext
+from mcdwa.dwa.registry import CycleContext
 from mcdwa.dwa.window import CONSTRAINTS, Window
 from mcdwa.geometry import path_length, simplify_polyline
 from mcdwa.maps.grid import GridMap

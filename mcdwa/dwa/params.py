@@ -1,9 +1,11 @@
-"""The one parameter model: robot limits, sampling, term options and weights.
+"""The one parameter model of the robot, the window, sampling and the use of the global path.
 
 Every field carries its range, unit, group and a one-line help text in its
 dataclass metadata; the CLI ``--set``, the REST schema and the viewer's
-sliders are all generated from :func:`parameter_specs`. Defaults are the
-paper's Table I.
+sliders are generated from :func:`mcdwa.dwa.registry.parameter_specs`, which
+adds each registered term's own options. Defaults are the paper's Table I.
+Score terms own their options and default weights (:mod:`mcdwa.dwa.registry`);
+a planner's weights live in its term list, not here.
 """
 
 from __future__ import annotations
@@ -77,35 +79,18 @@ class Params:
     predict_obstacles: bool = _flag(False, "constraints",
                                     "predict moving obstacles at matched time steps "
                                     "(constant velocity) instead of a snapshot")
-    # --- term options
-    normalization: str = _choice("minmax", ("minmax", "sum", "none"), "terms",
+    # --- evaluation and the use of the global path (shared by several terms)
+    normalization: str = _choice("minmax", ("minmax", "sum", "none"), "evaluation",
                                  "how raw terms are normalised across admissible candidates")
-    goal_alpha: float = _num(0.5, 0.0, 5.0, "1/m", "terms", "α of G_att = -exp(α·d_goal) (Eq. 7)")
-    lambda_goal: float = _num(0.5, 0.0, 1.0, "", "terms", "λ1, goal direction part of H (Eq. 6)")
-    lambda_path: float = _num(0.5, 0.0, 1.0, "", "terms", "λ2, path direction part of H (Eq. 6)")
-    path_heading: str = _choice("global_final", ("global_final", "local", "tangent"), "terms",
-                                "θ_final: last segment of the global path (literal), of the "
-                                "local path segment, or the path's direction at the robot")
-    goal_source: str = _choice("final", ("final", "path_lookahead", "path_progress"), "terms",
+    goal_source: str = _choice("final", ("final", "path_lookahead", "path_progress"), "path",
                                "goal the heading and goal terms aim at: the final goal (literal), "
                                "the last point of P_local (a carrot on the global path), or the "
                                "carrot for heading and the distance left along the path for G_att")
-    path_points: int = _num(40, 2, 2000, "", "terms",
+    path_points: int = _num(40, 2, 2000, "", "path",
                             "M, points in the local path segment P_local (Eq. 10)", integer=True)
-    curvature_mode: str = _choice("y_only", ("y_only", "rotation_invariant"), "terms",
-                                  "Eq. 12 second difference of y only (literal) or of (x, y)")
-    jerk_series: str = _choice("command", ("command", "rollout"), "terms",
-                               "Eq. 13 jerk of the command after the recent history, or "
-                               "the mean over the whole constant-velocity rollout")
-    clearance_cap: float = _num(2.0, 0.1, 50.0, "m", "terms",
-                                "clearance term saturates at this edge distance")
-    robot_mass: float = _num(20.0, 0.1, 1000.0, "kg", "terms", "mass in the E-DWA power model")
-    rolling_coeff: float = _num(0.03, 0.0, 1.0, "", "terms",
-                                "rolling resistance coefficient in the power model")
-    turn_coeff: float = _num(5.0, 0.0, 1000.0, "W·s²/rad²", "terms",
-                             "turning power coefficient, P_turn = c·ω²")
-    # --- weights, one per score term key (validated against the term registry)
-    weights: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    path_heading: str = _choice("global_final", ("global_final", "local", "tangent"), "path",
+                                "θ_final: last segment of the global path (literal), of the "
+                                "local path segment, or the path's direction at the robot")
 
     @property
     def steps(self) -> int:
@@ -118,28 +103,14 @@ class Params:
         return self.v_samples * self.yaw_rate_samples
 
     def replace(self, **overrides: Any) -> Params:
-        """A validated copy with some fields (or term weights, by term key) changed."""
-        from mcdwa.dwa.terms import TERMS
-
-        changes: dict[str, Any] = {}
-        weights = dict(self.weights)
+        """A validated copy with some fields changed; ParameterError names an unknown field."""
         specs = {f.name: f for f in dataclasses.fields(self)}
+        changes: dict[str, Any] = {}
         for key, value in overrides.items():
-            if key == "weights":
-                if not hasattr(value, "items"):
-                    raise ParameterError(f"weights must be a mapping of term key -> weight, "
-                                         f"got {value!r}")
-                for term, weight in value.items():
-                    weights[_check_term(term, TERMS)] = _check_weight(term, weight)
-            elif key in specs and key != "weights":
-                changes[key] = _coerce(key, value, specs[key].metadata)
-            elif key in TERMS:
-                weights[key] = _check_weight(key, value)
-            else:
-                raise ParameterError(
-                    f"unknown parameter {key!r}; known: {', '.join(sorted(specs_names()))} "
-                    f"or a term weight ({', '.join(sorted(TERMS))})")
-        changes["weights"] = MappingProxyType(weights)
+            if key not in specs:
+                raise ParameterError(f"unknown parameter {key!r}; known: "
+                                     f"{', '.join(sorted(specs))}")
+            changes[key] = coerce(key, value, specs[key].metadata)
         params = dataclasses.replace(self, **changes)
         params.validate()
         return params
@@ -147,8 +118,7 @@ class Params:
     def validate(self) -> None:
         """Check cross-field consistency; raise ParameterError naming the fields."""
         for f in dataclasses.fields(self):
-            if f.name != "weights":
-                _coerce(f.name, getattr(self, f.name), f.metadata)
+            coerce(f.name, getattr(self, f.name), f.metadata)
         if self.v_min > self.v_max:
             raise ParameterError(f"v_min = {self.v_min} must be <= v_max = {self.v_max}")
         if self.yaw_rate_min > self.yaw_rate_max:
@@ -162,49 +132,52 @@ class Params:
                                  f"exceeds the limit of {MAX_CANDIDATES}")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready copy: every field, weights as a plain dict."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        out["weights"] = dict(self.weights)
-        return out
+        """JSON-ready copy of every field."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
-def specs_names() -> list[str]:
-    return [f.name for f in dataclasses.fields(Params) if f.name != "weights"]
-
-
-def parameter_specs() -> dict[str, dict[str, Any]]:
-    """Field name -> {kind, default, min, max, choices, unit, group, help} for every parameter."""
+def field_specs() -> dict[str, dict[str, Any]]:
+    """Field name -> {kind, default, min, max, choices, unit, group, help} of every field."""
     defaults = Params()
     return {f.name: {"default": getattr(defaults, f.name), **f.metadata}
-            for f in dataclasses.fields(Params) if f.name != "weights"}
+            for f in dataclasses.fields(Params)}
 
 
 WEIGHT_RANGE = (0.0, 100.0)
 WEIGHT_SLIDER_MAX = 10.0  # the GUI slider's end; larger weights are set through the API or CLI
 
 
-def _check_term(term: str, terms) -> str:
-    if term not in terms:
-        raise ParameterError(f"unknown score term {term!r}; known: {', '.join(sorted(terms))}")
-    return term
-
-
-def _check_weight(term: str, weight: Any) -> float:
+def check_weight(name: str, weight: Any) -> float:
+    """A term weight as a float in :data:`WEIGHT_RANGE`; ParameterError naming ``name``."""
+    if isinstance(weight, bool):
+        raise ParameterError(f"weight {name} = {weight!r} must be a number in "
+                             f"[{WEIGHT_RANGE[0]}, {WEIGHT_RANGE[1]}]")
     try:
         value = float(weight)
-    except (TypeError, ValueError):
-        raise ParameterError(f"weight {term} = {weight!r} is not a number") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(f"weight {name} = {_short(weight)} is not a number in "
+                             f"[{WEIGHT_RANGE[0]}, {WEIGHT_RANGE[1]}]") from None
     lo, hi = WEIGHT_RANGE
     if not (math.isfinite(value) and lo <= value <= hi):
-        raise ParameterError(f"weight {term} = {weight!r} is outside [{lo}, {hi}]")
+        raise ParameterError(f"weight {name} = {_short(weight)} is outside [{lo}, {hi}]")
     return value
+
+
+def _short(value: Any) -> str:
+    """repr of a value, cut to 40 characters (a 400-digit integer stays readable)."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 _TRUE = {"1", "true", "yes", "on"}
 _FALSE = {"0", "false", "no", "off"}
 
 
-def _coerce(name: str, value: Any, meta) -> Any:
+def coerce(name: str, value: Any, meta) -> Any:
+    """``value`` checked against a spec ``meta`` (kind, min, max, choices, unit).
+
+    Returns the value as the spec's type; ParameterError names ``name`` and the allowed range.
+    """
     kind = meta["kind"]
     if kind == "bool":
         if isinstance(value, bool):
@@ -220,14 +193,15 @@ def _coerce(name: str, value: Any, meta) -> Any:
         raise ParameterError(f"{name} = {value!r} must be a number")
     try:
         number = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} = {value!r} is not a number") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(f"{name} = {_short(value)} is not a number in "
+                             f"[{meta['min']}, {meta['max']}]") from None
     if kind == "int":
         if not math.isfinite(number) or number != int(number):
-            raise ParameterError(f"{name} = {value!r} must be an integer "
+            raise ParameterError(f"{name} = {_short(value)} must be an integer "
                                  f"in [{meta['min']}, {meta['max']}]")
         number = int(number)
     if not (math.isfinite(number) and meta["min"] <= number <= meta["max"]):
-        raise ParameterError(f"{name} = {value!r} {meta['unit']} is outside "
+        raise ParameterError(f"{name} = {_short(value)} {meta['unit']} is outside "
                              f"[{meta['min']}, {meta['max']}]".replace("  ", " "))
     return number

@@ -1,14 +1,18 @@
-"""The five planners of the paper's Table II, each a preset of one loop.
+"""A planner: validated parameters plus a preset's term list, and the one planning cycle.
 
-A planner = parameter defaults + term weights (+ at most a small hook). The
-loop is :meth:`Planner.step`: window -> sample -> rollout -> constraints ->
-terms -> normalise/weight -> choose.
+:meth:`Planner.step` is the loop every variant shares: window -> sample ->
+rollout -> constraints -> terms -> normalise/weight -> choose. What differs
+between classic DWA, E-DWA, Fuzzy-DWA, Pred-DWA, MC-DWA and a user's variant
+is data: a :class:`~mcdwa.dwa.presets.Preset` (terms, weights, options,
+parameters, weight rule), built with :func:`make_planner`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -23,8 +27,18 @@ from mcdwa.dwa.evaluate import (
     normalise,
     rejection_reasons,
 )
-from mcdwa.dwa.params import ParameterError, Params
-from mcdwa.dwa.terms import TERMS, CycleContext, term_values
+from mcdwa.dwa.params import ParameterError, Params, check_weight
+from mcdwa.dwa.presets import (
+    PAPER_PLANNERS,
+    PRESETS,
+    WEIGHT_RULES,
+    Preset,
+    PresetError,
+    TermUse,
+    is_preset_file,
+    load_preset,
+)
+from mcdwa.dwa.registry import TERMS, Term, get_term, split_option_key
 from mcdwa.dwa.window import (
     braking_slack,
     constraint_masks,
@@ -34,103 +48,9 @@ from mcdwa.dwa.window import (
     sample_controls,
     step_lengths,
 )
-from mcdwa.geometry import wrap_angle
 from mcdwa.maps.grid import GridMap
 
-WeightRule = Callable[[CycleContext, dict[str, float]], dict[str, float]]
-
-
-def _ramp(value: float, zero_at: float, one_at: float) -> float:
-    """Linear membership: 0 at ``zero_at``, 1 at ``one_at``, clipped."""
-    return float(np.clip((value - zero_at) / (one_at - zero_at), 0.0, 1.0))
-
-
-# Fuzzy-DWA rule base: (firing strength from memberships) -> multipliers of the
-# preset weights (heading, clearance, velocity). Zero-order Sugeno inference.
-FUZZY_RULES = (
-    ("obstacle near", (0.5, 3.0, 0.5)),
-    ("obstacle far and aligned", (1.0, 0.5, 2.0)),
-    ("obstacle far and heading off", (2.0, 0.5, 0.5)),
-    ("goal close", (2.0, 1.0, 0.5)),
-)
-
-
-def fuzzy_weight_rule(ctx: CycleContext, weights: dict[str, float]) -> dict[str, float]:
-    """Fuzzy-DWA: this cycle's heading / clearance / velocity weights.
-
-    Inputs: obstacle distance from the robot's edge (near below 0.2 m, far
-    above 1.5 m, linear between), goal distance (close below 1 m, far above
-    4 m) and heading error to the goal (aligned below π/6, off above π/2).
-    Each rule's firing strength (min for "and") weights its multipliers;
-    the weighted mean multiplies the preset's weights.
-    """
-    state = ctx.state
-    obstacle_distance = float(ctx.edge_clearance[0, 0])
-    goal_distance = float(np.hypot(*(ctx.goal - state[:2])))
-    heading_error = abs(float(wrap_angle(
-        state[2] - np.arctan2(ctx.goal[1] - state[1], ctx.goal[0] - state[0]))))
-    near = _ramp(obstacle_distance, 1.5, 0.2)
-    off = _ramp(heading_error, np.pi / 6, np.pi / 2)
-    close = _ramp(goal_distance, 4.0, 1.0)
-    firing = np.array([near, min(1 - near, 1 - off), min(1 - near, off), close])
-    multipliers = np.array([m for _, m in FUZZY_RULES])
-    if firing.sum() <= 0:
-        return dict(weights)
-    blend = firing @ multipliers / firing.sum()
-    out = dict(weights)
-    for key, factor in zip(("heading", "clearance", "velocity"), blend, strict=True):
-        if key in out:
-            out[key] = out[key] * float(factor)
-    return out
-
-
-def span_floor(key: str, params: Params) -> float:
-    floor = TERMS[key].span_floor
-    return floor(params) if floor is not None else 0.0
-
-
-@dataclass(frozen=True)
-class Preset:
-    description: str
-    weights: MappingProxyType
-    overrides: MappingProxyType
-    weight_rule: WeightRule | None = None
-
-
-_FOX = {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}
-
-PRESETS: MappingProxyType[str, Preset] = MappingProxyType({
-    "dwa": Preset("Classic DWA (Fox et al. 1997): heading, clearance, velocity",
-                  MappingProxyType(_FOX), MappingProxyType({})),
-    "e-dwa": Preset("Energy-efficient DWA: classic terms plus an energy term from a power model",
-                    MappingProxyType({**_FOX, "energy": 0.3}), MappingProxyType({})),
-    "fuzzy-dwa": Preset("Fuzzy adaptive DWA: classic terms, weights set each cycle by fuzzy "
-                        "rules on obstacle distance, goal distance and heading error",
-                        MappingProxyType(_FOX), MappingProxyType({}), fuzzy_weight_rule),
-    "pred-dwa": Preset("Predictive DWA: classic terms, moving obstacles predicted at constant "
-                       "velocity and checked at matched time steps",
-                       MappingProxyType(_FOX), MappingProxyType({"predict_obstacles": True})),
-    "mc-dwa": Preset("MC-DWA: the paper's terms, window and weights, its open points read as "
-                     "a path follower (ramped rollouts, G_att measured along the global path, "
-                     "heading toward the path, rotation-invariant curvature, w_S shared by "
-                     "its three smoothness sub-terms)",
-                     MappingProxyType({"dual_heading": 1.0, "goal_attraction": 1.0,
-                                       "path_adherence": 1.0, "curvature_variation": 1.0 / 3.0,
-                                       "jerk_linear": 1.0 / 3.0, "jerk_angular": 1.0 / 3.0}),
-                     MappingProxyType({"use_lateral_limit": True, "rollout_model": "ramp",
-                                       "goal_source": "path_progress", "path_heading": "tangent",
-                                       "curvature_mode": "rotation_invariant"})),
-    "mc-dwa-literal": Preset("MC-DWA with every formula read literally: dual heading, goal "
-                             "attraction, path adherence, curvature variation and jerk terms "
-                             "(weight 1 each), constant-velocity rollouts, lateral limit",
-                             MappingProxyType({"dual_heading": 1.0, "goal_attraction": 1.0,
-                                               "path_adherence": 1.0,
-                                               "curvature_variation": 1.0,
-                                               "jerk_linear": 1.0, "jerk_angular": 1.0}),
-                             MappingProxyType({"use_lateral_limit": True})),
-})
-# The paper's Table II compares these five; "mc-dwa-literal" is MC-DWA read literally.
-PAPER_PLANNERS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa")
+__all__ = ["PAPER_PLANNERS", "PLANNER_NAMES", "Planner", "make_planner", "planner_names"]
 
 
 def as_state(state: Any) -> np.ndarray:
@@ -163,19 +83,120 @@ def as_path(path: Any) -> np.ndarray | None:
 
 @dataclass(frozen=True)
 class Planner:
-    """A DWA variant: a name, validated parameters (weights included) and an optional hook."""
+    """A DWA variant: a name, validated parameters and its term list.
+
+    Attributes
+    ----------
+    name : str
+    params : Params
+        Robot, window, sampling and global-path parameters.
+    terms : tuple of TermUse
+        Term key, weight and checked options, in evaluation order.
+    weight_rule : str or None
+        A key of :data:`mcdwa.dwa.presets.WEIGHT_RULES` applied to the weights each cycle.
+    description : str
+    """
 
     name: str
     params: Params
-    weight_rule: WeightRule | None = None
+    terms: tuple[TermUse, ...]
+    weight_rule: str | None = None
+    description: str = ""
 
     @property
-    def description(self) -> str:
-        return PRESETS[self.name].description if self.name in PRESETS else self.name
+    def weights(self) -> dict[str, float]:
+        """Term key -> weight, in evaluation order."""
+        return {use.term: use.weight for use in self.terms}
+
+    def options(self, key: str) -> Mapping[str, Any]:
+        """The options of term ``key`` in this planner."""
+        for use in self.terms:
+            if use.term == key:
+                return use.options
+        raise ParameterError(f"planner {self.name} does not use term {key!r}")
+
+    @staticmethod
+    def _term(key: str) -> Term:
+        term = TERMS.get(key)
+        return term if term is not None else get_term(key)
 
     def with_params(self, **overrides: Any) -> Planner:
-        """A copy with parameters (or term weights, by term key) changed and validated."""
-        return Planner(self.name, self.params.replace(**overrides), self.weight_rule)
+        """A copy with parameters, term weights or term options changed and validated.
+
+        A key is a :class:`Params` field (``v_max``), a term key (its weight; a term
+        the planner does not use yet is added with its default options), or
+        ``"<term>.<option>"`` (an option; a term the planner does not use yet is added
+        with weight 0, which changes no decision). ``weights`` takes a mapping of term
+        key -> weight.
+        """
+        fields, weights, options = {}, {}, {}
+        for key, value in overrides.items():
+            parts = split_option_key(key)
+            if key == "weights":
+                if not isinstance(value, Mapping):
+                    raise ParameterError(f"weights must be a mapping of term key -> weight, "
+                                         f"got {value!r}")
+                for term, weight in value.items():
+                    weights[get_term(term).key] = check_weight(term, weight)
+            elif parts is not None:
+                options.setdefault(get_term(parts[0]).key, {})[parts[1]] = value
+            elif key in TERMS:
+                weights[key] = check_weight(key, value)
+            elif key in Params.__dataclass_fields__:
+                fields[key] = value
+            else:
+                raise ParameterError(
+                    f"unknown parameter {key!r}; known: {', '.join(Params.__dataclass_fields__)}"
+                    f", a term weight ({', '.join(TERMS)}) or <term>.<option>")
+        params = self.params.replace(**fields) if fields else self.params
+        uses = {use.term: use for use in self.terms}
+        for key, weight in weights.items():
+            if key in uses:
+                uses[key] = TermUse(key, weight, uses[key].options)
+            else:
+                term = get_term(key)
+                uses[key] = TermUse(key, weight, MappingProxyType(term.default_options()))
+        for key, changed in options.items():
+            if key not in uses:
+                uses[key] = TermUse(key, 0.0, MappingProxyType(get_term(key).default_options()))
+            merged = self._term(key).check_options({**uses[key].options, **changed})
+            uses[key] = TermUse(key, uses[key].weight, MappingProxyType(merged))
+        return Planner(self.name, params, tuple(uses.values()), self.weight_rule,
+                       self.description)
+
+    def value(self, name: str) -> Any:
+        """Current value of a parameter field, a term weight (0 when the term is unused) or a
+        ``"<term>.<option>"`` (its default when the term is unused)."""
+        parts = split_option_key(name)
+        if parts is not None:
+            term, option = parts
+            uses = {use.term: use for use in self.terms}
+            if term in uses:
+                return uses[term].options[get_term(term).option(option).name]
+            return get_term(term).option(option).default
+        if name in TERMS:
+            return self.weights.get(name, 0.0)
+        if name in Params.__dataclass_fields__:
+            return getattr(self.params, name)
+        raise ParameterError(f"unknown parameter {name!r}")
+
+    def to_preset(self, *, name: str | None = None, description: str | None = None) -> Preset:
+        """This planner as a preset: parameters that differ from the defaults, every term."""
+        defaults = Params()
+        changed = {key: value for key, value in self.params.to_dict().items()
+                   if value != getattr(defaults, key)}
+        return Preset(name=name or self.name,
+                      description=self.description if description is None else description,
+                      terms=self.terms, params=MappingProxyType(changed),
+                      weight_rule=self.weight_rule)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: name, description, every parameter, the term list, the weight rule."""
+        return {"name": self.name, "description": self.description,
+                "params": self.params.to_dict(),
+                "terms": [{"term": u.term, "weight": u.weight, "options": dict(u.options)}
+                          for u in self.terms],
+                "weight_rule": self.weight_rule}
 
     def plan_path(self, grid: GridMap, start: Any, goal: Any) -> np.ndarray:
         """The global path this planner follows: A* inflated by radius + margin, kept
@@ -227,13 +248,16 @@ class Planner:
         constraints = constraint_masks(controls, rollouts, ctx.edge_clearance, state, params)
         admissible, rejected_by = rejection_reasons(constraints)
 
-        weights = dict(params.weights)
+        weights = self.weights
         if self.weight_rule is not None:
-            weights = self.weight_rule(ctx, weights)
-        raw = term_values(rollouts, ctx, weights)
-        normalised = {key: normalise(values, admissible, params.normalization,
-                                     span_floor=span_floor(key, params))
-                      for key, values in raw.items()}
+            weights = WEIGHT_RULES[self.weight_rule](ctx, weights)
+        raw, normalised = {}, {}
+        for use in self.terms:
+            term = self._term(use.term)
+            ctx.options = use.options
+            raw[use.term] = values = term.evaluate(rollouts, ctx)
+            normalised[use.term] = normalise(values, admissible, params.normalization,
+                                             span_floor=term.floor(params, use.options))
         weighted = {k: weights[k] * normalised[k] for k in raw}
         total = np.sum(list(weighted.values()), axis=0) if weighted else np.zeros(len(controls))
         best, runner_up = choose(total, admissible)
@@ -252,20 +276,39 @@ class Planner:
             local_path=ctx.local_path, path_heading=ctx.path_heading)
 
 
-PLANNER_NAMES = tuple(PRESETS)
+PLANNER_NAMES = PAPER_PLANNERS + ("mc-dwa-literal",)  # the shipped presets
 
 
-def make_planner(name: str, **overrides: Any) -> Planner:
-    """Build one of ``dwa``, ``e-dwa``, ``fuzzy-dwa``, ``pred-dwa``, ``mc-dwa``.
+def planner_names() -> tuple[str, ...]:
+    """Every registered preset name (the shipped ones first)."""
+    return tuple(PRESETS)
 
-    ``overrides`` are parameter field names (``v_max=1.0``) or term keys
-    (``path_adherence=2.0`` sets that weight); unknown names and out-of-range
-    values raise :class:`ParameterError`.
+
+def resolve_preset(planner: str | os.PathLike | Preset | Mapping[str, Any]) -> Preset:
+    """A preset from a registered name, a preset YAML path, a Preset or a preset mapping."""
+    if isinstance(planner, Preset):
+        return planner
+    if isinstance(planner, Mapping):
+        return Preset.from_dict(planner, source="inline preset")
+    if isinstance(planner, os.PathLike) or (isinstance(planner, str)
+                                            and planner not in PRESETS
+                                            and is_preset_file(planner)):
+        return load_preset(Path(planner))
+    if isinstance(planner, str) and planner in PRESETS:
+        return PRESETS[planner]
+    raise PresetError(f"unknown planner {planner!r}; known: {', '.join(PRESETS)}, "
+                      "or a preset file path ending in .yaml")
+
+
+def make_planner(planner: str | os.PathLike | Preset | Mapping[str, Any] = "mc-dwa",
+                 **overrides: Any) -> Planner:
+    """Build a planner from a preset name, a preset YAML file, a Preset or a preset mapping.
+
+    ``overrides`` are parameter field names (``v_max=1.0``), term keys (``path_adherence=2.0``
+    sets that weight) or ``"<term>.<option>"`` names (passed as ``**{"goal_attraction.alpha":
+    0.8}``); unknown names and out-of-range values raise :class:`ParameterError`.
     """
-    if name not in PRESETS:
-        raise ParameterError(f"unknown planner {name!r}; known: {', '.join(PLANNER_NAMES)}")
-    preset = PRESETS[name]
-    params = Params().replace(**preset.overrides, weights=preset.weights)
-    if overrides:
-        params = params.replace(**overrides)
-    return Planner(name, params, preset.weight_rule)
+    preset = resolve_preset(planner)
+    params = Params().replace(**preset.params)
+    built = Planner(preset.name, params, preset.terms, preset.weight_rule, preset.description)
+    return built.with_params(**overrides) if overrides else built

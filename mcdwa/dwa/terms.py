@@ -1,8 +1,9 @@
 """Score terms (critics): rollouts of the whole batch in, one (K,) array out.
 
 Every term returns a *raw score where higher is better* (penalties are
-negative, as in the paper). Weights live outside the terms; normalisation and
-weighting happen once, in :mod:`mcdwa.dwa.evaluate`. Shared per-cycle work (edge
+negative, as in the paper). Weights live outside the terms and each term reads
+its own options from ``ctx.options``; normalisation and weighting happen once,
+in :mod:`mcdwa.dwa.evaluate`. Shared per-cycle work (edge
 clearance of every rollout point, the local path segment, θ_final) is done
 once in :func:`mcdwa.dwa.evaluate.build_context` and only read here.
 
@@ -12,56 +13,19 @@ at time ``i * dt``, i = 0..N (index 0 is the current state).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from types import MappingProxyType
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from mcdwa.dwa.params import Params
+from mcdwa.dwa.registry import CycleContext, Option, Term, register_term
 from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
 
 CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
 MAX_EXPONENT = 700.0  # α·d_goal is capped here so -exp() stays finite
 GRAVITY = 9.81  # m/s²
 CURVATURE_SPAN = 1.0  # 1/m, smallest C_var spread normalised to the full [0, 1]
-
-
-@dataclass(frozen=True)
-class CycleContext:
-    """Everything a term may read besides the rollouts; computed once per cycle.
-
-    Attributes
-    ----------
-    state : ndarray of shape (5,)
-    goal : ndarray of shape (2,)
-        What the heading and goal terms aim at: the goal, or with
-        ``goal_source="path_lookahead"`` the last point of P_local.
-    params : Params
-    edge_clearance : ndarray of shape (K, N+1)
-        Robot-edge distance to the nearest static or moving obstacle, m.
-    local_path : ndarray of shape (M, 2)
-        P_local (Eq. 10); empty when no global path was given.
-    local_polyline : ndarray of shape (S+1, 2)
-        P_local with collinear interior points dropped (same polyline, fewer vertices).
-    path_heading : float or None
-        θ_final (Eq. 5), rad; None without a path.
-    velocity_history : ndarray of shape (H, 2)
-        The robot's previous [v, yaw_rate], oldest first (may be empty).
-    path_remaining : float or None
-        Path length from P_local's first point to the goal, m; set only with
-        ``goal_source="path_progress"`` (G_att then measures d_goal along the path).
-    """
-
-    state: np.ndarray
-    goal: np.ndarray
-    params: Params
-    edge_clearance: np.ndarray
-    local_path: np.ndarray
-    local_polyline: np.ndarray
-    path_heading: float | None
-    velocity_history: np.ndarray
-    path_remaining: float | None = None
 
 
 def row_mean(values: np.ndarray) -> np.ndarray:
@@ -89,7 +53,7 @@ def heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 
 def clearance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     """Fox 1997 dist: smallest robot-edge clearance along points 1..N, capped, m."""
-    return np.minimum(ctx.edge_clearance[:, 1:].min(axis=1), ctx.params.clearance_cap)
+    return np.minimum(ctx.edge_clearance[:, 1:].min(axis=1), ctx.options["cap"])
 
 
 def velocity(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -105,8 +69,8 @@ def dual_heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
         path_error = goal_error
     else:
         path_error = np.abs(wrap_angle(rollouts[:, -1, 2] - ctx.path_heading))
-    p = ctx.params
-    return (p.lambda_goal * (np.pi - goal_error) + p.lambda_path * (np.pi - path_error)) / np.pi
+    lambda_goal, lambda_path = ctx.options["lambda_goal"], ctx.options["lambda_path"]
+    return (lambda_goal * (np.pi - goal_error) + lambda_path * (np.pi - path_error)) / np.pi
 
 
 def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -123,7 +87,7 @@ def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
         distance = offset + (ctx.path_remaining - along)
     else:
         distance = np.hypot(end[:, 0] - ctx.goal[0], end[:, 1] - ctx.goal[1])
-    return -np.exp(np.minimum(ctx.params.goal_alpha * distance, MAX_EXPONENT))
+    return -np.exp(np.minimum(ctx.options["alpha"] * distance, MAX_EXPONENT))
 
 
 def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -147,7 +111,7 @@ def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     """C_var (Eq. 12) over points t_1..t_N, 1/m.
 
-    ``curvature_mode="y_only"`` is the paper's formula (second difference of y
+    Option ``mode="y_only"`` is the paper's formula (second difference of y
     only, not rotation invariant); ``"rotation_invariant"`` uses the part of the
     (x, y) second difference perpendicular to the motion, so a straight line
     scores 0 at any speed profile and an arc of radius R scores about 1/R.
@@ -156,7 +120,7 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     step_x, step_y = x[:, 1:] - x[:, :-1], y[:, 1:] - y[:, :-1]  # (K, N-1)
     before_x, before_y = step_x[:, :-1], step_y[:, :-1]  # d_i, (K, N-2)
     denominator = before_x * before_x + before_y * before_y + CURVATURE_EPS
-    if ctx.params.curvature_mode == "y_only":
+    if ctx.options["mode"] == "y_only":
         bend = np.abs(step_y[:, 1:] - before_y)
     else:  # |d_i × d_{i+1}| / |d_i|
         cross = before_x * step_y[:, 1:] - before_y * step_x[:, 1:]
@@ -167,15 +131,15 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     """Jerk penalty of velocity column 0 (v) or 1 (ω), shape (K,).
 
-    The series is [previous velocity, current, candidate, ...]. With
-    ``jerk_series="command"`` only the command's own jerk counts,
+    The series is [previous velocity, current, candidate, ...]. With option
+    ``series="command"`` only the command's own jerk counts,
     -|a_candidate - a_previous| / Δt; with ``"rollout"`` it is -mean |Δa/Δt| over
     the whole constant-velocity rollout, whose end-of-ramp sample also
     penalises the acceleration itself.
     """
     history = ctx.velocity_history
     previous = history[-1, column] if len(history) else ctx.state[3 + column]
-    length = 2 if ctx.params.jerk_series == "command" else rollouts.shape[1]
+    length = 2 if ctx.options["series"] == "command" else rollouts.shape[1]
     series = np.concatenate(
         [np.full((rollouts.shape[0], 1), previous), rollouts[:, :length, 3 + column]], axis=1)
     dt = ctx.params.dt
@@ -196,16 +160,16 @@ def jerk_angular(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 # ---------------------------------------------------------------------- E-DWA
 def energy(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     """-E over the horizon, J, with P = m g c_rr |v| + m |a v| + c_turn ω² per period."""
-    p = ctx.params
+    mass, dt = ctx.options["mass"], ctx.params.dt
     v = rollouts[:, :, 3]
-    accel = np.diff(v, axis=1) / p.dt  # (K, N)
+    accel = np.diff(v, axis=1) / dt  # (K, N)
     v_next, yaw_rate = v[:, 1:], rollouts[:, 1:, 4]
-    power = (p.robot_mass * GRAVITY * p.rolling_coeff * np.abs(v_next)
-             + p.robot_mass * np.abs(accel * v_next) + p.turn_coeff * yaw_rate**2)
-    return -np.ascontiguousarray(power).sum(axis=1) * p.dt  # pairwise order, see row_mean
+    power = (mass * GRAVITY * ctx.options["rolling_coeff"] * np.abs(v_next)
+             + mass * np.abs(accel * v_next) + ctx.options["turn_coeff"] * yaw_rate**2)
+    return -np.ascontiguousarray(power).sum(axis=1) * dt  # pairwise order, see row_mean
 
 
-def jerk_span(column: int, params: Params) -> float:
+def jerk_span(column: int, params: Params, series: str) -> float:
     """Largest |jerk penalty| the limits allow.
 
     ``"command"``: a from -a_max to +a_max in one period, 2 a_max / Δt.
@@ -213,45 +177,54 @@ def jerk_span(column: int, params: Params) -> float:
     (a_c - a_prev)/Δt and -a_c/Δt, so at most 3 a_max / Δt over N samples.
     """
     accel = params.accel_max if column == 0 else params.yaw_accel_max
-    if params.jerk_series == "command":
+    if series == "command":
         return 2.0 * accel / params.dt
     return 3.0 * accel / params.dt / params.steps
 
 
-@dataclass(frozen=True)
-class TermSpec:
-    """A registered term: its function, unit, source equation and, optionally, the
-    smallest span its min-max normalisation may use (so that a negligible spread,
-    such as the jerk of starting from rest, is not blown up to the full [0, 1])."""
-
-    function: Callable[[np.ndarray, CycleContext], np.ndarray]
-    unit: str
-    equation: str
-    span_floor: Callable[[Params], float] | None = None
-
-    @property
-    def description(self) -> str:
-        return (self.function.__doc__ or "").strip().splitlines()[0]
+def _jerk_floor(column: int):
+    def floor(params: Params, options: Mapping[str, Any]) -> float:
+        return jerk_span(column, params, options["series"])
+    return floor
 
 
-TERMS: MappingProxyType[str, TermSpec] = MappingProxyType({
-    "heading": TermSpec(heading, "rad", "Fox 1997"),
-    "clearance": TermSpec(clearance, "m", "Fox 1997"),
-    "velocity": TermSpec(velocity, "m/s", "Fox 1997"),
-    "dual_heading": TermSpec(dual_heading, "", "Eq. 5-6"),
-    "goal_attraction": TermSpec(goal_attraction, "", "Eq. 7"),
-    "path_adherence": TermSpec(path_adherence, "m", "Eq. 9-11", lambda p: p.robot_radius),
-    "curvature_variation": TermSpec(curvature_variation, "1/m", "Eq. 12",
-                                    lambda p: CURVATURE_SPAN),
-    "jerk_linear": TermSpec(jerk_linear, "m/s³", "Eq. 13", lambda p: jerk_span(0, p)),
-    "jerk_angular": TermSpec(jerk_angular, "rad/s³", "Eq. 13", lambda p: jerk_span(1, p)),
-    "energy": TermSpec(energy, "J", "E-DWA power model"),
-})
+_JERK_SERIES = Option("series", "command", "choice", choices=("command", "rollout"),
+                      help="Eq. 13 jerk of the command after the recent history, or the mean "
+                      "over the whole constant-velocity rollout")
 
-
-def term_values(rollouts: np.ndarray, ctx: CycleContext, keys) -> dict[str, np.ndarray]:
-    """Raw value of each named term, {key: (K,)}."""
-    return {key: np.asarray(TERMS[key].function(rollouts, ctx), dtype=float) for key in keys}
-
-
-__all__ = ["CycleContext", "TERMS", "TermSpec", "term_values", "wrap_angle", "Params"]
+BUILTIN_TERMS = (
+    Term("heading", heading, "rad", source="Fox 1997", default_weight=2.0),
+    Term("clearance", clearance, "m", source="Fox 1997 (min edge clearance, capped)",
+         default_weight=0.2,
+         options=(Option("cap", 2.0, min=0.1, max=50.0, unit="m", tunable=True,
+                         help="clearance term saturates at this edge distance"),)),
+    Term("velocity", velocity, "m/s", source="Fox 1997", default_weight=0.2),
+    Term("dual_heading", dual_heading, "", source="Eq. 5-6",
+         options=(Option("lambda_goal", 0.5, min=0.0, max=1.0, tunable=True,
+                         help="λ1, goal direction part of H (Eq. 6)"),
+                  Option("lambda_path", 0.5, min=0.0, max=1.0, tunable=True,
+                         help="λ2, path direction part of H (Eq. 6)"))),
+    Term("goal_attraction", goal_attraction, "", source="Eq. 7",
+         options=(Option("alpha", 0.5, min=0.0, max=5.0, unit="1/m", tunable=True,
+                         help="α of G_att = -exp(α·d_goal) (Eq. 7)"),)),
+    Term("path_adherence", path_adherence, "m", source="Eq. 9-11",
+         span_floor=lambda params, options: params.robot_radius),
+    Term("curvature_variation", curvature_variation, "1/m", source="Eq. 12",
+         options=(Option("mode", "y_only", "choice", choices=("y_only", "rotation_invariant"),
+                         help="Eq. 12 second difference of y only (literal) or the part of "
+                         "the (x, y) second difference across the motion"),),
+         span_floor=lambda params, options: CURVATURE_SPAN),
+    Term("jerk_linear", jerk_linear, "m/s³", source="Eq. 13", options=(_JERK_SERIES,),
+         span_floor=_jerk_floor(0)),
+    Term("jerk_angular", jerk_angular, "rad/s³", source="Eq. 13", options=(_JERK_SERIES,),
+         span_floor=_jerk_floor(1)),
+    Term("energy", energy, "J", source="E-DWA power model", default_weight=0.3,
+         options=(Option("mass", 20.0, min=0.1, max=1000.0, unit="kg",
+                         help="mass in the E-DWA power model"),
+                  Option("rolling_coeff", 0.03, min=0.0, max=1.0,
+                         help="rolling resistance coefficient in the power model"),
+                  Option("turn_coeff", 5.0, min=0.0, max=1000.0, unit="W·s²/rad²",
+                         help="turning power coefficient, P_turn = c·ω²"))),
+)
+for _term in BUILTIN_TERMS:
+    register_term(_term, replace=True)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from mcdwa.dwa.params import WEIGHT_RANGE, parameter_specs
-from mcdwa.dwa.planners import PLANNER_NAMES, make_planner
-from mcdwa.dwa.terms import TERMS
+from mcdwa.dwa.params import WEIGHT_RANGE
+from mcdwa.dwa.planners import make_planner, planner_names
+from mcdwa.dwa.registry import TERMS, parameter_specs
 
 from ..models import PlannerList
 
@@ -15,26 +15,22 @@ router = APIRouter(tags=["planners"])
 
 def _planner_list() -> PlannerList:
     planners = []
-    for name in PLANNER_NAMES:
-        planner = make_planner(name)
-        defaults = planner.params.to_dict()
-        planners.append({"name": name, "description": planner.description,
-                         "weights": defaults.pop("weights"), "defaults": defaults})
+    for name in planner_names():
+        planner = make_planner(name).to_dict()
+        planners.append({**planner, "weights": {u["term"]: u["weight"] for u in planner["terms"]},
+                         "defaults": planner.pop("params")})
     specs = {key: {**spec, "choices": list(spec["choices"]) if "choices" in spec else None}
              for key, spec in parameter_specs().items()}
-    terms = {key: {"unit": spec.unit, "equation": spec.equation,
-                   "description": spec.description} for key, spec in TERMS.items()}
+    terms = {key: term.to_dict() for key, term in TERMS.items()}
     return PlannerList(planners=planners, parameters=specs, terms=terms,
                        weight_range=list(WEIGHT_RANGE))
-
-
-_CACHED = _planner_list()
 
 
 @router.get("/planners", response_model=PlannerList,
             summary="Planner presets, parameter ranges and units, score terms")
 def list_planners() -> PlannerList:
     """Names, descriptions, default parameters and weights of every preset; each
-    parameter's kind, default, range, unit, group and help; each score term's unit and
-    source equation. Any parameter name or term key can be sent in a request's `params`."""
-    return _CACHED
+    parameter's kind, default, range, unit, group and help (term options as
+    `<term>.<option>`); each registered score term's unit, source, default weight and
+    options. Any parameter name, term key or `<term>.<option>` can be sent in `params`."""
+    return _planner_list()  # read now: terms and presets may be registered at any time

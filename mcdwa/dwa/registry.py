@@ -1,0 +1,304 @@
+"""The open term registry: score terms (critics) as plugins that own their options.
+
+A :class:`Term` holds its key, its function ``(rollouts, ctx) -> (K,)``, unit,
+description, source, default weight, the smallest span its min-max
+normalisation may use, and its own option specs. Nav2's critics work the same
+way: each plugin owns its parameters, and a controller is a list of critics
+with scales (here: a :class:`mcdwa.dwa.presets.Preset`).
+
+- :func:`register_term` adds one; third-party packages can also register
+  through the entry point group ``mcdwa.terms`` (:func:`load_plugins`, run
+  once when :mod:`mcdwa` is imported). An entry point names a :class:`Term`,
+  an iterable of terms, or a callable returning either.
+- A registered term appears with no other edit in ``mcdwa run --set KEY=…``,
+  the REST ``/planners`` listing and ``params``, the viewer's sliders and
+  colour-by list, and the bench CSV columns, because all of them read
+  :data:`TERMS` and :func:`parameter_specs`.
+
+A term option is addressed as ``"<term key>.<option>"`` (``goal_attraction.alpha``)
+wherever a parameter name is taken.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from mcdwa.dwa.params import WEIGHT_RANGE, ParameterError, Params, check_weight, coerce, field_specs
+
+KEY_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")  # one snake_case key per term
+ENTRY_POINT_GROUP = "mcdwa.terms"
+
+
+@dataclass
+class CycleContext:
+    """Everything a term may read besides the rollouts; computed once per cycle.
+
+    Attributes
+    ----------
+    state : ndarray of shape (5,)
+        [x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s).
+    goal : ndarray of shape (2,)
+        What the heading and goal terms aim at: the goal, or with
+        ``goal_source="path_lookahead"`` / ``"path_progress"`` the last point of P_local.
+    params : Params
+    edge_clearance : ndarray of shape (K, N+1)
+        Robot-edge distance to the nearest static or moving obstacle, m.
+    local_path : ndarray of shape (M, 2)
+        P_local (Eq. 10); empty when no global path was given.
+    local_polyline : ndarray of shape (S+1, 2)
+        P_local with collinear interior points dropped (same polyline, fewer vertices).
+    path_heading : float or None
+        θ_final (Eq. 5), rad; None without a path.
+    velocity_history : ndarray of shape (H, 2)
+        The robot's previous [v, yaw_rate], oldest first (may be empty).
+    path_remaining : float or None
+        Path length from P_local's first point to the goal, m; set only with
+        ``goal_source="path_progress"`` (G_att then measures d_goal along the path).
+    options : mapping
+        The options of the term being evaluated, name -> value; the evaluator sets
+        it before each term's call (a term reads only its own options).
+    """
+
+    state: np.ndarray
+    goal: np.ndarray
+    params: Params
+    edge_clearance: np.ndarray
+    local_path: np.ndarray
+    local_polyline: np.ndarray
+    path_heading: float | None
+    velocity_history: np.ndarray
+    path_remaining: float | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Option:
+    """One option of a term: its name, default and range (or choices), unit and help.
+
+    ``kind`` is ``"float"``, ``"int"``, ``"choice"`` or ``"bool"``; ``tunable``
+    marks numeric options that an automatic tuner may search.
+    """
+
+    name: str
+    default: Any
+    kind: str = "float"
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[str, ...] = ()
+    unit: str = ""
+    help: str = ""
+    tunable: bool = False
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """The spec in the form the parameter checks and the surfaces read."""
+        meta: dict[str, Any] = {"kind": self.kind, "unit": self.unit, "help": self.help}
+        if self.kind in ("float", "int"):
+            meta.update(min=self.min, max=self.max, tunable=self.tunable)
+        if self.kind == "choice":
+            meta["choices"] = tuple(self.choices)
+        return meta
+
+    def check(self, label: str, value: Any) -> Any:
+        """``value`` as this option's type; ParameterError naming ``label`` and the range."""
+        return coerce(label, value, self.meta)
+
+
+TermFunction = Callable[[np.ndarray, CycleContext], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Term:
+    """A score term (critic): raw values where higher is better, one per candidate.
+
+    Parameters
+    ----------
+    key : str
+        snake_case name, used for the weight, the GUI label, the JSON key and the CSV column.
+    function : callable(rollouts, ctx) -> ndarray of shape (K,)
+        ``rollouts`` of shape (K, N+1, 5); reads its options from ``ctx.options``.
+    unit : str
+        Unit of the raw value.
+    description : str
+        One line; defaults to the first line of the function's docstring.
+    source : str
+        Where the formula comes from ("Eq. 7", "Fox 1997", "user").
+    default_weight : float
+        Weight used when a planner adds the term without giving one.
+    options : tuple of Option
+    span_floor : callable(params, options) -> float, optional
+        Smallest span of the min-max normalisation, in the raw unit, so that a
+        negligible spread is not blown up to the full [0, 1].
+    """
+
+    key: str
+    function: TermFunction
+    unit: str = ""
+    description: str = ""
+    source: str = ""
+    default_weight: float = 1.0
+    options: tuple[Option, ...] = ()
+    span_floor: Callable[[Params, Mapping[str, Any]], float] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.key, str) or not KEY_PATTERN.match(self.key):
+            raise ParameterError(f"term key {self.key!r} must be snake_case "
+                                 "(a lower-case letter, then letters, digits or _)")
+        if not callable(self.function):
+            raise ParameterError(f"term {self.key}: function must be callable, "
+                                 f"got {type(self.function).__name__}")
+        check_weight(f"{self.key} (default_weight)", self.default_weight)
+        names = [option.name for option in self.options]
+        if len(set(names)) != len(names):
+            raise ParameterError(f"term {self.key}: option names repeat: {names}")
+        for option in self.options:
+            option.check(f"{self.key}.{option.name} (default)", option.default)
+        if not self.description:
+            doc = (getattr(self.function, "__doc__", None) or "").strip()
+            object.__setattr__(self, "description", doc.splitlines()[0] if doc else self.key)
+
+    def option(self, name: str) -> Option:
+        for option in self.options:
+            if option.name == name:
+                return option
+        known = ", ".join(o.name for o in self.options) or "(none)"
+        raise ParameterError(f"term {self.key} has no option {name!r}; its options: {known}")
+
+    def default_options(self) -> dict[str, Any]:
+        return {option.name: option.default for option in self.options}
+
+    def check_options(self, options: Mapping[str, Any] | None, *,
+                      where: str = "") -> dict[str, Any]:
+        """Defaults updated with ``options``, each checked; errors name ``where`` and the option."""
+        if options is None:
+            options = {}
+        if not isinstance(options, Mapping):
+            raise ParameterError(f"{where}{self.key} options must be a mapping of option -> "
+                                 f"value, got {options!r}")
+        out = self.default_options()
+        for name, value in options.items():
+            out[name] = self.option(str(name)).check(f"{where}{self.key}.{name}", value)
+        return out
+
+    def floor(self, params: Params, options: Mapping[str, Any]) -> float:
+        return float(self.span_floor(params, options)) if self.span_floor is not None else 0.0
+
+    def evaluate(self, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+        """The raw values, checked: shape (K,), finite; TermError names the term otherwise."""
+        try:
+            values = np.asarray(self.function(rollouts, ctx), dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TermError(f"term {self.key} returned something that is not an array of "
+                            f"numbers: {exc}") from None
+        count = rollouts.shape[0]
+        if values.shape != (count,):
+            raise TermError(f"term {self.key} returned shape {values.shape}; expected "
+                            f"({count},), one value per candidate")
+        if not np.isfinite(values).all():
+            bad = int((~np.isfinite(values)).sum())
+            raise TermError(f"term {self.key} returned NaN or inf for {bad} of {count} "
+                            "candidates; a term must return finite values")
+        return values
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (no function)."""
+        return {"key": self.key, "unit": self.unit, "description": self.description,
+                "source": self.source, "default_weight": self.default_weight,
+                "options": {o.name: {"default": o.default, **o.meta} for o in self.options}}
+
+
+class TermError(ValueError):
+    """A term misbehaved (wrong shape, NaN, inf); the message names the term."""
+
+
+_TERMS: dict[str, Term] = {}
+#: Every registered term, key -> Term, in registration order (a live read-only view).
+TERMS: Mapping[str, Term] = MappingProxyType(_TERMS)
+
+
+def register_term(term: Term, *, replace: bool = False) -> Term:
+    """Add a term to the registry (``replace=True`` to redefine a key); returns it."""
+    if not isinstance(term, Term):
+        raise TypeError(f"register_term expects a mcdwa.Term, got {type(term).__name__}")
+    if term.key in field_specs():
+        raise ParameterError(f"term key {term.key!r} is already a parameter name")
+    if term.key in _TERMS and not replace and _TERMS[term.key] is not term:
+        raise ParameterError(f"a term {term.key!r} is already registered "
+                             f"({_TERMS[term.key].source or 'no source'}); pass replace=True")
+    _TERMS[term.key] = term
+    return term
+
+
+def unregister_term(key: str) -> None:
+    """Remove a term (for tests and interactive use); unknown keys are ignored."""
+    _TERMS.pop(key, None)
+
+
+def get_term(key: str) -> Term:
+    """The registered term ``key``; ParameterError listing the known keys otherwise."""
+    try:
+        return _TERMS[key]
+    except (KeyError, TypeError):
+        raise ParameterError(f"unknown score term {key!r}; known: "
+                             f"{', '.join(_TERMS)}") from None
+
+
+def load_plugins() -> list[str]:
+    """Register the terms of every ``mcdwa.terms`` entry point; returns the keys added.
+
+    A plugin that fails to load is skipped with a warning naming it, so one broken
+    package cannot stop the planner from starting.
+    """
+    from importlib.metadata import entry_points
+
+    added = []
+    for entry in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            loaded = entry.load()
+            if callable(loaded) and not isinstance(loaded, Term):
+                loaded = loaded()
+            terms = [loaded] if isinstance(loaded, Term) else list(loaded)
+            for term in terms:
+                register_term(term, replace=True)
+                added.append(term.key)
+        except Exception as exc:  # noqa: BLE001 - a third-party plugin may raise anything
+            warnings.warn(f"mcdwa: term plugin {entry.name!r} ({entry.value}) was not "
+                          f"loaded: {exc}", RuntimeWarning, stacklevel=2)
+    return added
+
+
+def split_option_key(name: str) -> tuple[str, str] | None:
+    """``"goal_attraction.alpha"`` -> ("goal_attraction", "alpha"); None if no dot."""
+    term, dot, option = name.partition(".")
+    return (term, option) if dot else None
+
+
+def parameter_specs() -> dict[str, dict[str, Any]]:
+    """Every settable name -> spec: the :class:`Params` fields, then each term's options.
+
+    A spec is {kind, default, min, max, choices, unit, group, help}; term options
+    are keyed ``"<term>.<option>"`` with group ``"term"`` and ``term`` naming it.
+    """
+    specs = field_specs()
+    for term in _TERMS.values():
+        for option in term.options:
+            specs[f"{term.key}.{option.name}"] = {"default": option.default, **option.meta,
+                                                  "group": "term", "term": term.key}
+    return specs
+
+
+def weight_specs() -> dict[str, dict[str, Any]]:
+    """Term key -> weight spec {kind, default, min, max, unit, group, help, source}."""
+    lo, hi = WEIGHT_RANGE
+    return {key: {"kind": "float", "default": term.default_weight, "min": lo, "max": hi,
+                  "unit": "", "group": "weights", "help": term.description,
+                  "source": term.source, "term_unit": term.unit}
+            for key, term in _TERMS.items()}
+

@@ -1,0 +1,9 @@
+# Fuzzy-DWA (the paper's [7]): classic terms, weights set each cycle by the fuzzy rule.
+name: fuzzy-dwa
+description: "Fuzzy adaptive DWA: classic terms, weights set each cycle by fuzzy rules on obstacle distance, goal distance and heading error"
+params: {}
+terms:
+  - {term: heading, weight: 2.0}
+  - {term: clearance, weight: 0.2, options: {cap: 2.0}}
+  - {term: velocity, weight: 0.2}
+weight_rule: fuzzy
