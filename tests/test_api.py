@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import json
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from urllib.parse import quote
 
 import numpy as np
@@ -86,6 +87,18 @@ def test_landing_page_without_viewer_says_so(client):
     page = client.get("/")
     assert "No viewer attached" in page.text
     assert "{{viewer_link}}" not in page.text
+
+
+def test_landing_page_is_static_index_html_from_the_package_data(client):
+    from importlib import resources, util
+
+    from app.api.main import STATIC_DIR
+
+    if util.find_spec("app.static") is not None:  # an installed checkout (editable or wheel)
+        assert STATIC_DIR == Path(str(resources.files("app.static")))
+    page = client.get("/")
+    head = (STATIC_DIR / "index.html").read_text(encoding="utf-8").split("{{viewer_link}}")[0]
+    assert page.status_code == 200 and page.text.startswith(head) and "Swagger UI" in head
 
 
 def test_openapi_documents_every_endpoint_with_examples(client):

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import shutil
+import tomllib
+from importlib import resources, util
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +14,7 @@ import pytest
 from mcdwa import astar, load_map
 from mcdwa.cli import main
 from mcdwa.geometry import path_length
-from mcdwa.maps.bundled import bundled_maps, resolve_map
+from mcdwa.maps.bundled import PACKAGE, bundled_maps, bundled_maps_dir, resolve_map
 from mcdwa.maps.suite import CATEGORIES, CLEARANCE, generate_map, write_suite
 
 
@@ -52,6 +56,42 @@ def test_resolve_map_accepts_paths_and_names(tmp_path):
     assert resolve_map("door_01").name == "door_01.yaml"
     path = bundled_maps()["door_01"]
     assert resolve_map(str(path)) == path
+
+
+def test_bundled_maps_are_the_package_data_found_by_importlib_resources():
+    if util.find_spec(PACKAGE) is None:
+        pytest.skip("this checkout is not the installed one (pip install -e .): ./maps is used")
+    folder = Path(str(resources.files(PACKAGE)))
+    assert bundled_maps_dir() == folder
+    maps = bundled_maps()
+    assert len(maps) == 50 and {path.parent for path in maps.values()} == {folder}
+    assert "README" not in maps and "__init__" not in maps
+    assert all(path.with_suffix(".png").is_file() for path in maps.values())
+
+
+def test_mcdwa_maps_overrides_the_bundled_folder(tmp_path, monkeypatch):
+    for suffix in (".yaml", ".png"):
+        shutil.copy(bundled_maps()["door_01"].with_suffix(suffix), tmp_path)
+    (tmp_path / "README.md").write_text("not a map")
+    monkeypatch.setenv("MCDWA_MAPS", str(tmp_path))
+    assert bundled_maps() == {"door_01": tmp_path / "door_01.yaml"}
+    assert resolve_map("door_01") == tmp_path / "door_01.yaml"
+
+
+def test_pyproject_ships_every_package_the_maps_and_the_landing_page():
+    root = Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    data_dirs = {"mcdwa.bundled_maps": "maps", "app.static": "static"}
+    assert config["package-dir"] == data_dirs
+    on_disk = {".".join(init.parent.relative_to(root).parts)
+               for top in ("mcdwa", "app") for init in (root / top).rglob("__init__.py")}
+    assert sorted(config["packages"]) == sorted(on_disk | set(data_dirs))
+    for package, folder in data_dirs.items():
+        shipped = {path for pattern in config["package-data"][package]
+                   for path in (root / folder).glob(pattern)}
+        needed = {path for path in (root / folder).iterdir()
+                  if path.suffix in (".yaml", ".png", ".html")}
+        assert needed and shipped == needed, package
 
 
 def test_generator_is_deterministic_byte_for_byte(tmp_path):

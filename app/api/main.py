@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
+from importlib import resources
 from pathlib import Path
 
 from fastapi import FastAPI
@@ -15,7 +16,17 @@ from .middleware import BodySizeLimit
 from .routers import health, maps, planners, planning, scene
 from .state import MapRegistry
 
-STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+
+def _static_dir() -> Path:
+    """The landing page folder: the package data ``app.static`` (the repo's top-level
+    static/), or the static/ next to this source tree when it is not the installed one."""
+    try:
+        return Path(str(resources.files("app.static")))  # a folder on disk (no zip imports)
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parents[2] / "static"
+
+
+STATIC_DIR = _static_dir()
 
 DESCRIPTION = """\
 The mcdwa planner core over HTTP: A* global paths, one DWA / MC-DWA planning

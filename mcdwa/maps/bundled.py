@@ -3,20 +3,29 @@
 from __future__ import annotations
 
 import os
-import sys
+from importlib import resources
 from pathlib import Path
 
 from mcdwa.maps.grid import MapError
 
+#: The repo's top-level maps/, shipped as this data package (see pyproject.toml).
+PACKAGE = "mcdwa.bundled_maps"
+
 
 def bundled_maps_dir() -> Path:
-    """The map suite folder: $MCDWA_MAPS, the source checkout's maps/, or the installed copy."""
+    """The map suite folder: $MCDWA_MAPS, else the installed package data, else ./maps.
+
+    The package data (``importlib.resources.files("mcdwa.bundled_maps")``) is the
+    top-level ``maps/`` folder in an editable install and its copy in a wheel. The
+    last resort is the ``maps/`` next to this source tree, for a checkout that is
+    imported without being the installed one (e.g. a second worktree).
+    """
     if os.environ.get("MCDWA_MAPS"):
         return Path(os.environ["MCDWA_MAPS"])
-    checkout = Path(__file__).resolve().parents[2] / "maps"
-    if checkout.is_dir():
-        return checkout
-    return Path(sys.prefix) / "share" / "mcdwa" / "maps"
+    try:
+        return Path(str(resources.files(PACKAGE)))  # a folder on disk (no zip imports)
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parents[2] / "maps"
 
 
 def bundled_maps() -> dict[str, Path]:

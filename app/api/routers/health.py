@@ -15,10 +15,6 @@ from ..models import Health
 
 router = APIRouter(tags=["service"])
 
-_FALLBACK_PAGE = ("<!doctype html><title>mcdwa</title><h1>mcdwa planning service</h1>"
-                  "<p><a href='/docs'>API docs</a></p>{{viewer_link}}")
-
-
 @router.get("/health", response_model=Health, summary="Liveness and a short inventory")
 def health(request: Request) -> Health:
     return Health(status="ok", version=__version__, maps=len(request.app.state.maps.ids()),
@@ -35,8 +31,8 @@ def get_limits() -> dict[str, int | float]:
 
 @router.get("/", response_class=HTMLResponse, include_in_schema=False)
 def landing(request: Request) -> HTMLResponse:
-    page = request.app.state.static_dir / "index.html"
-    text = page.read_text(encoding="utf-8") if page.is_file() else _FALLBACK_PAGE
+    # static/index.html, package data: a missing file is a packaging bug, so no fallback page.
+    text = (request.app.state.static_dir / "index.html").read_text(encoding="utf-8")
     viewer_url = request.app.state.viewer_url
     link = (f'<p class="viewer"><a href="{html.escape(viewer_url, quote=True)}">Open the 3D '
             f'viewer</a> ({html.escape(viewer_url)})</p>' if viewer_url else
