@@ -1,9 +1,8 @@
-"""App factory: routers, shared state in ``lifespan``, error handlers, body-size limit."""
+"""App factory: routers, shared state in ``app.state``, error handlers, body-size limit."""
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
@@ -64,16 +63,8 @@ def create_app(*, maps_dir: str | Path | None = None,
         from mcdwa.maps.bundled import bundled_maps_dir
 
         maps_dir = bundled_maps_dir()
-    registry = MapRegistry(maps_dir)
-
-    @asynccontextmanager
-    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        app.state.maps = registry  # the same object, whether or not lifespan ran
-        yield
-
-    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION,
-                  lifespan=lifespan)
-    app.state.maps = registry
+    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION)
+    app.state.maps = MapRegistry(maps_dir)
     app.state.scene_provider = scene_provider
     app.state.viewer_url = viewer_url
     app.state.static_dir = STATIC_DIR

@@ -334,12 +334,3 @@ class PlannerList(BaseModel):
     terms: dict[str, TermInfo]
     weight_range: list[float]
 
-
-class ErrorItem(BaseModel):
-    loc: list[str | int]
-    msg: str
-    type: str
-
-
-class ErrorBody(BaseModel):
-    detail: list[ErrorItem]
