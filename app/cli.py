@@ -37,8 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     api.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     api.add_argument("--port", type=int, default=8000)
     api.add_argument("--workers", type=int, default=1,
-                     help="worker processes (the API is stateless; 2 on this 2-core machine "
-                     "doubles the throughput)")
+                     help="worker processes; each has its own map registry, so the bundled "
+                     "maps answer alike in all of them but a map id from POST /maps is known "
+                     "only to the worker that registered it (send the map inline instead)")
     api.set_defaults(handler=cmd_api)
 
     serve = sub.add_parser("serve", help="start the 3D playground and the REST API")
