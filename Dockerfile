@@ -4,7 +4,7 @@ FROM python:3.11-slim
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1
 WORKDIR /opt/mcdwa
 COPY . .
-# Installed the README's way (editable, so the bundled maps/ of the checkout are found).
-RUN pip install -q -e '.[serve]'
+# A regular install: the maps and the landing page are package data, as .ci/wheel-check checks.
+RUN pip install -q '.[serve]'
 EXPOSE 8080 8000
 CMD ["mcdwa", "serve", "--host", "0.0.0.0"]
