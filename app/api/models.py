@@ -371,12 +371,3 @@ class PlannerList(BaseModel):
     terms: dict[str, TermInfo]
     weight_range: list[float]
 
-
-class ErrorItem(BaseModel):
-    loc: list[str | int]
-    msg: str
-    type: str
-
-
-class ErrorBody(BaseModel):
-    detail: list[ErrorItem]
