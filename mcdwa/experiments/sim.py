@@ -18,7 +18,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -33,6 +33,7 @@ GOAL_TOLERANCE = 0.3  # m
 STUCK_STEPS = 100  # cycles (10 s at Δt = 0.1 s)
 STUCK_DISTANCE = 0.5  # m
 MAX_EPISODE_STEPS = 20_000
+RUNNING = "running"  # the reason of an episode that has not ended
 
 
 @dataclass
@@ -194,12 +195,324 @@ def episode_end(states: list[np.ndarray], swept: np.ndarray, goal: np.ndarray, *
     return None
 
 
+class StartGoalError(ValueError):
+    """A start or goal an episode cannot use.
+
+    Attributes
+    ----------
+    field : "start" or "goal"
+    code : "missing", "invalid", "out_of_map" or "in_obstacle"
+    """
+
+    def __init__(self, message: str, field: str, code: str) -> None:
+        super().__init__(message)
+        self.field = field
+        self.code = code
+
+
+def check_max_steps(max_steps: Any) -> int:
+    """``max_steps`` as an int in [1, MAX_EPISODE_STEPS]; ValueError naming it otherwise."""
+    if isinstance(max_steps, bool) or not 1 <= int(max_steps) <= MAX_EPISODE_STEPS:
+        raise ValueError(f"max_steps = {max_steps!r} is outside [1, {MAX_EPISODE_STEPS}]")
+    return int(max_steps)
+
+
+def check_point(grid: GridMap, point: Any, field: str, robot_radius: float) -> np.ndarray:
+    """The one start / goal check of an episode: given, finite, on the map, robot disc free.
+
+    Parameters
+    ----------
+    grid : GridMap
+    point : array-like
+        ``field`` "start": (x, y, yaw) or (x, y, yaw, v, yaw_rate); "goal": (x, y).
+        None: the map's own start / goal.
+    field : "start" or "goal"
+    robot_radius : float
+        m; the disc of this radius around the point must not overlap an obstacle
+        or leave the map (``grid.clearance_at(point, window=5)``, the collision test).
+
+    Returns
+    -------
+    ndarray of shape (5,) for the start, (2,) for the goal
+
+    Raises
+    ------
+    StartGoalError
+        Naming ``field`` and why.
+    """
+    if point is None:
+        point = grid.start if field == "start" else grid.goal
+        if point is None:
+            raise StartGoalError(f"{field} is required: the map {grid.name!r} defines no "
+                                 f"{field}", field, "missing")
+    try:
+        value = as_state(point) if field == "start" else as_point(point, field)
+    except ValueError as error:
+        raise StartGoalError(f"{field}: {error}", field, "invalid") from None
+    x, y = float(value[0]), float(value[1])
+    if not grid.in_bounds(value[:2]):
+        bounds = tuple(round(b, 2) for b in grid.bounds)
+        raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is outside the map {bounds}",
+                             field, "out_of_map")
+    if grid.clearance_at(value[:2], window=5) < robot_radius:
+        raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is in collision: too close to an "
+                             f"obstacle for the robot disc of radius {robot_radius} m",
+                             field, "in_obstacle")
+    return value.copy()  # never a view of the caller's array
+
+
+class History(NamedTuple):
+    """An episode so far.
+
+    Attributes
+    ----------
+    states : ndarray of shape (T+1, 5), [x, y, yaw, v, yaw_rate] after each cycle
+    commands : ndarray of shape (T, 2), executed [v, yaw_rate]
+    obstacle_positions : ndarray of shape (T+1, J, 2), moving-obstacle centres at each state, m
+    """
+
+    states: np.ndarray
+    commands: np.ndarray
+    obstacle_positions: np.ndarray
+
+
+class Simulation:
+    """One episode, advanced one planning cycle at a time.
+
+    Parameters
+    ----------
+    grid : GridMap
+    start : (x, y, yaw) or (x, y, yaw, v, yaw_rate), optional
+        None: the map's start.
+    goal : (x, y), optional
+        None: the map's goal.
+    planner : Planner
+    max_steps : int
+        Step limit, in [1, MAX_EPISODE_STEPS] (Table I: 500); may be changed between steps.
+    obstacles : tuple of MovingObstacle, optional
+        Defaults to the map's own ``grid.moving_obstacles``.
+    seed : int, optional
+        Shifts each moving obstacle's starting phase reproducibly; None keeps them.
+    path : ndarray of shape (M, 2), optional
+        Global path; planned with :meth:`Planner.plan_path` if absent.
+    goal_tolerance, stuck_steps, stuck_distance
+        End conditions, see :func:`episode_end` (m, cycles, m).
+    start_time : float
+        The moving obstacles' clock at the start, s.
+
+    Raises
+    ------
+    StartGoalError
+        A missing, non-finite, off-map or colliding start or goal (see :func:`check_point`).
+    NoPathError
+        No ``path`` given and the planner finds none.
+    ValueError
+        ``max_steps`` or ``goal_tolerance`` out of range.
+
+    Attributes
+    ----------
+    planner : Planner
+        Assigning another planner takes effect at the next cycle.
+    reason : str or None
+        None while running, then "goal", "collision", "stuck" or "max_steps".
+    path : ndarray of shape (M, 2), goal : ndarray of shape (2,)
+    obstacles : tuple of MovingObstacle (phases seeded), obstacle_radii : ndarray of shape (J,)
+    planning_times : list of float, s per executed cycle
+    no_admissible_steps : int, executed cycles without an admissible candidate
+    """
+
+    def __init__(self, grid: GridMap, start: Any, goal: Any, planner: Planner, *,
+                 max_steps: int = 500, obstacles: tuple[MovingObstacle, ...] | None = None,
+                 seed: int | None = None, path: np.ndarray | None = None,
+                 goal_tolerance: float = GOAL_TOLERANCE, stuck_steps: int = STUCK_STEPS,
+                 stuck_distance: float = STUCK_DISTANCE, start_time: float = 0.0) -> None:
+        self.max_steps = max_steps
+        if not (math.isfinite(goal_tolerance) and 0.0 < goal_tolerance <= 100.0):
+            raise ValueError(f"goal_tolerance = {goal_tolerance!r} m is outside (0, 100]")
+        radius = planner.params.robot_radius
+        state = check_point(grid, start, "start", radius)
+        self.grid = grid
+        self.goal = check_point(grid, goal, "goal", radius)
+        self.path = np.asarray(planner.plan_path(grid, state[:2], self.goal) if path is None
+                               else path, dtype=float)
+        self.seed = seed
+        self.goal_tolerance, self.stuck_steps = goal_tolerance, stuck_steps
+        self.stuck_distance = stuck_distance
+        self.obstacles = _seeded_obstacles(
+            grid.moving_obstacles if obstacles is None else obstacles, seed)
+        positions, _, self.obstacle_radii = obstacle_states(self.obstacles, float(start_time))
+        self._planner = planner
+        self._states: list[np.ndarray] = [state]
+        self._commands: list[np.ndarray] = []
+        self._obstacle_track: list[np.ndarray] = [positions]
+        self.planning_times: list[float] = []
+        self.no_admissible_steps = 0
+        self.reason: str | None = None
+        # time = origin + (steps - steps at origin) * dt: k * dt exactly while dt is unchanged
+        self._clock = (float(start_time), 0)
+        self._preview: tuple[Decision, float] | None = None  # (decision, planning time s)
+
+    # ------------------------------------------------------------ settings
+    @property
+    def planner(self) -> Planner:
+        return self._planner
+
+    @planner.setter
+    def planner(self, planner: Planner) -> None:
+        if planner.params.dt != self._planner.params.dt:
+            self._clock = (self.time, self.steps)
+        self._planner = planner
+        self._preview = None
+
+    @property
+    def max_steps(self) -> int:
+        return self._max_steps
+
+    @max_steps.setter
+    def max_steps(self, value: int) -> None:
+        self._max_steps = check_max_steps(value)
+
+    def set_goal(self, goal: Any, path: np.ndarray | None = None) -> None:
+        """Aim a running episode at another goal; the path is replanned from the current
+        position unless given (ndarray of shape (M, 2)).
+
+        Raises
+        ------
+        StartGoalError, NoPathError
+            Nothing changes.
+        ValueError
+            The episode has ended.
+        """
+        self._check_running()
+        goal = check_point(self.grid, goal, "goal", self.planner.params.robot_radius)
+        if path is None:
+            path = self.planner.plan_path(self.grid, self.state[:2], goal)
+        self.goal, self.path = goal, np.asarray(path, dtype=float)
+        self._preview = None
+
+    # --------------------------------------------------------------- state
+    @property
+    def done(self) -> bool:
+        return self.reason is not None
+
+    @property
+    def steps(self) -> int:
+        """Cycles executed so far, T."""
+        return len(self._commands)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The current [x, y, yaw, v, yaw_rate], ndarray of shape (5,)."""
+        return self._states[-1]
+
+    @property
+    def time(self) -> float:
+        """The current time on the moving obstacles' clock, s."""
+        origin, steps_at_origin = self._clock
+        return origin + (self.steps - steps_at_origin) * self.planner.params.dt
+
+    @property
+    def planner_history(self) -> np.ndarray:
+        """The ``history`` input of the next :meth:`Planner.step`: [v, yaw_rate] of the two
+        states before the current one, oldest first, ndarray of shape (H, 2), H <= 2."""
+        return np.array(self._states[-3:-1]).reshape(-1, 5)[:, 3:5]
+
+    @property
+    def history(self) -> History:
+        """States, commands and obstacle positions so far."""
+        return History(np.array(self._states), np.array(self._commands).reshape(-1, 2),
+                       np.array(self._obstacle_track).reshape(
+                           len(self._states), len(self.obstacle_radii), 2))
+
+    def obstacle_array(self, t: float | None = None) -> np.ndarray:
+        """Moving obstacles at time ``t`` (default: now), ndarray of shape (J, 5):
+        [x, y, vx, vy, radius] (m, m/s), the planner's ``obstacles`` input."""
+        positions, velocities, radii = obstacle_states(self.obstacles,
+                                                       self.time if t is None else t)
+        return np.concatenate([positions, velocities, radii[:, None]], axis=1)
+
+    # ------------------------------------------------------------- cycles
+    def decision(self) -> Decision | None:
+        """The planning cycle for the current state under the current planner, goal and path
+        (what :meth:`step` executes next); computed once per state. None once the episode
+        has ended."""
+        if self.done:
+            return None
+        if self._preview is None:
+            began = time.perf_counter()
+            decision = self.planner.step(self.state, self.grid, self.path, self.goal,
+                                         obstacles=self.obstacle_array(),
+                                         history=self.planner_history)
+            self._preview = (decision, time.perf_counter() - began)
+        return self._preview[0]
+
+    def step(self) -> Decision:
+        """Plan (or reuse :meth:`decision`), execute the command for Δt, move the obstacles
+        and check the end conditions.
+
+        Returns
+        -------
+        Decision
+            The cycle whose command was executed.
+
+        Raises
+        ------
+        ValueError
+            The episode has already ended.
+        """
+        self._check_running()
+        decision = self.decision()
+        assert self._preview is not None
+        self.planning_times.append(self._preview[1])
+        self._preview = None
+        self.no_admissible_steps += decision.status != "ok"
+        params = self.planner.params
+        now = self.time
+        positions, _, radii = obstacle_states(self.obstacles, now)
+        next_positions, _, _ = obstacle_states(self.obstacles, now + params.dt)
+        state, collided, swept = advance(self.grid, self.state, decision.command, params.dt,
+                                         params.robot_radius, positions, next_positions, radii)
+        self._commands.append(decision.command.copy())
+        self._states.append(state)
+        self._obstacle_track.append(next_positions)
+        self.reason = "collision" if collided else episode_end(
+            self._states, swept, self.goal, goal_tolerance=self.goal_tolerance,
+            stuck_steps=self.stuck_steps, stuck_distance=self.stuck_distance)
+        if self.reason is None and self.steps >= self.max_steps:
+            self.reason = "max_steps"
+        return decision
+
+    def _check_running(self) -> None:
+        if self.done:
+            raise ValueError(f"the episode has ended ({self.reason}); start a new Simulation "
+                             "from its state")
+
+    # ------------------------------------------------------------- results
+    def episode(self) -> Episode:
+        """The episode so far (``reason`` "running" until it ends), with its metrics."""
+        history = self.history
+        episode = Episode(
+            map_name=self.grid.name, planner=self.planner.name, seed=self.seed, goal=self.goal,
+            states=history.states, commands=history.commands,
+            obstacle_positions=history.obstacle_positions, obstacle_radii=self.obstacle_radii,
+            path=self.path, reason=self.reason or RUNNING,
+            planning_times=np.array(self.planning_times),
+            no_admissible_steps=self.no_admissible_steps)
+        params = self.planner.params
+        episode.metrics = episode_metrics(episode, self.grid, params.robot_radius, params.dt)
+        return episode
+
+    def metrics(self) -> dict[str, Any]:
+        """Table II's metrics of the run so far (the keys of :func:`episode_metrics`)."""
+        return self.episode().metrics
+
+
 def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_steps: int = 500,
              obstacles: tuple[MovingObstacle, ...] | None = None, seed: int | None = None,
              path: np.ndarray | None = None, goal_tolerance: float = GOAL_TOLERANCE,
              stuck_steps: int = STUCK_STEPS, stuck_distance: float = STUCK_DISTANCE,
              on_step: Callable[[int, np.ndarray, Decision], None] | None = None) -> Episode:
-    """Run one episode.
+    """Run one episode: a :class:`Simulation` stepped until it ends.
 
     Parameters
     ----------
@@ -223,59 +536,11 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
     Episode
         Same inputs and seed -> identical episode (planning times aside).
     """
-    if isinstance(max_steps, bool) or not 1 <= int(max_steps) <= MAX_EPISODE_STEPS:
-        raise ValueError(f"max_steps = {max_steps!r} is outside [1, {MAX_EPISODE_STEPS}]")
-    if not (math.isfinite(goal_tolerance) and 0.0 < goal_tolerance <= 100.0):
-        raise ValueError(f"goal_tolerance = {goal_tolerance!r} m is outside (0, 100]")
-    params = planner.params
-    state = as_state(start)
-    goal = as_point(goal, "goal")
-    for name, point in (("start", state[:2]), ("goal", goal)):
-        if not grid.in_bounds(point):
-            raise ValueError(f"{name} {tuple(point)} is outside the map {grid.bounds}")
-    if grid.clearance_at(state[:2], window=5) < params.robot_radius:
-        raise ValueError(f"start {tuple(state[:2])} is in collision: the robot disc of radius "
-                         f"{params.robot_radius} m overlaps an obstacle")
-    if path is None:
-        path = planner.plan_path(grid, state[:2], goal)
-    path = np.asarray(path, dtype=float)
-    obstacles = _seeded_obstacles(grid.moving_obstacles if obstacles is None else obstacles, seed)
-    dt = params.dt
-
-    states, commands, planning_times = [state.copy()], [], []
-    positions0, _, radii = obstacle_states(obstacles, 0.0)
-    obstacle_track = [positions0]
-    no_admissible = 0
-    reason = "max_steps"
-    for step in range(int(max_steps)):
-        t = step * dt
-        positions, velocities, _ = obstacle_states(obstacles, t)
-        obstacle_array = np.concatenate([positions, velocities, radii[:, None]], axis=1)
-        history = np.array(states[-3:-1])[:, 3:5] if len(states) > 1 else None
-        began = time.perf_counter()
-        decision = planner.step(state, grid, path, goal, obstacles=obstacle_array, history=history)
-        planning_times.append(time.perf_counter() - began)
-        no_admissible += decision.status != "ok"
+    simulation = Simulation(grid, start, goal, planner, max_steps=max_steps, obstacles=obstacles,
+                            seed=seed, path=path, goal_tolerance=goal_tolerance,
+                            stuck_steps=stuck_steps, stuck_distance=stuck_distance)
+    while not simulation.done:
         if on_step is not None:
-            on_step(step, state, decision)
-        next_positions, _, _ = obstacle_states(obstacles, t + dt)
-        state, collided, swept = advance(grid, state, decision.command, dt, params.robot_radius,
-                                         positions, next_positions, radii)
-        commands.append(decision.command.copy())
-        states.append(state)
-        obstacle_track.append(next_positions)
-        end = "collision" if collided else episode_end(
-            states, swept, goal, goal_tolerance=goal_tolerance, stuck_steps=stuck_steps,
-            stuck_distance=stuck_distance)
-        if end is not None:
-            reason = end
-            break
-
-    episode = Episode(
-        map_name=grid.name, planner=planner.name, seed=seed, goal=goal,
-        states=np.array(states), commands=np.array(commands).reshape(-1, 2),
-        obstacle_positions=np.array(obstacle_track).reshape(len(states), len(radii), 2),
-        obstacle_radii=radii, path=path, reason=reason,
-        planning_times=np.array(planning_times), no_admissible_steps=no_admissible)
-    episode.metrics = episode_metrics(episode, grid, params.robot_radius, dt)
-    return episode
+            on_step(simulation.steps, simulation.state, simulation.decision())
+        simulation.step()
+    return simulation.episode()
