@@ -17,7 +17,7 @@ import numpy as np
 from mcdwa.astar import NoPathError, plan_path
 from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.planners import PLANNER_NAMES, PRESETS, Planner, make_planner
-from mcdwa.experiments.sim import simulate
+from mcdwa.experiments.sim import Simulation, StartGoalError
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png
@@ -239,15 +239,16 @@ def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, A
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, sim_steps=request.max_steps)
     map_id, grid = resolve_map(registry, request)
-    start = _default_point(request.start, grid.start, "start")
-    goal = _default_point(request.goal, grid.goal, "goal")
-    check_point(grid, start[:2], "start", radius=planner.params.robot_radius)
-    check_point(grid, goal, "goal")
     path = np.asarray(request.path, dtype=float) if request.path is not None else None
-    episode = simulate(grid, start, goal, planner, max_steps=request.max_steps,
-                       obstacles=None if request.moving_obstacles else (), seed=request.seed,
-                       path=path)
-    out = episode.to_dict(include_trajectory=request.include_trajectory)
+    try:
+        simulation = Simulation(grid, request.start, request.goal, planner,
+                                max_steps=request.max_steps, seed=request.seed, path=path,
+                                obstacles=None if request.moving_obstacles else ())
+    except StartGoalError as exc:
+        raise ApiError(422, ["body", exc.field], str(exc), exc.code) from None
+    while not simulation.done:
+        simulation.step()
+    out = simulation.episode().to_dict(include_trajectory=request.include_trajectory)
     out["metrics"] = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                       for k, v in out["metrics"].items()}
     out["map_id"] = map_id
