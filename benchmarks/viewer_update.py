@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-from app.viewer.state import Playground, candidate_colors
+from app.viewer.colours import candidate_colors
+from app.viewer.state import Playground
 from app.viewer.viewer import Viewer
 
 

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mcdwa import GridMap, MovingObstacle, make_planner, simulate
-from mcdwa.experiments.sim import _first_contact
+from mcdwa import GridMap, MovingObstacle, load_map, make_planner, simulate
+from mcdwa.experiments.sim import Simulation, StartGoalError, _first_contact
 
 
 def open_map(size_cells: int = 200, resolution: float = 0.1) -> GridMap:
@@ -129,3 +129,118 @@ def test_an_episode_never_ends_inside_an_obstacle(seed, planner):
     # motion <= 2 x 0.025 m per sub-sample) while the recorded obstacle position is the one
     # at the end of the period, up to 0.6 m/s x 0.1 s further on
     assert gap >= 0.4 + 0.3 - 0.05 - 0.06
+
+
+# ------------------------------------------------------------------ the stepper
+SMALL = {"v_samples": 5, "yaw_rate_samples": 9}  # K = 45
+
+
+def moving_map() -> GridMap:
+    from mcdwa.maps.bundled import resolve_map
+
+    return load_map(resolve_map("moving_00"))
+
+
+def test_stepping_a_simulation_gives_the_simulate_episode():
+    grid = moving_map()
+    planner = make_planner("mc-dwa", **SMALL)
+    episode = simulate(grid, grid.start, grid.goal, planner, max_steps=15, seed=3)
+    simulation = Simulation(grid, grid.start, grid.goal, planner, max_steps=15, seed=3)
+    executed = []
+    while not simulation.done:
+        executed.append(simulation.step().command)
+    np.testing.assert_array_equal(simulation.history.states, episode.states)
+    np.testing.assert_array_equal(simulation.history.commands, episode.commands)
+    np.testing.assert_array_equal(np.array(executed), episode.commands)
+    np.testing.assert_array_equal(simulation.history.obstacle_positions,
+                                  episode.obstacle_positions)
+    stepped = simulation.episode()
+    assert stepped.reason == episode.reason == "max_steps"
+    for metrics in (stepped.metrics, episode.metrics):
+        metrics.pop("planning_ms")
+    assert stepped.metrics == episode.metrics
+
+
+def test_done_and_reason_while_running_and_at_the_end():
+    grid = open_map()
+    simulation = Simulation(grid, (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"),
+                            path=np.array([[3.0, 10.0], [13.0, 10.0]]), max_steps=3)
+    for _ in range(2):
+        simulation.step()
+        assert not simulation.done and simulation.reason is None
+    simulation.step()
+    assert simulation.done and simulation.reason == "max_steps" and simulation.steps == 3
+    assert simulation.decision() is None
+    with pytest.raises(ValueError, match=r"ended \(max_steps\)"):
+        simulation.step()
+    arrived = Simulation(grid, (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"),
+                         path=np.array([[3.0, 10.0], [13.0, 10.0]]))
+    while not arrived.done:
+        arrived.step()
+    assert arrived.reason == "goal"
+
+
+def test_metrics_of_the_run_so_far():
+    grid = open_map()
+    goal = np.array([13.0, 10.0])
+    simulation = Simulation(grid, (3.0, 10.0, 0.0), goal, make_planner("dwa"),
+                            path=np.array([[3.0, 10.0], goal]))
+    for _ in range(12):
+        simulation.step()
+    metrics = simulation.metrics()
+    positions = simulation.history.states[:, :2]
+    assert metrics["reason"] == "running" and not metrics["success"]
+    assert metrics["TS"] == 12 and len(positions) == 13
+    # PL = sum of the executed segment lengths; the goal distance from the last position
+    assert metrics["PL"] == pytest.approx(np.hypot(*np.diff(positions, axis=0).T).sum())
+    assert metrics["final_goal_distance"] == pytest.approx(np.hypot(*(positions[-1] - goal)))
+    assert set(metrics) == set(simulate(grid, (3.0, 10.0, 0.0), goal, make_planner("dwa"),
+                                        path=np.array([[3.0, 10.0], goal]),
+                                        max_steps=1).metrics)
+
+
+def test_a_new_planner_takes_effect_at_the_next_cycle():
+    grid = moving_map()
+    simulation = Simulation(grid, grid.start, grid.goal, make_planner("mc-dwa", **SMALL))
+    simulation.step()
+    assert simulation.decision().weights["path_adherence"] != 3.0
+    heavier = make_planner("mc-dwa", path_adherence=3.0, **SMALL)
+    state, history = simulation.state.copy(), simulation.planner_history
+    expected = heavier.step(state, grid, simulation.path, simulation.goal,
+                            obstacles=simulation.obstacle_array(), history=history)
+    simulation.planner = heavier
+    executed = simulation.step()
+    assert executed.weights["path_adherence"] == 3.0
+    np.testing.assert_array_equal(executed.command, expected.command)
+    np.testing.assert_array_equal(simulation.history.commands[-1], expected.command)
+
+
+def test_a_new_time_step_keeps_the_clock_running():
+    grid = open_map()
+    simulation = Simulation(grid, (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"),
+                            path=np.array([[3.0, 10.0], [13.0, 10.0]]), start_time=1.0)
+    simulation.step()
+    simulation.step()
+    assert simulation.time == pytest.approx(1.0 + 2 * 0.1)
+    simulation.planner = make_planner("dwa", dt=0.2)
+    simulation.step()
+    assert simulation.time == pytest.approx(1.2 + 0.2)
+
+
+@pytest.mark.parametrize("start, goal, field, code", [
+    ((-1.0, 5.0, 0.0), (8.0, 8.0), "start", "out_of_map"),
+    ((5.05, 5.3, 0.0), (8.0, 8.0), "start", "in_obstacle"),
+    ((5.0, 5.0, 0.0, 1.0), (8.0, 8.0), "start", "invalid"),
+    ((2.0, 2.0, 0.0), (8.0, 12.0), "goal", "out_of_map"),
+    ((2.0, 2.0, 0.0), (5.05, 5.2), "goal", "in_obstacle"),
+    ((2.0, 2.0, 0.0), (float("nan"), 5.0), "goal", "invalid"),
+    ((2.0, 2.0, 0.0), None, "goal", "missing"),
+])
+def test_a_bad_start_or_goal_names_its_field(start, goal, field, code):
+    blocked = np.zeros((100, 100), dtype=bool)
+    blocked[50, 50] = True  # the cell [5.0, 5.1) x [5.0, 5.1)
+    grid = GridMap.from_array(blocked, 0.1)  # 10 m x 10 m, no start or goal of its own
+    with pytest.raises(StartGoalError) as raised:
+        Simulation(grid, start, goal, make_planner("dwa"))
+    assert (raised.value.field, raised.value.code) == (field, code)
+    assert str(raised.value).startswith(field)

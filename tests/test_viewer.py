@@ -8,21 +8,20 @@ import socket
 import numpy as np
 import pytest
 
-from app.viewer.state import (
+from app.viewer.colours import (
     CONSTRAINT_COLORS,
     INADMISSIBLE_GREY,
     VALUE_KINDS,
-    Playground,
     candidate_colors,
     colormap,
-    ground_point,
     quantities,
     segment_colors,
     segments,
     speed_colors,
     velocity_space_image,
 )
-from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner, simulate
+from app.viewer.state import Playground, ground_point
+from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner
 from mcdwa.dwa.window import Window
 from mcdwa.maps.bundled import resolve_map
 
@@ -208,11 +207,11 @@ def test_start_click_moves_the_start_and_resets(playground):
 def test_reset_puts_the_robot_back(playground):
     for _ in range(5):
         playground.step()
-    assert playground.steps == 5 and len(playground.main.states) == 6
+    assert playground.steps == 5 and len(playground.main.history.states) == 6
     playground.reset()
     np.testing.assert_allclose(playground.main.state, [3.37, 6.01, 0.532, 0.0, 0.0])
     assert playground.steps == 0 and playground.sim_time == 0.0
-    assert len(playground.main.states) == 1
+    assert len(playground.main.history.states) == 1
 
 
 def test_map_switch_and_a_bad_map(playground):
@@ -224,26 +223,13 @@ def test_map_switch_and_a_bad_map(playground):
     assert playground.map_name == "trap_02"
 
 
-# ------------------------------------------------------------ the same simulation
-def test_stepping_matches_mcdwa_simulate():
-    """The viewer advances robot and obstacles exactly as mcdwa.simulate does."""
-    grid = load_map(resolve_map("moving_00"))
-    planner = make_planner("mc-dwa", **SMALL)
-    episode = simulate(grid, grid.start, grid.goal, planner, max_steps=15)
-    playground = Playground("moving_00", "mc-dwa", overrides=SMALL)
-    for _ in range(15):
-        playground.step()
-    np.testing.assert_array_equal(playground.main.trajectory, episode.states)
-    metrics = playground.metrics()
-    assert metrics["TS"] == 15 and metrics["PL"] == episode.metrics["PL"]
-
-
+# ------------------------------------------------------------------- compare mode
 def test_compare_mode_runs_ghosts(playground):
     playground.set_compare(["dwa", "pred-dwa"])
     for _ in range(3):
         playground.step()
     assert set(playground.ghosts) == {"dwa", "pred-dwa"}
-    assert all(len(g.states) == 4 for g in playground.ghosts.values())
+    assert all(len(g.history.states) == 4 for g in playground.ghosts.values())
     assert playground.ghosts["dwa"].planner.params.v_samples == 5  # shared limits
     with pytest.raises(ParameterError, match="nope"):
         playground.set_compare(["nope"])
@@ -334,7 +320,7 @@ def test_lesson_loads_its_case(viewer):
     playground = viewer.playground
     assert playground.map_name == "door_00" and playground.planner_name == "dwa"
     assert set(playground.ghosts) == {"mc-dwa"}
-    assert viewer.color_by == "rejected_by"
+    assert viewer.settings.color_by == "rejected_by"
     assert "door" in viewer.gui.lesson_note.content
 
 
@@ -364,7 +350,7 @@ def test_camera_views():
 
 
 def test_breakdown_names_chosen_and_runner_up(playground):
-    from app.viewer.state import breakdown_table
+    from app.viewer.colours import breakdown_table
 
     decision = playground.decision
     html = breakdown_table(decision)
@@ -392,7 +378,7 @@ def test_colouring_controls_reach_the_drawing(viewer):
     assert "path_adherence" in gui.color_by.options
     gui.color_by.value = "rejected_by"
     gui.lift.value = 1.5
-    assert (viewer.color_by, viewer.lift_scale) == ("rejected_by", 1.5)
+    assert (viewer.settings.color_by, viewer.settings.lift_scale) == ("rejected_by", 1.5)
     before = viewer.frames_drawn
     viewer.draw()
     assert viewer.frames_drawn == before + 1

@@ -1,6 +1,8 @@
 """The 3D playground: a viser viewer drawing the planner core's decisions live.
 
-- :mod:`app.viewer.state`: the shared simulation and the colour mapping (no viser);
+- :mod:`app.viewer.state`: the playground model, one Simulation per robot (no viser);
+- :mod:`app.viewer.colours`: a decision's candidate colours, segments and HTML (no viser);
+- :mod:`app.viewer.settings`: the display settings the GUI writes and the viewer reads;
 - :mod:`app.viewer.scene`: one draw function per scene layer;
 - :mod:`app.viewer.gui`: the control panel;
 - :mod:`app.viewer.lessons`: prepared failure cases for a class;

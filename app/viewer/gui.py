@@ -12,9 +12,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mcdwa import CONSTRAINTS, PLANNER_NAMES, PRESETS, TERMS, ParameterError, parameter_specs
+from mcdwa import PLANNER_NAMES, PRESETS, TERMS, ParameterError, parameter_specs
 from mcdwa.dwa.params import WEIGHT_RANGE, WEIGHT_SLIDER_MAX
+from mcdwa.experiments.sim import MAX_EPISODE_STEPS
 
+from .colours import (
+    CHOSEN_COLOR,
+    RUNNER_UP_COLOR,
+    VALUE_KINDS,
+    breakdown_table,
+    colorbar,
+    metrics_table,
+    quantities,
+    swatch,
+    velocity_space_image,
+    vspace_caption,
+)
 from .lessons import LESSONS
 from .scene import (
     GOAL_RGB,
@@ -25,17 +38,8 @@ from .scene import (
     START_RGB,
     drawn_candidates,
 )
-from .state import (
-    CAMERA_VIEWS,
-    CHOSEN_COLOR,
-    CONSTRAINT_COLORS,
-    RUNNER_UP_COLOR,
-    VALUE_KINDS,
-    breakdown_table,
-    colorbar,
-    swatch,
-    velocity_space_image,
-)
+from .settings import CLICK_TARGETS
+from .state import CAMERA_VIEWS
 
 if TYPE_CHECKING:
     from .viewer import Viewer
@@ -60,11 +64,16 @@ def slider_step(low: float, high: float, integer: bool) -> float:
 
 
 class Gui:
-    """Builds the folders and keeps them in sync with the playground."""
+    """Builds the folders and keeps them in sync with the playground.
+
+    The display controls write ``viewer.settings`` (a :class:`ViewSettings`);
+    the parameter and planner controls call the playground.
+    """
 
     def __init__(self, viewer: Viewer) -> None:
         self.viewer = viewer
         self.pg = viewer.playground
+        self.settings = viewer.settings
         gui = viewer.server.gui
         self.gui = gui
         self._syncing = False
@@ -78,14 +87,14 @@ class Gui:
             self.play = gui.add_button("Play", icon=None, hint="run / pause the shared simulation")
             self.step_button = gui.add_button("Step", hint="one control cycle Δt")
             self.reset_button = gui.add_button("Reset", hint="robots back to the start")
-            self.speed = gui.add_slider("speed", 0.1, 5.0, 0.1, viewer.speed,
+            self.speed = gui.add_slider("speed", 0.1, 5.0, 0.1, self.settings.speed,
                                         hint="simulation speed, × real time")
-            self.click_sets = gui.add_dropdown("click sets", ("goal", "start"),
-                                               initial_value="goal",
+            self.click_sets = gui.add_dropdown("click sets", CLICK_TARGETS,
+                                               initial_value=self.settings.click_target,
                                                hint="what a click on the ground moves; "
                                                     "shift-click always moves the start")
             self.max_steps = gui.add_number("max_steps", self.pg.max_steps, min=1,
-                                            max=20_000, step=1,
+                                            max=MAX_EPISODE_STEPS, step=1,
                                             hint="episode ends after this many cycles")
             self.status = gui.add_markdown("")
 
@@ -105,14 +114,17 @@ class Gui:
             self.lesson_note = gui.add_markdown("Pick a prepared failure case.")
 
         with gui.add_folder("Colouring", order=4):
-            self.color_by = gui.add_dropdown("colour by", ["total"], initial_value="total",
+            self.color_by = gui.add_dropdown("colour by", ["total"],
+                                             initial_value=self.settings.color_by,
                                              hint="quantity the candidate rollouts show")
             self.value_kind = gui.add_dropdown("term value", VALUE_KINDS,
-                                               initial_value=viewer.value_kind)
-            self.lift = gui.add_slider("lift by score", 0.0, 3.0, 0.05, viewer.lift_scale,
+                                               initial_value=self.settings.value_kind)
+            self.lift = gui.add_slider("lift by score", 0.0, 3.0, 0.05, self.settings.lift_scale,
                                        hint="raise each rollout by score × this height, m")
-            self.show_candidates = gui.add_checkbox("show candidates", True)
-            self.camera = gui.add_dropdown("camera", CAMERA_VIEWS, initial_value="robot",
+            self.show_candidates = gui.add_checkbox("show candidates",
+                                                    self.settings.show_candidates)
+            self.camera = gui.add_dropdown("camera", CAMERA_VIEWS,
+                                           initial_value=self.settings.camera_view,
                                            hint="move every viewer's camera to a preset view")
             self.colorbar = gui.add_image(colorbar(), label="colour scale: low → high",
                                           format="png")
@@ -186,8 +198,11 @@ class Gui:
         self.play.on_click(lambda _: viewer.set_playing(not viewer.playing))
         self.step_button.on_click(lambda _: self._guard(viewer.single_step))
         self.reset_button.on_click(lambda _: self._guard(self.pg.reset))
-        self.speed.on_update(lambda e: setattr(viewer, "speed", float(e.target.value)))
-        self.max_steps.on_update(lambda e: self._guard(self._set_max_steps, e.target.value))
+        self.speed.on_update(lambda e: setattr(self.settings, "speed", float(e.target.value)))
+        self.click_sets.on_update(lambda e: setattr(self.settings, "click_target",
+                                                    e.target.value))
+        self.max_steps.on_update(lambda e: self._guard(setattr, self.pg, "max_steps",
+                                                       e.target.value))
         self.planner.on_update(lambda e: self._not_syncing(self._on_planner, e.target.value))
         self.map.on_update(lambda e: self._not_syncing(self._on_map, e.target.value))
         for name, box in self.compare.items():
@@ -197,7 +212,8 @@ class Gui:
         self.value_kind.on_update(lambda e: self._not_syncing(self._on_colouring))
         self.lift.on_update(lambda e: self._not_syncing(self._on_colouring))
         self.show_candidates.on_update(lambda e: self._not_syncing(self._on_colouring))
-        self.camera.on_update(lambda e: self._guard(viewer.set_camera_view, e.target.value))
+        self.camera.on_update(lambda e: self._guard(setattr, self.settings, "camera_view",
+                                                    e.target.value))
         self.reset_params.on_click(lambda _: self._guard(self._on_reset_params))
 
     # ---------------------------------------------------------- callbacks
@@ -230,12 +246,6 @@ class Gui:
             self.show_error("")
         self.viewer.request_redraw()
 
-    def _set_max_steps(self, value: Any) -> None:
-        steps = int(value)
-        if not 1 <= steps <= 20_000:
-            raise ValueError(f"max_steps = {value!r} is outside [1, 20000]")
-        self.pg.max_steps = steps
-
     def _on_planner(self, name: str) -> None:
         self.pg.set_planner(name)
         self.build_weights()
@@ -260,17 +270,17 @@ class Gui:
         self.pg.set_planner(lesson.planner)
         self.pg.reset_params()
         self.pg.set_compare(lesson.compare)
-        self.viewer.color_by = lesson.color_by
+        self.settings.color_by = lesson.color_by
         self.lesson_note.content = lesson.note
         self.build_weights()
         self.sync()
 
     def _on_colouring(self) -> None:
-        viewer = self.viewer
-        viewer.color_by = self.color_by.value
-        viewer.value_kind = self.value_kind.value
-        viewer.lift_scale = float(self.lift.value)
-        viewer.show_candidates = bool(self.show_candidates.value)
+        settings = self.settings
+        settings.color_by = self.color_by.value
+        settings.value_kind = self.value_kind.value
+        settings.lift_scale = float(self.lift.value)
+        settings.show_candidates = bool(self.show_candidates.value)
 
     def _on_reset_params(self) -> None:
         self.pg.reset_params()
@@ -306,8 +316,8 @@ class Gui:
         self.status.content = status
         self.play.label = "Pause" if self.viewer.playing else "Play"
         if decision is not None:
-            options = ["total", "rejected_by", *decision.term_keys]
-            wanted = self.viewer.color_by if self.viewer.color_by in options else "total"
+            options = quantities(decision)
+            wanted = self.settings.color_by if self.settings.color_by in options else "total"
             if tuple(self.color_by.options) != tuple(options) or self.color_by.value != wanted:
                 self._colour_sync = True  # the draw thread's own flag: user edits still count
                 try:
@@ -348,30 +358,3 @@ def scene_key() -> str:
             "<br/>Executed trajectory coloured by speed, 0 → v_max on the same scale; "
             "ghost robots and their trajectories in their own colour. Click the ground to "
             "set the goal, shift-click to move the start.</div>")
-
-
-def vspace_caption(decision: Any) -> str:
-    """HTML legend of the (v, ω) image: axes, colours, counts per constraint."""
-    window = decision.window
-    counts = decision.to_dict()["rejected_counts"]
-    marks = " ".join(f"{swatch(CONSTRAINT_COLORS[name])} {name} {counts[name]}"
-                     for name in CONSTRAINTS)
-    return ('<div style="font-size:0.8em;line-height:1.5">'
-            f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
-            f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right).<br/>"
-            f"Admissible cells coloured by total (scale above); rejected: {marks}<br/>"
-            f"{swatch(CHOSEN_COLOR)} chosen (white) {swatch(RUNNER_UP_COLOR)} runner-up</div>")
-
-
-def metrics_table(metrics: dict[str, dict]) -> str:
-    """HTML table of TS, PL, MSD, PC and outcome per robot (first = main, then ghosts)."""
-    cell = 'style="padding:1px 5px;text-align:right"'
-    names = ("robot", "TS", "PL m", "MSD m", "PC 1/m", "outcome")
-    rows = ["<tr>" + "".join(f"<th {cell}>{n}</th>" for n in names) + "</tr>"]
-    for name, m in metrics.items():
-        robot = f"{swatch(m['color'])} {name}" if "color" in m else name
-        values = (robot, m["TS"], f"{m['PL']:.2f}", f"{m['MSD']:.3f}", f"{m['PC']:.3f}",
-                  m["outcome"])
-        rows.append("<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>")
-    return ('<table style="border-collapse:collapse;font-size:0.85em">'
-            f"{''.join(rows)}</table>")

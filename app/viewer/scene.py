@@ -16,11 +16,10 @@ import viser
 
 from mcdwa import Decision, GridMap
 
-from .state import (
+from .colours import (
     CHOSEN_COLOR,
     RUNNER_UP_COLOR,
     Coloring,
-    Run,
     segment_colors,
     segments,
     speed_colors,
@@ -256,10 +255,3 @@ class SceneLayers:
         else:
             self.scene.add_line_segments("/candidates/chosen", np.zeros((1, 2, 3)),
                                          colors=(0, 0, 0), visible=False)
-
-    def draw_run(self, key: str, run: Run, v_max: float, *,
-                 color: tuple[int, int, int] = ROBOT_RGB, opacity: float | None = None) -> None:
-        """Robot and its executed trajectory."""
-        self.draw_robot(key, run.state, run.planner.params.robot_radius, color=color,
-                        opacity=opacity)
-        self.draw_trajectory(key, run.trajectory, v_max)

@@ -20,9 +20,11 @@ import viser
 
 from mcdwa import ParameterError
 
+from .colours import candidate_colors, quantities
 from .gui import Gui
 from .scene import GHOST_RGBS, LOCAL_PATH_RGB, PATH_RGB, ROBOT_RGB, SceneLayers
-from .state import RUNNING, Playground, camera_pose, candidate_colors, ground_point
+from .settings import ViewSettings
+from .state import RUNNING, Playground, camera_pose, ground_point, outcome_of
 
 DISPLAY_HZ = 20.0
 
@@ -40,6 +42,13 @@ class Viewer:
     threads : bool
         Start the simulation and draw threads (False: the caller steps and draws,
         as the update benchmark does).
+
+    Attributes
+    ----------
+    settings : ViewSettings
+        What is drawn and how fast the simulation runs; the Gui writes it.
+    playing : bool
+        The simulation thread is stepping the playground.
     """
 
     def __init__(self, playground: Playground, *, host: str = "127.0.0.1", port: int = 8080,
@@ -52,12 +61,8 @@ class Viewer:
         self.host, self.port = host, self.server.get_port()
         self.display_hz = float(display_hz)
         self.playing = False
-        self.speed = 1.0  # × real time
-        self.color_by = "total"
-        self.value_kind = "weighted"
-        self.lift_scale = 0.0
-        self.show_candidates = True
-        self.camera_view = "robot"
+        self.settings = ViewSettings()
+        self._camera_view = self.settings.camera_view  # the view the cameras were last moved to
         self.layers = SceneLayers(self.server)
         self._drawn_version = -1
         self._drawn_map: Any = None
@@ -122,7 +127,7 @@ class Viewer:
             if not moved or self.playground.finished:
                 self.playing = False
             self._redraw.set()
-            period = self.playground.planner.params.dt / max(self.speed, 1e-3)
+            period = self.playground.planner.params.dt / max(self.settings.speed, 1e-3)
             time.sleep(max(0.0, period - (time.perf_counter() - began)))
 
     def _draw_loop(self) -> None:
@@ -148,8 +153,8 @@ class Viewer:
         with pg.lock:
             grid, goal, start = pg.grid, pg.goal.copy(), pg.start.copy()
             runs = {"": pg.main, **pg.ghosts}
-            snapshot = {key: (run.trajectory, run.path, run.decision, run.planner.params,
-                              run.outcome) for key, run in runs.items()}
+            snapshot = {key: (run.history.states, run.path, run.decision(), run.planner.params,
+                              outcome_of(run)) for key, run in runs.items()}
             obstacles = pg.obstacle_array()
             metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
             colors = [ROBOT_RGB, *(GHOST_RGBS[i % len(GHOST_RGBS)] for i in range(len(runs) - 1))]
@@ -158,12 +163,12 @@ class Viewer:
             status = (f"t = {pg.sim_time:.1f} s, step {pg.steps}, "
                       f"**{pg.outcome}**" + ("" if pg.outcome == RUNNING else " — episode over"))
             version = pg.version
+        settings = self.settings
         decision = snapshot[""][2]
         coloring = None
         if decision is not None:
-            quantity = self.color_by if self.color_by in (
-                "total", "rejected_by", *decision.term_keys) else "total"
-            coloring = candidate_colors(decision, quantity, self.value_kind)
+            quantity = settings.color_by if settings.color_by in quantities(decision) else "total"
+            coloring = candidate_colors(decision, quantity, settings.value_kind)
         with self.server.atomic():
             if self._drawn_map is not grid:
                 self.layers.draw_map(grid)
@@ -192,28 +197,26 @@ class Viewer:
             local = decision.local_path if decision is not None else np.zeros((0, 2))
             self.layers.draw_path(local, name="/path/local", color=LOCAL_PATH_RGB, height=0.035,
                                   thickness=0.09)
-            self.layers.draw_candidates(decision, coloring, lift_scale=self.lift_scale,
-                                        visible=self.show_candidates)
+            self.layers.draw_candidates(decision, coloring, lift_scale=settings.lift_scale,
+                                        visible=settings.show_candidates)
             self.gui.update_panels(decision, coloring, metrics, status)
-            if self.camera_view == "follow robot":
+            if settings.camera_view == "follow robot":
                 self._set_camera(snapshot[""][0][-1][:3])
+            elif settings.camera_view != self._camera_view:
+                self._set_camera()
         self._drawn_version = version
         self.frames_drawn += 1
 
     def _set_camera(self, robot_pose: np.ndarray | None = None) -> None:
         pg = self.playground
         start = pg.start if robot_pose is None else robot_pose
-        position, look_at = camera_pose(pg.grid, start, pg.goal, self.camera_view)
+        position, look_at = camera_pose(pg.grid, start, pg.goal, self.settings.camera_view)
+        self._camera_view = self.settings.camera_view
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
         for client in self.server.get_clients().values():
             client.camera.position = tuple(position)
             client.camera.look_at = tuple(look_at)
-
-    def set_camera_view(self, view: str) -> None:
-        """Move every client's camera to a preset view (see :func:`camera_pose`)."""
-        self.camera_view = view
-        self._set_camera()
 
     # --------------------------------------------------------------- clicks
     def _register_clicks(self) -> None:
@@ -221,7 +224,7 @@ class Viewer:
 
         @scene.on_click()
         def _(event: viser.SceneClickEvent) -> None:
-            self._on_click(event, self.gui.click_sets.value)
+            self._on_click(event, self.settings.click_target)
 
         @scene.on_click(modifier="shift")
         def _(event: viser.SceneClickEvent) -> None:

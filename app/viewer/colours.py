@@ -1,0 +1,301 @@
+"""Colours and HTML of one planning cycle: what the scene and the panels show of a Decision.
+
+No viser import. :func:`candidate_colors` gives one RGB colour per candidate
+(by total, by the constraint that rejected it, or by one term);
+:func:`segments` / :func:`segment_colors` turn rollouts into the line
+segments of one ``add_line_segments`` call; :func:`breakdown_table`,
+:func:`vspace_caption` and :func:`metrics_table` are the panels' HTML.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mcdwa import CONSTRAINTS, TERMS, Decision
+
+# Colour maps: piecewise-linear through a few control points (sRGB, 0..255).
+VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98],
+                    [253, 231, 37]], dtype=float)
+INADMISSIBLE_GREY = np.array([90, 90, 96], dtype=np.uint8)
+#: One colour per constraint of :data:`mcdwa.CONSTRAINTS`, plus "admissible".
+#: Hues kept away from the viridis scale (purple-blue-green-yellow) so a rejected cell
+#: never reads as a score.
+CONSTRAINT_COLORS: dict[str, tuple[int, int, int]] = {
+    "admissible": (46, 204, 113),
+    "kinematic": (140, 86, 75),
+    "dynamic": (60, 60, 60),
+    "lateral": (247, 129, 191),
+    "collision": (214, 39, 40),
+    "braking": (255, 127, 14),
+}
+assert set(CONSTRAINT_COLORS) == {"admissible", *CONSTRAINTS}
+VALUE_KINDS = ("weighted", "normalised", "raw")
+CHOSEN_COLOR = (255, 255, 255)
+RUNNER_UP_COLOR = (0, 229, 255)
+
+
+def colormap(fraction: np.ndarray) -> np.ndarray:
+    """Viridis-like colours for values in [0, 1] (clipped), ndarray of shape (..., 3) uint8."""
+    fraction = np.clip(np.nan_to_num(np.asarray(fraction, dtype=float)), 0.0, 1.0)
+    position = fraction * (len(VIRIDIS) - 1)
+    low = np.minimum(position.astype(int), len(VIRIDIS) - 2)
+    weight = (position - low)[..., None]
+    return np.rint(VIRIDIS[low] * (1 - weight) + VIRIDIS[low + 1] * weight).astype(np.uint8)
+
+
+def quantities(decision: Decision) -> list[str]:
+    """What the candidates can be coloured by: "total", "rejected_by", then every term key."""
+    return ["total", "rejected_by", *decision.term_keys]
+
+
+@dataclass(frozen=True)
+class Coloring:
+    """Candidate colours of one cycle and their legend.
+
+    Attributes
+    ----------
+    colors : ndarray of shape (K, 3), uint8
+    score : ndarray of shape (K,), the coloured value scaled to [0, 1] (0 for inadmissible);
+        the lift-by-score option raises each rollout by ``score * scale``
+    low, high : float, the value range the colour scale spans (over admissible candidates)
+    label : str, e.g. "total" or "path_adherence (weighted)"
+    legend : str, markdown
+    """
+
+    colors: np.ndarray
+    score: np.ndarray
+    low: float
+    high: float
+    label: str
+    legend: str
+
+
+def candidate_colors(decision: Decision, quantity: str = "total",
+                     kind: str = "weighted") -> Coloring:
+    """Colour every candidate of ``decision`` by one quantity.
+
+    Parameters
+    ----------
+    decision : Decision
+    quantity : str
+        "total", "rejected_by" (one colour per constraint of ``CONSTRAINTS``,
+        plus admissible) or a term key present in the decision.
+    kind : str
+        For a term: "raw", "normalised" or "weighted" (ignored otherwise).
+
+    Returns
+    -------
+    Coloring
+        Values are mapped to the colour scale over the admissible candidates
+        (the set the planner normalises and chooses over); inadmissible
+        candidates are grey. With no admissible candidate, over all of them.
+
+    Raises
+    ------
+    ValueError
+        Unknown quantity or kind.
+    """
+    count = len(decision.controls)
+    admissible = decision.admissible
+    if quantity == "rejected_by":
+        colors = np.empty((count, 3), dtype=np.uint8)
+        colors[admissible] = CONSTRAINT_COLORS["admissible"]
+        lines = []
+        for name in ("admissible", *CONSTRAINTS):
+            mask = admissible if name == "admissible" else decision.rejected_by == name
+            colors[mask] = CONSTRAINT_COLORS[name]
+            lines.append(f"{swatch(CONSTRAINT_COLORS[name])} <b>{name}</b>: {int(mask.sum())}")
+        score = _scaled(decision.total, admissible)[0]
+        return Coloring(colors, score, 0.0, 1.0, "rejected_by", _html(
+            "Candidates by the first constraint that rejected them (lift uses the total):"
+            "<br/>" + "<br/>".join(lines)))
+    if quantity == "total":
+        values, label = decision.total, "total"
+    elif quantity in decision.raw:
+        if kind not in VALUE_KINDS:
+            raise ValueError(f"value kind {kind!r}; known: {', '.join(VALUE_KINDS)}")
+        values = getattr(decision, kind)[quantity]
+        label = f"{quantity} ({kind})"
+    else:
+        raise ValueError(f"cannot colour by {quantity!r}; known: "
+                         f"{', '.join(quantities(decision))}")
+    score, low, high = _scaled(values, admissible)
+    colors = colormap(score)
+    reference = admissible if admissible.any() else np.ones(count, bool)
+    colors[~reference] = INADMISSIBLE_GREY
+    unit = TERMS[quantity].unit if quantity in TERMS and kind == "raw" else ""
+    legend = _html(f"<b>{label}</b> over the {int(reference.sum())} admissible candidates "
+                   f"(higher is better):<br/>{swatch(colormap(0.0))} <b>{_number(low)}</b> {unit}"
+                   f" → {swatch(colormap(1.0))} <b>{_number(high)}</b> {unit}<br/>"
+                   f"{swatch(INADMISSIBLE_GREY)} inadmissible: {int((~reference).sum())}")
+    return Coloring(colors, np.where(reference, score, 0.0), low, high, label, legend)
+
+
+def _scaled(values: np.ndarray, admissible: np.ndarray) -> tuple[np.ndarray, float, float]:
+    reference = values[admissible] if admissible.any() else values
+    finite = reference[np.isfinite(reference)]
+    if finite.size == 0:
+        return np.zeros_like(values), 0.0, 0.0
+    low, high = float(finite.min()), float(finite.max())
+    span = high - low
+    if span <= 1e-12 * max(1.0, abs(high)):
+        return np.full(values.shape, 0.5), low, high
+    return np.clip((values - low) / span, 0.0, 1.0), low, high
+
+
+def swatch(color: Any) -> str:
+    """An HTML square of an RGB colour (0..255)."""
+    r, g, b = (int(c) for c in np.asarray(color).ravel()[:3])
+    return f'<span style="color:rgb({r},{g},{b});font-size:1.2em">&#9632;</span>'
+
+
+def _html(body: str) -> str:
+    return f'<div style="font-size:0.85em;line-height:1.5">{body}</div>'
+
+
+def _number(value: float, digits: int = 4) -> str:
+    """Compact number: ``digits`` significant digits, no negative zero."""
+    return f"{float(value) + 0.0:.{digits}g}"
+
+
+def colorbar(width: int = 256, height: int = 14) -> np.ndarray:
+    """The colour scale, low (left) to high (right), ndarray of shape (height, width, 3) uint8."""
+    return np.repeat(colormap(np.linspace(0.0, 1.0, width))[None], height, axis=0)
+
+
+def segments(rollouts: np.ndarray, *, lift: np.ndarray | float = 0.0,
+             height: float = 0.03) -> np.ndarray:
+    """Line segments of every rollout step, for one ``add_line_segments`` call.
+
+    Parameters
+    ----------
+    rollouts : ndarray of shape (K, N+1, 5)
+    lift : float or ndarray of shape (K,)
+        Extra height of each rollout, m (lift-by-score: score × scale).
+    height : float
+        Base height above the ground, m.
+
+    Returns
+    -------
+    ndarray of shape (K*N, 2, 3), float32: segment k*N + i joins rollout k's
+    points i and i+1.
+    """
+    count, points, _ = rollouts.shape
+    z = np.broadcast_to(np.asarray(lift, dtype=float) + height, (count,))
+    xyz = np.empty((count, points, 3), dtype=np.float32)
+    xyz[:, :, :2] = rollouts[:, :, :2]
+    xyz[:, :, 2] = z[:, None]
+    out = np.stack([xyz[:, :-1], xyz[:, 1:]], axis=2)  # (K, N, 2, 3)
+    return out.reshape(-1, 2, 3)
+
+
+def segment_colors(colors: np.ndarray, steps: int) -> np.ndarray:
+    """Per-candidate colours (K, 3) repeated for each of its N segments: (K*N, 2, 3) uint8."""
+    colors = np.asarray(colors, dtype=np.uint8)
+    return np.repeat(colors[:, None, None, :], steps, axis=1).repeat(2, axis=2).reshape(-1, 2, 3)
+
+
+def speed_colors(states: np.ndarray, v_max: float) -> np.ndarray:
+    """Colour of each executed segment by its speed, (T, 2, 3) uint8 over [0, v_max] m/s."""
+    speed = np.asarray(states)[1:, 3]
+    colors = colormap(np.abs(speed) / max(float(v_max), 1e-9))
+    return np.repeat(colors[:, None, :], 2, axis=1)
+
+
+def velocity_space_image(decision: Decision, v_samples: int, yaw_rate_samples: int, *,
+                         cell_px: int = 8) -> np.ndarray:
+    """Fox's figure: the sampled (v, ω) grid as an image.
+
+    Admissible cells are coloured by total (same scale as :func:`candidate_colors`),
+    inadmissible ones by the constraint that rejected them, the chosen cell
+    white and the runner-up cyan. v grows upwards, ω to the right.
+
+    Parameters
+    ----------
+    decision : Decision with K = v_samples * yaw_rate_samples candidates
+    cell_px : int, pixels per cell side
+
+    Returns
+    -------
+    ndarray of shape (v_samples*cell_px, yaw_rate_samples*cell_px, 3), uint8
+    """
+    count = v_samples * yaw_rate_samples
+    if len(decision.controls) != count:
+        raise ValueError(f"decision has {len(decision.controls)} candidates, expected "
+                         f"{v_samples} x {yaw_rate_samples} = {count}")
+    colors = candidate_colors(decision, "total").colors.copy()
+    for name in CONSTRAINTS:
+        colors[decision.rejected_by == name] = CONSTRAINT_COLORS[name]
+    if decision.runner_up >= 0:
+        colors[decision.runner_up] = RUNNER_UP_COLOR
+    if decision.best >= 0:
+        colors[decision.best] = CHOSEN_COLOR
+    grid = colors.reshape(v_samples, yaw_rate_samples, 3)[::-1]  # v slowest; top row = v_hi
+    image = np.repeat(np.repeat(grid, cell_px, axis=0), cell_px, axis=1)
+    if cell_px >= 4:  # thin dark grid lines between cells
+        image[::cell_px, :] = image[::cell_px, :] // 2
+        image[:, ::cell_px] = image[:, ::cell_px] // 2
+    return image
+
+
+def breakdown_table(decision: Decision) -> str:
+    """HTML: the chosen candidate's per-term weight / raw / normalised / contribution,
+    then the runner-up's, with Δ = chosen − runner-up contribution per term."""
+    if decision.best < 0:
+        rejected = decision.to_dict()["rejected_counts"]
+        reasons = ", ".join(f"{k} {v}" for k, v in rejected.items() if v)
+        return _html(f"<b>No admissible candidate</b> ({reasons}). Fallback command "
+                     f"v = {decision.command[0]:.3f} m/s, ω = {decision.command[1]:.3f} rad/s.")
+    cell = 'style="padding:1px 5px;text-align:right"'
+
+    def table(index: int, title: str, extra: dict[str, float] | None) -> str:
+        v, w = decision.controls[index]
+        head = (f"<b>{title}</b> #{index}: v {v:.3f} m/s, ω {w:+.3f} rad/s, "
+                f"total <b>{_number(decision.total[index])}</b>")
+        names = ["term", "weight", "raw", "norm", "contrib"] + (["Δ"] if extra else [])
+        rows = ["<tr>" + "".join(f"<th {cell}>{n}</th>" for n in names) + "</tr>"]
+        for key, row in decision.breakdown(index).items():
+            values = [key, _number(row["weight"], 3), _number(row["raw"]),
+                      f"{row['normalised'] + 0.0:.3f}", f"{row['weighted'] + 0.0:.3f}"]
+            if extra:
+                values.append(f"{extra[key] + 0.0:+.3f}")
+            rows.append("<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>")
+        return (_html(head) + '<table style="border-collapse:collapse;font-size:0.8em;'
+                f'margin-bottom:6px">{"".join(rows)}</table>')
+
+    out = table(decision.best, "chosen (white)", None)
+    if decision.runner_up >= 0:
+        best, second = decision.breakdown(decision.best), decision.breakdown(decision.runner_up)
+        delta = {key: best[key]["weighted"] - second[key]["weighted"] for key in best}
+        out += table(decision.runner_up, "runner-up (cyan)", delta)
+    return out
+
+
+def vspace_caption(decision: Any) -> str:
+    """HTML legend of the (v, ω) image: axes, colours, counts per constraint."""
+    window = decision.window
+    counts = decision.to_dict()["rejected_counts"]
+    marks = " ".join(f"{swatch(CONSTRAINT_COLORS[name])} {name} {counts[name]}"
+                     for name in CONSTRAINTS)
+    return ('<div style="font-size:0.8em;line-height:1.5">'
+            f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
+            f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right).<br/>"
+            f"Admissible cells coloured by total (scale above); rejected: {marks}<br/>"
+            f"{swatch(CHOSEN_COLOR)} chosen (white) {swatch(RUNNER_UP_COLOR)} runner-up</div>")
+
+
+def metrics_table(metrics: dict[str, dict]) -> str:
+    """HTML table of TS, PL, MSD, PC and outcome per robot (first = main, then ghosts)."""
+    cell = 'style="padding:1px 5px;text-align:right"'
+    names = ("robot", "TS", "PL m", "MSD m", "PC 1/m", "outcome")
+    rows = ["<tr>" + "".join(f"<th {cell}>{n}</th>" for n in names) + "</tr>"]
+    for name, m in metrics.items():
+        robot = f"{swatch(m['color'])} {name}" if "color" in m else name
+        values = (robot, m["TS"], f"{m['PL']:.2f}", f"{m['MSD']:.3f}", f"{m['PC']:.3f}",
+                  m["outcome"])
+        rows.append("<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>")
+    return ('<table style="border-collapse:collapse;font-size:0.85em">'
+            f"{''.join(rows)}</table>")

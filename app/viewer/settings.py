@@ -1,0 +1,44 @@
+"""What the viewer shows and how fast it runs: one object the Gui writes and the Viewer reads."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+CLICK_TARGETS = ("goal", "start")
+
+
+@dataclass
+class ViewSettings:
+    """The display settings of one :class:`~app.viewer.viewer.Viewer` (shared by its clients).
+
+    The Gui's controls write these fields and ask for a redraw; the Viewer's
+    simulation and draw threads read them. Nothing here changes the simulation.
+
+    Attributes
+    ----------
+    speed : float
+        Simulation speed, × real time (the Gui's slider: 0.1 to 5).
+    color_by : str
+        What the candidate rollouts are coloured by: "total", "rejected_by" or
+        a term key (a key the current planner lacks falls back to "total").
+    value_kind : str
+        A term's value shown: "weighted", "normalised" or "raw".
+    lift_scale : float
+        m; each rollout is raised by its colour-scale score (0..1) × this.
+    show_candidates : bool
+        Draw the candidate rollouts.
+    camera_view : str
+        One of :data:`app.viewer.state.CAMERA_VIEWS`; "follow robot" moves the
+        camera with the robot on every frame.
+    click_target : str
+        What a plain click on the ground moves, one of :data:`CLICK_TARGETS`
+        (a shift-click always moves the start).
+    """
+
+    speed: float = 1.0
+    color_by: str = "total"
+    value_kind: str = "weighted"
+    lift_scale: float = 0.0
+    show_candidates: bool = True
+    camera_view: str = "robot"
+    click_target: str = "goal"
