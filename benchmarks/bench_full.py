@@ -17,15 +17,11 @@ import resource
 
 import numpy as np
 
+from mcdwa.cli import find_maps
 from mcdwa.dwa.planners import PLANNER_NAMES
-from mcdwa.experiments.bench import (
-    aggregate,
-    find_maps,
-    make_tasks,
-    run_tasks,
-    summary_markdown,
-    write_outputs,
-)
+from mcdwa.experiments.aggregate import aggregate
+from mcdwa.experiments.bench import make_tasks, run_tasks
+from mcdwa.experiments.output import summary_markdown, write_outputs
 from mcdwa.maps.bundled import bundled_maps_dir
 
 

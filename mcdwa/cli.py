@@ -7,6 +7,7 @@ import json
 import shlex
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from mcdwa.astar import NoPathError
@@ -35,6 +36,97 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
             raise ParameterError(f"--set {item!r}: expected key=value")
         overrides[key.strip()] = value.strip()
     return overrides
+
+
+MAP_SUFFIXES = (".yaml", ".yml", ".map")
+
+
+def find_maps(patterns: Sequence[str]) -> list[Path]:
+    """Map files from folders, glob patterns or file paths, sorted, without duplicates.
+
+    Parameters
+    ----------
+    patterns : sequence of str
+        A folder (its ``*.yaml``, ``*.yml`` and ``*.map`` files), a glob
+        pattern (``maps/dense_*.yaml``) or a file.
+
+    Returns
+    -------
+    list of Path
+
+    Raises
+    ------
+    ValueError
+        A pattern that matches no map file (the message names it).
+    """
+    found: list[Path] = []
+    for pattern in patterns:
+        path = Path(pattern)
+        if path.is_dir():
+            matches = sorted(p for p in path.iterdir() if p.suffix.lower() in MAP_SUFFIXES)
+        elif path.is_file():
+            matches = [path]
+        elif any(char in pattern for char in "*?["):
+            root = Path(pattern).anchor or "."
+            relative = str(Path(pattern).relative_to(root)) if Path(pattern).anchor else pattern
+            matches = sorted(p for p in Path(root).glob(relative)
+                             if p.is_file() and p.suffix.lower() in MAP_SUFFIXES)
+        else:
+            raise ValueError(f"--maps {pattern!r}: no such file or folder")
+        if not matches:
+            raise ValueError(f"--maps {pattern!r}: matched no map file "
+                             f"({', '.join(MAP_SUFFIXES)})")
+        found.extend(matches)
+    unique = list(dict.fromkeys(p.resolve() for p in found))
+    return sorted(unique, key=lambda p: (p.name, str(p)))
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``"3"`` -> (0, 1, 2); ``"0,5,7"`` -> (0, 5, 7); ``"5,"`` -> (5,).
+
+    Raises
+    ------
+    ValueError
+        Not integers, a count below 1, negative or repeated seeds (names ``--seeds``).
+    """
+    text = text.strip()
+    try:
+        if "," in text:
+            seeds = tuple(int(part) for part in text.split(",") if part.strip())
+        else:
+            count = int(text)
+            if count < 1:
+                raise ValueError(f"--seeds {text!r}: a count must be >= 1")
+            seeds = tuple(range(count))
+    except ValueError as error:
+        if "--seeds" in str(error):
+            raise
+        raise ValueError(f"--seeds {text!r}: expected a count N (seeds 0..N-1) or "
+                         "comma-separated integers") from None
+    if not seeds or any(seed < 0 for seed in seeds) or len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds {text!r}: seeds must be distinct integers >= 0")
+    return seeds
+
+
+def parse_planners(text: str | Sequence[str] | None) -> tuple[str, ...]:
+    """Comma-separated planner names (None: all five), validated, order kept.
+
+    Raises
+    ------
+    ValueError
+        An unknown or repeated name (the message lists the known ones).
+    """
+    if text is None:
+        return PLANNER_NAMES
+    names = [n.strip() for n in (text.split(",") if isinstance(text, str) else text)]
+    names = [n for n in names if n]
+    unknown = [n for n in names if n not in PLANNER_NAMES]
+    if unknown or not names:
+        raise ValueError(f"--planners: unknown planner {', '.join(map(repr, unknown)) or '(none)'}"
+                         f"; known: {', '.join(PLANNER_NAMES)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"--planners {text!r}: a planner is listed twice")
+    return tuple(names)
 
 
 def _summary(metrics: dict) -> str:
@@ -90,11 +182,13 @@ def _bench_progress(quiet: bool):
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from mcdwa.experiments import bench
+    from mcdwa.experiments.aggregate import aggregate
+    from mcdwa.experiments.output import summary_markdown, to_jsonable, write_outputs
 
     patterns = args.maps or [str(bundled_maps_dir())]
-    map_paths = bench.find_maps(patterns)
-    planners = bench.parse_planners(args.planners)
-    seeds = bench.parse_seeds(args.seeds)
+    map_paths = find_maps(patterns)
+    planners = parse_planners(args.planners)
+    seeds = parse_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.episodes_per_map < 1:
@@ -124,8 +218,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 "overrides": parse_overrides(args.set), "max_steps": args.max_steps,
                 "start_goal": args.start_goal, "episodes_per_map": args.episodes_per_map,
                 "sample_seed": args.sample_seed, "executor": args.executor}
-    files = bench.write_outputs(result, args.out, planners, settings=settings)
-    table = bench.aggregate(result.rows, planners)
+    files = write_outputs(result, args.out, planners, settings=settings)
+    table = aggregate(result.rows, planners)
     errors = [row for row in result.rows if row["reason"] == "error"]
     if errors:
         print(f"mcdwa bench: warning: {len(errors)} of {len(result.rows)} episodes ended in an "
@@ -136,9 +230,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                           maps=report_maps or None, command=command)
         files["report"] = report_path
     if args.json:
-        print(json.dumps(bench.to_jsonable(table)))
+        print(json.dumps(to_jsonable(table)))
     else:
-        print(bench.summary_markdown(table, paper=False), end="")
+        print(summary_markdown(table, paper=False), end="")
         print(f"\n{len(result.rows)} episodes on {len(map_paths)} maps in "
               f"{result.wall_time:.1f} s; wrote " + ", ".join(str(p) for p in files.values()))
     return 0

@@ -10,27 +10,18 @@ import numpy as np
 import pytest
 
 from mcdwa import GridMap, astar, load_map, load_scenario, make_planner, save_map_yaml, simulate
-from mcdwa.cli import main
-from mcdwa.experiments.bench import (
+from mcdwa.cli import find_maps, main, parse_planners, parse_seeds
+from mcdwa.experiments.aggregate import aggregate, common_successes
+from mcdwa.experiments.bench import MapTask, make_tasks, map_category, run_map_task, run_tasks
+from mcdwa.experiments.output import (
     ROW_COLUMNS,
     ROW_SCHEMA,
-    MapTask,
-    aggregate,
-    common_successes,
-    find_maps,
-    make_tasks,
-    map_category,
-    parse_planners,
-    parse_seeds,
     read_rows_csv,
-    run_map_task,
-    run_tasks,
-    sample_start_goal,
-    select_scenarios,
     summary_markdown,
     write_json,
     write_rows_csv,
 )
+from mcdwa.experiments.pairs import sample_start_goal, select_scenarios
 from mcdwa.maps.formats import scenario_to_world
 
 FAST = ("v_samples=5", "yaw_rate_samples=7")  # 35 candidates: episodes in milliseconds

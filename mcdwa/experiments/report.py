@@ -27,13 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from mcdwa.experiments.bench import (
-    PAPER_TABLE_II,
-    BenchResult,
-    Trajectory,
-    map_category,
-    summary_markdown,
-)
+from mcdwa.experiments.bench import BenchResult, Trajectory, map_category
+from mcdwa.experiments.output import PAPER_TABLE_II, summary_markdown
 from mcdwa.maps.formats import load_map
 
 PLANNER_COLOURS = (("dwa", "tab:blue"), ("e-dwa", "tab:orange"), ("fuzzy-dwa", "tab:green"),

@@ -1,0 +1,229 @@
+"""Benchmark output: episode rows as CSV / JSON, the aggregate as JSON and Markdown."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mcdwa.experiments.aggregate import aggregate, common_successes
+
+if TYPE_CHECKING:
+    from mcdwa.experiments.bench import BenchResult
+
+# Column -> type of an episode row (CSV and JSON keep this order).
+ROW_SCHEMA: MappingProxyType[str, str] = MappingProxyType({
+    "map": "str", "category": "str", "map_path": "str", "pair": "int", "source": "str",
+    "start_x": "float", "start_y": "float", "start_yaw": "float",
+    "goal_x": "float", "goal_y": "float",
+    "planner": "str", "seed": "int", "overrides": "json",
+    "success": "bool", "reason": "str",
+    "MSD": "float", "PL": "float", "PC": "float", "TS": "int",
+    "jerk_linear": "float", "jerk_angular": "float", "planning_ms": "float",
+    "final_goal_distance": "float", "no_admissible_steps": "int", "astar_length": "float",
+    "message": "str",
+})
+ROW_COLUMNS = tuple(ROW_SCHEMA)
+
+# The paper's Table II (its own 50 maps, MATLAB): planner -> (MSD m, PL m, PC 1/m, TS steps).
+PAPER_TABLE_II: MappingProxyType[str, tuple[float, float, float, int]] = MappingProxyType({
+    "dwa": (0.20, 35.67, 0.706, 357),
+    "e-dwa": (0.19, 30.41, 0.513, 304),
+    "fuzzy-dwa": (0.16, 35.15, 0.792, 352),
+    "pred-dwa": (0.22, 33.04, 0.763, 330),
+    "mc-dwa": (0.53, 37.97, 0.323, 380),
+})
+
+
+def _csv_value(value: Any, kind: str) -> str:
+    if value is None:
+        return ""
+    if kind == "json":
+        return json.dumps(value, sort_keys=True)
+    if kind == "bool":
+        return "true" if value else "false"
+    if kind == "float":
+        return repr(float(value))
+    return str(value)
+
+
+def _parse_value(text: str, kind: str) -> Any:
+    if kind == "str":
+        return text
+    if text == "":
+        return None
+    if kind == "int":
+        return int(text)
+    if kind == "float":
+        return float(text)
+    if kind == "bool":
+        if text not in ("true", "false"):
+            raise ValueError(f"expected true/false, got {text!r}")
+        return text == "true"
+    return json.loads(text)
+
+
+def write_rows_csv(rows: Sequence[dict], path: str | os.PathLike) -> Path:
+    """Episode rows as CSV, columns :data:`ROW_COLUMNS` (floats in full precision, '' = None)."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(ROW_COLUMNS)
+        for row in rows:
+            writer.writerow([_csv_value(row.get(c), ROW_SCHEMA[c]) for c in ROW_COLUMNS])
+    return path
+
+
+def read_rows_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """Read :func:`write_rows_csv` output back into rows with their types.
+
+    Raises
+    ------
+    ValueError
+        The header is not :data:`ROW_COLUMNS`, or a value has the wrong type.
+    """
+    with Path(path).open(newline="", encoding="utf-8") as handle:
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        if header is None or tuple(header) != ROW_COLUMNS:
+            raise ValueError(f"{path}: expected the columns {', '.join(ROW_COLUMNS)}")
+        return [{c: _parse_value(v, ROW_SCHEMA[c]) for c, v in zip(ROW_COLUMNS, values,
+                                                                    strict=True)}
+                for values in reader]
+
+
+def to_jsonable(value: Any) -> Any:
+    """``value`` with numpy scalars as Python numbers and non-finite floats as None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def write_json(data: Any, path: str | os.PathLike) -> Path:
+    """``data`` as indented JSON (non-finite floats as null)."""
+    path = Path(path)
+    path.write_text(json.dumps(to_jsonable(data), indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def _fmt(value: float | None, digits: int) -> str:
+    return "—" if value is None else f"{value:.{digits}f}"
+
+
+def _pct(value: float | None) -> str:
+    return "—" if value is None else f"{100 * value:.0f} %"
+
+
+_METRIC_DIGITS = (("MSD", 3), ("PL", 2), ("PC", 3), ("TS", 0))
+
+
+def summary_markdown(table: dict[str, dict], *, command: str | None = None,
+                     paper: bool = True) -> str:
+    """The aggregate as Markdown: outcomes, Table II over common and own successes, extras.
+
+    Parameters
+    ----------
+    table : dict
+        :func:`aggregate` output.
+    command : str, optional
+        The command line, shown at the top.
+    paper : bool
+        Add the paper's Table II next to the common-success means.
+    """
+    lines = []
+    if command:
+        lines += ["Command:", "", "```sh", command, "```", ""]
+    lines += ["### Outcomes (rates over simulated episodes)", "",
+              "| planner | episodes | simulated | success | collision | stuck | timeout "
+              "| no path | error |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for name, entry in table.items():
+        lines.append(f"| {name} | {entry['n_episodes']} | {entry['n_simulated']} | "
+                     f"{_pct(entry['success_rate'])} | {_pct(entry['collision_rate'])} | "
+                     f"{_pct(entry['stuck_rate'])} | {_pct(entry['timeout_rate'])} | "
+                     f"{entry['n_no_path']} | {entry['n_error']} |")
+    n_common = next(iter(table.values()))["common_successes"]["n"] if table else 0
+    for key, title in (("common_successes",
+                        f"### Table II over the common successes (the {n_common} episodes every "
+                        "planner solved)"),
+                       ("successful", "### Table II over each planner's own successes")):
+        header = "| planner | n | MSD (m) | PL (m) | PC (1/m) | TS (steps) |"
+        rule = "| --- | ---: | ---: | ---: | ---: | ---: |"
+        if key == "common_successes" and paper:
+            header += " paper MSD | paper PL | paper PC | paper TS |"
+            rule += " ---: | ---: | ---: | ---: |"
+        lines += ["", title, "", header, rule]
+        for name, entry in table.items():
+            means = entry[key]
+            cells = [_fmt(means[m], d) for m, d in _METRIC_DIGITS]
+            line = f"| {name} | {means['n']} | " + " | ".join(cells) + " |"
+            if key == "common_successes" and paper:
+                ref = PAPER_TABLE_II.get(name)
+                line += (" " + " | ".join(_fmt(v, d) for v, (_, d) in zip(
+                    ref, _METRIC_DIGITS, strict=True)) + " |") if ref else " — | — | — | — |"
+            lines.append(line)
+    lines += ["", "### Smoothness and planning time (over each planner's own successes; "
+              "planning time over all simulated episodes)", "",
+              "| planner | jerk linear (m/s³) | jerk angular (rad/s³) | planning (ms/cycle) |",
+              "| --- | ---: | ---: | ---: |"]
+    for name, entry in table.items():
+        own = entry["successful"]
+        lines.append(f"| {name} | {_fmt(own['jerk_linear'], 2)} | "
+                     f"{_fmt(own['jerk_angular'], 2)} | {_fmt(entry['planning_ms'], 2)} |")
+    if paper:
+        lines += ["", "Paper columns: the paper's Table II (its own 50 maps, MATLAB; "
+                  "how failures enter its means is not stated)."]
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
+                  planners: Sequence[str] | None = None, *,
+                  settings: dict[str, Any] | None = None) -> dict[str, Path]:
+    """Write ``episodes.csv``, ``episodes.json``, ``summary.json`` and ``summary.md``.
+
+    Parameters
+    ----------
+    result : BenchResult
+    out_dir : path
+        Created if missing.
+    planners : sequence of str, optional
+        Table order.
+    settings : dict, optional
+        Stored in ``summary.json`` (the command line under ``"command"``).
+
+    Returns
+    -------
+    dict
+        File kind -> path.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = aggregate(result.rows, planners)
+    settings = dict(settings or {})
+    summary = {"planners": table, "n_common_successes": len(common_successes(
+        result.rows, list(table))), "wall_time_s": result.wall_time, "settings": settings}
+    return {
+        "episodes_csv": write_rows_csv(result.rows, out / "episodes.csv"),
+        "episodes_json": write_json(result.rows, out / "episodes.json"),
+        "summary_json": write_json(summary, out / "summary.json"),
+        "summary_md": _write_text(out / "summary.md", summary_markdown(
+            table, command=settings.get("command"))),
+    }
+
+
+def _write_text(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
