@@ -189,10 +189,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
     map_paths = find_maps(patterns)
     planners = parse_planners(args.planners)
     seeds = parse_seeds(args.seeds)
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    if args.episodes_per_map < 1:
-        raise ValueError(f"--episodes-per-map must be >= 1, got {args.episodes_per_map}")
     if args.resolution is not None and not args.resolution > 0:
         raise ValueError(f"--resolution must be > 0 m, got {args.resolution}")
     if args.scen is not None and not Path(args.scen).is_file():
