@@ -130,7 +130,8 @@ def test_rest_lists_and_accepts_the_external_term(plugin):
 
 def test_viewer_shows_the_external_term(plugin):
     pytest.importorskip("viser")
-    from app.viewer.state import Playground, quantities
+    from app.viewer.colours import quantities
+    from app.viewer.state import Playground
     from app.viewer.viewer import Viewer
     from tests.test_viewer import free_port
 
