@@ -1,15 +1,16 @@
 """Tests for mcdwa.maps.images and mcdwa.maps.formats.
 
-Fixtures are built by hand in tmp_path. PNGs come from a small PNG writer in
-this file (independent of mcdwa.maps.images, with its own forward filters), and
-expected occupancies are worked out from nav2_map_server's rules in the
-comments next to each assertion. The real Nav2 / MovingAI fixtures in
-../shared/fixtures are read in place, never copied; those tests skip when
-../shared is absent.
+Fixtures are built in tmp_path, mostly with Pillow; PNG variants Pillow cannot
+write (2/4-bit gray, 16-bit colour, interlacing, hand-made corruption) come from
+the tiny unfiltered writer :func:`raw_png`. Expected occupancies are worked out
+from nav2_map_server's rules in the comments next to each assertion. The real
+Nav2 / MovingAI fixtures in ../shared/fixtures are read in place, never copied;
+those tests skip when ../shared is absent.
 """
 
 from __future__ import annotations
 
+import io
 import math
 import struct
 import zlib
@@ -17,20 +18,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml as pyyaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from PIL import Image
 
 from mcdwa.maps.formats import (
     Scenario,
     load_map,
     load_scenario,
     nav2_occupancy,
-    parse_yaml_subset,
     save_map_yaml,
     scenario_to_world,
 )
 from mcdwa.maps.grid import GridMap, MapError
-from mcdwa.maps.images import read_image, write_pgm, write_png
+from mcdwa.maps.images import decode_png, read_image, write_pgm, write_png
 from mcdwa.maps.obstacles import MovingObstacle
 
 SHARED_FIXTURES = Path(__file__).resolve().parents[2] / "shared" / "fixtures"
@@ -41,51 +43,20 @@ def _chunk(kind: bytes, body: bytes) -> bytes:
     return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
 
 
-def _paeth(a: int, b: int, c: int) -> int:
-    p = a + b - c
-    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-    if pa <= pb and pa <= pc:
-        return a
-    return b if pb <= pc else c
+def raw_png(width, height, color_type, depth, rows, *, trns=None, palette=None,
+            interlace=0) -> bytes:
+    """PNG bytes from packed scanlines, each stored with filter type 0 (None).
 
-
-def _filter_row(kind: int, row: bytes, prev: bytes, bpp: int) -> bytes:
-    """Forward PNG filter (spec section 9), written independently of the decoder."""
-    out = bytearray()
-    for i, x in enumerate(row):
-        a = row[i - bpp] if i >= bpp else 0
-        b = prev[i]
-        c = prev[i - bpp] if i >= bpp else 0
-        predictor = [0, a, b, (a + b) // 2, _paeth(a, b, c)][kind]
-        out.append((x - predictor) % 256)
-    return bytes(out)
-
-
-def make_png(width, height, color_type, depth, rows, *, filters=None, palette=None,
-             trns=None, interlace=0, prefiltered=False, extra_chunks=()) -> bytes:
-    """PNG bytes from raw (packed, unfiltered) scanlines.
-
-    ``filters`` gives each row's filter type (default 0); with ``prefiltered``
-    the rows are taken as already-filtered bytes.
+    With ``interlace=1`` the ``rows`` are the Adam7 passes' scanlines, in order.
     """
-    channels = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}[color_type]
-    bpp = max(1, channels * depth // 8)
-    filters = filters or [0] * len(rows)
-    data = bytearray()
-    prev = bytes(len(rows[0]))
-    for kind, row in zip(filters, rows, strict=True):
-        data.append(kind)
-        data += row if prefiltered else _filter_row(kind, row, prev, bpp)
-        prev = row
     out = b"\x89PNG\r\n\x1a\n" + _chunk(
         b"IHDR", struct.pack(">IIBBBBB", width, height, depth, color_type, 0, 0, interlace))
-    for chunk in extra_chunks:
-        out += chunk
     if palette is not None:
         out += _chunk(b"PLTE", bytes(v for rgb in palette for v in rgb))
     if trns is not None:
         out += _chunk(b"tRNS", trns)
-    return out + _chunk(b"IDAT", zlib.compress(bytes(data))) + _chunk(b"IEND", b"")
+    data = b"".join(b"\0" + row for row in rows)
+    return out + _chunk(b"IDAT", zlib.compress(data)) + _chunk(b"IEND", b"")
 
 
 def pack_bits(values, depth: int) -> bytes:
@@ -99,14 +70,28 @@ def u16(*values: int) -> bytes:
     return struct.pack(f">{len(values)}H", *values)
 
 
+def pil_bytes(image: Image.Image, fmt: str = "PNG", **options) -> bytes:
+    buffer = io.BytesIO()
+    image.save(buffer, format=fmt, **options)
+    return buffer.getvalue()
+
+
 def pixel_png(pixels) -> bytes:
-    """A 2-row PNG whose two rows are both ``pixels`` (N, C) uint8, C = 1..4."""
+    """A 2-row PNG (Pillow) whose two rows are both ``pixels`` (N, C) uint8, C = 1..4."""
     pixels = np.asarray(pixels, dtype=np.uint8)
     if pixels.ndim == 1:
         pixels = pixels[:, None]
-    color_type = {1: 0, 2: 4, 3: 2, 4: 6}[pixels.shape[1]]
-    row = pixels.tobytes()
-    return make_png(len(pixels), 2, color_type, 8, [row, row])
+    rows = np.stack([pixels, pixels])
+    return pil_bytes(Image.fromarray(rows[:, :, 0] if rows.shape[2] == 1 else rows))
+
+
+def palette_png(indices, palette, **options) -> bytes:
+    """A palette PNG (Pillow) of ``indices`` (H, W); ``options`` go to ``Image.save``."""
+    indices = np.asarray(indices, dtype=np.uint8)
+    image = Image.new("P", indices.shape[::-1])
+    image.putpalette([v for rgb in palette for v in rgb])
+    image.putdata(indices.ravel().tolist())
+    return pil_bytes(image, **options)
 
 
 def write_nav2(tmp_path: Path, image_bytes: bytes, *, image="map.png", mode="trinary",
@@ -139,52 +124,41 @@ def expect_error(call, path, *fragments) -> str:
     return message
 
 
+def read_bytes_as_image(tmp_path: Path, data: bytes, name: str = "a.img") -> np.ndarray:
+    path = tmp_path / name
+    path.write_bytes(data)
+    return read_image(path)
+
+
 # ======================================================================= PGM
 def test_pgm_p5_8bit(tmp_path):
-    path = tmp_path / "a.pgm"
-    path.write_bytes(b"P5\n3 2\n255\n" + bytes([0, 128, 255, 1, 2, 3]))
-    image = read_image(path)
+    image = read_bytes_as_image(tmp_path, b"P5\n3 2\n255\n" + bytes([0, 128, 255, 1, 2, 3]))
     assert image.shape == (2, 3, 1)
     np.testing.assert_allclose(image[:, :, 0], np.array([[0, 128, 255], [1, 2, 3]]) / 255)
 
 
-def test_pgm_p2_with_comments_everywhere_in_header(tmp_path):
-    path = tmp_path / "a.pgm"
-    path.write_bytes(b"P2\n# made by hand\n3 # width\n# height next\n2\n"
-                     b"# maxval\n  1000\n0 500 1000\n 1 2 3\n")
-    image = read_image(path)
-    np.testing.assert_allclose(image[:, :, 0], np.array([[0, 500, 1000], [1, 2, 3]]) / 1000)
+def test_pgm_p2_with_comments_in_header(tmp_path):
+    image = read_bytes_as_image(tmp_path, b"P2\n# made by hand\n3 # width\n# height next\n2\n"
+                                          b"# maxval\n  1000\n0 500 1000\n 1 2 3\n")
+    # maxval 1000 is rescaled to 16 bits: exact to one 16-bit quantum
+    np.testing.assert_allclose(image[:, :, 0], np.array([[0, 500, 1000], [1, 2, 3]]) / 1000,
+                               atol=0.5 / 65535)
 
 
-def test_pgm_p5_16bit_big_endian(tmp_path):
-    path = tmp_path / "a.pgm"
-    path.write_bytes(b"P5 2 2 65535\n" + u16(0x0102, 0xFFFF, 0, 0x8000))
-    image = read_image(path)
-    np.testing.assert_allclose(image[:, :, 0], np.array([[258, 65535], [0, 32768]]) / 65535)
-
-
-def test_pgm_p5_comment_between_magic_and_width(tmp_path):
-    path = tmp_path / "a.pgm"
-    path.write_bytes(b"P5#x\n2 2\n# c\n15\n" + bytes([0, 5, 10, 15]))
-    np.testing.assert_allclose(read_image(path).ravel(), [0, 1 / 3, 2 / 3, 1])
+def test_pgm_p5_16bit_big_endian_keeps_16_bits(tmp_path):
+    image = read_bytes_as_image(tmp_path, b"P5 2 2 65535\n" + u16(0x0102, 0xFFFF, 0, 0x8000))
+    np.testing.assert_array_equal(image[:, :, 0] * 65535, [[258, 65535], [0, 32768]])
 
 
 @pytest.mark.parametrize(("content", "fragment"), [
-    (b"P5\n3 2\n255\n" + bytes(5), "truncated PGM"),
-    (b"P5\n3 2\n", "missing maxval"),
-    (b"P5\n3 2\n255", "no whitespace byte after maxval"),
-    (b"P2\n2 2\n255\n1 2 3\n", "truncated PGM"),
-    (b"P2\n2 2\n255\n1 2 x 4\n", "not a non-negative integer"),
-    (b"P2\n2 2\n10\n1 2 3 11\n", "exceeds maxval 10"),
-    (b"P2\n2 1\n255\n1 99999999999999999999\n", "too large"),
-    (b"P5\n3 2\n70000\n", "maxval 70000"),
-    (b"P5\n0 2\n255\n", "empty"),
-    (b"P5\n3x 2\n255\n", "not an integer"),
-    (b"P5\nabc\n", "expected width"),
-    (b"GIF89a....", "not a PNG or PGM"),
-    (b"", "not a PNG or PGM"),
+    (b"P5\n3 2\n255\n" + bytes(5), "truncated"),
+    (b"P2\n2 2\n10\n1 2 3 11\n", "corrupt or truncated"),
+    (b"P5\n0 2\n255\n", "not a readable"),
+    (b"P5\nabc\n", "corrupt"),
+    (b"GIF89a....", "not a readable"),
+    (b"", "not a readable"),
 ])
-def test_pgm_and_magic_errors(tmp_path, content, fragment):
+def test_image_errors_name_the_file(tmp_path, content, fragment):
     path = tmp_path / "bad.pgm"
     path.write_bytes(content)
     expect_error(lambda: read_image(path), path, fragment)
@@ -195,17 +169,19 @@ def test_read_image_missing_file(tmp_path):
     expect_error(lambda: read_image(path), path, "not found")
 
 
-def test_read_image_pixel_limit(tmp_path):
+def test_read_image_pixel_limit_is_checked_before_decoding(tmp_path):
     path = tmp_path / "big.pgm"
     path.write_bytes(b"P5\n100 100\n255\n")  # refused before the (absent) data is read
-    expect_error(lambda: read_image(path, max_pixels=9999), path, "exceeds the limit")
+    expect_error(lambda: read_image(path, max_pixels=9999), path, "exceeds the limit of 9999")
+    one_row = raw_png(2000, 2001, 0, 8, [bytes(2000)])  # IHDR says 2001 rows, data has 1
+    expect_error(lambda: decode_png(one_row, source="upload", max_pixels=4_000_000),
+                 "upload", "2000 x 2001", "exceeds the limit of 4000000")
 
 
 # ======================================================================= PNG
 def test_png_gray8(tmp_path):
-    path = tmp_path / "a.png"
-    path.write_bytes(make_png(3, 2, 0, 8, [bytes([0, 128, 255]), bytes([1, 2, 3])]))
-    image = read_image(path)
+    image = read_bytes_as_image(tmp_path, pil_bytes(Image.fromarray(
+        np.array([[0, 128, 255], [1, 2, 3]], dtype=np.uint8))))
     assert image.shape == (2, 3, 1)
     np.testing.assert_allclose(image[:, :, 0], np.array([[0, 128, 255], [1, 2, 3]]) / 255)
 
@@ -214,48 +190,40 @@ def test_png_gray8(tmp_path):
 def test_png_gray_sub_byte_depths(tmp_path, depth):
     top = max_value = (1 << depth) - 1
     rows_values = [[0, top, 1, 0, top, 1, 0, top, 1, 0, top], [top] * 11]  # 11 px: padded rows
-    path = tmp_path / "a.png"
-    path.write_bytes(make_png(11, 2, 0, depth, [pack_bits(v, depth) for v in rows_values]))
-    np.testing.assert_allclose(read_image(path)[:, :, 0], np.array(rows_values) / max_value)
+    data = raw_png(11, 2, 0, depth, [pack_bits(v, depth) for v in rows_values])
+    np.testing.assert_allclose(read_bytes_as_image(tmp_path, data)[:, :, 0],
+                               np.array(rows_values) / max_value)
 
 
-def test_png_gray16(tmp_path):
-    path = tmp_path / "a.png"
-    path.write_bytes(make_png(2, 2, 0, 16, [u16(0, 0xFFFF), u16(0x0102, 0x8000)],
-                              filters=[1, 4]))
-    np.testing.assert_allclose(read_image(path)[:, :, 0],
-                               np.array([[0, 65535], [258, 32768]]) / 65535)
+def test_png_gray16_keeps_16_bits(tmp_path):
+    data = pil_bytes(Image.fromarray(np.array([[0, 0xFFFF], [0x0102, 0x8000]], np.uint16)))
+    np.testing.assert_array_equal(read_bytes_as_image(tmp_path, data)[:, :, 0] * 65535,
+                                  [[0, 65535], [258, 32768]])
 
 
 def test_png_rgb_rgba_gray_alpha(tmp_path):
-    rgb = [bytes([255, 0, 0, 0, 255, 0]), bytes([0, 0, 255, 10, 20, 30])]
-    path = tmp_path / "rgb.png"
-    path.write_bytes(make_png(2, 2, 2, 8, rgb))
-    np.testing.assert_allclose(read_image(path) * 255,
-                               [[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [10, 20, 30]]])
-    rgba = [bytes([1, 2, 3, 4, 5, 6, 7, 8]), bytes([9, 10, 11, 12, 13, 14, 15, 16])]
-    path = tmp_path / "rgba.png"
-    path.write_bytes(make_png(2, 2, 6, 8, rgba, filters=[3, 4]))
-    np.testing.assert_allclose(read_image(path) * 255,
-                               np.arange(1, 17).reshape(2, 2, 4))
-    path = tmp_path / "ga.png"
-    path.write_bytes(make_png(2, 2, 4, 8, [bytes([200, 255, 100, 0])] * 2, filters=[2, 2]))
-    np.testing.assert_allclose(read_image(path) * 255, [[[200, 255], [100, 0]]] * 2)
+    rgb = np.array([[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [10, 20, 30]]], np.uint8)
+    np.testing.assert_allclose(read_bytes_as_image(tmp_path, pil_bytes(Image.fromarray(rgb)))
+                               * 255, rgb)
+    rgba = np.arange(1, 17, dtype=np.uint8).reshape(2, 2, 4)
+    np.testing.assert_allclose(read_bytes_as_image(tmp_path, pil_bytes(Image.fromarray(rgba)))
+                               * 255, rgba)
+    gray_alpha = np.array([[[200, 255], [100, 0]]] * 2, np.uint8)
+    image = read_bytes_as_image(tmp_path, pil_bytes(Image.fromarray(gray_alpha, mode="LA")))
+    np.testing.assert_allclose(image * 255, gray_alpha)
 
 
-def test_png_rgba16(tmp_path):
-    row = u16(0xFFFF, 0, 0x8000, 0xFFFF)
-    path = tmp_path / "a.png"
-    path.write_bytes(make_png(1, 2, 6, 16, [row, row], filters=[1, 3]))
-    np.testing.assert_allclose(read_image(path) * 65535, [[[65535, 0, 32768, 65535]]] * 2)
+def test_png_16bit_colour_is_reduced_to_its_high_bytes(tmp_path):
+    # Pillow keeps the high byte of 16-bit RGB(A): 0x80FF -> 0x80, 0x0100 -> 0x01
+    data = raw_png(1, 2, 6, 16, [u16(0xFFFF, 0x0100, 0x80FF, 0xFFFF)] * 2)
+    np.testing.assert_allclose(read_bytes_as_image(tmp_path, data) * 255,
+                               [[[255, 1, 128, 255]]] * 2)
 
 
 def test_png_palette_with_trns(tmp_path):
     palette = [(255, 255, 255), (0, 0, 0), (205, 205, 205)]
-    path = tmp_path / "p.png"
-    path.write_bytes(make_png(3, 2, 3, 8, [bytes([0, 1, 2]), bytes([2, 1, 0])],
-                              palette=palette, trns=bytes([255, 128])))  # entry 2: opaque
-    image = read_image(path)
+    data = palette_png([[0, 1, 2], [2, 1, 0]], palette, transparency=bytes([255, 128]))
+    image = read_bytes_as_image(tmp_path, data)  # entry 2 has no tRNS entry: opaque
     assert image.shape == (2, 3, 4)
     np.testing.assert_allclose(image[0] * 255, [[255, 255, 255, 255], [0, 0, 0, 128],
                                                 [205, 205, 205, 255]])
@@ -265,119 +233,87 @@ def test_png_palette_with_trns(tmp_path):
 def test_png_palette_sub_byte(tmp_path, depth):
     palette = [(10 * i, 255 - 16 * i, 3 * i) for i in range(1 << depth)]
     values = [i % (1 << depth) for i in range(7)]
-    path = tmp_path / "p.png"
-    path.write_bytes(make_png(7, 2, 3, depth, [pack_bits(values, depth)] * 2, palette=palette))
-    image = read_image(path)
+    data = raw_png(7, 2, 3, depth, [pack_bits(values, depth)] * 2, palette=palette)
+    image = read_bytes_as_image(tmp_path, data)
     assert image.shape == (2, 7, 3)
     np.testing.assert_allclose(image[1] * 255, [palette[v] for v in values])
 
 
 def test_png_colour_key_transparency(tmp_path):
-    path = tmp_path / "g.png"
-    path.write_bytes(make_png(3, 2, 0, 8, [bytes([7, 8, 7])] * 2, trns=u16(7)))
-    image = read_image(path)
+    gray = Image.fromarray(np.array([[7, 8, 7]] * 2, np.uint8))
+    image = read_bytes_as_image(tmp_path, pil_bytes(gray, transparency=7))
     assert image.shape == (2, 3, 2)
     np.testing.assert_array_equal(image[0, :, 1], [0, 1, 0])
-    path = tmp_path / "rgb.png"
-    path.write_bytes(make_png(2, 2, 2, 8, [bytes([1, 2, 3, 1, 2, 4])] * 2, trns=u16(1, 2, 3)))
-    np.testing.assert_array_equal(read_image(path)[:, :, 3], [[0, 1], [0, 1]])
+    rgb = Image.fromarray(np.array([[[1, 2, 3], [1, 2, 4]]] * 2, np.uint8))
+    image = read_bytes_as_image(tmp_path, pil_bytes(rgb, transparency=(1, 2, 3)))
+    np.testing.assert_array_equal(image[:, :, 3], [[0, 1], [0, 1]])
+    # 2-bit gray: the key is a raw sample (1 of 0..3), not Pillow's rescaled 85
+    image = read_bytes_as_image(tmp_path, raw_png(3, 1, 0, 2, [pack_bits([1, 2, 1], 2)],
+                                                  trns=u16(1)))
+    np.testing.assert_array_equal(image[0, :, 1], [0, 1, 0])
+    # 16-bit gray: compared on all 16 bits
+    image = read_bytes_as_image(tmp_path, raw_png(2, 1, 0, 16, [u16(258, 257)], trns=u16(258)))
+    np.testing.assert_array_equal(image[0, :, 1], [0, 1])
 
 
-@pytest.mark.parametrize(("kind", "previous", "filtered", "expected"), [
-    (1, [0, 0, 0], [10, 5, 250], [10, 15, 9]),  # Sub: 10, 10+5, (15+250) % 256
-    (2, [10, 20, 30], [1, 2, 250], [11, 22, 24]),  # Up: (30+250) % 256 = 24
-    (3, [11, 20, 3], [1, 2, 3], [6, 15, 12]),  # Avg: 1+11//2, 2+(6+20)//2, 3+(15+3)//2
-    # Paeth: x0 = 20 + up 50; x1: a=70 b=50 c=50 -> a, 30+70; x2: a=100 b=0 c=50 -> c, 5+50
-    (4, [50, 50, 0], [20, 30, 5], [70, 100, 55]),
-])
-def test_png_filters_hand_computed(tmp_path, kind, previous, filtered, expected):
-    path = tmp_path / "f.png"
-    path.write_bytes(make_png(3, 2, 0, 8, [bytes(previous), bytes(filtered)],
-                              filters=[0, kind], prefiltered=True))
-    np.testing.assert_array_equal(np.rint(read_image(path)[1, :, 0] * 255), expected)
+def test_png_interlaced_is_read(tmp_path):
+    # Adam7 on a 2 x 2 image: pass 1 = pixel (0, 0), pass 6 = (1, 0), pass 7 = row 1
+    data = raw_png(2, 2, 0, 8, [bytes([10]), bytes([20]), bytes([30, 40])], interlace=1)
+    np.testing.assert_array_equal(read_bytes_as_image(tmp_path, data)[:, :, 0] * 255,
+                                  [[10, 20], [30, 40]])
 
 
-def test_png_sub_filter_uses_whole_pixel_distance(tmp_path):
-    path = tmp_path / "f.png"  # RGB: bytes 3 apart are added, so [1,2,3, 4,5,6] -> [1,2,3, 5,7,9]
-    path.write_bytes(make_png(2, 2, 2, 8, [bytes(6), bytes([1, 2, 3, 4, 5, 6])],
-                              filters=[0, 1], prefiltered=True))
-    np.testing.assert_array_equal(np.rint(read_image(path)[1] * 255), [[1, 2, 3], [5, 7, 9]])
+@pytest.mark.parametrize("mode", ["L", "RGB", "P", "1"])
+def test_bmp_is_read(tmp_path, mode):
+    gray = np.array([[0, 255, 255], [255, 0, 255]], np.uint8)
+    image = Image.fromarray(gray).convert(mode)
+    read = read_bytes_as_image(tmp_path, pil_bytes(image, "BMP"), "a.bmp")
+    np.testing.assert_allclose(read.mean(axis=2), gray / 255)
 
 
-@pytest.mark.parametrize(("color_type", "depth"), [(0, 1), (0, 4), (0, 8), (0, 16), (2, 8),
-                                                   (2, 16), (4, 8), (6, 8), (6, 16), (3, 2)])
-def test_png_all_filters_random_round_trip(tmp_path, color_type, depth):
-    """Random samples, every filter type on some row: the decoder inverts our encoder."""
-    rng = np.random.default_rng(color_type * 100 + depth)
-    channels = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}[color_type]
-    width, height = 9, 10
-    samples = rng.integers(0, 1 << depth, size=(height, width, channels))
-    if depth == 16:
-        rows = [u16(*row.ravel()) for row in samples]
-    elif depth == 8:
-        rows = [bytes(row.ravel().tolist()) for row in samples]
+def test_png_errors_name_the_source(tmp_path):
+    good = raw_png(2, 2, 0, 8, [bytes(2)] * 2)
+    ihdr = struct.pack(">IIBBBBB", 200, 200, 8, 0, 0, 0, 0)
+    noise = np.random.default_rng(0).integers(0, 256, (200, 200), dtype=np.uint8)
+    noisy = raw_png(200, 200, 0, 8, [row.tobytes() for row in noise])
+    cases = [
+        (good[:20] + bytes([good[20] ^ 0xFF]) + good[21:], "not a readable"),  # IHDR CRC
+        (b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", ihdr) + _chunk(b"IDAT", b"not zlib")
+         + _chunk(b"IEND", b""), "corrupt or truncated"),
+        (noisy[:len(noisy) // 2], "truncated"),  # the file cut in the middle of IDAT
+        (raw_png(2, 2, 2, 4, [bytes(1)] * 2), "not a readable"),  # bit depth 4 for RGB
+    ]
+    for data, fragment in cases:
+        path = tmp_path / "bad.png"
+        path.write_bytes(data)
+        expect_error(lambda: read_image(path), path, fragment)  # noqa: B023
+        expect_error(lambda: decode_png(data, source="upload.png"),  # noqa: B023
+                     "upload.png", fragment)
+    expect_error(lambda: decode_png(b"GIF89a", source="upload.png"), "upload.png", "not a PNG")
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_corrupt_png_fails_only_with_map_error(data):
+    """Flip, cut or insert bytes of a valid PNG: the result decodes or raises MapError."""
+    good = bytearray(pixel_png([[0, 10, 20], [200, 210, 220], [5, 6, 7]]))
+    for _ in range(data.draw(st.integers(1, 4))):
+        where = data.draw(st.integers(0, len(good) - 1))
+        action = data.draw(st.sampled_from(["flip", "cut", "insert"]))
+        if action == "flip":
+            good[where] ^= data.draw(st.integers(1, 255))
+        elif action == "cut":
+            del good[where:]
+            if not good:
+                good = bytearray(b"\x89")
+        else:
+            good[where:where] = data.draw(st.binary(min_size=1, max_size=8))
+    try:
+        image = decode_png(bytes(good), source="fuzz.png")
+    except MapError as exc:
+        assert str(exc).startswith("fuzz.png:"), exc
     else:
-        rows = [pack_bits(row.ravel(), depth) for row in samples]
-    palette = [(i, 255 - i, 7 * i % 256) for i in range(1 << depth)] if color_type == 3 else None
-    path = tmp_path / "r.png"
-    path.write_bytes(make_png(width, height, color_type, depth, rows,
-                              filters=[i % 5 for i in range(height)], palette=palette))
-    image = read_image(path)
-    if color_type == 3:
-        np.testing.assert_allclose(image * 255, np.array(palette)[samples[:, :, 0]])
-    else:
-        np.testing.assert_allclose(image * ((1 << depth) - 1), samples)
-
-
-def test_png_matches_pillow(tmp_path):
-    """Cross-check against Pillow's encoder (adaptive filters) when it is installed."""
-    pil = pytest.importorskip("PIL.Image")
-    rng = np.random.default_rng(3)
-    gradient = (np.add.outer(np.arange(23), 3 * np.arange(31)) % 256).astype(np.uint8)
-    for array, mode in [(gradient, "L"), (rng.integers(0, 256, (23, 31, 3), np.uint8), "RGB"),
-                        (rng.integers(0, 256, (23, 31, 4), np.uint8), "RGBA")]:
-        path = tmp_path / f"{mode}.png"
-        pil.fromarray(array, mode).save(path)
-        expected = array.reshape(23, 31, -1) / 255
-        np.testing.assert_allclose(read_image(path), expected)
-
-
-def _ihdr(width=2, height=2, depth=8, color_type=0, interlace=0):
-    return struct.pack(">IIBBBBB", width, height, depth, color_type, 0, 0, interlace)
-
-
-@pytest.mark.parametrize(("build", "fragment"), [
-    (lambda: make_png(2, 2, 0, 8, [bytes(2)] * 2, interlace=1), "interlaced"),
-    (lambda: make_png(2, 2, 2, 4, [bytes(1)] * 2), "bit depth 4 for colour type 2"),
-    (lambda: make_png(2, 2, 3, 8, [bytes(2)] * 2), "without PLTE"),
-    (lambda: make_png(2, 2, 3, 8, [bytes([0, 3])] * 2, palette=[(0, 0, 0)]), "palette index"),
-    (lambda: make_png(2, 2, 0, 8, [bytes(2)] * 2, filters=[0, 5], prefiltered=True),
-     "invalid filter type 5"),
-    (lambda: make_png(2, 2, 0, 8, [bytes(2)] * 2)[:-20], "truncated PNG"),
-    (lambda: make_png(2, 2, 0, 8, [bytes(2)] * 2, extra_chunks=[_chunk(b"ABCD", b"")]),
-     "unsupported critical PNG chunk ABCD"),
-    (lambda: b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", _ihdr(color_type=5)), "colour type 5"),
-    (lambda: b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", _ihdr(width=0)), "empty"),
-    (lambda: b"\x89PNG\r\n\x1a\n" + _chunk(b"IDAT", b""), "not IHDR"),
-    (lambda: b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", _ihdr()) + _chunk(b"IEND", b""), "no IDAT"),
-    (lambda: b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", _ihdr())
-     + _chunk(b"IDAT", zlib.compress(b"\0\0\0")) + _chunk(b"IEND", b""),
-     "truncated PNG image data"),
-    (lambda: b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", _ihdr())
-     + _chunk(b"IDAT", b"not zlib") + _chunk(b"IEND", b""), "corrupt PNG image data"),
-])
-def test_png_errors(tmp_path, build, fragment):
-    path = tmp_path / "bad.png"
-    path.write_bytes(build())
-    expect_error(lambda: read_image(path), path, fragment)
-
-
-def test_png_crc_mismatch(tmp_path):
-    data = bytearray(make_png(2, 2, 0, 8, [bytes(2)] * 2))
-    data[20] ^= 0xFF  # inside the IHDR body
-    path = tmp_path / "bad.png"
-    path.write_bytes(bytes(data))
-    expect_error(lambda: read_image(path), path, "CRC mismatch in chunk IHDR")
+        assert image.ndim == 3 and 0.0 <= image.min() and image.max() <= 1.0
 
 
 # ===================================================================== writers
@@ -395,15 +331,6 @@ def test_write_png_and_pgm_round_trip_and_determinism(tmp_path):
     np.testing.assert_array_equal(np.rint(read_image(tmp_path / "a.pgm")[:, :, 0] * 255), pixels)
 
 
-def test_write_png_is_readable_by_pillow(tmp_path):
-    pil = pytest.importorskip("PIL.Image")
-    pixels = np.arange(12, dtype=np.uint8).reshape(3, 4) * 20
-    write_png(tmp_path / "a.png", pixels)
-    with pil.open(tmp_path / "a.png") as image:
-        assert image.mode == "L"
-        np.testing.assert_array_equal(np.asarray(image), pixels)
-
-
 @pytest.mark.parametrize("array", [np.zeros((2, 2), np.uint16), np.zeros((2, 2, 3), np.uint8),
                                    np.zeros((0, 2), np.uint8)])
 def test_writers_reject_non_gray_u8(tmp_path, array):
@@ -413,149 +340,44 @@ def test_writers_reject_non_gray_u8(tmp_path, array):
         write_pgm(tmp_path / "a.pgm", array)
 
 
-# ================================================================ YAML subset
-def test_yaml_nav2_style_document():
-    doc = parse_yaml_subset(
-        "# a map\n"
-        "image: testmap.png   # trailing comment\n"
-        "resolution: 0.050000\n"
-        "origin: [-10.0, -10.0, 0.0]\n"
-        "negate: 0\n"
-        "occupied_thresh: 0.65\n"
-        "free_thresh: 0.196\n"
-        "mode: \"trinary\"\n", source="m.yaml")
-    assert doc == {"image": "testmap.png", "resolution": 0.05, "origin": [-10.0, -10.0, 0.0],
-                   "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196,
-                   "mode": "trinary"}
+# ================================================================ YAML (PyYAML)
+def _nav2_yaml(tmp_path: Path, text: str) -> Path:
+    (tmp_path / "map.png").write_bytes(pixel_png([0, 255]))
+    yaml = tmp_path / "m.yaml"
+    yaml.write_text(text)
+    return yaml
 
 
-@pytest.mark.parametrize(("text", "value"), [
-    ("42", 42), ("-7", -7), ("+3", 3), ("007", 7), ("1.5", 1.5), ("-.5", -0.5), ("1e3", 1000.0),
-    ("2.5E-1", 0.25), ("3.", 3.0), (".inf", math.inf), ("-.Inf", -math.inf),
-    ("true", True), ("True", True), ("TRUE", True), ("yes", True), ("No", False),
-    ("false", False), ("no", False), ("null", None), ("~", None), ("", None),
-    ("hello world", "hello world"), ("map.pgm", "map.pgm"), ("a#b", "a#b"),
-    ("0x1F", "0x1F"), ("1.2.3", "1.2.3"), ("http://x:80/a", "http://x:80/a"),
-    ("'it''s # not a comment'", "it's # not a comment"),
-    ('"tab\\there \\"q\\" \\u00e9 \\U0001F600 \\ud83d\\ude00 \\x41 \\\\"',
-     'tab\there "q" \u00e9 \U0001F600 \U0001F600 A \\'),
-    ('"123"', "123"), ("'true'", "true"),
+def test_yaml_number_forms_that_yaml_cpp_reads(tmp_path):
+    # PyYAML's YAML 1.1 floats need a dot and a signed exponent; map_server's yaml-cpp reads
+    # all of these as numbers, so we do too
+    yaml = _nav2_yaml(tmp_path, "image: map.png\nresolution: 5e-2\norigin: [-.5, 1.5e1, +2.]\n"
+                                "negate: 0\noccupied_thresh: 65E-2\nfree_thresh: .196\n")
+    grid = load_map(yaml)
+    assert grid.resolution == 0.05 and grid.origin == (-0.5, 15.0, 2.0)
+
+
+@pytest.mark.parametrize(("text", "fragments"), [
+    ("image: map.png\nresolution: 0.1\norigin: [0, 0, 0\n", [":4:", "invalid YAML",
+                                                              "flow sequence"]),
+    ("image: map.png\nimage: other.png\n", [":2:", "duplicate key 'image'"]),
+    ("origin: {x: 1, x: 2}\n", [":1:", "duplicate key 'x'"]),
+    ("a: 1\n---\nb: 2\n", [":2:", "single document"]),
+    ("image: !!python/object:os.system x\n", [":1:", "constructor"]),
+    ("a: b: c\n", [":1:", "mapping values are not allowed"]),
+    ("[1, 2]\n", ["must be a mapping", "a list"]),
+    ("# nothing\n", ["must be a mapping", "empty document"]),
 ])
-def test_yaml_scalars(text, value):
-    assert parse_yaml_subset(f"key: {text}\n")["key"] == value
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.text(alphabet=list("ab:#-[]{},'\"\\ \t\n.019eE+~&*!|>%?xu\r"), max_size=60))
-def test_yaml_parser_fails_only_with_map_error(text):
-    try:
-        assert isinstance(parse_yaml_subset(text, source="fuzz.yaml"), dict)
-    except MapError as exc:
-        assert str(exc).startswith("fuzz.yaml:")
-
-
-def test_yaml_nan():
-    assert math.isnan(parse_yaml_subset("k: .nan")["k"])
-
-
-def test_yaml_flow_collections_nested_and_json():
-    doc = parse_yaml_subset(
-        'a: [1, [2, 3], [], {}]\n'
-        'b: {key: value, "k": [1, 2], n: {x: 1.5, y: null}, e: }\n'
-        'c: [ "s, t" , \'u]\' , plain words ,]\n'
-        'json: {"start": [1.0, 2.0], "flag": true, "none": null}\n'
-        'tight: {a:[1], "b":2}\n')
-    assert doc == {"a": [1, [2, 3], [], {}],
-                   "b": {"key": "value", "k": [1, 2], "n": {"x": 1.5, "y": None}, "e": None},
-                   "c": ["s, t", "u]", "plain words"],
-                   "json": {"start": [1.0, 2.0], "flag": True, "none": None},
-                   "tight": {"a": [1], "b": 2}}
-
-
-def test_yaml_multiline_flow_value_with_comments():
-    doc = parse_yaml_subset("obstacles: [  # list starts\n"
-                            "  {start: [0, 0], end: [1, 1]},\n"
-                            "  # a comment line\n"
-                            "  {start: [2, 2],\n"
-                            "   end: [3, 3]}\n"
-                            "]\n"
-                            "after: 1\n")
-    assert doc == {"obstacles": [{"start": [0, 0], "end": [1, 1]},
-                                 {"start": [2, 2], "end": [3, 3]}], "after": 1}
-
-
-def test_yaml_block_sequence_of_flow_items():
-    doc = parse_yaml_subset("---\n"
-                            "items:\n"
-                            "  - {a: 1}\n"
-                            "\n"
-                            "  # between items\n"
-                            "  - [1, 2]\n"
-                            "  - plain\n"
-                            "  - 3.5  # comment\n"
-                            "empty:\n"
-                            "zero_indent:\n"
-                            "- 1\n"
-                            "- 2\n")
-    assert doc == {"items": [{"a": 1}, [1, 2], "plain", 3.5], "empty": None,
-                   "zero_indent": [1, 2]}
-
-
-def test_yaml_whole_json_document_and_crlf_bom():
-    doc = parse_yaml_subset('\ufeff{\r\n  "image": "m.png",\r\n  "origin": [0, 0, 0]\r\n}\r\n')
-    assert doc == {"image": "m.png", "origin": [0, 0, 0]}
-    assert parse_yaml_subset("") == {}
-    assert parse_yaml_subset("# only a comment\n\n") == {}
-
-
-@pytest.mark.parametrize(("text", "line", "fragment"), [
-    ("a: 1\n  b: 2\n", 2, "unexpected indentation"),
-    ("a: 1\nb: {c: 1}\nd: x: y\n", 3, "nested block mappings"),
-    ("a:\n  b: 1\n", 2, "unexpected indentation"),
-    ("a: 1\na: 2\n", 2, "duplicate key 'a'"),
-    ("a: {b: 1, b: 2}\n", 1, "duplicate key 'b'"),
-    ("a: [1, 2\n", 1, "unterminated flow sequence"),
-    ("a: [1, 2\nb: 3\n", 2, "expected ',' or ']'"),  # flow values may span lines
-    ("a: {b: 1\n", 1, "unterminated flow mapping"),
-    ("\n\na: \"abc\n", 3, "unterminated quoted string"),
-    ("a: &x 1\n", 1, "anchors"),
-    ("a: *x\n", 1, "aliases"),
-    ("a: !!str 1\n", 1, "tags"),
-    ("a: |\n  text\n", 1, "block scalars"),
-    ("a: >\n  text\n", 1, "block scalars"),
-    ('a: "\\q"\n', 1, "unknown escape"),
-    ('a: "\\u12"\n', 1, "hex digits"),
-    ("just text\n", 1, "without ':'"),
-    ("- 1\n", 1, "must follow a 'key:' line"),
-    ("a: 1\n---\nb: 2\n", 2, "multiple YAML documents"),
-    ("a: [1] x\n", 1, "after the value"),
-    ("a: {b: 1 c: 2}\n", 1, "expected ',' or '}'"),
-    ("a: [1, , 2]\n", 1, "missing value"),
-    ("a: [b: 1]\n", 1, "expected ',' or ']'"),
-    ("a:\n  - b: 1\n", 2, "nested block mappings"),
-    ("a:\n  -\n", 2, "empty or nested block items"),
-    ("a:\n  - 1\n   - 2\n", 3, "inconsistent indentation"),
-    ("a:\n\t- 1\n", 2, "tabs"),
-    ("a: - 1\n", 1, "nested block sequences"),
-    ("[1, 2]\n", 1, "must be a mapping"),
-    ("{a: 1} junk\n", 1, "after the document"),
-    ("a: [1,#c\n]\n", 1, "comment must be preceded by a space"),
-    ("%YAML 1.2\na: 1\n", 1, "expected 'key: value'"),
-    ("a: {[1]: 2}\n", 1, "only scalar keys"),
-])
-def test_yaml_errors_name_source_and_line(text, line, fragment):
-    with pytest.raises(MapError) as info:
-        parse_yaml_subset(text, source="maps/x.yaml")
-    message = str(info.value)
-    assert message.startswith(f"maps/x.yaml:{line}: "), message
-    assert fragment in message, message
+def test_yaml_errors_name_file_and_line(tmp_path, text, fragments):
+    yaml = _nav2_yaml(tmp_path, text)
+    expect_error(lambda: load_map(yaml), yaml, *fragments)
 
 
 # ============================================================ Nav2 map YAMLs
 def test_nav2_row_flip_single_top_left_pixel(tmp_path):
     # 4 x 3 image, white except its top-left pixel: image row 0 is the highest y
     rows = [bytes([0, 255, 255, 255]), bytes([255] * 4), bytes([255] * 4)]
-    grid = load_map(write_nav2(tmp_path, make_png(4, 3, 0, 8, rows)))
+    grid = load_map(write_nav2(tmp_path, raw_png(4, 3, 0, 8, rows)))
     expected = np.zeros((3, 4), dtype=np.int8)
     expected[2, 0] = 100  # occupancy[H-1, 0]
     np.testing.assert_array_equal(grid.occupancy, expected)
@@ -644,7 +466,7 @@ def test_nav2_raw_mode(tmp_path):
 
 def test_nav2_raw_mode_16bit_rounding(tmp_path):
     # shade * 255 = v / 257: 25700 -> 100; 25828 -> 100.498 -> 100; 25829 -> 100.502 -> 101 -> -1
-    png = make_png(3, 2, 0, 16, [u16(25700, 25828, 25829)] * 2)
+    png = raw_png(3, 2, 0, 16, [u16(25700, 25828, 25829)] * 2)
     grid = load_map(write_nav2(tmp_path, png, mode="raw"))
     assert grid.occupancy[1].tolist() == [100, 100, -1]
 
@@ -652,11 +474,11 @@ def test_nav2_raw_mode_16bit_rounding(tmp_path):
 def test_nav2_palette_png(tmp_path):
     palette = [(255, 255, 255), (0, 0, 0), (205, 205, 205)]
     rows = [bytes([0, 1, 2])] * 2
-    grid = load_map(write_nav2(tmp_path, make_png(3, 2, 3, 8, rows, palette=palette)))
+    grid = load_map(write_nav2(tmp_path, raw_png(3, 2, 3, 8, rows, palette=palette)))
     assert grid.occupancy[1].tolist() == [0, 100, -1]
     # with tRNS the image has alpha, averaged in (trinary): entry 0 (255*3+255)/1020 = 1 free;
     # entry 1 255/1020 -> occ 0.75 occupied; entry 2 transparent 615/1020 -> occ 0.397 unknown
-    png = make_png(3, 2, 3, 8, rows, palette=palette, trns=bytes([255, 255, 0]))
+    png = raw_png(3, 2, 3, 8, rows, palette=palette, trns=bytes([255, 255, 0]))
     grid = load_map(write_nav2(tmp_path, png))
     assert grid.occupancy[1].tolist() == [0, 100, -1]
     # scale mode: entry 2 is not opaque -> unknown regardless of its colour
@@ -779,15 +601,9 @@ def test_nav2_yaml_validation_errors_name_file_and_field(tmp_path, changes, frag
     expect_error(lambda: load_map(yaml), yaml, *fragments)
 
 
-def test_nav2_yaml_syntax_error_names_file_and_line(tmp_path):
-    yaml = tmp_path / "bad.yaml"
-    yaml.write_text("image: map.png\nresolution: 0.1\norigin: [0, 0, 0\n")
-    expect_error(lambda: load_map(yaml), yaml, f"{yaml}:3:", "unterminated")
-
-
 def test_nav2_bad_image_is_reported_with_both_files(tmp_path):
     yaml = write_nav2(tmp_path, b"P5\n3 2\n255\n\x00")  # named .png, really a truncated PGM
-    message = expect_error(lambda: load_map(yaml), yaml, "truncated PGM")
+    message = expect_error(lambda: load_map(yaml), yaml, "'image' = 'map.png'", "truncated")
     assert str(tmp_path / "map.png") in message
 
 
@@ -844,7 +660,7 @@ def test_save_writes_nav2_pixels_and_deterministic_bytes(tmp_path):
     text = first.read_text()
     assert "image: \"m.png\"\nmode: trinary\n" in text
     assert "free_thresh: 0.196\n" in text and "moving_obstacles: []\n" in text
-    assert parse_yaml_subset(text)["origin"] == [0.0, 0.0, 0.0]
+    assert pyyaml.safe_load(text)["origin"] == [0.0, 0.0, 0.0]  # plain PyYAML reads it
 
 
 def test_save_rejects_bad_names(tmp_path):
@@ -864,7 +680,7 @@ def test_load_map_array_and_bare_image(tmp_path):
     with pytest.raises(MapError, match="resolution"):
         load_map(np.zeros((2, 2)))
     image = tmp_path / "bare.png"
-    image.write_bytes(make_png(2, 2, 0, 8, [bytes([0, 254]), bytes([205, 254])]))
+    image.write_bytes(raw_png(2, 2, 0, 8, [bytes([0, 254]), bytes([205, 254])]))
     expect_error(lambda: load_map(image), image, "YAML")
     grid = load_map(image, resolution=0.2)
     assert grid.occupancy.tolist() == [[-1, 0], [100, 0]]  # flipped, 205 stays unknown

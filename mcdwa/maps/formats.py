@@ -30,8 +30,9 @@ MovingAI
     ``T``, ``W`` blocked) with a chosen cell size, origin (0, 0) and the file's
     top row at the highest y; ``.scen`` scenario lists.
 
-YAML files are read with :func:`parse_yaml_subset`, a small parser for the
-part of YAML that map files use (no PyYAML dependency).
+YAML files are read with PyYAML's ``yaml.safe_load`` (YAML 1.1 core types:
+``yes``/``no`` are booleans, as in the ``yaml-cpp`` that map_server uses);
+images with Pillow, see :mod:`mcdwa.maps.images`.
 """
 
 from __future__ import annotations
@@ -42,9 +43,9 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 
 import numpy as np
+import yaml
 
 from mcdwa.maps.grid import MAX_CELLS, GridMap, MapError
 from mcdwa.maps.images import read_image, write_pgm, write_png
@@ -63,434 +64,6 @@ MOVINGAI_FREE = frozenset(".GS")
 MOVINGAI_BLOCKED = frozenset("@OTW")
 
 _OBSTACLE_KEYS = ("start", "end", "speed", "radius", "phase")
-
-
-# ======================================================================== YAML
-_NULL_WORDS = frozenset({"", "~", "null", "Null", "NULL"})
-_TRUE_WORDS = frozenset({"true", "True", "TRUE", "yes", "Yes", "YES"})
-_FALSE_WORDS = frozenset({"false", "False", "FALSE", "no", "No", "NO"})
-_INT_RE = re.compile(r"[-+]?[0-9]+\Z")
-_FLOAT_RE = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?\Z")
-_INF_RE = re.compile(r"([-+]?)\.(inf|Inf|INF)\Z")
-_NAN_RE = re.compile(r"\.(nan|NaN|NAN)\Z")
-_ESCAPES = MappingProxyType({
-    '"': '"', "\\": "\\", "/": "/", "b": "\b", "f": "\f", "n": "\n", "r": "\r", "t": "\t",
-    "0": "\0", "a": "\a", "v": "\v", "e": "\x1b", " ": " ", "_": "\xa0",
-})
-_HEX_ESCAPES = MappingProxyType({"x": 2, "u": 4, "U": 8})
-_UNSUPPORTED_STARTS = MappingProxyType({
-    "&": "anchors", "*": "aliases", "!": "tags", "|": "block scalars", ">": "block scalars",
-    "%": "directives", "@": "reserved characters", "`": "reserved characters",
-    "?": "complex keys",
-})
-
-
-def parse_yaml_subset(text: str, *, source: str = "<string>") -> dict:
-    """Parse the subset of YAML used by map files.
-
-    Supported: ``#`` comments; top-level ``key: value`` lines (keys plain or
-    quoted, unique); plain scalars resolved to null (``~``, ``null``, empty),
-    booleans (``true``/``false``/``yes``/``no`` in lower, Title or UPPER case),
-    ints, floats (including ``.inf`` / ``.nan``) or strings; single- and
-    double-quoted strings (JSON escapes plus YAML's ``\\x``, ``\\U``, ``\\0``,
-    ...); nested flow sequences ``[a, b, [c, d]]`` and flow mappings
-    ``{key: value, "k": [1, 2]}``, which may span lines; a block sequence of
-    flow items (``- item`` lines) under a key with no inline value; a leading
-    ``---``. A whole-document flow mapping, i.e. JSON, is accepted too.
-    Everything else (nested block mappings, anchors, tags, block scalars,
-    multi-line plain or quoted scalars, several documents, ...) is refused.
-
-    Parameters
-    ----------
-    text : str
-        The YAML text.
-    source : str
-        Name used in error messages (normally the file name).
-
-    Returns
-    -------
-    dict
-        Top-level mapping; values are None, bool, int, float, str, list or dict.
-
-    Raises
-    ------
-    MapError
-        ``"<source>:<line>: <problem>"`` for anything outside the subset.
-    """
-    return _YamlSubsetParser(text, source).parse_document()
-
-
-class _YamlSubsetParser:
-    """Cursor over the whole text; flow values may cross line ends."""
-
-    def __init__(self, text: str, source: str) -> None:
-        self.text = text.lstrip("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
-        self.source = source
-        self.pos = 0
-
-    # ------------------------------------------------------------ plumbing
-    def error(self, message: str, pos: int | None = None) -> MapError:
-        where = self.pos if pos is None else pos
-        line = self.text.count("\n", 0, where) + 1
-        return MapError(f"{self.source}:{line}: {message}")
-
-    def peek(self, offset: int = 0) -> str:
-        index = self.pos + offset
-        return self.text[index] if index < len(self.text) else ""
-
-    def describe(self, char: str) -> str:
-        return {"": "end of file", "\n": "end of line"}.get(char, repr(char))
-
-    def at_comment(self) -> bool:
-        """Whether a ``#`` at the cursor starts a comment (it must follow whitespace)."""
-        return self.peek() == "#" and (self.pos == 0 or self.text[self.pos - 1] in " \t\n")
-
-    def skip_spaces(self) -> None:
-        while self.peek() in (" ", "\t"):
-            self.pos += 1
-
-    def skip_to_line_end(self) -> None:
-        end = self.text.find("\n", self.pos)
-        self.pos = len(self.text) if end < 0 else end
-
-    def finish_line(self) -> None:
-        """Allow only blanks and a comment before the end of the line, then move past it."""
-        self.skip_spaces()
-        if self.at_comment():
-            self.skip_to_line_end()
-        char = self.peek()
-        if char not in ("", "\n"):
-            raise self.error(f"unexpected {self.describe(char)} after the value")
-        self.pos += 1 if char else 0
-
-    def line_is_blank(self) -> bool:
-        """Whether the rest of the current line holds only blanks / a comment (cursor kept)."""
-        start = self.pos
-        self.skip_spaces()
-        blank = self.peek() in ("", "\n") or self.at_comment()
-        self.pos = start
-        return blank
-
-    def skip_flow_space(self) -> None:
-        """Skip blanks, line ends and comments inside a flow collection."""
-        while True:
-            char = self.peek()
-            if char in (" ", "\t", "\n"):
-                self.pos += 1
-            elif self.at_comment():
-                self.skip_to_line_end()
-            else:
-                return
-
-    # ----------------------------------------------------------- document
-    def parse_document(self) -> dict:
-        self.skip_blank_lines()
-        if self.text.startswith("---", self.pos) and self.peek(3) in ("", " ", "\t", "\n"):
-            self.pos += 3
-            self.finish_line()
-            self.skip_blank_lines()
-        if self.peek() in ("{", "["):  # a JSON / flow document
-            start = self.pos
-            value = self.parse_flow_value()
-            if not isinstance(value, dict):
-                raise self.error("the document must be a mapping of keys to values", start)
-            self.skip_flow_space()
-            self.check_document_end()
-            return value
-        result: dict = {}
-        while self.pos < len(self.text):
-            if self.line_is_blank():
-                self.skip_to_line_end()
-                self.pos += 1
-                continue
-            char = self.peek()
-            if char in (" ", "\t"):
-                raise self.error("unexpected indentation: only top-level 'key: value' lines and "
-                                 "'- item' lines under a key are supported")
-            if self.text.startswith(("---", "..."), self.pos):
-                self.check_document_end()
-                break
-            if char == "-" and self.peek(1) in ("", " ", "\t", "\n"):
-                raise self.error("a '- item' line must follow a 'key:' line with no value")
-            key_pos = self.pos
-            key = self.parse_block_key()
-            if key in result:
-                raise self.error(f"duplicate key {key!r}", key_pos)
-            result[key] = self.parse_block_value()
-        return result
-
-    def skip_blank_lines(self) -> None:
-        while self.pos < len(self.text) and self.line_is_blank():
-            self.skip_to_line_end()
-            self.pos += 1
-
-    def check_document_end(self) -> None:
-        """After the document: an optional ``...`` marker, then only blank / comment lines."""
-        if self.text.startswith("...", self.pos):
-            self.pos += 3
-            self.finish_line()
-        self.skip_blank_lines()
-        if self.pos < len(self.text):
-            if self.text.startswith("---", self.pos):
-                raise self.error("multiple YAML documents are not supported")
-            raise self.error(f"unexpected {self.describe(self.peek())} after the document")
-
-    def parse_block_key(self) -> str:
-        """A top-level key followed by ``:``; the cursor ends after the colon."""
-        char = self.peek()
-        if char in ("'", '"'):
-            key = self.parse_quoted()
-            self.skip_spaces()
-            if self.peek() != ":":
-                raise self.error(f"expected ':' after the key {key!r}, found "
-                                 f"{self.describe(self.peek())}")
-            self.pos += 1
-            return key
-        if char in _UNSUPPORTED_STARTS or char in "[]{},#":
-            raise self.error(f"expected 'key: value', found {self.describe(char)}")
-        start = self.pos
-        while True:
-            char = self.peek()
-            if char in ("", "\n") or self.at_comment():
-                raise self.error(f"expected 'key: value', found "
-                                 f"{self.text[start:self.pos].strip()!r} without ':'", start)
-            if char == ":" and self.peek(1) in ("", " ", "\t", "\n"):
-                key = self.text[start:self.pos].rstrip()
-                self.pos += 1
-                return key
-            self.pos += 1
-
-    def parse_block_value(self):
-        """The value after ``key:``: inline, a block sequence below, or null."""
-        self.skip_spaces()
-        if self.peek() in ("", "\n") or self.at_comment():
-            self.finish_line()
-            return self.parse_block_sequence()
-        value = self.parse_inline_value()
-        self.finish_line()
-        return value
-
-    def parse_block_sequence(self) -> list | None:
-        """``- item`` lines (same indentation, flow or scalar items); None if there are none."""
-        items: list = []
-        indent = None
-        while self.pos < len(self.text):
-            if self.line_is_blank():
-                self.skip_to_line_end()
-                self.pos += 1
-                continue
-            line_start = self.pos
-            self.skip_spaces()
-            if "\t" in self.text[line_start:self.pos]:
-                raise self.error("tabs cannot be used for indentation", line_start)
-            if not (self.peek() == "-" and self.peek(1) in ("", " ", "\t", "\n")):
-                self.pos = line_start
-                break
-            if indent is None:
-                indent = self.pos - line_start
-            elif self.pos - line_start != indent:
-                raise self.error("inconsistent indentation of '- ' sequence items")
-            self.pos += 1
-            self.skip_spaces()
-            if self.peek() in ("", "\n") or self.at_comment():
-                raise self.error("empty or nested block items are not supported; write each "
-                                 "item on its '- ' line (e.g. '- {key: value}')")
-            items.append(self.parse_inline_value())
-            self.finish_line()
-        return items if items else None
-
-    # ------------------------------------------------------------- values
-    def parse_inline_value(self):
-        """A value in block context (rest of a line, or a flow collection)."""
-        char = self.peek()
-        if char in ("[", "{", "'", '"'):
-            return self.parse_flow_value()
-        self.check_plain_start()
-        start = self.pos
-        while True:
-            char = self.peek()
-            if char in ("", "\n") or (char in " \t" and self.peek(1) == "#"):
-                break
-            if char == ":" and self.peek(1) in ("", " ", "\t", "\n"):
-                raise self.error("nested block mappings are not supported; use a flow "
-                                 "mapping such as {key: value}")
-            self.pos += 1
-        return _resolve_plain(self.text[start:self.pos].strip())
-
-    def parse_flow_value(self):
-        """A value inside (or opening) a flow collection."""
-        char = self.peek()
-        if char == "[":
-            return self.parse_flow_sequence()
-        if char == "{":
-            return self.parse_flow_mapping()
-        if char in ("'", '"'):
-            return self.parse_quoted()
-        return _resolve_plain(self.parse_flow_plain())
-
-    def parse_flow_plain(self) -> str:
-        """A plain scalar inside a flow collection (stops at ``,[]{}``, ``: `` and line end)."""
-        if self.peek() in ",]}":
-            raise self.error(f"missing value before {self.describe(self.peek())}")
-        self.check_plain_start()
-        start = self.pos
-        while True:
-            char = self.peek()
-            if char in ("", "\n", ",", "[", "]", "{", "}") or (
-                    char in " \t" and self.peek(1) == "#"):
-                break
-            if char == ":" and self.peek(1) in ("", " ", "\t", "\n", ",", "[", "]", "{", "}"):
-                break
-            self.pos += 1
-        return self.text[start:self.pos].strip()
-
-    def check_plain_start(self) -> None:
-        char = self.peek()
-        if char in _UNSUPPORTED_STARTS:
-            raise self.error(f"unsupported YAML syntax {char!r} ({_UNSUPPORTED_STARTS[char]} "
-                             "are not supported)")
-        if char == "#":
-            raise self.error("unexpected '#' (a comment must be preceded by a space)")
-        if char == "-" and self.peek(1) in ("", " ", "\t", "\n"):
-            raise self.error("nested block sequences are not supported; use a flow "
-                             "sequence such as [a, b]")
-
-    def parse_flow_sequence(self) -> list:
-        start = self.pos
-        self.pos += 1  # '['
-        items: list = []
-        while True:
-            self.skip_flow_space()
-            if self.peek() == "":
-                raise self.error("unterminated flow sequence '['", start)
-            if self.peek() == "]":
-                self.pos += 1
-                return items
-            items.append(self.parse_flow_value())
-            self.skip_flow_space()
-            char = self.peek()
-            if char == ",":
-                self.pos += 1
-            elif char == "]":
-                self.pos += 1
-                return items
-            elif char == "":
-                raise self.error("unterminated flow sequence '['", start)
-            else:
-                raise self.error(f"expected ',' or ']' in a flow sequence, found "
-                                 f"{self.describe(char)}")
-
-    def parse_flow_mapping(self) -> dict:
-        start = self.pos
-        self.pos += 1  # '{'
-        result: dict = {}
-        while True:
-            self.skip_flow_space()
-            char = self.peek()
-            if char == "":
-                raise self.error("unterminated flow mapping '{'", start)
-            if char == "}":
-                self.pos += 1
-                return result
-            key_pos = self.pos
-            if char in ("'", '"'):
-                key = self.parse_quoted()
-            elif char in ("[", "{"):
-                raise self.error("only scalar keys are supported in flow mappings")
-            else:
-                key = self.parse_flow_plain()
-                if not key:
-                    raise self.error("empty key in a flow mapping")
-            if key in result:
-                raise self.error(f"duplicate key {key!r}", key_pos)
-            self.skip_flow_space()
-            if self.peek() != ":":
-                raise self.error(f"expected ':' after the key {key!r}, found "
-                                 f"{self.describe(self.peek())}")
-            self.pos += 1
-            self.skip_flow_space()
-            result[key] = None if self.peek() in (",", "}") else self.parse_flow_value()
-            self.skip_flow_space()
-            char = self.peek()
-            if char == ",":
-                self.pos += 1
-            elif char == "}":
-                self.pos += 1
-                return result
-            elif char == "":
-                raise self.error("unterminated flow mapping '{'", start)
-            else:
-                raise self.error(f"expected ',' or '}}' in a flow mapping, found "
-                                 f"{self.describe(char)}")
-
-    def parse_quoted(self) -> str:
-        """A single- or double-quoted scalar on one line; the cursor ends after the quote."""
-        quote = self.peek()
-        start = self.pos
-        self.pos += 1
-        parts: list[str] = []
-        while True:
-            char = self.peek()
-            if char in ("", "\n"):
-                raise self.error("unterminated quoted string (quoted strings must end on the "
-                                 "line they start)", start)
-            self.pos += 1
-            if char == quote:
-                if quote == "'" and self.peek() == "'":  # '' is an escaped single quote
-                    parts.append("'")
-                    self.pos += 1
-                    continue
-                return "".join(parts)
-            if char == "\\" and quote == '"':
-                parts.append(self.parse_escape())
-            else:
-                parts.append(char)
-
-    def parse_escape(self) -> str:
-        """The escape after a backslash in a double-quoted string."""
-        char = self.peek()
-        escape_pos = self.pos - 1
-        self.pos += 1
-        if char in _ESCAPES:
-            return _ESCAPES[char]
-        if char not in _HEX_ESCAPES:
-            raise self.error(f"unknown escape sequence '\\{char}'", escape_pos)
-        digits = self.text[self.pos:self.pos + _HEX_ESCAPES[char]]
-        if len(digits) != _HEX_ESCAPES[char] or not all(
-                d in "0123456789abcdefABCDEF" for d in digits):
-            raise self.error(f"escape '\\{char}' needs {_HEX_ESCAPES[char]} hex digits",
-                             escape_pos)
-        self.pos += len(digits)
-        code = int(digits, 16)
-        if 0xD800 <= code <= 0xDBFF and self.text.startswith("\\u", self.pos):
-            low = self.text[self.pos + 2:self.pos + 6]
-            if len(low) == 4 and all(d in "0123456789abcdefABCDEF" for d in low) \
-                    and 0xDC00 <= int(low, 16) <= 0xDFFF:  # UTF-16 surrogate pair (JSON)
-                self.pos += 6
-                code = 0x10000 + ((code - 0xD800) << 10) + (int(low, 16) - 0xDC00)
-        if 0xD800 <= code <= 0xDFFF or code > 0x10FFFF:
-            raise self.error(f"escape '\\{char}{digits}' is not a valid character", escape_pos)
-        return chr(code)
-
-
-def _resolve_plain(text: str):
-    """YAML core-schema resolution of a plain scalar."""
-    if text in _NULL_WORDS:
-        return None
-    if text in _TRUE_WORDS:
-        return True
-    if text in _FALSE_WORDS:
-        return False
-    if _INT_RE.match(text):
-        return int(text)
-    if _FLOAT_RE.match(text):
-        return float(text)
-    inf = _INF_RE.match(text)
-    if inf:
-        return -math.inf if inf.group(1) == "-" else math.inf
-    if _NAN_RE.match(text):
-        return math.nan
-    return text
 
 
 # =================================================================== load_map
@@ -619,7 +192,7 @@ def nav2_occupancy(image: np.ndarray, *, mode: str = "trinary", negate: bool = F
 def _load_nav2_yaml(path: Path) -> GridMap:
     """Nav2 map YAML + image -> GridMap (see the module docstring for the rules)."""
     src = str(path)
-    doc = parse_yaml_subset(_read_text(path), source=src)
+    doc = _load_yaml(_read_text(path), src)
 
     image = _required(doc, "image", src)
     if not isinstance(image, str) or not image:
@@ -965,6 +538,55 @@ def _read_text(path: Path) -> str:
         return _read_bytes(path).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise MapError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+
+
+class _MapYamlLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses duplicate keys and reads ``1e-3`` / ``-.5`` as floats.
+
+    PyYAML keeps the last of duplicated keys where map_server's yaml-cpp uses
+    the first, so duplicates are an error. PyYAML's YAML 1.1 float pattern
+    leaves ``1e-3`` (no dot), ``1.5e3`` (unsigned exponent) and ``-.5`` as
+    strings where yaml-cpp reads numbers, so those are resolved as floats too.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            self.flatten_mapping(node)
+            seen = set()
+            for key_node, _ in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    continue  # SafeLoader's own check refuses unhashable keys
+                key = self.construct_object(key_node, deep=deep)
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark,
+                        f"found duplicate key {key!r}", key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_MapYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][-+]?[0-9]+)$"),
+    list("-+.0123456789"))
+
+
+def _load_yaml(text: str, src: str) -> dict:
+    """Parse a map file's YAML; syntax errors and non-mappings -> MapError naming the file."""
+    try:
+        doc = yaml.load(text, Loader=_MapYamlLoader)  # noqa: S506 (a SafeLoader subclass)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{src}:{mark.line + 1}" if mark is not None else src
+        problem = getattr(exc, "problem", None) or str(exc)
+        context = getattr(exc, "context", None)
+        detail = f"{problem} ({context})" if context else problem
+        raise MapError(f"{where}: invalid YAML: {detail}") from None
+    if not isinstance(doc, dict):
+        got = "an empty document" if doc is None else f"a {type(doc).__name__}"
+        raise MapError(f"{src}: the YAML document must be a mapping of keys to values, "
+                       f"got {got}")
+    return doc
 
 
 def _required(doc: dict, key: str, src: str):
