@@ -4,9 +4,9 @@ Builds a 400 x 400 cell map at 0.1 m (40 m x 40 m) with ~35 % randomly blocked
 cells (fixed seed; 1 m x 1 m squares at the start and goal corners cleared, and
 the seed advanced until the corners are connected), then times
 :func:`mcdwa.astar.astar` end to end (inflation, graph build, search, and
-smoothing when enabled): the median of ``--repeats`` runs for the default scipy
-Dijkstra backend, raw and smoothed, and a single run of the pure-Python A*
-reference.
+smoothing when enabled): the median of ``--repeats`` runs of the scipy
+Dijkstra search, raw and smoothed, and a single run with the tests' pure-Python
+A* reference (``tests/reference_astar.py``) as the search.
 
 Run:  python benchmarks/astar_speed.py [--repeats 10] [--seed 0]
 """
@@ -15,12 +15,17 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from mcdwa.astar import NoPathError, astar, plan_path
 from mcdwa.maps.grid import GridMap
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_astar import plan_path_astar  # noqa: E402 (the tests' reference search)
 
 SIZE = 400  # cells per side
 RESOLUTION = 0.1  # m / cell
@@ -76,15 +81,15 @@ def main() -> None:
         ("dijkstra (scipy), smoothed", args.repeats,
          lambda: astar(grid, START, GOAL)),
         ("astar (pure python), raw", 1,
-         lambda: astar(grid, START, GOAL, smooth=False, method="astar")),
+         lambda: plan_path_astar(grid, START, GOAL, smooth=False)),
         ("astar (pure python), smoothed", 1,
-         lambda: astar(grid, START, GOAL, method="astar")),
+         lambda: plan_path_astar(grid, START, GOAL)),
     ]
     astar(grid, START, GOAL)  # warm-up (imports, caches)
     for label, repeats, function in rows:
         statistic = "median of" if repeats > 1 else "single run,"
         print(f"{label:32s} {median_ms(function, repeats):8.1f} ms  ({statistic} {repeats})")
-    check = plan_path(grid, START, GOAL, smooth=False, method="astar")
+    check = plan_path_astar(grid, START, GOAL, smooth=False)
     print(f"backends agree on cost: {abs(check.cost_m - raw.cost_m) < 1e-9} "
           f"({check.cost_m:.6f} m vs {raw.cost_m:.6f} m)")
 

@@ -15,15 +15,14 @@ Search
     to be traversable, so the path never squeezes between two obstacles
     that touch at a corner.
 
-    The default backend (``method="dijkstra"``) is **Dijkstra's algorithm**,
-    not A*: the graph is built vectorised as a :mod:`scipy.sparse` CSR
-    matrix and solved by :func:`scipy.sparse.csgraph.dijkstra` from the start
-    node, which runs in compiled code and is much faster than any
-    pure-Python A* despite exploring more nodes. Both find paths of the
-    minimum octile cost (A* with the consistent octile heuristic is exactly
-    as optimal); when several optimal paths exist they may return different
-    ones. ``method="astar"`` is a readable pure-Python :mod:`heapq` A*
-    reference implementation, used by the tests to cross-check the cost.
+    The search is **Dijkstra's algorithm**, not A*: the graph is built
+    vectorised as a :mod:`scipy.sparse` CSR matrix and solved by
+    :func:`scipy.sparse.csgraph.dijkstra` from the start node, which runs in
+    compiled code and is much faster than any pure-Python A* despite
+    exploring more nodes. It finds a path of the minimum octile cost (A* with
+    the consistent octile heuristic is exactly as optimal; when several
+    optimal paths exist they may differ). The tests cross-check the cost
+    against a pure-Python :mod:`heapq` A* reference (``tests/reference_astar.py``).
 
 Preferred clearance (``preferred_clearance``, optional)
     A shortest path on the inflated grid grazes every inflated corner, so a
@@ -34,7 +33,7 @@ Preferred clearance (``preferred_clearance``, optional)
     the path keeps ``c_p`` where the map allows and narrows to ``clearance``
     only where it must (doors). Shortcutting then keeps, on every shortcut,
     at least the smallest clearance of the raw points it replaces (capped at
-    ``c_p``), so the smoothing does not undo it. Both backends use the same costs.
+    ``c_p``), so the smoothing does not undo it.
 
 Smoothing (``smooth=True``, the default)
     The raw 8-connected path is a staircase of cell centres. It is
@@ -86,7 +85,6 @@ Start inside the inflated zone
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass
 
@@ -99,7 +97,6 @@ from mcdwa.maps.grid import GridMap
 
 SQRT2 = math.sqrt(2.0)
 MIN_SPACING = 0.05  # m, lower bound of the default resampling spacing
-METHODS = ("dijkstra", "astar")
 # 8-neighbourhood (d_row, d_col) in increasing flat-index order, so CSR rows come out sorted
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _WINDOW = 8  # first window of line-of-sight candidates, raw points
@@ -183,8 +180,7 @@ def inflate(grid: GridMap, clearance: float) -> np.ndarray:
 
 
 def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
-              spacing: float | None = None, method: str = "dijkstra",
-              start_escape: bool = True,
+              spacing: float | None = None, start_escape: bool = True,
               preferred_clearance: float | None = None) -> GlobalPath:
     """Optimal 8-connected grid path from ``start`` to ``goal``, with details.
 
@@ -206,10 +202,6 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
     spacing : float or None
         Resampling step in metres, > 0; None means ``max(grid.resolution,
         0.05)``. Ignored when ``smooth`` is False.
-    method : {"dijkstra", "astar"}
-        "dijkstra" (default): vectorised CSR graph + scipy's compiled
-        Dijkstra. "astar": pure-Python heapq A* with the octile heuristic
-        (slow; reference). Both return a minimum-cost path.
     start_escape : bool
         Allow leaving the inflated zone when the start cell is inflated but
         not blocked (default True); if False that is a NoPathError.
@@ -235,8 +227,6 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
     start_xy = _as_xy(start, "start")
     goal_xy = _as_xy(goal, "goal")
     clearance = _as_clearance(clearance)
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if spacing is None:
         spacing = max(grid.resolution, MIN_SPACING)
     else:
@@ -265,8 +255,7 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
     target = goal_rc[0] * width + goal_rc[1]
     preferred = _preferred(preferred_clearance, clearance)
     cell_cost = None if preferred is None else _cell_cost(grid, clearance, preferred)
-    search = _search_dijkstra if method == "dijkstra" else _search_astar
-    flat_cells = search(passable, source, target, cell_cost)
+    flat_cells = _search_dijkstra(passable, source, target, cell_cost)
     if flat_cells is None:
         reason = (f"no collision-free path from start ({start_xy[0]:.6g}, {start_xy[1]:.6g}) "
                   f"to goal ({goal_xy[0]:.6g}, {goal_xy[1]:.6g}) with clearance "
@@ -297,13 +286,12 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
 
 
 def astar(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
-          spacing: float | None = None, method: str = "dijkstra",
-          start_escape: bool = True, preferred_clearance: float | None = None) -> np.ndarray:
+          spacing: float | None = None, start_escape: bool = True,
+          preferred_clearance: float | None = None) -> np.ndarray:
     """Optimal grid path from ``start`` to ``goal`` as world points.
 
-    Despite the name the default backend is Dijkstra's algorithm (scipy,
-    compiled), which finds a path of the same minimum octile cost as A*;
-    ``method="astar"`` selects the pure-Python A* reference. Parameters,
+    Despite the name the search is Dijkstra's algorithm (scipy, compiled),
+    which finds a path of the same minimum octile cost as A*. Parameters,
     behaviour and exceptions are those of :func:`plan_path`, which also
     returns the cell path and its cost.
 
@@ -313,7 +301,7 @@ def astar(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = 
         Metres; first point = start position, last = goal, exactly.
     """
     return plan_path(grid, start, goal, clearance=clearance, smooth=smooth, spacing=spacing,
-                     method=method, start_escape=start_escape,
+                     start_escape=start_escape,
                      preferred_clearance=preferred_clearance).points
 
 
@@ -459,56 +447,6 @@ def _search_dijkstra(passable: np.ndarray, source: int, target: int,
     while path[-1] != source:
         path.append(int(predecessors[path[-1]]))
     return path[::-1]
-
-
-def _search_astar(passable: np.ndarray, source: int, target: int,
-                  cell_cost: np.ndarray | None = None) -> list[int] | None:
-    """Minimum-cost cell path (flat indices, source first) by pure-Python A*, or None.
-
-    Octile heuristic (consistent for these move costs, so the first time the
-    target is popped its cost is optimal); ties in f are broken towards the
-    larger cost-so-far, i.e. nodes closer to the goal.
-    """
-    height, width = passable.shape
-    free = passable.ravel().tolist()
-    factor = [1.0] * len(free) if cell_cost is None else cell_cost.tolist()
-    goal_row, goal_col = divmod(target, width)
-    moves = [(d_row, d_col, SQRT2 if d_row and d_col else 1.0) for d_row, d_col in _NEIGHBOURS]
-
-    def heuristic(row: int, col: int) -> float:
-        d_row, d_col = abs(row - goal_row), abs(col - goal_col)
-        return d_row + d_col + (SQRT2 - 2.0) * min(d_row, d_col)
-
-    cost = {source: 0.0}
-    parent = {source: -1}
-    closed = bytearray(height * width)
-    heap = [(heuristic(*divmod(source, width)), -0.0, source)]
-    while heap:
-        _, neg_cost, node = heapq.heappop(heap)
-        if closed[node]:
-            continue
-        if node == target:
-            path = [node]
-            while parent[path[-1]] >= 0:
-                path.append(parent[path[-1]])
-            return path[::-1]
-        closed[node] = 1
-        row, col = divmod(node, width)
-        for d_row, d_col, step in moves:
-            n_row, n_col = row + d_row, col + d_col
-            if not (0 <= n_row < height and 0 <= n_col < width):
-                continue
-            neighbour = n_row * width + n_col
-            if not free[neighbour] or closed[neighbour]:
-                continue
-            if d_row and d_col and not (free[row * width + n_col] and free[n_row * width + col]):
-                continue
-            new_cost = -neg_cost + step * 0.5 * (factor[node] + factor[neighbour])
-            if new_cost < cost.get(neighbour, math.inf):
-                cost[neighbour] = new_cost
-                parent[neighbour] = node
-                heapq.heappush(heap, (new_cost + heuristic(n_row, n_col), -new_cost, neighbour))
-    return None
 
 
 # ---------------------------------------------------------------- smoothing

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from reference_astar import plan_path_astar
 
 from mcdwa.astar import GlobalPath, NoPathError, astar, inflate, plan_path
 from mcdwa.geometry import path_length
@@ -16,6 +17,8 @@ from mcdwa.maps.grid import GridMap
 
 SQRT2 = math.sqrt(2.0)
 MOVES = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+BACKENDS = (plan_path, plan_path_astar)  # scipy Dijkstra, reference A* (tests/)
+BACKEND_IDS = ("dijkstra", "astar")
 
 
 def centre(grid: GridMap, row: int, col: int) -> np.ndarray:
@@ -92,8 +95,8 @@ def test_wall_with_gap_forces_counted_detour():
     occupancy = np.zeros((7, 7), dtype=bool)
     occupancy[0:6, 3] = True
     grid = GridMap.from_array(occupancy, 1.0)
-    for method in ("dijkstra", "astar"):
-        result = plan_path(grid, (0.5, 0.5), (6.5, 0.5), smooth=False, method=method)
+    for plan in BACKENDS:
+        result = plan(grid, (0.5, 0.5), (6.5, 0.5), smooth=False)
         assert move_counts(result.cells) == (10, 4)
         assert result.cost_m == pytest.approx(10 + 4 * SQRT2)
         assert [6, 3] in result.cells.tolist()
@@ -105,8 +108,8 @@ def test_corner_cutting_is_refused():
     occupancy = np.zeros((3, 3), dtype=bool)
     occupancy[0, 1] = True
     grid = GridMap.from_array(occupancy, 1.0)
-    for method in ("dijkstra", "astar"):
-        result = plan_path(grid, (0.5, 0.5), (1.5, 1.5), smooth=False, method=method)
+    for plan in BACKENDS:
+        result = plan(grid, (0.5, 0.5), (1.5, 1.5), smooth=False)
         assert result.cost_m == pytest.approx(2.0)  # not sqrt(2)
         assert result.cells.tolist() == [[0, 0], [1, 0], [1, 1]]
     # Smoothing must not cut it either: the shortcut passes through the corner (1, 1).
@@ -114,12 +117,12 @@ def test_corner_cutting_is_refused():
     assert smoothed.length_m == pytest.approx(2.0)
 
 
-@pytest.mark.parametrize("method", ["dijkstra", "astar"])
-def test_diagonal_wall_without_gap_blocks(method):
+@pytest.mark.parametrize("plan", BACKENDS, ids=BACKEND_IDS)
+def test_diagonal_wall_without_gap_blocks(plan):
     occupancy = np.eye(3, dtype=bool)[::-1]  # cells (0,2), (1,1), (2,0): touch only at corners
     grid = GridMap.from_array(occupancy, 1.0)
     with pytest.raises(NoPathError, match="not connected"):
-        plan_path(grid, (0.5, 0.5), (2.5, 2.5), method=method)
+        plan(grid, (0.5, 0.5), (2.5, 2.5))
 
 
 def test_cost_with_resolution_and_origin():
@@ -176,9 +179,9 @@ def test_backends_agree_on_random_grids(seed):
     grid, occupancy, a, b = _random_case(rng, (int(rng.integers(10, 40)), 30), 0.3)
     start, goal = centre(grid, *a), centre(grid, *b)
     outcomes = []
-    for method in ("dijkstra", "astar"):
+    for plan in BACKENDS:
         try:
-            result = plan_path(grid, start, goal, smooth=False, method=method)
+            result = plan(grid, start, goal, smooth=False)
         except NoPathError:
             outcomes.append(None)
             continue
@@ -200,12 +203,12 @@ def test_both_backends_match_bellman_ford(occupancy, data):
     b = tuple(free[data.draw(st.integers(0, len(free) - 1))])
     grid = GridMap.from_array(occupancy, 1.0)
     expected = reference_cost(~occupancy, a, b)
-    for method in ("dijkstra", "astar"):
+    for plan in BACKENDS:
         if not np.isfinite(expected):
             with pytest.raises(NoPathError):
-                plan_path(grid, centre(grid, *a), centre(grid, *b), smooth=False, method=method)
+                plan(grid, centre(grid, *a), centre(grid, *b), smooth=False)
             continue
-        result = plan_path(grid, centre(grid, *a), centre(grid, *b), smooth=False, method=method)
+        result = plan(grid, centre(grid, *a), centre(grid, *b), smooth=False)
         assert result.cost_m == pytest.approx(expected, abs=1e-9)
         assert_valid_cell_path(~occupancy, result.cells)
 
@@ -221,10 +224,10 @@ def boxed() -> GridMap:
     return GridMap.from_array(occupancy, 0.1)
 
 
-@pytest.mark.parametrize("method", ["dijkstra", "astar"])
-def test_enclosed_goal(boxed, method):
+@pytest.mark.parametrize("plan", BACKENDS, ids=BACKEND_IDS)
+def test_enclosed_goal(boxed, plan):
     with pytest.raises(NoPathError, match=r"goal \(0.75, 0.75\) with clearance 0 m.*not connected"):
-        plan_path(boxed, (0.05, 0.05), (0.75, 0.75), method=method)
+        plan(boxed, (0.05, 0.05), (0.75, 0.75))
 
 
 @pytest.mark.parametrize(("start", "goal", "pattern"), [
@@ -265,7 +268,6 @@ def test_no_path_error_is_a_value_error():
     (dict(spacing=0.0), "spacing"),
     (dict(spacing=-1.0), "spacing"),
     (dict(spacing=np.inf), "spacing"),
-    (dict(method="bfs"), "method"),
 ])
 def test_bad_arguments_raise_value_error_naming_them(kwargs, name):
     grid = GridMap.from_array(np.zeros((10, 10), dtype=bool), 0.1)
@@ -477,7 +479,7 @@ def test_smoothing_does_not_slip_between_touching_corners():
 
 def test_smoothed_with_astar_backend():
     grid = GridMap.from_array(np.zeros((8, 8), dtype=bool), 0.1)
-    a = plan_path(grid, (0.05, 0.05), (0.75, 0.35), method="astar")
+    a = plan_path_astar(grid, (0.05, 0.05), (0.75, 0.35))
     b = plan_path(grid, (0.05, 0.05), (0.75, 0.35))
     assert a.cost_m == b.cost_m
     assert a.length_m == pytest.approx(np.hypot(0.7, 0.3), abs=1e-12)

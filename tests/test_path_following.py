@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from reference_astar import plan_path_astar
 
 import mcdwa
 from mcdwa.astar import plan_path
@@ -123,11 +124,10 @@ def test_shortest_path_grazes_the_inflated_block(block_grid):
     assert path_clearance(block_grid, points) == pytest.approx(0.6, abs=0.06)
 
 
-@pytest.mark.parametrize("method", ["dijkstra", "astar"])
-def test_preferred_clearance_keeps_away_where_there_is_room(block_grid, method):
+@pytest.mark.parametrize("plan", [plan_path, plan_path_astar], ids=["dijkstra", "astar"])
+def test_preferred_clearance_keeps_away_where_there_is_room(block_grid, plan):
     # 4 m of free space on either side of the block: 1.5 m of clearance is available
-    points = plan_path(block_grid, (2, 5), (8, 5), clearance=0.6, preferred_clearance=1.5,
-                       method=method).points
+    points = plan(block_grid, (2, 5), (8, 5), clearance=0.6, preferred_clearance=1.5).points
     assert path_clearance(block_grid, points) >= 1.4
 
 
