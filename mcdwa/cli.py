@@ -12,7 +12,8 @@ from pathlib import Path
 
 from mcdwa.astar import NoPathError
 from mcdwa.dwa.params import ParameterError
-from mcdwa.dwa.planners import PLANNER_NAMES, make_planner
+from mcdwa.dwa.planners import PLANNER_NAMES, make_planner, planner_names
+from mcdwa.dwa.presets import is_preset_file
 from mcdwa.maps.bundled import bundled_maps, bundled_maps_dir, resolve_map
 from mcdwa.maps.grid import MapError
 
@@ -109,21 +110,25 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 
 def parse_planners(text: str | Sequence[str] | None) -> tuple[str, ...]:
-    """Comma-separated planner names (None: all five), validated, order kept.
+    """Comma-separated preset names or preset files (None: the six shipped), order kept.
 
     Raises
     ------
     ValueError
-        An unknown or repeated name (the message lists the known ones).
+        An unknown or repeated name (the message lists the known ones), or a missing file.
     """
     if text is None:
         return PLANNER_NAMES
     names = [n.strip() for n in (text.split(",") if isinstance(text, str) else text)]
     names = [n for n in names if n]
-    unknown = [n for n in names if n not in PLANNER_NAMES]
+    known = planner_names()
+    unknown = [n for n in names if n not in known and not is_preset_file(n)]
     if unknown or not names:
         raise ValueError(f"--planners: unknown planner {', '.join(map(repr, unknown)) or '(none)'}"
-                         f"; known: {', '.join(PLANNER_NAMES)}")
+                         f"; known: {', '.join(known)}, or a preset file (.yaml)")
+    missing = [n for n in names if n not in known and not Path(n).is_file()]
+    if missing:
+        raise ValueError(f"--planners: no such preset file {missing[0]!r}")
     if len(set(names)) != len(names):
         raise ValueError(f"--planners {text!r}: a planner is listed twice")
     return tuple(names)

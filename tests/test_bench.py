@@ -9,14 +9,15 @@ import math
 import numpy as np
 import pytest
 
+import mcdwa
 from mcdwa import GridMap, astar, load_map, load_scenario, make_planner, save_map_yaml, simulate
 from mcdwa.cli import find_maps, main, parse_planners, parse_seeds
 from mcdwa.experiments.aggregate import aggregate, common_successes
 from mcdwa.experiments.bench import MapTask, make_tasks, map_category, run_map_task, run_tasks
 from mcdwa.experiments.output import (
     ROW_COLUMNS,
-    ROW_SCHEMA,
     read_rows_csv,
+    row_schema,
     summary_markdown,
     write_json,
     write_rows_csv,
@@ -29,7 +30,7 @@ FAST = ("v_samples=5", "yaw_rate_samples=7")  # 35 candidates: episodes in milli
 
 # ---------------------------------------------------------------- hand-made rows
 def make_row(map_name: str, planner: str, reason: str, seed: int = 0, **metrics) -> dict:
-    row = dict.fromkeys(ROW_COLUMNS)
+    row = dict.fromkeys(row_schema())
     row.update(map=map_name, category=map_category(map_name), map_path=f"/m/{map_name}.yaml",
                pair=0, source="map", planner=planner, seed=seed, overrides={},
                success=reason == "goal", reason=reason, message="")
@@ -125,7 +126,7 @@ def test_csv_round_trip_keeps_columns_and_types(tmp_path):
     path = write_rows_csv(rows, tmp_path / "episodes.csv")
     with path.open() as handle:
         header = next(csv.reader(handle))
-    assert tuple(header) == ROW_COLUMNS
+    assert tuple(header) == (*ROW_COLUMNS, *(f"w_{key}" for key in mcdwa.TERMS))
     back = read_rows_csv(path)
     assert back == rows  # floats written with repr: exact
     assert isinstance(back[0]["TS"], int) and back[0]["success"] is True
@@ -146,9 +147,9 @@ def test_json_rows_have_the_schema_types(tmp_path):
     assert back[1]["PL"] is None and back[0]["PL"] == 10.0
     python_types = {"str": str, "int": int, "float": (int, float), "bool": bool, "json": dict}
     for row in back:
-        assert list(row) == list(ROW_COLUMNS)
+        assert list(row) == list(row_schema())
         for key, value in row.items():
-            assert value is None or isinstance(value, python_types[ROW_SCHEMA[key]]), key
+            assert value is None or isinstance(value, python_types[row_schema()[key]]), key
 
 
 # ---------------------------------------------------------------- inputs

@@ -258,3 +258,20 @@ def test_unknown_planner_lists_presets_and_files():
         mcdwa.make_planner("rrt")
     with pytest.raises(PresetError, match="cannot read preset file"):
         mcdwa.make_planner("no/such/file.yaml")
+
+
+def test_bench_rows_carry_a_weight_column_per_registered_term(plugin, tmp_path):
+    from mcdwa.experiments.bench import make_tasks, run_map_task
+    from mcdwa.experiments.output import read_rows_csv, write_rows_csv
+    from mcdwa.maps.bundled import bundled_maps
+
+    preset = save_preset(mcdwa.make_planner("dwa", prefer_forward=0.7).to_preset(name="fwd"),
+                         tmp_path / "fwd.yaml")
+    tasks = make_tasks([bundled_maps()["trap_00"]], ["dwa", str(preset)], [0], max_steps=3,
+                       overrides={"v_samples": "3", "yaw_rate_samples": "3"})
+    rows = run_map_task(tasks[0]).rows
+    assert [row["planner"] for row in rows] == ["dwa", str(preset)]  # labelled as named
+    assert [row["w_prefer_forward"] for row in rows] == [0.0, 0.7]
+    assert [row["w_heading"] for row in rows] == [2.0, 2.0]
+    back = read_rows_csv(write_rows_csv(rows, tmp_path / "episodes.csv"))
+    assert back[1]["w_prefer_forward"] == 0.7 and back[1]["TS"] == 3

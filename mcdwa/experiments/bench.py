@@ -29,15 +29,16 @@ import os
 import re
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mcdwa.astar import NoPathError
-from mcdwa.dwa.planners import make_planner
+from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.experiments.executors import run_on
+from mcdwa.experiments.output import weight_columns
 from mcdwa.experiments.pairs import START_GOAL_SOURCES, Pair, start_goal_pairs
 from mcdwa.experiments.sim import simulate
 from mcdwa.geometry import path_length
@@ -185,9 +186,10 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
             for i, path in enumerate(map_paths)]
 
 
-def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: str, seed: int,
-         reason: str, message: str = "", metrics: dict | None = None,
+def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: Planner | str,
+         seed: int, reason: str, message: str = "", metrics: dict | None = None,
          astar_length: float | None = None) -> dict[str, Any]:
+    """One episode row; a built planner also fills the ``w_<term>`` weight columns."""
     start = pair.start if pair is not None and pair.start is not None else (None, None, None)
     goal = pair.goal if pair is not None and pair.goal is not None else (None, None)
     metrics = metrics or {}
@@ -196,7 +198,8 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
         "pair": pair_index, "source": pair.source if pair is not None else task.start_goal,
         "start_x": start[0], "start_y": start[1], "start_yaw": start[2],
         "goal_x": goal[0], "goal_y": goal[1],
-        "planner": planner, "seed": seed, "overrides": dict(task.overrides),
+        "planner": planner if isinstance(planner, str) else planner.name, "seed": seed,
+        "overrides": dict(task.overrides),
         "success": reason == "goal", "reason": reason,
     }
     for key in ("MSD", "PL", "PC", "TS", "jerk_linear", "jerk_angular", "planning_ms",
@@ -204,6 +207,8 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
         row[key] = metrics.get(key)
     row["astar_length"] = astar_length
     row["message"] = message
+    if not isinstance(planner, str):
+        row.update(weight_columns(planner.weights))
     return row
 
 
@@ -222,7 +227,8 @@ def run_map_task(task: MapTask) -> MapResult:
     """
     path = Path(task.map_path)
     overrides = dict(task.overrides)
-    planners = [make_planner(name, **overrides) for name in task.planners]
+    # a planner is labelled as the run names it (a preset name or a preset file path)
+    planners = [replace(make_planner(label, **overrides), name=label) for label in task.planners]
     result = MapResult(task.index, [])
     try:
         grid = load_map(path, **({"resolution": task.resolution}
@@ -248,7 +254,7 @@ def run_map_task(task: MapTask) -> MapResult:
             for planner in planners:
                 if pair.start is None or pair.message:
                     reason = "no_path" if pair.message.startswith("no_path") else "error"
-                    result.rows.append(_row(task, name, pair_index, pair, planner.name, seed,
+                    result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                             reason, pair.message.removeprefix("no_path: ")))
                     continue
                 key = (clearances[planner.name], planner.params.path_clearance)
@@ -259,7 +265,7 @@ def run_map_task(task: MapTask) -> MapResult:
                         routes[key] = str(error)
                 route = routes[key]
                 if isinstance(route, str):
-                    result.rows.append(_row(task, name, pair_index, pair, planner.name, seed,
+                    result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                             "no_path", route))
                     continue
                 length = path_length(route)
@@ -268,11 +274,11 @@ def run_map_task(task: MapTask) -> MapResult:
                                        max_steps=task.max_steps, seed=seed, path=route)
                 except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
                     # e.g. ValueError: the start disc overlaps an obstacle
-                    result.rows.append(_row(task, name, pair_index, pair, planner.name, seed,
+                    result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                             "error", f"{type(error).__name__}: {error}",
                                             astar_length=length))
                     continue
-                result.rows.append(_row(task, name, pair_index, pair, planner.name, seed,
+                result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                         episode.reason, metrics=episode.metrics,
                                         astar_length=length))
                 if task.keep_trajectories:

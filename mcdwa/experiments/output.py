@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mcdwa.dwa.registry import TERMS
 from mcdwa.experiments.aggregate import aggregate, common_successes
 
 if TYPE_CHECKING:
@@ -31,6 +32,17 @@ ROW_SCHEMA: MappingProxyType[str, str] = MappingProxyType({
     "message": "str",
 })
 ROW_COLUMNS = tuple(ROW_SCHEMA)
+WEIGHT_PREFIX = "w_"  # then one float column per registered term: its weight in the row's planner
+
+
+def row_schema() -> dict[str, str]:
+    """:data:`ROW_SCHEMA` plus a ``w_<term>`` column for every registered term, now."""
+    return {**ROW_SCHEMA, **{WEIGHT_PREFIX + key: "float" for key in TERMS}}
+
+
+def weight_columns(weights: dict[str, float]) -> dict[str, float]:
+    """``w_<term>`` -> weight for every registered term (0.0 where the planner has none)."""
+    return {WEIGHT_PREFIX + key: float(weights.get(key, 0.0)) for key in TERMS}
 
 # The paper's Table II (its own 50 maps, MATLAB): planner -> (MSD m, PL m, PC 1/m, TS steps).
 PAPER_TABLE_II: MappingProxyType[str, tuple[float, float, float, int]] = MappingProxyType({
@@ -71,13 +83,14 @@ def _parse_value(text: str, kind: str) -> Any:
 
 
 def write_rows_csv(rows: Sequence[dict], path: str | os.PathLike) -> Path:
-    """Episode rows as CSV, columns :data:`ROW_COLUMNS` (floats in full precision, '' = None)."""
+    """Episode rows as CSV, columns :func:`row_schema` (floats in full precision, '' = None)."""
     path = Path(path)
+    schema = row_schema()
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow(ROW_COLUMNS)
+        writer.writerow(schema)
         for row in rows:
-            writer.writerow([_csv_value(row.get(c), ROW_SCHEMA[c]) for c in ROW_COLUMNS])
+            writer.writerow([_csv_value(row.get(c), kind) for c, kind in schema.items()])
     return path
 
 
@@ -87,15 +100,20 @@ def read_rows_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
     Raises
     ------
     ValueError
-        The header is not :data:`ROW_COLUMNS`, or a value has the wrong type.
+        The header is not :data:`ROW_COLUMNS` followed by ``w_<term>`` columns, or a
+        value has the wrong type.
     """
     with Path(path).open(newline="", encoding="utf-8") as handle:
         reader = csv.reader(handle)
         header = next(reader, None)
-        if header is None or tuple(header) != ROW_COLUMNS:
-            raise ValueError(f"{path}: expected the columns {', '.join(ROW_COLUMNS)}")
-        return [{c: _parse_value(v, ROW_SCHEMA[c]) for c, v in zip(ROW_COLUMNS, values,
-                                                                    strict=True)}
+        count = len(ROW_COLUMNS)
+        if (header is None or tuple(header[:count]) != ROW_COLUMNS
+                or not all(c.startswith(WEIGHT_PREFIX) for c in header[count:])):
+            raise ValueError(f"{path}: expected the columns {', '.join(ROW_COLUMNS)}, then "
+                             f"{WEIGHT_PREFIX}<term> columns")
+        kinds = [ROW_SCHEMA.get(c, "float") for c in header]
+        return [{c: _parse_value(v, kind) for c, v, kind in zip(header, values, kinds,
+                                                                 strict=True)}
                 for values in reader]
 
 
