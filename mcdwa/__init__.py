@@ -40,7 +40,7 @@ from mcdwa.dwa.registry import (
     unregister_term,
 )
 from mcdwa.dwa.window import CONSTRAINTS
-from mcdwa.experiments.sim import Episode, simulate
+from mcdwa.experiments.sim import Episode, Simulation, simulate
 from mcdwa.maps.formats import load_map, load_scenario, save_map_yaml
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
@@ -48,8 +48,8 @@ from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 __all__ = [
     "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "CycleContext", "Decision", "Episode",
     "GridMap", "MapError", "MovingObstacle", "NoPathError", "Option", "ParameterError", "Params",
-    "Planner", "Preset", "PresetError", "Term", "TermError", "TermUse", "astar", "inflate",
-    "load_map", "load_plugins", "load_preset", "load_scenario", "make_planner",
+    "Planner", "Preset", "PresetError", "Simulation", "Term", "TermError", "TermUse", "astar",
+    "inflate", "load_map", "load_plugins", "load_preset", "load_scenario", "make_planner",
     "obstacle_states", "parameter_specs", "planner_names", "register_preset", "register_term",
     "register_weight_rule", "save_map_yaml", "save_preset", "simulate", "unregister_term",
 ]

@@ -260,8 +260,11 @@ class Playground:
     @_locked
     def set_planner(self, name: str) -> None:
         """Switch planner; weight overrides are dropped (they belong to a planner),
-        robot limits, sampling and term options are kept. The robot continues."""
-        kept = {k: v for k, v in self.overrides.items() if k not in TERMS}
+        robot limits, sampling and the options of terms the new planner uses are kept.
+        The robot continues."""
+        used = PRESETS[name].weights
+        kept = {k: v for k, v in self.overrides.items()
+                if k not in TERMS and ("." not in k or k.split(".")[0] in used)}
         planner = make_planner(name, **kept)
         self.planner_name, self.planner, self.overrides = name, planner, kept
         self._replan_preview()
