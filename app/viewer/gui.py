@@ -46,9 +46,10 @@ if TYPE_CHECKING:
 
 NO_LESSON = "(free play)"
 #: parameter groups -> GUI folder
-FOLDER_OF_GROUP = {"terms": "Weights & term options", "time": "Robot limits",
+FOLDER_OF_GROUP = {"term": "Weights & term options", "time": "Robot limits",
                    "limits": "Robot limits", "sampling": "Sampling & constraints",
-                   "constraints": "Sampling & constraints"}
+                   "constraints": "Sampling & constraints", "path": "Global path & evaluation",
+                   "evaluation": "Global path & evaluation"}
 OTHER_FOLDER = "Other options"  # a parameter group the viewer does not know yet
 
 

@@ -44,7 +44,7 @@ from mcdwa.maps.obstacles import MovingObstacle
 DEFAULT_MAX_STEPS = 500  # Table I
 #: Parameter groups whose overrides ghosts (other planners in compare mode) share:
 #: robot limits, time and sampling describe the robot, not the planner.
-SHARED_GROUPS = ("time", "limits", "sampling", "terms")
+SHARED_GROUPS = ("time", "limits", "sampling", "term", "path", "evaluation")
 
 
 def _locked(method: Callable) -> Callable:
