@@ -178,7 +178,7 @@ def inflate(grid: GridMap, clearance: float) -> np.ndarray:
     if clearance == 0.0:  # clearance_at is never < 0
         return grid.blocked.copy()
     rows, cols = np.indices(grid.shape)
-    centre_clearance = grid.clearance_at(grid.cell_to_world(rows, cols), window=3)
+    centre_clearance = grid.clearance_at(grid.cell_to_world(rows, cols))
     return grid.blocked | (centre_clearance < clearance)
 
 
@@ -361,7 +361,7 @@ def _endpoint_cell(grid: GridMap, point: np.ndarray, name: str) -> tuple[int, in
 
 def _inflated_message(grid: GridMap, point: np.ndarray, cell: tuple[int, int], name: str,
                       clearance: float) -> str:
-    centre_clearance = float(grid.clearance_at(grid.cell_to_world(*cell), window=3))
+    centre_clearance = float(grid.clearance_at(grid.cell_to_world(*cell)))
     return (f"{name} ({point[0]:.6g}, {point[1]:.6g}) is in the inflated zone: the centre of "
             f"its cell (row {cell[0]}, col {cell[1]}) is {centre_clearance:.6g} m from the "
             f"nearest obstacle or map edge, less than clearance {clearance:.6g} m")
@@ -403,8 +403,7 @@ def _preferred(value, clearance: float) -> float | None:
 def _cell_cost(grid: GridMap, clearance: float, preferred: float) -> np.ndarray:
     """Per-cell cost multiplier ``1 + CLEARANCE_COST * shortfall``, ndarray of shape (H*W,)."""
     rows, cols = np.indices(grid.shape)
-    centre_clearance = grid.clearance_at(grid.cell_to_world(rows.ravel(), cols.ravel()),
-                                         window=3)
+    centre_clearance = grid.clearance_at(grid.cell_to_world(rows.ravel(), cols.ravel()))
     shortfall = np.clip((preferred - centre_clearance) / (preferred - clearance), 0.0, 1.0)
     return 1.0 + CLEARANCE_COST * shortfall
 

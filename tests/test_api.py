@@ -606,7 +606,7 @@ def test_quick_collision_check_agrees_with_the_simulators(grid):
     points = rng.uniform(0.0, 40.0, size=(800, 2))
     for radius in (0.2, 0.4, 1.0):
         quick = np.array([_clearance(grid, p, radius) < radius for p in points])
-        exact = grid.clearance_at(points, window=5) < radius
+        exact = grid.clearance_at(points) < radius
         assert np.array_equal(quick, exact)
         assert 0 < exact.sum() < len(points)  # both outcomes occur
 

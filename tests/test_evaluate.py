@@ -275,11 +275,6 @@ def two_cell_grid():
     return GridMap.from_array(occ, 1.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "evaluate.edge_clearance calls grid.clearance_at(points) with the default window=1, "
-    "which may overestimate clearance by up to ~1.4 cells; the simulator's contact check and "
-    "the MSD metric use window=5, so the planner can believe it is clear where the referee "
-    "reports contact"))
 def test_edge_clearance_uses_exact_map_clearance():
     # (4.99, 4.99) is 7 - 4.99 = 2.01 m from A, hypot(1.01, 1.99) = 2.2316 m from B;
     # the centre of its cell (4.5, 4.5) is nearer to B. Edge clearance = 2.01 - 0.4 = 1.61

@@ -51,7 +51,7 @@ def test_unknown_and_high_occupancy_are_blocked():
     assert grid.blocked.tolist() == [[False, False, True], [True, True, False]]
 
 
-def test_clearance_window_finds_the_cell_nearest_to_the_point():
+def test_clearance_finds_the_cell_nearest_to_the_point_not_to_the_cell_centre():
     # 8 x 8 cells of 1 m, blocked squares A = [7, 8] x [4, 5] (row 4, col 7) and
     # B = [6, 7] x [2, 3] (row 2, col 6). The point (4.99, 4.99) lies in cell (4, 4), centre
     # (4.5, 4.5): B's centre is nearer (hypot(2, 2) = 2.83 < 3.0), but the point is nearer
@@ -60,13 +60,67 @@ def test_clearance_window_finds_the_cell_nearest_to_the_point():
     occ[4, 7] = occ[2, 6] = True
     grid = GridMap.from_array(occ, 1.0)
     point = np.array([4.99, 4.99])
-    # window 1 (documented approximation): the cell recorded for the centre, B
-    assert grid.clearance_at(point) == pytest.approx(math.hypot(1.01, 1.99), abs=1e-9)
-    # the neighbour cell (4, 5) records A, so 3x3 and 5x5 windows find the true 2.01
-    assert grid.clearance_at(point, window=3) == pytest.approx(2.01, abs=1e-9)
-    assert grid.clearance_at(point, window=5) == pytest.approx(2.01, abs=1e-9)
-    # is_free uses the 5x5 window: a 2.1 m disc touches A
+    assert grid.clearance_at(point) == pytest.approx(2.01, abs=1e-9)
+    # is_free reads the same function: a 2.1 m disc touches A, a 2.0 m one does not
     assert grid.is_free(point, radius=2.1).item() is False
+    assert grid.is_free(point, radius=2.0).item() is True
+
+
+def brute_force_clearance(grid, points):
+    """min over every blocked square and the map edge, points outside the map 0 (m)."""
+    res = grid.resolution
+    x_min, y_min, x_max, y_max = grid.bounds
+    px, py = points[:, 0], points[:, 1]
+    inside = (px >= x_min) & (px <= x_max) & (py >= y_min) & (py <= y_max)
+    edge = np.minimum.reduce([px - x_min, x_max - px, py - y_min, y_max - py])
+    best = np.where(inside, edge, 0.0)
+    rows, cols = np.nonzero(grid.blocked)
+    if len(rows):
+        corner_x = x_min + cols * res
+        corner_y = y_min + rows * res
+        dx = np.maximum(np.maximum(corner_x - px[:, None], px[:, None] - corner_x - res), 0.0)
+        dy = np.maximum(np.maximum(corner_y - py[:, None], py[:, None] - corner_y - res), 0.0)
+        best = np.minimum(best, np.hypot(dx, dy).min(axis=1))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_clearance_equals_brute_force_on_random_grids(seed):
+    rng = np.random.default_rng(seed)
+    for resolution in (0.025, 0.05, 0.1, 0.37, 1.0, 1.5, 2.0):
+        for density in (0.0, 0.03, 0.15, 0.4, 0.7):
+            rows, cols = rng.integers(2, 25, 2)
+            grid = GridMap.from_array(rng.random((rows, cols)) < density, resolution,
+                                      origin=tuple(rng.uniform(-3.0, 3.0, 2)))
+            x_min, y_min, x_max, y_max = grid.bounds
+            points = np.column_stack([rng.uniform(x_min - resolution, x_max + resolution, 400),
+                                      rng.uniform(y_min - resolution, y_max + resolution, 400)])
+            # also points on cell edges and corners, where the nearest square changes
+            lattice = rng.integers(0, 26, (100, 2)) * 0.5 * resolution
+            points = np.concatenate([points, lattice + [x_min, y_min]])
+            assert grid.clearance_at(points) == pytest.approx(
+                brute_force_clearance(grid, points), abs=1e-9 * max(1.0, resolution))
+
+
+def test_clearance_exact_where_the_cell_centre_lookup_is_not():
+    # a wall far away and a single cell closer in diagonal: points near the cell
+    # boundary, where a nearest-to-the-centre lookup picks the wrong square
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, 0] = True
+    occ[30, 25] = True
+    grid = GridMap.from_array(occ, 1.5)
+    rng = np.random.default_rng(7)
+    points = rng.uniform(0.0, 60.0, (5000, 2))
+    assert grid.clearance_at(points) == pytest.approx(brute_force_clearance(grid, points),
+                                                      abs=1e-9)
+
+
+def test_with_metadata_shares_the_clearance_tables():
+    grid = hand_grid()
+    grid.clearance_at(np.array([1.0, 1.0]))
+    copy = grid.with_metadata(name="renamed")
+    assert copy._clearance_tables is grid._clearance_tables
+    assert copy.clearance_at(np.array([2.5, 2.5])) == pytest.approx(0.5)
 
 
 def test_world_to_cell_and_back():

@@ -115,7 +115,7 @@ def block_grid():
 
 
 def path_clearance(grid, points):
-    return float(grid.clearance_at(points, window=5).min())
+    return float(grid.clearance_at(points).min())
 
 
 def test_shortest_path_grazes_the_inflated_block(block_grid):

@@ -109,12 +109,9 @@ def check_point(grid: GridMap, point: np.ndarray, field: str, *, radius: float =
 
 
 def _clearance(grid: GridMap, point: np.ndarray, radius: float) -> float:
-    """``grid.clearance_at(point, window=5)`` (the simulator's collision test), skipped
-    when the O(1) lookup, which overestimates by under 1.5 cells, is clear by 2 cells more."""
-    quick = float(grid.clearance_at(point))
-    if quick - 2.0 * grid.resolution >= radius:
-        return quick
-    return float(grid.clearance_at(point, window=5))
+    """``grid.clearance_at(point)``, the exact clearance the simulator's collision test reads
+    (``radius`` is unused; kept for the callers)."""
+    return float(grid.clearance_at(point))
 
 
 def _default_point(value: list[float] | None, default: Any, field: str) -> np.ndarray:

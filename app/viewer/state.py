@@ -350,7 +350,7 @@ class Playground:
             raise ValueError(f"{name} ({point[0]:.2f}, {point[1]:.2f}) m is outside the map "
                              f"{tuple(round(b, 2) for b in self.grid.bounds)}")
         radius = self.planner.params.robot_radius
-        if self.grid.clearance_at(point, window=5) < radius:
+        if self.grid.clearance_at(point) < radius:
             raise ValueError(f"{name} ({point[0]:.2f}, {point[1]:.2f}) m is too close to an "
                              f"obstacle for the robot disc of radius {radius} m")
         return point

@@ -56,7 +56,7 @@ def min_edge_clearance(positions: np.ndarray, grid: GridMap, robot_radius: float
         Moving obstacle centres at the same instants.
     obstacle_radii : ndarray of shape (J,), optional
     """
-    distance = grid.clearance_at(positions, window=5)
+    distance = grid.clearance_at(positions)
     if obstacle_positions is not None and obstacle_positions.shape[1] > 0:
         gap = positions[:, None, :] - obstacle_positions
         to_obstacle = np.hypot(gap[..., 0], gap[..., 1]) - obstacle_radii[None, :]

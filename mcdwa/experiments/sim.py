@@ -122,6 +122,13 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
                    radii: np.ndarray) -> tuple[int, np.ndarray]:
     """Sub-sample one period's motion; index of the first colliding sub-sample (-1 if none).
 
+    A sub-sample collides when ``grid.clearance_at`` (the exact distance to the nearest
+    blocked square or the map edge, the function the planner reads too) is below the
+    robot radius, or a moving obstacle's disc overlaps the robot's. The planner only
+    admits a first period whose whole segment it has proved clear (1-Lipschitz bound,
+    :func:`mcdwa.dwa.window.constraint_masks`), so on a static map an admissible command
+    never collides here.
+
     Returns the sub-sampled robot positions too, ndarray of shape (S, 2).
     """
     spacing = 0.25 * min(grid.resolution, robot_radius)
@@ -130,12 +137,7 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
     count = max(2, math.ceil(max(robot_move, obstacle_move) / spacing) + 1)
     fraction = np.linspace(0.0, 1.0, count)[:, None]
     points = start + fraction * (end - start)  # (S, 2)
-    # window=1 overestimates by < 1.5 cells (GridMap.clearance_at): exact lookups only near
-    clear = grid.clearance_at(points)
-    near = clear < robot_radius + 1.5 * grid.resolution
-    if near.any():
-        clear[near] = grid.clearance_at(points[near], window=5)
-    hit = clear < robot_radius
+    hit = grid.clearance_at(points) < robot_radius
     if len(radii):
         motion = (obstacles_to - obstacles_from)[None]  # (1, J, 2)
         centres = obstacles_from[None] + fraction[:, :, None] * motion
@@ -233,7 +235,7 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
     for name, point in (("start", state[:2]), ("goal", goal)):
         if not grid.in_bounds(point):
             raise ValueError(f"{name} {tuple(point)} is outside the map {grid.bounds}")
-    if grid.clearance_at(state[:2], window=5) < params.robot_radius:
+    if grid.clearance_at(state[:2]) < params.robot_radius:
         raise ValueError(f"start {tuple(state[:2])} is in collision: the robot disc of radius "
                          f"{params.robot_radius} m overlaps an obstacle")
     if path is None:

@@ -57,9 +57,12 @@ class GridMap:
     goal: tuple[float, float] | None = None
     moving_obstacles: tuple[MovingObstacle, ...] = ()
     blocked: np.ndarray = field(init=False, repr=False)
-    # lower-left corner (x, y) of the blocked cell nearest to each cell of the framed grid
-    _corner_x: np.ndarray = field(init=False, repr=False)
-    _corner_y: np.ndarray = field(init=False, repr=False)
+    # Per cell of the framed grid, the blocked squares that can be nearest to a point of the
+    # cell (see _nearest_square_candidates), built on the first clearance query: the first
+    # square's lower-left corner (x, y) per cell, and the other squares' corners, cell after
+    # cell, as (corner_x, corner_y, extra_count, extra_start, extra_x, extra_y).
+    _clearance_tables: tuple[np.ndarray, ...] | None = field(
+        init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         occupancy = np.asarray(self.occupancy)
@@ -88,17 +91,31 @@ class GridMap:
         blocked = (occupancy < 0) | (occupancy >= BLOCKED_AT)
         blocked.setflags(write=False)
         # The map is framed by a ring of blocked cells, so the map edge is an obstacle too.
-        framed = np.pad(blocked, 1, constant_values=True)
-        _, nearest = ndimage.distance_transform_edt(~framed, return_indices=True)
-        ox, oy = origin[0] - resolution, origin[1] - resolution  # corner of framed cell (0, 0)
-        corner_x = (ox + nearest[1] * resolution).ravel()
-        corner_y = (oy + nearest[0] * resolution).ravel()
         object.__setattr__(self, "occupancy", occupancy)
         object.__setattr__(self, "resolution", resolution)
         object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "blocked", blocked)
-        object.__setattr__(self, "_corner_x", corner_x)
-        object.__setattr__(self, "_corner_y", corner_y)
+
+    def _tables(self) -> tuple[np.ndarray, ...]:
+        """The clearance tables (built once, ~2 µs per cell; shared by :meth:`with_metadata`)."""
+        if self._clearance_tables is not None:
+            return self._clearance_tables
+        # The map is framed by a ring of blocked cells, so the map edge is an obstacle too.
+        framed = np.pad(self.blocked, 1, constant_values=True)
+        cell, square = _nearest_square_candidates(framed)  # sorted by cell, then square
+        framed_cols, resolution = framed.shape[1], self.resolution
+        ox, oy = self.origin[0] - resolution, self.origin[1] - resolution  # framed (0, 0)
+        corner_x = ox + (square % framed_cols) * resolution
+        corner_y = oy + (square // framed_cols) * resolution
+        first = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])  # one run per cell
+        extra = np.ones(len(cell), dtype=bool)
+        extra[first] = False
+        extra_count = np.bincount(cell[extra], minlength=framed.size).astype(np.int32)
+        extra_start = (np.cumsum(extra_count) - extra_count).astype(np.intp)
+        tables = (corner_x[first], corner_y[first], extra_count, extra_start, corner_x[extra],
+                  corner_y[extra])
+        object.__setattr__(self, "_clearance_tables", tables)
+        return tables
 
     # ------------------------------------------------------------------ shape
     @property
@@ -154,24 +171,26 @@ class GridMap:
                 & (points[..., 1] >= y_min) & (points[..., 1] < y_max))
 
     # ------------------------------------------------------------- clearance
-    def clearance_at(self, points: np.ndarray, *, window: int = 1) -> np.ndarray:
-        """Distance from each point to the nearest blocked cell or the map edge.
+    def clearance_at(self, points: np.ndarray) -> np.ndarray:
+        """Exact Euclidean distance from each point to the nearest obstacle, m.
 
-        The nearest blocked cell is looked up in the precomputed Euclidean
-        distance transform (O(1) per point) and the exact point-to-square
-        distance to it is returned. The transform records the blocked cell
-        nearest to a cell's *centre*, which can be farther from an off-centre
-        point than another blocked cell (an overestimate of up to ~1.4 cells);
-        ``window=3`` or ``5`` takes the minimum over the cells recorded for the
-        3x3 / 5x5 neighbourhood, which is exact in practice (5x5: no error in
-        random trials). Points inside a blocked cell or outside the map get 0.
+        Obstacles are the blocked cells, as closed squares, and everything outside
+        the map rectangle (the map edge is a wall). The value is
+        ``min over blocked squares S of dist(point, S)``, also ``min(...,`` distance to
+        the map edge ``)``, exactly (up to floating-point rounding): every caller
+        (the planner's edge clearance and constraints, the simulator's contact
+        check, the MSD metric, start / goal checks, A*) reads this one function.
+        Points inside a blocked cell or outside the map get 0.
+
+        Each cell stores the few blocked squares that can be nearest to some point
+        of it (:func:`_nearest_square_candidates`; one square for ~97 % of the
+        cells of a typical map), so a lookup is one gather plus, for the cells
+        with several candidates, a short minimum over them.
 
         Parameters
         ----------
         points : ndarray of shape (..., 2)
             World (x, y), metres.
-        window : {1, 3, 5}
-            Neighbourhood of cells whose nearest blocked cell is considered.
 
         Returns
         -------
@@ -179,37 +198,49 @@ class GridMap:
             Metres, >= 0.
         """
         points = np.asarray(points, dtype=float)
+        batch = points.shape[:-1]
+        points = points.reshape(-1, 2)
         x_min, y_min, x_max, y_max = self.bounds
-        px = np.clip(points[..., 0], x_min, x_max)  # outside points project onto the edge
-        py = np.clip(points[..., 1], y_min, y_max)
+        px = np.clip(points[:, 0], x_min, x_max)  # outside points project onto the edge
+        py = np.clip(points[:, 1], y_min, y_max)
         inverse = 1.0 / self.resolution
-        framed_rows, framed_cols = self.shape[0] + 2, self.shape[1] + 2
-        cols = ((px - x_min) * inverse).astype(np.intp) + 1  # +1: the frame ring
-        rows = ((py - y_min) * inverse).astype(np.intp) + 1
-        if window == 1:  # rows/cols of clipped points already lie inside the framed grid
-            flat = rows * framed_cols + cols
-            return np.sqrt(self._square_distance_sq(flat, px, py))
-        best = None
-        half = window // 2
-        for d_row in range(-half, half + 1):
-            for d_col in range(-half, half + 1):
-                flat = (np.clip(rows + d_row, 0, framed_rows - 1) * framed_cols
-                        + np.clip(cols + d_col, 0, framed_cols - 1))
-                distance_sq = self._square_distance_sq(flat, px, py)
-                best = distance_sq if best is None else np.minimum(best, distance_sq)
-        return np.sqrt(best)
+        framed_cols = self.shape[1] + 2
+        # rows/cols of clipped points lie inside the framed grid (+1: the frame ring)
+        flat = ((py - y_min) * inverse).astype(np.intp)
+        flat += 1
+        flat *= framed_cols
+        flat += ((px - x_min) * inverse).astype(np.intp)
+        flat += 1
+        corner_x, corner_y, extra_count, extra_start, extra_x, extra_y = self._tables()
+        distance_sq = self._square_distance_sq(corner_x[flat], corner_y[flat], px, py)
+        count = extra_count[flat]
+        several = np.flatnonzero(count)
+        if len(several):  # cells with more candidates: minimum over the rest of them
+            count = count[several]
+            owner = np.repeat(np.arange(len(several)), count)
+            run_start = np.cumsum(count) - count
+            index = (np.arange(len(owner)) - np.repeat(run_start, count)
+                     + np.repeat(extra_start[flat[several]], count))
+            other_sq = self._square_distance_sq(extra_x[index], extra_y[index],
+                                                px[several][owner], py[several][owner])
+            distance_sq[several] = np.minimum(distance_sq[several],
+                                              np.minimum.reduceat(other_sq, run_start))
+        distance = np.sqrt(distance_sq, out=distance_sq).reshape(batch)
+        return distance if batch else distance[()]
 
-    def _square_distance_sq(self, flat: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        """Squared distance from points to the blocked cell the EDT recorded at ``flat``, m²."""
-        corner_x = self._corner_x[flat]
-        corner_y = self._corner_y[flat]
+    def _square_distance_sq(self, corner_x: np.ndarray, corner_y: np.ndarray, px: np.ndarray,
+                            py: np.ndarray) -> np.ndarray:
+        """Squared distance from points to the squares with these lower-left corners, m²."""
         dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
         dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
-        return dx * dx + dy * dy
+        dx *= dx
+        dy *= dy
+        dx += dy
+        return dx
 
     def is_free(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres at each point touches no obstacle, shape (...)."""
-        return self.clearance_at(points, window=5) > radius + 1e-9
+        return self.clearance_at(points) > radius + 1e-9
 
     # --------------------------------------------------------------- factory
     @classmethod
@@ -238,4 +269,166 @@ class GridMap:
                       name=self.name, description=self.description, start=self.start,
                       goal=self.goal, moving_obstacles=self.moving_obstacles)
         kwargs.update(changes)
-        return GridMap(**kwargs)
+        copy = GridMap(**kwargs)
+        if self._clearance_tables is not None and {"occupancy", "resolution",
+                                                   "origin"}.isdisjoint(changes):
+            object.__setattr__(copy, "_clearance_tables", self._clearance_tables)
+        return copy
+
+
+# ------------------------------------------------------------------------------------------
+# Exact clearance: which blocked squares can be nearest to a point of a cell.
+#
+# Work in cell units on the framed grid (the map plus a ring of blocked cells): cell (i, j)
+# is the unit square [j, j+1] x [i, i+1]; lattice vertex (i, j) is the point (j, i). U is
+# the union of the blocked squares. Three facts make the candidate sets exact:
+#
+# 1. Star shape. If the square S is nearest to a point p (at q in S), it is also nearest
+#    to every point of the segment [q, p]; for p in a free cell C that segment leaves C
+#    through its boundary, so S is nearest to some point of one of C's four edges.
+# 2. On a lattice line, say y = Y, the distance to U is the minimum of the vertical gap to
+#    the nearest blocked square in the point's own column and of the distance to the
+#    nearest blocked lattice vertex (a corner of a blocked square): a square whose column
+#    does not contain x is nearest at one of its corners. Corners in vertex column k are
+#    at best H_k = (vertical distance from Y to the nearest blocked vertex in that column)
+#    away, so along the line the squared distance is min_k (x - k)^2 + H_k^2, a lower
+#    envelope of parabolas with equal curvature: the winning k is non-decreasing in x.
+#    The winners on the edge [c, c+1] therefore lie between the columns of the nearest
+#    blocked vertices of its end points (the exact EDT of the vertex lattice gives those)
+#    and each reaches the edge at no more than ((D(c) + D(c+1) + 1) / 2)^2 (the distance
+#    is 1-Lipschitz), which removes the columns in between that cannot win.
+# 3. Dominance. dist(p, S)^2 = gx(x)^2 + gy(y)^2 separates into an x and a y part, each
+#    linear or zero over a cell, so "S' is at least as near as S at every point of C" is
+#    min_x [gx_S^2 - gx_S'^2] + min_y [gy_S^2 - gy_S'^2] >= 0, evaluated in closed form;
+#    squares dominated by the cell's best worst-case square are dropped.
+# ------------------------------------------------------------------------------------------
+
+
+def _nearest_blocked_1d(blocked: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index of the nearest blocked entry at or before / at or after each entry along axis.
+
+    Missing ones are -2**40 (before) and 2**40 (after).
+    """
+    shape = [1, 1]
+    shape[axis] = blocked.shape[axis]
+    index = np.arange(blocked.shape[axis]).reshape(shape)
+    before = np.maximum.accumulate(np.where(blocked, index, -(1 << 40)), axis=axis)
+    after = np.flip(np.minimum.accumulate(np.flip(np.where(blocked, index, 1 << 40), axis),
+                                          axis=axis), axis)
+    return before, after
+
+
+def _expand_ranges(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every (range number, value) with ``low[r] <= value <= high[r]``, shape (P,) each."""
+    length = high - low + 1
+    owner = np.repeat(np.arange(len(low)), length)
+    start = np.cumsum(length) - length
+    return owner, np.arange(len(owner)) - np.repeat(start - low, length)
+
+
+def _end_gaps(offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gap, in cells, from the two ends of a cell's span to a span ``offset`` cells away.
+
+    A point at u in [0, 1] across the cell is max(offset - u, u - offset - 1, 0) from the
+    other span: linear and monotone in u (or 0), so squares of such gaps and their
+    differences are extreme at u = 0 or u = 1.
+    """
+    return (np.maximum(np.maximum(offset, -offset - 1), 0),
+            np.maximum(np.maximum(offset - 1, -offset), 0))
+
+
+def _nearest_square_candidates(framed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For every cell of the framed grid, the blocked squares that can be nearest to a point.
+
+    See the comment above: the union of each cell's candidates is exact, i.e.
+    ``min over candidates of dist(p, S) == min over all blocked S of dist(p, S)`` for
+    every point p of the cell (edges included).
+
+    Parameters
+    ----------
+    framed : ndarray of shape (R, C), bool
+        Blocked cells, with a blocked outer ring.
+
+    Returns
+    -------
+    cell, square : ndarray of shape (P,), int
+        Flat indices (row * C + col) of a cell and of one of its candidate squares,
+        sorted by cell then square, without duplicates; every cell has at least one.
+    """
+    rows, cols = framed.shape
+    vertex_blocked = np.zeros((rows + 1, cols + 1), dtype=bool)  # corners of blocked squares
+    for di in (0, 1):
+        for dj in (0, 1):
+            vertex_blocked[di:di + rows, dj:dj + cols] |= framed
+    vertex_distance, (near_row, near_col) = ndimage.distance_transform_edt(
+        ~vertex_blocked, return_indices=True)
+    below, above = _nearest_blocked_1d(vertex_blocked, 0)  # along each vertex column
+    left, right = _nearest_blocked_1d(vertex_blocked, 1)  # along each vertex row
+    # one blocked square owning each blocked vertex
+    padded = np.pad(framed, 1)
+    owner = np.full((rows + 1, cols + 1), -1, dtype=np.int64)
+    vertex_row, vertex_col = np.mgrid[0:rows + 1, 0:cols + 1]
+    for di in (0, 1):
+        for dj in (0, 1):
+            take = (owner < 0) & padded[di:di + rows + 1, dj:dj + cols + 1]
+            owner[take] = ((vertex_row + di - 1) * cols + vertex_col + dj - 1)[take]
+
+    cells, squares = [], []
+    # the nearest blocked square straight below / above / left / right, in the cell's column
+    # or row (a gap perpendicular to a square's edge)
+    cell_row, cell_col = np.mgrid[0:rows, 0:cols]
+    flat = (cell_row * cols + cell_col).ravel()
+    for before, after, same in (_nearest_blocked_1d(framed, 0) + (cell_col,),
+                                _nearest_blocked_1d(framed, 1) + (cell_row,)):
+        for line in (before, after):
+            found = ((line >= 0) & (line < max(rows, cols))).ravel()
+            square = (line * cols + same if same is cell_col else same * cols + line).ravel()
+            cells.append(flat[found])
+            squares.append(square[found])
+    # the corner winners on each cell edge; horizontal edges first, then vertical ones
+    for horizontal in (True, False):
+        if horizontal:  # edge from vertex (line, k) to (line, k + 1)
+            line, k = (a.ravel() for a in np.mgrid[0:rows + 1, 0:cols])
+            ends = near_col[line, k], near_col[line, k + 1]
+            reach = vertex_distance[line, k] + vertex_distance[line, k + 1]
+        else:  # edge from vertex (k, line) to (k + 1, line)
+            k, line = (a.ravel() for a in np.mgrid[0:rows, 0:cols + 1])
+            ends = near_row[k, line], near_row[k + 1, line]
+            reach = vertex_distance[k, line] + vertex_distance[k + 1, line]
+        bound_sq = ((reach + 1.0) / 2.0) ** 2
+        edge, across = _expand_ranges(*ends)  # vertex columns (rows) that may win on the edge
+        edge_line, edge_k = line[edge], k[edge]
+        along = np.maximum(np.maximum(across - edge_k - 1, edge_k - across), 0)
+        nearest = ((below, above) if horizontal else (left, right))
+        for site in nearest:
+            site_at = site[edge_line, across] if horizontal else site[across, edge_line]
+            keep = (site_at >= 0) & (site_at < (1 << 40))
+            keep &= along**2 + (site_at - edge_line) ** 2 <= bound_sq[edge] + 1e-9
+            site_at = site_at[keep]
+            square = owner[site_at, across[keep]] if horizontal else owner[across[keep], site_at]
+            for side in (edge_line[keep] - 1, edge_line[keep]):  # the two cells sharing the edge
+                inside = (side >= 0) & (side < (rows if horizontal else cols))
+                along_k = edge_k[keep][inside]
+                cells.append(side[inside] * cols + along_k if horizontal
+                             else along_k * cols + side[inside])
+                squares.append(square[inside])
+    key = np.sort(np.concatenate(cells) * framed.size + np.concatenate(squares))
+    key = key[np.r_[True, key[1:] != key[:-1]]]
+    cell, square = key // framed.size, key % framed.size
+    # drop the squares that the cell's best worst-case square dominates: the squared
+    # distance is gx^2 + gy^2 with each part extreme at an end of the cell's span, so one
+    # square is at least as near as another over the whole cell iff it is at its corners
+    col_gaps = _end_gaps((square % cols - cell % cols).astype(np.int32))
+    row_gaps = _end_gaps((square // cols - cell // cols).astype(np.int32))
+    worst = np.maximum(*col_gaps) ** 2 + np.maximum(*row_gaps) ** 2
+    first = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])
+    count = np.diff(np.r_[first, len(cell)])
+    anchor = np.flatnonzero(worst == np.repeat(np.minimum.reduceat(worst, first), count))
+    anchor = anchor[np.r_[True, cell[anchor][1:] != cell[anchor][:-1]]]  # first best per cell
+    margin = np.zeros(len(cell), dtype=np.int64)  # min over the cell of d(S)^2 - d(anchor)^2
+    for low, high in (col_gaps, row_gaps):
+        anchor_low, anchor_high = np.repeat(low[anchor], count), np.repeat(high[anchor], count)
+        margin += np.minimum(low**2 - anchor_low**2, high**2 - anchor_high**2)
+    dominated = margin >= 0
+    dominated[anchor] = False
+    return cell[~dominated], square[~dominated]
