@@ -177,19 +177,33 @@ def test_braking_only():
 
 
 def test_collision_only():
-    # a standing robot (v = 0) needs no braking distance, but something reaches it
-    # (edge clearance -0.1 at point 3): only the collision constraint fails
-    assert failing(masks([[0.0, 0.0]], 0.0, 0.0, [[0.5, 0.3, 0.1, -0.1]])) == ["collision"]
+    # a standing robot (v = 0) needs no braking distance, but something reaches it within
+    # the first period (edge clearance -0.1 at point 1): only the collision constraint fails
+    assert failing(masks([[0.0, 0.0]], 0.0, 0.0, [[0.5, -0.1, 0.1, 0.3]])) == ["collision"]
 
 
 def test_collision_boundary_and_point_zero():
     result = masks([[0.0, 0.0]] * 3, 0.0, 0.0,
-                   [[0.5, 0.3, 0.0, 0.3],     # touching (0.0) counts as collision
-                    [0.5, 0.3, 1e-6, 0.3],    # 1 µm gap is free
+                   [[0.5, 0.0, 0.3, 0.3],     # touching (0.0) counts as collision
+                    [0.5, 1e-6, 0.3, 0.3],    # 1 µm gap is free
                     [0.5, 0.3, 0.3, 0.3]])
     assert result["collision"].tolist() == [False, True, True]
-    # point 0 (the current pose) is not checked
+    # a robot already in contact at point 0 cannot clear its first segment: the
+    # simulator's first sub-sample of the period is the current pose
     result = masks([[0.0, 0.0]], 0.0, 0.0, [[-0.5, 0.3, 0.3, 0.3]])
+    assert result["collision"].tolist() == [False]
+
+
+def test_collision_first_segment_lipschitz_bound():
+    # v = 0.4 -> the first segment is L = 0.04 m long; its edge clearance is at least
+    # (e0 + e1 - L) / 2: (0.03 + 0.02 - 0.04) / 2 = 0.005 > 0 is provably free,
+    # (0.02 + 0.015 - 0.04) / 2 = -0.0025 is not (the segment may clip a corner) although
+    # both end points are clear
+    result = masks([[0.4, 0.0], [0.4, 0.0]], 0.4, 0.0,
+                   [[0.03, 0.02, 1.0, 1.0], [0.02, 0.015, 1.0, 1.0]])
+    assert result["collision"].tolist() == [True, False]
+    # standing still, the segment is the point itself: e0 + e1 - 0 = 0.04 > 0
+    result = masks([[0.0, 0.0]], 0.0, 0.0, [[0.02, 0.02, 1.0, 1.0]])
     assert result["collision"].tolist() == [True]
 
 
@@ -308,10 +322,6 @@ def test_fallback_returns_copy():
     assert controls[0, 0] == 0.1
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "collision 'reach' arc <= 2 v dt + v²/(2a) is 0 <= 0 for every point when v = 0, so a "
-    "standing candidate counts a predicted contact anywhere in the horizon while v = 0.01 "
-    "counts only the first 2 points: inconsistent verdicts for the same situation"))
 def test_collision_verdict_continuous_at_standstill():
     # a moving obstacle (predicted) reaches the robot from point 15 on, for both candidates;
     # v = 0.01: reach 2*0.001 + 0.000125 m -> points 1, 2 only -> no collision counted.

@@ -15,6 +15,10 @@ from mcdwa.dwa.params import Params
 # Hard constraints in the order a rejection is attributed (the first that fails).
 CONSTRAINTS = ("kinematic", "dynamic", "lateral", "collision", "braking")
 _TOL = 1e-9
+# m: the first-period segment must be provably clear by this much more than 0, which covers
+# the float32 headings of :func:`rollout` (its point 1 may differ from the simulator's
+# float64 step by < 0.1 µm)
+SEGMENT_SLACK = 1e-6
 
 
 @dataclass(frozen=True)
@@ -181,9 +185,17 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     - kinematic: V_kin (Eq. 1), the robot's velocity limits.
     - dynamic: V_dyn (Eq. 2), reachable within one period.
     - lateral: V_lat (Eq. 15), |v·ω| ≤ a_lat; all True unless ``use_lateral_limit``.
-    - collision: the robot disc would touch an obstacle before it could stop, i.e. at a
-      rollout point within the stopping distance ``v·dt + v²/(2 a_max)`` (Fox 1997: a
-      rollout that hits something later than that is admissible, the robot brakes first).
+    - collision: the robot disc would touch an obstacle (edge clearance <= 0) before it
+      could stop. A contact at rollout point i >= 1 counts when i = 1 (the first period is
+      executed whatever follows) or when the robot would still be moving as it sets out
+      for point i: the distance to point i-1 is less than the stopping distance
+      ``v·dt + v²/(2 a_max)`` (Fox 1997: a rollout that hits something later than that is
+      admissible, the robot brakes first). A standing robot (v = 0) therefore counts its
+      first point only, the limit of a slow one. The first period must moreover be free
+      along its whole straight segment from point 0 to point 1 (the motion the simulator
+      executes, not just its end points): the clearance is 1-Lipschitz, so the segment of
+      length L keeps at least (e0 + e1 - L) / 2 of edge clearance, and the candidate is a
+      collision unless that bound is positive (by more than :data:`SEGMENT_SLACK`).
     - braking: V_safe (Eq. 3), the robot can stop before entering the safety margin
       (:func:`braking_slack`).
 
@@ -212,8 +224,13 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     command_v = rollouts[:, 1, 3]
     braking = braking_slack(command_v, edge_clearance, params, lengths=lengths, arc=arc) >= -_TOL
     stopping = lengths[:, 0] + command_v**2 / (2.0 * params.accel_max)
-    reached = arc <= (stopping + lengths[:, 0])[:, None]  # up to the point just beyond the stop
-    collision = ~((edge_clearance[:, 1:] <= 0.0) & reached).any(axis=1)
+    reached = np.empty_like(arc, dtype=bool)  # (K, N): contact at point i counts
+    reached[:, 0] = True  # the first period is executed in any case
+    np.less(arc[:, :-1], stopping[:, None], out=reached[:, 1:])  # still moving at point i-1
+    contact = edge_clearance[:, 1:] <= 0.0
+    contact &= reached
+    segment_bound = edge_clearance[:, 0] + edge_clearance[:, 1] - lengths[:, 0]  # 2x the bound
+    collision = (segment_bound > 2.0 * SEGMENT_SLACK) & ~contact.any(axis=1)
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
             "braking": braking, "collision": collision}
 
