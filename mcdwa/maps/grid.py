@@ -59,8 +59,8 @@ class GridMap:
     blocked: np.ndarray = field(init=False, repr=False)
     # Per cell of the framed grid, the blocked squares that can be nearest to a point of the
     # cell (see _nearest_square_candidates), built on the first clearance query: the first
-    # square's lower-left corner (x, y) per cell, and the other squares' corners, cell after
-    # cell, as (corner_x, corner_y, extra_count, extra_start, extra_x, extra_y).
+    # square's centre (x, y) per cell, and the other squares' centres, cell after cell, as
+    # (centre_x, centre_y, extra_count, extra_start, extra_x, extra_y).
     _clearance_tables: tuple[np.ndarray, ...] | None = field(
         init=False, repr=False, default=None)
 
@@ -105,8 +105,8 @@ class GridMap:
         cell, square = _nearest_square_candidates(framed)  # sorted by cell, then square
         framed_cols, resolution = framed.shape[1], self.resolution
         ox, oy = self.origin[0] - resolution, self.origin[1] - resolution  # framed (0, 0)
-        corner_x = ox + (square % framed_cols) * resolution
-        corner_y = oy + (square // framed_cols) * resolution
+        corner_x = ox + (square % framed_cols + 0.5) * resolution  # square centres
+        corner_y = oy + (square // framed_cols + 0.5) * resolution
         first = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])  # one run per cell
         extra = np.ones(len(cell), dtype=bool)
         extra[first] = False
@@ -198,41 +198,49 @@ class GridMap:
             Metres, >= 0.
         """
         points = np.asarray(points, dtype=float)
-        batch = points.shape[:-1]
-        points = points.reshape(-1, 2)
+        if points.ndim == 1:
+            return self.clearance_at(points[None])[0]
         x_min, y_min, x_max, y_max = self.bounds
-        px = np.clip(points[:, 0], x_min, x_max)  # outside points project onto the edge
-        py = np.clip(points[:, 1], y_min, y_max)
+        # C-ordered working arrays of shape (...), whatever the layout of the points (rollout
+        # points are time-major); outside points project onto the map edge
+        px = np.clip(points[..., 0], x_min, x_max, out=np.empty(points.shape[:-1]))
+        py = np.clip(points[..., 1], y_min, y_max, out=np.empty(points.shape[:-1]))
         inverse = 1.0 / self.resolution
         framed_cols = self.shape[1] + 2
         # rows/cols of clipped points lie inside the framed grid (+1: the frame ring)
         flat = ((py - y_min) * inverse).astype(np.intp)
-        flat += 1
         flat *= framed_cols
         flat += ((px - x_min) * inverse).astype(np.intp)
-        flat += 1
-        corner_x, corner_y, extra_count, extra_start, extra_x, extra_y = self._tables()
-        distance_sq = self._square_distance_sq(corner_x[flat], corner_y[flat], px, py)
-        count = extra_count[flat]
-        several = np.flatnonzero(count)
+        flat += framed_cols + 1
+        centre_x, centre_y, extra_count, extra_start, extra_x, extra_y = self._tables()
+        distance_sq = self._square_distance_sq(centre_x[flat], centre_y[flat], px, py)
+        several = np.flatnonzero(extra_count[flat])
         if len(several):  # cells with more candidates: minimum over the rest of them
-            count = count[several]
-            owner = np.repeat(np.arange(len(several)), count)
+            cells = flat.ravel()[several]
+            count = extra_count[cells]
+            owner = np.repeat(several, count)
             run_start = np.cumsum(count) - count
             index = (np.arange(len(owner)) - np.repeat(run_start, count)
-                     + np.repeat(extra_start[flat[several]], count))
+                     + np.repeat(extra_start[cells], count))
             other_sq = self._square_distance_sq(extra_x[index], extra_y[index],
-                                                px[several][owner], py[several][owner])
-            distance_sq[several] = np.minimum(distance_sq[several],
-                                              np.minimum.reduceat(other_sq, run_start))
-        distance = np.sqrt(distance_sq, out=distance_sq).reshape(batch)
-        return distance if batch else distance[()]
+                                                px.ravel()[owner], py.ravel()[owner])
+            flat_sq = distance_sq.ravel()  # a view: C-ordered
+            flat_sq[several] = np.minimum(flat_sq[several],
+                                          np.minimum.reduceat(other_sq, run_start))
+        return np.sqrt(distance_sq, out=distance_sq)
 
-    def _square_distance_sq(self, corner_x: np.ndarray, corner_y: np.ndarray, px: np.ndarray,
+    def _square_distance_sq(self, centre_x: np.ndarray, centre_y: np.ndarray, px: np.ndarray,
                             py: np.ndarray) -> np.ndarray:
-        """Squared distance from points to the squares with these lower-left corners, m²."""
-        dx = np.maximum(np.maximum(corner_x - px, px - corner_x - self.resolution), 0.0)
-        dy = np.maximum(np.maximum(corner_y - py, py - corner_y - self.resolution), 0.0)
+        """Squared distance from points to the squares with these centres, m²."""
+        half = 0.5 * self.resolution
+        dx = np.subtract(px, centre_x, out=centre_x)  # the gathered centres are scratch
+        np.abs(dx, out=dx)
+        dx -= half
+        np.maximum(dx, 0.0, out=dx)
+        dy = np.subtract(py, centre_y, out=centre_y)
+        np.abs(dy, out=dy)
+        dy -= half
+        np.maximum(dy, 0.0, out=dy)
         dx *= dx
         dy *= dy
         dx += dy
