@@ -78,18 +78,22 @@ def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """
     px, py = points[..., 0], points[..., 1]  # (...)
     nearest_sq = None
+    t, scratch = np.empty_like(px), np.empty_like(px)  # (...), laid out like the points
     for (ax, ay), (bx, by) in zip(vertices[:-1].tolist(), vertices[1:].tolist(), strict=True):
         ux, uy = bx - ax, by - ay
         length_sq = max(ux * ux + uy * uy, 1e-18)
         ex, ey = px - ax, py - ay  # offsets from the segment start, then from the foot point
-        t = np.clip((ex * ux + ey * uy) / length_sq, 0.0, 1.0)
-        ex -= t * ux
-        ey -= t * uy
+        np.multiply(ex, ux, out=t)  # t = clip((e · u) / |u|², 0, 1), in place
+        t += np.multiply(ey, uy, out=scratch)
+        t /= length_sq
+        np.clip(t, 0.0, 1.0, out=t)
+        ex -= np.multiply(t, ux, out=scratch)
+        ey -= np.multiply(t, uy, out=scratch)
         ex *= ex
         ey *= ey
         ex += ey  # squared distance to this segment
-        nearest_sq = ex if nearest_sq is None else np.minimum(nearest_sq, ex)
-    return np.sqrt(nearest_sq)
+        nearest_sq = ex if nearest_sq is None else np.minimum(nearest_sq, ex, out=nearest_sq)
+    return np.sqrt(nearest_sq, out=nearest_sq)
 
 
 def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:

@@ -275,9 +275,10 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
         lengths = np.repeat((np.abs(v) * params.dt)[:, None], steps, axis=1)
     threshold = min(params.safety_margin, float(edge_clearance[0, 0]))
     conflict = edge_clearance[:, 1:] < threshold  # (K, N)
-    has_conflict = conflict.any(axis=1)
-    first = np.argmax(conflict, axis=1) + 1  # rollout index of the first conflict point
+    first = np.argmax(conflict, axis=1)  # the first conflict, or 0 when there is none
     rows = np.arange(len(v))
+    has_conflict = conflict[rows, first]
+    first += 1  # rollout index of the first conflict point
     before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
     fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
     if arc is None:
