@@ -1,7 +1,10 @@
 """Median time of one full Planner.step, K = 800 candidates x N = 20 steps.
 
 Map: 40 m x 40 m at 0.05 m/cell (800 x 800 cells) with random boxes; a
-straight global path. Prints one line per planner. Run:
+straight global path and two moving obstacles. Prints one line per planner, then
+the same for ``plain-numpy``: a self-contained vectorised DWA with six simple
+terms (below), the yardstick the full cycle (every term for every candidate,
+every constraint mask, the Decision) is measured against. Run:
 ``python benchmarks/step_speed.py``.
 """
 
@@ -24,6 +27,42 @@ def build_map(seed: int = 0) -> GridMap:
     return GridMap.from_array(blocked, 0.05)
 
 
+def plain_numpy_dwa(state, grid, path, goal, obstacles, *, v_samples=20, yaw_rate_samples=40,
+                    steps=20, dt=0.1, radius=0.4):
+    """A plain vectorised DWA: constant-velocity rollouts, the map's clearance lookup plus
+    the obstacles, six terms (heading, clearance, velocity, path distance, goal distance,
+    yaw-rate smoothness), min-max normalisation, argmax. Returns the [v, yaw_rate]."""
+    v0, w0 = state[3], state[4]
+    v = np.linspace(max(0.0, v0 - 0.04), min(2.0, v0 + 0.04), v_samples)
+    w = np.linspace(w0 - 0.078, w0 + 0.078, yaw_rate_samples)
+    v, w = (a.ravel() for a in np.meshgrid(v, w, indexing="ij"))  # (K,)
+    t = np.arange(1, steps + 1) * dt
+    yaw = state[2] + w[:, None] * t  # (K, N)
+    heading = np.concatenate([np.full((len(v), 1), state[2]), yaw[:, :-1]], axis=1)
+    x = state[0] + np.cumsum(v[:, None] * dt * np.cos(heading), axis=1)
+    y = state[1] + np.cumsum(v[:, None] * dt * np.sin(heading), axis=1)
+    clear = grid.clearance_at(np.stack([x, y], axis=-1))
+    for ox, oy, _, _, r in obstacles:
+        clear = np.minimum(clear, np.hypot(x - ox, y - oy) - r)
+    clear = clear.min(axis=1) - radius
+    to_goal = np.arctan2(goal[1] - y[:, -1], goal[0] - x[:, -1])
+    terms = np.stack([
+        np.pi - np.abs((yaw[:, -1] - to_goal + np.pi) % (2 * np.pi) - np.pi),
+        np.minimum(clear, 2.0),
+        v,
+        -np.abs(y - path[0, 1]).max(axis=1),  # the straight path y = const
+        -np.hypot(goal[0] - x[:, -1], goal[1] - y[:, -1]),
+        -np.abs(w - w0),
+    ])
+    admissible = clear > 0
+    low = np.where(admissible, terms, np.inf).min(axis=1, keepdims=True)
+    high = np.where(admissible, terms, -np.inf).max(axis=1, keepdims=True)
+    score = ((terms - low) / np.maximum(high - low, 1e-12)).T @ np.array(
+        [2.0, 0.2, 0.2, 1.0, 1.0, 0.3])
+    best = int(np.argmax(np.where(admissible, score, -np.inf)))
+    return np.array([v[best], w[best]])
+
+
 def main(repeats: int = 300) -> None:
     grid = build_map()
     path = np.stack([np.linspace(2, 38, 361), np.full(361, 20.0)], axis=1)
@@ -41,6 +80,13 @@ def main(repeats: int = 300) -> None:
         assert decision.rollouts.shape == (800, 21, 5)
         print(f"{name:10s} K=800 N=20: median {1e3 * np.median(times):.3f} ms, "
               f"p90 {1e3 * np.percentile(times, 90):.3f} ms per step")
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        plain_numpy_dwa(state, grid, path, (38.0, 20.0), obstacles)
+        times.append(time.perf_counter() - began)
+    print(f"{'plain-numpy':10s} K=800 N=20: median {1e3 * np.median(times):.3f} ms, "
+          f"p90 {1e3 * np.percentile(times, 90):.3f} ms per step (6 terms, reference)")
 
 
 if __name__ == "__main__":
