@@ -59,8 +59,8 @@ class GridMap:
     blocked: np.ndarray = field(init=False, repr=False)
     # Per cell of the framed grid, the blocked squares that can be nearest to a point of the
     # cell (see _nearest_square_candidates), built on the first clearance query: the first
-    # square's centre (x, y) per cell, and the other squares' centres, cell after cell, as
-    # (centre_x, centre_y, extra_count, extra_start, extra_x, extra_y).
+    # square's lower-left corner (x, y) per cell, and the other squares' corners, cell after
+    # cell, as (corner_x, corner_y, extra_count, extra_start, extra_x, extra_y).
     _clearance_tables: tuple[np.ndarray, ...] | None = field(
         init=False, repr=False, default=None)
 
@@ -105,8 +105,8 @@ class GridMap:
         cell, square = _nearest_square_candidates(framed)  # sorted by cell, then square
         framed_cols, resolution = framed.shape[1], self.resolution
         ox, oy = self.origin[0] - resolution, self.origin[1] - resolution  # framed (0, 0)
-        corner_x = ox + (square % framed_cols + 0.5) * resolution  # square centres
-        corner_y = oy + (square // framed_cols + 0.5) * resolution
+        corner_x = ox + (square % framed_cols) * resolution
+        corner_y = oy + (square // framed_cols) * resolution
         first = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])  # one run per cell
         extra = np.ones(len(cell), dtype=bool)
         extra[first] = False
@@ -212,8 +212,8 @@ class GridMap:
         flat *= framed_cols
         flat += ((px - x_min) * inverse).astype(np.intp)
         flat += framed_cols + 1
-        centre_x, centre_y, extra_count, extra_start, extra_x, extra_y = self._tables()
-        distance_sq = self._square_distance_sq(centre_x[flat], centre_y[flat], px, py)
+        corner_x, corner_y, extra_count, extra_start, extra_x, extra_y = self._tables()
+        distance_sq = self._square_distance_sq(corner_x[flat], corner_y[flat], px, py)
         several = np.flatnonzero(extra_count[flat])
         if len(several):  # cells with more candidates: minimum over the rest of them
             cells = flat.ravel()[several]
@@ -229,22 +229,23 @@ class GridMap:
                                           np.minimum.reduceat(other_sq, run_start))
         return np.sqrt(distance_sq, out=distance_sq)
 
-    def _square_distance_sq(self, centre_x: np.ndarray, centre_y: np.ndarray, px: np.ndarray,
+    def _square_distance_sq(self, corner_x: np.ndarray, corner_y: np.ndarray, px: np.ndarray,
                             py: np.ndarray) -> np.ndarray:
-        """Squared distance from points to the squares with these centres, m²."""
-        half = 0.5 * self.resolution
-        dx = np.subtract(px, centre_x, out=centre_x)  # the gathered centres are scratch
-        np.abs(dx, out=dx)
-        dx -= half
-        np.maximum(dx, 0.0, out=dx)
-        dy = np.subtract(py, centre_y, out=centre_y)
-        np.abs(dy, out=dy)
-        dy -= half
-        np.maximum(dy, 0.0, out=dy)
-        dx *= dx
-        dy *= dy
-        dx += dy
-        return dx
+        """Squared distance from points to the squares with these lower-left corners, m².
+
+        The gathered corner arrays are overwritten (scratch).
+        """
+        gaps = []
+        for corner, p in ((corner_x, px), (corner_y, py)):
+            gap = np.subtract(corner, p, out=corner)  # > 0: the point is before the square
+            beyond = np.negative(gap)
+            beyond -= self.resolution  # > 0: the point is past the square
+            np.maximum(gap, beyond, out=gap)
+            np.maximum(gap, 0.0, out=gap)
+            gap *= gap
+            gaps.append(gap)
+        gaps[0] += gaps[1]
+        return gaps[0]
 
     def is_free(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres at each point touches no obstacle, shape (...)."""
