@@ -123,6 +123,13 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
                    radii: np.ndarray) -> tuple[int, np.ndarray]:
     """Sub-sample one period's motion; index of the first colliding sub-sample (-1 if none).
 
+    A sub-sample collides when ``grid.clearance_at`` (the exact distance to the nearest
+    blocked square or the map edge, the function the planner reads too) is below the
+    robot radius, or a moving obstacle's disc overlaps the robot's. The planner only
+    admits a first period whose whole segment it has proved clear (1-Lipschitz bound,
+    :func:`mcdwa.dwa.window.constraint_masks`), so on a static map an admissible command
+    never collides here.
+
     Returns the sub-sampled robot positions too, ndarray of shape (S, 2).
     """
     spacing = 0.25 * min(grid.resolution, robot_radius)
@@ -131,12 +138,7 @@ def _first_contact(grid: GridMap, start: np.ndarray, end: np.ndarray, robot_radi
     count = max(2, math.ceil(max(robot_move, obstacle_move) / spacing) + 1)
     fraction = np.linspace(0.0, 1.0, count)[:, None]
     points = start + fraction * (end - start)  # (S, 2)
-    # window=1 overestimates by < 1.5 cells (GridMap.clearance_at): exact lookups only near
-    clear = grid.clearance_at(points)
-    near = clear < robot_radius + 1.5 * grid.resolution
-    if near.any():
-        clear[near] = grid.clearance_at(points[near], window=5)
-    hit = clear < robot_radius
+    hit = grid.clearance_at(points) < robot_radius
     if len(radii):
         motion = (obstacles_to - obstacles_from)[None]  # (1, J, 2)
         centres = obstacles_from[None] + fraction[:, :, None] * motion
@@ -229,7 +231,7 @@ def check_point(grid: GridMap, point: Any, field: str, robot_radius: float) -> n
     field : "start" or "goal"
     robot_radius : float
         m; the disc of this radius around the point must not overlap an obstacle
-        or leave the map (``grid.clearance_at(point, window=5)``, the collision test).
+        or leave the map (``grid.clearance_at(point)``, the one clearance model).
 
     Returns
     -------
@@ -254,7 +256,7 @@ def check_point(grid: GridMap, point: Any, field: str, robot_radius: float) -> n
         bounds = tuple(round(b, 2) for b in grid.bounds)
         raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is outside the map {bounds}",
                              field, "out_of_map")
-    if grid.clearance_at(value[:2], window=5) < robot_radius:
+    if grid.clearance_at(value[:2]) < robot_radius:
         raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is in collision: too close to an "
                              f"obstacle for the robot disc of radius {robot_radius} m",
                              field, "in_obstacle")
