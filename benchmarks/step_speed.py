@@ -4,8 +4,10 @@ Map: 40 m x 40 m at 0.05 m/cell (800 x 800 cells) with random boxes; a
 straight global path and two moving obstacles. Prints one line per planner, then
 the same for ``plain-numpy``: a self-contained vectorised DWA with six simple
 terms (below), the yardstick the full cycle (every term for every candidate,
-every constraint mask, the Decision) is measured against. Run:
-``python benchmarks/step_speed.py``.
+every constraint mask, the Decision) is measured against. With numba installed
+(``pip install 'mcdwa[fast]'``) every planner is timed twice, with the compiled
+kernels of :mod:`mcdwa.kernels` and with the pure-numpy fallback (same decisions).
+Run: ``python benchmarks/step_speed.py``.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import time
 
 import numpy as np
 
-from mcdwa import PLANNER_NAMES, GridMap, make_planner
+from mcdwa import PLANNER_NAMES, GridMap, kernels, make_planner
 
 
 def build_map(seed: int = 0) -> GridMap:
@@ -63,30 +65,44 @@ def plain_numpy_dwa(state, grid, path, goal, obstacles, *, v_samples=20, yaw_rat
     return np.array([v[best], w[best]])
 
 
+def median_ms(run, repeats: int) -> tuple[float, float]:
+    """(median, p90) wall time of ``run()`` in ms, after a warm-up call (numba compiles)."""
+    run()
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - began)
+    return 1e3 * np.median(times), 1e3 * np.percentile(times, 90)
+
+
 def main(repeats: int = 300) -> None:
     grid = build_map()
     path = np.stack([np.linspace(2, 38, 361), np.full(361, 20.0)], axis=1)
     state = np.array([5.0, 20.0, 0.1, 1.0, 0.05])
     obstacles = np.array([[12.0, 21.0, -0.3, 0.0, 0.4], [15.0, 18.0, 0.0, 0.4, 0.4]])
     history = np.array([[0.96, 0.05]])
-    for name in PLANNER_NAMES:
-        planner = make_planner(name, v_samples=20, yaw_rate_samples=40)
-        times = []
-        for _ in range(repeats):
-            began = time.perf_counter()
+    compiled = kernels.AVAILABLE
+    backends = ("numba", "numpy") if compiled else ("numpy",)
+    if not compiled:
+        print("numba is not installed (pip install 'mcdwa[fast]'): numpy only")
+    for backend in backends:
+        kernels.AVAILABLE = compiled and backend == "numba"
+        for name in PLANNER_NAMES:
+            planner = make_planner(name, v_samples=20, yaw_rate_samples=40)
             decision = planner.step(state, grid, path, (38.0, 20.0), obstacles=obstacles,
                                     history=history)
-            times.append(time.perf_counter() - began)
-        assert decision.rollouts.shape == (800, 21, 5)
-        print(f"{name:10s} K=800 N=20: median {1e3 * np.median(times):.3f} ms, "
-              f"p90 {1e3 * np.percentile(times, 90):.3f} ms per step")
-    times = []
-    for _ in range(repeats):
-        began = time.perf_counter()
-        plain_numpy_dwa(state, grid, path, (38.0, 20.0), obstacles)
-        times.append(time.perf_counter() - began)
-    print(f"{'plain-numpy':10s} K=800 N=20: median {1e3 * np.median(times):.3f} ms, "
-          f"p90 {1e3 * np.percentile(times, 90):.3f} ms per step (6 terms, reference)")
+            assert decision.rollouts.shape == (800, 21, 5)
+            median, p90 = median_ms(lambda p=planner: p.step(
+                state, grid, path, (38.0, 20.0), obstacles=obstacles, history=history), repeats)
+            print(f"{name:14s} [{backend}] K=800 N=20: median {median:.3f} ms, "
+                  f"p90 {p90:.3f} ms per step")
+    kernels.AVAILABLE = False  # the reference is numpy throughout, its clearance lookup too
+    median, p90 = median_ms(lambda: plain_numpy_dwa(state, grid, path, (38.0, 20.0), obstacles),
+                            repeats)
+    kernels.AVAILABLE = compiled
+    print(f"{'plain-numpy':14s} [numpy] K=800 N=20: median {median:.3f} ms, "
+          f"p90 {p90:.3f} ms per step (6 terms, reference)")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mcdwa import kernels
+
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Wrap radians to [-π, π)."""
@@ -46,6 +48,12 @@ def project_onto_polyline(points: np.ndarray,
     -------
     distance, along : ndarrays of shape (...), m
     """
+    if kernels.AVAILABLE:
+        flat = np.asarray(points, dtype=float).reshape(-1, 2)
+        distance, along = np.empty(len(flat)), np.empty(len(flat))
+        kernels.project_onto_polyline(flat[:, 0], flat[:, 1],
+                                      np.ascontiguousarray(vertices, dtype=float), distance, along)
+        return distance.reshape(points.shape[:-1]), along.reshape(points.shape[:-1])
     px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
     ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
     ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
@@ -77,6 +85,12 @@ def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     distance : ndarray of shape (...), m
     """
     px, py = points[..., 0], points[..., 1]  # (...)
+    if kernels.AVAILABLE and px.ndim == 2:
+        out = np.empty_like(px)  # laid out like the points
+        px, py, inner_out = kernels.inner_last(px, py, out)
+        kernels.polyline_distance(px, py, np.ascontiguousarray(vertices, dtype=float),
+                                  inner_out)
+        return out
     nearest_sq = None
     t, scratch = np.empty_like(px), np.empty_like(px)  # (...), laid out like the points
     for (ax, ay), (bx, by) in zip(vertices[:-1].tolist(), vertices[1:].tolist(), strict=True):

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from mcdwa import kernels
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import CycleContext
 from mcdwa.dwa.window import CONSTRAINTS, Window
@@ -43,7 +44,10 @@ def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
     the same time step as the rollout point.
     """
     distance = grid.clearance_at(rollouts[:, :, :2])
-    if len(obstacles):
+    if len(obstacles) and kernels.AVAILABLE:
+        kernels.disc_clearance(rollouts[:, :, 0], rollouts[:, :, 1], obstacles, params.dt,
+                               params.predict_obstacles, distance)
+    elif len(obstacles):
         times = np.arange(rollouts.shape[1]) * params.dt  # (N+1,)
         x, y = rollouts[:, :, 0], rollouts[:, :, 1]
         for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
@@ -135,13 +139,15 @@ def normalise(raw: np.ndarray, admissible: np.ndarray, method: str, *,
     raw : ndarray of shape (K,)
     admissible : ndarray of shape (K,), bool; all-False means "use every candidate".
     """
-    reference = raw[admissible] if admissible.any() else raw
     if method == "none":
         return raw.copy()
+    some = bool(admissible.any())
     if method == "sum":
-        total = np.abs(reference).sum()
+        total = np.abs(raw[admissible] if some else raw).sum()
         return raw / total if total > 0 else np.zeros_like(raw)
-    low, high = reference.min(), reference.max()
+    where = admissible if some else True
+    low = raw.min(where=where, initial=np.inf)
+    high = raw.max(where=where, initial=-np.inf)
     if not high - low > 1e-12 * max(1.0, abs(high)):
         return np.zeros_like(raw)
     return 1.0 - (high - raw) / max(high - low, span_floor)
@@ -244,10 +250,11 @@ def choose(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
     if not admissible.any():
         return -1, -1
     masked = np.where(admissible, total, -np.inf)
-    order = np.argsort(-masked, kind="stable")
-    best = int(order[0])
-    runner_up = int(order[1]) if admissible.sum() > 1 else -1
-    return best, runner_up
+    best = int(np.argmax(masked))  # the first of equal maxima
+    if np.count_nonzero(admissible) < 2:
+        return best, -1
+    masked[best] = -np.inf
+    return best, int(np.argmax(masked))
 
 
 def rejection_reasons(constraints: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

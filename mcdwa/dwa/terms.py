@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from mcdwa import kernels
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import CycleContext, Option, Term, register_term
 from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
@@ -117,6 +118,10 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     scores 0 at any speed profile and an arc of radius R scores about 1/R.
     """
     x, y = rollouts[:, 1:, 0], rollouts[:, 1:, 1]  # (K, N)
+    if kernels.AVAILABLE:
+        ratio = np.empty((x.shape[0], x.shape[1] - 2))
+        kernels.curvature_ratio(x, y, ctx.options["mode"] == "y_only", CURVATURE_EPS, ratio)
+        return -row_mean(ratio)
     step_x, step_y = x[:, 1:] - x[:, :-1], y[:, 1:] - y[:, :-1]  # (K, N-1)
     before_x, before_y = step_x[:, :-1], step_y[:, :-1]  # d_i, (K, N-2)
     denominator = before_x * before_x + before_y * before_y + CURVATURE_EPS
@@ -139,10 +144,14 @@ def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     """
     history = ctx.velocity_history
     previous = history[-1, column] if len(history) else ctx.state[3 + column]
-    length = 2 if ctx.options["series"] == "command" else rollouts.shape[1]
+    dt = ctx.params.dt
+    if ctx.options["series"] == "command":  # one jerk sample per candidate, as below
+        current = rollouts[0, 0, 3 + column]
+        accel_before = (current - previous) / dt
+        return -np.abs(((rollouts[:, 1, 3 + column] - current) / dt - accel_before) / dt)
+    length = rollouts.shape[1]
     series = np.concatenate(
         [np.full((rollouts.shape[0], 1), previous), rollouts[:, :length, 3 + column]], axis=1)
-    dt = ctx.params.dt
     accel = np.diff(series, axis=1) / dt  # (K, length)
     return -row_mean(np.abs(np.diff(accel, axis=1) / dt))
 

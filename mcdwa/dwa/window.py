@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mcdwa import kernels
 from mcdwa.dwa.params import Params
 
 # Hard constraints in the order a rejection is attributed (the first that fails).
@@ -116,6 +117,13 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
     out = np.empty((5, steps + 1, count)).transpose(2, 1, 0)
     out[:, 0] = state
     x, y, yaw, v, yaw_rate = (out[:, 1:, column] for column in range(5))  # (K, N) views
+    if kernels.AVAILABLE:
+        heading = np.empty((steps, count), dtype=np.float32)  # (N, K)
+        limits = (0.0, 0.0) if accel_limits is None else tuple(map(float, accel_limits))
+        kernels.ramp_velocities(state, controls, dt, limits, accel_limits is not None, v.T,
+                                yaw_rate.T, yaw.T, heading)
+        kernels.integrate_positions(state, v.T, np.cos(heading), np.sin(heading), dt, x.T, y.T)
+        return out
     step_index = np.arange(1, steps + 1)[None, :]  # (1, N)
     if accel_limits is None:
         v[:] = controls[:, :1]  # (K, 1), held from the first period
@@ -167,6 +175,9 @@ def cumulative_sum(values: np.ndarray, *, out: np.ndarray | None = None) -> np.n
     if out is None:
         out = np.empty_like(values)
     steps, sums = values.T, out.T  # (N, K) views: row i is step i of every candidate
+    if kernels.AVAILABLE:
+        kernels.cumulative_sum_time_major(steps, sums)
+        return out
     sums[0] = steps[0]
     for previous, step, total in zip(sums[:-1], steps[1:], sums[1:], strict=True):
         np.add(previous, step, out=total)
@@ -274,6 +285,13 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     if lengths is None:
         lengths = np.repeat((np.abs(v) * params.dt)[:, None], steps, axis=1)
     threshold = min(params.safety_margin, float(edge_clearance[0, 0]))
+    if kernels.AVAILABLE:
+        if arc is None:
+            arc = cumulative_sum(lengths)
+        slack = np.empty(len(v))
+        kernels.braking_slack_arc(np.asarray(v, dtype=float), edge_clearance, lengths, arc,
+                                  threshold, params.dt, params.accel_max, slack)
+        return slack
     conflict = edge_clearance[:, 1:] < threshold  # (K, N)
     first = np.argmax(conflict, axis=1)  # the first conflict, or 0 when there is none
     rows = np.arange(len(v))

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from mcdwa import kernels
 from mcdwa.maps.obstacles import MovingObstacle
 
 BLOCKED_AT = 50  # occupancy percent from which a cell counts as an obstacle
@@ -201,6 +202,14 @@ class GridMap:
         if points.ndim == 1:
             return self.clearance_at(points[None])[0]
         x_min, y_min, x_max, y_max = self.bounds
+        if kernels.AVAILABLE:
+            px, py = points[..., 0], points[..., 1]
+            if px.ndim != 2:
+                px, py = px.reshape(-1, px.shape[-1]), py.reshape(-1, py.shape[-1])
+            out = np.empty_like(px)  # laid out like the points
+            kernels.clearance(*kernels.inner_last(px, py), self.bounds, self.resolution,
+                              self.shape[1] + 2, *self._tables(), *kernels.inner_last(out))
+            return out.reshape(points.shape[:-1])
         # C-ordered working arrays of shape (...), whatever the layout of the points (rollout
         # points are time-major); outside points project onto the map edge
         px = np.clip(points[..., 0], x_min, x_max, out=np.empty(points.shape[:-1]))
