@@ -1,5 +1,6 @@
 """One clearance and collision model: what the planner admits, the simulator never calls a
-collision (static maps, first period), at every resolution from 0.025 m to 2 m."""
+collision in its first period, at every resolution from 0.025 m to 2 m, on static maps
+and with moving obstacles that keep to their reported speed."""
 
 import numpy as np
 import pytest
@@ -101,3 +102,45 @@ def test_a_segment_that_clips_a_corner_is_a_collision_for_both():
         _, collided, _ = advance(grid, state, command, params.dt, params.robot_radius,
                                  NO_OBSTACLES, NO_OBSTACLES, NO_RADII)
         assert collided
+
+
+@st.composite
+def scenes_with_moving_obstacles(draw):
+    """A scene plus 1-3 discs near the robot. Each reports a velocity; in the simulator it
+    moves anywhere within that speed (not necessarily as reported or predicted)."""
+    grid, planner, state, goal = draw(scenes())
+    planner = planner.with_params(predict_obstacles=draw(st.booleans()))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    radius, dt = planner.params.robot_radius, planner.params.dt
+    count = draw(st.integers(1, 3))
+    radii = rng.uniform(0.1, 0.6, count)
+    bearing = rng.uniform(-np.pi, np.pi, count)
+    distance = radius + radii + rng.uniform(0.0, 0.6, count)
+    centres = state[:2] + distance[:, None] * np.column_stack([np.cos(bearing), np.sin(bearing)])
+    speed = rng.uniform(0.0, 3.0, count)
+    reported = rng.uniform(-np.pi, np.pi, count)
+    velocity = speed[:, None] * np.column_stack([np.cos(reported), np.sin(reported)])
+    # where it really goes, at most that fast: anywhere, or (the hard case) at full speed
+    # toward the robot whatever it reported
+    toward = rng.random(count) < 0.5
+    moved = np.where(toward, bearing + np.pi, rng.uniform(-np.pi, np.pi, count))
+    travel = speed * dt * np.where(toward, 1.0, rng.uniform(0.0, 1.0, count))
+    ends = centres + travel[:, None] * np.column_stack([np.cos(moved), np.sin(moved)])
+    gap = np.hypot(*(state[:2] - centres).T) - radii - radius
+    assume(gap.min() > 1e-3)  # the robot does not start in contact
+    reports = np.column_stack([centres, velocity, radii])
+    return grid, planner, state, goal, reports, ends
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.filter_too_much])
+@given(scenes_with_moving_obstacles())
+def test_admissible_candidates_never_collide_with_moving_obstacles_in_their_first_period(scene):
+    grid, planner, state, goal, reports, ends = scene
+    params = planner.params
+    decision = planner.step(state, grid, None, goal, obstacles=reports)
+    for index in np.flatnonzero(decision.admissible):
+        command = decision.rollouts[index, 1, 3:5]
+        _, collided, _ = advance(grid, state, command, params.dt, params.robot_radius,
+                                 reports[:, :2], ends, reports[:, 4])
+        assert not collided, (index, command)

@@ -64,6 +64,27 @@ def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
     return distance
 
 
+def first_period_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
+                           params: Params) -> np.ndarray:
+    """A lower bound of the robot-edge clearance along the whole first period, (K,), m.
+
+    The simulator executes the first period as the straight segment from rollout point 0
+    to point 1, of length L. The static clearance is 1-Lipschitz, so along the segment it
+    stays at least ``(s0 + s1 - L) / 2``. A moving obstacle j moves at most
+    ``|v_j| dt`` in the period, whatever the planner predicts: measured to where it is
+    now (distances f0, f1 from points 0 and 1), its edge distance stays at least
+    ``(f0 + f1 - L - 2 |v_j| dt) / 2``. The minimum of these bounds is returned.
+    """
+    static = grid.clearance_at(rollouts[:, :2, :2])  # (K, 2)
+    length = np.hypot(rollouts[:, 1, 0] - rollouts[:, 0, 0], rollouts[:, 1, 1] - rollouts[:, 0, 1])
+    bound = 0.5 * (static[:, 0] + static[:, 1] - length)
+    for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
+        gap = np.hypot(rollouts[:, :2, 0] - obstacle_x, rollouts[:, :2, 1] - obstacle_y) - radius
+        reach = np.hypot(vx, vy) * params.dt
+        np.minimum(bound, 0.5 * (gap[:, 0] + gap[:, 1] - length) - reach, out=bound)
+    return bound - params.robot_radius
+
+
 def local_path_segment(path: np.ndarray | None, position: np.ndarray,
                        params: Params) -> tuple[np.ndarray, int]:
     """P_local (Eq. 9-10): M points from the path point nearest the robot.
@@ -118,6 +139,7 @@ def build_context(state: np.ndarray, rollouts: np.ndarray, grid: GridMap,
     return CycleContext(
         state=state, goal=goal, params=params,
         edge_clearance=edge_clearance(rollouts, grid, obstacles, params),
+        first_period_clearance=first_period_clearance(rollouts, grid, obstacles, params),
         local_path=local, local_polyline=simplify_polyline(local),
         path_heading=path_heading(path, local, params), path_remaining=remaining,
         velocity_history=history)

@@ -245,7 +245,8 @@ class Planner:
         rollouts = rollout(state, controls, dt=params.dt, steps=params.steps, accel_limits=ramp)
         first_step = rollouts[:, 1, 3:5]  # what each candidate commands in this period
         ctx = build_context(state, rollouts, grid, path, goal, obstacles, history, params)
-        constraints = constraint_masks(controls, rollouts, ctx.edge_clearance, state, params)
+        constraints = constraint_masks(controls, rollouts, ctx.edge_clearance, state, params,
+                                       first_period=ctx.first_period_clearance)
         admissible, rejected_by = rejection_reasons(constraints)
 
         weights = self.weights

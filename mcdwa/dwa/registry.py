@@ -58,6 +58,9 @@ class CycleContext:
         θ_final (Eq. 5), rad; None without a path.
     velocity_history : ndarray of shape (H, 2)
         The robot's previous [v, yaw_rate], oldest first (may be empty).
+    first_period_clearance : ndarray of shape (K,) or None
+        A lower bound of the robot-edge clearance along the whole first period (the
+        segment the simulator executes), static and moving obstacles, m.
     path_remaining : float or None
         Path length from P_local's first point to the goal, m; set only with
         ``goal_source="path_progress"`` (G_att then measures d_goal along the path).
@@ -75,6 +78,7 @@ class CycleContext:
     path_heading: float | None
     velocity_history: np.ndarray
     path_remaining: float | None = None
+    first_period_clearance: np.ndarray | None = None
     options: Mapping[str, Any] = field(default_factory=dict)
 
 

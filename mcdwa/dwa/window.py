@@ -190,7 +190,8 @@ def step_lengths(rollouts: np.ndarray, dt: float) -> np.ndarray:
 
 
 def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance: np.ndarray,
-                     state: np.ndarray, params: Params) -> dict[str, np.ndarray]:
+                     state: np.ndarray, params: Params, *,
+                     first_period: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Every hard constraint as a (K,) boolean mask, True = satisfied.
 
     - kinematic: V_kin (Eq. 1), the robot's velocity limits.
@@ -204,9 +205,11 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
       admissible, the robot brakes first). A standing robot (v = 0) therefore counts its
       first point only, the limit of a slow one. The first period must moreover be free
       along its whole straight segment from point 0 to point 1 (the motion the simulator
-      executes, not just its end points): the clearance is 1-Lipschitz, so the segment of
-      length L keeps at least (e0 + e1 - L) / 2 of edge clearance, and the candidate is a
-      collision unless that bound is positive (by more than :data:`SEGMENT_SLACK`).
+      executes, not just its end points): the candidate is a collision unless a lower
+      bound of the edge clearance along it is positive (by more than
+      :data:`SEGMENT_SLACK`). That bound is ``first_period``
+      (:func:`mcdwa.dwa.evaluate.first_period_clearance`, which also bounds moving
+      obstacles); by default ``(e0 + e1 - L) / 2``, true of a 1-Lipschitz (static) clearance.
     - braking: V_safe (Eq. 3), the robot can stop before entering the safety margin
       (:func:`braking_slack`).
 
@@ -216,6 +219,8 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     rollouts : ndarray of shape (K, N+1, 5)
     edge_clearance : ndarray of shape (K, N+1)
         Distance from the robot's edge to the nearest obstacle at each rollout point, m.
+    first_period : ndarray of shape (K,), optional
+        Lower bound of the edge clearance along the first period's segment, m.
     """
     v, yaw_rate = controls[:, 0], controls[:, 1]
     v0, yaw_rate0 = float(state[3]), float(state[4])
@@ -240,8 +245,9 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     np.less(arc[:, :-1], stopping[:, None], out=reached[:, 1:])  # still moving at point i-1
     contact = edge_clearance[:, 1:] <= 0.0
     contact &= reached
-    segment_bound = edge_clearance[:, 0] + edge_clearance[:, 1] - lengths[:, 0]  # 2x the bound
-    collision = (segment_bound > 2.0 * SEGMENT_SLACK) & ~contact.any(axis=1)
+    if first_period is None:
+        first_period = 0.5 * (edge_clearance[:, 0] + edge_clearance[:, 1] - lengths[:, 0])
+    collision = (first_period > SEGMENT_SLACK) & ~contact.any(axis=1)
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
             "braking": braking, "collision": collision}
 
