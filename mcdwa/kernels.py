@@ -159,15 +159,19 @@ def project_onto_polyline(px, py, vertices, distance, along):  # (P,) points; (S
 
 def curvature_ratio(x, y, y_only, eps, out):  # x, y: (K, N) views; out: (K, N-2), C order
     for i in range(x.shape[1] - 2):  # time-major input: the inner loop runs along K
-        for k in range(x.shape[0]):
-            before_x, before_y = x[k, i + 1] - x[k, i], y[k, i + 1] - y[k, i]
-            after_x, after_y = x[k, i + 2] - x[k, i + 1], y[k, i + 2] - y[k, i + 1]
-            denominator = before_x * before_x + before_y * before_y + eps
-            if y_only:
-                bend = abs(after_y - before_y)
-            else:
+        if y_only:
+            for k in range(x.shape[0]):
+                before_x, before_y = x[k, i + 1] - x[k, i], y[k, i + 1] - y[k, i]
+                after_y = y[k, i + 2] - y[k, i + 1]
+                denominator = before_x * before_x + before_y * before_y + eps
+                out[k, i] = abs(after_y - before_y) / denominator
+        else:
+            for k in range(x.shape[0]):
+                before_x, before_y = x[k, i + 1] - x[k, i], y[k, i + 1] - y[k, i]
+                after_x, after_y = x[k, i + 2] - x[k, i + 1], y[k, i + 2] - y[k, i + 1]
+                denominator = before_x * before_x + before_y * before_y + eps
                 bend = abs(before_x * after_y - before_y * after_x) / math.sqrt(denominator)
-            out[k, i] = bend / denominator
+                out[k, i] = bend / denominator
 
 
 def braking_slack_arc(v, edge_clearance, lengths, arc, threshold, dt, accel_max, out):

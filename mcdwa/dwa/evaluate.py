@@ -75,14 +75,22 @@ def first_period_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.nd
     now (distances f0, f1 from points 0 and 1), its edge distance stays at least
     ``(f0 + f1 - L - 2 |v_j| dt) / 2``. The minimum of these bounds is returned.
     """
-    static = grid.clearance_at(rollouts[:, :2, :2])  # (K, 2)
-    length = np.hypot(rollouts[:, 1, 0] - rollouts[:, 0, 0], rollouts[:, 1, 1] - rollouts[:, 0, 1])
-    bound = 0.5 * (static[:, 0] + static[:, 1] - length)
+    start = rollouts[0, 0, :2]  # point 0 is the current position, the same for every k
+    x, y = rollouts[:, 1, 0], rollouts[:, 1, 1]  # point 1, (K,)
+    length = np.hypot(x - start[0], y - start[1])
+    bound = grid.clearance_at(rollouts[:, 1, :2])
+    bound += float(grid.clearance_at(start))
+    bound -= length
+    bound *= 0.5
     for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
-        gap = np.hypot(rollouts[:, :2, 0] - obstacle_x, rollouts[:, :2, 1] - obstacle_y) - radius
-        reach = np.hypot(vx, vy) * params.dt
-        np.minimum(bound, 0.5 * (gap[:, 0] + gap[:, 1] - length) - reach, out=bound)
-    return bound - params.robot_radius
+        gap = np.hypot(x - obstacle_x, y - obstacle_y)
+        gap += float(np.hypot(start[0] - obstacle_x, start[1] - obstacle_y)) - 2.0 * radius
+        gap -= length
+        gap *= 0.5
+        gap -= float(np.hypot(vx, vy)) * params.dt
+        np.minimum(bound, gap, out=bound)
+    bound -= params.robot_radius
+    return bound
 
 
 def local_path_segment(path: np.ndarray | None, position: np.ndarray,
