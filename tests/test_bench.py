@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -327,6 +328,23 @@ def test_cli_bench_on_movingai_maps_with_and_without_scen(tmp_path, capsys):
     assert [(r["map"], r["source"], r["pair"]) for r in rows] == [
         ("plain", "sample", 0), ("plain", "sample", 1), ("room", "scen", 0)]
     assert (rows[2]["start_x"], rows[2]["start_y"]) == (0.75, 3.25)  # cell (1, 1): row 6 of 8
+
+
+def test_movingai_scenario_names_are_found_next_to_the_map(tmp_path):
+    """The benchmark's own file names (foo-random-1.scen, foo-even-1.scen) need no --scen."""
+    from mcdwa.experiments.pairs import scenario_file
+
+    room = tmp_path / "room.map"
+    room.write_text(MOVINGAI_ROOM)
+    assert scenario_file(room, None) is None
+    (tmp_path / "room-even-1.scen").write_text("version 1\n")
+    assert scenario_file(room, None) == tmp_path / "room-even-1.scen"
+    for name in ("room-random-2.scen", "room-random-1.scen"):
+        (tmp_path / name).write_text("version 1\n")
+    assert scenario_file(room, None) == tmp_path / "room-random-1.scen"  # random first, sorted
+    (tmp_path / "room.scen").write_text("version 1\n")
+    assert scenario_file(room, None) == tmp_path / "room.scen"
+    assert scenario_file(room, "given.scen") == Path("given.scen")
 
 
 # ---------------------------------------------------------------- executors

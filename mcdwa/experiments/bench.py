@@ -303,13 +303,8 @@ def run_tasks(tasks: Sequence[MapTask], *, executor: str = "local", workers: int
     Parameters
     ----------
     tasks : sequence of MapTask
-    executor : {"local", "ray"}
-    workers : int, optional
-        Local processes (default ``os.cpu_count()``; 1 = in this process).
-        With Ray and no address: the CPUs of the local Ray instance.
-    address : str, optional
-        Ray cluster address (``ray.init(address=...)``); None starts or reuses
-        a local instance.
+    executor, workers, address
+        As for :func:`mcdwa.experiments.executors.run_on`.
     progress : callable(maps_done, maps_total, episodes_done), optional
         Called after each finished map.
 

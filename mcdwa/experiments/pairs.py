@@ -13,6 +13,7 @@ is found, else ``sample``.
 
 from __future__ import annotations
 
+import glob
 import math
 import zlib
 from collections.abc import Sequence
@@ -126,12 +127,18 @@ def sample_start_goal(grid: GridMap, count: int, *, clearance: float, seed: int 
 
 
 def scenario_file(map_path: Path, scen_path: str | None) -> Path | None:
-    """The scenario file of a ``.map``: the given one, else ``foo.map.scen`` or ``foo.scen``."""
+    """The scenario file of a ``.map``: the given one, else ``foo.map.scen``, ``foo.scen``, or
+    the first (sorted) of the MovingAI benchmark's own names ``foo-random-N.scen`` /
+    ``foo-even-N.scen`` next to it."""
     if scen_path is not None:
         return Path(scen_path)
     for candidate in (map_path.with_name(map_path.name + ".scen"), map_path.with_suffix(".scen")):
         if candidate.is_file():
             return candidate
+    for kind in ("random", "even"):
+        named = sorted(map_path.parent.glob(f"{glob.escape(map_path.stem)}-{kind}-*.scen"))
+        if named:
+            return named[0]
     return None
 
 
@@ -183,8 +190,9 @@ def start_goal_pairs(task: MapTask, grid: GridMap, clearance: float) -> list[Pai
         return [Pair("map", start, tuple(float(v) for v in grid.goal[:2]))]
     if source == "scen":
         if scen is None:
-            return [Pair("scen", None, None, message="no .scen file (give --scen or put "
-                                                      f"{path.name}.scen next to it)")] * task.pairs
+            message = (f"no .scen file (give --scen or put {path.name}.scen or "
+                       f"{path.stem}-random-1.scen next to it)")
+            return [Pair("scen", None, None, message=message)] * task.pairs
         chosen = select_scenarios(load_scenario(scen), path.name, task.pairs)
         pairs = []
         for scenario in chosen:

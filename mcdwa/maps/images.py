@@ -102,23 +102,8 @@ def decode_png(data: bytes, *, source: str = "<bytes>", max_pixels: int = MAX_CE
 
 
 def write_png(path: str | os.PathLike, array: np.ndarray) -> Path:
-    """Write an 8-bit grayscale PNG with deterministic bytes.
-
-    Parameters
-    ----------
-    path : str or path-like
-        Output file (overwritten).
-    array : ndarray of shape (H, W), uint8
-        Gray values; row 0 becomes the image's top row.
-
-    Returns
-    -------
-    path : Path
-        The written file.
-    """
-    path = Path(path)
-    Image.fromarray(_check_gray_u8(array)).save(path, format="PNG", compress_level=ZLIB_LEVEL)
-    return path
+    """Write an 8-bit grayscale PNG with deterministic bytes (see :func:`write_pgm`)."""
+    return _write_gray(path, array, format="PNG", compress_level=ZLIB_LEVEL)
 
 
 def write_pgm(path: str | os.PathLike, array: np.ndarray) -> Path:
@@ -136,8 +121,12 @@ def write_pgm(path: str | os.PathLike, array: np.ndarray) -> Path:
     path : Path
         The written file.
     """
+    return _write_gray(path, array, format="PPM")
+
+
+def _write_gray(path: str | os.PathLike, array: np.ndarray, **save_options) -> Path:
     path = Path(path)
-    Image.fromarray(_check_gray_u8(array)).save(path, format="PPM")
+    Image.fromarray(_check_gray_u8(array)).save(path, **save_options)
     return path
 
 
