@@ -3,7 +3,7 @@
 Quick use::
 
     import mcdwa
-    grid = mcdwa.load_map("maps/dense_00.yaml")
+    grid = mcdwa.load_map("maps/train/dense_00.yaml")
     planner = mcdwa.make_planner("mc-dwa", v_max=1.5)      # or a preset file: "my.yaml"
     episode = mcdwa.simulate(grid, grid.start, grid.goal, planner)
     print(episode.metrics)

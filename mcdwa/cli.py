@@ -14,7 +14,7 @@ from mcdwa.astar import NoPathError
 from mcdwa.dwa.params import ParameterError
 from mcdwa.dwa.planners import PLANNER_NAMES, make_planner, planner_names
 from mcdwa.dwa.presets import is_preset_file
-from mcdwa.maps.bundled import bundled_maps, bundled_maps_dir, resolve_map
+from mcdwa.maps.bundled import SPLITS, bundled_maps, resolve_map, split_dir
 from mcdwa.maps.grid import MapError
 
 
@@ -168,7 +168,8 @@ def cmd_maps(args: argparse.Namespace) -> int:
 
     for name, path in bundled_maps().items():
         grid = load_map(path)
-        print(f"{name}\t{grid.width:.0f}x{grid.height:.0f} m\t{grid.description}")
+        split = path.parent.name if path.parent.name in SPLITS else "-"
+        print(f"{name}\t{split}\t{grid.width:.0f}x{grid.height:.0f} m\t{grid.description}")
     return 0
 
 
@@ -190,7 +191,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from mcdwa.experiments.aggregate import aggregate
     from mcdwa.experiments.output import summary_markdown, to_jsonable, write_outputs
 
-    patterns = args.maps or [str(bundled_maps_dir())]
+    if args.maps and args.split:
+        raise ValueError("give --maps or --split, not both")
+    patterns = args.maps or [str(split_dir(args.split or "train"))]
     map_paths = find_maps(patterns)
     planners = parse_planners(args.planners)
     seeds = parse_seeds(args.seeds)
@@ -271,7 +274,10 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
         "its own successes and over the episodes every planner solved) to --out.")
     bench.add_argument("--maps", action="append", metavar="DIR_OR_GLOB",
                        help="folder of .yaml/.map files, glob or file; repeatable "
-                       "(default: the bundled suite)")
+                       "(default: the bundled train split)")
+    bench.add_argument("--split", metavar="SPLIT",
+                       help=f"a bundled suite: {' or '.join(SPLITS)} (default train; settings "
+                       "are chosen on train, test is for judging)")
     bench.add_argument("--planners", help=f"comma-separated (default: {','.join(PLANNER_NAMES)})")
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter or term-weight override for every planner, repeatable")

@@ -11,18 +11,42 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mcdwa import astar, load_map
+from mcdwa import astar, load_map, make_planner
 from mcdwa.cli import main
 from mcdwa.geometry import path_length
-from mcdwa.maps.bundled import PACKAGE, bundled_maps, bundled_maps_dir, resolve_map
-from mcdwa.maps.suite import CATEGORIES, CLEARANCE, generate_map, write_suite
+from mcdwa.maps.bundled import PACKAGE, SPLITS, bundled_maps, bundled_maps_dir, resolve_map
+from mcdwa.maps.grid import MapError
+from mcdwa.maps.suite import (
+    CATEGORIES,
+    CLEARANCE,
+    PATH_LENGTH,
+    SPLIT_PREFIX,
+    SPLIT_SEEDS,
+    generate_map,
+    write_splits,
+)
 
 
-def test_maps_lists_every_bundled_map_name_first(capsys):
+def test_maps_lists_every_bundled_map_train_first(capsys):
     assert main(["maps"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 50 == sum(count for _, _, count in CATEGORIES)
-    assert [line.split("\t")[0] for line in lines] == sorted(bundled_maps())
+    per_split = sum(count for _, _, count in CATEGORIES)
+    assert len(lines) == 2 * per_split == 100
+    names = [line.split("\t")[0] for line in lines]
+    splits = [line.split("\t")[1] for line in lines]
+    assert splits == ["train"] * 50 + ["test"] * 50
+    assert names == sorted(bundled_maps("train")) + sorted(bundled_maps("test"))
+    assert all(name.startswith("test_") for name in bundled_maps("test"))
+
+
+def test_splits_are_two_disjoint_suites_and_a_bad_split_is_refused():
+    train, test = bundled_maps("train"), bundled_maps("test")
+    assert len(train) == len(test) == 50 and not set(train) & set(test)
+    assert {p.parent.name for p in train.values()} == {"train"}
+    # the same generator with another seed: different maps, same categories
+    assert (load_map(train["trap_00"]).occupancy != load_map(test["test_trap_00"]).occupancy).any()
+    with pytest.raises(MapError, match="--split 'valid': no such suite; known: train, test"):
+        bundled_maps("valid")
 
 
 def test_run_json_prints_the_episode_metrics(capsys):
@@ -64,7 +88,8 @@ def test_bundled_maps_are_the_package_data_found_by_importlib_resources():
     folder = Path(str(resources.files(PACKAGE)))
     assert bundled_maps_dir() == folder
     maps = bundled_maps()
-    assert len(maps) == 50 and {path.parent for path in maps.values()} == {folder}
+    assert len(maps) == 100
+    assert {path.parent for path in maps.values()} == {folder / "train", folder / "test"}
     assert "README" not in maps and "__init__" not in maps
     assert all(path.with_suffix(".png").is_file() for path in maps.values())
 
@@ -89,8 +114,8 @@ def test_pyproject_ships_every_package_the_maps_and_the_landing_page():
     for package, folder in data_dirs.items():
         shipped = {path for pattern in config["package-data"][package]
                    for path in (root / folder).glob(pattern)}
-        needed = {path for path in (root / folder).iterdir()
-                  if path.suffix in (".yaml", ".png", ".html")}
+        needed = {path for path in (root / folder).rglob("*")
+                  if path.suffix in (".yaml", ".png", ".html", ".md")}
         assert needed and shipped == needed, package
 
 
@@ -107,10 +132,12 @@ def test_generator_is_deterministic_byte_for_byte(tmp_path):
 
 
 def test_bundled_maps_match_the_generator():
-    # The committed suite is exactly what the generator writes (occupancy and task).
-    for category, index in (("dense", 0), ("corridor", 3), ("door", 5), ("moving", 7)):
-        generated = generate_map(category, index)
-        loaded = load_map(bundled_maps()[generated.name])
+    # The committed suites are exactly what the generator writes (occupancy and task).
+    for split, category, index in (("train", "dense", 0), ("train", "corridor", 3),
+                                   ("test", "door", 5), ("test", "moving", 7)):
+        generated = generate_map(category, index, seed=SPLIT_SEEDS[split],
+                                 prefix=SPLIT_PREFIX[split])
+        loaded = load_map(bundled_maps(split)[generated.name])
         np.testing.assert_array_equal(loaded.occupancy, generated.occupancy)
         assert loaded.start == pytest.approx(generated.start)
         assert loaded.goal == pytest.approx(generated.goal)
@@ -118,17 +145,28 @@ def test_bundled_maps_match_the_generator():
 
 
 def test_every_bundled_map_is_feasible_and_paper_scale():
-    for name, path in bundled_maps().items():
-        grid = load_map(path)
-        points = astar(grid, grid.start[:2], grid.goal, clearance=CLEARANCE)
-        length = path_length(points)
-        assert 28.0 <= length <= 80.0, (name, length)
+    """The paper's PL is 30-38 m; no map needs more than the 500 steps at 70 % of v_max."""
+    planner = make_planner("mc-dwa")
+    step_limit_length = 500 * planner.params.dt * 0.7 * planner.params.v_max  # 70 m
+    for split in SPLITS:
+        lengths = []
+        for name, path in bundled_maps(split).items():
+            grid = load_map(path)
+            points = astar(grid, grid.start[:2], grid.goal, clearance=CLEARANCE, smooth=False)
+            lengths.append(path_length(points))
+            assert PATH_LENGTH[0] <= lengths[-1] <= PATH_LENGTH[1], (name, lengths[-1])
+            smoothed = path_length(planner.plan_path(grid, grid.start, grid.goal))
+            assert smoothed < step_limit_length, (name, smoothed)
+        assert 30.0 <= np.mean(lengths) <= 38.0, split
 
 
-def test_write_suite_writes_a_readme(tmp_path, monkeypatch):
+def test_write_splits_writes_both_and_a_readme(tmp_path, monkeypatch):
     import mcdwa.maps.suite as suite
 
-    monkeypatch.setattr(suite, "generate_suite", lambda seed: [generate_map("door", 0)])
-    write_suite(tmp_path)
-    assert "`door_00`" in (tmp_path / "README.md").read_text()
-    assert (tmp_path / "door_00.yaml").exists() and (tmp_path / "door_00.png").exists()
+    monkeypatch.setattr(suite, "generate_suite", lambda seed, prefix: [
+        generate_map("door", 0, seed=seed, prefix=prefix)])
+    written = write_splits(tmp_path)
+    assert [p.name for p in written["test"]] == ["test_door_00.yaml"]
+    readme = (tmp_path / "README.md").read_text()
+    assert "| train | `door_00` |" in readme and "| test | `test_door_00` |" in readme
+    assert (tmp_path / "train" / "door_00.png").exists()

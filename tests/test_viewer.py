@@ -194,13 +194,13 @@ def test_bad_goal_is_refused_with_a_message(playground):
         playground.set_goal(50.0, 5.0)
     with pytest.raises(ValueError, match="too close to an obstacle"):
         playground.set_goal(0.05, 20.0)  # the map's edge
-    np.testing.assert_array_equal(playground.goal, [34.15, 36.32])
+    np.testing.assert_array_equal(playground.goal, [28.15, 30.45])  # moving_00.yaml
 
 
 def test_start_click_moves_the_start_and_resets(playground):
     playground.step()
     playground.set_start(5.0, 5.0)
-    np.testing.assert_allclose(playground.main.state, [5.0, 5.0, 0.532, 0.0, 0.0])
+    np.testing.assert_allclose(playground.main.state, [5.0, 5.0, 0.545, 0.0, 0.0])  # its yaw
     assert playground.steps == 0
 
 
@@ -209,7 +209,7 @@ def test_reset_puts_the_robot_back(playground):
         playground.step()
     assert playground.steps == 5 and len(playground.main.history.states) == 6
     playground.reset()
-    np.testing.assert_allclose(playground.main.state, [3.37, 6.01, 0.532, 0.0, 0.0])
+    np.testing.assert_allclose(playground.main.state, [5.37, 7.41, 0.545, 0.0, 0.0])
     assert playground.steps == 0 and playground.sim_time == 0.0
     assert len(playground.main.history.states) == 1
 
@@ -217,7 +217,7 @@ def test_reset_puts_the_robot_back(playground):
 def test_map_switch_and_a_bad_map(playground):
     playground.load_map("trap_02")
     assert playground.grid.name == "trap_02" and playground.map_name == "trap_02"
-    np.testing.assert_allclose(playground.main.state[:3], [4.0, 17.42, 0.0])
+    np.testing.assert_allclose(playground.main.state[:3], [5.0, 17.42, 0.0])  # trap_02.yaml
     with pytest.raises(MapError, match="no_such_map"):
         playground.load_map("no_such_map")
     assert playground.map_name == "trap_02"

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mcdwa.maps.bundled import maps_in
 from mcdwa.maps.formats import load_map
 from mcdwa.maps.grid import GridMap
 
@@ -71,7 +72,7 @@ class MapRegistry:
         self._lock = threading.RLock()
         self._files: dict[str, Path] = {}
         if maps_dir is not None and Path(maps_dir).is_dir():
-            self._files = {p.stem: p for p in sorted(Path(maps_dir).glob("*.yaml"))}
+            self._files = maps_in(maps_dir)
         self._loaded: dict[str, GridMap] = {}
         self._evictable: OrderedDict[str, int] = OrderedDict()
         self._budget = int(inline_cells_budget)

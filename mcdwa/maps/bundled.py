@@ -28,12 +28,41 @@ def bundled_maps_dir() -> Path:
         return Path(__file__).resolve().parents[2] / "maps"
 
 
-def bundled_maps() -> dict[str, Path]:
-    """Map name -> YAML path for every bundled map, sorted by name."""
-    folder = bundled_maps_dir()
+SPLITS = ("train", "test")  # the bundled suites (maps/train, maps/test)
+
+
+def split_dir(split: str) -> Path:
+    """The folder of one bundled split.
+
+    Raises
+    ------
+    MapError
+        An unknown split, or a split that is not there (the message names both).
+    """
+    if split not in SPLITS:
+        raise MapError(f"--split {split!r}: no such suite; known: {', '.join(SPLITS)}")
+    folder = bundled_maps_dir() / split
     if not folder.is_dir():
-        return {}
-    return {path.stem: path for path in sorted(folder.glob("*.yaml"))}
+        raise MapError(f"--split {split!r}: {folder} is not there")
+    return folder
+
+
+def bundled_maps(split: str | None = None) -> dict[str, Path]:
+    """Map name -> YAML path of the bundled maps: one split, or every map (the maps at
+    the top of the folder, then train, then test), sorted by name within each."""
+    if split is not None:
+        return {path.stem: path for path in sorted(split_dir(split).glob("*.yaml"))}
+    return maps_in(bundled_maps_dir())
+
+
+def maps_in(folder: str | os.PathLike) -> dict[str, Path]:
+    """Map name -> YAML path in a suite folder: its own ``*.yaml``, then those of its
+    ``train/`` and ``test/`` folders, sorted by name within each (empty if absent)."""
+    folder = Path(folder)
+    maps: dict[str, Path] = {}
+    for place in (folder, *(folder / name for name in SPLITS)):
+        maps.update({path.stem: path for path in sorted(place.glob("*.yaml"))})
+    return maps
 
 
 def resolve_map(name_or_path: str) -> Path:

@@ -1,15 +1,20 @@
-"""The project's 50-map suite, generated from fixed seeds.
+"""The project's map suites, 50 maps each, generated from fixed seeds: train and test.
 
-Every map is 40 m x 40 m at 0.1 m/cell with a start and a goal 30-40 m
+Every map is 40 m x 40 m at 0.1 m/cell with a start and a goal about 30 m
 apart, in one of the categories the paper describes (dense obstacle regions,
 long corridors and intersections, the failure cases of its Figure 2) plus
 U-shaped dead ends, narrow doors and moving obstacles. Each generated map is
-checked: start and goal are free for the robot disc and an A* path exists
-on the grid inflated by robot radius + safety margin (Table I: 0.4 + 0.2 m);
-a map that fails is redrawn with the next sub-seed.
+checked: start and goal are free for the robot disc, an A* path exists on the
+grid inflated by robot radius + safety margin (Table I: 0.4 + 0.2 m), and that
+path is 24-44 m long (the paper's PL is 30-38 m; 44 m at 70 % of v_max takes
+315 of the 500 steps); a map that fails is redrawn with the next sub-seed.
 
-``python -m mcdwa.maps.suite --out maps`` (or ``mcdwa generate-maps``) writes the
-suite; the same seed gives byte-identical files.
+Two splits, same generator, different seeds: ``train`` (seed 2025, the maps
+settings were chosen on) and ``test`` (seed 20261215, drawn once for judging;
+no setting is chosen by looking at it). Test maps are named ``test_<category>_NN``.
+
+``python -m mcdwa.maps.suite --out maps`` writes ``maps/train`` and ``maps/test``;
+the same seeds give byte-identical files.
 """
 
 from __future__ import annotations
@@ -22,13 +27,17 @@ from pathlib import Path
 import numpy as np
 
 from mcdwa.astar import NoPathError, astar
+from mcdwa.geometry import path_length
 from mcdwa.maps.grid import GridMap
 from mcdwa.maps.obstacles import MovingObstacle
 
 SIZE = 40.0  # m, square maps
 RESOLUTION = 0.1  # m/cell
 CLEARANCE = 0.6  # m, Table I robot radius 0.4 + safe margin 0.2
-SUITE_SEED = 2025
+SUITE_SEED = 2025  # the train split
+SPLIT_SEEDS = {"train": SUITE_SEED, "test": 20261215}
+SPLIT_PREFIX = {"train": "", "test": "test_"}
+PATH_LENGTH = (24.0, 44.0)  # m, accepted A* path lengths
 
 
 class Canvas:
@@ -74,18 +83,18 @@ Task = tuple[tuple[float, float, float], tuple[float, float]]  # (start x, y, ya
 
 
 def _diagonal_task(rng: np.random.Generator) -> Task:
-    """Start near the lower-left, goal near the upper-right: 36-44 m apart."""
-    start = (rng.uniform(3, 6), rng.uniform(3, 8))
-    goal = (rng.uniform(34, 37), rng.uniform(32, 37))
+    """Start toward the lower-left, goal toward the upper-right: 28-34 m apart."""
+    start = (rng.uniform(5, 8), rng.uniform(5, 9))
+    goal = (rng.uniform(28, 31), rng.uniform(27, 31))
     yaw = float(np.arctan2(goal[1] - start[1], goal[0] - start[0]) + rng.uniform(-0.5, 0.5))
     return (round(start[0], 2), round(start[1], 2), round(yaw, 3)), (round(goal[0], 2),
                                                                     round(goal[1], 2))
 
 
 def _straight_task(rng: np.random.Generator) -> Task:
-    """Start on the left, goal on the right, about 32 m apart."""
+    """Start on the left, goal on the right, about 30 m apart."""
     y = rng.uniform(15, 25)
-    return (4.0, round(y, 2), 0.0), (36.0, round(float(np.clip(y + rng.uniform(-4, 4), 5, 35)), 2))
+    return (5.0, round(y, 2), 0.0), (35.0, round(float(np.clip(y + rng.uniform(-4, 4), 5, 35)), 2))
 
 
 def _keep_clear(canvas: Canvas, start, goal, radius: float = 1.5) -> None:
@@ -130,10 +139,12 @@ def corridors(rng: np.random.Generator) -> Drawn:
             canvas.rect(x - 2.5, y + 2.5, x + 2.5, y + 3.0)
         else:
             canvas.rect(x + 2.5, y - 2.5, x + 3.0, y + 2.5)
-    start = (float(lanes_x[0]), float(lanes_y[0]), 0.0)
-    goal = (float(lanes_x[-1]), float(lanes_y[-1]))
-    start = (round(start[0], 2), round(start[1], 2), 0.0)
-    goal = (round(goal[0], 2), round(goal[1], 2))
+    # start at the lower-left intersection, goal at an intersection 26-34 m away by the lanes
+    start = (round(float(lanes_x[0]), 2), round(float(lanes_y[0]), 2), 0.0)
+    crossings = [(x, y) for x in lanes_x for y in lanes_y
+                 if 26.0 <= (x - lanes_x[0]) + (y - lanes_y[0]) <= 34.0]
+    x, y = crossings[rng.integers(len(crossings))] if crossings else (lanes_x[-1], lanes_y[2])
+    goal = (round(float(x), 2), round(float(y), 2))
     return Drawn(canvas, start, goal, "long corridors and intersections with stubs")
 
 
@@ -239,19 +250,20 @@ CATEGORIES: tuple[tuple[str, Callable[[np.random.Generator], Drawn], int], ...] 
 
 
 def feasible(grid: GridMap, start, goal, clearance: float = CLEARANCE) -> bool:
-    """Start and goal free for the robot and an A* path on the inflated grid."""
+    """Start and goal free for the robot and an A* path on the inflated grid, of a length
+    within :data:`PATH_LENGTH`."""
     try:
-        astar(grid, start[:2], goal, clearance=clearance, smooth=False)
+        path = astar(grid, start[:2], goal, clearance=clearance, smooth=False)
     except NoPathError:
         return False
-    return True
+    return PATH_LENGTH[0] <= path_length(path) <= PATH_LENGTH[1]
 
 
-def generate_map(category: str, index: int, *, seed: int = SUITE_SEED,
+def generate_map(category: str, index: int, *, seed: int = SUITE_SEED, prefix: str = "",
                  max_attempts: int = 50) -> GridMap:
     """Draw map ``index`` of ``category`` from its fixed seed, redrawing until feasible."""
     draw = {name: fn for name, fn, _ in CATEGORIES}[category]
-    name = f"{category}_{index:02d}"
+    name = f"{prefix}{category}_{index:02d}"
     for attempt in range(max_attempts):
         rng = np.random.default_rng([seed, sum(map(ord, category)), index, attempt])
         drawn = draw(rng)
@@ -263,38 +275,53 @@ def generate_map(category: str, index: int, *, seed: int = SUITE_SEED,
     raise RuntimeError(f"{name}: no feasible map in {max_attempts} attempts")
 
 
-def generate_suite(*, seed: int = SUITE_SEED) -> list[GridMap]:
-    """All 50 maps, in category order."""
-    return [generate_map(category, index, seed=seed)
+def generate_suite(*, seed: int = SUITE_SEED, prefix: str = "") -> list[GridMap]:
+    """All 50 maps of one split, in category order."""
+    return [generate_map(category, index, seed=seed, prefix=prefix)
             for category, _, count in CATEGORIES for index in range(count)]
 
 
-def write_suite(out: Path, *, seed: int = SUITE_SEED) -> list[Path]:
-    """Write every map as YAML + PNG into ``out`` and a README listing them."""
+def write_suite(out: Path, *, seed: int = SUITE_SEED, prefix: str = "") -> list[Path]:
+    """Write every map of one split as YAML + PNG into ``out``."""
     from mcdwa.maps.formats import save_map_yaml
 
     out.mkdir(parents=True, exist_ok=True)
-    written, lines = [], []
-    for grid in generate_suite(seed=seed):
-        written.append(save_map_yaml(grid, out / f"{grid.name}.yaml"))
-        lines.append(f"| `{grid.name}` | {grid.description} |")
-    readme = ["# The map suite", "",
-              f"50 maps, 40 m x 40 m at {RESOLUTION} m/cell, generated by "
-              f"`python -m mcdwa.maps.suite --out maps` (seed {seed}; byte-identical on rerun).",
+    return [save_map_yaml(grid, out / f"{grid.name}.yaml")
+            for grid in generate_suite(seed=seed, prefix=prefix)]
+
+
+def write_splits(out: Path) -> dict[str, list[Path]]:
+    """Both splits into ``out/train`` and ``out/test``, and a README listing them."""
+    written, lines = {}, []
+    for split, seed in SPLIT_SEEDS.items():
+        written[split] = write_suite(out / split, seed=seed, prefix=SPLIT_PREFIX[split])
+        lines += [f"| {split} | `{path.stem}` | {_description(path)} |"
+                  for path in written[split]]
+    readme = ["# The map suites", "",
+              f"Two splits of 50 maps, 40 m x 40 m at {RESOLUTION} m/cell, generated by "
+              "`python -m mcdwa.maps.suite --out maps` (byte-identical on rerun): "
+              f"`train/` (seed {SPLIT_SEEDS['train']}) and `test/` (seed "
+              f"{SPLIT_SEEDS['test']}). Settings are chosen on train only; test is for judging.",
               "Format: ROS map_server YAML + PNG with extra keys `name`, `description`, "
               "`start` [x, y, yaw], `goal` [x, y] and `moving_obstacles`.",
-              f"Every map has an A* path for a robot of radius + margin = {CLEARANCE} m.", "",
-              "| map | description |", "| --- | --- |", *lines, ""]
+              f"Every map has an A* path of {PATH_LENGTH[0]:.0f}-{PATH_LENGTH[1]:.0f} m for a "
+              f"robot of radius + margin = {CLEARANCE} m.", "",
+              "| split | map | description |", "| --- | --- | --- |", *lines, ""]
     (out / "README.md").write_text("\n".join(readme), encoding="utf-8")
     return written
 
 
+def _description(yaml_path: Path) -> str:
+    from mcdwa.maps.formats import load_map
+
+    return load_map(yaml_path).description
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Generate the 50-map suite.")
+    parser = argparse.ArgumentParser(description="Generate the train and test map suites.")
     parser.add_argument("--out", type=Path, default=Path("maps"))
-    parser.add_argument("--seed", type=int, default=SUITE_SEED)
     args = parser.parse_args(argv)
-    write_suite(args.out, seed=args.seed)
+    write_splits(args.out)
     return 0
 
 

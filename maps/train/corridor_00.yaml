@@ -1,0 +1,13 @@
+# Nav2 map_server map; extra keys (name ... moving_obstacles) are mcdwa's.
+image: "corridor_00.png"
+mode: trinary
+resolution: 0.1
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+name: "corridor_00"
+description: "long corridors and intersections with stubs"
+start: [2.91, 2.44, 0.0]
+goal: [33.0, 2.44]
+moving_obstacles: []

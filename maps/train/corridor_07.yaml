@@ -1,0 +1,13 @@
+# Nav2 map_server map; extra keys (name ... moving_obstacles) are mcdwa's.
+image: "corridor_07.png"
+mode: trinary
+resolution: 0.1
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+name: "corridor_07"
+description: "long corridors and intersections with stubs"
+start: [2.63, 3.59, 0.0]
+goal: [33.0, 3.59]
+moving_obstacles: []

@@ -1,0 +1,13 @@
+# Nav2 map_server map; extra keys (name ... moving_obstacles) are mcdwa's.
+image: "ushape_02.png"
+mode: trinary
+resolution: 0.1
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+name: "ushape_02"
+description: "U-shaped dead end 6.7 m deep on the direct line"
+start: [5.0, 22.2, 0.0]
+goal: [35.0, 20.59]
+moving_obstacles: []

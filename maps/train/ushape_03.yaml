@@ -1,0 +1,13 @@
+# Nav2 map_server map; extra keys (name ... moving_obstacles) are mcdwa's.
+image: "ushape_03.png"
+mode: trinary
+resolution: 0.1
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+name: "ushape_03"
+description: "U-shaped dead end 5.8 m deep on the direct line"
+start: [5.0, 16.73, 0.0]
+goal: [35.0, 13.0]
+moving_obstacles: []
