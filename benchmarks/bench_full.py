@@ -18,7 +18,7 @@ import resource
 import numpy as np
 
 from mcdwa.cli import find_maps
-from mcdwa.dwa.planners import PLANNER_NAMES
+from mcdwa.dwa.planners import BENCH_PLANNERS as PLANNER_NAMES
 from mcdwa.experiments.aggregate import aggregate
 from mcdwa.experiments.bench import make_tasks, run_tasks
 from mcdwa.experiments.output import summary_markdown, write_outputs

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from mcdwa.astar import NoPathError
 from mcdwa.dwa.params import ParameterError
-from mcdwa.dwa.planners import PLANNER_NAMES, make_planner, planner_names
+from mcdwa.dwa.planners import BENCH_PLANNERS, PLANNER_NAMES, make_planner, planner_names
 from mcdwa.dwa.presets import is_preset_file
 from mcdwa.maps.bundled import SPLITS, bundled_maps, resolve_map, split_dir
 from mcdwa.maps.grid import MapError
@@ -110,7 +110,7 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 
 def parse_planners(text: str | Sequence[str] | None) -> tuple[str, ...]:
-    """Comma-separated preset names or preset files (None: the six shipped), order kept.
+    """Comma-separated preset names or files (None: BENCH_PLANNERS), order kept.
 
     Raises
     ------
@@ -118,7 +118,7 @@ def parse_planners(text: str | Sequence[str] | None) -> tuple[str, ...]:
         An unknown or repeated name (the message lists the known ones), or a missing file.
     """
     if text is None:
-        return PLANNER_NAMES
+        return BENCH_PLANNERS
     names = [n.strip() for n in (text.split(",") if isinstance(text, str) else text)]
     names = [n for n in names if n]
     known = planner_names()
@@ -278,7 +278,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     bench.add_argument("--split", metavar="SPLIT",
                        help=f"a bundled suite: {' or '.join(SPLITS)} (default train; settings "
                        "are chosen on train, test is for judging)")
-    bench.add_argument("--planners", help=f"comma-separated (default: {','.join(PLANNER_NAMES)})")
+    bench.add_argument("--planners", help=f"comma-separated (default: {','.join(BENCH_PLANNERS)})")
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter or term-weight override for every planner, repeatable")
     bench.add_argument("--seeds", default="1",

@@ -158,11 +158,14 @@ def test_planner_plans_with_its_own_clearances(block_grid):
 
 # ------------------------------------------------------------------ episodes
 @pytest.mark.parametrize("map_name", ["trap_00", "blocking_00"])
-def test_path_variant_solves_the_figure_2_cases_classic_dwa_does_not(map_name):
+def test_the_figure_2_cases_need_the_global_plan(map_name):
+    """MC-DWA and classic DWA with a carrot on the plan solve them; DWA aiming at the
+    final goal (dwa-fox, Fox 1997 as stated) does not."""
     from mcdwa.maps.bundled import bundled_maps
 
     grid = mcdwa.load_map(bundled_maps()[map_name])
-    variant = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("mc-dwa"))
-    classic = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("dwa"))
-    assert variant.metrics["reason"] == "goal"
-    assert classic.metrics["reason"] != "goal"
+    for name in ("mc-dwa", "dwa"):
+        episode = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner(name))
+        assert episode.metrics["reason"] == "goal", name
+    fox = mcdwa.simulate(grid, grid.start, grid.goal, mcdwa.make_planner("dwa-fox"))
+    assert fox.metrics["reason"] != "goal"

@@ -15,12 +15,13 @@ from mcdwa.dwa.planners import (
     as_state,
     make_planner,
 )
-from mcdwa.dwa.presets import PAPER_PLANNERS, PRESETS, fuzzy_weight_rule
+from mcdwa.dwa.presets import BENCH_PLANNERS, PAPER_PLANNERS, PRESETS, fuzzy_weight_rule
 from mcdwa.dwa.registry import CycleContext
 from mcdwa.dwa.window import CONSTRAINTS
 from mcdwa.maps.grid import GridMap
 
 FOX = {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}
+FOX_FAMILY = ("dwa", "dwa-fox", "e-dwa", "fuzzy-dwa", "pred-dwa")
 MC = {"dual_heading": 1.0, "goal_attraction": 1.0, "path_adherence": 1.0,
       "curvature_variation": 1.0, "jerk_linear": 1.0, "jerk_angular": 1.0}
 # mc-dwa: w_S = 1 shared by C_var, J_v, J_ω
@@ -30,14 +31,17 @@ CENTRE = [5.0, 5.0, 0.0, 0.0, 0.0]  # at rest in the middle of the 10 m open map
 
 # ------------------------------------------------------------------ presets
 def test_planner_names():
-    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal")
-    assert tuple(PRESETS)[:6] == PLANNER_NAMES  # the shipped presets come first
+    assert PLANNER_NAMES == ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal",
+                             "dwb", "ros-dwa", "dwa-fox")
+    assert tuple(PRESETS)[:9] == PLANNER_NAMES  # the shipped presets come first
     assert PAPER_PLANNERS == PLANNER_NAMES[:5]
+    assert BENCH_PLANNERS == PLANNER_NAMES[:8]  # what `mcdwa bench` runs by default
 
 
 @pytest.mark.parametrize("name, weights, lateral, predict, has_rule", [
     ("dwa", FOX, False, False, False),
-    ("e-dwa", {**FOX, "energy": 0.3}, False, False, False),
+    ("dwa-fox", FOX, False, False, False),
+    ("e-dwa", {**FOX, "energy": 0.1}, False, False, False),
     ("fuzzy-dwa", FOX, False, False, True),
     ("pred-dwa", FOX, False, True, False),
     ("mc-dwa", MC_PATH, True, False, False),
@@ -53,6 +57,37 @@ def test_make_planner_presets(name, weights, lateral, predict, has_rule):
     assert planner.description == PRESETS[name].description
     # every other field keeps the Table I default
     assert planner.params.v_max == 2.0 and planner.params.dt == 0.1
+    # the Table II baselines follow the global plan (a carrot on it); dwa-fox the final goal
+    expected_goal = {"dwa-fox": "final", "mc-dwa-literal": "final", "mc-dwa": "path_progress"}
+    assert planner.params.goal_source == expected_goal.get(name, "path_lookahead")
+    if name in FOX_FAMILY:
+        assert planner.options("clearance") == {"cap": 2.0, "measure": "free_arc"}  # Fox's dist
+
+
+@pytest.mark.parametrize("name, weights, options, sampling", [
+    ("dwb", {"obstacle_cost": 0.02, "goal_align": 24.0, "path_align": 32.0,
+             "path_distance": 32.0, "goal_distance": 24.0},
+     {"obstacle_cost": {"inflation_radius": 0.55, "cost_scaling_factor": 3.0,
+                        "aggregation": "last"},
+      "path_align": {"cell_size": 0.05, "forward_point_distance": 0.1}},
+     (20, 20, 1.7)),
+    ("ros-dwa", {"path_distance": 0.75, "goal_distance": 1.0, "obstacle_cost": 0.1},
+     {"obstacle_cost": {"inflation_radius": 0.55, "cost_scaling_factor": 10.0,
+                        "aggregation": "max"},
+      "path_distance": {"cell_size": 1.0}},
+     (6, 20, 2.0)),
+])
+def test_deployed_controller_presets(name, weights, options, sampling):
+    """Nav2 DWB and ROS base_local_planner as ../shared/reference/practical-anchors.md gives
+    them: their scales, raw costs (no normalisation), any contact on the horizon illegal."""
+    planner = make_planner(name)
+    assert dict(planner.weights) == weights
+    for term, values in options.items():
+        assert dict(planner.options(term)) == values
+    p = planner.params
+    assert (p.v_samples, p.yaw_rate_samples, p.horizon) == sampling
+    assert p.normalization == "none" and p.collision_horizon == "full"
+    assert p.goal_source == "path_lookahead" and p.rollout_model == "constant"
 
 
 def test_make_planner_unknown_name():
@@ -104,11 +139,13 @@ def test_step_open_map(open_grid, name):
     decision = planner.step(CENTRE, open_grid, None, (8.0, 5.0))
     assert decision.planner == name
     assert decision.status == "ok"
-    assert decision.controls.shape == (800, 2)  # K = 20 * 40
-    assert decision.rollouts.shape == (800, 21, 5)  # N = 2.0 / 0.1 = 20
+    p = planner.params
+    count = p.v_samples * p.yaw_rate_samples  # K = 20 x 40 = 800 but for dwb, ros-dwa
+    assert decision.controls.shape == (count, 2)
+    assert decision.rollouts.shape == (count, p.steps + 1, 5)  # N = 2.0 / 0.1 = 20 (dwb: 17)
     assert set(decision.raw) == set(PRESETS[name].weights)
     for key in decision.raw:
-        assert decision.raw[key].shape == decision.normalised[key].shape == (800,)
+        assert decision.raw[key].shape == decision.normalised[key].shape == (count,)
     # from rest the window is v in [0, 0.04], ω in [-0.078, 0.078]
     v, w = decision.command
     assert 0.0 <= v <= 0.04 + 1e-12

@@ -212,7 +212,7 @@ def test_a_tuned_planner_saves_as_a_preset(tmp_path):
     again = mcdwa.make_planner(str(path))
     assert again.name == "dwa-tuned" and again.params.v_max == 1.2
     assert again.weights == {"heading": 2.0, "clearance": 0.6, "velocity": 0.2}
-    assert again.options("clearance") == {"cap": 1.5}
+    assert again.options("clearance") == {"cap": 1.5, "measure": "free_arc"}
 
 
 @pytest.mark.parametrize("body, message", [
@@ -220,7 +220,7 @@ def test_a_tuned_planner_saves_as_a_preset(tmp_path):
     ("terms:\n  - {term: heading, weight: -0.5}\n",
      r"terms\[0\]: weight heading = -0.5 is outside \[0.0, 100.0\]"),
     ("terms:\n  - {term: clearance, weight: 1, options: {radius: 2}}\n",
-     "terms\\[0\\]: term clearance has no option 'radius'; its options: cap"),
+     "terms\\[0\\]: term clearance has no option 'radius'; its options: cap, measure"),
     ("terms:\n  - {term: clearance, weight: 1, options: {cap: 80}}\n",
      r"terms\[0\]: clearance.cap = 80 m is outside \[0.1, 50.0\]"),
     ("params: {v_max: 9}\nterms:\n  - {term: heading, weight: 1}\n",

@@ -63,7 +63,8 @@ def end_pose(x, y, yaw):
 def test_registry_keys():
     assert set(TERMS) == {"heading", "clearance", "velocity", "dual_heading", "goal_attraction",
                           "path_adherence", "curvature_variation", "jerk_linear",
-                          "jerk_angular", "energy"}
+                          "jerk_angular", "energy", "obstacle_cost", "path_distance",
+                          "goal_distance", "path_align", "goal_align"}
 
 
 def test_wrap_angle():

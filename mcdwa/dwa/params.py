@@ -76,6 +76,10 @@ class Params:
     braking_check: str = _choice("arc", ("arc", "min_clearance"), "constraints",
                                  "V_safe distance: arc length to the first conflict (Fox) or "
                                  "the literal minimum clearance along the rollout (Eq. 3)")
+    collision_horizon: str = _choice("stopping", ("stopping", "full"), "constraints",
+                                     "a contact on the rollout rejects the candidate if it "
+                                     "comes before the robot could stop (Fox 1997), or anywhere "
+                                     "on the horizon (Nav2 DWB, ROS base_local_planner)")
     predict_obstacles: bool = _flag(False, "constraints",
                                     "predict moving obstacles at matched time steps "
                                     "(constant velocity) instead of a snapshot")

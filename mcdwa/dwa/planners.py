@@ -29,8 +29,10 @@ from mcdwa.dwa.evaluate import (
 )
 from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.presets import (
+    BENCH_PLANNERS,
     PAPER_PLANNERS,
     PRESETS,
+    SHIPPED_PRESETS,
     WEIGHT_RULES,
     Preset,
     PresetError,
@@ -50,7 +52,8 @@ from mcdwa.dwa.window import (
 )
 from mcdwa.maps.grid import GridMap
 
-__all__ = ["PAPER_PLANNERS", "PLANNER_NAMES", "Planner", "make_planner", "planner_names"]
+__all__ = ["BENCH_PLANNERS", "PAPER_PLANNERS", "PLANNER_NAMES", "Planner", "make_planner",
+           "planner_names"]
 
 
 def as_state(state: Any) -> np.ndarray:
@@ -277,7 +280,7 @@ class Planner:
             local_path=ctx.local_path, path_heading=ctx.path_heading)
 
 
-PLANNER_NAMES = PAPER_PLANNERS + ("mc-dwa-literal",)  # the shipped presets
+PLANNER_NAMES = SHIPPED_PRESETS  # the shipped presets
 
 
 def planner_names() -> tuple[str, ...]:

@@ -279,7 +279,11 @@ def _load_shipped() -> None:
                                          source=f"mcdwa/presets/{name}.yaml"))
 
 
-# The paper's Table II compares the first five; "mc-dwa-literal" is MC-DWA read literally.
-SHIPPED_PRESETS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal")
+# The paper's Table II compares the first five; "mc-dwa-literal" is MC-DWA read literally;
+# "dwb" and "ros-dwa" are the deployed controllers users would pick instead; "dwa-fox" is
+# classic DWA aiming at the final goal (the lessons' failure cases).
+SHIPPED_PRESETS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal", "dwb",
+                   "ros-dwa", "dwa-fox")
 PAPER_PLANNERS = SHIPPED_PRESETS[:5]
+BENCH_PLANNERS = SHIPPED_PRESETS[:8]  # what `mcdwa bench` runs by default
 _load_shipped()

@@ -27,6 +27,7 @@ CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
 MAX_EXPONENT = 700.0  # α·d_goal is capped here so -exp() stays finite
 GRAVITY = 9.81  # m/s²
 CURVATURE_SPAN = 1.0  # 1/m, smallest C_var spread normalised to the full [0, 1]
+ENERGY_MIN_DISTANCE = 1e-3  # m, floor of the distance energy per metre divides by
 
 
 def row_mean(values: np.ndarray) -> np.ndarray:
@@ -53,8 +54,33 @@ def heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
 
 
 def clearance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
-    """Fox 1997 dist: smallest robot-edge clearance along points 1..N, capped, m."""
-    return np.minimum(ctx.edge_clearance[:, 1:].min(axis=1), ctx.options["cap"])
+    """Clearance, capped at ``cap``, m. Option ``measure``:
+
+    - ``"min_edge"``: the smallest robot-edge clearance along points 1..N (the common
+      implementation, e.g. PythonRobotics' obstacle cost);
+    - ``"free_arc"``: Fox 1997's dist, the arc length driven before the robot's disc
+      first touches an obstacle (edge clearance 0, interpolated between points); the
+      cap when it touches none within the horizon.
+    """
+    if ctx.options["measure"] == "free_arc":
+        value = free_arc_length(rollouts, ctx.edge_clearance, ctx.params.dt)
+    else:
+        value = ctx.edge_clearance[:, 1:].min(axis=1)
+    return np.minimum(value, ctx.options["cap"])
+
+
+def free_arc_length(rollouts: np.ndarray, edge_clearance: np.ndarray, dt: float) -> np.ndarray:
+    """Arc length from point 0 to the first contact (edge clearance <= 0), (K,), m; inf
+    where the rollout touches nothing, 0 where the robot is in contact already."""
+    lengths = np.abs(rollouts[:, 1:, 3]) * dt  # (K, N), distance driven in each period
+    arc = np.cumsum(lengths, axis=1)  # distance to points 1..N
+    contact = edge_clearance[:, 1:] <= 0.0
+    first = np.argmax(contact, axis=1)  # period index of the first contact (0 if none)
+    rows = np.arange(len(edge_clearance))
+    before, after = edge_clearance[rows, first], edge_clearance[rows, first + 1]
+    fraction = np.clip(before / np.maximum(before - after, 1e-12), 0.0, 1.0)
+    start = np.where(first > 0, arc[rows, first - 1], 0.0)
+    return np.where(contact[rows, first], start + fraction * lengths[rows, first], np.inf)
 
 
 def velocity(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
@@ -166,16 +192,97 @@ def jerk_angular(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return _jerk(1, rollouts, ctx)
 
 
+# ------------------------------------ deployed controllers: Nav2 DWB, ROS base_local_planner
+INSCRIBED_COST, MAX_INFLATED_COST = 253.0, 252.0  # costmap_2d's cost values
+
+
+def inflated_cost(centre_distance: np.ndarray, robot_radius: float, options) -> np.ndarray:
+    """costmap_2d inflation: 253 within the inscribed radius, 252·exp(-s·(d - r)) out to
+    the inflation radius, 0 beyond; d is the distance from the robot centre, m."""
+    cost = MAX_INFLATED_COST * np.exp(-options["cost_scaling_factor"]
+                                      * (centre_distance - robot_radius))
+    cost[centre_distance > options["inflation_radius"]] = 0.0
+    cost[centre_distance <= robot_radius] = INSCRIBED_COST
+    return cost
+
+
+def obstacle_cost(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    """-costmap cost of the rollout's poses 1..N, aggregated by option ``aggregation``:
+    ``"last"`` (Nav2 DWB BaseObstacle, sum_scores false), ``"max"`` (ROS
+    base_local_planner's occupancy cost) or ``"sum"``; cost units 0-253."""
+    centre = ctx.edge_clearance[:, 1:] + ctx.params.robot_radius  # (K, N)
+    cost = inflated_cost(centre, ctx.params.robot_radius, ctx.options)
+    aggregation = ctx.options["aggregation"]
+    if aggregation == "last":
+        return -cost[:, -1]
+    return -(cost.max(axis=1) if aggregation == "max" else np.ascontiguousarray(cost).sum(axis=1))
+
+
+def _distance_to_path(points: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    vertices = ctx.local_polyline
+    if len(vertices) == 0:
+        return np.zeros(len(points))
+    if len(vertices) == 1:
+        return np.hypot(points[:, 0] - vertices[0, 0], points[:, 1] - vertices[0, 1])
+    return project_onto_polyline(points, vertices)[0]
+
+
+def _forward_point(rollouts: np.ndarray, distance: float) -> np.ndarray:
+    end = rollouts[:, -1]
+    return end[:, :2] + distance * np.column_stack([np.cos(end[:, 2]), np.sin(end[:, 2])])
+
+
+def _near_goal(ctx: CycleContext) -> bool:
+    return bool(np.hypot(*(ctx.state[:2] - ctx.goal)) <= ctx.options["forward_point_distance"])
+
+
+def path_distance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    """-distance from the end pose to the local path, in ``cell_size`` units (DWB
+    PathDist counts costmap cells; ROS base_local_planner with meter_scoring, metres)."""
+    return -_distance_to_path(rollouts[:, -1, :2], ctx) / ctx.options["cell_size"]
+
+
+def goal_distance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    """-distance from the end pose to the local goal (the carrot, ``ctx.goal``), in
+    ``cell_size`` units (DWB GoalDist, ROS goal_distance)."""
+    end = rollouts[:, -1]
+    return -np.hypot(end[:, 0] - ctx.goal[0], end[:, 1] - ctx.goal[1]) / ctx.options["cell_size"]
+
+
+def path_align(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    """DWB PathAlign: :func:`path_distance` at a point ``forward_point_distance`` ahead of
+    the end pose along its heading; 0 once the robot is that close to the goal."""
+    if _near_goal(ctx):
+        return np.zeros(rollouts.shape[0])
+    ahead = _forward_point(rollouts, ctx.options["forward_point_distance"])
+    return -_distance_to_path(ahead, ctx) / ctx.options["cell_size"]
+
+
+def goal_align(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+    """DWB GoalAlign: :func:`goal_distance` at the point ahead of the end pose."""
+    if _near_goal(ctx):
+        return np.zeros(rollouts.shape[0])
+    ahead = _forward_point(rollouts, ctx.options["forward_point_distance"])
+    return (-np.hypot(ahead[:, 0] - ctx.goal[0], ahead[:, 1] - ctx.goal[1])
+            / ctx.options["cell_size"])
+
+
 # ---------------------------------------------------------------------- E-DWA
 def energy(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
-    """-E over the horizon, J, with P = m g c_rr |v| + m |a v| + c_turn ω² per period."""
+    """-E over the horizon with P = m g c_rr |v| + m |a v| + c_turn ω² per period: in J
+    (option ``per="horizon"``), or per metre driven, J/m (``per="metre"``, the
+    distance floored at 1 mm: standing still costs the most per metre)."""
     mass, dt = ctx.options["mass"], ctx.params.dt
     v = rollouts[:, :, 3]
     accel = np.diff(v, axis=1) / dt  # (K, N)
     v_next, yaw_rate = v[:, 1:], rollouts[:, 1:, 4]
     power = (mass * GRAVITY * ctx.options["rolling_coeff"] * np.abs(v_next)
              + mass * np.abs(accel * v_next) + ctx.options["turn_coeff"] * yaw_rate**2)
-    return -np.ascontiguousarray(power).sum(axis=1) * dt  # pairwise order, see row_mean
+    joules = np.ascontiguousarray(power).sum(axis=1) * dt  # pairwise order, see row_mean
+    if ctx.options["per"] == "metre":
+        driven = np.ascontiguousarray(np.abs(v_next)).sum(axis=1) * dt
+        return -joules / np.maximum(driven, ENERGY_MIN_DISTANCE)
+    return -joules
 
 
 def jerk_span(column: int, params: Params, series: str) -> float:
@@ -201,12 +308,21 @@ _JERK_SERIES = Option("series", "command", "choice", choices=("command", "rollou
                       help="Eq. 13 jerk of the command after the recent history, or the mean "
                       "over the whole constant-velocity rollout")
 
+_CELL_SIZE = Option("cell_size", 0.05, min=1e-3, max=10.0, unit="m",
+                    help="distance unit: the costmap cell the controller counts (Nav2's "
+                    "local costmap: 0.05 m), or 1 for metres")
+_FORWARD_POINT = Option("forward_point_distance", 0.1, min=0.0, max=5.0, unit="m",
+                        help="the point ahead of the end pose that is scored")
+
 BUILTIN_TERMS = (
     Term("heading", heading, "rad", source="Fox 1997", default_weight=2.0),
-    Term("clearance", clearance, "m", source="Fox 1997 (min edge clearance, capped)",
+    Term("clearance", clearance, "m", source="Fox 1997 dist (free arc) or min edge clearance",
          default_weight=0.2,
          options=(Option("cap", 2.0, min=0.1, max=50.0, unit="m", tunable=True,
-                         help="clearance term saturates at this edge distance"),)),
+                         help="clearance term saturates at this distance"),
+                  Option("measure", "min_edge", "choice", choices=("min_edge", "free_arc"),
+                         help="smallest edge clearance along the rollout, or Fox's free arc "
+                         "length to the first contact"))),
     Term("velocity", velocity, "m/s", source="Fox 1997", default_weight=0.2),
     Term("dual_heading", dual_heading, "", source="Eq. 5-6",
          options=(Option("lambda_goal", 0.5, min=0.0, max=1.0, tunable=True,
@@ -227,13 +343,30 @@ BUILTIN_TERMS = (
          span_floor=_jerk_floor(0)),
     Term("jerk_angular", jerk_angular, "rad/s³", source="Eq. 13", options=(_JERK_SERIES,),
          span_floor=_jerk_floor(1)),
+    Term("obstacle_cost", obstacle_cost, "cost", source="Nav2 DWB BaseObstacle, ROS occdist",
+         options=(Option("inflation_radius", 0.55, min=0.0, max=10.0, unit="m",
+                         help="costmap inflation radius (cost 0 beyond)"),
+                  Option("cost_scaling_factor", 3.0, min=0.0, max=100.0, unit="1/m",
+                         help="costmap inflation decay, cost = 252 exp(-s (d - r))"),
+                  Option("aggregation", "last", "choice", choices=("last", "max", "sum"),
+                         help="cost of the last pose (DWB), the largest (ROS) or the sum"))),
+    Term("path_distance", path_distance, "cells", source="Nav2 DWB PathDist, ROS pdist",
+         options=(_CELL_SIZE,)),
+    Term("goal_distance", goal_distance, "cells", source="Nav2 DWB GoalDist, ROS gdist",
+         options=(_CELL_SIZE,)),
+    Term("path_align", path_align, "cells", source="Nav2 DWB PathAlign",
+         options=(_CELL_SIZE, _FORWARD_POINT)),
+    Term("goal_align", goal_align, "cells", source="Nav2 DWB GoalAlign",
+         options=(_CELL_SIZE, _FORWARD_POINT)),
     Term("energy", energy, "J", source="E-DWA power model", default_weight=0.3,
          options=(Option("mass", 20.0, min=0.1, max=1000.0, unit="kg",
                          help="mass in the E-DWA power model"),
                   Option("rolling_coeff", 0.03, min=0.0, max=1.0,
                          help="rolling resistance coefficient in the power model"),
                   Option("turn_coeff", 5.0, min=0.0, max=1000.0, unit="W·s²/rad²",
-                         help="turning power coefficient, P_turn = c·ω²"))),
+                         help="turning power coefficient, P_turn = c·ω²"),
+                  Option("per", "horizon", "choice", choices=("horizon", "metre"),
+                         help="energy over the horizon (J) or per metre driven (J/m)"))),
 )
 for _term in BUILTIN_TERMS:
     register_term(_term, replace=True)

@@ -203,11 +203,12 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
       for point i: the distance to point i-1 is less than the stopping distance
       ``v·dt + v²/(2 a_max)`` (Fox 1997: a rollout that hits something later than that is
       admissible, the robot brakes first). A standing robot (v = 0) therefore counts its
-      first point only, the limit of a slow one. The first period must moreover be free
-      along its whole straight segment from point 0 to point 1 (the motion the simulator
-      executes, not just its end points): the candidate is a collision unless a lower
-      bound of the edge clearance along it is positive (by more than
-      :data:`SEGMENT_SLACK`). That bound is ``first_period``
+      first point only, the limit of a slow one. With ``collision_horizon="full"`` (Nav2
+      DWB, ROS base_local_planner) a contact anywhere on the rollout counts. The first
+      period must moreover be free along its whole straight segment from point 0 to
+      point 1 (the motion the simulator executes, not just its end points): the
+      candidate is a collision unless a lower bound of the edge clearance along it is
+      positive (by more than :data:`SEGMENT_SLACK`). That bound is ``first_period``
       (:func:`mcdwa.dwa.evaluate.first_period_clearance`, which also bounds moving
       obstacles); by default ``(e0 + e1 - L) / 2``, true of a 1-Lipschitz (static) clearance.
     - braking: V_safe (Eq. 3), the robot can stop before entering the safety margin
@@ -242,7 +243,10 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     stopping = lengths[:, 0] + command_v**2 / (2.0 * params.accel_max)
     reached = np.empty_like(arc, dtype=bool)  # (K, N): contact at point i counts
     reached[:, 0] = True  # the first period is executed in any case
-    np.less(arc[:, :-1], stopping[:, None], out=reached[:, 1:])  # still moving at point i-1
+    if params.collision_horizon == "full":
+        reached[:, 1:] = True
+    else:
+        np.less(arc[:, :-1], stopping[:, None], out=reached[:, 1:])  # still moving at i-1
     contact = edge_clearance[:, 1:] <= 0.0
     contact &= reached
     if first_period is None:
