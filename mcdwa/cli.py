@@ -242,6 +242,76 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    from mcdwa.experiments import tune
+    from mcdwa.experiments.aggregate import aggregate
+    from mcdwa.experiments.bench import make_tasks, run_tasks
+    from mcdwa.experiments.output import summary_markdown
+
+    if args.maps and args.split:
+        raise ValueError("give --maps or --split, not both")
+    maps = find_maps(args.maps or [str(split_dir(args.split or "train"))])
+    seeds = parse_seeds(args.seeds)
+    if args.address and args.executor != "ray":
+        raise ValueError("--address needs --executor ray")
+    if args.evaluate:
+        tuned = make_planner(args.evaluate)  # a preset file (or name)
+        baseline = args.baseline or tuned.name.removesuffix("-tuned")
+        planners = parse_planners([baseline, args.evaluate])
+        tasks = make_tasks(maps, planners, seeds, max_steps=args.max_steps)
+        result = run_tasks(tasks, executor=args.executor, workers=args.workers,
+                           address=args.address, progress=_bench_progress(args.quiet))
+        print(summary_markdown(aggregate(result.rows, planners), paper=False), end="")
+        return 0
+    if not args.planner:
+        raise ValueError("--planner is required (or --evaluate PRESET)")
+    planner = make_planner(args.planner)
+    space = (tune.load_space(args.space, planner) if args.space
+             else tune.default_space(planner))
+    request = tune.TuneRequest(
+        planner=args.planner, maps=maps, seeds=seeds, trials=args.trials,
+        objective=tune.Objective.parse(args.objective), space=space,
+        out=Path(args.out or f"tune-{planner.name}"), seed=args.sampler_seed,
+        max_steps=args.max_steps, executor=args.executor, workers=args.workers,
+        address=args.address, resume=args.resume)
+    tune.check_request(request)
+    began = time.perf_counter()
+    finished: list[int] = []  # complete-trial counts seen by the progress callback
+
+    def progress(done: int, wanted: int, best: str) -> None:
+        finished.append(done)
+        if args.quiet:
+            return
+        rate = len(finished) / (time.perf_counter() - began)  # trials per second, this run
+        print(f"\rmcdwa tune: trial {done}/{wanted}  best {best}  "
+              f"ETA {(wanted - done) / rate / 60:.1f} min", end="", file=sys.stderr, flush=True)
+
+    try:
+        study = tune.run_study(request, progress=progress)
+    except KeyboardInterrupt:
+        study = tune.open_study(tune.TuneRequest(**{**request.__dict__, "resume": True}))
+        files = tune.write_outputs(study, request)
+        print(f"\nmcdwa tune: interrupted; finished trials are kept in {request.out}/study.db "
+              f"(continue with --resume); wrote {', '.join(map(str, files.values()))}",
+              file=sys.stderr)
+        return 130
+    if not args.quiet:
+        print(file=sys.stderr)
+    wall = time.perf_counter() - began
+    episodes = len(maps) * len(seeds) * len(finished)
+    files = tune.write_outputs(study, request)
+    try:
+        files["report"] = tune.write_report(
+            study, request, episodes_per_second=episodes / wall if finished else None)
+    except ImportError:
+        print("mcdwa tune: matplotlib is not installed: no report.md (pip install "
+              "'mcdwa[report]')", file=sys.stderr)
+    best = tune.best_trial(study, request.objective)
+    print(f"best trial {best.number}: {tune.describe(request.objective, best.values)}; "
+          f"wrote {', '.join(map(str, files.values()))}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mcdwa", description=__doc__)
     add_core_commands(parser.add_subparsers(dest="command", required=True))
@@ -311,6 +381,36 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                        "(default: a quarter of the map diagonal)")
     bench.add_argument("--quiet", action="store_true", help="no progress on stderr")
     bench.set_defaults(handler=cmd_bench)
+
+    tune = sub.add_parser(
+        "tune", help="search a planner's weights and options over a map suite (Optuna)",
+        description="Optuna (TPE, seeded) over the planner's term weights and tunable "
+        "options; each trial is a batch of bench episodes on the bench executor. Writes "
+        "study.db (resumable), best.yaml (a preset file), trials.csv and report.md to --out.")
+    tune.add_argument("--planner", help="preset name or file to tune")
+    tune.add_argument("--maps", action="append", metavar="DIR_OR_GLOB",
+                      help="as for bench (default: the train split)")
+    tune.add_argument("--split", metavar="SPLIT", help=f"{' or '.join(SPLITS)} (default train)")
+    tune.add_argument("--trials", type=int, default=50, help="complete trials wanted (>= 1)")
+    tune.add_argument("--seeds", default="1", help="as for bench (default 1: seed 0)")
+    tune.add_argument("--objective", default="success,-TS",
+                      help="signed metrics in priority order (default success,-TS); metrics: "
+                      "success, collision, stuck, timeout, MSD, PL, PC, TS, jerk_linear, "
+                      "jerk_angular")
+    tune.add_argument("--space", help="YAML file narrowing or widening the search space")
+    tune.add_argument("--out", help="output folder (default tune-<planner>)")
+    tune.add_argument("--resume", action="store_true", help="continue the study in --out")
+    tune.add_argument("--sampler-seed", type=int, default=0, help="TPE sampler seed")
+    tune.add_argument("--max-steps", type=int, default=500)
+    tune.add_argument("--workers", type=int, default=None)
+    tune.add_argument("--executor", choices=("local", "ray"), default="local")
+    tune.add_argument("--address", help="Ray cluster address (with --executor ray)")
+    tune.add_argument("--evaluate", metavar="PRESET",
+                      help="instead of tuning: run PRESET and its untuned preset on the maps")
+    tune.add_argument("--baseline", help="with --evaluate: the untuned preset (default: "
+                      "PRESET's name without -tuned)")
+    tune.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    tune.set_defaults(handler=cmd_tune)
 
     maps = sub.add_parser("maps", help="list the bundled maps")
     maps.set_defaults(handler=cmd_maps)
