@@ -18,7 +18,6 @@ from app.viewer.colours import (
     segment_colors,
     segments,
     speed_colors,
-    velocity_space_image,
 )
 from app.viewer.state import Playground, ground_point
 from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner
@@ -162,13 +161,37 @@ def test_speed_colours_follow_v_over_v_max():
     np.testing.assert_array_equal(speed_colors(states, 2.0)[:, 0], [[68, 1, 84], [253, 231, 37]])
 
 
-def test_velocity_space_image_marks_the_chosen_cell(playground):
-    decision = playground.decision
-    image = velocity_space_image(decision, 5, 9, cell_px=8)
-    assert image.shape == (40, 72, 3)
-    row = 5 - 1 - decision.best // 9  # v grows upwards
-    col = decision.best % 9
-    np.testing.assert_array_equal(image[row * 8 + 4, col * 8 + 4], [255, 255, 255])
+def figure_pixel(params, v, w, size=(380, 300)):
+    """Where (v, ω) lands in the figure: the plot area is the size minus margins
+    (52 left, 12 right, 10 top, 38 bottom), spanning the limits padded by 4 %."""
+    width, height = size
+    pad_w = 0.04 * (params.yaw_rate_max - params.yaw_rate_min)
+    pad_v = 0.04 * (params.v_max - params.v_min)
+    x = 52 + (w - params.yaw_rate_min + pad_w) / (params.yaw_rate_max - params.yaw_rate_min
+                                                  + 2 * pad_w) * (width - 64)
+    y = 10 + (params.v_max + pad_v - v) / (params.v_max - params.v_min + 2 * pad_v) * (
+        height - 48)
+    return int(round(y)), int(round(x))
+
+
+def test_velocity_space_figure_marks_chosen_cell_and_current_velocity(playground):
+    from app.viewer.figures import CHOSEN_COLOR, velocity_space_figure
+
+    for _ in range(5):
+        playground.step()
+    decision, params = playground.decision, playground.planner.params
+    state = playground.main.state
+    image = velocity_space_figure(decision, params, state)
+    assert image.shape == (300, 380, 3)
+    v, w = decision.controls[decision.best]
+    np.testing.assert_array_equal(image[figure_pixel(params, v, w)], CHOSEN_COLOR)
+    # the current (v, ω) is a red cross; a Vs corner (v_max, ω_min) is on the black box
+    row, col = figure_pixel(params, state[3], state[4])
+    assert tuple(image[row, col + 4]) == (200, 0, 0)
+    row, col = figure_pixel(params, params.v_max, params.yaw_rate_min)
+    assert tuple(image[row, col]) == (30, 30, 30)
+    blank = velocity_space_figure(decision, params, state, stage=1)  # V_s only: no cells
+    assert not (blank == CHOSEN_COLOR).all(axis=2).any()
 
 
 # --------------------------------------------------------------- goal, start, map
@@ -383,3 +406,198 @@ def test_colouring_controls_reach_the_drawing(viewer):
     viewer.draw()
     assert viewer.frames_drawn == before + 1
     assert "<b>collision</b>" in gui.legend.content
+
+
+# ------------------------------------------------------------ issue 13: defects
+def test_colour_change_while_paused_asks_for_a_redraw(viewer):
+    """Defect 1: the handler must request a redraw (the draw thread waits for one)."""
+    viewer.draw()
+    viewer._redraw.clear()
+    viewer.gui.color_by.value = "rejected_by"
+    assert viewer._redraw.is_set()
+    viewer.gui.hide_rejected.value = True
+    assert viewer.settings.hide_rejected
+    viewer.draw()
+    assert "<b>collision</b>" in viewer.gui.legend.content
+
+
+def test_following_cameras_keep_the_users_zoom_and_orbit(viewer, monkeypatch):
+    """Defect 2: the camera moves by the robot's displacement, it does not snap back."""
+    from types import SimpleNamespace
+
+    camera = SimpleNamespace(position=(0.0, 0.0, 30.0), look_at=(1.0, 2.0, 0.0))  # zoomed out
+    client = SimpleNamespace(camera=camera, atomic=lambda: __import__("contextlib").nullcontext())
+    monkeypatch.setattr(viewer.server, "get_clients", lambda: {1: client})
+    viewer.draw()
+    before = viewer.playground.main.state[:2].copy()
+    for _ in range(5):
+        viewer.playground.step()
+    viewer.draw()
+    moved = viewer.playground.main.state[:2] - before
+    assert np.hypot(*moved) > 0.05
+    np.testing.assert_allclose(camera.position, (moved[0], moved[1], 30.0))
+    np.testing.assert_allclose(camera.look_at, (1.0 + moved[0], 2.0 + moved[1], 0.0))
+    viewer.settings.camera_view = "top-down"  # jumps once to the view's pose above the robot
+    viewer.draw()
+    x, y = viewer.playground.main.state[:2]
+    np.testing.assert_allclose(camera.look_at, (x, y, 0.0))
+    np.testing.assert_allclose(camera.position, (x, y - 0.01, 14.0))
+
+
+def test_moving_obstacle_lesson_note_says_what_happens():
+    """Defect 3: with the paper defaults DWA and Pred-DWA both collide, MC-DWA does not, and
+    the lesson's key step is 10 cycles before the crash (as its note says)."""
+    from app.viewer.lessons import LESSONS
+
+    lesson = LESSONS["Moving obstacle"]
+    assert "both* collide" in lesson.note
+    playground = Playground(lesson.map_name, lesson.planner)
+    playground.set_compare(lesson.compare)
+    for _ in range(lesson.key_step):
+        playground.step()
+    assert playground.outcome == "running"
+    for _ in range(12):
+        playground.step()
+    assert playground.outcome == "collision"
+    assert playground.ghosts["pred-dwa"].reason == "collision"
+    assert playground.ghosts["mc-dwa"].reason is None
+
+
+def test_picked_rollouts_sit_on_top_of_everything_outlined():
+    """Defects 4-6: z order rejected < admissible < outline < picked, all above the flat
+    robot disc and P_local; the white swatch is outlined."""
+    from app.viewer import scene
+    from app.viewer.colours import CHOSEN_COLOR, swatch
+
+    assert scene.ROBOT_HEIGHT + 0.01 < scene.LOCAL_PATH_Z < scene.REJECTED_Z < scene.ADMISSIBLE_Z \
+        < scene.OUTLINE_Z < scene.PICKED_Z
+    assert "border:1px solid #000" in swatch(CHOSEN_COLOR)
+
+
+def test_rejected_are_a_separate_layer_under_the_admissible(viewer):
+    viewer.settings.color_by = "rejected_by"
+    decision = viewer.playground.decision
+    viewer.draw()
+    handles = viewer.layers.candidate_handles
+    steps = decision.rollouts.shape[1] - 1
+    assert len(handles["/candidates/admissible"].points) == decision.admissible.sum() * steps
+    assert len(handles["/candidates/rejected"].points) == (~decision.admissible).sum() * steps
+    assert handles["/candidates/rejected"].visible
+    viewer.settings.hide_rejected = True
+    viewer.draw()
+    assert not viewer.layers.candidate_handles["/candidates/rejected"].visible
+
+
+def test_an_error_shows_next_to_its_control(viewer):
+    """Defect 7: under the slider, not only at the top of the panel; it says what was kept."""
+    gui = viewer.gui
+    gui.param_controls["v_min"].value = 3.0
+    slot = gui.error_slots["v_min"]
+    assert "v_min" in slot.content and "kept v_min = 0.0" in slot.content and slot.visible
+    assert gui.param_controls["v_min"].order < slot.order < gui.param_controls["v_min"].order + 1
+    gui.param_controls["v_min"].value = 0.1
+    assert not slot.visible
+
+
+def test_status_while_ghosts_run_and_no_stale_window(viewer):
+    """Defect 8."""
+    from app.viewer.frame import status_text
+
+    playground = viewer.playground
+    playground.set_compare(["dwa"])
+    playground.main.reason = "collision"  # the main episode ended, the ghost runs on
+    text = status_text(playground, None)
+    assert "main robot: **collision**; ghosts still running: dwa" in text
+    assert "episode over" not in text
+    viewer.draw()
+    assert not viewer.gui.vspace.visible
+    assert "ended" in viewer.gui.vspace_caption.content
+
+
+def test_small_defects(viewer):
+    """Defect 9: main planner's ghost box disabled; free play clears lesson ghosts; no P_local
+    for a planner without path adherence; G_att raw as -e^(α·d)."""
+    from app.viewer.colours import raw_text
+    from app.viewer.gui import NO_LESSON
+
+    gui = viewer.gui
+    assert gui.compare["mc-dwa"].disabled and not gui.compare["dwa"].disabled
+    gui.lesson.value = "Narrow door"
+    assert viewer.playground.ghosts
+    gui.lesson.value = NO_LESSON
+    assert not viewer.playground.ghosts and not any(b.value for b in gui.compare.values())
+    viewer.draw()
+    assert viewer.playground.planner_name == "dwa"
+    assert "path_adherence" not in viewer.playground.decision.weights
+    assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5"
+    assert raw_text("energy", -2.2e9) == "-2.20e+09"
+    assert raw_text("heading", 1.25) == "1.25"
+
+
+# ----------------------------------------------------- issue 13: new capabilities
+def test_freeze_rescore_and_resume(viewer):
+    playground, gui = viewer.playground, viewer.gui
+    for _ in range(8):
+        playground.step()
+    record = playground.record(3)
+    viewer.freeze(3)
+    viewer.draw()
+    assert gui.history.value == 3 and "cycle **3** of 8" in gui.status.content
+    robot = viewer.layers.robot_handles["/robots/main"][0]
+    np.testing.assert_allclose(robot.position[:2], record.state[:2], atol=1e-6)  # as it was
+    gui.weight_controls["path_adherence"].value = 8.0  # re-scores the frozen cycle
+    frame = viewer.frame()
+    expected = record.decision.total + (8.0 - record.decision.weights["path_adherence"]) * \
+        record.decision.normalised["path_adherence"]
+    np.testing.assert_allclose(frame.decision.total, expected)
+    assert frame.decision.best == int(np.argmax(np.where(record.decision.admissible,
+                                                         expected, -np.inf)))
+    assert playground.steps == 8  # the robot did not move
+    viewer.resume_here()  # the "Resume from here" button
+    assert playground.steps == 3 and viewer.settings.frozen_step is None
+    np.testing.assert_allclose(playground.main.state, record.state)
+    assert playground.decision.best == frame.decision.best  # the re-scored choice is executed
+
+
+def test_pin_shows_table_and_rejection_margins(viewer):
+    playground = viewer.playground
+    decision = playground.decision
+    rejected = int(np.flatnonzero(~decision.admissible)[0])
+    viewer.gui.pin_number.value = rejected
+    assert viewer.settings.pinned == rejected
+    viewer.draw()
+    html = viewer.gui.breakdown.content
+    assert f"pinned</b> #{rejected}" in html and f"rejected by {decision.rejected_by[rejected]}" \
+        in html and "Constraint margins" in html and "broken" in html
+    chosen = viewer.layers.candidate_handles["/candidates/chosen"]
+    assert len(chosen.points) == 3 * (decision.rollouts.shape[1] - 1)  # best, runner-up, pin
+
+
+def test_explain_stages_show_one_stage_each(viewer):
+    gui, settings = viewer.gui, viewer.settings
+    texts = []
+    for stage in range(1, 10):
+        settings.explain_stage = stage
+        viewer.draw()
+        texts.append(gui.explain_note.content)
+        visible = viewer.layers.candidate_handles["/candidates/admissible"].visible
+        assert visible == (stage >= 4), stage
+        picked = viewer.layers.candidate_handles["/candidates/chosen"].visible
+        assert picked == (stage == 9), stage
+    assert [t.split("—")[0] for t in texts] == [f"**{i}/9 " for i in range(1, 10)]
+    decision = viewer.playground.decision
+    assert f"#{decision.best} (white)" in texts[8]
+    assert f"K = {len(decision.controls)} candidates" in texts[2]
+
+
+def test_plots_fill_per_robot(viewer):
+    viewer.playground.set_compare(["dwa"])
+    for _ in range(6):
+        viewer.playground.step()
+    viewer.draw()
+    plot = viewer.gui.plots["robots"]
+    assert len(plot.data) == 3 and len(plot.data[0]) == 6  # t, main, ghost
+    np.testing.assert_allclose(plot.data[0], np.arange(6) * 0.1)
+    states = viewer.playground.main.history.states
+    np.testing.assert_allclose(plot.data[1], states[:6, 3])  # v planned from, per cycle
+    assert "terms" in viewer.gui.plots

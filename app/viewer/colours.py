@@ -4,7 +4,8 @@ No viser import. :func:`candidate_colors` gives one RGB colour per candidate
 (by total, by the constraint that rejected it, or by one term);
 :func:`segments` / :func:`segment_colors` turn rollouts into the line
 segments of one ``add_line_segments`` call; :func:`breakdown_table`,
-:func:`vspace_caption` and :func:`metrics_table` are the panels' HTML.
+:func:`vspace_caption`, :func:`sensitivity_table` and :func:`metrics_table` are the
+panels' HTML (the velocity-space figure is :mod:`app.viewer.figures`).
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ CONSTRAINT_COLORS: dict[str, tuple[int, int, int]] = {
 }
 assert set(CONSTRAINT_COLORS) == {"admissible", *CONSTRAINTS}
 VALUE_KINDS = ("weighted", "normalised", "raw")
-CHOSEN_COLOR = (255, 255, 255)
+CHOSEN_COLOR = (255, 255, 255)  # drawn over a black outline, so it shows on any ground
 RUNNER_UP_COLOR = (0, 229, 255)
+PINNED_COLOR = (230, 0, 200)
+OUTLINE_COLOR = (0, 0, 0)
 
 
 def colormap(fraction: np.ndarray) -> np.ndarray:
@@ -147,9 +150,11 @@ def _scaled(values: np.ndarray, admissible: np.ndarray) -> tuple[np.ndarray, flo
 
 
 def swatch(color: Any) -> str:
-    """An HTML square of an RGB colour (0..255)."""
+    """An HTML square of an RGB colour (0..255), outlined in black (a white one shows)."""
     r, g, b = (int(c) for c in np.asarray(color).ravel()[:3])
-    return f'<span style="color:rgb({r},{g},{b});font-size:1.2em">&#9632;</span>'
+    return (f'<span style="display:inline-block;width:0.8em;height:0.8em;'
+            f'background:rgb({r},{g},{b});border:1px solid #000;vertical-align:-1px">'
+            '</span>')
 
 
 def _html(body: str) -> str:
@@ -205,73 +210,97 @@ def speed_colors(states: np.ndarray, v_max: float) -> np.ndarray:
     return np.repeat(colors[:, None, :], 2, axis=1)
 
 
-def velocity_space_image(decision: Decision, v_samples: int, yaw_rate_samples: int, *,
-                         cell_px: int = 8) -> np.ndarray:
-    """Fox's figure: the sampled (v, ω) grid as an image.
+def raw_text(key: str, value: float) -> str:
+    """A raw term value people can read: G_att = -exp(α·d) as "−e^x" (x = α·d, the exponent),
+    very large or very small magnitudes in scientific notation, else 4 significant digits."""
+    value = float(value)
+    if key == "goal_attraction" and value < 0:
+        return f"−e^{np.log(-value):.3g}"
+    if value != 0 and not 1e-3 <= abs(value) < 1e5:
+        return f"{value:.2e}"
+    return _number(value)
 
-    Admissible cells are coloured by total (same scale as :func:`candidate_colors`),
-    inadmissible ones by the constraint that rejected them, the chosen cell
-    white and the runner-up cyan. v grows upwards, ω to the right.
 
-    Parameters
-    ----------
-    decision : Decision with K = v_samples * yaw_rate_samples candidates
-    cell_px : int, pixels per cell side
+def breakdown_table(decision: Decision, *, pinned: int | None = None,
+                    margins: dict[str, dict[str, Any]] | None = None) -> str:
+    """HTML: the chosen candidate's per-term weight / normalised / contribution / raw, then the
+    pinned candidate's (default the runner-up's) with Δ = its contribution − the chosen's.
 
-    Returns
-    -------
-    ndarray of shape (v_samples*cell_px, yaw_rate_samples*cell_px, 3), uint8
+    A rejected pinned candidate shows the constraint that rejected it and, given
+    ``margins`` (:func:`mcdwa.dwa.margins.constraint_margins`), by how much each
+    constraint is kept or broken.
     """
-    count = v_samples * yaw_rate_samples
-    if len(decision.controls) != count:
-        raise ValueError(f"decision has {len(decision.controls)} candidates, expected "
-                         f"{v_samples} x {yaw_rate_samples} = {count}")
-    colors = candidate_colors(decision, "total").colors.copy()
-    for name in CONSTRAINTS:
-        colors[decision.rejected_by == name] = CONSTRAINT_COLORS[name]
-    if decision.runner_up >= 0:
-        colors[decision.runner_up] = RUNNER_UP_COLOR
-    if decision.best >= 0:
-        colors[decision.best] = CHOSEN_COLOR
-    grid = colors.reshape(v_samples, yaw_rate_samples, 3)[::-1]  # v slowest; top row = v_hi
-    image = np.repeat(np.repeat(grid, cell_px, axis=0), cell_px, axis=1)
-    if cell_px >= 4:  # thin dark grid lines between cells
-        image[::cell_px, :] = image[::cell_px, :] // 2
-        image[:, ::cell_px] = image[:, ::cell_px] // 2
-    return image
-
-
-def breakdown_table(decision: Decision) -> str:
-    """HTML: the chosen candidate's per-term weight / raw / normalised / contribution,
-    then the runner-up's, with Δ = chosen − runner-up contribution per term."""
-    if decision.best < 0:
+    if decision.best < 0 and pinned is None:
         rejected = decision.to_dict()["rejected_counts"]
         reasons = ", ".join(f"{k} {v}" for k, v in rejected.items() if v)
         return _html(f"<b>No admissible candidate</b> ({reasons}). Fallback command "
                      f"v = {decision.command[0]:.3f} m/s, ω = {decision.command[1]:.3f} rad/s.")
     cell = 'style="padding:1px 5px;text-align:right"'
 
-    def table(index: int, title: str, extra: dict[str, float] | None) -> str:
+    def table(index: int, title: str, reference: int | None) -> str:
         v, w = decision.controls[index]
+        state = ("" if decision.admissible[index]
+                 else f', <b style="color:#c00">rejected by {decision.rejected_by[index]}</b>')
         head = (f"<b>{title}</b> #{index}: v {v:.3f} m/s, ω {w:+.3f} rad/s, "
-                f"total <b>{_number(decision.total[index])}</b>")
-        names = ["term", "weight", "raw", "norm", "contrib"] + (["Δ"] if extra else [])
+                f"total <b>{_number(decision.total[index])}</b>{state}")
+        names = ["term", "weight", "norm", "contrib", "raw"] + (["Δ"] if reference is not None
+                                                               else [])
         rows = ["<tr>" + "".join(f"<th {cell}>{n}</th>" for n in names) + "</tr>"]
+        other = decision.breakdown(reference) if reference is not None else None
         for key, row in decision.breakdown(index).items():
-            values = [key, _number(row["weight"], 3), _number(row["raw"]),
-                      f"{row['normalised'] + 0.0:.3f}", f"{row['weighted'] + 0.0:.3f}"]
-            if extra:
-                values.append(f"{extra[key] + 0.0:+.3f}")
+            values = [key, _number(row["weight"], 3), f"{row['normalised'] + 0.0:.3f}",
+                      f"{row['weighted'] + 0.0:.3f}", raw_text(key, row["raw"])]
+            if other is not None:
+                values.append(f"{row['weighted'] - other[key]['weighted'] + 0.0:+.3f}")
             rows.append("<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>")
         return (_html(head) + '<table style="border-collapse:collapse;font-size:0.8em;'
                 f'margin-bottom:6px">{"".join(rows)}</table>')
 
-    out = table(decision.best, "chosen (white)", None)
-    if decision.runner_up >= 0:
-        best, second = decision.breakdown(decision.best), decision.breakdown(decision.runner_up)
-        delta = {key: best[key]["weighted"] - second[key]["weighted"] for key in best}
-        out += table(decision.runner_up, "runner-up (cyan)", delta)
+    out = table(decision.best, "chosen", None) if decision.best >= 0 else _html(
+        "<b>No admissible candidate</b>: no chosen one to compare with.")
+    second = pinned if pinned is not None else decision.runner_up
+    if second is not None and second >= 0 and second != decision.best:
+        title = "pinned" if pinned is not None else "runner-up"
+        out += table(second, title, decision.best if decision.best >= 0 else None)
+        if margins:
+            out += margins_table(margins)
     return out
+
+
+def margins_table(margins: dict[str, dict[str, Any]]) -> str:
+    """HTML: each constraint's margin (positive = room to spare, negative = broken by)."""
+    cell = 'style="padding:1px 5px;text-align:right"'
+    rows = [f"<tr><th {cell}>constraint</th><th {cell}>margin</th><th {cell}></th></tr>"]
+    for name, m in margins.items():
+        mark = "ok" if m["satisfied"] else '<b style="color:#c00">broken</b>'
+        value = "—" if not np.isfinite(m["margin"]) else f"{m['margin'] + 0.0:+.3f} {m['unit']}"
+        rows.append(f'<tr title="{m["what"]}"><td {cell}>{name}</td><td {cell}>{value}</td>'
+                    f"<td {cell}>{mark}</td></tr>")
+    return (_html("Constraint margins of the pinned candidate (negative = broken by):") +
+            '<table style="border-collapse:collapse;font-size:0.8em;margin-bottom:6px">'
+            f'{"".join(rows)}</table>')
+
+
+def sensitivity_table(table: dict[str, Any]) -> str:
+    """HTML of :func:`mcdwa.dwa.sensitivity.weight_sensitivity`: per weight, the nearest
+    weight below and above at which the choice changes, and to which candidate."""
+    if not table:
+        return _html("No choice to be sensitive about (fewer than two admissible candidates).")
+    cell = 'style="padding:1px 5px;text-align:right"'
+    rows = [f"<tr><th {cell}>weight</th><th {cell}>now</th><th {cell}>down to</th>"
+            f"<th {cell}>up to</th></tr>"]
+
+    def entry(item: dict[str, Any] | None) -> str:
+        return "—" if item is None else f"{item['weight']:.3g} → #{item['candidate']}"
+
+    for key, row in table.items():
+        rows.append(f"<tr><td {cell}>{key}</td><td {cell}>{row['weight']:.3g}</td>"
+                    f"<td {cell}>{entry(row['decrease'])}</td>"
+                    f"<td {cell}>{entry(row['increase'])}</td></tr>")
+    return (_html("Smallest change of one weight that changes the choice (exact: the total "
+                  "is linear in each weight), and the candidate that takes over:") +
+            '<table style="border-collapse:collapse;font-size:0.8em">'
+            f'{"".join(rows)}</table>')
 
 
 def vspace_caption(decision: Any) -> str:
@@ -284,7 +313,8 @@ def vspace_caption(decision: Any) -> str:
             f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
             f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right).<br/>"
             f"Admissible cells coloured by total (scale above); rejected: {marks}<br/>"
-            f"{swatch(CHOSEN_COLOR)} chosen (white) {swatch(RUNNER_UP_COLOR)} runner-up</div>")
+            f"{swatch(CHOSEN_COLOR)} chosen (white, black outline) {swatch(RUNNER_UP_COLOR)} "
+            f"runner-up {swatch(PINNED_COLOR)} pinned</div>")
 
 
 def metrics_table(metrics: dict[str, dict]) -> str:

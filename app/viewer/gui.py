@@ -1,4 +1,10 @@
-"""The playground's control panel: folders of viser GUI elements bound to a Viewer.
+"""The playground's control panel: tabs of folders of viser GUI elements bound to a Viewer.
+
+Five tabs, each fitting one screen at 1280 x 800: *Run* (simulation, planner, ghosts,
+lesson, metrics), *Inspect* (history scrub bar, freeze and re-score, pinned candidate,
+explain-this-cycle, the per-term tables, colouring and legend), *Window* (the
+velocity-space figure), *Plots* (time plots) and *Params* (weights with their exact
+sensitivity, then the other parameters in collapsed folders).
 
 Every parameter control is generated from :func:`mcdwa.parameter_specs` (range,
 unit, group, help) and every weight slider from the term registry and
@@ -18,18 +24,22 @@ from mcdwa.experiments.sim import MAX_EPISODE_STEPS
 
 from .colours import (
     CHOSEN_COLOR,
+    PINNED_COLOR,
     RUNNER_UP_COLOR,
     VALUE_KINDS,
     breakdown_table,
     colorbar,
     metrics_table,
     quantities,
+    sensitivity_table,
     swatch,
-    velocity_space_image,
     vspace_caption,
 )
+from .figures import velocity_space_figure
+from .frame import EXPLAIN_STAGES, Frame, explain_text
 from .lessons import LESSONS
 from .scene import (
+    GHOST_RGBS,
     GOAL_RGB,
     LOCAL_PATH_RGB,
     OBSTACLE_RGB,
@@ -39,10 +49,14 @@ from .scene import (
     drawn_candidates,
 )
 from .settings import CLICK_TARGETS
-from .state import CAMERA_VIEWS
+from .state import CAMERA_VIEWS, SERIES
 
 if TYPE_CHECKING:
     from .viewer import Viewer
+
+TABS = ("Run", "Inspect", "Window", "Plots", "Params")
+PLOT_UNITS = {"v": "m/s", "yaw_rate": "rad/s", "total": "", "admissible": "candidates",
+              "clearance": "m"}
 
 NO_LESSON = "(free play)"
 #: parameter groups -> GUI folder
@@ -65,10 +79,11 @@ def slider_step(low: float, high: float, integer: bool) -> float:
 
 
 class Gui:
-    """Builds the folders and keeps them in sync with the playground.
+    """Builds the tabs and keeps them in sync with the playground.
 
     The display controls write ``viewer.settings`` (a :class:`ViewSettings`);
-    the parameter and planner controls call the playground.
+    the parameter and planner controls call the playground. An error is shown at
+    the top of the panel *and* right under the control that caused it.
     """
 
     def __init__(self, viewer: Viewer) -> None:
@@ -78,81 +93,119 @@ class Gui:
         gui = viewer.server.gui
         self.gui = gui
         self._syncing = False
-        self._colour_sync = False
+        self._drawn_values: dict[int, Any] = {}  # id(control) -> value the draw thread set
         self.param_controls: dict[str, Any] = {}
         self.weight_controls: dict[str, Any] = {}
+        self.control_folders: dict[str, Any] = {}
+        self.error_slots: dict[str, Any] = {}
         self.weight_folders: list[Any] = []
+        self.plots: dict[str, Any] = {}
+        self._plotted: tuple = ()
         self.message = gui.add_markdown("", order=0)
+        self.tab_group = gui.add_tab_group(order=1)
+        self.tabs = {name: self.tab_group.add_tab(name) for name in TABS}
 
-        with gui.add_folder("Simulation", order=1):
-            self.play = gui.add_button("Play", icon=None, hint="run / pause the shared simulation")
-            self.step_button = gui.add_button("Step", hint="one control cycle Δt")
-            self.reset_button = gui.add_button("Reset", hint="robots back to the start")
-            self.speed = gui.add_slider("speed", 0.1, 5.0, 0.1, self.settings.speed,
-                                        hint="simulation speed, × real time")
-            self.click_sets = gui.add_dropdown("click sets", CLICK_TARGETS,
-                                               initial_value=self.settings.click_target,
-                                               hint="what a click on the ground moves; "
-                                                    "shift-click always moves the start")
-            self.max_steps = gui.add_number("max_steps", self.pg.max_steps, min=1,
-                                            max=MAX_EPISODE_STEPS, step=1,
-                                            hint="episode ends after this many cycles")
-            self.status = gui.add_markdown("")
+        with self.tabs["Run"]:
+            with gui.add_folder("Simulation"):
+                self.play = gui.add_button("Play", hint="run / pause the shared simulation")
+                self.step_button = gui.add_button("Step", hint="one control cycle Δt")
+                self.reset_button = gui.add_button("Reset", hint="robots back to the start")
+                self.speed = gui.add_slider("speed", 0.1, 5.0, 0.1, self.settings.speed,
+                                            hint="simulation speed, × real time")
+                self.click_sets = gui.add_dropdown(
+                    "click sets", CLICK_TARGETS, initial_value=self.settings.click_target,
+                    hint="what a click on the ground does; shift-click moves the start, "
+                         "ctrl-click pins the nearest rollout")
+                self.max_steps = gui.add_number("max_steps", self.pg.max_steps, min=1,
+                                                max=MAX_EPISODE_STEPS, step=1,
+                                                hint="episode ends after this many cycles")
+                self.camera = gui.add_dropdown(
+                    "camera", CAMERA_VIEWS, initial_value=self.settings.camera_view,
+                    hint="robot / follow robot / top-down follow the robot and keep your zoom")
+                self.status = gui.add_markdown("")
+            with gui.add_folder("Planner"):
+                self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
+                                                initial_value=self.pg.planner_name)
+                self.planner_note = gui.add_markdown("")
+                self.map = gui.add_dropdown("map", self.pg.map_names,
+                                            initial_value=self.pg.map_name)
+                self.compare = {name: gui.add_checkbox(f"ghost {name}", False,
+                                                       hint="run this planner as a ghost robot")
+                                for name in PLANNER_NAMES}
+            with gui.add_folder("Lesson"):
+                self.lesson = gui.add_dropdown("lesson", (NO_LESSON, *LESSONS),
+                                               initial_value=NO_LESSON)
+                self.lesson_note = gui.add_markdown("Pick a prepared failure case.")
+            with gui.add_folder("Metrics", expand_by_default=False):
+                self.metrics = gui.add_html("")
 
-        with gui.add_folder("Planner", order=2):
-            self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
-                                            initial_value=self.pg.planner_name)
-            self.planner_note = gui.add_markdown("")
-            self.map = gui.add_dropdown("map", self.pg.map_names,
-                                        initial_value=self.pg.map_name)
-            self.compare = {name: gui.add_checkbox(f"ghost {name}", False,
-                                                   hint="run this planner as a ghost robot")
-                            for name in PLANNER_NAMES}
+        with self.tabs["Inspect"]:
+            with gui.add_folder("History, freeze and re-score"):
+                self.history = gui.add_slider("cycle", 0, 1, 1, 0, disabled=True,
+                                              hint="scrub back to any kept past cycle; "
+                                                   "weights then re-score it")
+                self.live_button = gui.add_button("Back to live", hint="show the current cycle")
+                self.resume_button = gui.add_button(
+                    "Resume from here", hint="continue the episode from the frozen cycle "
+                                             "with the current weights")
+                self.rescore_note = gui.add_markdown("")
+            with gui.add_folder("Pin and explain"):
+                self.pin_number = gui.add_number("pin #", -1, min=-1, max=20_000, step=1,
+                                                 hint="candidate index to pin (-1: none); "
+                                                      "or ctrl-click a rollout")
+                self.explain_next = gui.add_button("Explain: next stage",
+                                                   hint="step through this cycle, 9 stages")
+                self.explain_back = gui.add_button("Explain: back")
+                self.explain_exit = gui.add_button("Explain: off")
+                self.explain_note = gui.add_markdown("")
+            with gui.add_folder("Why this one"):
+                self.breakdown = gui.add_html("")
+            with gui.add_folder("Colouring", expand_by_default=False):
+                self.color_by = gui.add_dropdown("colour by", ["total"],
+                                                 initial_value=self.settings.color_by,
+                                                 hint="quantity the candidate rollouts show")
+                self.value_kind = gui.add_dropdown("term value", VALUE_KINDS,
+                                                   initial_value=self.settings.value_kind)
+                self.lift = gui.add_slider("lift by score", 0.0, 3.0, 0.05,
+                                           self.settings.lift_scale,
+                                           hint="raise each rollout by score × this height, m")
+                self.show_candidates = gui.add_checkbox("show candidates",
+                                                        self.settings.show_candidates)
+                self.hide_rejected = gui.add_checkbox("hide rejected",
+                                                      self.settings.hide_rejected)
+            with gui.add_folder("Legend"):
+                self.colorbar = gui.add_image(colorbar(), label="colour scale: low → high",
+                                              format="png")
+                self.legend = gui.add_html("")
+            with gui.add_folder("Scene key", expand_by_default=False):
+                self.scene_key = gui.add_html(scene_key())
 
-        with gui.add_folder("Lesson", order=3, expand_by_default=False):
-            self.lesson = gui.add_dropdown("lesson", (NO_LESSON, *LESSONS),
-                                           initial_value=NO_LESSON)
-            self.lesson_note = gui.add_markdown("Pick a prepared failure case.")
-
-        with gui.add_folder("Colouring", order=4):
-            self.color_by = gui.add_dropdown("colour by", ["total"],
-                                             initial_value=self.settings.color_by,
-                                             hint="quantity the candidate rollouts show")
-            self.value_kind = gui.add_dropdown("term value", VALUE_KINDS,
-                                               initial_value=self.settings.value_kind)
-            self.lift = gui.add_slider("lift by score", 0.0, 3.0, 0.05, self.settings.lift_scale,
-                                       hint="raise each rollout by score × this height, m")
-            self.show_candidates = gui.add_checkbox("show candidates",
-                                                    self.settings.show_candidates)
-            self.camera = gui.add_dropdown("camera", CAMERA_VIEWS,
-                                           initial_value=self.settings.camera_view,
-                                           hint="move every viewer's camera to a preset view")
-            self.colorbar = gui.add_image(colorbar(), label="colour scale: low → high",
-                                          format="png")
-            self.legend = gui.add_html("")
-            self.scene_key = gui.add_html(scene_key())
-
-        with gui.add_folder("Why this one", order=5):
-            self.breakdown = gui.add_html("")
-            self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8), label="(v, ω) window",
-                                        format="png")
+        with self.tabs["Window"]:
+            self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
+                                        label="velocity space (v, ω)", format="png")
             self.vspace_caption = gui.add_html("")
 
-        with gui.add_folder("Metrics", order=6):
-            self.metrics = gui.add_html("")
+        with self.tabs["Plots"]:
+            self.plot_quantity = gui.add_dropdown("plot", [q for q in SERIES if q != "time"],
+                                                  initial_value="v",
+                                                  hint="per robot, over the episode")
+            self.plot_note = gui.add_markdown("Play or step to fill the plots.")
 
-        specs = parameter_specs()
-        self.folders = {}
-        titles = dict.fromkeys([*FOLDER_OF_GROUP.values(),
-                                *(folder_of(spec["group"]) for spec in specs.values())])
-        for index, title in enumerate(titles):
-            self.folders[title] = gui.add_folder(title, order=7 + index,
-                                                 expand_by_default=index == 0)
-        with self.folders["Weights & term options"]:
+        with self.tabs["Params"]:
             self.reset_params = gui.add_button("Reset to paper defaults")
-        for name, spec in specs.items():
-            with self.folders[folder_of(spec["group"])]:
-                self.param_controls[name] = self._param_control(name, spec)
+            self.folders = {}
+            specs = parameter_specs()
+            titles = dict.fromkeys([*FOLDER_OF_GROUP.values(),
+                                    *(folder_of(spec["group"]) for spec in specs.values())])
+            for index, title in enumerate(titles):
+                self.folders[title] = gui.add_folder(title, expand_by_default=index == 0)
+            with self.folders["Weights & term options"]:
+                self.sensitivity = gui.add_html("", order=0.7)
+            for name, spec in specs.items():
+                folder = self.folders[folder_of(spec["group"])]
+                with folder:
+                    self.param_controls[name] = self._param_control(name, spec)
+                self.control_folders[name] = folder
         self.build_weights()
         self._bind()
         self.sync()
@@ -178,6 +231,10 @@ class Gui:
         """One slider per term weight of the selected planner, the others in a subfolder."""
         for folder in self.weight_folders:
             folder.remove()
+        for key in TERMS:
+            slot = self.error_slots.pop(key, None)
+            if slot is not None:
+                slot.remove()
         self.weight_controls = {}
         used = list(PRESETS[self.pg.planner_name].weights)
         low, high = WEIGHT_RANGE[0], min(WEIGHT_RANGE[1], WEIGHT_SLIDER_MAX)
@@ -187,53 +244,89 @@ class Gui:
                                         expand_by_default=False)
         self.weight_folders = [main, other]
         for key in TERMS:
-            with main if key in used else other:
+            folder = main if key in used else other
+            with folder:
                 control = self.gui.add_slider(
                     key, low, high, slider_step(low, high, False), self.pg.param_value(key),
                     hint=f"weight of {key}: {TERMS[key].description} ({TERMS[key].source})")
             control.on_update(lambda event, k=key: self._on_param(k, event.target.value))
             self.weight_controls[key] = control
+            self.control_folders[key] = folder
 
     def _bind(self) -> None:
         viewer = self.viewer
         self.play.on_click(lambda _: viewer.set_playing(not viewer.playing))
         self.step_button.on_click(lambda _: self._guard(viewer.single_step))
-        self.reset_button.on_click(lambda _: self._guard(self.pg.reset))
+        self.reset_button.on_click(lambda _: self._guard(self._on_reset))
         self.speed.on_update(lambda e: setattr(self.settings, "speed", float(e.target.value)))
         self.click_sets.on_update(lambda e: setattr(self.settings, "click_target",
                                                     e.target.value))
         self.max_steps.on_update(lambda e: self._guard(setattr, self.pg, "max_steps",
-                                                       e.target.value))
+                                                       e.target.value, near="max_steps"))
         self.planner.on_update(lambda e: self._not_syncing(self._on_planner, e.target.value))
         self.map.on_update(lambda e: self._not_syncing(self._on_map, e.target.value))
         for name, box in self.compare.items():
             box.on_update(lambda e, n=name: self._not_syncing(self._on_compare))
         self.lesson.on_update(lambda e: self._not_syncing(self._on_lesson, e.target.value))
-        self.color_by.on_update(lambda e: None if self._colour_sync else self._on_colouring())
-        self.value_kind.on_update(lambda e: self._not_syncing(self._on_colouring))
-        self.lift.on_update(lambda e: self._not_syncing(self._on_colouring))
-        self.show_candidates.on_update(lambda e: self._not_syncing(self._on_colouring))
+        for control in (self.color_by, self.value_kind, self.lift, self.show_candidates,
+                        self.hide_rejected):
+            control.on_update(lambda e: self._user(e, self._on_colouring))
         self.camera.on_update(lambda e: self._guard(setattr, self.settings, "camera_view",
                                                     e.target.value))
         self.reset_params.on_click(lambda _: self._guard(self._on_reset_params))
+        self.history.on_update(lambda e: self._user(e, viewer.freeze, int(e.target.value)))
+        self.live_button.on_click(lambda _: self._guard(viewer.freeze, None))
+        self.resume_button.on_click(lambda _: self._guard(viewer.resume_here))
+        self.pin_number.on_update(lambda e: self._user(e, viewer.pin, int(e.target.value)))
+        self.explain_next.on_click(lambda _: self._guard(self._explain, +1))
+        self.explain_back.on_click(lambda _: self._guard(self._explain, -1))
+        self.explain_exit.on_click(lambda _: self._guard(self._explain, None))
+        self.plot_quantity.on_update(lambda e: self._guard(self._forget_plots))
 
     # ---------------------------------------------------------- callbacks
     def _not_syncing(self, function: Any, *args: Any) -> None:
         if not self._syncing:
             self._guard(function, *args)
 
-    def _guard(self, function: Any, *args: Any) -> None:
+    def _user(self, event: Any, function: Any, *args: Any) -> None:
+        """A control's callback, unless the value is the one the draw thread just set."""
+        control = event.target
+        if self._syncing or self._drawn_values.get(id(control), object()) == control.value:
+            return
+        self._guard(function, *args)
+
+    def _set(self, control: Any, value: Any) -> None:
+        """Set a control from the draw thread without it counting as a user's edit."""
+        if control.value != value:
+            self._drawn_values[id(control)] = value
+            control.value = value
+
+    def _guard(self, function: Any, *args: Any, near: str | None = None) -> None:
         """Run a callback; a bad input shows a message instead of raising."""
         try:
             function(*args)
         except (ParameterError, ValueError) as error:
-            self.show_error(str(error))
+            self.show_error(str(error), near=near)
         else:
-            self.show_error("")
+            self.show_error("", near=near)
         self.viewer.request_redraw()
 
-    def show_error(self, text: str) -> None:
+    def show_error(self, text: str, *, near: str | None = None) -> None:
+        """The message at the top of the panel and, for a control's error, under that control."""
         self.message.content = f"**⚠ {text}**" if text else ""
+        if near is None or near not in self.control_folders and near != "max_steps":
+            return
+        slot = self.error_slots.get(near)
+        if slot is None and text:
+            control = {**self.param_controls, **self.weight_controls,
+                       "max_steps": self.max_steps}[near]
+            folder = self.control_folders.get(near)
+            with folder if folder is not None else self.tabs["Run"]:
+                slot = self.gui.add_markdown("", order=control.order + 1e-3)
+            self.error_slots[near] = slot
+        if slot is not None:
+            slot.content = f"<span style='color:#c00'>⚠ {text}</span>" if text else ""
+            slot.visible = bool(text)
 
     def _on_param(self, key: str, value: Any) -> None:
         if self._syncing:
@@ -241,11 +334,15 @@ class Gui:
         try:
             self.pg.set_param(key, value)
         except ParameterError as error:
-            self.show_error(str(error))
             self.sync_params()  # back to the value the planner uses
+            self.show_error(f"{error} — kept {key} = {self.pg.param_value(key)}", near=key)
         else:
-            self.show_error("")
+            self.show_error("", near=key)
         self.viewer.request_redraw()
+
+    def _on_reset(self) -> None:
+        self.settings.frozen_step = None
+        self.pg.reset()
 
     def _on_planner(self, name: str) -> None:
         self.pg.set_planner(name)
@@ -259,20 +356,30 @@ class Gui:
             self.sync()
 
     def _on_compare(self) -> None:
-        self.pg.set_compare([n for n, box in self.compare.items() if box.value])
+        self.pg.set_compare([n for n, box in self.compare.items()
+                             if box.value and n != self.pg.planner_name])
 
     def _on_lesson(self, title: str) -> None:
+        viewer, pg = self.viewer, self.pg
         if title == NO_LESSON:
             self.lesson_note.content = "Pick a prepared failure case."
+            pg.set_compare(())
+            self.sync()
             return
         lesson = LESSONS[title]
-        self.viewer.set_playing(False)
-        self.viewer.load_map(lesson.map_name)
-        self.pg.set_planner(lesson.planner)
-        self.pg.reset_params()
-        self.pg.set_compare(lesson.compare)
+        viewer.set_playing(False)
+        self.settings.frozen_step, self.settings.pinned = None, None
+        viewer.load_map(lesson.map_name)
+        pg.set_planner(lesson.planner)
+        pg.reset_params()
+        pg.set_compare(lesson.compare)
         self.settings.color_by = lesson.color_by
-        self.lesson_note.content = lesson.note
+        for _ in range(lesson.key_step):  # play to the moment that matters
+            if not pg.step():
+                break
+        viewer.frame_robot()
+        self.lesson_note.content = (f"*Paused at cycle {pg.steps}: open the "
+                                    f"**{lesson.tab}** tab.*\n\n{lesson.note}")
         self.build_weights()
         self.sync()
 
@@ -282,10 +389,19 @@ class Gui:
         settings.value_kind = self.value_kind.value
         settings.lift_scale = float(self.lift.value)
         settings.show_candidates = bool(self.show_candidates.value)
+        settings.hide_rejected = bool(self.hide_rejected.value)
 
     def _on_reset_params(self) -> None:
         self.pg.reset_params()
         self.sync_params()
+
+    def _explain(self, step: int | None) -> None:
+        self.viewer.set_playing(False)
+        stage = self.settings.explain_stage
+        self.settings.explain_stage = 0 if step is None else max(0, min(9, stage + step))
+
+    def _forget_plots(self) -> None:
+        self._plotted = ()
 
     # --------------------------------------------------------------- sync
     def sync_params(self) -> None:
@@ -297,6 +413,10 @@ class Gui:
         finally:
             self._syncing = False
 
+    def sync_pin(self) -> None:
+        pinned = self.settings.pinned
+        self._set(self.pin_number, -1 if pinned is None else pinned)
+
     def sync(self) -> None:
         """Every control to the playground's state (after a planner/map/lesson change)."""
         self._syncing = True
@@ -305,37 +425,51 @@ class Gui:
             self.map.options = self.pg.map_names
             self.map.value = self.pg.map_name
             for name, box in self.compare.items():
-                box.value = name in self.pg.compare
+                box.value = name in self.pg.compare and name != self.pg.planner_name
+                box.disabled = name == self.pg.planner_name  # the main robot runs it
             self.planner_note.content = PRESETS[self.pg.planner_name].description
+            if self.lesson.value != NO_LESSON and not self.pg.compare:
+                self.lesson.value = NO_LESSON
         finally:
             self._syncing = False
         self.sync_params()
 
-    def update_panels(self, decision: Any, coloring: Any, metrics: dict[str, dict],
-                      status: str) -> None:
-        """Per-frame panel contents: status, legend, breakdown, (v, ω) view, metrics."""
-        self.status.content = status
+    def update_panels(self, frame: Frame) -> None:
+        """Per-frame panel contents: status, history, tables, figure, legend, plots."""
+        decision, settings = frame.decision, self.settings
+        self.status.content = frame.status
         self.play.label = "Pause" if self.viewer.playing else "Play"
+        self._update_history(frame)
         if decision is not None:
             options = quantities(decision)
-            wanted = self.settings.color_by if self.settings.color_by in options else "total"
-            if tuple(self.color_by.options) != tuple(options) or self.color_by.value != wanted:
-                self._colour_sync = True  # the draw thread's own flag: user edits still count
-                try:
-                    if tuple(self.color_by.options) != tuple(options):
-                        self.color_by.options = options
-                    self.color_by.value = wanted
-                finally:
-                    self._colour_sync = False
-            self.breakdown.content = breakdown_table(decision)
-            params = self.pg.planner.params
-            if len(decision.controls) == params.candidates:
-                self.vspace.image = velocity_space_image(
-                    decision, params.v_samples, params.yaw_rate_samples,
-                    cell_px=max(2, min(12, 320 // max(params.yaw_rate_samples, 1))))
-                self.vspace_caption.content = vspace_caption(decision)
+            if tuple(self.color_by.options) != tuple(options):
+                self._drawn_values[id(self.color_by)] = self.color_by.value
+                self.color_by.options = options
+            wanted = settings.color_by if settings.color_by in options else "total"
+            self._set(self.color_by, wanted)
+            self.breakdown.content = breakdown_table(decision, pinned=frame.pinned,
+                                                     margins=frame.margins)
+            self.vspace.image = velocity_space_figure(
+                decision, frame.params, frame.state, pinned=frame.pinned,
+                stage=frame.stage or 9)
+            self.vspace.visible = True
+            self.vspace_caption.content = vspace_caption(decision)
+            self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
+                                                      frame.state, settings, frame.coloring)
+                                         if frame.stage else
+                                         f"Explain this cycle in {len(EXPLAIN_STAGES)} stages: "
+                                         "press *next stage*.")
         else:
-            self.breakdown.content = "Episode over: reset, or click a new goal to continue."
+            self.breakdown.content = ("Main robot's episode over: reset, or click a new goal "
+                                      "to continue.")
+            self.vspace.visible = False
+            self.vspace_caption.content = "No cycle: the main robot's episode has ended."
+            self.explain_note.content = ""
+        self.sensitivity.content = (
+            sensitivity_table(frame.sensitivity) if frame.sensitivity is not None else
+            "<div style='font-size:0.8em'>Pause to see how far each weight can move "
+            "before the choice changes.</div>")
+        coloring = frame.coloring
         legend = coloring.legend if coloring is not None else ""
         if decision is not None:
             steps = decision.rollouts.shape[1] - 1
@@ -345,17 +479,83 @@ class Gui:
                            f"{len(decision.rollouts)} rollouts (evenly spaced).</div>")
         self.legend.content = legend
         self.colorbar.visible = coloring is not None and coloring.label != "rejected_by"
-        self.metrics.content = metrics_table(metrics)
+        self.metrics.content = metrics_table(frame.metrics)
+        self._update_plots(frame)
 
+    def _update_history(self, frame: Frame) -> None:
+        steps = frame.steps
+        self.history.disabled = steps == 0
+        low = min(frame.first_kept, max(steps - 1, 0))
+        high = max(steps, low + 1)
+        if (self.history.min, self.history.max) != (low, high):
+            self._drawn_values[id(self.history)] = self.history.value
+            self.history.min, self.history.max = low, high
+        self._set(self.history, steps if frame.frozen_step is None else frame.frozen_step)
+        self.resume_button.disabled = frame.frozen_step is None
+        self.rescore_note.content = (frame.rescore_note or
+                                     ("Frozen: move a weight (Params) to re-score this cycle."
+                                      if frame.frozen_step is not None else
+                                      "Live. Drag *cycle* back to freeze a past cycle."))
 
+    def _update_plots(self, frame: Frame) -> None:
+        quantity = self.plot_quantity.value
+        robots = [key for key in frame.robots if frame.series.get(key)]
+        signature = (quantity, tuple(robots), frame.steps, frame.version)
+        if signature == self._plotted or not robots:
+            return
+        self._plotted = signature
+        main_rows = frame.series.get("", [])
+        steps = sorted({int(row["step"]) for key in robots for row in frame.series[key]})
+        x = np.array(steps, float) * frame.params.dt
+        names = {key: (key or self.pg.planner_name) for key in robots}
+        columns = []
+        for key in robots:
+            by_step = {int(row["step"]): row.get(quantity, np.nan) for row in frame.series[key]}
+            columns.append(np.array([by_step.get(s, np.nan) for s in steps], float))
+        colors = [ROBOT_RGB, *GHOST_RGBS]
+        series = ({"label": "t [s]"},) + tuple(
+            {"label": names[key], "stroke": "rgb({},{},{})".format(*colors[i % len(colors)]),
+             "width": 2} for i, key in enumerate(robots))
+        unit = PLOT_UNITS.get(quantity, "")
+        self._plot("robots", (x, *columns), series, f"{quantity} [{unit}]" if unit else quantity)
+        term_keys = [k[5:] for k in (main_rows[0] if main_rows else {}) if k.startswith("term:")]
+        if main_rows and term_keys:
+            main_x = np.array([row["time"] for row in main_rows])
+            term_columns = tuple(np.array([row[f"term:{k}"] for row in main_rows])
+                                 for k in term_keys)
+            palette = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                       "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+            term_series = ({"label": "t [s]"},) + tuple(
+                {"label": k, "stroke": palette[i % len(palette)], "width": 1.5}
+                for i, k in enumerate(term_keys))
+            self._plot("terms", (main_x, *term_columns), term_series,
+                       "chosen candidate: contribution per term (main robot)")
+        self.plot_note.content = (f"{len(steps)} cycles; x = time on the obstacles' clock "
+                                  "(s).")
+
+    def _plot(self, name: str, data: tuple, series: tuple, title: str) -> None:
+        handle = self.plots.get(name)
+        labels = tuple(s["label"] for s in series)
+        if handle is not None and getattr(handle, "_labels", None) == labels \
+                and handle.title == title:
+            handle.data = data
+            return
+        if handle is not None:
+            handle.remove()
+        with self.tabs["Plots"]:
+            handle = self.gui.add_uplot(data, series, title=title, aspect=1.6,
+                                        order=10 if name == "robots" else 11)
+        handle._labels = labels
+        self.plots[name] = handle
 def scene_key() -> str:
     """HTML key of the scene layers (their colours come from app.viewer.scene)."""
-    items = ((ROBOT_RGB, "robot (disc of its radius, white bar = heading)"),
+    items = ((ROBOT_RGB, "robot (flat disc of its radius, white bar = heading)"),
              (PATH_RGB, "A* global path"), (LOCAL_PATH_RGB, "local path segment P_local"),
              (OBSTACLE_RGB, "moving obstacles"), (GOAL_RGB, "goal"), (START_RGB, "start"),
-             (CHOSEN_COLOR, "chosen rollout (thick)"), (RUNNER_UP_COLOR, "runner-up rollout"))
+             (CHOSEN_COLOR, "chosen rollout (thick, black outline)"),
+             (RUNNER_UP_COLOR, "runner-up rollout"), (PINNED_COLOR, "pinned rollout"))
     lines = "<br/>".join(f"{swatch(color)} {text}" for color, text in items)
     return ('<div style="font-size:0.8em;line-height:1.5">' + lines +
             "<br/>Executed trajectory coloured by speed, 0 → v_max on the same scale; "
             "ghost robots and their trajectories in their own colour. Click the ground to "
-            "set the goal, shift-click to move the start.</div>")
+            "set the goal, shift-click to move the start, ctrl-click to pin a rollout.</div>")

@@ -24,6 +24,9 @@ class Lesson:
     compare : tuple of str, ghost planners
     color_by : str, candidate colouring ("total", "rejected_by" or a term key)
     note : str, markdown: what to look for
+    key_step : int, the cycle the lesson plays to and pauses at (the moment that matters,
+        measured with the paper defaults: see tests/test_viewer.py)
+    tab : str, the panel tab that shows the point
     """
 
     title: str
@@ -32,6 +35,8 @@ class Lesson:
     compare: tuple[str, ...]
     color_by: str
     note: str
+    key_step: int = 0
+    tab: str = "Inspect"
 
 
 LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
@@ -43,7 +48,8 @@ LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
         "episode ends as *stuck*. Colour by `heading`: the brightest rollouts point into "
         "the pocket. The MC-DWA ghost also scores `path_adherence` to the A* path, which "
         "leads around it. Single-step the cycles where the two robots diverge and compare "
-        "their *Why this one* tables; try raising `clearance` for the blue robot."),
+        "their *Why this one* tables; try raising `clearance` for the blue robot.",
+        key_step=80),
     Lesson(
         "Distant blocking obstacle", "blocking_00", "dwa", ("mc-dwa",), "total",
         "**Distant blocking obstacle.** A long wall crosses the direct line far ahead. "
@@ -51,19 +57,25 @@ LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
         "wrong with heading straight at the wall until it enters the horizon. "
         "MC-DWA's `path_adherence` and `dual_heading` (θ_final from the A* path) can bend "
         "the course early. Compare the two trajectories and the *PL* column in Metrics; "
-        "then lengthen `horizon` and see when classic DWA starts to turn."),
+        "then lengthen `horizon` and see when classic DWA starts to turn.",
+        key_step=90, tab="Run"),
     Lesson(
         "Narrow door", "door_00", "dwa", ("mc-dwa",), "rejected_by",
         "**Narrow door.** The door is only a little wider than the robot. Colour by "
         "`rejected_by`: near the walls most candidates are removed by `braking` (V_safe) "
         "or `collision`, and the (v, ω) view in *Why this one* shows how few admissible "
         "cells remain. Lower `safety_margin` or `v_max`, or raise `path_adherence` on the "
-        "MC-DWA ghost, and see which robot finds the gap."),
+        "MC-DWA ghost, and see which robot finds the gap.",
+        key_step=50, tab="Window"),
     Lesson(
         "Moving obstacle", "moving_00", "dwa", ("pred-dwa", "mc-dwa"), "clearance",
         "**Moving obstacles.** Red discs patrol across the route. Classic DWA scores "
         "clearance against where the discs are *now*; the Pred-DWA ghost predicts them at "
-        "constant velocity at every rollout time step. Colour by `clearance` and "
-        "single-step as a disc approaches: a snapshot planner may happily drive into the "
-        "space the disc is about to occupy. Compare MSD and the outcome in Metrics."),
+        "constant velocity at every rollout time step. What really happens with the paper "
+        "defaults: *both* collide, at cycle 195 and 194 (t ≈ 19.5 s) — predicting the disc "
+        "is not enough when the terms still pull straight at the goal and the 3 s horizon "
+        "leaves no room to dodge; MC-DWA's path terms keep it on the A* route and it reaches "
+        "the goal. The lesson pauses 10 cycles before the crash: colour by `clearance`, "
+        "pin a rollout that swerves, and single-step to watch the admissible set shrink.",
+        key_step=185),
 )}

@@ -2,8 +2,10 @@
 
 World frame = map frame: x east, y north, z up, metres. The ground image sits
 at z = 0, candidates a few centimetres above it. All candidate rollouts of a
-cycle are one ``add_line_segments`` node; the chosen and runner-up rollouts
-are a second, thicker node on top.
+cycle are one ``add_line_segments`` call per layer: the rejected ones lowest, the
+admissible ones above them (so 750 grey rollouts never hide 50 coloured ones), and
+the chosen, runner-up and pinned rollouts thick, over a black outline, on top of
+everything, including the local path and the flat, translucent robot disc.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from mcdwa import Decision, GridMap
 
 from .colours import (
     CHOSEN_COLOR,
+    OUTLINE_COLOR,
+    PINNED_COLOR,
     RUNNER_UP_COLOR,
     Coloring,
     segment_colors,
@@ -38,6 +42,11 @@ OBSTACLE_RGB = (220, 60, 60)
 PATH_RGB = (25, 25, 25)
 LOCAL_PATH_RGB = (255, 140, 0)
 GHOST_RGBS = ((255, 99, 132), (255, 206, 86), (153, 102, 255), (75, 192, 192), (201, 203, 207))
+ROBOT_HEIGHT = 0.02  # m: a flat disc, so the rollouts starting at its centre show above it
+#: m above the ground, bottom to top
+LOCAL_PATH_Z, REJECTED_Z, ADMISSIBLE_Z, OUTLINE_Z, PICKED_Z = 0.045, 0.06, 0.08, 0.10, 0.11
+CANDIDATE_NODES = ("/candidates/rejected", "/candidates/admissible", "/candidates/outline",
+                   "/candidates/chosen")
 
 
 def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
@@ -127,6 +136,7 @@ class SceneLayers:
         self.scene = server.scene
         self.obstacle_handles: list[Any] = []
         self.robot_handles: dict[str, Any] = {}
+        self.candidate_handles: dict[str, Any] = {}  # node name -> the handle last drawn
         self.scene.set_up_direction("+z")
 
     # ---------------------------------------------------------------- static
@@ -176,12 +186,13 @@ class SceneLayers:
         handle = self.robot_handles.get(name)
         if handle is None or handle[1] != (radius, color, opacity):
             frame = self.scene.add_frame(name, show_axes=False)
-            self.scene.add_cylinder(f"{name}/body", radius=radius, height=0.25, color=color,
-                                    opacity=opacity, position=(0.0, 0.0, 0.125),
-                                    cast_shadow=False)
+            self.scene.add_cylinder(f"{name}/body", radius=radius, height=ROBOT_HEIGHT,
+                                    color=color, opacity=opacity if opacity else 0.6,
+                                    position=(0.0, 0.0, ROBOT_HEIGHT / 2), cast_shadow=False)
             self.scene.add_box(f"{name}/heading", color=(255, 255, 255),
-                               dimensions=(radius, 0.08, 0.04), opacity=opacity,
-                               position=(radius / 2, 0.0, 0.27), cast_shadow=False)
+                               dimensions=(radius, 0.06, 0.01), opacity=opacity,
+                               position=(radius / 2, 0.0, ROBOT_HEIGHT + 0.005),
+                               cast_shadow=False)
             handle = (frame, (radius, color, opacity))
             self.robot_handles[name] = handle
         frame = handle[0]
@@ -226,32 +237,71 @@ class SceneLayers:
         self.scene.add_line_segments(name, points, colors=colors,
                                      thickness=0.08 if color is None else 0.05)
 
-    def draw_candidates(self, decision: Decision | None, coloring: Coloring | None, *,
-                        lift_scale: float = 0.0, visible: bool = True) -> None:
-        """Every rollout of the cycle in one line-segment node, the chosen one on top.
+    def hide(self, *names: str) -> None:
+        """Empty, invisible line-segment nodes (cheaper than removing and re-adding)."""
+        for name in names:
+            self.candidate_handles[name] = self.scene.add_line_segments(
+                name, np.zeros((1, 2, 3)), colors=(0, 0, 0), visible=False)
 
-        ``lift_scale`` (m) raises each rollout by its colour-scale score × scale.
+    def draw_candidates(self, decision: Decision | None, coloring: Coloring | None, *,
+                        lift_scale: float = 0.0, visible: bool = True,
+                        hide_rejected: bool = False, picked: bool = True,
+                        pinned: int | None = None) -> None:
+        """The cycle's rollouts: rejected, then admissible, then the picked ones on top.
+
+        ``lift_scale`` (m) raises each rollout by its colour-scale score × scale;
+        ``picked`` draws the chosen (white) and runner-up (cyan) thick over a black
+        outline, ``pinned`` adds that candidate in magenta.
         """
         if decision is None or coloring is None or not visible:
-            for name in ("/candidates/all", "/candidates/chosen"):
-                self.scene.add_line_segments(name, np.zeros((1, 2, 3)), colors=(0, 0, 0),
-                                             visible=False)
+            self.hide(*CANDIDATE_NODES)
             return
         lift = coloring.score * lift_scale
         steps = decision.rollouts.shape[1] - 1
         shown = drawn_candidates(len(decision.rollouts), steps)
-        self.scene.add_line_segments(
-            "/candidates/all", segments(decision.rollouts[shown], lift=lift[shown]),
-            colors=segment_colors(coloring.colors[shown], steps), thickness=1.5,
-            thickness_units="screen")  # legible at any zoom
-        picked = [i for i in (decision.runner_up, decision.best) if i >= 0]
-        if picked:
-            colors = np.array([RUNNER_UP_COLOR if i == decision.runner_up else CHOSEN_COLOR
-                               for i in picked], dtype=np.uint8)
-            self.scene.add_line_segments(
-                "/candidates/chosen", segments(decision.rollouts[picked], lift=lift[picked],
-                                               height=0.05),
-                colors=segment_colors(colors, steps), thickness=4.0, thickness_units="screen")
-        else:
-            self.scene.add_line_segments("/candidates/chosen", np.zeros((1, 2, 3)),
-                                         colors=(0, 0, 0), visible=False)
+        admissible = decision.admissible[shown]
+        for name, mask, height in (("/candidates/rejected", ~admissible, REJECTED_Z),
+                                   ("/candidates/admissible", admissible, ADMISSIBLE_Z)):
+            rows = shown[mask]
+            if not len(rows) or (hide_rejected and name == "/candidates/rejected"):
+                self.hide(name)
+                continue
+            self.candidate_handles[name] = self.scene.add_line_segments(
+                name, segments(decision.rollouts[rows], lift=lift[rows], height=height),
+                colors=segment_colors(coloring.colors[rows], steps), thickness=1.5,
+                thickness_units="screen")  # legible at any zoom
+        marked = [(i, RUNNER_UP_COLOR) for i in (decision.runner_up,) if picked and i >= 0]
+        marked += [(i, CHOSEN_COLOR) for i in (decision.best,) if picked and i >= 0]
+        if pinned is not None and 0 <= pinned < len(decision.rollouts):
+            marked.append((pinned, PINNED_COLOR))
+        if not marked:
+            self.hide("/candidates/outline", "/candidates/chosen")
+            return
+        index = np.array([i for i, _ in marked])
+        colors = np.array([c for _, c in marked], dtype=np.uint8)
+        rollouts = decision.rollouts[index]
+        self.candidate_handles["/candidates/outline"] = self.scene.add_line_segments(
+            "/candidates/outline", segments(rollouts, lift=lift[index], height=OUTLINE_Z),
+            colors=OUTLINE_COLOR, thickness=8.0, thickness_units="screen")
+        self.candidate_handles["/candidates/chosen"] = self.scene.add_line_segments(
+            "/candidates/chosen", segments(rollouts, lift=lift[index], height=PICKED_Z),
+            colors=segment_colors(colors, steps), thickness=4.5, thickness_units="screen")
+
+    def draw_samples(self, decision: Decision | None, visible: bool) -> None:
+        """Explain mode, stage "samples": where each candidate is after one period."""
+        if decision is None or not visible:
+            self.scene.add_point_cloud("/explain/samples", np.zeros((1, 3)), colors=(0, 0, 0),
+                                       visible=False)
+            return
+        points = np.column_stack([decision.rollouts[:, 1, :2],
+                                  np.full(len(decision.rollouts), ADMISSIBLE_Z)])
+        self.scene.add_point_cloud("/explain/samples", points.astype(np.float32),
+                                   colors=(20, 20, 20), point_size=0.03, point_shape="circle")
+
+
+def nearest_candidate(decision: Decision, point: np.ndarray) -> int:
+    """The candidate whose drawn rollout passes closest to a ground point (x, y), m."""
+    shown = drawn_candidates(len(decision.rollouts), decision.rollouts.shape[1] - 1)
+    xy = decision.rollouts[shown, :, :2]  # (K', N+1, 2)
+    distance = np.hypot(xy[..., 0] - point[0], xy[..., 1] - point[1]).min(axis=1)
+    return int(shown[int(np.argmin(distance))])

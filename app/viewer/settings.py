@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-CLICK_TARGETS = ("goal", "start")
+CLICK_TARGETS = ("goal", "start", "pin candidate")
 
 
 @dataclass
@@ -28,11 +28,19 @@ class ViewSettings:
     show_candidates : bool
         Draw the candidate rollouts.
     camera_view : str
-        One of :data:`app.viewer.state.CAMERA_VIEWS`; "follow robot" moves the
-        camera with the robot on every frame.
+        One of :data:`app.viewer.state.CAMERA_VIEWS`; the following views move every
+        camera with the robot by its displacement (zoom and orbit stay the user's).
     click_target : str
-        What a plain click on the ground moves, one of :data:`CLICK_TARGETS`
-        (a shift-click always moves the start).
+        What a plain click on the ground does, one of :data:`CLICK_TARGETS`
+        (a shift-click always moves the start, a ctrl-click pins the nearest rollout).
+    hide_rejected : bool
+        Draw only the admissible rollouts.
+    frozen_step : int or None
+        A past cycle shown as it was (the history slider); None = the live cycle.
+    pinned : int or None
+        Candidate index whose per-term table and margins are shown, highlighted magenta.
+    explain_stage : int
+        0 = off, else stage 1..9 of explain-this-cycle.
     """
 
     speed: float = 1.0
@@ -42,3 +50,7 @@ class ViewSettings:
     show_candidates: bool = True
     camera_view: str = "robot"
     click_target: str = "goal"
+    hide_rejected: bool = False
+    frozen_step: int | None = None
+    pinned: int | None = None
+    explain_stage: int = 0

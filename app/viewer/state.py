@@ -16,7 +16,9 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
+from collections import deque
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from functools import wraps
 from pathlib import Path
 from typing import Any
@@ -31,12 +33,14 @@ from mcdwa import (
     MapError,
     NoPathError,
     ParameterError,
+    Params,
     Planner,
     load_map,
     make_planner,
     obstacle_states,
     parameter_specs,
 )
+from mcdwa.dwa.evaluate import edge_clearance
 from mcdwa.experiments.sim import RUNNING, Simulation, check_max_steps, check_point
 from mcdwa.maps.bundled import bundled_maps, resolve_map
 from mcdwa.maps.obstacles import MovingObstacle
@@ -45,6 +49,82 @@ DEFAULT_MAX_STEPS = 500  # Table I
 #: Parameter groups whose overrides ghosts (other planners in compare mode) share:
 #: robot limits, time and sampling describe the robot, not the planner.
 SHARED_GROUPS = ("time", "limits", "sampling", "term", "path", "evaluation")
+#: Executed cycles kept whole (rollouts and all) per robot for the history scrub bar;
+#: 200 cycles of K = 800, N = 20 are about 130 MB. The time plots keep every cycle.
+HISTORY_CYCLES = 200
+#: The quantities of the time plots, besides one contribution per term.
+SERIES = ("time", "v", "yaw_rate", "total", "admissible", "clearance")
+
+
+@dataclass(frozen=True)
+class CycleRecord:
+    """One executed planning cycle of one robot, exactly as it was planned.
+
+    Attributes
+    ----------
+    step : int, the playground's cycle number (0 = the first since the reset)
+    sim_step : int, the cycle's number in its simulation (differs after a goal click
+        restarted an ended episode)
+    simulation : int, ``id`` of the Simulation that ran it
+    time : float, s on the obstacles' clock
+    state : ndarray of shape (5,), the state the cycle planned from
+    obstacles : ndarray of shape (J, 5), the moving obstacles it saw
+    decision : Decision
+    params : Params
+    goal : ndarray of shape (2,), path : ndarray of shape (M, 2)
+    no_admissible_steps : int, the simulation's count before this cycle
+    """
+
+    step: int
+    sim_step: int
+    simulation: int
+    time: float
+    state: np.ndarray
+    obstacles: np.ndarray
+    decision: Decision
+    params: Params
+    goal: np.ndarray
+    path: np.ndarray
+    no_admissible_steps: int
+
+
+def cycle_series(record: CycleRecord, grid: GridMap) -> dict[str, float]:
+    """One row of the time plots: t (s), v (m/s), ω (rad/s), the chosen total, the admissible
+    count, the robot's edge clearance (m, static and moving obstacles) and each term's
+    contribution (weighted, normalised value) of the chosen candidate (NaN without one)."""
+    decision = record.decision
+    best = decision.best
+    here = decision.rollouts[max(best, 0):max(best, 0) + 1, :1]  # point 0 = the state
+    clearance = float(edge_clearance(here, grid, record.obstacles, record.params)[0, 0])
+    row = {"step": float(record.step), "time": record.time, "v": float(record.state[3]),
+           "yaw_rate": float(record.state[4]),
+           "total": float(decision.total[best]) if best >= 0 else math.nan,
+           "admissible": float(decision.admissible.sum()), "clearance": clearance}
+    for key in decision.term_keys:
+        row[f"term:{key}"] = float(decision.weighted[key][best]) if best >= 0 else math.nan
+    return row
+
+
+def rewind(simulation: Simulation, record: CycleRecord) -> None:
+    """Put ``simulation`` back to the moment before ``record``'s cycle was executed.
+
+    The trajectory, commands, obstacle track and counters are cut to ``record.step``
+    and the goal and path restored, so its next :meth:`~Simulation.decision` plans from
+    the recorded state with the same context (history, obstacles, clock). This edits the
+    simulation's internal lists (there is no public rewind; the viewer tests check that
+    the decision after a rewind equals the recorded one).
+    """
+    step = record.sim_step
+    simulation._states = simulation._states[:step + 1]
+    simulation._commands = simulation._commands[:step]
+    simulation._obstacle_track = simulation._obstacle_track[:step + 1]
+    simulation.planning_times = simulation.planning_times[:step]
+    simulation.no_admissible_steps = record.no_admissible_steps
+    simulation.reason = None
+    simulation.goal, simulation.path = record.goal.copy(), record.path
+    if simulation._clock[1] > step:
+        simulation._clock = (record.time, step)
+    simulation._preview = None
 
 
 def _locked(method: Callable) -> Callable:
@@ -86,7 +166,18 @@ def ground_point(ray_origin: Any, ray_direction: Any, *, z: float = 0.0) -> np.n
     return origin[:2] + distance * direction[:2]
 
 
-CAMERA_VIEWS = ("robot", "follow robot", "map overview")
+CAMERA_VIEWS = ("robot", "follow robot", "top-down", "map overview")
+#: Views whose camera moves with the robot (by its displacement: zoom, orbit and pan stay).
+FOLLOWING_VIEWS = ("robot", "follow robot", "top-down")
+TOP_DOWN_HEIGHT = 14.0  # m above the robot
+
+
+def follow(camera: Any, delta: Any) -> None:
+    """Shift a camera (anything with ``position`` and ``look_at``) by ``delta`` (3,), m:
+    the view keeps its distance, angle and zoom, and the robot stays where it was on screen."""
+    delta = np.asarray(delta, float)
+    camera.position = tuple(np.asarray(camera.position, float) + delta)
+    camera.look_at = tuple(np.asarray(camera.look_at, float) + delta)
 
 
 def camera_pose(grid: GridMap, start: Any, goal: Any,
@@ -96,8 +187,9 @@ def camera_pose(grid: GridMap, start: Any, goal: Any,
     ``"robot"``: 3 m ahead of the start towards the goal, seen from 9 m
     behind and 9 m above (the candidates are legible); ``"follow robot"``: the
     same, with ``start`` the robot's current pose (x, y, yaw) and looking along
-    its heading; ``"map overview"``: the map centre from the south, high enough
-    to see the whole map.
+    its heading; ``"top-down"``: straight down on ``start`` from
+    :data:`TOP_DOWN_HEIGHT` (a hair south, so "up" on screen is +y); ``"map overview"``:
+    the map centre from the south, high enough to see the whole map.
 
     Returns
     -------
@@ -112,6 +204,9 @@ def camera_pose(grid: GridMap, start: Any, goal: Any,
         return look_at + np.array([0.0, -0.55 * size, 0.85 * size]), look_at
     if view not in CAMERA_VIEWS:
         raise ValueError(f"camera view {view!r}; known: {', '.join(CAMERA_VIEWS)}")
+    if view == "top-down":
+        look_at = np.array([*start, 0.0])
+        return look_at + np.array([0.0, -0.01, TOP_DOWN_HEIGHT]), look_at
     if view == "follow robot" and pose.size >= 3:
         goal = start + np.array([math.cos(pose[2]), math.sin(pose[2])])
     offset = goal - start
@@ -332,6 +427,8 @@ class Playground:
                   for name in self.compare if name != self.planner_name}
         self.start, self.main, self.ghosts = start, main, ghosts
         self.steps = 0
+        self.records: dict[str, deque[CycleRecord]] = {}
+        self.series: dict[str, list[dict[str, float]]] = {}
         self._replan_preview()
 
     @_locked
@@ -396,12 +493,62 @@ class Playground:
         """
         if self.finished:
             return False
-        for simulation in self._runs().values():
+        for key, simulation in self._runs().items():
             if not simulation.done:
+                record = CycleRecord(
+                    step=self.steps, sim_step=simulation.steps, simulation=id(simulation),
+                    time=simulation.time, state=simulation.state,
+                    obstacles=simulation.obstacle_array(), decision=simulation.decision(),
+                    params=simulation.planner.params, goal=simulation.goal,
+                    path=simulation.path, no_admissible_steps=simulation.no_admissible_steps)
+                self.records.setdefault(key, deque(maxlen=HISTORY_CYCLES)).append(record)
+                self.series.setdefault(key, []).append(cycle_series(record, self.grid))
                 simulation.step()
         self.steps += 1
         self._replan_preview()
         return True
+
+    def record(self, step: int, which: str = "") -> CycleRecord | None:
+        """The executed cycle ``step`` of a robot ("" = main), or None if not kept
+        (older than :data:`HISTORY_CYCLES`, or the robot had stopped)."""
+        records = self.records.get(which)
+        if not records or not records[0].step <= step <= records[-1].step:
+            return None
+        return records[step - records[0].step]
+
+    @property
+    def first_kept_step(self) -> int:
+        """The oldest cycle the scrub bar can show (the main robot's)."""
+        records = self.records.get("")
+        return records[0].step if records else 0
+
+    @_locked
+    def resume_from(self, step: int) -> None:
+        """Cut the episode back to cycle ``step``: every robot that ran it returns to the
+        state it planned from, and continues from there with the current parameters.
+
+        Raises
+        ------
+        ValueError
+            The cycle is not kept (see :meth:`record`).
+        """
+        main = self.record(step)
+        if main is None:
+            raise ValueError(f"cycle {step} is not in the kept history "
+                             f"({self.first_kept_step}..{self.steps - 1})")
+        if main.simulation != id(self.main):
+            raise ValueError(f"the main robot's episode restarted after cycle {step}")
+        for key, simulation in self._runs().items():
+            record = self.record(step, key)
+            if record is not None and record.simulation == id(simulation):
+                rewind(simulation, record)
+                records = self.records[key]
+                while records and records[-1].step >= step:
+                    records.pop()
+                self.series[key] = [row for row in self.series[key] if row["step"] < step]
+        self.goal = main.goal.copy()
+        self.steps = step
+        self._replan_preview()
 
     # ------------------------------------------------------------- reports
     @_locked

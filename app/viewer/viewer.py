@@ -19,12 +19,23 @@ import numpy as np
 import viser
 
 from mcdwa import ParameterError
+from mcdwa.dwa.margins import constraint_margins
+from mcdwa.dwa.sensitivity import weight_sensitivity
 
-from .colours import candidate_colors, quantities
+from .colours import candidate_colors
+from .frame import Frame, explain_colouring, rescored, status_text
 from .gui import Gui
-from .scene import GHOST_RGBS, LOCAL_PATH_RGB, PATH_RGB, ROBOT_RGB, SceneLayers
+from .scene import (
+    GHOST_RGBS,
+    LOCAL_PATH_RGB,
+    LOCAL_PATH_Z,
+    PATH_RGB,
+    ROBOT_RGB,
+    SceneLayers,
+    nearest_candidate,
+)
 from .settings import ViewSettings
-from .state import RUNNING, Playground, camera_pose, ground_point, outcome_of
+from .state import FOLLOWING_VIEWS, Playground, camera_pose, follow, ground_point
 
 DISPLAY_HZ = 20.0
 
@@ -63,6 +74,7 @@ class Viewer:
         self.playing = False
         self.settings = ViewSettings()
         self._camera_view = self.settings.camera_view  # the view the cameras were last moved to
+        self._followed: np.ndarray | None = None  # robot (x, y) the cameras last followed
         self.layers = SceneLayers(self.server)
         self._drawn_version = -1
         self._drawn_map: Any = None
@@ -88,16 +100,48 @@ class Viewer:
     # ------------------------------------------------------------- control
     def set_playing(self, playing: bool) -> None:
         self.playing = bool(playing) and not self.playground.finished
+        if self.playing:
+            self.settings.frozen_step = None
+            self.settings.explain_stage = 0
         self.request_redraw()
 
     def single_step(self) -> None:
         self.playing = False
+        self.settings.frozen_step = None
         self.playground.step()
+
+    def pin(self, index: int | None) -> None:
+        """Pin candidate ``index`` of the shown cycle (None: unpin)."""
+        self.settings.pinned = None if index is None or index < 0 else int(index)
+        self.gui.sync_pin()
+        self.request_redraw()
+
+    def freeze(self, step: int | None) -> None:
+        """Show past cycle ``step`` as it was (None or the current step: live)."""
+        self.playing = False
+        pg = self.playground
+        self.settings.frozen_step = None if step is None or step >= pg.steps else int(step)
+        self.request_redraw()
+
+    def resume_here(self) -> None:
+        """Continue the episode from the frozen cycle with the current parameters."""
+        step = self.settings.frozen_step
+        if step is None:
+            raise ValueError("freeze a past cycle first (history slider), then resume from it")
+        self.playground.resume_from(step)
+        self.settings.frozen_step = None
+        self.request_redraw()
 
     def load_map(self, name: str) -> None:
         self.playing = False
         self.playground.load_map(name)
         self._set_camera()
+
+    def frame_robot(self) -> None:
+        """Every camera to the current view's preset pose around the main robot."""
+        self._set_camera(self.playground.main.state[:3])
+        self._followed = self.playground.main.state[:2].copy()
+        self.request_redraw()
 
     def request_redraw(self) -> None:
         self._redraw.set()
@@ -147,65 +191,113 @@ class Viewer:
             time.sleep(max(0.0, interval - (time.perf_counter() - began)))
 
     # ---------------------------------------------------------------- draw
+    def frame(self) -> Frame:
+        """One consistent snapshot of what to draw: live, or the frozen cycle re-scored."""
+        pg, settings = self.playground, self.settings
+        with pg.lock:
+            frozen = settings.frozen_step
+            if frozen is not None and (frozen >= pg.steps or pg.record(frozen) is None):
+                frozen = settings.frozen_step = None
+            runs = {"": pg.main, **pg.ghosts}
+            robots = {}
+            for key, run in runs.items():
+                record = pg.record(frozen, key) if frozen is not None else None
+                states = run.history.states
+                if record is not None and record.simulation == id(run):
+                    robots[key] = (states[:record.sim_step + 1], run.path, record.decision,
+                                   record.params, record.state)
+                else:
+                    robots[key] = (states, run.path, None if frozen is not None
+                                   else run.decision(), run.planner.params, states[-1])
+            main_record = pg.record(frozen) if frozen is not None else None
+            obstacles = main_record.obstacles if main_record else pg.obstacle_array()
+            decision = robots[""][2]
+            note = ""
+            if main_record is not None:
+                decision, note = rescored(main_record.decision, pg.planner)
+            metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
+            for index, m in enumerate(metrics.values()):
+                m["color"] = ROBOT_RGB if index == 0 else GHOST_RGBS[(index - 1) % len(GHOST_RGBS)]
+            series = {key: list(rows) for key, rows in pg.series.items()}
+            frame = Frame(
+                decision=decision, state=robots[""][4], params=robots[""][3], robots=robots,
+                obstacles=obstacles, grid=pg.grid, goal=pg.goal.copy(), start=pg.start.copy(),
+                metrics=metrics, status=status_text(pg, frozen), series=series,
+                frozen_step=frozen, steps=pg.steps, first_kept=pg.first_kept_step,
+                rescore_note=note, version=pg.version, planner_weights=pg.planner.weights)
+        stage = settings.explain_stage if decision is not None else 0
+        frame.stage = stage
+        if decision is not None:
+            quantity, kind = explain_colouring(stage, decision, settings)
+            frame.coloring = candidate_colors(decision, quantity, kind)
+            pinned = settings.pinned
+            if pinned is not None and 0 <= pinned < len(decision.controls):
+                frame.pinned = pinned
+                frame.margins = constraint_margins(decision, pinned, state=frame.state,
+                                                   grid=frame.grid, obstacles=obstacles,
+                                                   params=frame.params)
+            if not self.playing:  # the sensitivity of a still cycle (not per frame)
+                frame.sensitivity = weight_sensitivity(decision)
+        return frame
+
     def draw(self) -> None:
         """Redraw every layer that changed, from one consistent snapshot."""
-        pg = self.playground
-        with pg.lock:
-            grid, goal, start = pg.grid, pg.goal.copy(), pg.start.copy()
-            runs = {"": pg.main, **pg.ghosts}
-            snapshot = {key: (run.history.states, run.path, run.decision(), run.planner.params,
-                              outcome_of(run)) for key, run in runs.items()}
-            obstacles = pg.obstacle_array()
-            metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
-            colors = [ROBOT_RGB, *(GHOST_RGBS[i % len(GHOST_RGBS)] for i in range(len(runs) - 1))]
-            for m, color in zip(metrics.values(), colors, strict=True):
-                m["color"] = color
-            status = (f"t = {pg.sim_time:.1f} s, step {pg.steps}, "
-                      f"**{pg.outcome}**" + ("" if pg.outcome == RUNNING else " — episode over"))
-            version = pg.version
+        frame = self.frame()
         settings = self.settings
-        decision = snapshot[""][2]
-        coloring = None
-        if decision is not None:
-            quantity = settings.color_by if settings.color_by in quantities(decision) else "total"
-            coloring = candidate_colors(decision, quantity, settings.value_kind)
+        decision, grid = frame.decision, frame.grid
         with self.server.atomic():
             if self._drawn_map is not grid:
                 self.layers.draw_map(grid)
                 self._drawn_map = grid
                 self._set_camera()
-            if self._drawn_goal != (*goal, *start):
-                self.layers.draw_goal(goal, start)
-                self._drawn_goal = (*goal, *start)
-            for key, (trajectory, path, _, run_params, _) in snapshot.items():
+            if self._drawn_goal != (*frame.goal, *frame.start):
+                self.layers.draw_goal(frame.goal, frame.start)
+                self._drawn_goal = (*frame.goal, *frame.start)
+            for index, (key, (trajectory, path, _, run_params, state)) in enumerate(
+                    frame.robots.items()):
                 if self._drawn_paths.get(key) is not path:
                     self.layers.draw_path(path, name=f"/path/{key or 'main'}",
                                           color=PATH_RGB if not key else (120, 120, 120),
                                           thickness=0.05 if not key else 0.025)
                     self._drawn_paths[key] = path
-                index = list(snapshot).index(key)
                 color = GHOST_RGBS[(index - 1) % len(GHOST_RGBS)] if key else ROBOT_RGB
-                self.layers.draw_robot(key, trajectory[-1], run_params.robot_radius, color=color,
-                                       opacity=0.55 if key else None)
+                self.layers.draw_robot(key, state, run_params.robot_radius, color=color,
+                                       opacity=0.45 if key else None)
                 self.layers.draw_trajectory(key, trajectory, run_params.v_max,
                                             color=color if key else None)
-            self.layers.remove_robots({key or "main" for key in snapshot})
-            for stale in set(self._drawn_paths) - set(snapshot):
+            self.layers.remove_robots({key or "main" for key in frame.robots})
+            for stale in set(self._drawn_paths) - set(frame.robots):
                 self.server.scene.remove_by_name(f"/path/{stale}")
                 self._drawn_paths.pop(stale)
-            self.layers.draw_obstacles(obstacles)
-            local = decision.local_path if decision is not None else np.zeros((0, 2))
-            self.layers.draw_path(local, name="/path/local", color=LOCAL_PATH_RGB, height=0.035,
-                                  thickness=0.09)
-            self.layers.draw_candidates(decision, coloring, lift_scale=settings.lift_scale,
-                                        visible=settings.show_candidates)
-            self.gui.update_panels(decision, coloring, metrics, status)
-            if settings.camera_view == "follow robot":
-                self._set_camera(snapshot[""][0][-1][:3])
-            elif settings.camera_view != self._camera_view:
-                self._set_camera()
-        self._drawn_version = version
+            self.layers.draw_obstacles(frame.obstacles)
+            uses_path = decision is not None and decision.weights.get("path_adherence", 0) > 0
+            local = decision.local_path if uses_path else np.zeros((0, 2))
+            self.layers.draw_path(local, name="/path/local", color=LOCAL_PATH_RGB,
+                                  height=LOCAL_PATH_Z, thickness=0.05)
+            stage = frame.stage
+            self.layers.draw_candidates(
+                decision, frame.coloring, lift_scale=settings.lift_scale,
+                visible=settings.show_candidates and stage not in (1, 2, 3),
+                hide_rejected=settings.hide_rejected, picked=stage in (0, 9),
+                pinned=frame.pinned if stage in (0, 9) else None)
+            self.layers.draw_samples(decision, stage == 3)
+            self.gui.update_panels(frame)
+            self._follow_cameras(frame.state)
+        self._drawn_version = frame.version
         self.frames_drawn += 1
+
+    def _follow_cameras(self, robot_state: np.ndarray) -> None:
+        """Move every camera with the robot (by its displacement, so a user's zoom and orbit
+        stay), in the following views; jump to a view's preset pose when it is chosen."""
+        view = self.settings.camera_view
+        if view != self._camera_view:
+            self._set_camera(robot_state[:3] if view in FOLLOWING_VIEWS else None)
+        elif view in FOLLOWING_VIEWS and self._followed is not None:
+            delta = np.array([*(robot_state[:2] - self._followed), 0.0])
+            if np.any(delta != 0.0):
+                for client in self.server.get_clients().values():
+                    follow(client.camera, delta)
+        self._followed = np.array(robot_state[:2], dtype=float)
 
     def _set_camera(self, robot_pose: np.ndarray | None = None) -> None:
         pg = self.playground
@@ -215,8 +307,9 @@ class Viewer:
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
         for client in self.server.get_clients().values():
-            client.camera.position = tuple(position)
-            client.camera.look_at = tuple(look_at)
+            with client.atomic():
+                client.camera.position = tuple(position)
+                client.camera.look_at = tuple(look_at)
 
     # --------------------------------------------------------------- clicks
     def _register_clicks(self) -> None:
@@ -230,10 +323,22 @@ class Viewer:
         def _(event: viser.SceneClickEvent) -> None:
             self._on_click(event, "start")
 
+        @scene.on_click(modifier="cmd/ctrl")
+        def _(event: viser.SceneClickEvent) -> None:
+            self._on_click(event, "pin candidate")
+
     def _on_click(self, event: Any, target: str) -> None:
         point = ground_point(event.ray_origin, event.ray_direction)
         if point is None:
-            self.gui.show_error("click the ground to set the goal")
+            self.gui.show_error(f"click the ground to set the {target}")
+            return
+        if target == "pin candidate":
+            decision = self.frame().decision
+            if decision is None:
+                self.gui.show_error("no cycle to pin a candidate of")
+            else:
+                self.pin(nearest_candidate(decision, point))
+            self.last_click = (target, point)
             return
         try:
             if target == "start":

@@ -1,0 +1,212 @@
+"""The velocity-space figure (Fox 1997, Fig. 4) drawn live with numpy and Pillow, no viser.
+
+The full (v, ω) space V_s (the robot's limits) with ticks and units; the sampled
+cells of the dynamic window coloured like the candidates (admissible by total,
+rejected by the constraint that rejected them: braking marks the part outside V_a);
+the one-period window V_d (dashed) and, with ramped rollouts, the horizon-wide box
+the candidates were sampled from (solid); the current (v, ω) as a cross; the
+chosen cell outlined in black and a pinned one in magenta.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from mcdwa import CONSTRAINTS, Decision
+
+from .colours import CHOSEN_COLOR, CONSTRAINT_COLORS, RUNNER_UP_COLOR, candidate_colors
+
+PIN_RGB = (230, 0, 200)
+BACKGROUND = (250, 250, 250)
+VS_FILL = (232, 236, 242)
+#: stages of the explain mode that draw the figure (1 V_s, 2 + V_d, 3 + samples, 5+ colours)
+FULL = 9
+
+
+def nice_ticks(low: float, high: float, count: int = 5) -> np.ndarray:
+    """Round tick values covering [low, high] (about ``count`` of them)."""
+    span = max(high - low, 1e-9)
+    raw = span / max(count - 1, 1)
+    magnitude = 10.0 ** np.floor(np.log10(raw))
+    step = min((m * magnitude for m in (1, 2, 2.5, 5, 10) if m * magnitude >= raw),
+               default=10 * magnitude)
+    first = np.ceil(low / step - 1e-9) * step
+    return np.arange(first, high + 1e-9 * span, step)
+
+
+def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
+                          pinned: int | None = None, stage: int = FULL,
+                          v_samples: int | None = None, yaw_rate_samples: int | None = None,
+                          size: tuple[int, int] = (380, 300)) -> np.ndarray:
+    """Fox's figure of one cycle as an RGB image.
+
+    Parameters
+    ----------
+    decision : Decision
+    params : Params of the cycle (limits, accelerations, Δt, rollout model)
+    state : ndarray of shape (5,), the cycle's [x, y, yaw, v, yaw_rate]
+    pinned : int, optional
+        Candidate index outlined in magenta.
+    stage : int
+        Explain-mode stage: 1 V_s only, 2 adds V_d, 3 the samples as dots, 4 and up the
+        coloured cells (5: by constraint; 6..9 as the scene), 9 the chosen cell.
+    v_samples, yaw_rate_samples : int, optional
+        The sampling grid; default ``params``' own (cells are drawn only when
+        K = v_samples * yaw_rate_samples).
+    size : (width, height), pixels
+
+    Returns
+    -------
+    ndarray of shape (height, width, 3), uint8
+    """
+    width, height = size
+    left, right, top, bottom = 52, 12, 10, 38
+    plot_w, plot_h = width - left - right, height - top - bottom
+    w_lo, w_hi = params.yaw_rate_min, params.yaw_rate_max
+    v_lo, v_hi = params.v_min, params.v_max
+    pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * max(v_hi - v_lo, 1e-6)
+    x0, x1, y0, y1 = w_lo - pad_w, w_hi + pad_w, v_lo - pad_v, v_hi + pad_v
+
+    def px(w: Any) -> Any:
+        return left + (np.asarray(w) - x0) / (x1 - x0) * plot_w
+
+    def py(v: Any) -> Any:
+        return top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h
+
+    image = np.empty((height, width, 3), np.uint8)
+    image[:] = BACKGROUND
+    ix0, ix1 = int(round(px(w_lo))), int(round(px(w_hi)))
+    iy0, iy1 = int(round(py(v_hi))), int(round(py(v_lo)))
+    image[iy0:iy1 + 1, ix0:ix1 + 1] = VS_FILL
+    n_v = v_samples or params.v_samples
+    n_w = yaw_rate_samples or params.yaw_rate_samples
+    controls = decision.controls
+    grid_ok = len(controls) == n_v * n_w and n_v >= 1 and n_w >= 1
+    if stage >= 4 and grid_ok:  # cells, vectorised over pixels: pixel -> nearest sample
+        colors = _cell_colors(decision, stage)
+        window = decision.window
+        step_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1)
+        step_v = (window.v_hi - window.v_lo) / max(n_v - 1, 1)
+        half_w = step_w / 2 if n_w > 1 else 0.02 * (w_hi - w_lo)
+        half_v = step_v / 2 if n_v > 1 else 0.02 * (v_hi - v_lo)
+        cols = np.arange(width)
+        rows = np.arange(height)
+        w_of = x0 + (cols - left) / plot_w * (x1 - x0)
+        v_of = y1 - (rows - top) / plot_h * (y1 - y0)
+        j = np.rint((w_of - window.yaw_rate_lo) / step_w) if n_w > 1 else np.zeros(width)
+        i = np.rint((v_of - window.v_lo) / step_v) if n_v > 1 else np.zeros(height)
+        inside_w = (w_of >= window.yaw_rate_lo - half_w) & (w_of <= window.yaw_rate_hi + half_w)
+        inside_v = (v_of >= window.v_lo - half_v) & (v_of <= window.v_hi + half_v)
+        j = np.clip(j, 0, n_w - 1).astype(int)
+        i = np.clip(i, 0, n_v - 1).astype(int)
+        index = i[:, None] * n_w + j[None, :]  # (H, W)
+        mask = inside_v[:, None] & inside_w[None, :]
+        image[mask] = colors[index[mask]]
+    if stage == 3:  # one 2x2 dot per sample
+        xs = np.clip(np.rint(px(controls[:, 1])).astype(int), 0, width - 2)
+        ys = np.clip(np.rint(py(controls[:, 0])).astype(int), 0, height - 2)
+        for dy in (0, 1):
+            for dx in (0, 1):
+                image[ys + dy, xs + dx] = (20, 20, 20)
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    font, omega = _font()
+    draw.rectangle([ix0, iy0, ix1, iy1], outline=(30, 30, 30), width=1)
+    draw.text((ix0 + 3, iy1 - 14), "Vs", fill=(30, 30, 30), font=font)
+    v0, w0 = float(state[3]), float(state[4])
+    if stage >= 2:
+        one = (max(v0 - params.accel_max * params.dt, v_lo),
+               min(v0 + params.accel_max * params.dt, v_hi),
+               max(w0 - params.yaw_accel_max * params.dt, w_lo),
+               min(w0 + params.yaw_accel_max * params.dt, w_hi))
+        _dashed_box(draw, px(one[2]), py(one[1]), px(one[3]), py(one[0]), (0, 90, 200))
+        window = decision.window
+        if params.rollout_model == "ramp":  # around the sampled cells, not through them
+            half_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1) / 2
+            half_v = (window.v_hi - window.v_lo) / max(n_v - 1, 1) / 2
+            box = [float(px(window.yaw_rate_lo - half_w)) - 2, float(py(window.v_hi + half_v)) - 2,
+                   float(px(window.yaw_rate_hi + half_w)) + 2, float(py(window.v_lo - half_v)) + 2]
+            draw.rectangle(box, outline=(0, 90, 200), width=2)
+            draw.text((box[0] + 3, box[1] + 2), "Vd over T", fill=(0, 90, 200), font=font)
+        draw.text((px(one[3]) + 4, py(one[1]) - 12), "Vd (Δt)", fill=(0, 90, 200), font=font)
+    if grid_ok and stage >= 4:
+        for index, color in ((decision.best if stage >= 9 else -1, (0, 0, 0)),
+                             (pinned if pinned is not None else -1, PIN_RGB)):
+            if index is not None and 0 <= index < len(controls):
+                _outline_cell(draw, decision, index, n_v, n_w, px, py, color)
+    cx, cy = float(px(w0)), float(py(v0))
+    draw.line([cx - 6, cy, cx + 6, cy], fill=(200, 0, 0), width=2)
+    draw.line([cx, cy - 6, cx, cy + 6], fill=(200, 0, 0), width=2)
+    # axes, ticks, units
+    draw.line([left, height - bottom, width - right, height - bottom], fill=(0, 0, 0))
+    draw.line([left, top, left, height - bottom], fill=(0, 0, 0))
+    for w in nice_ticks(w_lo, w_hi):
+        x = float(px(w))
+        draw.line([x, height - bottom, x, height - bottom + 4], fill=(0, 0, 0))
+        label = f"{w + 0.0:g}"
+        draw.text((x - 3 * len(label), height - bottom + 5), label, fill=(0, 0, 0), font=font)
+    for v in nice_ticks(v_lo, v_hi):
+        y = float(py(v))
+        draw.line([left - 4, y, left, y], fill=(0, 0, 0))
+        label = f"{v + 0.0:g}"
+        draw.text((left - 8 - 6 * len(label), y - 6), label, fill=(0, 0, 0), font=font)
+    draw.text((left + plot_w / 2 - 40, height - 16), f"{omega}  [rad/s]", fill=(0, 0, 0),
+              font=font)
+    draw.text((2, top + plot_h / 2 - 20), "v", fill=(0, 0, 0), font=font)
+    draw.text((2, top + plot_h / 2 - 6), "[m/s]", fill=(0, 0, 0), font=font)
+    return np.asarray(picture)
+
+
+_FONT_FILE = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
+
+
+def _font() -> tuple[Any, str]:
+    """DejaVu Sans (has ω and Δ) when installed, else Pillow's own font; and how ω is written."""
+    try:
+        return ImageFont.truetype(_FONT_FILE, 11), "ω"
+    except OSError:
+        return ImageFont.load_default(size=11), "omega"
+
+
+def _cell_colors(decision: Decision, stage: int) -> np.ndarray:
+    """(K, 3) uint8: stage 4 uniform, 5 by constraint, else by total with rejected cells
+    in their constraint's colour; the runner-up cyan and the chosen white at stage 9."""
+    count = len(decision.controls)
+    if stage == 4:
+        return np.tile(np.array([120, 140, 170], np.uint8), (count, 1))
+    colors = (np.tile(np.array(CONSTRAINT_COLORS["admissible"], np.uint8), (count, 1))
+              if stage == 5 else candidate_colors(decision, "total").colors.copy())
+    for name in CONSTRAINTS:
+        colors[decision.rejected_by == name] = CONSTRAINT_COLORS[name]
+    if stage >= 9:
+        if decision.runner_up >= 0:
+            colors[decision.runner_up] = RUNNER_UP_COLOR
+        if decision.best >= 0:
+            colors[decision.best] = CHOSEN_COLOR
+    return colors
+
+
+def _outline_cell(draw: ImageDraw.ImageDraw, decision: Decision, index: int, n_v: int,
+                  n_w: int, px: Any, py: Any, color: tuple[int, int, int]) -> None:
+    window = decision.window
+    half_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1) / 2
+    half_v = (window.v_hi - window.v_lo) / max(n_v - 1, 1) / 2
+    v, w = decision.controls[index]
+    box = [float(px(w - half_w)) - 1, float(py(v + half_v)) - 1,
+           float(px(w + half_w)) + 1, float(py(v - half_v)) + 1]
+    draw.rectangle(box, outline=color, width=2)
+
+
+def _dashed_box(draw: ImageDraw.ImageDraw, x0: float, y0: float, x1: float, y1: float,
+                color: tuple[int, int, int], dash: float = 5.0) -> None:
+    for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
+                 ((x0, y1), (x0, y0))):
+        length = float(np.hypot(b[0] - a[0], b[1] - a[1]))
+        pieces = max(1, int(length // (2 * dash)))
+        for k in range(pieces):
+            s, e = (2 * k) / (2 * pieces), (2 * k + 1) / (2 * pieces)
+            draw.line([a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s,
+                       a[0] + (b[0] - a[0]) * e, a[1] + (b[1] - a[1]) * e], fill=color, width=2)
