@@ -1,11 +1,15 @@
 """The playground in a real browser: `mcdwa serve` + Debian's Chromium via Playwright.
 
 Starts `mcdwa serve` on free ports with a small candidate grid (5 x 9 = 45,
-software WebGL is slow), opens the viewer, waits for the scene nodes, types a
-new weight into a slider's number box, checks the server's planner (GET
-/scene, POST /step) and the page's "Why this one" table saw it, clicks the
-ground and checks the goal moved there, and saves a screenshot
-(``$MCDWA_ARTIFACTS/playground.png`` if set, else pytest's tmp dir).
+software WebGL is slow), opens the viewer, waits for the scene nodes, checks
+every tab fits one screen at 1280 x 800, types a new weight into a slider's
+number box, checks the server's planner (GET /scene, POST /step) and the page's
+"Why this one" table saw it, clicks the ground and checks the goal moved there,
+then pins a candidate (ctrl-click), steps through explain mode, scrubs the
+history back, re-scores the frozen cycle after a weight change (the robot stays)
+and resumes from it, checking /scene or the panel text each time; saves
+screenshots of every tab at 1280 x 800 and 1920 x 1080 (``$MCDWA_ARTIFACTS`` if
+set, else pytest's tmp dir) and checks Ctrl-C stops the server promptly.
 """
 
 from __future__ import annotations
@@ -85,7 +89,7 @@ def served():
     api = f"http://127.0.0.1:{api_port}"
     try:
         wait_for(lambda: get_json(f"{api}/scene"), 30, "GET /scene of `mcdwa serve`")
-        yield f"http://127.0.0.1:{viewer_port}", api
+        yield f"http://127.0.0.1:{viewer_port}", api, process
     finally:
         process.send_signal(signal.SIGINT)
         try:
@@ -96,7 +100,16 @@ def served():
 
 
 NODES = ("/map/ground", "/map/blocks", "/path/main", "/robots/main", "/goal",
-         "/candidates/all", "/candidates/chosen")
+         "/candidates/admissible", "/candidates/chosen")
+TABS = ("Run", "Inspect", "Window", "Plots", "Params")
+
+#: (scrollHeight, clientHeight) of the control panel's scroll viewport
+PANEL_HEIGHTS = """() => {
+    const boxes = [...document.querySelectorAll('.mantine-ScrollArea-viewport')]
+        .filter(e => e.offsetParent !== null)
+        .sort((a, b) => a.getBoundingClientRect().top - b.getBoundingClientRect().top);
+    return boxes.length ? [boxes[0].scrollHeight, boxes[0].clientHeight] : null;
+}"""
 
 FIND_NUMBER_BOX = """(label) => {
     const tag = [...document.querySelectorAll('label')].find(l => l.textContent === label);
@@ -118,8 +131,24 @@ BREAKDOWN_WEIGHT = """(term) => {
 }"""
 
 
+def type_into(page, label: str, value: str) -> None:
+    """Type into the number box of the control labelled ``label`` and press Enter."""
+    wait_for(lambda: page.evaluate(FIND_NUMBER_BOX, label), 15, f"the {label} control")
+    box = page.locator(f"[data-test-box='{label}']")
+    box.fill(value)
+    box.press("Enter")
+
+
+def panel_text(page) -> str:
+    return page.evaluate("() => document.body.innerText")
+
+
+def wait_text(page, text: str, what: str) -> None:
+    wait_for(lambda: text in panel_text(page), 15, what)
+
+
 def test_playground_in_chromium(served, tmp_path):
-    viewer_url, api = served
+    viewer_url, api, process = served
     scene = get_json(f"{api}/scene")
     assert scene["params"] == {"v_samples": 5, "yaw_rate_samples": 9}
     old_goal, old_start = scene["goal"], scene["state"][:2]
@@ -135,18 +164,24 @@ def test_playground_in_chromium(served, tmp_path):
                 "n => window.__viserMutable.nodeRefFromName[n] !== undefined)",
                 arg=list(NODES), timeout=30_000)
 
+            # Defect 11: each tab fits one screen at 1280 x 800 (no scrolling).
+            page.set_viewport_size({"width": 1280, "height": 800})
+            for tab in TABS:
+                page.get_by_role("tab", name=tab).click()
+                heights = wait_for(lambda: page.evaluate(PANEL_HEIGHTS), 5, "the panel")
+                assert heights[0] <= heights[1] + 1, (tab, heights)
+            page.set_viewport_size({"width": 1400, "height": 900})
+
             # A weight typed into the slider's number box reaches the server's planner.
-            wait_for(lambda: page.evaluate(FIND_NUMBER_BOX, "path_adherence"), 15,
-                     "the path_adherence slider")
-            box = page.locator("[data-test-box=path_adherence]")
-            box.fill("3.5")
-            box.press("Enter")
+            page.get_by_role("tab", name="Params").click()
+            type_into(page, "path_adherence", "3.5")
             scene = wait_for(lambda: (s := get_json(f"{api}/scene"))["params"].get(
                 "path_adherence") == 3.5 and s, 10, "/scene to report path_adherence = 3.5")
             step = post_json(f"{api}/step", scene)
             assert step["weights"]["path_adherence"] == 3.5
             assert step["best_breakdown"]["path_adherence"]["weight"] == 3.5
             # ... and the viewer's own next decision, shown in "Why this one", uses it.
+            page.get_by_role("tab", name="Inspect").click()
             wait_for(lambda: page.evaluate(BREAKDOWN_WEIGHT, "path_adherence") == "3.5", 10,
                      "the breakdown table to show weight 3.5")
 
@@ -172,6 +207,7 @@ def test_playground_in_chromium(served, tmp_path):
             assert moved["state"][3:] == [0.0, 0.0]  # at rest at the new start
             scene = moved
 
+            page.get_by_role("tab", name="Run").click()
             page.get_by_role("button", name="Step").click()
             # one cycle executed: its command joins the history (with path_adherence at 3.5
             # and only 5 x 9 candidates, standing still can be the best command)
@@ -179,16 +215,79 @@ def test_playground_in_chromium(served, tmp_path):
             stepped = wait_for(lambda: (s := get_json(f"{api}/scene"))["history"] != before
                                and s, 10, "a single step to execute one cycle")
             assert len(stepped["history"]) == len(scene["history"]) + 1
-            page.get_by_role("button", name="Play").click()  # run ~3 s for the screenshot
+            at_cycle = {}
+            for count in range(2, 7):
+                page.get_by_role("button", name="Step").click()
+                wait_text(page, f"step {count},", f"step {count}")
+                at_cycle[count] = get_json(f"{api}/scene")
+
+            # Pin a candidate: ctrl-click the ground beside the robot's fan.
+            page.get_by_role("tab", name="Inspect").click()
+            page.keyboard.down("Control")
+            page.mouse.click(720, 470)
+            page.keyboard.up("Control")
+            wait_text(page, "pinned #", "the pinned candidate's table")
+            assert "Margins (negative = broken by)" in panel_text(page)
+
+            # Explain this cycle: three stages on, the samples.
+            explain = page.get_by_role("button", name="next ▶")
+            for _ in range(3):
+                explain.click()
+                time.sleep(0.3)
+            wait_text(page, "3/9 — samples", "explain stage 3")
+            assert "K = 45 candidates" in panel_text(page)
+            page.get_by_role("button", name="off").click()
+
+            # Scrub back to cycle 2: the panel shows it frozen, the robot does not move.
+            live = get_json(f"{api}/scene")
+            type_into(page, "cycle", "2")
+            wait_text(page, "cycle 2 of 6", "the frozen cycle 2 in the status line")
+            assert get_json(f"{api}/scene")["state"] == live["state"]
+
+            # Re-score the frozen cycle with a new weight: new choice, robot still in place.
+            page.get_by_role("tab", name="Params").click()
+            type_into(page, "path_adherence", "9.5")
+            wait_for(lambda: get_json(f"{api}/scene")["params"]["path_adherence"] == 9.5, 10,
+                     "/scene to report path_adherence = 9.5")
+            page.get_by_role("tab", name="Inspect").click()
+            wait_text(page, "Re-scored with the current weights", "the re-score note")
+            assert get_json(f"{api}/scene")["state"] == live["state"]
+            wait_for(lambda: page.evaluate(BREAKDOWN_WEIGHT, "path_adherence") == "9.5", 10,
+                     "the frozen cycle's table to show weight 9.5")
+
+            # Resume from here: the episode continues from cycle 2.
+            page.get_by_role("button", name="resume here").click()
+            wait_text(page, "step 2,", "the status at step 2")
+            resumed = get_json(f"{api}/scene")  # exactly the scene it had at cycle 2
+            assert resumed["state"] == at_cycle[2]["state"]
+            assert resumed["history"] == at_cycle[2]["history"]
+            assert resumed["params"]["path_adherence"] == 9.5
+
+            page.get_by_role("tab", name="Run").click()
+            page.get_by_role("button", name="Play").click()  # run ~3 s for the screenshots
             time.sleep(3.0)
             page.get_by_role("button", name="Pause").click()
             time.sleep(1.0)  # let the last frame render
-            shot = tmp_path / "playground.png"
-            page.screenshot(path=str(shot))
-            assert shot.stat().st_size > 10_000
+            shots = []
+            for width, height in ((1280, 800), (1920, 1080)):
+                page.set_viewport_size({"width": width, "height": height})
+                for tab in TABS:
+                    page.get_by_role("tab", name=tab).click()
+                    time.sleep(0.8)
+                    shot = tmp_path / f"playground-{width}x{height}-{tab.lower()}.png"
+                    page.screenshot(path=str(shot))
+                    assert shot.stat().st_size > 10_000
+                    shots.append(shot)
             if os.environ.get("MCDWA_ARTIFACTS"):
                 target = Path(os.environ["MCDWA_ARTIFACTS"])
                 target.mkdir(parents=True, exist_ok=True)
-                shutil.copy(shot, target / "playground.png")
+                for shot in shots:
+                    shutil.copy(shot, target / shot.name)
+
+            # Defect 10: Ctrl-C stops the server promptly, with a browser connected.
+            began = time.monotonic()
+            process.send_signal(signal.SIGINT)
+            process.wait(timeout=10)
+            assert time.monotonic() - began < 2.0
         finally:
             browser.close()

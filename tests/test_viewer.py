@@ -568,7 +568,7 @@ def test_pin_shows_table_and_rejection_margins(viewer):
     viewer.draw()
     html = viewer.gui.breakdown.content
     assert f"pinned</b> #{rejected}" in html and f"rejected by {decision.rejected_by[rejected]}" \
-        in html and "Constraint margins" in html and "broken" in html
+        in html and "Margins (negative = broken by)" in html and "broken</b>" in html
     chosen = viewer.layers.candidate_handles["/candidates/chosen"]
     assert len(chosen.points) == 3 * (decision.rollouts.shape[1] - 1)  # best, runner-up, pin
 

@@ -268,17 +268,15 @@ def breakdown_table(decision: Decision, *, pinned: int | None = None,
 
 
 def margins_table(margins: dict[str, dict[str, Any]]) -> str:
-    """HTML: each constraint's margin (positive = room to spare, negative = broken by)."""
-    cell = 'style="padding:1px 5px;text-align:right"'
-    rows = [f"<tr><th {cell}>constraint</th><th {cell}>margin</th><th {cell}></th></tr>"]
+    """HTML, one compact line: each constraint's margin (positive = room to spare, negative =
+    broken by), the broken ones in red."""
+    items = []
     for name, m in margins.items():
-        mark = "ok" if m["satisfied"] else '<b style="color:#c00">broken</b>'
-        value = "—" if not np.isfinite(m["margin"]) else f"{m['margin'] + 0.0:+.3f} {m['unit']}"
-        rows.append(f'<tr title="{m["what"]}"><td {cell}>{name}</td><td {cell}>{value}</td>'
-                    f"<td {cell}>{mark}</td></tr>")
-    return (_html("Constraint margins of the pinned candidate (negative = broken by):") +
-            '<table style="border-collapse:collapse;font-size:0.8em;margin-bottom:6px">'
-            f'{"".join(rows)}</table>')
+        if not np.isfinite(m["margin"]):
+            continue
+        text = f"{name} {m['margin'] + 0.0:+.3g} {m['unit']}"
+        items.append(text if m["satisfied"] else f'<b style="color:#c00">{text} broken</b>')
+    return _html("Margins (negative = broken by): " + ", ".join(items))
 
 
 def sensitivity_table(table: dict[str, Any]) -> str:

@@ -2,9 +2,9 @@
 
 Five tabs, each fitting one screen at 1280 x 800: *Run* (simulation, planner, ghosts,
 lesson, metrics), *Inspect* (history scrub bar, freeze and re-score, pinned candidate,
-explain-this-cycle, the per-term tables, colouring and legend), *Window* (the
-velocity-space figure), *Plots* (time plots) and *Params* (weights with their exact
-sensitivity, then the other parameters in collapsed folders).
+explain-this-cycle, the per-term tables), *Window* (the velocity-space figure, colouring
+and legend), *Plots* (time plots) and *Params* (weights with their exact sensitivity,
+then the other parameters in collapsed folders).
 
 Every parameter control is generated from :func:`mcdwa.parameter_specs` (range,
 unit, group, help) and every weight slider from the term registry and
@@ -55,12 +55,16 @@ if TYPE_CHECKING:
     from .viewer import Viewer
 
 TABS = ("Run", "Inspect", "Window", "Plots", "Params")
+CYCLE_ACTIONS = ("Step", "Reset")
+HISTORY_ACTIONS = ("live", "resume here")
+EXPLAIN_ACTIONS = {"◀ back": -1, "next ▶": +1, "off": None}
 PLOT_UNITS = {"v": "m/s", "yaw_rate": "rad/s", "total": "", "admissible": "candidates",
               "clearance": "m"}
 
 NO_LESSON = "(free play)"
 #: parameter groups -> GUI folder
-FOLDER_OF_GROUP = {"term": "Weights & term options", "time": "Robot limits",
+WEIGHTS_FOLDER = "term options"
+FOLDER_OF_GROUP = {"term": WEIGHTS_FOLDER, "time": "Robot limits",
                    "limits": "Robot limits", "sampling": "Sampling & constraints",
                    "constraints": "Sampling & constraints", "path": "Global path & evaluation",
                    "evaluation": "Global path & evaluation"}
@@ -108,10 +112,13 @@ class Gui:
         with self.tabs["Run"]:
             with gui.add_folder("Simulation"):
                 self.play = gui.add_button("Play", hint="run / pause the shared simulation")
-                self.step_button = gui.add_button("Step", hint="one control cycle Δt")
-                self.reset_button = gui.add_button("Reset", hint="robots back to the start")
+                self.cycle_buttons = gui.add_button_group(
+                    "episode", CYCLE_ACTIONS, hint="Step: one control cycle Δt; Reset: robots "
+                                                 "back to the start")
                 self.speed = gui.add_slider("speed", 0.1, 5.0, 0.1, self.settings.speed,
                                             hint="simulation speed, × real time")
+                self.status = gui.add_markdown("")
+            with gui.add_folder("Options", expand_by_default=False):
                 self.click_sets = gui.add_dropdown(
                     "click sets", CLICK_TARGETS, initial_value=self.settings.click_target,
                     hint="what a click on the ground does; shift-click moves the start, "
@@ -122,16 +129,16 @@ class Gui:
                 self.camera = gui.add_dropdown(
                     "camera", CAMERA_VIEWS, initial_value=self.settings.camera_view,
                     hint="robot / follow robot / top-down follow the robot and keep your zoom")
-                self.status = gui.add_markdown("")
             with gui.add_folder("Planner"):
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
                 self.planner_note = gui.add_markdown("")
                 self.map = gui.add_dropdown("map", self.pg.map_names,
                                             initial_value=self.pg.map_name)
-                self.compare = {name: gui.add_checkbox(f"ghost {name}", False,
-                                                       hint="run this planner as a ghost robot")
-                                for name in PLANNER_NAMES}
+                with gui.add_folder("ghosts (compare mode)", expand_by_default=False):
+                    self.compare = {name: gui.add_checkbox(
+                        f"ghost {name}", False, hint="run this planner as a ghost robot")
+                        for name in PLANNER_NAMES}
             with gui.add_folder("Lesson"):
                 self.lesson = gui.add_dropdown("lesson", (NO_LESSON, *LESSONS),
                                                initial_value=NO_LESSON)
@@ -144,22 +151,23 @@ class Gui:
                 self.history = gui.add_slider("cycle", 0, 1, 1, 0, disabled=True,
                                               hint="scrub back to any kept past cycle; "
                                                    "weights then re-score it")
-                self.live_button = gui.add_button("Back to live", hint="show the current cycle")
-                self.resume_button = gui.add_button(
-                    "Resume from here", hint="continue the episode from the frozen cycle "
-                                             "with the current weights")
+                self.history_buttons = gui.add_button_group(
+                    "frozen", HISTORY_ACTIONS, hint="live: show the current cycle; resume here: "
+                    "continue the episode from the frozen cycle with the current weights")
                 self.rescore_note = gui.add_markdown("")
             with gui.add_folder("Pin and explain"):
                 self.pin_number = gui.add_number("pin #", -1, min=-1, max=20_000, step=1,
                                                  hint="candidate index to pin (-1: none); "
                                                       "or ctrl-click a rollout")
-                self.explain_next = gui.add_button("Explain: next stage",
-                                                   hint="step through this cycle, 9 stages")
-                self.explain_back = gui.add_button("Explain: back")
-                self.explain_exit = gui.add_button("Explain: off")
+                self.explain_buttons = gui.add_button_group(
+                    "explain", tuple(EXPLAIN_ACTIONS), hint="step through this cycle in 9 stages")
                 self.explain_note = gui.add_markdown("")
             with gui.add_folder("Why this one"):
                 self.breakdown = gui.add_html("")
+        with self.tabs["Window"]:
+            self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
+                                        label="velocity space (v, ω)", format="png")
+            self.vspace_caption = gui.add_html("")
             with gui.add_folder("Colouring", expand_by_default=False):
                 self.color_by = gui.add_dropdown("colour by", ["total"],
                                                  initial_value=self.settings.color_by,
@@ -180,10 +188,6 @@ class Gui:
             with gui.add_folder("Scene key", expand_by_default=False):
                 self.scene_key = gui.add_html(scene_key())
 
-        with self.tabs["Window"]:
-            self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
-                                        label="velocity space (v, ω)", format="png")
-            self.vspace_caption = gui.add_html("")
 
         with self.tabs["Plots"]:
             self.plot_quantity = gui.add_dropdown("plot", [q for q in SERIES if q != "time"],
@@ -193,14 +197,18 @@ class Gui:
 
         with self.tabs["Params"]:
             self.reset_params = gui.add_button("Reset to paper defaults")
-            self.folders = {}
             specs = parameter_specs()
             titles = dict.fromkeys([*FOLDER_OF_GROUP.values(),
                                     *(folder_of(spec["group"]) for spec in specs.values())])
-            for index, title in enumerate(titles):
-                self.folders[title] = gui.add_folder(title, expand_by_default=index == 0)
-            with self.folders["Weights & term options"]:
+            self.weights_folder = gui.add_folder("Weights")
+            with self.weights_folder:
                 self.sensitivity = gui.add_html("", order=0.7)
+                self.folders = {WEIGHTS_FOLDER: gui.add_folder(WEIGHTS_FOLDER, order=0.8,
+                                                                expand_by_default=False)}
+            with gui.add_folder("More parameters", expand_by_default=False):
+                for title in titles:
+                    if title != WEIGHTS_FOLDER:
+                        self.folders[title] = gui.add_folder(title, expand_by_default=False)
             for name, spec in specs.items():
                 folder = self.folders[folder_of(spec["group"])]
                 with folder:
@@ -238,7 +246,7 @@ class Gui:
         self.weight_controls = {}
         used = list(PRESETS[self.pg.planner_name].weights)
         low, high = WEIGHT_RANGE[0], min(WEIGHT_RANGE[1], WEIGHT_SLIDER_MAX)
-        with self.folders["Weights & term options"]:
+        with self.weights_folder:
             main = self.gui.add_folder(f"weights of {self.pg.planner_name}", order=0.5)
             other = self.gui.add_folder("other terms (weight 0)", order=0.6,
                                         expand_by_default=False)
@@ -256,8 +264,8 @@ class Gui:
     def _bind(self) -> None:
         viewer = self.viewer
         self.play.on_click(lambda _: viewer.set_playing(not viewer.playing))
-        self.step_button.on_click(lambda _: self._guard(viewer.single_step))
-        self.reset_button.on_click(lambda _: self._guard(self._on_reset))
+        self.cycle_buttons.on_click(lambda e: self._guard(
+            viewer.single_step if e.target.value == "Step" else self._on_reset))
         self.speed.on_update(lambda e: setattr(self.settings, "speed", float(e.target.value)))
         self.click_sets.on_update(lambda e: setattr(self.settings, "click_target",
                                                     e.target.value))
@@ -275,12 +283,12 @@ class Gui:
                                                     e.target.value))
         self.reset_params.on_click(lambda _: self._guard(self._on_reset_params))
         self.history.on_update(lambda e: self._user(e, viewer.freeze, int(e.target.value)))
-        self.live_button.on_click(lambda _: self._guard(viewer.freeze, None))
-        self.resume_button.on_click(lambda _: self._guard(viewer.resume_here))
+        self.history_buttons.on_click(lambda e: self._guard(
+            viewer.freeze, None) if e.target.value == HISTORY_ACTIONS[0]
+            else self._guard(viewer.resume_here))
         self.pin_number.on_update(lambda e: self._user(e, viewer.pin, int(e.target.value)))
-        self.explain_next.on_click(lambda _: self._guard(self._explain, +1))
-        self.explain_back.on_click(lambda _: self._guard(self._explain, -1))
-        self.explain_exit.on_click(lambda _: self._guard(self._explain, None))
+        self.explain_buttons.on_click(lambda e: self._guard(
+            self._explain, EXPLAIN_ACTIONS[e.target.value]))
         self.plot_quantity.on_update(lambda e: self._guard(self._forget_plots))
 
     # ---------------------------------------------------------- callbacks
@@ -458,7 +466,7 @@ class Gui:
                                                       frame.state, settings, frame.coloring)
                                          if frame.stage else
                                          f"Explain this cycle in {len(EXPLAIN_STAGES)} stages: "
-                                         "press *next stage*.")
+                                         "press *next ▶*.")
         else:
             self.breakdown.content = ("Main robot's episode over: reset, or click a new goal "
                                       "to continue.")
@@ -491,11 +499,10 @@ class Gui:
             self._drawn_values[id(self.history)] = self.history.value
             self.history.min, self.history.max = low, high
         self._set(self.history, steps if frame.frozen_step is None else frame.frozen_step)
-        self.resume_button.disabled = frame.frozen_step is None
-        self.rescore_note.content = (frame.rescore_note or
-                                     ("Frozen: move a weight (Params) to re-score this cycle."
-                                      if frame.frozen_step is not None else
-                                      "Live. Drag *cycle* back to freeze a past cycle."))
+        self.rescore_note.content = frame.status + "\n\n" + (
+            frame.rescore_note or ("Frozen: move a weight (Params) to re-score this cycle."
+                                   if frame.frozen_step is not None else
+                                   "Live. Drag *cycle* back to freeze a past cycle."))
 
     def _update_plots(self, frame: Frame) -> None:
         quantity = self.plot_quantity.value
@@ -543,7 +550,7 @@ class Gui:
         if handle is not None:
             handle.remove()
         with self.tabs["Plots"]:
-            handle = self.gui.add_uplot(data, series, title=title, aspect=1.6,
+            handle = self.gui.add_uplot(data, series, title=title, aspect=2.2,
                                         order=10 if name == "robots" else 11)
         handle._labels = labels
         self.plots[name] = handle
