@@ -1,10 +1,16 @@
 """Server-side time of one playground update at K = 800 candidates x N = 20 steps.
 
-One update = ``Playground.step`` (plan + advance robot and obstacles + plan the
-next cycle's preview) + candidate colouring + every scene layer and panel
+One update = ``Playground.step`` (advance robots and obstacles) + planning the
+next cycle's preview + candidate colouring + every scene layer and panel
 redrawn inside ``server.atomic()`` (no browser attached: this is the server's
-share of a frame). Budget at 20 Hz: 50 ms. Run:
-``python benchmarks/viewer_update.py [--cycles 200] [--map moving_00] [--planner mc-dwa]``.
+share of a frame). Budget at 20 Hz: 50 ms.
+
+Then the frozen-cycle re-score (issue 13): the viewer is frozen on a past cycle and a
+weight is changed, as the slider does; timed are :func:`mcdwa.dwa.rescore.rescore`
+alone, and the whole server-side reaction: ``Playground.set_param`` (which also
+replans every robot's live preview) + the redraw of the frozen cycle re-scored
+(colours, sensitivity, margins of a pinned candidate, figure, panels). Target: 20 ms.
+Run: ``python benchmarks/viewer_update.py [--cycles 200] [--map moving_00] [--planner mc-dwa]``.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import numpy as np
 from app.viewer.colours import candidate_colors
 from app.viewer.state import Playground
 from app.viewer.viewer import Viewer
+from mcdwa.dwa.rescore import rescore
 
 
 def free_port() -> int:
@@ -44,6 +51,7 @@ def main() -> None:
                 playground.reset()
             began = time.perf_counter()
             playground.step()
+            playground.decision  # noqa: B018 (the next cycle is planned lazily; count it here)
             stepped = time.perf_counter()
             candidate_colors(playground.decision, "total")
             coloured = time.perf_counter()
@@ -53,16 +61,38 @@ def main() -> None:
             colour_ms.append(1e3 * (coloured - stepped))
             draw_ms.append(1e3 * (drawn - coloured))
             total_ms.append(1e3 * (drawn - began))
+        rescore_ms, react_ms = [], []
+        frozen = max(playground.first_kept_step, playground.steps - 10)
+        record = playground.record(frozen)
+        viewer.freeze(frozen)
+        viewer.pin(int(np.flatnonzero(~record.decision.admissible)[0])
+                   if (~record.decision.admissible).any() else 0)
+        key = record.decision.term_keys[0]
+        for i in range(args.cycles):
+            weight = 0.5 + (i % 20) * 0.25
+            began = time.perf_counter()
+            rescore(record.decision, {key: weight})
+            rescored = time.perf_counter()
+            playground.set_param(key, weight)
+            viewer.draw()
+            drawn = time.perf_counter()
+            assert viewer.settings.frozen_step == frozen
+            rescore_ms.append(1e3 * (rescored - began))
+            react_ms.append(1e3 * (drawn - rescored))
     finally:
         viewer.stop()
     for name, values in (("planner step", step_ms), ("colouring", colour_ms),
                          ("draw (colour + scene + panels)", draw_ms),
-                         ("update total", total_ms)):
+                         ("update total", total_ms), ("frozen: rescore()", rescore_ms),
+                         ("frozen: weight change + redraw", react_ms)):
         print(f"{name:32s} median {np.median(values):7.2f} ms, "
               f"p95 {np.percentile(values, 95):7.2f} ms")
     verdict = "fits" if np.percentile(total_ms, 95) <= 50.0 else "exceeds"
     print(f"K=800 N=20 on {args.map} ({args.planner}), {args.cycles} cycles: p95 {verdict} "
           f"the 50 ms budget of 20 Hz")
+    verdict = "within" if np.percentile(react_ms, 95) <= 20.0 else "over"
+    print(f"re-score of frozen cycle {frozen} after a weight change: p95 {verdict} the "
+          f"20 ms target")
 
 
 if __name__ == "__main__":

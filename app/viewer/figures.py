@@ -10,6 +10,7 @@ chosen cell outlined in black and a pinned one in magenta.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -76,11 +77,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     def py(v: Any) -> Any:
         return top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h
 
-    image = np.empty((height, width, 3), np.uint8)
-    image[:] = BACKGROUND
+    image = _axes(w_lo, w_hi, v_lo, v_hi, width, height).copy()  # V_s, ticks, units
     ix0, ix1 = int(round(px(w_lo))), int(round(px(w_hi)))
     iy0, iy1 = int(round(py(v_hi))), int(round(py(v_lo)))
-    image[iy0:iy1 + 1, ix0:ix1 + 1] = VS_FILL
     n_v = v_samples or params.v_samples
     n_w = yaw_rate_samples or params.yaw_rate_samples
     controls = decision.controls
@@ -102,9 +101,12 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
         inside_v = (v_of >= window.v_lo - half_v) & (v_of <= window.v_hi + half_v)
         j = np.clip(j, 0, n_w - 1).astype(int)
         i = np.clip(i, 0, n_v - 1).astype(int)
-        index = i[:, None] * n_w + j[None, :]  # (H, W)
-        mask = inside_v[:, None] & inside_w[None, :]
-        image[mask] = colors[index[mask]]
+        inside_v &= (v_of >= v_lo) & (v_of <= v_hi)  # a cell never reaches outside V_s
+        inside_w &= (w_of >= w_lo) & (w_of <= w_hi)
+        rows, cols = np.flatnonzero(inside_v), np.flatnonzero(inside_w)
+        if len(rows) and len(cols):  # the cells cover one rectangle: two gathers fill it
+            grid = colors.reshape(n_v, n_w, 3)
+            image[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1] = grid[i[rows]][:, j[cols]]
     if stage == 3:  # one 2x2 dot per sample
         xs = np.clip(np.rint(px(controls[:, 1])).astype(int), 0, width - 2)
         ys = np.clip(np.rint(py(controls[:, 0])).astype(int), 0, height - 2)
@@ -127,8 +129,10 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
         if params.rollout_model == "ramp":  # around the sampled cells, not through them
             half_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1) / 2
             half_v = (window.v_hi - window.v_lo) / max(n_v - 1, 1) / 2
-            box = [float(px(window.yaw_rate_lo - half_w)) - 2, float(py(window.v_hi + half_v)) - 2,
-                   float(px(window.yaw_rate_hi + half_w)) + 2, float(py(window.v_lo - half_v)) + 2]
+            box = [float(px(max(window.yaw_rate_lo - half_w, w_lo))) - 2,
+                   float(py(min(window.v_hi + half_v, v_hi))) - 2,
+                   float(px(min(window.yaw_rate_hi + half_w, w_hi))) + 2,
+                   float(py(max(window.v_lo - half_v, v_lo))) + 2]
             draw.rectangle(box, outline=(0, 90, 200), width=2)
             draw.text((box[0] + 3, box[1] + 2), "Vd over T", fill=(0, 90, 200), font=font)
         draw.text((px(one[3]) + 4, py(one[1]) - 12), "Vd (Δt)", fill=(0, 90, 200), font=font)
@@ -140,7 +144,32 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     cx, cy = float(px(w0)), float(py(v0))
     draw.line([cx - 6, cy, cx + 6, cy], fill=(200, 0, 0), width=2)
     draw.line([cx, cy - 6, cx, cy + 6], fill=(200, 0, 0), width=2)
-    # axes, ticks, units
+    return np.asarray(picture)
+
+
+@functools.lru_cache(maxsize=8)
+def _axes(w_lo: float, w_hi: float, v_lo: float, v_hi: float, width: int,
+          height: int) -> np.ndarray:
+    """The figure's static part for these limits: V_s filled, axes, ticks and units
+    (text rendering is most of a figure's cost, so it is drawn once per limits)."""
+    left, right, top, bottom = 52, 12, 10, 38
+    plot_w, plot_h = width - left - right, height - top - bottom
+    pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * max(v_hi - v_lo, 1e-6)
+    x0, x1, y0, y1 = w_lo - pad_w, w_hi + pad_w, v_lo - pad_v, v_hi + pad_v
+
+    def px(w: Any) -> Any:
+        return left + (np.asarray(w) - x0) / (x1 - x0) * plot_w
+
+    def py(v: Any) -> Any:
+        return top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h
+
+    image = np.empty((height, width, 3), np.uint8)
+    image[:] = BACKGROUND
+    image[int(round(py(v_hi))):int(round(py(v_lo))) + 1,
+          int(round(px(w_lo))):int(round(px(w_hi))) + 1] = VS_FILL
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    font, omega = _font()
     draw.line([left, height - bottom, width - right, height - bottom], fill=(0, 0, 0))
     draw.line([left, top, left, height - bottom], fill=(0, 0, 0))
     for w in nice_ticks(w_lo, w_hi):

@@ -166,7 +166,8 @@ class Gui:
                 self.breakdown = gui.add_html("")
         with self.tabs["Window"]:
             self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
-                                        label="velocity space (v, ω)", format="png")
+                                        label="velocity space (v, ω)", format="jpeg",
+                                        jpeg_quality=92)  # 3x faster to encode than PNG
             self.vspace_caption = gui.add_html("")
             with gui.add_folder("Colouring", expand_by_default=False):
                 self.color_by = gui.add_dropdown("colour by", ["total"],
@@ -507,7 +508,8 @@ class Gui:
     def _update_plots(self, frame: Frame) -> None:
         quantity = self.plot_quantity.value
         robots = [key for key in frame.robots if frame.series.get(key)]
-        signature = (quantity, tuple(robots), frame.steps, frame.version)
+        signature = (quantity, tuple(robots), frame.steps,
+                     tuple(len(frame.series[key]) for key in robots))
         if signature == self._plotted or not robots:
             return
         self._plotted = signature
@@ -551,6 +553,7 @@ class Gui:
             handle.remove()
         with self.tabs["Plots"]:
             handle = self.gui.add_uplot(data, series, title=title, aspect=2.2,
+                                        scales={"x": {"time": False}},  # seconds, not dates
                                         order=10 if name == "robots" else 11)
         handle._labels = labels
         self.plots[name] = handle

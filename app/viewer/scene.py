@@ -137,6 +137,7 @@ class SceneLayers:
         self.obstacle_handles: list[Any] = []
         self.robot_handles: dict[str, Any] = {}
         self.candidate_handles: dict[str, Any] = {}  # node name -> the handle last drawn
+        self._samples_shown: bool | None = None
         self.scene.set_up_direction("+z")
 
     # ---------------------------------------------------------------- static
@@ -290,9 +291,12 @@ class SceneLayers:
     def draw_samples(self, decision: Decision | None, visible: bool) -> None:
         """Explain mode, stage "samples": where each candidate is after one period."""
         if decision is None or not visible:
-            self.scene.add_point_cloud("/explain/samples", np.zeros((1, 3)), colors=(0, 0, 0),
-                                       visible=False)
+            if self._samples_shown is not False:  # sent once, not every frame
+                self.scene.add_point_cloud("/explain/samples", np.zeros((1, 3)),
+                                           colors=(0, 0, 0), visible=False)
+                self._samples_shown = False
             return
+        self._samples_shown = True
         points = np.column_stack([decision.rollouts[:, 1, :2],
                                   np.full(len(decision.rollouts), ADMISSIBLE_Z)])
         self.scene.add_point_cloud("/explain/samples", points.astype(np.float32),

@@ -462,10 +462,10 @@ class Playground:
         return np.concatenate([positions, velocities, radii[:, None]], axis=1)
 
     def _replan_preview(self) -> None:
-        """The main robot follows :attr:`planner`; every running robot plans its next cycle."""
+        """The main robot follows :attr:`planner`; each robot plans its next cycle when it is
+        first asked for (:meth:`Simulation.decision` is lazy), so a weight change on a frozen
+        past cycle does not pay for live previews nobody draws."""
         self.main.planner = self.planner
-        for simulation in self._runs().values():
-            simulation.decision()
         self.version += 1
 
     @property
