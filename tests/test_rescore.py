@@ -149,8 +149,11 @@ def test_margins_by_hand(real_cycle):
         margin = constraint_margins(decision, index, state=state, grid=grid,
                                     obstacles=np.zeros((0, 5)), params=params)[reason]
         assert not margin["satisfied"]
-        if reason in ("braking", "lateral", "kinematic", "dynamic"):
-            assert margin["margin"] < 1e-9, (index, reason, margin)
+        assert margin["margin"] < 1e-6, (index, reason, margin)  # broken: negative
+    for index in np.flatnonzero(decision.admissible)[:20]:  # kept: not negative
+        margins = constraint_margins(decision, index, state=state, grid=grid,
+                                     obstacles=np.zeros((0, 5)), params=params)
+        assert margins["collision"]["margin"] > 0 and margins["braking"]["margin"] > -1e-9
     with pytest.raises(ValueError, match="candidate index 120 is outside"):
         constraint_margins(decision, 120, state=state, grid=grid, obstacles=np.zeros((0, 5)),
                            params=params)

@@ -161,16 +161,15 @@ def test_speed_colours_follow_v_over_v_max():
     np.testing.assert_array_equal(speed_colors(states, 2.0)[:, 0], [[68, 1, 84], [253, 231, 37]])
 
 
-def figure_pixel(params, v, w, size=(380, 300)):
+def figure_pixel(params, v, w, size=(380, 300), limits=None):
     """Where (v, ω) lands in the figure: the plot area is the size minus margins
-    (52 left, 12 right, 10 top, 38 bottom), spanning the limits padded by 4 %."""
+    (52 left, 12 right, 10 top, 38 bottom), spanning the limits (default V_s) padded by 4 %."""
     width, height = size
-    pad_w = 0.04 * (params.yaw_rate_max - params.yaw_rate_min)
-    pad_v = 0.04 * (params.v_max - params.v_min)
-    x = 52 + (w - params.yaw_rate_min + pad_w) / (params.yaw_rate_max - params.yaw_rate_min
-                                                  + 2 * pad_w) * (width - 64)
-    y = 10 + (params.v_max + pad_v - v) / (params.v_max - params.v_min + 2 * pad_v) * (
-        height - 48)
+    w_lo, w_hi, v_lo, v_hi = limits or (params.yaw_rate_min, params.yaw_rate_max,
+                                        params.v_min, params.v_max)
+    pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * (v_hi - v_lo)
+    x = 52 + (w - w_lo + pad_w) / (w_hi - w_lo + 2 * pad_w) * (width - 64)
+    y = 10 + (v_hi + pad_v - v) / (v_hi - v_lo + 2 * pad_v) * (height - 48)
     return int(round(y)), int(round(x))
 
 
@@ -192,6 +191,32 @@ def test_velocity_space_figure_marks_chosen_cell_and_current_velocity(playground
     assert tuple(image[row, col]) == (30, 30, 30)
     blank = velocity_space_figure(decision, params, state, stage=1)  # V_s only: no cells
     assert not (blank == CHOSEN_COLOR).all(axis=2).any()
+
+
+def test_zoomed_figure_frames_the_window():
+    from app.viewer.figures import CHOSEN_COLOR, velocity_space_figure, zoom_limits
+
+    playground = Playground("moving_00", "dwa", overrides=SMALL)  # a one-period window
+    for _ in range(10):
+        playground.step()
+    decision, params = playground.decision, playground.planner.params
+    state = playground.main.state
+    window = decision.window
+    limits = zoom_limits(decision, params, state)
+    # 15 % beyond the sampled and one-period windows, inside V_s
+    low = min(window.v_lo, state[3] - params.accel_max * params.dt)
+    high = max(window.v_hi, state[3] + params.accel_max * params.dt)
+    assert limits[2] == pytest.approx(max(low - 0.15 * (high - low), params.v_min))
+    image = velocity_space_figure(decision, params, state, zoom=True)
+    v, w = decision.controls[decision.best]
+    row, col = figure_pixel(params, v, w, limits=limits)
+    centre_row, centre_col = figure_pixel(params, (window.v_lo + window.v_hi) / 2,
+                                          (window.yaw_rate_lo + window.yaw_rate_hi) / 2,
+                                          limits=limits)
+    # 3 px into the cell, away from the dashed V_d outline through the edge samples
+    row += 3 * int(np.sign(centre_row - row))
+    col += 3 * int(np.sign(centre_col - col))
+    np.testing.assert_array_equal(image[row, col], CHOSEN_COLOR)
 
 
 # --------------------------------------------------------------- goal, start, map

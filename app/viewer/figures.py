@@ -41,7 +41,7 @@ def nice_ticks(low: float, high: float, count: int = 5) -> np.ndarray:
 def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                           pinned: int | None = None, stage: int = FULL,
                           v_samples: int | None = None, yaw_rate_samples: int | None = None,
-                          size: tuple[int, int] = (380, 300)) -> np.ndarray:
+                          size: tuple[int, int] = (380, 300), zoom: bool = False) -> np.ndarray:
     """Fox's figure of one cycle as an RGB image.
 
     Parameters
@@ -58,6 +58,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
         The sampling grid; default ``params``' own (cells are drawn only when
         K = v_samples * yaw_rate_samples).
     size : (width, height), pixels
+    zoom : bool
+        Axes on the dynamic window (:func:`zoom_limits`) instead of all of V_s: a
+        one-period window of classic DWA is a few pixels wide otherwise.
 
     Returns
     -------
@@ -66,10 +69,11 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     width, height = size
     left, right, top, bottom = 52, 12, 10, 38
     plot_w, plot_h = width - left - right, height - top - bottom
-    w_lo, w_hi = params.yaw_rate_min, params.yaw_rate_max
+    w_lo, w_hi = params.yaw_rate_min, params.yaw_rate_max  # V_s
     v_lo, v_hi = params.v_min, params.v_max
-    pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * max(v_hi - v_lo, 1e-6)
-    x0, x1, y0, y1 = w_lo - pad_w, w_hi + pad_w, v_lo - pad_v, v_hi + pad_v
+    axes = (w_lo, w_hi, v_lo, v_hi) if not zoom else zoom_limits(decision, params, state)
+    pad_w, pad_v = 0.04 * (axes[1] - axes[0]), 0.04 * max(axes[3] - axes[2], 1e-6)
+    x0, x1, y0, y1 = axes[0] - pad_w, axes[1] + pad_w, axes[2] - pad_v, axes[3] + pad_v
 
     def px(w: Any) -> Any:
         return left + (np.asarray(w) - x0) / (x1 - x0) * plot_w
@@ -77,7 +81,7 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     def py(v: Any) -> Any:
         return top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h
 
-    image = _axes(w_lo, w_hi, v_lo, v_hi, width, height).copy()  # V_s, ticks, units
+    image = _axes(*axes, width, height).copy()  # V_s (or the zoomed part of it), ticks, units
     ix0, ix1 = int(round(px(w_lo))), int(round(px(w_hi)))
     iy0, iy1 = int(round(py(v_hi))), int(round(py(v_lo)))
     n_v = v_samples or params.v_samples
@@ -116,8 +120,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     picture = Image.fromarray(image)
     draw = ImageDraw.Draw(picture)
     font, omega = _font()
-    draw.rectangle([ix0, iy0, ix1, iy1], outline=(30, 30, 30), width=1)
-    draw.text((ix0 + 3, iy1 - 14), "Vs", fill=(30, 30, 30), font=font)
+    if not zoom:
+        draw.rectangle([ix0, iy0, ix1, iy1], outline=(30, 30, 30), width=1)
+        draw.text((ix0 + 3, iy1 - 14), "Vs", fill=(30, 30, 30), font=font)
     v0, w0 = float(state[3]), float(state[4])
     if stage >= 2:
         one = (max(v0 - params.accel_max * params.dt, v_lo),
@@ -145,6 +150,20 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     draw.line([cx - 6, cy, cx + 6, cy], fill=(200, 0, 0), width=2)
     draw.line([cx, cy - 6, cx, cy + 6], fill=(200, 0, 0), width=2)
     return np.asarray(picture)
+
+
+def zoom_limits(decision: Decision, params: Any,
+                state: np.ndarray) -> tuple[float, float, float, float]:
+    """(ω_lo, ω_hi, v_lo, v_hi) around the sampled window, the one-period window and the
+    current velocity, 15 % wider each way, inside V_s."""
+    window, v0, w0 = decision.window, float(state[3]), float(state[4])
+    w_a = min(window.yaw_rate_lo, w0 - params.yaw_accel_max * params.dt)
+    w_b = max(window.yaw_rate_hi, w0 + params.yaw_accel_max * params.dt)
+    v_a = min(window.v_lo, v0 - params.accel_max * params.dt)
+    v_b = max(window.v_hi, v0 + params.accel_max * params.dt)
+    pad_w, pad_v = 0.15 * max(w_b - w_a, 1e-3), 0.15 * max(v_b - v_a, 1e-3)
+    return (max(w_a - pad_w, params.yaw_rate_min), min(w_b + pad_w, params.yaw_rate_max),
+            max(v_a - pad_v, params.v_min), min(v_b + pad_v, params.v_max))
 
 
 @functools.lru_cache(maxsize=8)
@@ -184,8 +203,7 @@ def _axes(w_lo: float, w_hi: float, v_lo: float, v_hi: float, width: int,
         draw.text((left - 8 - 6 * len(label), y - 6), label, fill=(0, 0, 0), font=font)
     draw.text((left + plot_w / 2 - 40, height - 16), f"{omega}  [rad/s]", fill=(0, 0, 0),
               font=font)
-    draw.text((2, top + plot_h / 2 - 20), "v", fill=(0, 0, 0), font=font)
-    draw.text((2, top + plot_h / 2 - 6), "[m/s]", fill=(0, 0, 0), font=font)
+    draw.text((2, 0), "v [m/s]", fill=(0, 0, 0), font=font)
     return np.asarray(picture)
 
 

@@ -168,6 +168,8 @@ class Gui:
             self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
                                         label="velocity space (v, ω)", format="jpeg",
                                         jpeg_quality=92)  # 3x faster to encode than PNG
+            self.vspace_zoom = gui.add_checkbox("zoom on the window", False,
+                                                hint="axes on V_d instead of all of V_s")
             self.vspace_caption = gui.add_html("")
             with gui.add_folder("Colouring", expand_by_default=False):
                 self.color_by = gui.add_dropdown("colour by", ["total"],
@@ -291,6 +293,7 @@ class Gui:
         self.explain_buttons.on_click(lambda e: self._guard(
             self._explain, EXPLAIN_ACTIONS[e.target.value]))
         self.plot_quantity.on_update(lambda e: self._guard(self._forget_plots))
+        self.vspace_zoom.on_update(lambda e: viewer.request_redraw())
 
     # ---------------------------------------------------------- callbacks
     def _not_syncing(self, function: Any, *args: Any) -> None:
@@ -460,7 +463,7 @@ class Gui:
                                                      margins=frame.margins)
             self.vspace.image = velocity_space_figure(
                 decision, frame.params, frame.state, pinned=frame.pinned,
-                stage=frame.stage or 9)
+                stage=frame.stage or 9, zoom=bool(self.vspace_zoom.value))
             self.vspace.visible = True
             self.vspace_caption.content = vspace_caption(decision)
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,

@@ -38,7 +38,9 @@ def constraint_margins(decision: Decision, index: int, *, state: np.ndarray, gri
         kinematic / dynamic: the smaller of the speed and yaw-rate margins to the limits
         (m/s or rad/s, named in ``what``); lateral: a_lat minus the largest |v·ω| along the
         rollout (m/s², margin inf when the limit is off); collision: the smallest edge
-        clearance along points 1..N (m); braking: the V_safe slack of
+        clearance at the rollout points a contact counts at (those the robot reaches before it
+        could stop) and along the first period's segment, as
+        :func:`mcdwa.dwa.window.constraint_masks` judges (m); braking: the V_safe slack of
         :func:`mcdwa.dwa.window.braking_slack` (m). ``satisfied`` is the decision's own mask.
 
     Raises
@@ -77,9 +79,15 @@ def constraint_margins(decision: Decision, index: int, *, state: np.ndarray, gri
         put("lateral", np.inf, "m/s²", "use_lateral_limit is off")
     clearance = edge_clearance(rollout, grid, np.asarray(obstacles, float).reshape(-1, 5),
                                params)  # (1, N+1)
-    put("collision", float(clearance[0, 1:].min()), "m",
-        "smallest edge clearance along the rollout")
-    slack = braking_slack(rollout[:, 1, 3].astype(float), clearance, params,
-                          lengths=step_lengths(rollout, params.dt))
+    lengths = step_lengths(rollout, params.dt)  # (1, N)
+    arc = np.cumsum(lengths[0])  # distance to points 1..N
+    command_v = float(rollout[0, 1, 3])
+    stopping = lengths[0, 0] + command_v**2 / (2.0 * params.accel_max)
+    reached = np.concatenate([[True], arc[:-1] < stopping])  # the contacts that count
+    segment = (clearance[0, 0] + clearance[0, 1] - lengths[0, 0]) / 2.0  # first period
+    put("collision", min(float(clearance[0, 1:][reached].min()), float(segment)), "m",
+        "smallest edge clearance where a contact counts (before the robot could stop, and "
+        "along the first period's segment)")
+    slack = braking_slack(rollout[:, 1, 3].astype(float), clearance, params, lengths=lengths)
     put("braking", float(slack[0]), "m", "free distance minus the distance needed to stop")
     return out
