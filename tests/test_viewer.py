@@ -626,3 +626,23 @@ def test_plots_fill_per_robot(viewer):
     states = viewer.playground.main.history.states
     np.testing.assert_allclose(plot.data[1], states[:6, 3])  # v planned from, per cycle
     assert "terms" in viewer.gui.plots
+
+
+def test_resume_replans_exactly_the_recorded_cycle():
+    """A rewind restores the whole context (state, history for the jerk terms, obstacles'
+    clock, path): with unchanged weights the replanned cycle is the recorded one."""
+    playground = Playground("moving_00", "mc-dwa", overrides=SMALL)
+    playground.set_compare(["pred-dwa"])
+    for _ in range(12):
+        playground.step()
+    record, ghost = playground.record(7), playground.record(7, "pred-dwa")
+    playground.resume_from(7)
+    assert playground.steps == 7 and len(playground.series[""]) == 7
+    decision = playground.decision
+    np.testing.assert_array_equal(decision.total, record.decision.total)
+    np.testing.assert_array_equal(decision.rollouts, record.decision.rollouts)
+    np.testing.assert_array_equal(playground.ghosts["pred-dwa"].decision().total,
+                                  ghost.decision.total)
+    assert playground.main.time == pytest.approx(record.time)
+    with pytest.raises(ValueError, match="cycle 9 is not in the kept history"):
+        playground.resume_from(9)
