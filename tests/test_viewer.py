@@ -646,3 +646,20 @@ def test_resume_replans_exactly_the_recorded_cycle():
     assert playground.main.time == pytest.approx(record.time)
     with pytest.raises(ValueError, match="cycle 9 is not in the kept history"):
         playground.resume_from(9)
+
+
+def test_draw_thread_updates_are_not_user_edits(viewer):
+    """The history bar and the pin box follow the playground; a user typing the value the
+    draw last set still counts."""
+    for _ in range(4):
+        viewer.playground.step()
+    viewer.draw()
+    assert viewer.gui.history.value == 4 and viewer.settings.frozen_step is None
+    viewer.pin(5)  # as a ctrl-click does: the box follows
+    assert viewer.gui.pin_number.value == 5
+    viewer.gui.pin_number.value = -1  # the user unpins ...
+    assert viewer.settings.pinned is None
+    viewer.gui.pin_number.value = 5  # ... and pins the same one again
+    assert viewer.settings.pinned == 5
+    viewer.gui.history.value = 2  # the user scrubs
+    assert viewer.settings.frozen_step == 2

@@ -8,7 +8,7 @@ changes its choice and colours but never the robot.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -64,12 +64,11 @@ class Frame:
     first_kept: int
     rescore_note: str
     version: int
-    planner_weights: dict[str, float]
     stage: int = 0
     coloring: Any = None
     pinned: int | None = None
     margins: dict[str, dict] | None = None
-    sensitivity: dict[str, Any] | None = field(default=None)
+    sensitivity: dict[str, Any] | None = None
 
 
 def rescored(decision: Decision, planner: Planner) -> tuple[Decision, str]:

@@ -13,7 +13,9 @@ unit, group, help) and every weight slider from the term registry and
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -97,7 +99,7 @@ class Gui:
         gui = viewer.server.gui
         self.gui = gui
         self._syncing = False
-        self._drawn_values: dict[int, Any] = {}  # id(control) -> value the draw thread set
+        self._drawing: set[int] = set()  # ids of controls the draw thread is setting
         self.param_controls: dict[str, Any] = {}
         self.weight_controls: dict[str, Any] = {}
         self.control_folders: dict[str, Any] = {}
@@ -301,17 +303,26 @@ class Gui:
             self._guard(function, *args)
 
     def _user(self, event: Any, function: Any, *args: Any) -> None:
-        """A control's callback, unless the value is the one the draw thread just set."""
-        control = event.target
-        if self._syncing or self._drawn_values.get(id(control), object()) == control.value:
+        """A control's callback, unless the draw thread is setting this control (viser calls
+        callbacks synchronously from the assignment, see :meth:`_set`)."""
+        if self._syncing or id(event.target) in self._drawing:
             return
         self._guard(function, *args)
+
+    @contextlib.contextmanager
+    def _drawn(self, control: Any) -> Iterator[None]:
+        """Changes to ``control`` inside this block are the draw thread's, not a user's."""
+        self._drawing.add(id(control))
+        try:
+            yield
+        finally:
+            self._drawing.discard(id(control))
 
     def _set(self, control: Any, value: Any) -> None:
         """Set a control from the draw thread without it counting as a user's edit."""
         if control.value != value:
-            self._drawn_values[id(control)] = value
-            control.value = value
+            with self._drawn(control):
+                control.value = value
 
     def _guard(self, function: Any, *args: Any, near: str | None = None) -> None:
         """Run a callback; a bad input shows a message instead of raising."""
@@ -455,8 +466,8 @@ class Gui:
         if decision is not None:
             options = quantities(decision)
             if tuple(self.color_by.options) != tuple(options):
-                self._drawn_values[id(self.color_by)] = self.color_by.value
-                self.color_by.options = options
+                with self._drawn(self.color_by):
+                    self.color_by.options = options
             wanted = settings.color_by if settings.color_by in options else "total"
             self._set(self.color_by, wanted)
             self.breakdown.content = breakdown_table(decision, pinned=frame.pinned,
@@ -500,8 +511,8 @@ class Gui:
         low = min(frame.first_kept, max(steps - 1, 0))
         high = max(steps, low + 1)
         if (self.history.min, self.history.max) != (low, high):
-            self._drawn_values[id(self.history)] = self.history.value
-            self.history.min, self.history.max = low, high
+            with self._drawn(self.history):
+                self.history.min, self.history.max = low, high
         self._set(self.history, steps if frame.frozen_step is None else frame.frozen_step)
         self.rescore_note.content = frame.status + "\n\n" + (
             frame.rescore_note or ("Frozen: move a weight (Params) to re-score this cycle."

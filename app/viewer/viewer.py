@@ -224,7 +224,7 @@ class Viewer:
                 obstacles=obstacles, grid=pg.grid, goal=pg.goal.copy(), start=pg.start.copy(),
                 metrics=metrics, status=status_text(pg, frozen), series=series,
                 frozen_step=frozen, steps=pg.steps, first_kept=pg.first_kept_step,
-                rescore_note=note, version=pg.version, planner_weights=pg.planner.weights)
+                rescore_note=note, version=pg.version)
         stage = settings.explain_stage if decision is not None else 0
         frame.stage = stage
         if decision is not None:
