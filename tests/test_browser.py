@@ -101,7 +101,7 @@ def served():
 
 NODES = ("/map/ground", "/map/blocks", "/path/main", "/robots/main", "/goal",
          "/candidates/admissible", "/candidates/chosen")
-TABS = ("Run", "Inspect", "Window", "Plots", "Params")
+TABS = ("Run", "Lesson", "Inspect", "Window", "Plots", "Params")
 
 #: (scrollHeight, clientHeight) of the control panel's scroll viewport
 PANEL_HEIGHTS = """() => {

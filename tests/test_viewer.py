@@ -663,3 +663,23 @@ def test_draw_thread_updates_are_not_user_edits(viewer):
     assert viewer.settings.pinned == 5
     viewer.gui.history.value = 2  # the user scrubs
     assert viewer.settings.frozen_step == 2
+
+
+def test_a_sandbox_is_a_private_simulation(viewer):
+    shared = viewer.playground
+    sandbox = viewer.open_sandbox()
+    try:
+        assert sandbox.port != viewer.port and sandbox.url.endswith(str(sandbox.port))
+        assert sandbox.playground is not shared
+        assert sandbox.playground.planner_name == shared.planner_name
+        assert sandbox.playground.overrides == shared.overrides
+        sandbox.playground.step()
+        sandbox.playground.set_param("path_adherence", 4.0)
+        assert (sandbox.playground.steps, shared.steps) == (1, 0)
+        assert shared.planner.weights["path_adherence"] == 1.0
+        assert not sandbox.gui.sandbox_button.visible  # no sandbox of a sandbox
+        with pytest.raises(ValueError, match="already a sandbox"):
+            sandbox.open_sandbox()
+    finally:
+        viewer.stop()  # stops the sandbox too
+    assert sandbox._stop.is_set()

@@ -1,10 +1,11 @@
 """The playground's control panel: tabs of folders of viser GUI elements bound to a Viewer.
 
-Five tabs, each fitting one screen at 1280 x 800: *Run* (simulation, planner, ghosts,
-lesson, metrics), *Inspect* (history scrub bar, freeze and re-score, pinned candidate,
-explain-this-cycle, the per-term tables), *Window* (the velocity-space figure, colouring
-and legend), *Plots* (time plots) and *Params* (weights with their exact sensitivity,
-then the other parameters in collapsed folders).
+Six tabs, each fitting one screen at 1280 x 800: *Run* (simulation, planner, ghosts,
+metrics, options, sandbox), *Lesson* (prepared cases staged at their key cycle),
+*Inspect* (history scrub bar, freeze and re-score, pinned candidate, explain-this-cycle,
+the per-term tables), *Window* (the velocity-space figure, colouring and legend), *Plots*
+(time plots) and *Params* (weights with their exact sensitivity, then the other
+parameters in collapsed folders).
 
 Every parameter control is generated from :func:`mcdwa.parameter_specs` (range,
 unit, group, help) and every weight slider from the term registry and
@@ -56,7 +57,7 @@ from .state import CAMERA_VIEWS, SERIES
 if TYPE_CHECKING:
     from .viewer import Viewer
 
-TABS = ("Run", "Inspect", "Window", "Plots", "Params")
+TABS = ("Run", "Lesson", "Inspect", "Window", "Plots", "Params")
 CYCLE_ACTIONS = ("Step", "Reset")
 HISTORY_ACTIONS = ("live", "resume here")
 EXPLAIN_ACTIONS = {"◀ back": -1, "next ▶": +1, "off": None}
@@ -131,6 +132,10 @@ class Gui:
                 self.camera = gui.add_dropdown(
                     "camera", CAMERA_VIEWS, initial_value=self.settings.camera_view,
                     hint="robot / follow robot / top-down follow the robot and keep your zoom")
+                self.sandbox_button = gui.add_button(
+                    "open my own sandbox", visible=viewer.allows_sandboxes,
+                    hint="a private simulation, panel and camera for you alone, on its own "
+                         "port (the shared one goes on for everyone else)")
             with gui.add_folder("Planner"):
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
@@ -141,12 +146,13 @@ class Gui:
                     self.compare = {name: gui.add_checkbox(
                         f"ghost {name}", False, hint="run this planner as a ghost robot")
                         for name in PLANNER_NAMES}
-            with gui.add_folder("Lesson"):
-                self.lesson = gui.add_dropdown("lesson", (NO_LESSON, *LESSONS),
-                                               initial_value=NO_LESSON)
-                self.lesson_note = gui.add_markdown("Pick a prepared failure case.")
             with gui.add_folder("Metrics", expand_by_default=False):
                 self.metrics = gui.add_html("")
+
+        with self.tabs["Lesson"]:
+            self.lesson = gui.add_dropdown("lesson", (NO_LESSON, *LESSONS),
+                                           initial_value=NO_LESSON)
+            self.lesson_note = gui.add_markdown("Pick a prepared failure case.")
 
         with self.tabs["Inspect"]:
             with gui.add_folder("History, freeze and re-score"):
@@ -295,6 +301,7 @@ class Gui:
         self.explain_buttons.on_click(lambda e: self._guard(
             self._explain, EXPLAIN_ACTIONS[e.target.value]))
         self.plot_quantity.on_update(lambda e: self._guard(self._forget_plots))
+        self.sandbox_button.on_click(lambda e: self._guard(self._on_sandbox, e.client))
         self.vspace_zoom.on_update(lambda e: viewer.request_redraw())
 
     # ---------------------------------------------------------- callbacks
@@ -422,6 +429,14 @@ class Gui:
         self.viewer.set_playing(False)
         stage = self.settings.explain_stage
         self.settings.explain_stage = 0 if step is None else max(0, min(9, stage + step))
+
+    def _on_sandbox(self, client: Any) -> None:
+        sandbox = self.viewer.open_sandbox()
+        text = f"Open {sandbox.url} in a new tab: your own simulation and camera."
+        if client is not None:  # only the student who asked is told
+            client.add_notification("Your sandbox", text, with_close_button=True)
+        else:
+            self.message.content = text
 
     def _forget_plots(self) -> None:
         self._plotted = ()

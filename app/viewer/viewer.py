@@ -1,5 +1,8 @@
 """The viser server of the playground: one shared simulation, drawn for every client.
 
+"Open my own sandbox" starts a private :class:`Viewer` (own simulation, panel and
+camera) on the next free port and tells the student who asked where it is.
+
 Two background threads: the *simulation* thread steps the playground at the
 chosen speed (cycles per second = speed / Δt) and never waits for a browser;
 the *draw* thread redraws, at most ``display_hz`` times a second, only the
@@ -38,6 +41,7 @@ from .settings import ViewSettings
 from .state import FOLLOWING_VIEWS, Playground, camera_pose, follow, ground_point
 
 DISPLAY_HZ = 20.0
+MAX_SANDBOXES = 8
 
 
 class Viewer:
@@ -53,6 +57,9 @@ class Viewer:
     threads : bool
         Start the simulation and draw threads (False: the caller steps and draws,
         as the update benchmark does).
+    sandboxes : bool
+        Offer "open my own sandbox": a private simulation on its own viser server
+        (port + 1, + 2, ...), at most :data:`MAX_SANDBOXES`.
 
     Attributes
     ----------
@@ -63,8 +70,12 @@ class Viewer:
     """
 
     def __init__(self, playground: Playground, *, host: str = "127.0.0.1", port: int = 8080,
-                 display_hz: float = DISPLAY_HZ, threads: bool = True) -> None:
+                 display_hz: float = DISPLAY_HZ, threads: bool = True,
+                 sandboxes: bool = True) -> None:
         self.playground = playground
+        self.allows_sandboxes = sandboxes
+        self.sandboxes: list[Viewer] = []
+        self._threaded = threads
         with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own URL table
             self.server = viser.ViserServer(host=host, port=port, label="mcdwa playground",
                                             verbose=False)
@@ -146,8 +157,33 @@ class Viewer:
     def request_redraw(self) -> None:
         self._redraw.set()
 
+    def open_sandbox(self) -> Viewer:
+        """A private copy for one student: same map (its own start and goal), planner and
+        parameters, its own simulation, panel and camera, on its own port.
+
+        Raises
+        ------
+        ValueError
+            Sandboxes are off here (a sandbox opens none) or :data:`MAX_SANDBOXES` are open.
+        """
+        if not self.allows_sandboxes:
+            raise ValueError("this is already a sandbox; open another from the shared page")
+        if len(self.sandboxes) >= MAX_SANDBOXES:
+            raise ValueError(f"{MAX_SANDBOXES} sandboxes are open already (the limit)")
+        pg = self.playground
+        with pg.lock:
+            own = Playground(pg.grid, pg.planner_name, overrides=dict(pg.overrides),
+                             max_steps=pg.max_steps)
+        sandbox = Viewer(own, host=self.host, port=self.port + 1 + len(self.sandboxes),
+                         display_hz=self.display_hz, threads=self._threaded, sandboxes=False)
+        sandbox.gui.message.content = "*Your sandbox: only you see and drive this simulation.*"
+        self.sandboxes.append(sandbox)
+        return sandbox
+
     def stop(self) -> None:
-        """Stop both threads and the viser server."""
+        """Stop both threads, every sandbox and the viser server."""
+        for sandbox in self.sandboxes:
+            sandbox.stop()
         self._stop.set()
         self._redraw.set()
         for thread in self._threads:
