@@ -407,7 +407,7 @@ class Gui:
         for _ in range(lesson.key_step):  # play to the moment that matters
             if not pg.step():
                 break
-        viewer.frame_robot()
+        viewer.frame_robot(closer=0.45)
         self.lesson_note.content = (f"*Paused at cycle {pg.steps}: open the "
                                     f"**{lesson.tab}** tab.*\n\n{lesson.note}")
         self.build_weights()

@@ -148,9 +148,10 @@ class Viewer:
         self.playground.load_map(name)
         self._set_camera()
 
-    def frame_robot(self) -> None:
-        """Every camera to the current view's preset pose around the main robot."""
-        self._set_camera(self.playground.main.state[:3])
+    def frame_robot(self, *, closer: float = 1.0) -> None:
+        """Every camera to the current view's preset pose around the main robot, ``closer``
+        times nearer (a lesson frames its key cycle at 0.45: the fan fills the view)."""
+        self._set_camera(self.playground.main.state[:3], closer=closer)
         self._followed = self.playground.main.state[:2].copy()
         self.request_redraw()
 
@@ -335,10 +336,11 @@ class Viewer:
                     follow(client.camera, delta)
         self._followed = np.array(robot_state[:2], dtype=float)
 
-    def _set_camera(self, robot_pose: np.ndarray | None = None) -> None:
+    def _set_camera(self, robot_pose: np.ndarray | None = None, *, closer: float = 1.0) -> None:
         pg = self.playground
         start = pg.start if robot_pose is None else robot_pose
         position, look_at = camera_pose(pg.grid, start, pg.goal, self.settings.camera_view)
+        position = look_at + (position - look_at) * closer
         self._camera_view = self.settings.camera_view
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
