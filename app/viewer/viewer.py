@@ -340,7 +340,11 @@ class Viewer:
         pg = self.playground
         start = pg.start if robot_pose is None else robot_pose
         position, look_at = camera_pose(pg.grid, start, pg.goal, self.settings.camera_view)
-        position = look_at + (position - look_at) * closer
+        if closer != 1.0:  # nearer, and looking nearer the robot, which stays mid-screen
+            robot = np.array([*np.asarray(start, float).ravel()[:2], 0.0])
+            offset = position - look_at
+            look_at = robot + (look_at - robot) * closer
+            position = look_at + offset * closer
         self._camera_view = self.settings.camera_view
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
