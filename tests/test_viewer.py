@@ -683,3 +683,19 @@ def test_a_sandbox_is_a_private_simulation(viewer):
     finally:
         viewer.stop()  # stops the sandbox too
     assert sandbox._stop.is_set()
+
+
+def test_stop_does_not_wait_out_a_slow_simulation_period():
+    """Defect 10: at a slow speed a period waits seconds; stopping interrupts the wait."""
+    import time
+
+    from app.viewer.viewer import Viewer
+
+    instance = Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port())
+    instance.settings.speed = 0.02  # Δt / speed = 5 s between cycles
+    instance.set_playing(True)
+    time.sleep(0.3)  # the simulation thread is inside its 5 s wait
+    began = time.monotonic()
+    instance.stop()
+    assert time.monotonic() - began < 1.0  # the old sleep: 2 s (the join timeout)
+    assert not any(thread.is_alive() for thread in instance._threads)

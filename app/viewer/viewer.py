@@ -197,7 +197,7 @@ class Viewer:
     def _sim_loop(self) -> None:
         while not self._stop.is_set():
             if not self.playing:
-                time.sleep(0.01)
+                self._stop.wait(0.01)
                 continue
             began = time.perf_counter()
             try:
@@ -209,7 +209,7 @@ class Viewer:
                 self.playing = False
             self._redraw.set()
             period = self.playground.planner.params.dt / max(self.settings.speed, 1e-3)
-            time.sleep(max(0.0, period - (time.perf_counter() - began)))
+            self._stop.wait(max(0.0, period - (time.perf_counter() - began)))  # Ctrl-C: no wait
 
     def _draw_loop(self) -> None:
         interval = 1.0 / self.display_hz
@@ -225,7 +225,7 @@ class Viewer:
                 self.draw()
             except Exception as error:  # a drawing bug must not kill the viewer
                 self.gui.show_error(f"drawing failed: {error!r}")
-            time.sleep(max(0.0, interval - (time.perf_counter() - began)))
+            self._stop.wait(max(0.0, interval - (time.perf_counter() - began)))
 
     # ---------------------------------------------------------------- draw
     def frame(self) -> Frame:
