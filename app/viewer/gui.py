@@ -160,7 +160,7 @@ class Gui:
                                               hint="scrub back to any kept past cycle; "
                                                    "weights then re-score it")
                 self.history_buttons = gui.add_button_group(
-                    "frozen", HISTORY_ACTIONS, hint="live: show the current cycle; resume here: "
+                    "history", HISTORY_ACTIONS, hint="live: show the current cycle; resume here: "
                     "continue the episode from the frozen cycle with the current weights")
                 self.rescore_note = gui.add_markdown("")
             with gui.add_folder("Pin and explain"):
