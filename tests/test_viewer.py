@@ -18,7 +18,6 @@ from app.viewer.colours import (
     segment_colors,
     segments,
     speed_colors,
-    velocity_space_image,
 )
 from app.viewer.state import Playground, ground_point
 from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner
@@ -162,13 +161,62 @@ def test_speed_colours_follow_v_over_v_max():
     np.testing.assert_array_equal(speed_colors(states, 2.0)[:, 0], [[68, 1, 84], [253, 231, 37]])
 
 
-def test_velocity_space_image_marks_the_chosen_cell(playground):
-    decision = playground.decision
-    image = velocity_space_image(decision, 5, 9, cell_px=8)
-    assert image.shape == (40, 72, 3)
-    row = 5 - 1 - decision.best // 9  # v grows upwards
-    col = decision.best % 9
-    np.testing.assert_array_equal(image[row * 8 + 4, col * 8 + 4], [255, 255, 255])
+def figure_pixel(params, v, w, size=(380, 300), limits=None):
+    """Where (v, ω) lands in the figure: the plot area is the size minus margins
+    (52 left, 12 right, 10 top, 38 bottom), spanning the limits (default V_s) padded by 4 %."""
+    width, height = size
+    w_lo, w_hi, v_lo, v_hi = limits or (params.yaw_rate_min, params.yaw_rate_max,
+                                        params.v_min, params.v_max)
+    pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * (v_hi - v_lo)
+    x = 52 + (w - w_lo + pad_w) / (w_hi - w_lo + 2 * pad_w) * (width - 64)
+    y = 10 + (v_hi + pad_v - v) / (v_hi - v_lo + 2 * pad_v) * (height - 48)
+    return int(round(y)), int(round(x))
+
+
+def test_velocity_space_figure_marks_chosen_cell_and_current_velocity(playground):
+    from app.viewer.figures import CHOSEN_COLOR, velocity_space_figure
+
+    for _ in range(5):
+        playground.step()
+    decision, params = playground.decision, playground.planner.params
+    state = playground.main.state
+    image = velocity_space_figure(decision, params, state)
+    assert image.shape == (300, 380, 3)
+    v, w = decision.controls[decision.best]
+    np.testing.assert_array_equal(image[figure_pixel(params, v, w)], CHOSEN_COLOR)
+    # the current (v, ω) is a red cross; a Vs corner (v_max, ω_min) is on the black box
+    row, col = figure_pixel(params, state[3], state[4])
+    assert tuple(image[row, col + 4]) == (200, 0, 0)
+    row, col = figure_pixel(params, params.v_max, params.yaw_rate_min)
+    assert tuple(image[row, col]) == (30, 30, 30)
+    blank = velocity_space_figure(decision, params, state, stage=1)  # V_s only: no cells
+    assert not (blank == CHOSEN_COLOR).all(axis=2).any()
+
+
+def test_zoomed_figure_frames_the_window():
+    from app.viewer.figures import CHOSEN_COLOR, velocity_space_figure, zoom_limits
+
+    playground = Playground("moving_00", "dwa", overrides=SMALL)  # a one-period window
+    for _ in range(10):
+        playground.step()
+    decision, params = playground.decision, playground.planner.params
+    state = playground.main.state
+    window = decision.window
+    limits = zoom_limits(decision, params, state)
+    # 15 % beyond the sampled and one-period windows, inside V_s
+    low = min(window.v_lo, state[3] - params.accel_max * params.dt)
+    high = max(window.v_hi, state[3] + params.accel_max * params.dt)
+    assert limits[2] == pytest.approx(max(low - 0.15 * (high - low), params.v_min))
+    image = velocity_space_figure(decision, params, state, zoom=True)
+    v, w = decision.controls[decision.best]
+    row, col = figure_pixel(params, v, w, limits=limits)
+    centre_row, centre_col = figure_pixel(params, (window.v_lo + window.v_hi) / 2,
+                                          (window.yaw_rate_lo + window.yaw_rate_hi) / 2,
+                                          limits=limits)
+    # 3 px into the cell, away from the dashed V_d outline through the edge samples
+    row += 3 * int(np.sign(centre_row - row))
+    col += 3 * int(np.sign(centre_col - col))
+    np.testing.assert_array_equal(image[row, col], CHOSEN_COLOR)
 
 
 # --------------------------------------------------------------- goal, start, map
@@ -383,3 +431,271 @@ def test_colouring_controls_reach_the_drawing(viewer):
     viewer.draw()
     assert viewer.frames_drawn == before + 1
     assert "<b>collision</b>" in gui.legend.content
+
+
+# ------------------------------------------------------------ issue 13: defects
+def test_colour_change_while_paused_asks_for_a_redraw(viewer):
+    """Defect 1: the handler must request a redraw (the draw thread waits for one)."""
+    viewer.draw()
+    viewer._redraw.clear()
+    viewer.gui.color_by.value = "rejected_by"
+    assert viewer._redraw.is_set()
+    viewer.gui.hide_rejected.value = True
+    assert viewer.settings.hide_rejected
+    viewer.draw()
+    assert "<b>collision</b>" in viewer.gui.legend.content
+
+
+def test_following_cameras_keep_the_users_zoom_and_orbit(viewer, monkeypatch):
+    """Defect 2: the camera moves by the robot's displacement, it does not snap back."""
+    from types import SimpleNamespace
+
+    camera = SimpleNamespace(position=(0.0, 0.0, 30.0), look_at=(1.0, 2.0, 0.0))  # zoomed out
+    client = SimpleNamespace(camera=camera, atomic=lambda: __import__("contextlib").nullcontext())
+    monkeypatch.setattr(viewer.server, "get_clients", lambda: {1: client})
+    viewer.draw()
+    before = viewer.playground.main.state[:2].copy()
+    for _ in range(5):
+        viewer.playground.step()
+    viewer.draw()
+    moved = viewer.playground.main.state[:2] - before
+    assert np.hypot(*moved) > 0.05
+    np.testing.assert_allclose(camera.position, (moved[0], moved[1], 30.0))
+    np.testing.assert_allclose(camera.look_at, (1.0 + moved[0], 2.0 + moved[1], 0.0))
+    viewer.settings.camera_view = "top-down"  # jumps once to the view's pose above the robot
+    viewer.draw()
+    x, y = viewer.playground.main.state[:2]
+    np.testing.assert_allclose(camera.look_at, (x, y, 0.0))
+    np.testing.assert_allclose(camera.position, (x, y - 0.01, 14.0))
+
+
+def test_moving_obstacle_lesson_note_says_what_happens():
+    """Defect 3: with the paper defaults DWA and Pred-DWA both collide, MC-DWA does not, and
+    the lesson's key step is 10 cycles before the crash (as its note says)."""
+    from app.viewer.lessons import LESSONS
+
+    lesson = LESSONS["Moving obstacle"]
+    assert "both* collide" in lesson.note
+    playground = Playground(lesson.map_name, lesson.planner)
+    playground.set_compare(lesson.compare)
+    for _ in range(lesson.key_step):
+        playground.step()
+    assert playground.outcome == "running"
+    for _ in range(12):
+        playground.step()
+    assert playground.outcome == "collision"
+    assert playground.ghosts["pred-dwa"].reason == "collision"
+    assert playground.ghosts["mc-dwa"].reason is None
+
+
+def test_picked_rollouts_sit_on_top_of_everything_outlined():
+    """Defects 4-6: z order rejected < admissible < outline < picked, all above the flat
+    robot disc and P_local; the white swatch is outlined."""
+    from app.viewer import scene
+    from app.viewer.colours import CHOSEN_COLOR, swatch
+
+    assert scene.ROBOT_HEIGHT + 0.01 < scene.LOCAL_PATH_Z < scene.REJECTED_Z < scene.ADMISSIBLE_Z \
+        < scene.OUTLINE_Z < scene.PICKED_Z
+    assert "border:1px solid #000" in swatch(CHOSEN_COLOR)
+
+
+def test_rejected_are_a_separate_layer_under_the_admissible(viewer):
+    viewer.settings.color_by = "rejected_by"
+    decision = viewer.playground.decision
+    viewer.draw()
+    handles = viewer.layers.candidate_handles
+    steps = decision.rollouts.shape[1] - 1
+    assert len(handles["/candidates/admissible"].points) == decision.admissible.sum() * steps
+    assert len(handles["/candidates/rejected"].points) == (~decision.admissible).sum() * steps
+    assert handles["/candidates/rejected"].visible
+    viewer.settings.hide_rejected = True
+    viewer.draw()
+    assert not viewer.layers.candidate_handles["/candidates/rejected"].visible
+
+
+def test_an_error_shows_next_to_its_control(viewer):
+    """Defect 7: under the slider, not only at the top of the panel; it says what was kept."""
+    gui = viewer.gui
+    gui.param_controls["v_min"].value = 3.0
+    slot = gui.error_slots["v_min"]
+    assert "v_min" in slot.content and "kept v_min = 0.0" in slot.content and slot.visible
+    assert gui.param_controls["v_min"].order < slot.order < gui.param_controls["v_min"].order + 1
+    gui.param_controls["v_min"].value = 0.1
+    assert not slot.visible
+
+
+def test_status_while_ghosts_run_and_no_stale_window(viewer):
+    """Defect 8."""
+    from app.viewer.frame import status_text
+
+    playground = viewer.playground
+    playground.set_compare(["dwa"])
+    playground.main.reason = "collision"  # the main episode ended, the ghost runs on
+    text = status_text(playground, None)
+    assert "main robot: **collision**; ghosts still running: dwa" in text
+    assert "episode over" not in text
+    viewer.draw()
+    assert not viewer.gui.vspace.visible
+    assert "ended" in viewer.gui.vspace_caption.content
+
+
+def test_small_defects(viewer):
+    """Defect 9: main planner's ghost box disabled; free play clears lesson ghosts; no P_local
+    for a planner without path adherence; G_att raw as -e^(α·d)."""
+    from app.viewer.colours import raw_text
+    from app.viewer.gui import NO_LESSON
+
+    gui = viewer.gui
+    assert gui.compare["mc-dwa"].disabled and not gui.compare["dwa"].disabled
+    gui.lesson.value = "Narrow door"
+    assert viewer.playground.ghosts
+    gui.lesson.value = NO_LESSON
+    assert not viewer.playground.ghosts and not any(b.value for b in gui.compare.values())
+    viewer.draw()
+    assert viewer.playground.planner_name == "dwa"
+    assert "path_adherence" not in viewer.playground.decision.weights
+    assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5"
+    assert raw_text("energy", -2.2e9) == "-2.20e+09"
+    assert raw_text("heading", 1.25) == "1.25"
+
+
+# ----------------------------------------------------- issue 13: new capabilities
+def test_freeze_rescore_and_resume(viewer):
+    playground, gui = viewer.playground, viewer.gui
+    for _ in range(8):
+        playground.step()
+    record = playground.record(3)
+    viewer.freeze(3)
+    viewer.draw()
+    assert gui.history.value == 3 and "cycle **3** of 8" in gui.status.content
+    robot = viewer.layers.robot_handles["/robots/main"][0]
+    np.testing.assert_allclose(robot.position[:2], record.state[:2], atol=1e-6)  # as it was
+    gui.weight_controls["path_adherence"].value = 8.0  # re-scores the frozen cycle
+    frame = viewer.frame()
+    expected = record.decision.total + (8.0 - record.decision.weights["path_adherence"]) * \
+        record.decision.normalised["path_adherence"]
+    np.testing.assert_allclose(frame.decision.total, expected)
+    assert frame.decision.best == int(np.argmax(np.where(record.decision.admissible,
+                                                         expected, -np.inf)))
+    assert playground.steps == 8  # the robot did not move
+    viewer.resume_here()  # the "Resume from here" button
+    assert playground.steps == 3 and viewer.settings.frozen_step is None
+    np.testing.assert_allclose(playground.main.state, record.state)
+    assert playground.decision.best == frame.decision.best  # the re-scored choice is executed
+
+
+def test_pin_shows_table_and_rejection_margins(viewer):
+    playground = viewer.playground
+    decision = playground.decision
+    rejected = int(np.flatnonzero(~decision.admissible)[0])
+    viewer.gui.pin_number.value = rejected
+    assert viewer.settings.pinned == rejected
+    viewer.draw()
+    html = viewer.gui.breakdown.content
+    assert f"pinned</b> #{rejected}" in html and f"rejected by {decision.rejected_by[rejected]}" \
+        in html and "Margins (negative = broken by)" in html and "broken</b>" in html
+    chosen = viewer.layers.candidate_handles["/candidates/chosen"]
+    assert len(chosen.points) == 3 * (decision.rollouts.shape[1] - 1)  # best, runner-up, pin
+
+
+def test_explain_stages_show_one_stage_each(viewer):
+    gui, settings = viewer.gui, viewer.settings
+    texts = []
+    for stage in range(1, 10):
+        settings.explain_stage = stage
+        viewer.draw()
+        texts.append(gui.explain_note.content)
+        visible = viewer.layers.candidate_handles["/candidates/admissible"].visible
+        assert visible == (stage >= 4), stage
+        picked = viewer.layers.candidate_handles["/candidates/chosen"].visible
+        assert picked == (stage == 9), stage
+    assert [t.split("—")[0] for t in texts] == [f"**{i}/9 " for i in range(1, 10)]
+    decision = viewer.playground.decision
+    assert f"#{decision.best} (white)" in texts[8]
+    assert f"K = {len(decision.controls)} candidates" in texts[2]
+
+
+def test_plots_fill_per_robot(viewer):
+    viewer.playground.set_compare(["dwa"])
+    for _ in range(6):
+        viewer.playground.step()
+    viewer.draw()
+    plot = viewer.gui.plots["robots"]
+    assert len(plot.data) == 3 and len(plot.data[0]) == 6  # t, main, ghost
+    np.testing.assert_allclose(plot.data[0], np.arange(6) * 0.1)
+    states = viewer.playground.main.history.states
+    np.testing.assert_allclose(plot.data[1], states[:6, 3])  # v planned from, per cycle
+    assert "terms" in viewer.gui.plots
+
+
+def test_resume_replans_exactly_the_recorded_cycle():
+    """A rewind restores the whole context (state, history for the jerk terms, obstacles'
+    clock, path): with unchanged weights the replanned cycle is the recorded one."""
+    playground = Playground("moving_00", "mc-dwa", overrides=SMALL)
+    playground.set_compare(["pred-dwa"])
+    for _ in range(12):
+        playground.step()
+    record, ghost = playground.record(7), playground.record(7, "pred-dwa")
+    playground.resume_from(7)
+    assert playground.steps == 7 and len(playground.series[""]) == 7
+    decision = playground.decision
+    np.testing.assert_array_equal(decision.total, record.decision.total)
+    np.testing.assert_array_equal(decision.rollouts, record.decision.rollouts)
+    np.testing.assert_array_equal(playground.ghosts["pred-dwa"].decision().total,
+                                  ghost.decision.total)
+    assert playground.main.time == pytest.approx(record.time)
+    with pytest.raises(ValueError, match="cycle 9 is not in the kept history"):
+        playground.resume_from(9)
+
+
+def test_draw_thread_updates_are_not_user_edits(viewer):
+    """The history bar and the pin box follow the playground; a user typing the value the
+    draw last set still counts."""
+    for _ in range(4):
+        viewer.playground.step()
+    viewer.draw()
+    assert viewer.gui.history.value == 4 and viewer.settings.frozen_step is None
+    viewer.pin(5)  # as a ctrl-click does: the box follows
+    assert viewer.gui.pin_number.value == 5
+    viewer.gui.pin_number.value = -1  # the user unpins ...
+    assert viewer.settings.pinned is None
+    viewer.gui.pin_number.value = 5  # ... and pins the same one again
+    assert viewer.settings.pinned == 5
+    viewer.gui.history.value = 2  # the user scrubs
+    assert viewer.settings.frozen_step == 2
+
+
+def test_a_sandbox_is_a_private_simulation(viewer):
+    shared = viewer.playground
+    sandbox = viewer.open_sandbox()
+    try:
+        assert sandbox.port != viewer.port and sandbox.url.endswith(str(sandbox.port))
+        assert sandbox.playground is not shared
+        assert sandbox.playground.planner_name == shared.planner_name
+        assert sandbox.playground.overrides == shared.overrides
+        sandbox.playground.step()
+        sandbox.playground.set_param("path_adherence", 4.0)
+        assert (sandbox.playground.steps, shared.steps) == (1, 0)
+        assert shared.planner.weights["path_adherence"] == 1.0
+        assert not sandbox.gui.sandbox_button.visible  # no sandbox of a sandbox
+        with pytest.raises(ValueError, match="already a sandbox"):
+            sandbox.open_sandbox()
+    finally:
+        viewer.stop()  # stops the sandbox too
+    assert sandbox._stop.is_set()
+
+
+def test_stop_does_not_wait_out_a_slow_simulation_period():
+    """Defect 10: at a slow speed a period waits seconds; stopping interrupts the wait."""
+    import time
+
+    from app.viewer.viewer import Viewer
+
+    instance = Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port())
+    instance.settings.speed = 0.02  # Δt / speed = 5 s between cycles
+    instance.set_playing(True)
+    time.sleep(0.3)  # the simulation thread is inside its 5 s wait
+    began = time.monotonic()
+    instance.stop()
+    assert time.monotonic() - began < 1.0  # the old sleep: 2 s (the join timeout)
+    assert not any(thread.is_alive() for thread in instance._threads)
