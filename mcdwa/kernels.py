@@ -23,8 +23,11 @@ AVAILABLE = numba is not None
 
 
 def inner_last(*arrays):
-    """The 2-D arrays, transposed if needed so that their last axis has the smaller stride
-    (the kernels' inner loop then walks memory in order)."""
+    """The 2-D arrays of one shape, all transposed if the first one's last axis has the
+    larger stride (the kernels' inner loop then walks its memory in order). The kernels do
+    no bounds checks, so the shapes are checked here."""
+    if any(array.shape != arrays[0].shape for array in arrays):
+        raise ValueError(f"kernel arrays differ in shape: {[a.shape for a in arrays]}")
     if abs(arrays[0].strides[0]) < abs(arrays[0].strides[1]):
         return tuple(array.T for array in arrays)
     return arrays

@@ -65,7 +65,9 @@ def test_clearance_is_bit_identical(monkeypatch, rng, resolution):
     x_min, y_min, x_max, y_max = grid.bounds
     points = np.stack([rng.uniform(x_min - 2, x_max + 2, (5, 31, 40)),
                        rng.uniform(y_min - 2, y_max + 2, (5, 31, 40))], axis=-1)
-    for batch in (points, points[0], points[0, 0], points.transpose(2, 1, 0, 3)[:, :, 0]):
+    time_major = np.ascontiguousarray(points[0].transpose(2, 1, 0)).transpose(2, 1, 0)
+    for batch in (points, points[0], points[0, 0], points.transpose(2, 1, 0, 3)[:, :, 0],
+                  time_major[:1], time_major[:, :1], time_major[3], points[0, :1, :1]):
         fast, slow = both(monkeypatch, lambda b=batch: grid.clearance_at(b))
         assert_same(fast, slow)
 

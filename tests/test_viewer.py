@@ -366,7 +366,7 @@ def test_lesson_loads_its_case(viewer):
     lesson = LESSONS["Narrow door"]
     viewer.gui.lesson.value = lesson.title
     playground = viewer.playground
-    assert playground.map_name == "door_00" and playground.planner_name == "dwa"
+    assert playground.map_name == "door_00" and playground.planner_name == "dwa-fox"
     assert set(playground.ghosts) == {"mc-dwa"}
     assert viewer.settings.color_by == "rejected_by"
     assert "door" in viewer.gui.lesson_note.content
@@ -470,22 +470,42 @@ def test_following_cameras_keep_the_users_zoom_and_orbit(viewer, monkeypatch):
 
 
 def test_moving_obstacle_lesson_note_says_what_happens():
-    """Defect 3: with the paper defaults DWA and Pred-DWA both collide, MC-DWA does not, and
-    the lesson's key step is 10 cycles before the crash (as its note says)."""
+    """Defect 3: with the paper defaults DWA is hit, the Pred-DWA ghost predicts the disc and
+    reaches the goal, MC-DWA (no prediction) is hit too, and the lesson's key step is 10
+    cycles before the crash (as its note says)."""
     from app.viewer.lessons import LESSONS
 
     lesson = LESSONS["Moving obstacle"]
-    assert "both* collide" in lesson.note
+    assert "DWA is hit at cycle 156" in lesson.note and lesson.key_step == 146
     playground = Playground(lesson.map_name, lesson.planner)
     playground.set_compare(lesson.compare)
     for _ in range(lesson.key_step):
         playground.step()
     assert playground.outcome == "running"
-    for _ in range(12):
+    for _ in range(10):
         playground.step()
     assert playground.outcome == "collision"
-    assert playground.ghosts["pred-dwa"].reason == "collision"
-    assert playground.ghosts["mc-dwa"].reason is None
+    assert playground.ghosts["mc-dwa"].reason == "collision"
+    while playground.ghosts["pred-dwa"].reason is None:
+        playground.step()
+    assert playground.ghosts["pred-dwa"].reason == "goal"
+
+
+def test_the_other_lessons_fail_for_classic_dwa_and_not_for_mc_dwa():
+    """The key cycle comes before classic DWA (final goal) ends stuck; MC-DWA gets there."""
+    from app.viewer.lessons import LESSONS
+
+    for title in ("Local minimum (trap)", "Distant blocking obstacle", "Narrow door"):
+        lesson = LESSONS[title]
+        playground = Playground(lesson.map_name, lesson.planner)
+        playground.set_compare(lesson.compare)
+        for _ in range(lesson.key_step):
+            playground.step()
+        assert playground.outcome == "running", title
+        while playground.outcome == "running" or playground.ghosts["mc-dwa"].reason is None:
+            playground.step()
+        assert playground.outcome == "stuck", title
+        assert playground.ghosts["mc-dwa"].reason == "goal", title
 
 
 def test_picked_rollouts_sit_on_top_of_everything_outlined():
@@ -552,7 +572,7 @@ def test_small_defects(viewer):
     gui.lesson.value = NO_LESSON
     assert not viewer.playground.ghosts and not any(b.value for b in gui.compare.values())
     viewer.draw()
-    assert viewer.playground.planner_name == "dwa"
+    assert viewer.playground.planner_name == "dwa-fox"  # the lesson's planner stays
     assert "path_adherence" not in viewer.playground.decision.weights
     assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5"
     assert raw_text("energy", -2.2e9) == "-2.20e+09"

@@ -207,8 +207,9 @@ class GridMap:
             if px.ndim != 2:
                 px, py = px.reshape(-1, px.shape[-1]), py.reshape(-1, py.shape[-1])
             out = np.empty_like(px)  # laid out like the points
-            kernels.clearance(*kernels.inner_last(px, py), self.bounds, self.resolution,
-                              self.shape[1] + 2, *self._tables(), *kernels.inner_last(out))
+            px, py, inner_out = kernels.inner_last(px, py, out)  # one decision for all three
+            kernels.clearance(px, py, self.bounds, self.resolution, self.shape[1] + 2,
+                              *self._tables(), inner_out)
             return out.reshape(points.shape[:-1])
         # C-ordered working arrays of shape (...), whatever the layout of the points (rollout
         # points are time-major); outside points project onto the map edge
