@@ -44,13 +44,14 @@ class Lesson:
 LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
     Lesson(
         "Local minimum (trap)", "trap_02", "dwa-fox", ("mc-dwa",), "heading",
-        "**Local minimum.** Clutter leaves a pocket on the straight line to the goal. "
-        "Classic DWA aiming at the final goal (`dwa-fox`, no global plan): its `heading` "
-        "term pulls toward the goal direction every cycle, so watch whether the blue robot "
-        "drives into the pocket and circles there until the episode ends as *stuck*. "
-        "Colour by `heading`: the brightest rollouts point into the pocket. The MC-DWA ghost also scores `path_adherence` to the A* path, which "
-        "leads around it. Single-step the cycles where the two robots diverge and compare "
-        "their *Why this one* tables; try raising `clearance` for the blue robot.",
+        "**Local minimum.** Clutter leaves a pocket on the straight line to the goal. Classic"
+        " DWA aiming at the final goal (`dwa-fox`, no global plan): its `heading` term pulls "
+        "toward the goal direction every cycle, so watch whether the blue robot drives into "
+        "the pocket and circles there until the episode ends as *stuck*. Colour by `heading`:"
+        " the brightest rollouts point into the pocket. The MC-DWA ghost also scores "
+        "`path_adherence` to the A* path, which leads around it. Single-step the cycles where"
+        " the two robots diverge and compare their *Why this one* tables; try raising "
+        "`clearance` for the blue robot.",
         key_step=100),
     Lesson(
         "Distant blocking obstacle", "blocking_00", "dwa-fox", ("mc-dwa",), "total",
