@@ -82,30 +82,37 @@ def find_maps(patterns: Sequence[str]) -> list[Path]:
     return sorted(unique, key=lambda p: (p.name, str(p)))
 
 
+MAX_SEEDS = 1000  # seeds per run
+MAX_SEED = 2**32 - 1
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
     """``"3"`` -> (0, 1, 2); ``"0,5,7"`` -> (0, 5, 7); ``"5,"`` -> (5,).
 
     Raises
     ------
     ValueError
-        Not integers, a count below 1, negative or repeated seeds (names ``--seeds``).
+        Not integers, a count outside 1..MAX_SEEDS, seeds outside 0..MAX_SEED or repeated
+        seeds (the message names ``--seeds`` and the allowed range).
     """
     text = text.strip()
+    allowed = (f"expected a count N in 1..{MAX_SEEDS} (seeds 0..N-1) or at most {MAX_SEEDS} "
+               f"distinct comma-separated seeds in 0..{MAX_SEED}")
     try:
         if "," in text:
             seeds = tuple(int(part) for part in text.split(",") if part.strip())
         else:
             count = int(text)
-            if count < 1:
-                raise ValueError(f"--seeds {text!r}: a count must be >= 1")
+            if not 1 <= count <= MAX_SEEDS:
+                raise ValueError(f"--seeds {text!r}: {allowed}")
             seeds = tuple(range(count))
     except ValueError as error:
         if "--seeds" in str(error):
             raise
-        raise ValueError(f"--seeds {text!r}: expected a count N (seeds 0..N-1) or "
-                         "comma-separated integers") from None
-    if not seeds or any(seed < 0 for seed in seeds) or len(set(seeds)) != len(seeds):
-        raise ValueError(f"--seeds {text!r}: seeds must be distinct integers >= 0")
+        raise ValueError(f"--seeds {text!r}: {allowed}") from None
+    if (not seeds or len(seeds) > MAX_SEEDS or any(not 0 <= seed <= MAX_SEED for seed in seeds)
+            or len(set(seeds)) != len(seeds)):
+        raise ValueError(f"--seeds {text!r}: {allowed}")
     return seeds
 
 
@@ -188,15 +195,31 @@ def _bench_progress(quiet: bool):
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from mcdwa.experiments import bench
-    from mcdwa.experiments.aggregate import aggregate
+    from mcdwa.experiments.ablation import ablation_variants
+    from mcdwa.experiments.aggregate import aggregate, default_reference
     from mcdwa.experiments.output import summary_markdown, to_jsonable, write_outputs
 
     if args.maps and args.split:
         raise ValueError("give --maps or --split, not both")
     patterns = args.maps or [str(split_dir(args.split or "train"))]
     map_paths = find_maps(patterns)
-    planners = parse_planners(args.planners)
     seeds = parse_seeds(args.seeds)
+    overrides = parse_overrides(args.set)
+    variants = []
+    if args.ablate is not None:
+        if args.planners is not None:
+            raise ValueError("--ablate runs one planner and its variants; drop --planners")
+        base = parse_planners(args.ablate)
+        if len(base) != 1:
+            raise ValueError(f"--ablate {args.ablate!r}: give one planner")
+        variants = ablation_variants(base[0], overrides)
+        planners = base + tuple(v.label for v in variants)
+    else:
+        planners = parse_planners(args.planners)
+    reference = args.reference or default_reference(planners)
+    if reference not in planners:
+        raise ValueError(f"--reference {reference!r} is not in the run; planners: "
+                         f"{', '.join(planners)}")
     if args.resolution is not None and not args.resolution > 0:
         raise ValueError(f"--resolution must be > 0 m, got {args.resolution}")
     if args.scen is not None and not Path(args.scen).is_file():
@@ -207,7 +230,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if report_maps and not args.report:
         raise ValueError("--report-maps needs --report DIR")
     tasks = bench.make_tasks(
-        map_paths, planners, seeds, overrides=parse_overrides(args.set),
+        map_paths, planners, seeds, overrides=overrides, variants=variants,
         max_steps=args.max_steps, resolution=args.resolution, start_goal=args.start_goal,
         scen_path=args.scen, pairs=args.episodes_per_map, sample_seed=args.sample_seed,
         min_distance=args.min_distance, keep_trajectories=bool(args.report))
@@ -219,11 +242,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
     command = "mcdwa " + shlex.join(args.argv) if args.argv is not None else None
     settings = {"command": command, "maps": [str(p) for p in map_paths],
                 "planners": list(planners), "seeds": list(seeds),
-                "overrides": parse_overrides(args.set), "max_steps": args.max_steps,
+                "overrides": overrides, "max_steps": args.max_steps,
+                "reference": reference, "ablate": args.ablate,
                 "start_goal": args.start_goal, "episodes_per_map": args.episodes_per_map,
                 "sample_seed": args.sample_seed, "executor": args.executor}
-    files = write_outputs(result, args.out, planners, settings=settings)
-    table = aggregate(result.rows, planners)
+    descriptions = {v.label: v.description for v in variants}
+    files = write_outputs(result, args.out, planners, settings=settings, reference=reference,
+                          variants=descriptions)
+    table = aggregate(result.rows, planners, reference=reference)
     errors = [row for row in result.rows if row["reason"] == "error"]
     if errors:
         print(f"mcdwa bench: warning: {len(errors)} of {len(result.rows)} episodes ended in an "
@@ -231,12 +257,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
               f"{errors[0]['planner']}: {errors[0]['message']}", file=sys.stderr)
     if args.report:
         report_path = report.write_report(args.report, result, table, planners,
-                                          maps=report_maps or None, command=command)
+                                          maps=report_maps or None, command=command,
+                                          variants=descriptions)
         files["report"] = report_path
     if args.json:
         print(json.dumps(to_jsonable(table)))
     else:
-        print(summary_markdown(table, paper=False), end="")
+        print(summary_markdown(table, paper=False, variants=descriptions), end="")
         print(f"\n{len(result.rows)} episodes on {len(map_paths)} maps in "
               f"{result.wall_time:.1f} s; wrote " + ", ".join(str(p) for p in files.values()))
     return 0
@@ -270,8 +297,10 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
         "bench", help="run planners x maps x seeds; write episode rows and the aggregate table",
         description="Run every planner on every map (and seed), in parallel; write "
         "episodes.csv / episodes.json (one row per episode) and summary.json / summary.md "
-        "(per planner: success, collision, stuck and timeout rates; MSD, PL, PC, TS means over "
-        "its own successes and over the episodes every planner solved) to --out.")
+        "(per planner: success, collision, stuck and timeout rates with Wilson 95 % intervals; "
+        "MSD, PL, PC, PC_eq12, TS and jerk means with bootstrap 95 % intervals over its own "
+        "successes and over the episodes every planner solved; success paired with the "
+        "--reference planner, exact McNemar test) to --out.")
     bench.add_argument("--maps", action="append", metavar="DIR_OR_GLOB",
                        help="folder of .yaml/.map files, glob or file; repeatable "
                        "(default: the bundled train split)")
@@ -282,7 +311,15 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter or term-weight override for every planner, repeatable")
     bench.add_argument("--seeds", default="1",
-                       help="N (seeds 0..N-1) or a comma list such as 0,5,7 (default 1: seed 0)")
+                       help="N (seeds 0..N-1) or a comma list such as 0,5,7 (default 1: seed "
+                       "0); a seed shifts the moving obstacles' phases and, except seed 0, "
+                       "moves the start by up to 0.1 m and 0.1 rad")
+    bench.add_argument("--ablate", metavar="NAME_OR_YAML",
+                       help="run this planner and one variant per component it has, each "
+                       "removed or made classic (instead of --planners)")
+    bench.add_argument("--reference", metavar="NAME",
+                       help="planner the others are paired with on success (default mc-dwa "
+                       "if in the run, else the first)")
     bench.add_argument("--max-steps", type=int, default=500, help="step limit (Table I: 500)")
     bench.add_argument("--workers", type=int, default=None,
                        help="local processes (default: CPU count; 1 = no pool)")

@@ -104,19 +104,28 @@ def test_common_successes_distinguish_seeds_and_need_every_planner():
 def test_aggregate_of_a_planner_without_simulated_episodes_has_no_rates():
     table = aggregate([make_row("m1", "A", "error"), make_row("m1", "B", "goal", MSD=1.0)])
     assert table["A"]["success_rate"] is None and table["A"]["n_error"] == 1
-    assert table["A"]["successful"] == {"n": 0, **dict.fromkeys(
-        ("MSD", "PL", "PC", "TS", "jerk_linear", "jerk_angular", "planning_ms"))}
+    keys = ("MSD", "PL", "PC", "PC_eq12", "TS", "jerk_linear", "jerk_angular")
+    assert table["A"]["successful"] == {"n": 0, **dict.fromkeys(keys + ("planning_ms",)),
+                                        "ci": dict.fromkeys(keys)}
+    assert table["A"]["success_ci"] is None
     assert table["B"]["common_successes"]["n"] == 0
 
 
 def test_summary_markdown_has_the_paper_layout_and_labels():
     text = summary_markdown(aggregate(hand_rows()), command="mcdwa bench")
-    assert "common successes (the 1 episodes every planner solved)" in text
+    assert "common successes (n = 1: the 1 episodes every planner solved" in text
     assert "each planner's own successes" in text
-    # A over the common successes: n 1, MSD 0.200, PL 10.00, PC 0.100, TS 100; no paper row
-    assert "| A | 1 | 0.200 | 10.00 | 0.100 | 100 | — | — | — | — |" in text
-    assert "| A | 2 | 0.300 | 15.00 | 0.200 | 150 |" in text
-    assert "| A | 4 | 3 | 67 % | 33 % | 0 % | 0 % | 1 | 0 |" in text
+    # A over the common successes: n 1, MSD 0.200, PL 10.00, PC 0.100, no PC_eq12, TS 100,
+    # no interval from one episode; no paper row
+    assert "| A | 1 | 0.200 | 10.00 | 0.100 | — | 100 | — | — | — | — |" in text
+    # over A's two successes every bootstrap mean lies between the two values
+    assert ("| A | 2 | 0.300 [0.200, 0.400] | 15.00 [10.00, 20.00] | 0.200 [0.100, 0.300] | — | "
+            "150 [100, 200] |") in text
+    # 2 of 3: Wilson [21, 94] %; 1 of 3: [6, 79] %; 0 of 3: [0, 56] % (test_bench_stats.py)
+    assert ("| A | 4 | 3 | 67 % [21, 94] | 33 % [6, 79] | 0 % [0, 56] | 0 % [0, 56] | 1 | 0 |"
+            in text)
+    # paired with A (the first planner, no mc-dwa): m1 both, m2 only A, m3 only B
+    assert "| B | 3 | 1 | 1 | 1 | 0 | 1 |" in text
 
 
 # ---------------------------------------------------------------- files
@@ -225,12 +234,18 @@ def test_run_map_task_on_a_yaml_map(two_maps):
     assert row["astar_length"] == pytest.approx(
         float(np.hypot(*np.diff(astar(grid, (1, 3), (6.5, 4), clearance=0.6), axis=0).T).sum()))
     assert result.trajectories == []
-    # the shared A* path changes nothing: simulate() planning its own path gives the same episode
-    alone = simulate(grid, grid.start, grid.goal, make_planner("mc-dwa", v_samples=5,
-                                                               yaw_rate_samples=7),
+    # seed 0 starts at the map's start, seed 1 a little off it (its row says where)
+    assert (result.rows[0]["start_x"], result.rows[0]["start_yaw"]) == (1.0, 0.0)
+    moved = [result.rows[3][k] for k in ("start_x", "start_y", "start_yaw")]
+    assert moved != [1.0, 3.0, 0.0]
+    assert all(abs(m - o) <= 0.1 for m, o in zip(moved, (1.0, 3.0, 0.0), strict=True))
+    # the shared A* path changes nothing: simulate() planning its own path from the episode's
+    # start gives the same episode
+    alone = simulate(grid, moved, grid.goal, make_planner("mc-dwa", v_samples=5,
+                                                          yaw_rate_samples=7),
                      max_steps=15, seed=1).metrics
-    assert {k: alone[k] for k in ("MSD", "PL", "PC", "TS", "jerk_linear", "jerk_angular")} == {
-        k: result.rows[3][k] for k in ("MSD", "PL", "PC", "TS", "jerk_linear", "jerk_angular")}
+    keys = ("MSD", "PL", "PC", "PC_eq12", "TS", "jerk_linear", "jerk_angular")
+    assert {k: alone[k] for k in keys} == {k: result.rows[3][k] for k in keys}
 
 
 def test_bad_maps_become_rows_not_crashes(tmp_path):
@@ -403,8 +418,9 @@ def test_cli_bench_end_to_end(two_maps, tmp_path, capsys):
     assert summary["planners"].keys() == table.keys()
     assert summary["settings"]["command"].startswith("mcdwa bench --maps")
     assert summary["settings"]["seeds"] == [0]
-    assert "| mc-dwa | 2 | 2 | 0 % | 0 % | 0 % | 100 % | 0 | 0 |" in (
-        out / "summary.md").read_text()
+    # 0 of 2 and 2 of 2 episodes: Wilson [0, 66] % and [34, 100] %
+    assert ("| mc-dwa | 2 | 2 | 0 % [0, 66] | 0 % [0, 66] | 0 % [0, 66] | 100 % [34, 100] | 0 | 0 |"
+            in (out / "summary.md").read_text())
 
 
 def test_cli_bench_human_output(two_maps, tmp_path, capsys):

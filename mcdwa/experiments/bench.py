@@ -6,8 +6,11 @@ global path once per pair and per distinct (radius + margin, path_clearance)
 with :meth:`Planner.plan_path` and simulates every planner x seed on it, so
 planners with the same clearances follow the same global path. The path is
 exactly what :func:`mcdwa.simulate` would plan itself, so sharing it changes
-no result. Tasks run on an executor (:mod:`mcdwa.experiments.executors`:
-``local`` process pool or ``ray``); both give identical rows (episodes are
+no result. Seed 0 starts at the pair's start; every other seed moves the
+start a little (:func:`mcdwa.experiments.pairs.perturbed_start`) and plans
+the path from there, as :func:`mcdwa.simulate` would. Tasks run on an
+executor (:mod:`mcdwa.experiments.executors`: ``local`` process pool or
+``ray``); both give identical rows (episodes are
 deterministic per seed); only ``planning_ms`` (wall time) differs. The rows
 are aggregated by :mod:`mcdwa.experiments.aggregate` and written by
 :mod:`mcdwa.experiments.output`.
@@ -39,11 +42,34 @@ from mcdwa.astar import NoPathError
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.experiments.executors import run_on
 from mcdwa.experiments.output import weight_columns
-from mcdwa.experiments.pairs import START_GOAL_SOURCES, Pair, start_goal_pairs
+from mcdwa.experiments.pairs import START_GOAL_SOURCES, Pair, perturbed_start, start_goal_pairs
 from mcdwa.experiments.sim import simulate
 from mcdwa.geometry import path_length
 from mcdwa.maps.formats import load_map
 from mcdwa.maps.grid import MapError
+
+
+@dataclass(frozen=True)
+class PlannerVariant:
+    """A planner made from another by changing some settings (an ablation row).
+
+    Attributes
+    ----------
+    label : str
+        The row label (``planner`` column).
+    base : str
+        Preset name or preset file it is made from.
+    changes : tuple of (str, value)
+        Overrides as :meth:`mcdwa.dwa.planners.Planner.with_params` takes them, applied
+        after the run's ``--set`` overrides; written to the ``changes`` column.
+    description : str
+        What the change means, e.g. "dual heading -> heading".
+    """
+
+    label: str
+    base: str
+    changes: tuple[tuple[str, Any], ...]
+    description: str = ""
 
 
 @dataclass(frozen=True)
@@ -59,7 +85,8 @@ class MapTask:
     planners : tuple of str
         Planner names, in table order.
     seeds : tuple of int
-        Episode seeds (they shift the moving obstacles' phases).
+        Episode seeds (they shift the moving obstacles' phases and, except seed 0,
+        perturb the start).
     overrides : tuple of (str, str)
         ``--set`` parameter / weight overrides, applied to every planner.
     max_steps : int
@@ -79,6 +106,8 @@ class MapTask:
         (None: a quarter of the map's diagonal).
     keep_trajectories : bool
         Return each episode's executed positions (for the report).
+    variants : tuple of PlannerVariant
+        How the labels in ``planners`` that are not presets are built.
     """
 
     index: int
@@ -94,6 +123,7 @@ class MapTask:
     sample_seed: int = 0
     min_distance: float | None = None
     keep_trajectories: bool = False
+    variants: tuple[PlannerVariant, ...] = ()
 
 
 @dataclass
@@ -150,9 +180,20 @@ def map_category(name: str) -> str:
     return re.sub(r"[_-]?\d+$", "", name) or name
 
 
+def build_planner(label: str, overrides: dict[str, Any],
+                  variants: Sequence[PlannerVariant] = ()) -> Planner:
+    """The planner of a row label: a variant's base with its changes, else the preset itself,
+    with the run's ``overrides``, named ``label``."""
+    variant = next((v for v in variants if v.label == label), None)
+    if variant is None:
+        return replace(make_planner(label, **overrides), name=label)
+    return replace(make_planner(variant.base, **{**overrides, **dict(variant.changes)}),
+                   name=label)
+
+
 def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
                seeds: Sequence[int], *, overrides: dict[str, Any] | None = None,
-               **options: Any) -> list[MapTask]:
+               variants: Sequence[PlannerVariant] = (), **options: Any) -> list[MapTask]:
     """One :class:`MapTask` per map, after checking the planners and overrides once.
 
     Parameters
@@ -163,6 +204,8 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
     overrides : dict, optional
         Parameter / term-weight overrides for every planner (validated here:
         a bad key or value raises :class:`mcdwa.ParameterError` naming it).
+    variants : sequence of PlannerVariant, optional
+        How the labels in ``planners`` that name a variant are built.
     **options
         Other :class:`MapTask` fields (``max_steps``, ``resolution``,
         ``start_goal``, ``scen_path``, ``pairs``, ``sample_seed``,
@@ -174,7 +217,7 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
     """
     overrides = dict(overrides or {})
     for name in planners:
-        make_planner(name, **overrides)  # raises ParameterError on a bad override
+        build_planner(name, overrides, variants)  # raises ParameterError on a bad override
     if options.get("start_goal", "auto") not in START_GOAL_SOURCES:
         raise ValueError(f"start_goal must be one of {', '.join(START_GOAL_SOURCES)}, "
                          f"got {options['start_goal']!r}")
@@ -182,27 +225,33 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
         raise ValueError(f"--episodes-per-map must be >= 1, got {options['pairs']!r}")
     frozen = tuple((str(k), str(v)) for k, v in overrides.items())
     return [MapTask(index=i, map_path=str(path), planners=tuple(planners),
-                    seeds=tuple(int(s) for s in seeds), overrides=frozen, **options)
+                    seeds=tuple(int(s) for s in seeds), overrides=frozen,
+                    variants=tuple(variants), **options)
             for i, path in enumerate(map_paths)]
 
 
 def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: Planner | str,
          seed: int, reason: str, message: str = "", metrics: dict | None = None,
-         astar_length: float | None = None) -> dict[str, Any]:
-    """One episode row; a built planner also fills the ``w_<term>`` weight columns."""
-    start = pair.start if pair is not None and pair.start is not None else (None, None, None)
+         astar_length: float | None = None,
+         start: tuple[float, float, float] | None = None) -> dict[str, Any]:
+    """One episode row (``start``: the episode's, default the pair's); a built planner also
+    fills the ``w_<term>`` weight columns."""
+    start = start or (pair.start if pair is not None and pair.start is not None
+                      else (None, None, None))
     goal = pair.goal if pair is not None and pair.goal is not None else (None, None)
     metrics = metrics or {}
+    label = planner if isinstance(planner, str) else planner.name
+    changes = next((dict(v.changes) for v in task.variants if v.label == label), {})
     row: dict[str, Any] = {
         "map": name, "category": map_category(name), "map_path": task.map_path,
         "pair": pair_index, "source": pair.source if pair is not None else task.start_goal,
         "start_x": start[0], "start_y": start[1], "start_yaw": start[2],
         "goal_x": goal[0], "goal_y": goal[1],
-        "planner": planner if isinstance(planner, str) else planner.name, "seed": seed,
-        "overrides": dict(task.overrides),
+        "planner": label, "seed": seed,
+        "overrides": dict(task.overrides), "changes": changes,
         "success": reason == "goal", "reason": reason,
     }
-    for key in ("MSD", "PL", "PC", "TS", "jerk_linear", "jerk_angular", "planning_ms",
+    for key in ("MSD", "PL", "PC", "PC_eq12", "TS", "jerk_linear", "jerk_angular", "planning_ms",
                 "final_goal_distance", "no_admissible_steps"):
         row[key] = metrics.get(key)
     row["astar_length"] = astar_length
@@ -228,7 +277,7 @@ def run_map_task(task: MapTask) -> MapResult:
     path = Path(task.map_path)
     overrides = dict(task.overrides)
     # a planner is labelled as the run names it (a preset name or a preset file path)
-    planners = [replace(make_planner(label, **overrides), name=label) for label in task.planners]
+    planners = [build_planner(label, overrides, task.variants) for label in task.planners]
     result = MapResult(task.index, [])
     try:
         grid = load_map(path, **({"resolution": task.resolution}
@@ -248,45 +297,49 @@ def run_map_task(task: MapTask) -> MapResult:
     except (MapError, ValueError) as error:
         pairs = [Pair(task.start_goal, None, None, message=str(error))] * task.pairs
 
+    radius = max(p.params.robot_radius for p in planners)  # one start for every planner
     for pair_index, pair in enumerate(pairs):
-        routes: dict[tuple[float, float], np.ndarray | str] = {}  # the planners' own A* paths
+        # the planners' own A* paths by (start, radius + margin, path_clearance)
+        routes: dict[tuple, np.ndarray | str] = {}
         for seed in task.seeds:
+            start = None if pair.start is None or pair.message else perturbed_start(
+                grid, pair.start, seed, robot_radius=radius, key=f"{name}/{pair_index}")
             for planner in planners:
                 if pair.start is None or pair.message:
                     reason = "no_path" if pair.message.startswith("no_path") else "error"
                     result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                             reason, pair.message.removeprefix("no_path: ")))
                     continue
-                key = (clearances[planner.name], planner.params.path_clearance)
+                key = (start, clearances[planner.name], planner.params.path_clearance)
                 if key not in routes:
                     try:
-                        routes[key] = planner.plan_path(grid, pair.start[:2], pair.goal)
+                        routes[key] = planner.plan_path(grid, start[:2], pair.goal)
                     except NoPathError as error:
                         routes[key] = str(error)
                 route = routes[key]
                 if isinstance(route, str):
                     result.rows.append(_row(task, name, pair_index, pair, planner, seed,
-                                            "no_path", route))
+                                            "no_path", route, start=start))
                     continue
                 length = path_length(route)
                 try:
-                    episode = simulate(grid, pair.start, pair.goal, planner,
+                    episode = simulate(grid, start, pair.goal, planner,
                                        max_steps=task.max_steps, seed=seed, path=route)
                 except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
                     # e.g. ValueError: the start disc overlaps an obstacle
                     result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                             "error", f"{type(error).__name__}: {error}",
-                                            astar_length=length))
+                                            astar_length=length, start=start))
                     continue
                 result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                         episode.reason, metrics=episode.metrics,
-                                        astar_length=length))
+                                        astar_length=length, start=start))
                 if task.keep_trajectories:
                     result.trajectories.append(Trajectory(
                         map=name, planner=planner.name, seed=seed, pair=pair_index,
                         reason=episode.reason, map_path=task.map_path,
                         resolution=task.resolution, positions=episode.states[:, :2].copy(),
-                        path=route, start=np.asarray(pair.start, float),
+                        path=route, start=np.asarray(start, float),
                         goal=np.asarray(pair.goal, float),
                         obstacle_positions=episode.obstacle_positions,
                         obstacle_radii=episode.obstacle_radii))

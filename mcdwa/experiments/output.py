@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mcdwa.dwa.registry import TERMS
-from mcdwa.experiments.aggregate import aggregate, common_successes
+from mcdwa.experiments.aggregate import aggregate, common_successes, default_reference
 
 if TYPE_CHECKING:
     from mcdwa.experiments.bench import BenchResult
@@ -24,9 +24,9 @@ ROW_SCHEMA: MappingProxyType[str, str] = MappingProxyType({
     "map": "str", "category": "str", "map_path": "str", "pair": "int", "source": "str",
     "start_x": "float", "start_y": "float", "start_yaw": "float",
     "goal_x": "float", "goal_y": "float",
-    "planner": "str", "seed": "int", "overrides": "json",
+    "planner": "str", "seed": "int", "overrides": "json", "changes": "json",
     "success": "bool", "reason": "str",
-    "MSD": "float", "PL": "float", "PC": "float", "TS": "int",
+    "MSD": "float", "PL": "float", "PC": "float", "PC_eq12": "float", "TS": "int",
     "jerk_linear": "float", "jerk_angular": "float", "planning_ms": "float",
     "final_goal_distance": "float", "no_admissible_steps": "int", "astar_length": "float",
     "message": "str",
@@ -137,20 +137,38 @@ def write_json(data: Any, path: str | os.PathLike) -> Path:
     return path
 
 
-def _fmt(value: float | None, digits: int) -> str:
-    return "—" if value is None else f"{value:.{digits}f}"
+def _fmt(value: float | None, digits: int, interval: Sequence[float] | None = None) -> str:
+    """``value`` to ``digits`` decimals, then its interval in brackets if there is one."""
+    if value is None:
+        return "—"
+    text = f"{value:.{digits}f}"
+    return text if interval is None else (f"{text} [{interval[0]:.{digits}f}, "
+                                          f"{interval[1]:.{digits}f}]")
 
 
-def _pct(value: float | None) -> str:
-    return "—" if value is None else f"{100 * value:.0f} %"
+def _pct(value: float | None, interval: Sequence[float] | None = None) -> str:
+    """A rate in per cent, then its interval in per cent in brackets if there is one."""
+    if value is None:
+        return "—"
+    text = f"{100 * value:.0f} %"
+    return text if interval is None else (f"{text} [{100 * interval[0]:.0f}, "
+                                          f"{100 * interval[1]:.0f}]")
 
 
-_METRIC_DIGITS = (("MSD", 3), ("PL", 2), ("PC", 3), ("TS", 0))
+def _p_value(value: float) -> str:
+    return f"{value:.3g}" if value >= 1e-4 else f"{value:.1e}"
+
+
+_METRIC_DIGITS = (("MSD", 3), ("PL", 2), ("PC", 3), ("PC_eq12", 3), ("TS", 0))
+_PAPER_COLUMNS = ("MSD", "PL", "PC_eq12", "TS")  # the paper's PC is compared with PC_eq12
 
 
 def summary_markdown(table: dict[str, dict], *, command: str | None = None,
-                     paper: bool = True) -> str:
+                     paper: bool = True, variants: dict[str, str] | None = None) -> str:
     """The aggregate as Markdown: outcomes, Table II over common and own successes, extras.
+
+    Every rate carries its Wilson 95 % interval and every mean its bootstrap 95 %
+    interval in brackets; a table of paired success against the reference follows.
 
     Parameters
     ----------
@@ -160,56 +178,80 @@ def summary_markdown(table: dict[str, dict], *, command: str | None = None,
         The command line, shown at the top.
     paper : bool
         Add the paper's Table II next to the common-success means.
+    variants : dict, optional
+        Ablation: row label -> what it changes, listed first.
     """
     lines = []
     if command:
         lines += ["Command:", "", "```sh", command, "```", ""]
-    lines += ["### Outcomes (rates over simulated episodes)", "",
+    if variants:
+        lines += ["### Ablation rows", "", "| row | change |", "| --- | --- |"]
+        lines += [f"| {name} | {variants.get(name, 'the planner as configured')} |"
+                  for name in table]
+        lines.append("")
+    lines += ["### Outcomes (rates over simulated episodes, [Wilson 95 % interval])", "",
               "| planner | episodes | simulated | success | collision | stuck | timeout "
               "| no path | error |",
               "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for name, entry in table.items():
-        lines.append(f"| {name} | {entry['n_episodes']} | {entry['n_simulated']} | "
-                     f"{_pct(entry['success_rate'])} | {_pct(entry['collision_rate'])} | "
-                     f"{_pct(entry['stuck_rate'])} | {_pct(entry['timeout_rate'])} | "
+        rates = " | ".join(_pct(entry[f"{rate}_rate"], entry[f"{rate}_ci"])
+                           for rate in ("success", "collision", "stuck", "timeout"))
+        lines.append(f"| {name} | {entry['n_episodes']} | {entry['n_simulated']} | {rates} | "
                      f"{entry['n_no_path']} | {entry['n_error']} |")
     n_common = next(iter(table.values()))["common_successes"]["n"] if table else 0
     for key, title in (("common_successes",
-                        f"### Table II over the common successes (the {n_common} episodes every "
-                        "planner solved)"),
-                       ("successful", "### Table II over each planner's own successes")):
-        header = "| planner | n | MSD (m) | PL (m) | PC (1/m) | TS (steps) |"
-        rule = "| --- | ---: | ---: | ---: | ---: | ---: |"
+                        f"### Table II over the common successes (n = {n_common}: the "
+                        f"{n_common} episodes every planner solved; [bootstrap 95 % interval])"),
+                       ("successful", "### Table II over each planner's own successes "
+                        "([bootstrap 95 % interval])")):
+        header = "| planner | n | MSD (m) | PL (m) | PC (1/m) | PC_eq12 (1/m) | TS (steps) |"
+        rule = "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"
         if key == "common_successes" and paper:
             header += " paper MSD | paper PL | paper PC | paper TS |"
             rule += " ---: | ---: | ---: | ---: |"
         lines += ["", title, "", header, rule]
         for name, entry in table.items():
             means = entry[key]
-            cells = [_fmt(means[m], d) for m, d in _METRIC_DIGITS]
+            cells = [_fmt(means[m], d, means["ci"][m]) for m, d in _METRIC_DIGITS]
             line = f"| {name} | {means['n']} | " + " | ".join(cells) + " |"
             if key == "common_successes" and paper:
                 ref = PAPER_TABLE_II.get(name)
-                line += (" " + " | ".join(_fmt(v, d) for v, (_, d) in zip(
-                    ref, _METRIC_DIGITS, strict=True)) + " |") if ref else " — | — | — | — |"
+                digits = dict(_METRIC_DIGITS)
+                line += (" " + " | ".join(_fmt(v, digits[m]) for v, m in zip(
+                    ref, _PAPER_COLUMNS, strict=True)) + " |") if ref else " — | — | — | — |"
             lines.append(line)
-    lines += ["", "### Smoothness and planning time (over each planner's own successes; "
-              "planning time over all simulated episodes)", "",
+    lines += ["", "### Smoothness and planning time (over each planner's own successes, "
+              "[bootstrap 95 % interval]; planning time over all simulated episodes)", "",
               "| planner | jerk linear (m/s³) | jerk angular (rad/s³) | planning (ms/cycle) |",
               "| --- | ---: | ---: | ---: |"]
     for name, entry in table.items():
         own = entry["successful"]
-        lines.append(f"| {name} | {_fmt(own['jerk_linear'], 2)} | "
-                     f"{_fmt(own['jerk_angular'], 2)} | {_fmt(entry['planning_ms'], 2)} |")
+        lines.append(f"| {name} | {_fmt(own['jerk_linear'], 2, own['ci']['jerk_linear'])} | "
+                     f"{_fmt(own['jerk_angular'], 2, own['ci']['jerk_angular'])} | "
+                     f"{_fmt(entry['planning_ms'], 2)} |")
+    paired = {name: entry["paired"] for name, entry in table.items() if entry.get("paired")}
+    if paired:
+        reference = next(iter(paired.values()))["reference"]
+        lines += ["", f"### Success paired with {reference} (same map, pair and seed; exact "
+                  "McNemar test: two-sided binomial test of the discordant episodes)", "",
+                  f"| planner | paired episodes | both reach the goal | only {reference} | "
+                  "only this planner | neither | p |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        for name, test in paired.items():
+            lines.append(f"| {name} | {test['n']} | {test['both_success']} | "
+                         f"{test['reference_only']} | {test['other_only']} | "
+                         f"{test['both_fail']} | {_p_value(test['p_value'])} |")
     if paper:
         lines += ["", "Paper columns: the paper's Table II (its own 50 maps, MATLAB; "
-                  "how failures enter its means is not stated)."]
+                  "how failures enter its means is not stated); its PC sits beside our PC_eq12, "
+                  "Eq. 12 applied to the executed path (docs/DECISIONS.md)."]
     return "\n".join(lines) + "\n"
 
 
 def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
                   planners: Sequence[str] | None = None, *,
-                  settings: dict[str, Any] | None = None) -> dict[str, Path]:
+                  settings: dict[str, Any] | None = None, reference: str | None = None,
+                  variants: dict[str, str] | None = None) -> dict[str, Path]:
     """Write ``episodes.csv``, ``episodes.json``, ``summary.json`` and ``summary.md``.
 
     Parameters
@@ -221,6 +263,11 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
         Table order.
     settings : dict, optional
         Stored in ``summary.json`` (the command line under ``"command"``).
+    reference : str, optional
+        The planner the paired success test compares with (see :func:`aggregate`).
+    variants : dict, optional
+        Ablation: row label -> what it changes (in ``summary.json`` under ``"ablation"``
+        and in ``summary.md``).
 
     Returns
     -------
@@ -229,16 +276,18 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    table = aggregate(result.rows, planners)
+    table = aggregate(result.rows, planners, reference=reference)
     settings = dict(settings or {})
     summary = {"planners": table, "n_common_successes": len(common_successes(
-        result.rows, list(table))), "wall_time_s": result.wall_time, "settings": settings}
+        result.rows, list(table))), "reference": default_reference(list(table))
+        if reference is None else reference, "ablation": dict(variants or {}),
+        "wall_time_s": result.wall_time, "settings": settings}
     return {
         "episodes_csv": write_rows_csv(result.rows, out / "episodes.csv"),
         "episodes_json": write_json(result.rows, out / "episodes.json"),
         "summary_json": write_json(summary, out / "summary.json"),
         "summary_md": _write_text(out / "summary.md", summary_markdown(
-            table, command=settings.get("command"))),
+            table, command=settings.get("command"), variants=variants)),
     }
 
 

@@ -9,6 +9,9 @@ generator (``sample_seed`` and the map's name, so every map gets its own pairs
 and a rerun gets the same ones), see :func:`sample_start_goal`. ``auto``:
 ``map`` if the map defines a start and goal, else ``scen`` if a scenario file
 is found, else ``sample``.
+
+Seeds perturb the start (:func:`perturbed_start`): seed 0 keeps the pair's
+start, every other seed moves it by up to ``START_JITTER`` reproducibly.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import numpy as np
 from scipy import ndimage
 
 from mcdwa.astar import NoPathError, astar, inflate
+from mcdwa.experiments.sim import StartGoalError, check_point
+from mcdwa.geometry import wrap_angle
 from mcdwa.maps.formats import load_scenario, scenario_to_world
 from mcdwa.maps.grid import GridMap, MapError
 
@@ -34,6 +39,8 @@ if TYPE_CHECKING:
 START_GOAL_SOURCES = ("auto", "map", "scen", "sample")
 SAMPLE_ATTEMPTS = 200  # candidate pairs tried per requested sampled pair
 YAW_LOOKAHEAD = 1.0  # m along the A* path: the start yaw of scen / sampled pairs faces it
+START_JITTER = (0.1, 0.1, 0.1)  # largest start offset of a seed > 0: x (m), y (m), yaw (rad)
+START_JITTER_HALVINGS = 4  # a perturbed start that fails the start check is retried this often
 
 
 @dataclass(frozen=True)
@@ -124,6 +131,46 @@ def sample_start_goal(grid: GridMap, count: int, *, clearance: float, seed: int 
     raise NoPathError(f"{grid.name or 'map'}: found {len(pairs)} of {count} start/goal pairs "
                       f"at least {min_distance:.2f} m apart with an A* path for clearance "
                       f"{clearance} m in {count * attempts_per_pair} tries")
+
+
+def perturbed_start(grid: GridMap, start: tuple[float, float, float], seed: int, *,
+                    robot_radius: float, key: str) -> tuple[float, float, float]:
+    """The start of episode ``seed``: seed 0 the pair's own, others moved a little.
+
+    The offset (dx, dy, dyaw) is drawn uniformly from ``±START_JITTER`` by a generator
+    seeded with ``(seed, crc32(key))`` (``key`` names the map and pair, so every
+    episode gets its own offset and a rerun the same one). A moved start that fails the
+    episode's start check (:func:`mcdwa.experiments.sim.check_point`: on the map, robot
+    disc free) is retried with the offset halved, up to ``START_JITTER_HALVINGS`` times,
+    then the pair's own start is used. The yaw is wrapped to [-π, π).
+
+    Parameters
+    ----------
+    grid : GridMap
+    start : (x, y, yaw)
+        The pair's start (m, m, rad).
+    seed : int
+    robot_radius : float
+        m, the disc the start check frees.
+    key : str
+
+    Returns
+    -------
+    (x, y, yaw)
+    """
+    if seed == 0:
+        return start
+    offset = np.random.default_rng([int(seed), _map_seed(key)]).uniform(-1.0, 1.0, 3)
+    offset *= np.asarray(START_JITTER)
+    for halving in range(START_JITTER_HALVINGS + 1):
+        x, y, yaw = np.asarray(start, float) + offset * 0.5**halving
+        moved = (float(x), float(y), float(wrap_angle(yaw)))
+        try:
+            check_point(grid, moved, "start", robot_radius)
+        except StartGoalError:
+            continue
+        return moved
+    return start
 
 
 def scenario_file(map_path: Path, scen_path: str | None) -> Path | None:

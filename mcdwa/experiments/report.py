@@ -7,7 +7,7 @@ Figures, in the style of the paper's Figures 1-2:
   path in its own colour, a marker where it ended (x = collision, square =
   stuck, triangle = step limit, nothing extra at the goal), the start (circle)
   and the goal (star); moving obstacles' tracks in light grey.
-- ``metrics.png``: MSD, PL, PC and TS per planner across maps: every
+- ``metrics.png``: MSD, PL, PC, PC_eq12 and TS per planner across maps: every
   simulated episode as a point (filled = reached the goal, hollow = did not),
   a box over the successful ones.
 - ``outcomes.png``: per planner, the share of goal / collision / stuck /
@@ -38,7 +38,7 @@ END_MARKERS = (("collision", "X"), ("stuck", "s"), ("max_steps", "^"))
 OUTCOMES = (("goal", "tab:green"), ("collision", "tab:red"), ("stuck", "tab:orange"),
             ("max_steps", "gold"), ("no_path", "tab:gray"), ("error", "black"))
 DISTRIBUTION_METRICS = (("MSD", "MSD (m)"), ("PL", "PL (m)"), ("PC", "PC (1/m)"),
-                        ("TS", "TS (steps)"))
+                        ("PC_eq12", "PC_eq12 (1/m)"), ("TS", "TS (steps)"))
 
 
 def require_matplotlib() -> Any:
@@ -137,7 +137,8 @@ def plot_paths(plt: Any, trajectories: Sequence[Trajectory], planners: Sequence[
 
 def plot_distributions(plt: Any, rows: Sequence[dict], planners: Sequence[str],
                        png: Path) -> Path:
-    """MSD / PL / PC / TS per planner: points for all simulated episodes, boxes over successes."""
+    """MSD / PL / PC / PC_eq12 / TS per planner: points for all simulated episodes, boxes over
+    successes."""
     figure, axes = plt.subplots(1, len(DISTRIBUTION_METRICS), figsize=(4.0 * len(
         DISTRIBUTION_METRICS), 4.2))
     rng = np.random.default_rng(0)  # jitter only
@@ -192,7 +193,7 @@ def plot_outcomes(plt: Any, rows: Sequence[dict], planners: Sequence[str], png: 
 
 def write_report(out_dir: str | os.PathLike, result: BenchResult, table: dict[str, dict],
                  planners: Sequence[str], *, maps: Sequence[str] | None = None,
-                 command: str | None = None) -> Path:
+                 command: str | None = None, variants: dict[str, str] | None = None) -> Path:
     """Write ``report.md`` and its PNG figures to ``out_dir``.
 
     Parameters
@@ -210,6 +211,8 @@ def write_report(out_dir: str | os.PathLike, result: BenchResult, table: dict[st
         pair and first seed of each.
     command : str, optional
         The command line, quoted in the report.
+    variants : dict, optional
+        Ablation: row label -> what it changes.
 
     Returns
     -------
@@ -235,7 +238,7 @@ def write_report(out_dir: str | os.PathLike, result: BenchResult, table: dict[st
         lines += ["Paper columns are the paper's Table II on its own maps, for reference.", ""]
     outcomes = plot_outcomes(plt, result.rows, planners, out / "outcomes.png")
     metrics = plot_distributions(plt, result.rows, planners, out / "metrics.png")
-    lines += [summary_markdown(table, command=command), "## Outcomes", "",
+    lines += [summary_markdown(table, command=command, variants=variants), "## Outcomes", "",
               f"![outcomes]({outcomes.name})", "", "## Metric distributions across maps", "",
               f"![metrics]({metrics.name})", "", "## Paths", "",
               "Dashed: A* global path. Markers where a planner stopped: x = collision, "

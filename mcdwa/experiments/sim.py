@@ -24,7 +24,12 @@ import numpy as np
 
 from mcdwa.dwa.evaluate import Decision
 from mcdwa.dwa.planners import Planner, as_point, as_state
-from mcdwa.experiments.metrics import mean_jerk, min_edge_clearance, path_curvature
+from mcdwa.experiments.metrics import (
+    mean_jerk,
+    min_edge_clearance,
+    path_curvature,
+    path_curvature_eq12,
+)
 from mcdwa.geometry import path_length
 from mcdwa.maps.grid import GridMap
 from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
@@ -100,6 +105,7 @@ def episode_metrics(episode: Episode, grid: GridMap, robot_radius: float, dt: fl
         "PL": path_length(positions),
         "MSD": msd,
         "PC": path_curvature(positions),
+        "PC_eq12": path_curvature_eq12(positions),
         "jerk_linear": mean_jerk(episode.states[:, 3], dt),
         "jerk_angular": mean_jerk(episode.states[:, 4], dt),
         "planning_ms": float(times.mean() * 1e3) if len(times) else 0.0,

@@ -1,0 +1,74 @@
+"""PC and PC_eq12 on the bundled suite, and PC_eq12's sensitivity to ε and to resampling.
+
+Runs the bench (seed 0, 500 steps, the bundled maps) with the five Table II
+presets as shipped, and with "carrot" baselines (dwa, fuzzy-dwa, pred-dwa with
+``goal_source=path_lookahead``) beside mc-dwa. For each planner set it prints,
+over the episodes every planner of the set solved (common successes) and over
+each planner's own successes, the mean of the length-weighted PC, PC_eq12 as
+the benchmark reports it (ε = 1e-4 m², one point per control cycle), PC_eq12
+with other ε, and PC_eq12 on the path resampled at equal arc length.
+
+Run: ``python benchmarks/pc_eq12_sensitivity.py [--maps DIR] [--workers N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from mcdwa.cli import find_maps
+from mcdwa.experiments.aggregate import case_key, common_successes
+from mcdwa.experiments.bench import PlannerVariant, make_tasks, run_tasks
+from mcdwa.experiments.metrics import path_curvature, path_curvature_eq12
+from mcdwa.maps.bundled import bundled_maps_dir
+
+EPSILONS = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)  # m²
+SPACINGS = (0.02, 0.05, 0.1, 0.2)  # m
+TABLE_II = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa")
+CARROT = tuple(PlannerVariant(f"{name}-carrot", name, (("goal_source", "path_lookahead"),))
+               for name in ("dwa", "fuzzy-dwa", "pred-dwa"))
+
+
+HEADER = ("PC", *(f"eq12 eps={eps:g}" for eps in EPSILONS),
+          *(f"eq12 ds={ds:g}" for ds in SPACINGS))
+
+
+def columns(positions: np.ndarray) -> list[float]:
+    """The values of :data:`HEADER` for one executed path."""
+    return [path_curvature(positions),
+            *(path_curvature_eq12(positions, eps=eps) for eps in EPSILONS),
+            *(path_curvature_eq12(positions, spacing=ds) for ds in SPACINGS)]
+
+
+def report(title: str, planners: tuple[str, ...], map_paths: list, workers: int | None,
+           variants: tuple[PlannerVariant, ...] = ()) -> None:
+    tasks = make_tasks(map_paths, planners, (0,), variants=variants, keep_trajectories=True)
+    result = run_tasks(tasks, workers=workers)
+    common = common_successes(result.rows, planners)
+    by_case = {(t.planner, t.map_path, t.pair, t.seed): t for t in result.trajectories}
+    print(f"\n## {title} ({result.wall_time:.0f} s)\n")
+    print("successes | planner | n | " + " | ".join(HEADER))
+    for scope in ("common", "own"):
+        for name in planners:
+            rows = [r for r in result.rows if r["planner"] == name and r["reason"] == "goal"
+                    and (scope == "own" or case_key(r) in common)]
+            values = [columns(by_case[(name, r["map_path"], r["pair"], r["seed"])].positions)
+                      for r in rows]
+            means = np.mean(values, axis=0) if values else []
+            print(f"{scope} | {name} | {len(rows)} | " + " | ".join(f"{m:.3f}" for m in means))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--maps", default=str(bundled_maps_dir()))
+    parser.add_argument("--workers", type=int, default=None)
+    args = parser.parse_args()
+    map_paths = find_maps([args.maps])
+    report("Table II presets as shipped", TABLE_II, map_paths, args.workers)
+    report("carrot baselines and mc-dwa", tuple(v.label for v in CARROT) + ("mc-dwa",),
+           map_paths, args.workers, CARROT)
+
+
+if __name__ == "__main__":
+    main()
