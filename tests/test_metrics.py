@@ -5,7 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from mcdwa.experiments.metrics import mean_jerk, min_edge_clearance, path_curvature
+from mcdwa.experiments.metrics import (
+    mean_jerk,
+    min_edge_clearance,
+    path_curvature,
+    path_curvature_eq12,
+    resample_by_arc_length,
+)
 from mcdwa.geometry import path_length
 
 
@@ -46,6 +52,39 @@ def test_curvature_skips_standing_still_and_wraps():
                     [math.cos(a) + math.cos(b), math.sin(a) + math.sin(b)]])
     assert path_curvature(zig) == pytest.approx(math.radians(20) / 2)
     assert path_curvature(np.array([[0.0, 0.0], [1.0, 0.0]])) == 0.0  # one segment
+
+
+def test_pc_eq12_is_eq_12_on_the_executed_points():
+    # (0,0) (1,0) (2,1): |1 - 0 + 0| / (1² + 0² + 1e-4)
+    bend = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.0]])
+    assert path_curvature_eq12(bend) == pytest.approx(1 / (1 + 1e-4), rel=1e-12)
+    assert path_curvature_eq12(bend, eps=0.0) == pytest.approx(1.0)
+    # two terms: |1 - 0 + 0| / (1 + ε) and |1 - 2 + 0| / (1 + 1 + ε), mean of the two
+    more = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.0], [3.0, 1.0]])
+    assert path_curvature_eq12(more) == pytest.approx((1 / (1 + 1e-4) + 1 / (2 + 1e-4)) / 2)
+    assert path_curvature_eq12(bend[:2]) == 0.0  # fewer than three points
+
+
+def test_pc_eq12_reads_y_only_and_the_speed_profile():
+    # the same bend turned by 90°: y = 0, 1, 2 has no second difference
+    turned = np.array([[0.0, 0.0], [0.0, 1.0], [-1.0, 2.0]])
+    assert path_curvature_eq12(turned) == 0.0 and path_curvature(turned) > 0
+    # a straight line along y, speeding up (steps 0.01 then 0.02 m): 0.01 / (1e-4 + 1e-4)
+    faster = np.array([[0.0, 0.0], [0.0, 0.01], [0.0, 0.03]])
+    assert path_curvature_eq12(faster) == pytest.approx(50.0)
+    assert path_curvature(faster) == 0.0
+    # resampled at equal arc length the same line has no second difference left
+    assert path_curvature_eq12(faster, spacing=0.005) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_resample_by_arc_length():
+    ell = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 1.0]])  # a repeated point
+    np.testing.assert_allclose(resample_by_arc_length(ell, 0.5),
+                               [[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1]], atol=1e-12)
+    np.testing.assert_allclose(resample_by_arc_length(ell, 0.8), [[0, 0], [0.8, 0], [1, 0.6]],
+                               atol=1e-12)
+    with pytest.raises(ValueError, match="spacing"):
+        resample_by_arc_length(ell, 0.0)
 
 
 def test_mean_jerk():
