@@ -6,7 +6,8 @@ presets as shipped, and with "carrot" baselines (dwa, fuzzy-dwa, pred-dwa with
 over the episodes every planner of the set solved (common successes) and over
 each planner's own successes, the mean of the length-weighted PC, PC_eq12 as
 the benchmark reports it (ε = 1e-4 m², one point per control cycle), PC_eq12
-with other ε, and PC_eq12 on the path resampled at equal arc length.
+with other ε, and PC_eq12 on the path resampled at equal arc length; "all" is
+every simulated episode, failures included.
 
 Run: ``python benchmarks/pc_eq12_sensitivity.py [--maps DIR] [--workers N]``.
 """
@@ -49,10 +50,11 @@ def report(title: str, planners: tuple[str, ...], map_paths: list, workers: int 
     by_case = {(t.planner, t.map_path, t.pair, t.seed): t for t in result.trajectories}
     print(f"\n## {title} ({result.wall_time:.0f} s)\n")
     print("successes | planner | n | " + " | ".join(HEADER))
-    for scope in ("common", "own"):
+    for scope in ("common", "own", "all"):
         for name in planners:
-            rows = [r for r in result.rows if r["planner"] == name and r["reason"] == "goal"
-                    and (scope == "own" or case_key(r) in common)]
+            rows = [r for r in result.rows if r["planner"] == name and r["TS"] is not None
+                    and (scope == "all" or r["reason"] == "goal")
+                    and (scope != "common" or case_key(r) in common)]
             values = [columns(by_case[(name, r["map_path"], r["pair"], r["seed"])].positions)
                       for r in rows]
             means = np.mean(values, axis=0) if values else []
@@ -63,9 +65,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--maps", default=str(bundled_maps_dir()))
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--carrot-only", action="store_true",
+                        help="skip the presets as shipped")
     args = parser.parse_args()
     map_paths = find_maps([args.maps])
-    report("Table II presets as shipped", TABLE_II, map_paths, args.workers)
+    if not args.carrot_only:
+        report("Table II presets as shipped", TABLE_II, map_paths, args.workers)
     report("carrot baselines and mc-dwa", tuple(v.label for v in CARROT) + ("mc-dwa",),
            map_paths, args.workers, CARROT)
 

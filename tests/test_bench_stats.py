@@ -85,6 +85,7 @@ def test_mcnemar_exact_p_for_1_against_6():
     rows = discordant_rows(1, 6)
     rows += [make_row("gap", "R", "goal"), make_row("gap", "O", "no_path")]  # not paired
     test = paired_success(rows, "R", "O")
+    test.pop("difference")
     assert test == {"reference": "R", "n": 10, "both_success": 2, "reference_only": 1,
                     "other_only": 6, "both_fail": 1, "p_value": pytest.approx(0.125)}
     # two-sided binomial, 7 trials, p = 1/2: P(X <= 1) + P(X >= 6) = 2 (1 + 7) / 2^7
@@ -95,6 +96,23 @@ def test_mcnemar_without_discordant_pairs_has_p_1():
     assert paired_success(discordant_rows(0, 0), "R", "O")["p_value"] == 1.0
     # 5 against 0: 2 / 2^5
     assert paired_success(discordant_rows(5, 0), "R", "O")["p_value"] == pytest.approx(2 / 32)
+
+
+def test_paired_table_ii_is_the_mean_difference_over_the_episodes_both_solved():
+    rows = [make_row("m0", "R", "goal", PL=10.0, TS=100), make_row("m0", "O", "goal", PL=13.0,
+                                                                     TS=100),
+            make_row("m1", "R", "goal", PL=20.0, TS=200), make_row("m1", "O", "goal", PL=21.0,
+                                                                     TS=200),
+            make_row("m2", "R", "goal", PL=5.0, TS=50), make_row("m2", "O", "stuck", PL=1.0,
+                                                                   TS=100)]
+    difference = paired_success(rows, "R", "O")["difference"]
+    # m0 and m1 only: PL 13 - 10 and 21 - 20 -> mean 2; TS the same on both
+    assert difference["n"] == 2
+    assert difference["PL"] == pytest.approx(2.0) and difference["TS"] == 0.0
+    low, high = difference["ci"]["PL"]
+    assert 1.0 <= low <= 2.0 <= high <= 3.0
+    assert difference["ci"]["TS"] == (0.0, 0.0)
+    assert difference["MSD"] is None and difference["ci"]["MSD"] is None
 
 
 def test_aggregate_carries_intervals_and_pairs_against_the_reference():

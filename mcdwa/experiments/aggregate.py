@@ -117,21 +117,29 @@ def paired_success(rows: Sequence[dict], reference: str, other: str) -> dict[str
     have a simulated episode. The exact McNemar test is the two-sided binomial test of
     the discordant pairs: ``reference_only`` (b, the reference reached the goal, the
     other did not) out of b + c, with ``other_only`` = c, against p = 1/2
-    (``scipy.stats.binomtest``); with no discordant pair p = 1.
+    (``scipy.stats.binomtest``); with no discordant pair p = 1. Over the cases both
+    solved, ``difference`` is Table II of ``other`` minus that of ``reference``: the
+    mean paired difference of every metric with its bootstrap interval.
 
     Returns
     -------
     dict
         ``reference``, ``n`` (paired cases), ``both_success``, ``reference_only``,
-        ``other_only``, ``both_fail``, ``p_value``.
+        ``other_only``, ``both_fail``, ``p_value``, ``difference`` ({``n``, metric ->
+        mean of other - reference, ``ci``: metric -> interval}).
     """
-    def solved(name: str) -> dict[tuple, bool]:
-        return {case_key(r): r["reason"] == "goal" for r in rows
+    def simulated(name: str) -> dict[tuple, dict]:
+        return {case_key(r): r for r in rows
                 if r["planner"] == name and r["reason"] in SIMULATED_REASONS}
 
-    ours, theirs = solved(reference), solved(other)
+    ours, theirs = simulated(reference), simulated(other)
     cases = [case for case in ours if case in theirs]
-    pairs = [(ours[case], theirs[case]) for case in cases]
+    pairs = [(ours[case]["reason"] == "goal", theirs[case]["reason"] == "goal")
+             for case in cases]
+    both = [case for case, (a, b) in zip(cases, pairs, strict=True) if a and b]
+    differences = {key: [float(theirs[c][key]) - float(ours[c][key]) for c in both
+                         if theirs[c].get(key) is not None and ours[c].get(key) is not None]
+                   for key in INTERVAL_KEYS}
     reference_only = sum(a and not b for a, b in pairs)
     other_only = sum(b and not a for a, b in pairs)
     discordant = reference_only + other_only
@@ -142,6 +150,10 @@ def paired_success(rows: Sequence[dict], reference: str, other: str) -> dict[str
         "both_fail": sum(not a and not b for a, b in pairs),
         "p_value": (float(stats.binomtest(reference_only, discordant, 0.5).pvalue)
                     if discordant else 1.0),
+        "difference": {"n": len(both), **{key: float(np.mean(v)) if v else None
+                                          for key, v in differences.items()},
+                       "ci": {key: bootstrap_mean_interval(v)
+                              for key, v in differences.items()}},
     }
 
 

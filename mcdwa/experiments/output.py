@@ -241,6 +241,14 @@ def summary_markdown(table: dict[str, dict], *, command: str | None = None,
             lines.append(f"| {name} | {test['n']} | {test['both_success']} | "
                          f"{test['reference_only']} | {test['other_only']} | "
                          f"{test['both_fail']} | {_p_value(test['p_value'])} |")
+        lines += ["", f"### Table II against {reference} over the episodes both solved "
+                  f"(this planner minus {reference}, [bootstrap 95 % interval])", "",
+                  "| planner | n | ΔMSD (m) | ΔPL (m) | ΔPC (1/m) | ΔPC_eq12 (1/m) | ΔTS (steps) |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        for name, test in paired.items():
+            delta = test["difference"]
+            cells = [_fmt(delta[m], d, delta["ci"][m]) for m, d in _METRIC_DIGITS]
+            lines.append(f"| {name} | {delta['n']} | " + " | ".join(cells) + " |")
     if paper:
         lines += ["", "Paper columns: the paper's Table II (its own 50 maps, MATLAB; "
                   "how failures enter its means is not stated); its PC sits beside our PC_eq12, "
