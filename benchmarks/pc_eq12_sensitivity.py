@@ -1,6 +1,6 @@
 """PC and PC_eq12 on the bundled suite, and PC_eq12's sensitivity to ε and to resampling.
 
-Runs the bench (seed 0, 500 steps, the bundled maps) with the five Table II
+Runs the bench (seed 0, 500 steps, the train split) with the five Table II
 presets as shipped, and with "carrot" baselines (dwa, fuzzy-dwa, pred-dwa with
 ``goal_source=path_lookahead``) beside mc-dwa. For each planner set it prints,
 over the episodes every planner of the set solved (common successes) and over
@@ -9,7 +9,7 @@ the benchmark reports it (ε = 1e-4 m², one point per control cycle), PC_eq12
 with other ε, and PC_eq12 on the path resampled at equal arc length; "all" is
 every simulated episode, failures included.
 
-Run: ``python benchmarks/pc_eq12_sensitivity.py [--maps DIR] [--workers N]``.
+Run: ``python benchmarks/pc_eq12_sensitivity.py [--maps DIR] [--workers N] [--carrot-only]``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from mcdwa.cli import find_maps
 from mcdwa.experiments.aggregate import case_key, common_successes
 from mcdwa.experiments.bench import PlannerVariant, make_tasks, run_tasks
 from mcdwa.experiments.metrics import path_curvature, path_curvature_eq12
-from mcdwa.maps.bundled import bundled_maps_dir
+from mcdwa.maps.bundled import split_dir
 
 EPSILONS = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2)  # m²
 SPACINGS = (0.02, 0.05, 0.1, 0.2)  # m
@@ -63,7 +63,8 @@ def report(title: str, planners: tuple[str, ...], map_paths: list, workers: int 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--maps", default=str(bundled_maps_dir()))
+    parser.add_argument("--maps", default=str(split_dir("train")),
+                        help="map folder (default: the train split)")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--carrot-only", action="store_true",
                         help="skip the presets as shipped")

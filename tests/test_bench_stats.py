@@ -8,6 +8,7 @@ import zlib
 
 import numpy as np
 import pytest
+import test_bench
 from test_bench import FAST, bench_argv, make_row, room
 
 from mcdwa import GridMap, save_map_yaml
@@ -22,6 +23,7 @@ from mcdwa.experiments.bench import MapTask, run_map_task
 from mcdwa.experiments.pairs import START_JITTER, perturbed_start
 from mcdwa.experiments.sim import check_point
 
+two_maps = test_bench.two_maps  # the fixture: two tiny rooms
 Z_95 = 1.959963984540054  # the 97.5 % quantile of the standard normal
 
 
@@ -196,15 +198,6 @@ def test_every_planner_of_a_seed_starts_at_the_same_perturbed_start(tmp_path):
 
 
 # ---------------------------------------------------------------- CLI
-@pytest.fixture
-def two_maps(tmp_path):
-    folder = tmp_path / "maps"
-    folder.mkdir()
-    save_map_yaml(room("room_00"), folder / "room_00.yaml")
-    save_map_yaml(room("room_01", wall=False, goal=(6.5, 4.0)), folder / "room_01.yaml")
-    return folder
-
-
 def test_cli_summary_has_intervals_pairs_and_reference(two_maps, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(bench_argv(two_maps, out, "--reference", "dwa", "--json")) == 0
@@ -217,14 +210,3 @@ def test_cli_summary_has_intervals_pairs_and_reference(two_maps, tmp_path, capsy
     assert summary["reference"] == "dwa" and summary["settings"]["reference"] == "dwa"
     text = (out / "summary.md").read_text()
     assert "### Success paired with dwa" in text and "PC_eq12 (1/m)" in text
-
-
-@pytest.mark.parametrize("extra, message", [
-    (["--seeds", "0"], "--seeds '0': expected a count N in 1..1000"),
-    (["--seeds", "-3"], "--seeds '-3'"),
-    (["--reference", "pred-dwa"], "--reference 'pred-dwa' is not in the run"),
-])
-def test_cli_bench_bad_statistics_input_exits_2(two_maps, tmp_path, capsys, extra, message):
-    assert main(bench_argv(two_maps, tmp_path / "o", *extra)) == 2
-    assert message in capsys.readouterr().err
-    assert not (tmp_path / "o").exists()

@@ -40,6 +40,7 @@ import numpy as np
 
 from mcdwa.astar import NoPathError
 from mcdwa.dwa.planners import Planner, make_planner
+from mcdwa.experiments.aggregate import METRIC_KEYS
 from mcdwa.experiments.executors import run_on
 from mcdwa.experiments.output import weight_columns
 from mcdwa.experiments.pairs import START_GOAL_SOURCES, Pair, perturbed_start, start_goal_pairs
@@ -251,8 +252,7 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
         "overrides": dict(task.overrides), "changes": changes,
         "success": reason == "goal", "reason": reason,
     }
-    for key in ("MSD", "PL", "PC", "PC_eq12", "TS", "jerk_linear", "jerk_angular", "planning_ms",
-                "final_goal_distance", "no_admissible_steps"):
+    for key in (*METRIC_KEYS, "final_goal_distance", "no_admissible_steps"):
         row[key] = metrics.get(key)
     row["astar_length"] = astar_length
     row["message"] = message
