@@ -247,9 +247,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 "start_goal": args.start_goal, "episodes_per_map": args.episodes_per_map,
                 "sample_seed": args.sample_seed, "executor": args.executor}
     descriptions = {v.label: v.description for v in variants}
-    files = write_outputs(result, args.out, planners, settings=settings, reference=reference,
-                          variants=descriptions)
     table = aggregate(result.rows, planners, reference=reference)
+    files = write_outputs(result, args.out, planners, settings=settings, reference=reference,
+                          variants=descriptions, table=table)
     errors = [row for row in result.rows if row["reason"] == "error"]
     if errors:
         print(f"mcdwa bench: warning: {len(errors)} of {len(result.rows)} episodes ended in an "

@@ -259,7 +259,8 @@ def summary_markdown(table: dict[str, dict], *, command: str | None = None,
 def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
                   planners: Sequence[str] | None = None, *,
                   settings: dict[str, Any] | None = None, reference: str | None = None,
-                  variants: dict[str, str] | None = None) -> dict[str, Path]:
+                  variants: dict[str, str] | None = None,
+                  table: dict[str, dict] | None = None) -> dict[str, Path]:
     """Write ``episodes.csv``, ``episodes.json``, ``summary.json`` and ``summary.md``.
 
     Parameters
@@ -276,6 +277,9 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
     variants : dict, optional
         Ablation: row label -> what it changes (in ``summary.json`` under ``"ablation"``
         and in ``summary.md``).
+    table : dict, optional
+        :func:`aggregate` of these rows with these planners and reference, if the caller
+        has it already (the bootstrap intervals are not free).
 
     Returns
     -------
@@ -284,7 +288,8 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    table = aggregate(result.rows, planners, reference=reference)
+    if table is None:
+        table = aggregate(result.rows, planners, reference=reference)
     settings = dict(settings or {})
     summary = {"planners": table, "n_common_successes": len(common_successes(
         result.rows, list(table))), "reference": default_reference(list(table))
