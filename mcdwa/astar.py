@@ -102,8 +102,23 @@ _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1,
 _WINDOW = 8  # first window of line-of-sight candidates, raw points
 _SUBDIVIDE = 4  # segment samples per cell length: spacing <= resolution / 4
 _COARSE_ABOVE = 256  # coarse pre-check of a window when its segments exceed ~this many cells
+_GALLOP_ABOVE = 4096  # raw paths longer than this are shortcut by _shortcut_gallop
 _END_PIECE_MIN = 1e-3  # a final piece shorter than this fraction of `spacing` is merged
 CLEARANCE_COST = 4.0  # extra cost per metre of a move with the full clearance shortfall
+
+
+class PlanningBudgetError(ValueError):
+    """Smoothing a path would take more clearance samples than ``max_samples`` allows.
+
+    Attributes
+    ----------
+    limit : int
+        The ``max_samples`` given to :func:`plan_path`.
+    """
+
+    def __init__(self, message: str, limit: int) -> None:
+        super().__init__(message)
+        self.limit = limit
 
 
 class NoPathError(ValueError):
@@ -137,12 +152,16 @@ class GlobalPath:
     raw_points : ndarray of shape (K, 2)
         Cell centres of ``cells`` with the first replaced by the start and
         the last by the goal, metres.
+    vertices : ndarray of shape (V, 2) or None
+        The shortcut polyline that ``points`` resamples (``raw_points`` when
+        not smoothed): :func:`resample_path` of it gives ``points`` again.
     """
 
     points: np.ndarray
     cells: np.ndarray
     cost_m: float
     raw_points: np.ndarray
+    vertices: np.ndarray | None = None
 
     @property
     def length_m(self) -> float:
@@ -181,7 +200,8 @@ def inflate(grid: GridMap, clearance: float) -> np.ndarray:
 
 def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
               spacing: float | None = None, start_escape: bool = True,
-              preferred_clearance: float | None = None) -> GlobalPath:
+              preferred_clearance: float | None = None,
+              max_samples: int | None = None) -> GlobalPath:
     """Optimal 8-connected grid path from ``start`` to ``goal``, with details.
 
     See the module docstring for the search, the smoothing and the escape
@@ -208,6 +228,9 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
     preferred_clearance : float or None
         Metres; > ``clearance`` makes moves closer than this to obstacles cost
         more (see the module docstring). None or <= ``clearance``: shortest path.
+    max_samples : int or None
+        Work budget of the shortcutting of a raw path longer than
+        ``_GALLOP_ABOVE`` points, in clearance samples; None: unbounded.
 
     Returns
     -------
@@ -221,6 +244,8 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
         Start or goal outside the map, in a blocked cell, the goal (or with
         ``start_escape=False`` the start) in the inflated zone, or no
         connection.
+    PlanningBudgetError
+        The shortcutting would exceed ``max_samples``.
     """
     if not isinstance(grid, GridMap):
         raise TypeError(f"grid must be a GridMap, got {type(grid).__name__}")
@@ -278,11 +303,43 @@ def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: boo
         wanted = np.full(len(raw_points), clearance)
         if preferred is not None:
             wanted = np.clip(grid.clearance_at(raw_points), clearance, preferred)
-        vertices = _shortcut(grid, raw_points, wanted, step)
+        if len(raw_points) > _GALLOP_ABOVE:
+            vertices = _shortcut_gallop(grid, raw_points, wanted, step, max_samples=max_samples)
+        else:
+            vertices = _shortcut(grid, raw_points, wanted, step)
         points = _resample(grid, vertices, spacing, clearance, step)
     else:
-        points = raw_points.copy()
-    return GlobalPath(points=points, cells=cells, cost_m=cost_m, raw_points=raw_points)
+        points = vertices = raw_points.copy()
+    return GlobalPath(points=points, cells=cells, cost_m=cost_m, raw_points=raw_points,
+                      vertices=vertices)
+
+
+def resample_path(grid: GridMap, vertices, *, clearance: float = 0.0,
+                  spacing: float | None = None) -> np.ndarray:
+    """The resampling step of :func:`plan_path` applied to a given polyline.
+
+    ``resample_path(grid, plan.vertices, clearance=c)`` equals ``plan.points`` of a
+    smoothed ``plan_path(..., clearance=c)`` with the default spacing.
+
+    Parameters
+    ----------
+    grid : GridMap
+    vertices : array_like of shape (V, 2)
+        Polyline, metres, V >= 1.
+    clearance : float
+        Metres, as given to :func:`plan_path` (corner chords keep it).
+    spacing : float or None
+        Metres; None means ``max(grid.resolution, 0.05)``.
+
+    Returns
+    -------
+    points : ndarray of shape (M, 2)
+        Metres, every ``spacing`` of arc length, ends exact.
+    """
+    vertices = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    if spacing is None:
+        spacing = max(grid.resolution, MIN_SPACING)
+    return _resample(grid, vertices, float(spacing), _as_clearance(clearance), grid.resolution)
 
 
 def astar(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
@@ -536,6 +593,81 @@ def _shortcut(grid: GridMap, points: np.ndarray, wanted: np.ndarray, step: float
             low, size = high, 2 * size
         keep.append(best)
         current = best
+    return points[keep]
+
+
+def _shortcut_gallop(grid: GridMap, points: np.ndarray, wanted: np.ndarray, step: float, *,
+                     max_samples: int | None = None) -> np.ndarray:
+    """Line-of-sight shortcutting of a polyline (K, 2) -> (V, 2) in O(K log K) segment work.
+
+    The same visibility test and clearance rule as :func:`_shortcut` (a shortcut
+    from i to j keeps ``min(wanted[i..j])``), but the target is found by
+    galloping: offsets 2, 4, 8, ... from the current point until one is not
+    visible (three per batch), then a search between the last visible and the
+    first hidden offset (three midpoints per batch). The target is a visible
+    point whose successor tested hidden, not necessarily the farthest visible
+    one. Each probe costs its segment's length in samples, so the total is
+    about the path's length times ``log K``, not its square.
+
+    Parameters
+    ----------
+    max_samples : int or None
+        Clearance samples allowed in total; :class:`PlanningBudgetError` beyond.
+    """
+    n_points = len(points)
+    last = n_points - 1
+    spent = 0
+
+    def visible(current: int, targets: list[int]) -> np.ndarray:
+        nonlocal spent
+        ends = np.asarray(targets)
+        needed = np.array([wanted[current:end + 1].min() for end in targets])
+        result = np.zeros(len(ends), dtype=bool)
+        for subdivide in (1, _SUBDIVIDE):  # coarse, then fine on the coarse survivors
+            alive = np.flatnonzero(result) if subdivide != 1 else np.arange(len(ends))
+            if len(alive) == 0:
+                break
+            reach = np.hypot(*(points[ends[alive]] - points[current]).T).max()
+            spent += len(alive) * (int(np.ceil(reach / step)) * subdivide + 1)
+            if max_samples is not None and spent > max_samples:
+                raise PlanningBudgetError(
+                    f"smoothing this path needs more than max_samples = {max_samples} "
+                    f"clearance samples ({n_points} raw points)", max_samples)
+            stats = _segments_min_clearance(grid, points[current], points[ends[alive]], step,
+                                            subdivide)
+            result[:] = False
+            # the coarse samples are a subset of the fine ones: only their minimum may reject
+            result[alive] = (stats[:, 0] >= needed[alive] if subdivide == 1
+                             else _is_clear(stats, needed[alive]))
+        return result
+
+    keep = [0]
+    current = 0
+    while current < last:
+        good, bad, offset = current + 1, None, 2
+        while bad is None and good < last:  # gallop
+            probes = sorted({min(current + offset * 2 ** k, last) for k in range(3)})
+            probes = [p for p in probes if p > good]
+            seen = visible(current, probes)
+            hidden = np.flatnonzero(~seen)
+            if len(hidden):
+                bad = probes[int(hidden[0])]
+                good = max([good, *(p for p, ok in zip(probes, seen, strict=True)
+                                     if ok and p < bad)])
+            else:
+                good = probes[-1]
+            offset *= 8
+        while bad is not None and bad - good > 1:  # search (good visible, bad hidden)
+            probes = sorted({good + (bad - good) * k // 4 for k in (1, 2, 3)} - {good, bad})
+            seen = visible(current, probes)
+            for probe, ok in zip(probes, seen, strict=True):
+                if ok:
+                    good = probe
+                else:
+                    bad = probe
+                    break
+        keep.append(good)
+        current = good
     return points[keep]
 
 

@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 import mcdwa
 from app.api import create_app, limits
 from app.api.state import MapRegistry, content_id
+from mcdwa.astar import plan_path, resample_path
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
 from mcdwa.maps.images import write_png
@@ -246,10 +247,15 @@ def test_plan_straight_corridor_has_the_known_length(client):
 
 def test_plan_matches_core_astar_on_a_bundled_map(client, grid):
     plan = client.post("/plan", json={"map_id": MAP_ID}).json()
-    expected = mcdwa.astar(grid, grid.start, grid.goal, clearance=0.4 + 0.2,
-                           preferred_clearance=1.0)
-    assert plan["path"] == as_json(expected.tolist())
-    assert plan["length"] == pytest.approx(path_length(expected), rel=1e-12)
+    expected = plan_path(grid, grid.start, grid.goal, clearance=0.4 + 0.2,
+                         preferred_clearance=1.0)
+    assert plan["path"] == as_json(expected.vertices.tolist())  # the polyline, not the samples
+    assert plan["point_count"] == len(expected.vertices) < len(expected.points)
+    assert plan["followed_point_count"] == len(expected.points)
+    # the polyline resampled is the path the simulator follows, bit for bit
+    assert np.array_equal(resample_path(grid, np.array(plan["path"]), clearance=0.6),
+                          expected.points)
+    assert plan["length"] == pytest.approx(path_length(expected.points), rel=1e-12)
     assert plan["clearance"] == 0.4 + 0.2
 
 
@@ -377,10 +383,16 @@ def test_step_without_path_plans_like_the_simulator(client, grid, core_path):
     response = client.post("/step", json=step_body(grid))
     assert response.status_code == 200, response.text
     got = response.json()
-    assert got["planned_path"] == as_json(core_path.tolist())
+    params = mcdwa.make_planner("mc-dwa").params
+    vertices = plan_path(grid, grid.start, grid.goal, preferred_clearance=params.path_clearance,
+                         clearance=params.robot_radius + params.safety_margin).vertices
+    assert got["planned_path"] == as_json(vertices.tolist())
     expected = mcdwa.make_planner("mc-dwa").step(start_state(grid), grid, core_path, grid.goal)
     assert strip_api_fields(got) == as_json(expected.to_dict())
     assert "candidates" not in strip_api_fields(got)
+    # the planned polyline sent back is resampled to the same path: the same decision
+    again = client.post("/step", json={**step_body(grid), "path": got["planned_path"]}).json()
+    assert strip_api_fields(again) == strip_api_fields(got)
 
 
 def test_step_candidates_without_rollouts(client, grid, core_path):

@@ -62,9 +62,11 @@ class ApiError(Exception):
         Machine-readable error type (``"not_found"``, ``"limit_exceeded"``, ...).
     """
 
-    def __init__(self, status: int, loc: Sequence[str | int], msg: str, kind: str) -> None:
+    def __init__(self, status: int, loc: Sequence[str | int], msg: str, kind: str, *,
+                 headers: dict[str, str] | None = None) -> None:
         super().__init__(msg)
         self.status, self.loc, self.msg, self.kind = status, list(loc), msg, kind
+        self.headers = headers or {}
 
 
 def error_body(loc: Sequence[str | int], msg: str, kind: str) -> dict:
@@ -80,7 +82,9 @@ def _plain_loc(loc: Sequence) -> list[str | int]:
 
 
 async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
-    return _response(exc.status, exc.loc, exc.msg, exc.kind)
+    response = _response(exc.status, exc.loc, exc.msg, exc.kind)
+    response.headers.update(exc.headers)
+    return response
 
 
 async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
 
@@ -10,6 +11,8 @@ from fastapi import FastAPI
 
 from mcdwa import __version__
 
+from . import limits
+from .budget import WorkPool
 from .errors import install_error_handlers
 from .middleware import BodySizeLimit
 from .routers import health, maps, planners, planning, scene
@@ -41,7 +44,9 @@ with `loc` naming the offending field. Limits: see `GET /limits`.
 
 def create_app(*, maps_dir: str | Path | None = None,
                scene_provider: Callable[[], dict] | None = None,
-               viewer_url: str | None = None) -> FastAPI:
+               viewer_url: str | None = None,
+               plan_time_limit_s: float = limits.PLAN_TIME_LIMIT_S,
+               simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -52,6 +57,9 @@ def create_app(*, maps_dir: str | Path | None = None,
         The viewer's current scene, served at ``GET /scene``.
     viewer_url : str, optional
         Linked from the landing page ``/``.
+    plan_time_limit_s, simulate_time_limit_s : float
+        Seconds of work allowed to ``/plan``, ``/step`` and the session routes, and to
+        ``/simulate``; 503 beyond (``app.api.budget``).
 
     Returns
     -------
@@ -63,7 +71,18 @@ def create_app(*, maps_dir: str | Path | None = None,
         from mcdwa.maps.bundled import bundled_maps_dir
 
         maps_dir = bundled_maps_dir()
-    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION)
+    work = WorkPool()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        work.shutdown()
+
+    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION,
+                  lifespan=lifespan)
+    app.state.work = work
+    app.state.time_limits = {"plan": float(plan_time_limit_s),
+                             "simulate": float(simulate_time_limit_s)}
     app.state.maps = MapRegistry(maps_dir)
     app.state.scene_provider = scene_provider
     app.state.viewer_url = viewer_url

@@ -193,10 +193,17 @@ class PlanResponse(BaseModel):
     start: list[float]
     goal: list[float]
     clearance: float = Field(description="robot_radius + safety_margin, m (A* inflation)")
-    path: list[list[float]] = Field(description="(M, 2) points, m; first = start, last = goal")
+    path: list[list[float]] = Field(
+        description="(M, 2) vertices of the smoothed polyline, m; first = start, last = goal "
+                    "(the raw cell path with `smooth=false`). Post it to `/step`, "
+                    "`/simulate` or `/sessions`: they resample it every `spacing` metres, "
+                    "exactly as the simulator's own path")
     length: float = Field(description="polyline length of `path`, m")
     grid_cost: float = Field(description="octile cost of the optimal cell path, m")
-    point_count: int
+    point_count: int = Field(description="M, points of `path` (at most `max_path_points`)")
+    followed_point_count: int = Field(description="points of the path once resampled every "
+                                                  "`spacing` metres (what a planner follows)")
+    spacing: float = Field(description="resampling step, m: max(resolution, 0.05)")
 
 
 class StepRequest(MapRequest):
@@ -267,8 +274,8 @@ class StepResponse(BaseModel):
     local_path: list[list[float]]
     path_heading: float | None
     planned_path: list[list[float]] | None = Field(
-        None, description="the A* path used when the request had none (send it back with the "
-                          "next step to keep the same path)")
+        None, description="the smoothed A* polyline (vertices, m) used when the request had "
+                          "none; send it back with the next step to keep the same path")
     candidates: Candidates | None = None
 
 

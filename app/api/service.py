@@ -15,7 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from mcdwa.astar import NoPathError, plan_path
+from mcdwa.astar import (
+    MIN_SPACING,
+    GlobalPath,
+    NoPathError,
+    PlanningBudgetError,
+    plan_path,
+    resample_path,
+)
 from mcdwa.dwa.params import ParameterError, Params, check_weight, coerce
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
@@ -212,6 +219,58 @@ def check_work(params: Params, *, dumped: bool = False, sim_steps: int = 0) -> N
 
 
 # -------------------------------------------------------------- planning
+def global_path(grid: GridMap, start: np.ndarray, goal: np.ndarray, *, clearance: float,
+                preferred_clearance: float | None, smooth: bool = True,
+                field: str = "start") -> GlobalPath:
+    """plan_path within the API's smoothing budget, its vertex count within the path limit.
+
+    ``field`` names the request field the path starts at (``start`` or ``state``).
+    """
+    try:
+        result = plan_path(grid, start, goal, clearance=clearance, smooth=smooth,
+                           preferred_clearance=preferred_clearance,
+                           max_samples=limits.MAX_SMOOTHING_SAMPLES)
+    except PlanningBudgetError as exc:
+        raise ApiError(422, ["body", "map"], f"{exc} (max_smoothing_samples); send a path",
+                       "limit_exceeded") from None
+    except NoPathError as exc:
+        message = str(exc)
+        if field == "state":  # the path starts at the state: name that field
+            where = "goal" if message.startswith("goal") else "state"
+            message = "no path planned from the state: " + message
+        else:
+            where = next((name for name in ("start", "goal") if message.startswith(name)), None)
+        raise ApiError(422, ["body", where] if where else ["body"], message, "no_path") from None
+    vertices = result.vertices
+    if len(vertices) > limits.MAX_PATH_POINTS:
+        loc = ["body", "smooth"] if not smooth else ["body", "map"]
+        raise ApiError(422, loc, f"the path has {len(vertices)} points, more than the limit of "
+                                 f"{limits.MAX_PATH_POINTS} (max_path_points) that /step and "
+                                 "/simulate accept" + (" (send smooth=true)" if not smooth else ""),
+                       "limit_exceeded")
+    return result
+
+
+def followed_path(grid: GridMap, path: list | None, clearance: float) -> np.ndarray | None:
+    """A posted path as the planner follows it: resampled every ``max(resolution, 0.05)``
+    metres when it is a sparse polyline (a segment longer than 1.5 spacings, such as the
+    ``path`` of ``POST /plan``), unchanged when it is already dense."""
+    if path is None:
+        return None
+    points = np.asarray(path, dtype=float)
+    spacing = max(grid.resolution, MIN_SPACING)
+    lengths = np.hypot(*np.diff(points, axis=0).T)
+    if lengths.size == 0 or lengths.max() <= 1.5 * spacing:
+        return points
+    count = int(np.ceil(lengths.sum() / spacing)) + 1
+    if count > limits.MAX_FOLLOWED_POINTS:
+        raise ApiError(422, ["body", "path"], f"the path is {lengths.sum():g} m long: "
+                                              f"{count} points at {spacing:g} m, more than "
+                                              f"the limit of {limits.MAX_FOLLOWED_POINTS}",
+                       "limit_exceeded")
+    return resample_path(grid, points, clearance=clearance, spacing=spacing)
+
+
 def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
     map_id, grid = resolve_map(registry, request)
     start = _default_point(request.start, grid.start, "start")[:2]
@@ -219,11 +278,13 @@ def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
     check_point(grid, start, "start")
     check_point(grid, goal, "goal")
     clearance = request.robot_radius + request.safety_margin
-    result = plan_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
-                       preferred_clearance=request.path_clearance)
+    result = global_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
+                         preferred_clearance=request.path_clearance)
     return {"map_id": map_id, "start": start.tolist(), "goal": goal.tolist(),
-            "clearance": clearance, "path": result.points.tolist(), "length": result.length_m,
-            "grid_cost": result.cost_m, "point_count": len(result.points)}
+            "clearance": clearance, "path": result.vertices.tolist(),
+            "length": result.length_m, "grid_cost": result.cost_m,
+            "point_count": len(result.vertices), "followed_point_count": len(result.points),
+            "spacing": max(grid.resolution, MIN_SPACING)}
 
 
 def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
@@ -238,30 +299,35 @@ def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
     obstacles = np.asarray(request.obstacles, dtype=float).reshape(-1, 5)
     planned = None
     if request.path is None:
-        try:
-            planned = planner.plan_path(grid, state[:2], goal)
-        except NoPathError as exc:  # the path starts at the state: name that field
-            message = str(exc)
-            field = "goal" if message.startswith("goal") else "state"
-            raise ApiError(422, ["body", field], "no path planned from the state: " + message,
-                           "no_path") from None
-        path = planned
+        planned = planner_path(planner, grid, state[:2], goal)
+        path = planned.points
     else:
-        path = np.asarray(request.path, dtype=float)
+        path = followed_path(grid, request.path, _inflation(planner.params))
     history = np.asarray(request.history, dtype=float).reshape(-1, 2) if request.history else None
     decision = planner.step(state, grid, path, goal, obstacles=obstacles, history=history)
     out = decision.to_dict(include_candidates=request.include_candidates,
                            include_rollouts=request.include_rollouts)
     out.update(map_id=map_id, fallback=decision.status != "ok",
-               planned_path=planned.tolist() if planned is not None else None)
+               planned_path=planned.vertices.tolist() if planned is not None else None)
     return out
+
+
+def _inflation(params: Params) -> float:
+    return params.robot_radius + params.safety_margin
+
+
+def planner_path(planner: Planner, grid: GridMap, start: np.ndarray,
+                 goal: np.ndarray) -> GlobalPath:
+    """``planner.plan_path``'s path (same clearance and preferred clearance) with its vertices."""
+    return global_path(grid, start, goal, clearance=_inflation(planner.params),
+                       preferred_clearance=planner.params.path_clearance, field="state")
 
 
 def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, Any]:
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, sim_steps=request.max_steps)
     map_id, grid = resolve_map(registry, request)
-    path = np.asarray(request.path, dtype=float) if request.path is not None else None
+    path = followed_path(grid, request.path, _inflation(planner.params))
     try:
         simulation = Simulation(grid, request.start, request.goal, planner,
                                 max_steps=request.max_steps, seed=request.seed, path=path,

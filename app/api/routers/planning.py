@@ -17,7 +17,14 @@ from ..service import run_plan, run_simulate, run_step
 
 router = APIRouter(tags=["planning"])
 
-_ERRORS = BODY_ERRORS
+_ERRORS = {**BODY_ERRORS, 503: {"description": "the work took longer than its time limit "
+                                                "(`plan_time_limit_s`, `simulate_time_limit_s`)"}}
+
+
+def bounded(request: Request, kind: str, fn, body):
+    """``fn(maps, body)`` in the app's work pool within its time limit (503 beyond)."""
+    state = request.app.state
+    return state.work.run(state.time_limits[kind], f"{kind}_time_limit_s", fn, state.maps, body)
 
 
 @router.post("/plan", response_model=PlanResponse, responses=_ERRORS,
@@ -27,7 +34,7 @@ def plan(request: Request, body: PlanRequest) -> dict:
     the map inflated by `robot_radius + safety_margin`, line-of-sight shortcut, resampled.
     422 with the reason when there is none (endpoint outside the map, in an obstacle, in
     the inflated zone, or not connected)."""
-    return run_plan(request.app.state.maps, body)
+    return bounded(request, "plan", run_plan, body)
 
 
 @router.post("/step", response_model=StepResponse, response_model_exclude_none=False,
@@ -37,7 +44,7 @@ def step(request: Request, body: StepRequest) -> dict:
     obstacles=obstacles, history=history).to_dict(...)`. With `include_candidates`,
     every candidate's control, total, admissibility, rejecting constraint and each term's
     raw / normalised / weighted value (and rollouts with `include_rollouts`)."""
-    return run_step(request.app.state.maps, body)
+    return bounded(request, "plan", run_step, body)
 
 
 @router.post("/simulate", response_model=SimulateResponse, responses=_ERRORS,
@@ -45,4 +52,4 @@ def step(request: Request, body: StepRequest) -> dict:
 def simulate(request: Request, body: SimulateRequest) -> dict:
     """`mcdwa.simulate` on the map with the map's moving obstacles (seeded phases);
     ends on goal, collision, stuck or max_steps."""
-    return run_simulate(request.app.state.maps, body)
+    return bounded(request, "simulate", run_simulate, body)
