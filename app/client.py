@@ -5,8 +5,10 @@ Example::
     from app.client import Client
 
     with Client("http://127.0.0.1:8000") as api:
-        decision = api.step(map_id="moving_00", state=[3.37, 6.01, 0.532, 0.0, 0.0])
+        session = api.create_session(map_id="moving_00", planner="mc-dwa")  # plans once
+        decision = api.session_step(session["id"], [3.37, 6.01, 0.532, 0.0, 0.0])
         decision["command"]          # {"v": ..., "yaw_rate": ...}
+        api.end_session(session["id"])
 """
 
 from __future__ import annotations
@@ -127,6 +129,39 @@ class Client:
             "planner": planner, "params": dict(params or {}), "history": _rows(history),
             "obstacles": _rows(obstacles), "include_candidates": include_candidates,
             "include_rollouts": include_rollouts}))
+
+    # ----------------------------------------------------------- sessions
+    def create_session(self, *, map_id: str, start: Vector | None = None,
+                       goal: Vector | None = None, planner: str = "mc-dwa",
+                       params: dict[str, Any] | None = None,
+                       corridor: float | None = None) -> dict[str, Any]:
+        """Start a controller session: ``{"id": ..., "path": [[x, y], ...], ...}``; the
+        server keeps the path, the command history and the obstacle tracks."""
+        return self._call("POST", "/sessions", json=_drop_none({
+            "map_id": map_id, "start": _list(start), "goal": _list(goal), "planner": planner,
+            "params": dict(params or {}), "corridor": corridor}))
+
+    def session_step(self, session_id: str, state: Vector, *,
+                     obstacles: Sequence[Vector] | None = None,
+                     include_candidates: bool = False) -> dict[str, Any]:
+        """One cycle of a session: the Decision, plus ``replanned`` (left the corridor)."""
+        return self._call("POST", f"/sessions/{quote(session_id, safe='')}/step",
+                          json=_drop_none({"state": list(state), "obstacles": _rows(obstacles),
+                                           "include_candidates": include_candidates}))
+
+    def session_goal(self, session_id: str, goal: Vector) -> dict[str, Any]:
+        """A new goal; the path is re-planned from the last reported position."""
+        return self._call("POST", f"/sessions/{quote(session_id, safe='')}/goal",
+                          json={"goal": _list(goal)})
+
+    def session(self, session_id: str) -> dict[str, Any]:
+        """The session's path, history, obstacle tracks and metrics."""
+        return self._call("GET", f"/sessions/{quote(session_id, safe='')}")
+
+    def end_session(self, session_id: str) -> None:
+        response = self._http.request("DELETE", f"/sessions/{quote(session_id, safe='')}")
+        if response.status_code >= 400:
+            raise ApiError(response.status_code, response.json().get("detail", response.text))
 
     def step_request(self, body: dict[str, Any]) -> dict[str, Any]:
         """Post a ready ``/step`` body (e.g. the one :meth:`scene` returns)."""

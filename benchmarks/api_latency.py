@@ -19,6 +19,11 @@ no candidate dump. Prints
 
 Target: median <= 10 ms, >= 200 steps/s on a 2-core machine.
 
+Then the same cycle as controller sessions (``POST /sessions`` once per client,
+then ``POST /sessions/{id}/step`` with only the state): the median latency of one
+client and the steps/s of ``--clients`` clients, each with its own session.
+Target (issue 12): session step median <= 5 ms and >= 300 steps/s with 4 clients.
+
 Run:  python benchmarks/api_latency.py [--requests 500] [--clients 4] [--workers 1]
       python benchmarks/api_latency.py --url http://127.0.0.1:8000
 """
@@ -109,15 +114,26 @@ def timed_posts(client: httpx.Client, path: str, body: dict | None, count: int) 
     return times
 
 
-def throughput(url: str, body: dict, clients: int, per_client: int) -> float:
-    """Steps per second of ``clients`` concurrent keep-alive clients."""
+def open_session(client: httpx.Client) -> str:
+    response = client.post("/sessions", json={"map_id": MAP_ID, "planner": "mc-dwa",
+                                              "params": PARAMS})
+    if response.status_code != 201:
+        raise SystemExit(f"/sessions: HTTP {response.status_code}: {response.text[:500]}")
+    return response.json()["id"]
+
+
+def throughput(url: str, body: dict, clients: int, per_client: int, *,
+               session: bool = False) -> float:
+    """Steps per second of ``clients`` concurrent keep-alive clients (each with its own
+    session when ``session``: ``body`` is then the session step body)."""
     barrier = threading.Barrier(clients + 1)
 
     def worker() -> None:
         with httpx.Client(base_url=url, timeout=30) as client:
-            timed_posts(client, "/step", body, 5)  # connect + warm up
+            path = f"/sessions/{open_session(client)}/step" if session else "/step"
+            timed_posts(client, path, body, 5)  # connect + warm up
             barrier.wait()
-            timed_posts(client, "/step", body, per_client)
+            timed_posts(client, path, body, per_client)
 
     threads = [threading.Thread(target=worker) for _ in range(clients)]
     for thread in threads:
@@ -132,7 +148,9 @@ def throughput(url: str, body: dict, clients: int, per_client: int) -> float:
 def in_process_step_ms(body: dict, repeats: int = 200) -> float:
     grid = mcdwa.load_map(bundled_maps()[MAP_ID])
     planner = mcdwa.make_planner("mc-dwa", **PARAMS)
-    path = np.asarray(body["path"])
+    path = mcdwa.astar(grid, body["state"][:2], body["goal"], clearance=planner.params.robot_radius
+                       + planner.params.safety_margin,
+                       preferred_clearance=planner.params.path_clearance)
     times = []
     for _ in range(repeats):
         began = time.perf_counter()
@@ -173,20 +191,31 @@ def main() -> None:
             latencies = np.array(timed_posts(client, "/step", body, args.requests)) * 1e3
             client_cpu = time.process_time() - client_began
             server_cpu = (tree_cpu_s(process.pid) if process else 0.0) - server_began
-        steps_per_s = throughput(url, body, args.clients, max(args.requests // args.clients, 50))
+            session_url = f"/sessions/{open_session(client)}/step"
+            timed_posts(client, session_url, {"state": state}, 30)  # warm up
+            session_latencies = np.array(timed_posts(client, session_url, {"state": state},
+                                                     args.requests)) * 1e3
+        per_client = max(args.requests // args.clients, 50)
+        steps_per_s = throughput(url, body, args.clients, per_client)
+        session_steps_per_s = throughput(url, {"state": state}, args.clients, per_client,
+                                         session=True)
     finally:
         if process is not None:
             process.terminate()
             process.wait(timeout=10)
 
     print(f"POST /step  map {MAP_ID}, mc-dwa, K = {decision['candidate_count']}, N = 20, "
-          f"path of {len(body['path'])} points sent, no candidate dump; server {url}, "
+          f"path polyline of {len(body['path'])} points sent, no candidate dump; server {url}, "
           f"{args.workers if not args.url else '?'} worker(s)")
     print(f"  sequential, 1 keep-alive client, {args.requests} requests: "
           f"median {np.median(latencies):.2f} ms, p99 {np.percentile(latencies, 99):.2f} ms "
           f"(target median <= 10 ms)")
     print(f"  {args.clients} concurrent keep-alive clients: {steps_per_s:.0f} steps/s "
           f"(target >= 200)")
+    print(f"  sessions (POST /sessions/{{id}}/step, state only): median "
+          f"{np.median(session_latencies):.2f} ms, p99 {np.percentile(session_latencies, 99):.2f}"
+          f" ms (target <= 5 ms); {args.clients} clients: {session_steps_per_s:.0f} steps/s "
+          "(target >= 300)")
     print(f"  for comparison: Planner.step in-process median {in_process_step_ms(body):.2f} ms; "
           f"GET /health median {statistics.median(health) * 1e3:.2f} ms")
     if process is not None:

@@ -84,6 +84,27 @@ def test_client_covers_every_endpoint(server_url):
         assert error.value.status == 404
 
 
+def test_client_drives_a_controller_session(server_url):
+    url, _ = server_url
+    grid = mcdwa.load_map(bundled_maps()["moving_00"])
+    planner = mcdwa.make_planner("dwa")
+    with Client(url) as api:
+        session = api.create_session(map_id="moving_00", planner="dwa")
+        state = [*grid.start, 0.0, 0.0]
+        decision = api.session_step(session["id"], state)
+        expected = planner.step(state, grid, planner.plan_path(grid, grid.start, grid.goal),
+                                grid.goal)
+        assert decision["command"] == {"v": float(expected.command[0]),
+                                       "yaw_rate": float(expected.command[1])}
+        assert api.session(session["id"])["metrics"]["steps"] == 1
+        moved = api.session_goal(session["id"], grid.start[:2] + np.array([1.0, 0.0]))
+        assert moved["metrics"]["replans"] == 1
+        api.end_session(session["id"])
+        with pytest.raises(ApiError) as error:
+            api.session(session["id"])
+        assert error.value.status == 404
+
+
 def test_large_body_is_refused_with_413_over_the_network(server_url):
     url, _ = server_url
     import httpx

@@ -51,3 +51,79 @@ def test_plan_returns_a_polyline_that_step_accepts(client):
     local = np.array(step.json()["local_path"])
     assert local[0].tolist() == [0.1, 0.1]
     assert np.allclose(np.hypot(*np.diff(local, axis=0).T), got["spacing"])
+
+
+# -------------------------------------------------------------------- sessions
+def test_session_steps_match_the_stateless_step_with_the_kept_path_and_history(client):
+    import mcdwa
+    from mcdwa.maps.bundled import bundled_maps
+
+    grid = mcdwa.load_map(bundled_maps()["moving_00"])
+    created = client.post("/sessions", json={"map_id": "moving_00", "params": {"v_max": 1.5}})
+    assert created.status_code == 201, created.text
+    session = created.json()
+    planner = mcdwa.make_planner("mc-dwa", v_max=1.5)
+    core_path = planner.plan_path(grid, grid.start, grid.goal)
+    state = [*grid.start, 0.0, 0.0]
+    history = []
+    obstacles = [[10.0, 10.0, 0.1, 0.0, 0.3]]
+    for cycle in range(3):
+        got = client.post(f"/sessions/{session['id']}/step",
+                          json={"state": state, **({"obstacles": obstacles} if cycle == 0 else {})})
+        assert got.status_code == 200, got.text
+        decision = got.json()
+        assert decision["replanned"] is False
+        tracked = np.array(obstacles) + [[0.1 * planner.params.dt * cycle, 0, 0, 0, 0]]
+        expected = planner.step(state, grid, core_path, grid.goal, obstacles=tracked,
+                                history=np.array(history).reshape(-1, 2))
+        assert decision["command"] == {"v": float(expected.command[0]),
+                                       "yaw_rate": float(expected.command[1])}
+        history.append([float(expected.command[0]), float(expected.command[1])])
+        state = [state[0] + 0.01, state[1], state[2], *expected.command]
+    info = client.get(f"/sessions/{session['id']}").json()
+    assert info["metrics"]["steps"] == 3 and info["metrics"]["replans"] == 0
+    assert info["history"] == history
+    assert info["metrics"]["distance"] == pytest.approx(0.02, abs=1e-12)
+    assert client.delete(f"/sessions/{session['id']}").status_code == 204
+    assert client.get(f"/sessions/{session['id']}").status_code == 404
+
+
+def test_a_session_replans_only_off_the_corridor_and_on_a_new_goal(client):
+    body = {"map": {"occupancy": np.zeros((20, 60), dtype=int).tolist(), "resolution": 0.1},
+            "start": [0.5, 0.5], "goal": [5.5, 0.5], "corridor": 0.5,
+            "params": {"robot_radius": 0.1, "safety_margin": 0.0, "path_clearance": 0.0}}
+    session = client.post("/sessions", json=body).json()
+    assert session["path"] == [[0.5, 0.5], [5.5, 0.5]]  # straight: two vertices
+    url = f"/sessions/{session['id']}"
+    inside = client.post(url + "/step", json={"state": [2.0, 0.9, 0.0, 0.0, 0.0]}).json()
+    assert inside["replanned"] is False and inside["planned_path"] is None  # 0.4 m off
+    outside = client.post(url + "/step", json={"state": [2.0, 1.1, 0.0, 0.0, 0.0]}).json()
+    assert outside["replanned"] is True  # 0.6 m off: re-planned from the state
+    assert outside["planned_path"][0] == [2.0, 1.1]
+    moved = client.post(url + "/goal", json={"goal": [1.0, 1.5]}).json()
+    assert moved["path"][0] == [2.0, 1.1] and moved["path"][-1] == [1.0, 1.5]
+    assert moved["metrics"]["replans"] == 2
+
+
+def test_sessions_expire_when_idle_and_are_capped():
+    import time
+
+    body = {"map": {"occupancy": np.zeros((20, 60), dtype=int).tolist(), "resolution": 0.1},
+            "start": [0.5, 0.5], "goal": [5.5, 0.5],
+            "params": {"robot_radius": 0.1, "safety_margin": 0.0, "path_clearance": 0.0}}
+    with TestClient(create_app(session_idle_s=1.0, session_capacity=2)) as small:
+        first = small.post("/sessions", json=body).json()["id"]
+        small.post("/sessions", json=body)
+        full = small.post("/sessions", json=body)
+        assert full.status_code == 503 and "limit is 2" in full.json()["detail"][0]["msg"]
+        time.sleep(1.1)
+        assert small.get(f"/sessions/{first}").status_code == 404  # expired
+        assert small.post("/sessions", json=body).status_code == 201
+
+
+def test_a_session_refuses_a_bad_state_naming_it(client):
+    session = client.post("/sessions", json={"map_id": "moving_00"}).json()
+    got = client.post(f"/sessions/{session['id']}/step", json={"state": [-5, 0, 0, 0, 0]})
+    assert got.status_code == 422
+    assert got.json()["detail"][0]["loc"] == ["body", "state"]
+    assert client.post("/sessions/nope/step", json={"state": [1, 1, 0, 0, 0]}).status_code == 404

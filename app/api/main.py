@@ -15,7 +15,8 @@ from . import limits
 from .budget import WorkPool
 from .errors import install_error_handlers
 from .middleware import BodySizeLimit
-from .routers import health, maps, planners, planning, scene
+from .routers import health, maps, planners, planning, scene, sessions
+from .sessions import DEFAULT_CAPACITY, DEFAULT_IDLE_S, SessionStore
 from .state import MapRegistry
 
 
@@ -46,7 +47,9 @@ def create_app(*, maps_dir: str | Path | None = None,
                scene_provider: Callable[[], dict] | None = None,
                viewer_url: str | None = None,
                plan_time_limit_s: float = limits.PLAN_TIME_LIMIT_S,
-               simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S) -> FastAPI:
+               simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S,
+               session_idle_s: float = DEFAULT_IDLE_S,
+               session_capacity: int = DEFAULT_CAPACITY) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -60,6 +63,8 @@ def create_app(*, maps_dir: str | Path | None = None,
     plan_time_limit_s, simulate_time_limit_s : float
         Seconds of work allowed to ``/plan``, ``/step`` and the session routes, and to
         ``/simulate``; 503 beyond (``app.api.budget``).
+    session_idle_s, session_capacity : float, int
+        Controller sessions expire after this many idle seconds; at most this many exist.
 
     Returns
     -------
@@ -81,6 +86,7 @@ def create_app(*, maps_dir: str | Path | None = None,
     app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan)
     app.state.work = work
+    app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
     app.state.time_limits = {"plan": float(plan_time_limit_s),
                              "simulate": float(simulate_time_limit_s)}
     app.state.maps = MapRegistry(maps_dir)
@@ -89,6 +95,7 @@ def create_app(*, maps_dir: str | Path | None = None,
     app.state.static_dir = STATIC_DIR
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit)
-    for router in (health.router, planners.router, maps.router, planning.router, scene.router):
+    for router in (health.router, planners.router, maps.router, planning.router, scene.router,
+                   sessions.router):
         app.include_router(router)
     return app

@@ -378,3 +378,74 @@ class PlannerList(BaseModel):
     terms: dict[str, TermInfo]
     weight_range: list[float]
 
+
+
+class SessionCreate(MapRequest):
+    """A controller session: the map, the planner and the route, planned once."""
+
+    start: Annotated[list[Coord], Field(min_length=2, max_length=3)] | None = Field(
+        None, description="(x, y[, yaw]), m and rad, where the path starts; default the map's "
+                          "start")
+    goal: Point | None = Field(None, description="(x, y), m; default the map's goal")
+    planner: PlannerField = "mc-dwa"
+    params: ParamOverrides = {}
+    corridor: Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)] | None = Field(
+        None, description="m; a step whose state is farther than this from the path re-plans "
+                          "from the state (default max(1 m, 2 * (robot_radius + "
+                          "safety_margin)))")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"map_id": "moving_00", "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
+
+
+class SessionStepRequest(Strict):
+    """One planning cycle of a session: the robot's state and what it sees now."""
+
+    state: State
+    obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
+                         Field(max_length=limits.MAX_OBSTACLES)] | None = Field(
+        None, description="moving obstacles [x, y, vx, vy, radius] now (m, m, m/s, m/s, m); "
+                          "absent: the last reported ones moved on at their velocity for one "
+                          "dt")
+    include_candidates: bool = Field(False, description="every candidate's control, terms, "
+                                                        "admissibility and rejecting constraint")
+    include_rollouts: bool = Field(False, description="with include_candidates: every "
+                                                      "candidate's rollout (K, N+1, 5)")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"state": [3.37, 6.01, 0.532, 0.0, 0.0]}]})
+
+
+class SessionGoal(Strict):
+    """A new goal for a session: its path is re-planned from the last reported position."""
+
+    goal: Point
+
+
+class SessionMetrics(BaseModel):
+    steps: int = Field(description="planning cycles run")
+    replans: int = Field(description="global paths planned after the first")
+    fallbacks: int = Field(description="cycles with no admissible candidate")
+    distance: float = Field(description="m between the reported states")
+    mean_step_ms: float | None = Field(description="ms of planning per cycle")
+    age_s: float = Field(description="s since creation")
+    idle_s: float = Field(description="s since the last request")
+
+
+class SessionInfo(BaseModel):
+    """A session's state: its path, command history, obstacle tracks and metrics."""
+
+    id: str = Field(description="the session id (`/sessions/{id}`)")
+    map_id: str
+    planner: str
+    goal: list[float] = Field(description="(x, y), m")
+    path: list[list[float]] = Field(description="(V, 2) vertices of the current path, m")
+    corridor: float = Field(description="m; re-plan distance from the path")
+    history: list[list[float]] = Field(description="commands [v, yaw_rate] sent, oldest first")
+    obstacles: list[list[float]] = Field(description="obstacle tracks [x, y, vx, vy, radius]")
+    metrics: SessionMetrics
+
+
+class SessionStepResponse(StepResponse):
+    replanned: bool = Field(description="the state had left the corridor: the path was "
+                                        "re-planned from it (returned as `planned_path`)")

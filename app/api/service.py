@@ -11,6 +11,7 @@ import binascii
 import functools
 import json
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -41,9 +42,13 @@ from .models import (
     MapRequest,
     PlanRequest,
     PresetIn,
+    SessionCreate,
+    SessionGoal,
+    SessionStepRequest,
     SimulateRequest,
     StepRequest,
 )
+from .sessions import SessionStore
 from .state import MapRegistry
 
 
@@ -316,11 +321,77 @@ def _inflation(params: Params) -> float:
     return params.robot_radius + params.safety_margin
 
 
-def planner_path(planner: Planner, grid: GridMap, start: np.ndarray,
-                 goal: np.ndarray) -> GlobalPath:
+def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.ndarray, *,
+                 field: str = "state") -> GlobalPath:
     """``planner.plan_path``'s path (same clearance and preferred clearance) with its vertices."""
     return global_path(grid, start, goal, clearance=_inflation(planner.params),
-                       preferred_clearance=planner.params.path_clearance, field="state")
+                       preferred_clearance=planner.params.path_clearance, field=field)
+
+
+# -------------------------------------------------------------- sessions
+def create_session(registry: MapRegistry, sessions: SessionStore,
+                   request: SessionCreate) -> dict[str, Any]:
+    planner = build_planner(request.planner, request.params)
+    check_work(planner.params)
+    map_id, grid = resolve_map(registry, request)
+    start = _default_point(request.start, grid.start, "start")[:2]
+    goal = _default_point(request.goal, grid.goal, "goal")[:2]
+    check_point(grid, start, "start", radius=planner.params.robot_radius)
+    check_point(grid, goal, "goal")
+    planned = planner_path(planner, grid, start, goal, field="start")
+    corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
+    session = sessions.add(map_id=map_id, grid=grid, planner=planner, goal=goal,
+                           vertices=planned.vertices, path=planned.points, corridor=corridor,
+                           last_position=start)
+    return session.info()
+
+
+def session_step(sessions: SessionStore, session_id: str,
+                 request: SessionStepRequest) -> dict[str, Any]:
+    """One cycle of a session; re-plans first when the state is off the corridor."""
+    session = sessions.get(session_id)
+    params = session.planner.params
+    check_work(params, dumped=request.include_candidates and request.include_rollouts)
+    state = np.asarray(request.state, dtype=float)
+    with session.lock:
+        check_point(session.grid, state[:2], "state", radius=params.robot_radius)
+        replanned = session.off_corridor(state)
+        if replanned:
+            planned = planner_path(session.planner, session.grid, state[:2], session.goal)
+            session.vertices, session.path = planned.vertices, planned.points
+            session.replans += 1
+        obstacles = session.track_obstacles(
+            None if request.obstacles is None
+            else np.asarray(request.obstacles, dtype=float).reshape(-1, 5))
+        history = np.asarray(session.history, dtype=float).reshape(-1, 2)
+        began = time.perf_counter()
+        decision = session.planner.step(state, session.grid, session.path, session.goal,
+                                        obstacles=obstacles, history=history)
+        session.step_seconds += time.perf_counter() - began
+        session.history.append([float(decision.command[0]), float(decision.command[1])])
+        if session.last_position is not None:
+            session.distance += float(np.hypot(*(state[:2] - session.last_position)))
+        session.last_position = state[:2]
+        session.steps += 1
+        session.fallbacks += decision.status != "ok"
+        out = decision.to_dict(include_candidates=request.include_candidates,
+                               include_rollouts=request.include_rollouts)
+        out.update(map_id=session.map_id, fallback=decision.status != "ok", replanned=replanned,
+                   planned_path=session.vertices.tolist() if replanned else None)
+    return out
+
+
+def session_goal(sessions: SessionStore, session_id: str,
+                 request: SessionGoal) -> dict[str, Any]:
+    """A new goal: the path is re-planned from the last reported position."""
+    session = sessions.get(session_id)
+    goal = np.asarray(request.goal, dtype=float)
+    with session.lock:
+        check_point(session.grid, goal, "goal")
+        planned = planner_path(session.planner, session.grid, session.last_position, goal)
+        session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
+        session.replans += 1
+        return session.info()
 
 
 def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, Any]:

@@ -1,0 +1,65 @@
+"""``/sessions``: controller sessions (create, step, new goal, state, end)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Request, Response
+
+from ..errors import BODY_ERRORS
+from ..models import (
+    SessionCreate,
+    SessionGoal,
+    SessionInfo,
+    SessionStepRequest,
+    SessionStepResponse,
+)
+from ..service import create_session, session_goal, session_step
+
+router = APIRouter(prefix="/sessions", tags=["sessions"])
+
+SessionId = Annotated[str, Path(min_length=1, max_length=100, description="from POST /sessions")]
+_ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or the work took longer "
+                                               "than `plan_time_limit_s`"}}
+
+
+def _bounded(request: Request, fn, *args):
+    state = request.app.state
+    return state.work.run(state.time_limits["plan"], "plan_time_limit_s", fn, *args)
+
+
+@router.post("", response_model=SessionInfo, status_code=201, responses=_ERRORS,
+             summary="Start a session: plan the global path once")
+def start(request: Request, body: SessionCreate) -> dict:
+    """Answers with the session id and the planned path (polyline vertices). The server
+    keeps the path, the command history and the obstacle tracks."""
+    state = request.app.state
+    return _bounded(request, create_session, state.maps, state.sessions, body)
+
+
+@router.post("/{session_id}/step", response_model=SessionStepResponse, responses=_ERRORS,
+             summary="One planning cycle of a session")
+def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> dict:
+    """The Decision for `state`, against the session's path, history and obstacles; the
+    path is re-planned from the state only when the state is farther than `corridor` from
+    it (`replanned`)."""
+    return _bounded(request, session_step, request.app.state.sessions, session_id, body)
+
+
+@router.post("/{session_id}/goal", response_model=SessionInfo, responses=_ERRORS,
+             summary="A new goal: re-plan from the last reported position")
+def goal(request: Request, session_id: SessionId, body: SessionGoal) -> dict:
+    return _bounded(request, session_goal, request.app.state.sessions, session_id, body)
+
+
+@router.get("/{session_id}", response_model=SessionInfo, responses={404: BODY_ERRORS[404]},
+            summary="A session's path, history, obstacle tracks and metrics")
+def get(request: Request, session_id: SessionId) -> dict:
+    return request.app.state.sessions.get(session_id).info()
+
+
+@router.delete("/{session_id}", status_code=204, responses={404: BODY_ERRORS[404]},
+               summary="End a session")
+def end(request: Request, session_id: SessionId) -> Response:
+    request.app.state.sessions.delete(session_id)
+    return Response(status_code=204)
