@@ -13,9 +13,10 @@ from mcdwa import cli as core_cli
 
 
 def cmd_api(args: argparse.Namespace) -> int:
-    from app.api import serve
+    from app.api import limits, serve
 
-    serve(host=args.host, port=args.port, workers=args.workers)
+    serve(host=args.host, port=args.port, workers=args.workers, store=args.store,
+          data_dir=args.data_dir, store_bytes=args.store_bytes or limits.MAX_STORE_BYTES)
     return 0
 
 
@@ -37,9 +38,17 @@ def build_parser() -> argparse.ArgumentParser:
     api.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     api.add_argument("--port", type=int, default=8000)
     api.add_argument("--workers", type=int, default=1,
-                     help="worker processes; each has its own map registry, so the bundled "
-                     "maps answer alike in all of them but a map id from POST /maps is known "
-                     "only to the worker that registered it (send the map inline instead)")
+                     help="worker processes; they share the map store, so a map id from "
+                     "POST /maps works in all of them (sessions stay in the worker that "
+                     "created them: see docs/API.md)")
+    api.add_argument("--data-dir", default=None, metavar="DIR",
+                     help="folder of the map store (its maps/ subfolder); default the user's "
+                     "cache folder")
+    api.add_argument("--store", default=None, metavar="URL",
+                     help="redis://host:port/db to keep posted maps in Redis (several "
+                     "machines), or memory (this process only); default the --data-dir folder")
+    api.add_argument("--store-bytes", type=int, default=None, metavar="BYTES",
+                     help="bytes of posted maps kept (default 512 MiB)")
     api.set_defaults(handler=cmd_api)
 
     serve = sub.add_parser("serve", help="start the 3D playground and the REST API")

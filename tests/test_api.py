@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 import mcdwa
 from app.api import create_app, limits
 from app.api.state import MapRegistry, content_id
+from app.api.store import MemoryStore, encode_map
 from mcdwa.astar import plan_path, resample_path
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
@@ -200,8 +201,11 @@ def test_register_png_map_flips_rows_to_lowest_y_first(client, tmp_path):
 
 
 def test_registry_evicts_least_recently_used_inline_maps():
-    registry = MapRegistry(None, inline_cells_budget=250)
     grids = [mcdwa.GridMap.from_array(np.zeros((10, 10), bool), 0.1 * (i + 1)) for i in range(3)]
+    sizes = [sum(len(part) for part in encode_map(g)) for g in grids]
+    assert sizes[0] > 100  # 100 cells of one byte, plus the meta JSON
+    # room for the first and the last map, not for all three
+    registry = MapRegistry(None, store=MemoryStore(max_bytes=sizes[0] + sizes[2]))
     pinned = registry.add(mcdwa.GridMap.from_array(np.zeros((20, 20), bool), 0.1))
     ids = [registry.add(g, evictable=True) for g in grids[:2]]
     registry.get(ids[0])  # now ids[1] is the least recently used

@@ -8,14 +8,17 @@ from __future__ import annotations
 
 from typing import Any
 
+from .limits import MAX_STORE_BYTES
 from .main import create_app
 from .state import MapRegistry, UnknownMapError, content_id
+from .store import open_store
 
 __all__ = ["MapRegistry", "UnknownMapError", "content_id", "create_app", "serve"]
 
 
 def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
-          workers: int = 1) -> None:
+          workers: int = 1, store: str | None = None, data_dir: str | None = None,
+          store_bytes: int = MAX_STORE_BYTES) -> None:
     """Run the API on uvicorn until interrupted (blocks).
 
     Parameters
@@ -27,9 +30,17 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
     app : fastapi.FastAPI, optional
         An app from :func:`create_app`; a default one is built if None.
     workers : int
-        Worker processes (the API is stateless, so they answer alike); more than
-        one needs ``app=None``, as each process builds its own app.
+        Worker processes; more than one needs ``app=None``, as each process builds its
+        own app, reading the store named by ``store`` / ``data_dir`` (shared by all).
+    store : str, optional
+        ``redis://host:port/db`` or ``memory``; None: a folder (``data_dir``).
+    data_dir : str, optional
+        Parent folder of the map store's ``maps/``; None: the user's cache folder.
+    store_bytes : int
+        Bytes of posted maps the store keeps.
     """
+    import os
+
     import uvicorn
 
     if workers < 1:
@@ -37,8 +48,15 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
     if workers > 1:
         if app is not None:
             raise ValueError("workers > 1 builds the app in each worker process; pass app=None")
-        uvicorn.run("app.api:create_app", factory=True, host=host, port=port, workers=workers,
-                    log_level="warning")
+        if store == "memory":
+            raise ValueError("store 'memory' is per process: with workers > 1 give a folder "
+                             "(data_dir) or redis://")
+        open_store(store, data_dir=data_dir, max_bytes=store_bytes)  # fail here, not per worker
+        os.environ.update({"MCDWA_STORE": store or "", "MCDWA_DATA_DIR": data_dir or "",
+                           "MCDWA_STORE_BYTES": str(store_bytes)})
+        uvicorn.run("app.api.main:create_app_from_env", factory=True, host=host, port=port,
+                    workers=workers, log_level="warning")
         return
-    uvicorn.run(app if app is not None else create_app(), host=host, port=port,
-                log_level="warning")
+    if app is None:
+        app = create_app(store=open_store(store, data_dir=data_dir, max_bytes=store_bytes))
+    uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -8,7 +8,7 @@ from mcdwa.maps.grid import MAX_CELLS as CORE_MAX_CELLS
 
 MAX_BODY_BYTES = 20 * 1024 * 1024  # request body, bytes (413 beyond)
 MAX_MAP_CELLS = CORE_MAX_CELLS  # cells of one inline map (2000 x 2000)
-MAX_INLINE_CELLS_TOTAL = 4 * CORE_MAX_CELLS  # cells of all maps registered by POST /maps
+MAX_STORE_BYTES = 512 * 1024 * 1024  # bytes of posted maps kept (default; LRU dropped)
 MAX_CANDIDATES = 5_000  # K = v_samples * yaw_rate_samples per request
 MAX_ROLLOUT_STEPS = 100  # N = horizon / dt per request
 MAX_ROLLOUT_POINTS = 200_000  # K * (N + 1) per planning cycle

@@ -18,6 +18,7 @@ from .middleware import BodySizeLimit
 from .routers import health, maps, planners, planning, scene, sessions
 from .sessions import DEFAULT_CAPACITY, DEFAULT_IDLE_S, SessionStore
 from .state import MapRegistry
+from .store import MapStore, open_store
 
 
 def _static_dir() -> Path:
@@ -45,7 +46,7 @@ with `loc` naming the offending field. Limits: see `GET /limits`.
 
 def create_app(*, maps_dir: str | Path | None = None,
                scene_provider: Callable[[], dict] | None = None,
-               viewer_url: str | None = None,
+               viewer_url: str | None = None, store: MapStore | None = None,
                plan_time_limit_s: float = limits.PLAN_TIME_LIMIT_S,
                simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S,
                session_idle_s: float = DEFAULT_IDLE_S,
@@ -60,6 +61,10 @@ def create_app(*, maps_dir: str | Path | None = None,
         The viewer's current scene, served at ``GET /scene``.
     viewer_url : str, optional
         Linked from the landing page ``/``.
+    store : MapStore, optional
+        Where posted maps go (:mod:`app.api.store`); default an in-process
+        :class:`~app.api.store.MemoryStore`. Give a DirectoryStore or RedisStore to
+        share maps between worker processes.
     plan_time_limit_s, simulate_time_limit_s : float
         Seconds of work allowed to ``/plan``, ``/step`` and the session routes, and to
         ``/simulate``; 503 beyond (``app.api.budget``).
@@ -89,7 +94,7 @@ def create_app(*, maps_dir: str | Path | None = None,
     app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
     app.state.time_limits = {"plan": float(plan_time_limit_s),
                              "simulate": float(simulate_time_limit_s)}
-    app.state.maps = MapRegistry(maps_dir)
+    app.state.maps = MapRegistry(maps_dir, store=store)
     app.state.scene_provider = scene_provider
     app.state.viewer_url = viewer_url
     app.state.static_dir = STATIC_DIR
@@ -99,3 +104,17 @@ def create_app(*, maps_dir: str | Path | None = None,
                    sessions.router):
         app.include_router(router)
     return app
+
+
+def create_app_from_env() -> FastAPI:
+    """``create_app`` with the store named by the environment, for uvicorn's worker
+    processes (``uvicorn app.api.main:create_app_from_env --factory --workers N``):
+    ``MCDWA_STORE`` (``redis://...`` or ``memory``; unset: a folder), ``MCDWA_DATA_DIR``
+    (the folder's parent; unset: the user's cache folder), ``MCDWA_STORE_BYTES``."""
+    import os
+
+    store = open_store(os.environ.get("MCDWA_STORE") or None,
+                       data_dir=os.environ.get("MCDWA_DATA_DIR") or None,
+                       max_bytes=int(os.environ.get("MCDWA_STORE_BYTES",
+                                                    limits.MAX_STORE_BYTES)))
+    return create_app(store=store)

@@ -167,6 +167,8 @@ class MapInfo(BaseModel):
 
 class MapList(BaseModel):
     maps: list[MapInfo]
+    next_cursor: str | None = Field(description="pass as `cursor` for the next page; null on "
+                                                "the last")
 
 
 class PlanRequest(MapRequest):

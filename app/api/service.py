@@ -50,6 +50,7 @@ from .models import (
 )
 from .sessions import SessionStore
 from .state import MapRegistry
+from .store import map_meta
 
 
 # ------------------------------------------------------------------ maps
@@ -103,16 +104,13 @@ def _bounds(grid: GridMap) -> str:
     return f"x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g})"
 
 
-def map_info(registry: MapRegistry, map_id: str, grid: GridMap, *,
+def map_info(registry: MapRegistry, map_id: str, grid: GridMap | None = None, *,
              include_grid: bool = False) -> MapInfo:
-    return MapInfo(
-        id=map_id, name=grid.name, description=grid.description,
-        bundled=registry.is_bundled(map_id), shape=list(grid.shape),
-        resolution=grid.resolution, origin=list(grid.origin), bounds=list(grid.bounds),
-        start=list(grid.start) if grid.start is not None else None,
-        goal=list(grid.goal) if grid.goal is not None else None,
-        moving_obstacles=[o.to_dict() for o in grid.moving_obstacles],
-        occupancy=grid.occupancy.tolist() if include_grid else None)
+    """A map's metadata (from the store's meta alone when ``grid`` is None)."""
+    meta = map_meta(grid) if grid is not None else registry.meta(map_id)
+    return MapInfo(id=map_id, bundled=registry.is_bundled(map_id), **meta,
+                   occupancy=grid.occupancy.tolist() if include_grid and grid is not None
+                   else None)
 
 
 def check_point(grid: GridMap, point: np.ndarray, field: str, *, radius: float = 0.0) -> None:

@@ -1,4 +1,4 @@
-"""The map registry: bundled maps by name, inline maps by a content-derived id.
+"""The map registry: bundled maps by name, posted maps by a content-derived id.
 
 Map ids are dictionary keys, never file paths: bundled maps are found once by
 listing ``maps_dir`` and are then looked up by name only.
@@ -7,6 +7,7 @@ listing ``maps_dir`` and are then looked up by name only.
 from __future__ import annotations
 
 import hashlib
+import json
 import threading
 from collections import OrderedDict
 from pathlib import Path
@@ -16,7 +17,7 @@ import numpy as np
 from mcdwa.maps.formats import load_map
 from mcdwa.maps.grid import GridMap
 
-from .limits import MAX_INLINE_CELLS_TOTAL
+from .store import MapStore, MemoryStore, decode_map, encode_map, is_store_id, map_meta
 
 
 class UnknownMapError(KeyError):
@@ -52,39 +53,85 @@ def content_id(grid: GridMap) -> str:
 
 
 class MapRegistry:
-    """Thread-safe map id -> GridMap.
+    """Thread-safe map id -> GridMap over three sources.
 
-    Bundled maps (``<maps_dir>/*.yaml``) are registered by file stem and
-    loaded on first use. Maps added with ``evictable=True`` (``POST /maps``)
-    share a cell budget and the least recently used ones are dropped beyond it.
+    * bundled maps (``<maps_dir>/*.yaml``), by file stem, loaded on first use;
+    * pinned maps (``add(grid)``, e.g. the viewer's), in this process for its life;
+    * posted maps (``add(grid, evictable=True)``, ``POST /maps``), in the shared
+      :class:`~app.api.store.MapStore` every worker reads, bounded by bytes.
+
+    Decoded posted maps are also kept in this process (``cache_maps`` of them, least
+    recently used dropped) with the clearance tables they have computed; a map the
+    store has dropped is unknown here too.
 
     Parameters
     ----------
     maps_dir : path or None
         Folder of Nav2 map YAML files; None registers no bundled maps.
-    inline_cells_budget : int
-        Total cells of evictable maps kept at once.
+    store : MapStore, optional
+        Where posted maps go; default a :class:`~app.api.store.MemoryStore`.
+    cache_maps : int
+        Decoded posted maps kept in this process.
     """
 
-    def __init__(self, maps_dir: str | Path | None = None, *,
-                 inline_cells_budget: int = MAX_INLINE_CELLS_TOTAL) -> None:
+    def __init__(self, maps_dir: str | Path | None = None, *, store: MapStore | None = None,
+                 cache_maps: int = 32) -> None:
         self._lock = threading.RLock()
         self._files: dict[str, Path] = {}
         if maps_dir is not None and Path(maps_dir).is_dir():
             self._files = {p.stem: p for p in sorted(Path(maps_dir).glob("*.yaml"))}
-        self._loaded: dict[str, GridMap] = {}
-        self._evictable: OrderedDict[str, int] = OrderedDict()
-        self._budget = int(inline_cells_budget)
+        self._bundled: dict[str, GridMap] = {}
+        self._pinned: dict[str, GridMap] = {}
+        self._cache: OrderedDict[str, GridMap] = OrderedDict()
+        self._cache_maps = int(cache_maps)
+        self.store = store if store is not None else MemoryStore()
 
     def ids(self) -> list[str]:
-        """Every registered id: bundled names (sorted), then added maps in insertion order."""
-        with self._lock:
-            added = [key for key in self._loaded if key not in self._files]
-            return [*self._files, *added]
+        """Every id: bundled names (sorted), pinned maps, then the store's (sorted)."""
+        return [*self._files, *self._pinned, *self.store.ids_after("", 10 ** 9)]
+
+    def count(self) -> int:
+        return len(self._files) + len(self._pinned) + self.store.count()
+
+    def page(self, limit: int, cursor: str = "") -> tuple[list[str], str | None]:
+        """Up to ``limit`` ids after ``cursor`` in :meth:`ids` order, and the next cursor
+        (None after the last). Cursors are ``b:<name>`` (bundled), ``p:<id>`` (pinned)
+        and ``s:<id>`` (store); ValueError for any other."""
+        group, _, after = cursor.partition(":")
+        if cursor and group not in ("b", "p", "s"):
+            raise ValueError(f"cursor {cursor!r} is not one this server gave")
+        order = "bps"
+        out: list[tuple[str, str]] = []
+        for source in order[order.index(group) if cursor else 0:]:
+            skip = after if cursor and source == group else None
+            wanted = limit - len(out)
+            if wanted <= 0:
+                break
+            if source == "s":
+                ids = self.store.ids_after(skip or "", wanted)
+            else:
+                keys = list(self._files if source == "b" else self._pinned)
+                begin = keys.index(skip) + 1 if skip in keys else 0
+                ids = keys[begin:begin + wanted]
+            out += [(source, k) for k in ids]
+        if len(out) < limit or not out:
+            return [k for _, k in out], None
+        return [k for _, k in out], f"{out[-1][0]}:{out[-1][1]}"
+
+    def meta(self, map_id: str) -> dict:
+        """What ``GET /maps`` lists of one map (no cells decoded for a posted map)."""
+        if map_id in self._files or map_id in self._pinned:
+            return map_meta(self.get(map_id))
+        meta = self.store.meta(map_id) if is_store_id(map_id) else None
+        if meta is None:
+            raise UnknownMapError(map_id, self.ids()[:20])
+        return json.loads(meta)
 
     def __contains__(self, map_id: object) -> bool:
-        with self._lock:
-            return map_id in self._files or map_id in self._loaded
+        if not isinstance(map_id, str):
+            return False
+        return (map_id in self._files or map_id in self._pinned
+                or (is_store_id(map_id) and self.store.meta(map_id) is not None))
 
     def is_bundled(self, map_id: str) -> bool:
         return map_id in self._files
@@ -92,40 +139,47 @@ class MapRegistry:
     def get(self, map_id: str) -> GridMap:
         """The map registered as ``map_id``; :class:`UnknownMapError` if there is none."""
         with self._lock:
-            grid = self._loaded.get(map_id)
-            if grid is not None:
-                if map_id in self._evictable:
-                    self._evictable.move_to_end(map_id)
-                return grid
-            if map_id not in self._files:
-                raise UnknownMapError(map_id, self.ids())
-            grid = load_map(self._files[map_id])
-            self._loaded[map_id] = grid
-            return grid
+            if map_id in self._pinned:
+                return self._pinned[map_id]
+            if map_id in self._files:
+                if map_id not in self._bundled:
+                    self._bundled[map_id] = load_map(self._files[map_id])
+                return self._bundled[map_id]
+            cached = self._cache.get(map_id)
+        if cached is not None and self.store.touch(map_id):
+            self._remember(map_id, cached)
+            return cached
+        stored = self.store.get(map_id) if is_store_id(map_id) else None
+        if stored is None:
+            with self._lock:
+                self._cache.pop(map_id, None)
+            raise UnknownMapError(map_id, [*self._files, *self._pinned])
+        grid = decode_map(*stored)
+        self._remember(map_id, grid)
+        return grid
+
+    def _remember(self, map_id: str, grid: GridMap) -> None:
+        with self._lock:
+            self._cache[map_id] = grid
+            self._cache.move_to_end(map_id)
+            while len(self._cache) > self._cache_maps:
+                self._cache.popitem(last=False)
 
     def add(self, grid: GridMap, *, evictable: bool = False) -> str:
         """Register ``grid`` under its content id and return the id (idempotent).
 
-        ``evictable=False`` (in-process callers such as the viewer) keeps the
-        map for the life of the app.
+        ``evictable=False`` (in-process callers such as the viewer) pins the map in this
+        process for the life of the app; ``True`` puts it in the shared store.
         """
         if not isinstance(grid, GridMap):
             raise TypeError(f"grid must be a GridMap, got {type(grid).__name__}")
         map_id = content_id(grid)
-        with self._lock:
-            if map_id in self._loaded:
-                if not evictable:
-                    self._evictable.pop(map_id, None)
-                elif map_id in self._evictable:
-                    self._evictable.move_to_end(map_id)
-                return map_id
-            self._loaded[map_id] = grid
-            if evictable:
-                self._evictable[map_id] = int(grid.occupancy.size)
-                self._evict()
+        if not evictable:
+            with self._lock:
+                self._pinned.setdefault(map_id, grid)
+            return map_id
+        if map_id in self._pinned:
+            return map_id
+        self.store.put(map_id, *encode_map(grid))
+        self._remember(map_id, grid)
         return map_id
-
-    def _evict(self) -> None:
-        while len(self._evictable) > 1 and sum(self._evictable.values()) > self._budget:
-            oldest, _ = self._evictable.popitem(last=False)
-            self._loaded.pop(oldest, None)

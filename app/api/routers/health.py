@@ -17,7 +17,7 @@ router = APIRouter(tags=["service"])
 
 @router.get("/health", response_model=Health, summary="Liveness and a short inventory")
 def health(request: Request) -> Health:
-    return Health(status="ok", version=__version__, maps=len(request.app.state.maps.ids()),
+    return Health(status="ok", version=__version__, maps=request.app.state.maps.count(),
                   planners=list(PLANNER_NAMES))
 
 

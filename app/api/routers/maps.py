@@ -19,11 +19,27 @@ _NOT_FOUND = {404: {"description": "unknown map id", "content": {"application/js
     422: BODY_ERRORS[422]}
 
 
-@router.get("", response_model=MapList, summary="Every registered map (metadata)")
-def list_maps(request: Request) -> MapList:
+@router.get("", response_model=MapList, responses={422: BODY_ERRORS[422]},
+            summary="Registered maps (metadata), a page at a time: bundled maps first")
+def list_maps(request: Request,
+              limit: Annotated[int, Query(ge=1, le=1000, description="maps per page")] = 100,
+              cursor: Annotated[str, Query(max_length=200, description=(
+                  "`next_cursor` of the previous page; empty for the first"))] = "",
+              ) -> MapList:
+    """Bundled maps (by name), then maps pinned by this process (the viewer's), then posted
+    maps (by id); `next_cursor` is null on the last page."""
     registry = request.app.state.maps
-    return MapList(maps=[map_info(registry, map_id, registry.get(map_id))
-                         for map_id in registry.ids()])
+    try:
+        ids, next_cursor = registry.page(limit, cursor)
+    except ValueError as exc:
+        raise ApiError(422, ["query", "cursor"], str(exc), "invalid_cursor") from None
+    maps = []
+    for map_id in ids:
+        try:
+            maps.append(map_info(registry, map_id))
+        except UnknownMapError:  # dropped by the store since it was listed
+            continue
+    return MapList(maps=maps, next_cursor=next_cursor)
 
 
 @router.get("/{map_id}", response_model=MapInfo, responses=_NOT_FOUND,
@@ -55,4 +71,4 @@ def register_map(request: Request, response: Response, body: InlineMap) -> MapIn
     map_id = registry.add(grid, evictable=True)
     if existed:
         response.status_code = 200
-    return map_info(registry, map_id, registry.get(map_id))
+    return map_info(registry, map_id, grid)
