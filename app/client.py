@@ -23,7 +23,8 @@ Vector = Sequence[float]
 
 
 class ApiError(RuntimeError):
-    """The server answered 4xx/5xx; ``status`` and ``detail`` (list of {loc, msg, type})."""
+    """The server answered 4xx/5xx; ``status`` and ``detail`` (the problem's ``errors``: a
+    list of {loc, msg, type})."""
 
     def __init__(self, status: int, detail: Any) -> None:
         self.status, self.detail = status, detail
@@ -69,7 +70,7 @@ class Client:
         response = self._http.request(method, url, **kwargs)
         if response.status_code >= 400:
             try:
-                detail = response.json().get("detail", response.text)
+                detail = response.json().get("errors", response.text)
             except ValueError:
                 detail = response.text
             raise ApiError(response.status_code, detail)
@@ -161,7 +162,7 @@ class Client:
     def end_session(self, session_id: str) -> None:
         response = self._http.request("DELETE", f"/sessions/{quote(session_id, safe='')}")
         if response.status_code >= 400:
-            raise ApiError(response.status_code, response.json().get("detail", response.text))
+            raise ApiError(response.status_code, response.json().get("errors", response.text))
 
     def step_request(self, body: dict[str, Any]) -> dict[str, Any]:
         """Post a ready ``/step`` body (e.g. the one :meth:`scene` returns)."""

@@ -36,7 +36,7 @@ def main() -> None:
         print(f"{size:5d}  {response.status_code:6d}  {seconds:7.2f}  "
               f"{got.get('point_count', '-'):>11}  {got.get('followed_point_count', '-'):>15}")
         if response.status_code != 200:
-            print("       ", got["detail"][0]["msg"][:120])
+            print("       ", got["errors"][0]["msg"][:120])
 
 
 if __name__ == "__main__":

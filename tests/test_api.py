@@ -45,14 +45,17 @@ def as_json(value):
 
 
 def error_locs(response) -> list[list]:
-    return [item["loc"] for item in response.json()["detail"]]
+    return [item["loc"] for item in response.json()["errors"]]
 
 
 def assert_error(response, status: int, loc: list, *, contains: str = "") -> dict:
     assert response.status_code == status, response.text
     body = response.json()
     assert loc in error_locs(response), body
-    item = next(i for i in body["detail"] if i["loc"] == loc)
+    assert response.headers["content-type"] == "application/problem+json"
+    assert body["status"] == status and body["type"] == "urn:mcdwa:problem:" + body["errors"][0][
+        "type"]
+    item = next(i for i in body["errors"] if i["loc"] == loc)
     assert contains.lower() in item["msg"].lower(), item
     return item
 

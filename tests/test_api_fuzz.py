@@ -94,7 +94,7 @@ def test_random_step_bodies_get_a_decision_or_a_named_4xx(body):
         assert all(math.isfinite(v) for v in decision["command"].values())
         assert 0 <= decision["admissible_count"] <= decision["candidate_count"]
     else:
-        detail = response.json()["detail"]
+        detail = response.json()["errors"]
         assert detail and all(item["msg"] for item in detail)
         assert detail[0]["loc"][0] == "body", detail
         assert all(isinstance(item["loc"], list) for item in detail)

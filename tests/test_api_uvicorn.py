@@ -115,7 +115,7 @@ def test_large_body_is_refused_with_413_over_the_network(server_url):
     response = httpx.post(f"{url}/maps", content=blob, timeout=30,
                           headers={"content-type": "application/json"})
     assert response.status_code == 413
-    assert response.json()["detail"][0]["type"] == "body_too_large"
+    assert response.json()["errors"][0]["type"] == "body_too_large"
 
 
 def test_serve_refuses_inconsistent_worker_settings():

@@ -28,7 +28,7 @@ def test_plan_past_its_time_limit_is_a_503_naming_the_limit():
         response = slow.post("/plan", json=maze_body(400))
     assert response.status_code == 503, response.text
     assert response.headers["retry-after"] == "5"
-    assert "plan_time_limit_s" in response.json()["detail"][0]["msg"]
+    assert "plan_time_limit_s" in response.json()["errors"][0]["msg"]
 
 
 def test_plan_returns_a_polyline_that_step_accepts(client):
@@ -36,8 +36,8 @@ def test_plan_returns_a_polyline_that_step_accepts(client):
     body = maze_body(460)
     raw = client.post("/plan", json={**body, "smooth": False})
     assert raw.status_code == 422, raw.text
-    assert raw.json()["detail"][0]["loc"] == ["body", "smooth"]
-    assert str(limits.MAX_PATH_POINTS) in raw.json()["detail"][0]["msg"]
+    assert raw.json()["errors"][0]["loc"] == ["body", "smooth"]
+    assert str(limits.MAX_PATH_POINTS) in raw.json()["errors"][0]["msg"]
     plan = client.post("/plan", json=body)
     assert plan.status_code == 200, plan.text
     got = plan.json()
@@ -115,7 +115,7 @@ def test_sessions_expire_when_idle_and_are_capped():
         first = small.post("/sessions", json=body).json()["id"]
         small.post("/sessions", json=body)
         full = small.post("/sessions", json=body)
-        assert full.status_code == 503 and "limit is 2" in full.json()["detail"][0]["msg"]
+        assert full.status_code == 503 and "limit is 2" in full.json()["errors"][0]["msg"]
         time.sleep(1.1)
         assert small.get(f"/sessions/{first}").status_code == 404  # expired
         assert small.post("/sessions", json=body).status_code == 201
@@ -125,5 +125,78 @@ def test_a_session_refuses_a_bad_state_naming_it(client):
     session = client.post("/sessions", json={"map_id": "moving_00"}).json()
     got = client.post(f"/sessions/{session['id']}/step", json={"state": [-5, 0, 0, 0, 0]})
     assert got.status_code == 422
-    assert got.json()["detail"][0]["loc"] == ["body", "state"]
+    assert got.json()["errors"][0]["loc"] == ["body", "state"]
     assert client.post("/sessions/nope/step", json={"state": [1, 1, 0, 0, 0]}).status_code == 404
+
+
+# ------------------------------------------------------------ strict schema, errors
+def test_the_schema_says_exactly_one_map_and_exactly_one_grid(client):
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    for name in ("PlanRequest", "StepRequest", "SimulateRequest", "SessionCreate"):
+        assert schemas[name]["oneOf"] == [{"required": ["map_id"]}, {"required": ["map"]}]
+    assert schemas["InlineMap"]["oneOf"] == [{"required": ["occupancy"]},
+                                             {"required": ["png_base64"]}]
+    assert "HTTPValidationError" not in schemas and "Problem" in schemas
+
+
+@pytest.mark.parametrize("value", [0, 1, "yes", "on", "true", None])
+def test_booleans_are_strict(client, value):
+    body = {"map_id": "moving_00", "state": [3.37, 6.01, 0.532, 0, 0],
+            "include_candidates": value}
+    got = client.post("/step", json=body)
+    assert got.status_code == 422, got.text
+    assert got.json()["errors"][0]["loc"] == ["body", "include_candidates"]
+
+
+def test_null_map_id_is_refused_as_the_schema_says(client):
+    got = client.post("/plan", json={"map_id": None, "map": {"occupancy": [[0, 0], [0, 0]],
+                                                             "resolution": 0.1}})
+    assert got.status_code == 422 and got.json()["errors"][0]["loc"] == ["body", "map_id"]
+
+
+@pytest.mark.parametrize("method,path,allowed", [
+    ("PUT", "/maps", "GET, POST"), ("POST", "/health", "GET"), ("GET", "/plan", "POST"),
+    ("PUT", "/sessions/abc", "DELETE, GET")])
+def test_405_names_every_allowed_method(client, method, path, allowed):
+    got = client.request(method, path)
+    assert got.status_code == 405
+    assert got.headers["allow"] == allowed
+    assert got.headers["content-type"] == "application/problem+json"
+    assert got.json()["status"] == 405 and allowed in got.json()["detail"]
+
+
+@pytest.mark.parametrize("content_type", ["text/plain", "application/x-www-form-urlencoded",
+                                          None])
+def test_a_body_that_is_not_json_is_a_415(client, content_type):
+    headers = {"content-type": content_type} if content_type else {}
+    got = client.post("/plan", content=b'{"map_id": "moving_00"}', headers=headers)
+    assert got.status_code == 415, got.text
+    assert got.json()["errors"][0]["loc"] == ["header", "content-type"]
+
+
+def test_a_map_with_its_goal_in_an_obstacle_is_refused_at_upload(client):
+    occupancy = np.zeros((10, 10), dtype=int)
+    occupancy[5, 5] = 100
+    got = client.post("/maps", json={"occupancy": occupancy.tolist(), "resolution": 0.1,
+                                     "goal": [0.55, 0.55]})
+    assert got.status_code == 422
+    assert got.json()["errors"][0]["loc"] == ["body", "map", "goal"]
+    assert "obstacle" in got.json()["detail"]
+
+
+def test_an_unexpected_exception_is_a_500_problem_without_trace():
+    from app.api.routers import health
+
+    app = create_app()
+
+    @app.get("/boom")
+    def boom() -> None:
+        raise RuntimeError(f"secret in {health.__file__}")
+
+    with TestClient(app, raise_server_exceptions=False) as failing:
+        got = failing.get("/boom")
+    assert got.status_code == 500
+    assert got.headers["content-type"] == "application/problem+json"
+    body = got.json()
+    assert body["status"] == 500 and body["type"] == "urn:mcdwa:problem:internal_error"
+    assert "secret" not in got.text and ".py" not in got.text and "Traceback" not in got.text

@@ -1,14 +1,23 @@
-"""One error format for every 4xx: ``{"detail": [{"loc": [...], "msg": "...", "type": "..."}]}``.
+"""One error format for every 4xx and 5xx: RFC 9457 problem details.
 
-``loc`` names the offending field (``["body", "params", "v_max"]``). Core
-exceptions are mapped to 4xx here, so a bad value the core rejects never
-becomes a 500: :class:`~mcdwa.ParameterError`, :class:`~mcdwa.MapError`,
-:class:`~mcdwa.NoPathError` and any other ``ValueError`` give 422.
+``application/problem+json``::
+
+    {"type": "urn:mcdwa:problem:parameter_error", "title": "Unprocessable Content",
+     "status": 422, "detail": "body.params.v_max: v_max = 9.0 m/s is outside [0.0, 5.0]",
+     "errors": [{"loc": ["body", "params", "v_max"], "msg": "...", "type": "parameter_error"}]}
+
+``errors`` lists every problem; ``loc`` names the offending field
+(``["body", "params", "v_max"]``). Core exceptions are mapped to 4xx here, so a bad
+value the core rejects never becomes a 500: :class:`~mcdwa.ParameterError`,
+:class:`~mcdwa.MapError`, :class:`~mcdwa.NoPathError` and any other ``ValueError``
+give 422. Anything else is a 500 whose body names no file, line or value.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
+from http import HTTPStatus
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -21,29 +30,51 @@ from mcdwa.maps.grid import MapError
 
 from .state import UnknownMapError
 
-ERROR_EXAMPLE = {"detail": [{"loc": ["body", "params", "v_max"],
-                             "msg": "v_max = 9.0 m/s is outside [0.0, 5.0]",
-                             "type": "parameter_error"}]}
+PROBLEM_JSON = "application/problem+json"
 
 
-def _example(loc: list, msg: str, kind: str) -> dict:
-    return {"application/json": {"example": {"detail": [{"loc": loc, "msg": msg,
-                                                          "type": kind}]}}}
+def problem(status: int, errors: Sequence[dict], kind: str | None = None) -> dict:
+    """An RFC 9457 body: type, title, status, detail (the errors joined), errors."""
+    kind = kind or (errors[0]["type"] if errors else "error")
+    detail = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" if e["loc"] else e["msg"]
+                       for e in errors)
+    try:
+        title = HTTPStatus(status).phrase
+    except ValueError:
+        title = "Error"
+    return {"type": f"urn:mcdwa:problem:{kind}", "title": title, "status": status,
+            "detail": detail, "errors": list(errors)}
+
+
+ERROR_EXAMPLE = problem(422, [{"loc": ["body", "params", "v_max"],
+                               "msg": "v_max = 9.0 m/s is outside [0.0, 5.0]",
+                               "type": "parameter_error"}])
+
+
+def _example(status: int, loc: list, msg: str, kind: str) -> dict:
+    return {PROBLEM_JSON: {"schema": {"$ref": "#/components/schemas/Problem"},
+                           "example": problem(status, [{"loc": loc, "msg": msg,
+                                                        "type": kind}])}}
 
 
 BODY_ERRORS: dict[int | str, dict] = {
     400: {"description": "the body is not UTF-8 text, or a bad Content-Length header",
-          "content": _example(["body"], "malformed request body: not UTF-8 encoded JSON",
+          "content": _example(400, ["body"], "malformed request body: not UTF-8 encoded JSON",
                               "body_invalid")},
     404: {"description": "unknown map id or planner name",
-          "content": _example(["body", "map_id"], "unknown map id 'x'; known: ...",
+          "content": _example(404, ["body", "map_id"], "unknown map id 'x'; known: ...",
                               "not_found")},
     413: {"description": "request body larger than the limit (see `GET /limits`)",
-          "content": _example(["body"], "request body exceeds the limit of 20971520 bytes",
+          "content": _example(413, ["body"], "request body exceeds the limit of 20971520 bytes",
                               "body_too_large")},
     422: {"description": "invalid input, no path, or a limit exceeded: the message names the "
                          "field and the allowed range",
-          "content": {"application/json": {"example": ERROR_EXAMPLE}}},
+          "content": {PROBLEM_JSON: {"schema": {"$ref": "#/components/schemas/Problem"},
+                                     "example": ERROR_EXAMPLE}}},
+    415: {"description": "the body is not `application/json` (nor, for `POST /maps`, "
+                         "`multipart/form-data`)",
+          "content": _example(415, ["header", "content-type"], "content-type text/plain is "
+                              "not accepted; send application/json", "unsupported_media_type")},
 }
 
 
@@ -69,12 +100,13 @@ class ApiError(Exception):
         self.headers = headers or {}
 
 
-def error_body(loc: Sequence[str | int], msg: str, kind: str) -> dict:
-    return {"detail": [{"loc": list(loc), "msg": msg, "type": kind}]}
+def error_body(status: int, loc: Sequence[str | int], msg: str, kind: str) -> dict:
+    return problem(status, [{"loc": list(loc), "msg": msg, "type": kind}])
 
 
 def _response(status: int, loc: Sequence[str | int], msg: str, kind: str) -> JSONResponse:
-    return JSONResponse(error_body(loc, msg, kind), status_code=status)
+    return JSONResponse(error_body(status, loc, msg, kind), status_code=status,
+                        media_type=PROBLEM_JSON)
 
 
 def _plain_loc(loc: Sequence) -> list[str | int]:
@@ -95,7 +127,7 @@ async def _validation_error(request: Request, exc: RequestValidationError) -> JS
         if error.get("type") == "json_invalid" and error.get("ctx"):
             item["msg"] = f"malformed JSON: {error['ctx'].get('error')} at character " \
                           f"{item['loc'][-1]}"
-    return JSONResponse({"detail": detail}, status_code=422)
+    return JSONResponse(problem(422, detail), status_code=422, media_type=PROBLEM_JSON)
 
 
 async def _unknown_map(request: Request, exc: UnknownMapError) -> JSONResponse:
@@ -124,10 +156,34 @@ async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResp
     if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
         return _response(400, ["body"], "malformed request body: not UTF-8 encoded JSON",
                          "body_invalid")
+    if exc.status_code == 405:
+        allowed = _allowed_methods(request)
+        response = _response(405, [], f"{request.method} is not allowed on "
+                                      f"{request.url.path}; allowed: {', '.join(allowed)}",
+                             "method_not_allowed")
+        response.headers["Allow"] = ", ".join(allowed)
+        return response
     response = _response(exc.status_code, [], str(exc.detail), "http_error")
     if exc.headers:
         response.headers.update(exc.headers)
     return response
+
+
+def _allowed_methods(request: Request) -> list[str]:
+    """Every method the schema documents for this path (Starlette names only the first
+    matching route's)."""
+    methods: set[str] = set()
+    for template, operations in request.app.openapi()["paths"].items():
+        pattern = "^" + re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(template)) + "$"
+        if re.match(pattern, request.url.path):
+            methods.update(method.upper() for method in operations)
+    return sorted(methods)
+
+
+async def _server_error(request: Request, exc: Exception) -> JSONResponse:
+    # No trace, path or value: what failed is in the server's log, not in the answer.
+    return _response(500, [], "internal error: the request could not be answered; it has "
+                              "been logged", "internal_error")
 
 
 def install_error_handlers(app: FastAPI) -> None:
@@ -140,3 +196,4 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(MapError, _map_error)
     app.add_exception_handler(ValueError, _value_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_exception_handler(Exception, _server_error)

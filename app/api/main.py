@@ -13,8 +13,9 @@ from mcdwa import __version__
 
 from . import limits
 from .budget import WorkPool
-from .errors import install_error_handlers
+from .errors import BODY_ERRORS, install_error_handlers
 from .middleware import BodySizeLimit
+from .models import Problem
 from .routers import health, maps, planners, planning, scene, sessions
 from .sessions import DEFAULT_CAPACITY, DEFAULT_IDLE_S, SessionStore
 from .state import MapRegistry
@@ -100,10 +101,30 @@ def create_app(*, maps_dir: str | Path | None = None,
     app.state.static_dir = STATIC_DIR
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit)
+    app.openapi = lambda: _openapi(app)
     for router in (health.router, planners.router, maps.router, planning.router, scene.router,
                    sessions.router):
         app.include_router(router)
     return app
+
+
+def _openapi(app: FastAPI) -> dict:
+    """FastAPI's schema with the Problem model, and every 422 as a problem (FastAPI's own
+    default 422 entry describes its validation body, which this API does not send)."""
+    if app.openapi_schema is None:
+        schema = FastAPI.openapi(app)
+        schemas = schema.setdefault("components", {}).setdefault("schemas", {})
+        schemas["Problem"] = Problem.model_json_schema(
+            ref_template="#/components/schemas/{model}")
+        schemas.update(schemas["Problem"].pop("$defs", {}))
+        for operation in (op for path in schema["paths"].values() for op in path.values()):
+            answers = operation.get("responses", {})
+            if "422" in answers and "application/json" in answers["422"].get("content", {}):
+                answers["422"] = BODY_ERRORS[422]
+        for name in ("HTTPValidationError", "ValidationError"):
+            schemas.pop(name, None)
+        app.openapi_schema = schema
+    return app.openapi_schema
 
 
 def create_app_from_env() -> FastAPI:

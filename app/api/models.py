@@ -10,7 +10,16 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    GetJsonSchemaHandler,
+    StrictBool,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import CoreSchema
 
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import PLANNER_NAMES
@@ -76,6 +85,16 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
+def _no_default(schema: dict[str, Any]) -> None:
+    """A field that may be left out but not sent as null: no null default in the schema."""
+    schema.pop("default", None)
+
+
+def _exactly_one_of(schema: dict[str, Any], *fields: str) -> dict[str, Any]:
+    schema["oneOf"] = [{"required": [name]} for name in fields]
+    return schema
+
+
 class MovingObstacleIn(Strict):
     """A disc patrolling between two points (ping-pong at constant speed)."""
 
@@ -93,13 +112,15 @@ class InlineMap(Strict):
     occupancy: Annotated[
         list[Annotated[list[Annotated[int, Field(ge=-1, le=100)]],
                        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)]],
-        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] | None = Field(
-        None, description="rows of occupancy percent (0 free .. 100 occupied, -1 unknown; "
+        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] = Field(
+        None, json_schema_extra=_no_default,
+        description="rows of occupancy percent (0 free .. 100 occupied, -1 unknown; "
                           ">= 50 is an obstacle); row 0 is the LOWEST y. All rows the same "
                           f"length; at most {limits.MAX_MAP_CELLS} cells.",
         examples=[[[0, 0, 0, 0], [0, 100, 100, 0], [0, 0, 0, 0]]])
-    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES)] | None = Field(
-        None, description="a PNG image, base64: dark = occupied, light = free (Nav2 trinary "
+    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES)] = Field(
+        None, json_schema_extra=_no_default,
+        description="a PNG image, base64: dark = occupied, light = free (Nav2 trinary "
                           "rules, thresholds 0.65 / 0.196); the image's top row is the "
                           "highest y. Give this or `occupancy`, not both.")
     resolution: Annotated[float, Field(ge=1e-4, le=100.0, description="cell size, m/cell",
@@ -114,6 +135,12 @@ class InlineMap(Strict):
     goal: Point | None = Field(None, description="suggested goal (x, y)")
     moving_obstacles: Annotated[list[MovingObstacleIn],
                                 Field(max_length=limits.MAX_OBSTACLES)] = []
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core: CoreSchema,
+                                     handler: GetJsonSchemaHandler) -> dict[str, Any]:
+        schema = handler.resolve_ref_schema(handler(core))
+        return _exactly_one_of(schema, "occupancy", "png_base64")
 
     @model_validator(mode="after")
     def _one_source(self) -> InlineMap:
@@ -135,9 +162,16 @@ class InlineMap(Strict):
 class MapRequest(Strict):
     """Either a registered map id or an inline map (exactly one)."""
 
-    map_id: MapId | None = None
-    map: InlineMap | None = Field(None, description="an inline map (registered as a side "
-                                                    "effect; the response gives its id)")
+    map_id: MapId = Field(None, json_schema_extra=_no_default)
+    map: InlineMap = Field(None, json_schema_extra=_no_default,
+                           description="an inline map (registered as a side effect; the "
+                                       "response gives its id)")
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core: CoreSchema,
+                                     handler: GetJsonSchemaHandler) -> dict[str, Any]:
+        schema = handler.resolve_ref_schema(handler(core))
+        return _exactly_one_of(schema, "map_id", "map")
 
     @model_validator(mode="after")
     def _one_map(self) -> MapRequest:
@@ -184,7 +218,7 @@ class PlanRequest(MapRequest):
     path_clearance: Annotated[float, Field(ge=0.0, le=10.0, description=(
         "m; the path keeps this centre distance from obstacles where the map allows "
         "(the planners' `path_clearance`)"))] = _DEFAULTS.path_clearance
-    smooth: bool = Field(True, description="line-of-sight shortcutting and resampling")
+    smooth: StrictBool = Field(True, description="line-of-sight shortcutting and resampling")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"map_id": "moving_00", "start": [3.37, 6.01], "goal": [34.15, 36.32]}]})
@@ -225,9 +259,9 @@ class StepRequest(MapRequest):
     obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
                          Field(max_length=limits.MAX_OBSTACLES)] = Field(
         [], description="moving obstacles [x, y, vx, vy, radius] now")
-    include_candidates: bool = Field(False, description="every candidate's control, terms, "
+    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
                                                         "admissibility and rejecting constraint")
-    include_rollouts: bool = Field(False, description="with include_candidates: every "
+    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
                                                       "candidate's rollout (K, N+1, 5)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
@@ -292,10 +326,11 @@ class SimulateRequest(MapRequest):
     max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = 500
     seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] | None = Field(
         None, description="shifts the moving obstacles' starting phases reproducibly")
-    moving_obstacles: bool = Field(True, description="use the map's moving obstacles")
+    moving_obstacles: StrictBool = Field(True, description="use the map's moving obstacles")
     path: Annotated[list[Point], Field(min_length=2, max_length=limits.MAX_PATH_POINTS)] | None \
         = Field(None, description="global path; planned with A* if absent")
-    include_trajectory: bool = True
+    include_trajectory: StrictBool = Field(True, description="add the states, commands, path "
+                                                             "and obstacle positions")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"map_id": "moving_00", "planner": "mc-dwa", "max_steps": 200, "seed": 1}]})
@@ -409,9 +444,9 @@ class SessionStepRequest(Strict):
         None, description="moving obstacles [x, y, vx, vy, radius] now (m, m, m/s, m/s, m); "
                           "absent: the last reported ones moved on at their velocity for one "
                           "dt")
-    include_candidates: bool = Field(False, description="every candidate's control, terms, "
+    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
                                                         "admissibility and rejecting constraint")
-    include_rollouts: bool = Field(False, description="with include_candidates: every "
+    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
                                                       "candidate's rollout (K, N+1, 5)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
@@ -451,3 +486,22 @@ class SessionInfo(BaseModel):
 class SessionStepResponse(StepResponse):
     replanned: bool = Field(description="the state had left the corridor: the path was "
                                         "re-planned from it (returned as `planned_path`)")
+
+
+class ProblemItem(BaseModel):
+    """One problem: where, what, which kind."""
+
+    loc: list[str | int] = Field(description='where: `["body", "params", "v_max"]`, '
+                                             '`["query", "cursor"]`, `[]` for the request')
+    msg: str = Field(description="what is wrong and what is allowed")
+    type: str = Field(description="machine-readable kind (`parameter_error`, `not_found`, ...)")
+
+
+class Problem(BaseModel):
+    """RFC 9457 problem details (`application/problem+json`)."""
+
+    type: str = Field(description="`urn:mcdwa:problem:<kind>`, the kind of the first problem")
+    title: str = Field(description="the HTTP status phrase")
+    status: int = Field(description="the HTTP status code")
+    detail: str = Field(description="every problem as `loc: msg`, joined by `; `")
+    errors: list[ProblemItem] = Field(description="every problem")

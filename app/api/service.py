@@ -68,10 +68,18 @@ def grid_from_inline(spec: InlineMap) -> GridMap:
                    goal=tuple(spec.goal) if spec.goal is not None else None,
                    moving_obstacles=obstacles)
     for name, point in (("start", grid.start), ("goal", grid.goal)):
-        if point is not None and not grid.in_bounds(np.asarray(point[:2])):
+        if point is None:
+            continue
+        xy = np.asarray(point[:2], dtype=float)
+        if not grid.in_bounds(xy):
             raise ApiError(422, ["body", "map", name],
                            f"{name} {tuple(point[:2])} is outside the map {_bounds(grid)}",
                            "out_of_map")
+        row, col = grid.world_to_cell(xy)
+        if grid.blocked[int(row), int(col)]:  # refused at upload, not at the first request
+            raise ApiError(422, ["body", "map", name],
+                           f"{name} {tuple(point[:2])} lies in an obstacle (cell row "
+                           f"{int(row)}, col {int(col)})", "in_obstacle")
     return grid
 
 

@@ -13,10 +13,8 @@ from ..state import UnknownMapError, content_id
 
 router = APIRouter(prefix="/maps", tags=["maps"])
 
-_NOT_FOUND = {404: {"description": "unknown map id", "content": {"application/json": {
-    "example": {"detail": [{"loc": ["path", "map_id"], "msg": "unknown map id 'x'; known: ...",
-                            "type": "not_found"}]}}}},
-    422: BODY_ERRORS[422]}
+_NOT_FOUND = {404: {**BODY_ERRORS[404], "description": "unknown map id"},
+              422: BODY_ERRORS[422]}
 
 
 @router.get("", response_model=MapList, responses={422: BODY_ERRORS[422]},
