@@ -14,19 +14,28 @@ from mcdwa import cli as core_cli
 
 def cmd_api(args: argparse.Namespace) -> int:
     from app.api import limits, serve
+    from app.api.middleware import parse_allowed_hosts
 
     serve(host=args.host, port=args.port, workers=args.workers, store=args.store,
-          data_dir=args.data_dir, store_bytes=args.store_bytes or limits.MAX_STORE_BYTES)
+          data_dir=args.data_dir, store_bytes=args.store_bytes or limits.MAX_STORE_BYTES,
+          allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host))
     return 0
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
+    from app.api.middleware import parse_allowed_hosts
     from app.serve import serve_all
 
-    serve_all(host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
+    serve_all(allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host),
+              host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
               map_name=args.map, planner_name=args.planner,
               overrides=core_cli.parse_overrides(args.set))
     return 0
+
+
+HOSTS_HELP = ("Host header values the API serves, comma-separated (a DNS-rebinding guard; "
+              "*.example.org for subdomains, * for any); default the loopback names "
+              "(localhost, 127.0.0.1, [::1]) plus a non-loopback --host, any for 0.0.0.0")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "machines), or memory (this process only); default the --data-dir folder")
     api.add_argument("--store-bytes", type=int, default=None, metavar="BYTES",
                      help="bytes of posted maps kept (default 512 MiB)")
+    api.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
     api.set_defaults(handler=cmd_api)
 
     serve = sub.add_parser("serve", help="start the 3D playground and the REST API")
@@ -60,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="preset name or preset YAML file (default mc-dwa)")
     serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="start-up parameter or term-weight override, repeatable")
+    serve.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
     serve.set_defaults(handler=cmd_serve)
     return parser
 

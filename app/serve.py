@@ -17,7 +17,8 @@ from typing import Any
 def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int = 8000,
               map_name: str = "moving_00", planner_name: str = "mc-dwa",
               overrides: dict[str, Any] | None = None,
-              stop_event: threading.Event | None = None) -> None:
+              stop_event: threading.Event | None = None,
+              allowed_hosts: list[str] | None = None) -> None:
     """Start the viewer and the API, print both URLs, block until Ctrl-C (or ``stop_event``).
 
     Parameters
@@ -35,6 +36,8 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
         "reset to paper defaults" (``mcdwa serve --set key=value``).
     stop_event : threading.Event, optional
         Set it to shut both servers down (tests).
+    allowed_hosts : list of str, optional
+        Host headers the API serves (``create_app(allowed_hosts=...)``); None: no check.
     """
     import uvicorn
 
@@ -49,7 +52,7 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
     viewer_url = f"http://{display_host}:{viewer_port}"
     holder: dict[str, Playground] = {}
     app = create_app(scene_provider=lambda: holder["playground"].scene_dict(),
-                     viewer_url=viewer_url)
+                     viewer_url=viewer_url, allowed_hosts=allowed_hosts)
     playground = Playground(map_name, planner_name, overrides=overrides,
                             map_registrar=app.state.maps.add)
     holder["playground"] = playground

@@ -200,3 +200,71 @@ def test_an_unexpected_exception_is_a_500_problem_without_trace():
     body = got.json()
     assert body["status"] == 500 and body["type"] == "urn:mcdwa:problem:internal_error"
     assert "secret" not in got.text and ".py" not in got.text and "Traceback" not in got.text
+
+
+def test_every_schema_property_has_a_description(client):
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    missing = [f"{name}.{prop}" for name, schema in schemas.items()
+               for prop, spec in schema.get("properties", {}).items() if "description" not in spec]
+    assert missing == []
+
+
+# ------------------------------------------------------------------ exposure
+def test_a_host_not_allowed_is_refused_with_a_problem():
+    with TestClient(create_app(allowed_hosts=["localhost", "*.example.org"])) as guarded:
+        assert guarded.get("/health", headers={"host": "localhost:8000"}).status_code == 200
+        assert guarded.get("/health", headers={"host": "a.example.org"}).status_code == 200
+        got = guarded.get("/health", headers={"host": "evil.example"})
+    assert got.status_code == 400
+    assert got.headers["content-type"] == "application/problem+json"
+    assert got.json()["errors"][0]["loc"] == ["header", "host"]
+
+
+def test_default_allowed_hosts_follow_the_bind_address():
+    from app.api.middleware import default_allowed_hosts, parse_allowed_hosts
+
+    assert default_allowed_hosts("127.0.0.1") == ["localhost", "127.0.0.1", "[::1]"]
+    assert default_allowed_hosts("10.0.0.5") == ["localhost", "127.0.0.1", "[::1]", "10.0.0.5"]
+    assert default_allowed_hosts("0.0.0.0") == ["*"]
+    assert parse_allowed_hosts("a.org, b.org", "0.0.0.0") == ["a.org", "b.org"]
+    with pytest.raises(ValueError, match="empty"):
+        parse_allowed_hosts(" , ", "127.0.0.1")
+
+
+def test_swagger_ui_is_served_from_the_package_not_a_cdn(client):
+    page = client.get("/docs")
+    assert page.status_code == 200
+    assert "cdn" not in page.text and "https://" not in page.text
+    for asset in ("swagger-ui-bundle.js", "swagger-ui.css"):
+        assert f"/static-offline-docs/{asset}" in page.text
+        got = client.get(f"/static-offline-docs/{asset}")
+        assert got.status_code == 200 and len(got.content) > 10_000
+    assert "https://" not in client.get("/redoc").text
+
+
+def test_a_slow_body_gets_408_after_the_body_read_timeout():
+    import socket
+    import threading
+    import time
+
+    import uvicorn
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(create_app(body_read_timeout_s=0.5),
+                                           host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        while not server.started:
+            time.sleep(0.01)
+        with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+            sock.sendall(b"POST /plan HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                         b"Content-Type: application/json\r\nContent-Length: 100\r\n\r\n{\"map")
+            answer = sock.recv(4096).decode()  # the body never completes: the server ends it
+        assert answer.startswith("HTTP/1.1 408"), answer
+        assert "body_read_timeout_s" in answer
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)

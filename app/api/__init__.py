@@ -10,6 +10,7 @@ from typing import Any
 
 from .limits import MAX_STORE_BYTES
 from .main import create_app
+from .middleware import default_allowed_hosts
 from .state import MapRegistry, UnknownMapError, content_id
 from .store import open_store
 
@@ -18,7 +19,7 @@ __all__ = ["MapRegistry", "UnknownMapError", "content_id", "create_app", "serve"
 
 def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
           workers: int = 1, store: str | None = None, data_dir: str | None = None,
-          store_bytes: int = MAX_STORE_BYTES) -> None:
+          store_bytes: int = MAX_STORE_BYTES, allowed_hosts: list[str] | None = None) -> None:
     """Run the API on uvicorn until interrupted (blocks).
 
     Parameters
@@ -38,6 +39,9 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
         Parent folder of the map store's ``maps/``; None: the user's cache folder.
     store_bytes : int
         Bytes of posted maps the store keeps.
+    allowed_hosts : list of str, optional
+        Host headers served; None: ``default_allowed_hosts(host)`` (the loopback names
+        for a loopback bind, any for 0.0.0.0).
     """
     import os
 
@@ -45,6 +49,7 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
 
     if workers < 1:
         raise ValueError(f"workers = {workers} must be >= 1")
+    hosts = allowed_hosts if allowed_hosts is not None else default_allowed_hosts(host)
     if workers > 1:
         if app is not None:
             raise ValueError("workers > 1 builds the app in each worker process; pass app=None")
@@ -53,10 +58,12 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
                              "(data_dir) or redis://")
         open_store(store, data_dir=data_dir, max_bytes=store_bytes)  # fail here, not per worker
         os.environ.update({"MCDWA_STORE": store or "", "MCDWA_DATA_DIR": data_dir or "",
-                           "MCDWA_STORE_BYTES": str(store_bytes)})
+                           "MCDWA_STORE_BYTES": str(store_bytes),
+                           "MCDWA_ALLOWED_HOSTS": ",".join(hosts)})
         uvicorn.run("app.api.main:create_app_from_env", factory=True, host=host, port=port,
                     workers=workers, log_level="warning")
         return
     if app is None:
-        app = create_app(store=open_store(store, data_dir=data_dir, max_bytes=store_bytes))
+        app = create_app(store=open_store(store, data_dir=data_dir, max_bytes=store_bytes),
+                         allowed_hosts=hosts)
     uvicorn.run(app, host=host, port=port, log_level="warning")

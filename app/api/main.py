@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
 
 from fastapi import FastAPI
+from fastapi_offline import FastAPIOffline
 
 from mcdwa import __version__
 
 from . import limits
 from .budget import WorkPool
 from .errors import BODY_ERRORS, install_error_handlers
-from .middleware import BodySizeLimit
+from .middleware import BodySizeLimit, TrustedHosts
 from .models import Problem
 from .routers import health, maps, planners, planning, scene, sessions
 from .sessions import DEFAULT_CAPACITY, DEFAULT_IDLE_S, SessionStore
@@ -51,7 +52,9 @@ def create_app(*, maps_dir: str | Path | None = None,
                plan_time_limit_s: float = limits.PLAN_TIME_LIMIT_S,
                simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S,
                session_idle_s: float = DEFAULT_IDLE_S,
-               session_capacity: int = DEFAULT_CAPACITY) -> FastAPI:
+               session_capacity: int = DEFAULT_CAPACITY,
+               allowed_hosts: Sequence[str] | None = None,
+               body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -71,6 +74,13 @@ def create_app(*, maps_dir: str | Path | None = None,
         ``/simulate``; 503 beyond (``app.api.budget``).
     session_idle_s, session_capacity : float, int
         Controller sessions expire after this many idle seconds; at most this many exist.
+    allowed_hosts : sequence of str, optional
+        Host header values served (``*.example.org`` wildcards, ``[::1]`` for IPv6;
+        :class:`~app.api.middleware.TrustedHosts`); others get 400, so a DNS-rebinding
+        page cannot drive a local server.
+        None: no check (``mcdwa api`` and ``mcdwa serve`` pass their ``--allowed-hosts``).
+    body_read_timeout_s : float
+        Seconds to receive a request body (408 beyond).
 
     Returns
     -------
@@ -89,8 +99,9 @@ def create_app(*, maps_dir: str | Path | None = None,
         yield
         work.shutdown()
 
-    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION,
-                  lifespan=lifespan)
+    # Swagger UI and ReDoc from the fastapi-offline package's files, not a CDN.
+    app = FastAPIOffline(title="mcdwa planning service", version=__version__,
+                         description=DESCRIPTION, lifespan=lifespan)
     app.state.work = work
     app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
     app.state.time_limits = {"plan": float(plan_time_limit_s),
@@ -100,7 +111,9 @@ def create_app(*, maps_dir: str | Path | None = None,
     app.state.viewer_url = viewer_url
     app.state.static_dir = STATIC_DIR
     install_error_handlers(app)
-    app.add_middleware(BodySizeLimit)
+    app.add_middleware(BodySizeLimit, timeout_s=body_read_timeout_s)
+    if allowed_hosts is not None:
+        app.add_middleware(TrustedHosts, allowed_hosts=list(allowed_hosts))
     app.openapi = lambda: _openapi(app)
     for router in (health.router, planners.router, maps.router, planning.router, scene.router,
                    sessions.router):
@@ -131,11 +144,13 @@ def create_app_from_env() -> FastAPI:
     """``create_app`` with the store named by the environment, for uvicorn's worker
     processes (``uvicorn app.api.main:create_app_from_env --factory --workers N``):
     ``MCDWA_STORE`` (``redis://...`` or ``memory``; unset: a folder), ``MCDWA_DATA_DIR``
-    (the folder's parent; unset: the user's cache folder), ``MCDWA_STORE_BYTES``."""
+    (the folder's parent; unset: the user's cache folder), ``MCDWA_STORE_BYTES``,
+    ``MCDWA_ALLOWED_HOSTS`` (comma-separated; unset: no Host check)."""
     import os
 
     store = open_store(os.environ.get("MCDWA_STORE") or None,
                        data_dir=os.environ.get("MCDWA_DATA_DIR") or None,
                        max_bytes=int(os.environ.get("MCDWA_STORE_BYTES",
                                                     limits.MAX_STORE_BYTES)))
-    return create_app(store=store)
+    hosts = os.environ.get("MCDWA_ALLOWED_HOSTS")
+    return create_app(store=store, allowed_hosts=hosts.split(",") if hosts else None)

@@ -59,21 +59,33 @@ class TermEntry(BaseModel):
     """One term of an inline preset: a registered term key, its weight, its options."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    term: Annotated[str, Field(max_length=100)]
-    weight: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] | None = None
+    term: Annotated[str, Field(max_length=100)] = Field(
+        description=(
+            "a registered score-term key (`GET /planners` lists them)"))
+    weight: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] | None = Field(
+        None, description=(
+            "the term's weight, dimensionless, in [0, 100]; default the term's "
+            "default weight"))
     options: Annotated[dict[Annotated[str, Field(max_length=100)], ParamValue],
-                       Field(max_length=100)] = {}
+                       Field(max_length=100)] = Field(
+        {}, description="the term's options by name, in their units (`GET /planners`)")
 
 
 class PresetIn(BaseModel):
     """A whole preset in the request body, the same fields a preset YAML file holds."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    name: Annotated[str, Field(min_length=1, max_length=100)] = "inline"
-    description: Annotated[str, Field(max_length=2000)] = ""
+    name: Annotated[str, Field(min_length=1, max_length=100)] = Field(
+        "inline", description=(
+            "the preset's label in answers"))
+    description: Annotated[str, Field(max_length=2000)] = Field("", description="free text")
     params: ParamOverrides = {}
-    terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)]
-    weight_rule: Annotated[str, Field(max_length=100)] | None = None
+    terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)] = Field(
+        description="the score terms, each with its weight and options")
+    weight_rule: Annotated[str, Field(max_length=100)] | None = Field(
+        None, description=(
+            "a registered weight rule that re-weights terms per cycle; none: fixed "
+            "weights"))
 
 
 assert tuple(PresetIn.model_fields) == PRESET_KEYS  # one preset format everywhere
@@ -129,12 +141,17 @@ class InlineMap(Strict):
         default_factory=lambda: [0.0, 0.0, 0.0],
         description="world (x, y[, yaw]) of the lower-left corner of cell (0, 0); yaw is "
                     "stored, not applied")
-    name: Annotated[str, Field(max_length=100)] = ""
-    description: Annotated[str, Field(max_length=1000)] = ""
+    name: Annotated[str, Field(max_length=100)] = Field(
+        "", description=(
+            "a label (not part of the content id)"))
+    description: Annotated[str, Field(max_length=1000)] = Field(
+        "", description=(
+            "free text (not part of the content id)"))
     start: Pose | None = Field(None, description="suggested start pose (x, y, yaw)")
     goal: Point | None = Field(None, description="suggested goal (x, y)")
     moving_obstacles: Annotated[list[MovingObstacleIn],
-                                Field(max_length=limits.MAX_OBSTACLES)] = []
+                                Field(max_length=limits.MAX_OBSTACLES)] = Field(
+        [], description="discs patrolling between two points (m, m/s)")
 
     @classmethod
     def __get_pydantic_json_schema__(cls, core: CoreSchema,
@@ -183,24 +200,32 @@ class MapRequest(Strict):
 class MapInfo(BaseModel):
     """What a map is: id, geometry, suggested start and goal, moving obstacles."""
 
-    id: str
-    name: str
-    description: str
+    id: str = Field(
+        description=(
+            "the map id: a bundled map's name or `sha256-<16 hex>` of a posted "
+            "map's content"))
+    name: str = Field(description="the map's label")
+    description: str = Field(description="free text")
     bundled: bool = Field(description="one of the server's bundled maps")
     shape: list[int] = Field(description="[rows, cols] in cells")
     resolution: float = Field(description="m/cell")
     origin: list[float] = Field(description="(x, y, yaw) of the lower-left corner")
     bounds: list[float] = Field(description="[x_min, y_min, x_max, y_max], m")
-    start: list[float] | None
-    goal: list[float] | None
-    moving_obstacles: list[dict[str, Any]]
+    start: list[float] | None = Field(
+        description=(
+            "suggested start pose (x, y, yaw), m and rad; null if none"))
+    goal: list[float] | None = Field(description="suggested goal (x, y), m; null if none")
+    moving_obstacles: list[dict[str, Any]] = Field(
+        description=(
+            "discs patrolling between two points: start, end (m), speed (m/s), "
+            "radius (m), phase (fraction of a round trip)"))
     occupancy: list[list[int]] | None = Field(
         None, description="rows of occupancy percent, row 0 = lowest y (only with "
                           "`include_grid=true`)")
 
 
 class MapList(BaseModel):
-    maps: list[MapInfo]
+    maps: list[MapInfo] = Field(description="this page's maps")
     next_cursor: str | None = Field(description="pass as `cursor` for the next page; null on "
                                                 "the last")
 
@@ -225,9 +250,9 @@ class PlanRequest(MapRequest):
 
 
 class PlanResponse(BaseModel):
-    map_id: str
-    start: list[float]
-    goal: list[float]
+    map_id: str = Field(description="the map planned on")
+    start: list[float] = Field(description="(x, y), m: the path's first point")
+    goal: list[float] = Field(description="(x, y), m: the path's last point")
     clearance: float = Field(description="robot_radius + safety_margin, m (A* inflation)")
     path: list[list[float]] = Field(
         description="(M, 2) vertices of the smoothed polyline, m; first = start, last = goal "
@@ -275,17 +300,28 @@ class Command(BaseModel):
 
 
 class TermValues(BaseModel):
-    raw: list[float | None]
-    normalised: list[float | None]
-    weighted: list[float | None]
+    raw: list[float | None] = Field(
+        description=(
+            "(K,) the term's raw value per candidate, in the term's unit; null "
+            "where not finite"))
+    normalised: list[float | None] = Field(
+        description=(
+            "(K,) normalised to [0, 1] over the admissible candidates, "
+            "dimensionless"))
+    weighted: list[float | None] = Field(description="(K,) weight times normalised, dimensionless")
 
 
 class Candidates(BaseModel):
     controls: list[list[float]] = Field(description="(K, 2) [v, yaw_rate]")
-    total: list[float | None]
-    admissible: list[bool]
+    total: list[float | None] = Field(
+        description=(
+            "(K,) sum of the weighted terms, dimensionless; null for inadmissible "
+            "candidates"))
+    admissible: list[bool] = Field(description="(K,) passed every hard constraint")
     rejected_by: list[str] = Field(description='first failing constraint, "" if admissible')
-    terms: dict[str, TermValues]
+    terms: dict[str, TermValues] = Field(
+        description=(
+            "term key -> its raw / normalised / weighted values"))
     rollouts: list[list[list[float]]] | None = Field(
         None, description="(K, N+1, 5) [x, y, yaw, v, yaw_rate] (with include_rollouts)")
 
@@ -293,26 +329,39 @@ class Candidates(BaseModel):
 class StepResponse(BaseModel):
     """A Decision (``mcdwa.Decision.to_dict``) plus the map id and any planned path."""
 
-    map_id: str
-    planner: str
+    map_id: str = Field(description="the map planned on")
+    planner: str = Field(description="the preset's name")
     status: str = Field(description='"ok" or "no_admissible"')
     fallback: bool = Field(description="no candidate was admissible; `command` is the "
                                        "fallback (least braking deficit, else full braking)")
-    command: Command
+    command: Command = Field(description="the velocity command to send now")
     best: int = Field(description="index of the chosen candidate, -1 if none")
-    runner_up: int
-    candidate_count: int
-    admissible_count: int
-    rejected_counts: dict[str, int]
-    weights: dict[str, float]
-    window: dict[str, Any]
-    best_breakdown: dict[str, dict[str, float | None]] | None
-    local_path: list[list[float]]
-    path_heading: float | None
+    runner_up: int = Field(description="index of the second-best candidate, -1 if none")
+    candidate_count: int = Field(description="K, candidates evaluated")
+    admissible_count: int = Field(description="candidates passing every hard constraint")
+    rejected_counts: dict[str, int] = Field(
+        description=(
+            "constraint name -> candidates it rejected first"))
+    weights: dict[str, float] = Field(description="term key -> this cycle's weight, dimensionless")
+    window: dict[str, Any] = Field(
+        description=(
+            "the dynamic window: reachable v (m/s) and yaw_rate (rad/s) ranges"))
+    best_breakdown: dict[str, dict[str, float | None]] | None = Field(
+        description=(
+            "term key -> raw / normalised / weight / weighted of the chosen "
+            "candidate; null if none"))
+    local_path: list[list[float]] = Field(
+        description=(
+            "(M', 2) the path points ahead of the robot used this cycle, m"))
+    path_heading: float | None = Field(
+        description=(
+            "the path direction used for the heading term, rad; null without a path"))
     planned_path: list[list[float]] | None = Field(
         None, description="the smoothed A* polyline (vertices, m) used when the request had "
                           "none; send it back with the next step to keep the same path")
-    candidates: Candidates | None = None
+    candidates: Candidates | None = Field(
+        None, description=(
+            "every candidate's detail (with include_candidates)"))
 
 
 class SimulateRequest(MapRequest):
@@ -323,7 +372,8 @@ class SimulateRequest(MapRequest):
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
-    max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = 500
+    max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = Field(
+        500, description="planning cycles (periods of dt) before the episode ends")
     seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] | None = Field(
         None, description="shifts the moving obstacles' starting phases reproducibly")
     moving_obstacles: StrictBool = Field(True, description="use the map's moving obstacles")
@@ -356,64 +406,82 @@ class SimulateRequest(MapRequest):
 class SimulateResponse(BaseModel):
     """An Episode (``mcdwa.Episode.to_dict``) plus the map id."""
 
-    map_id: str
-    map: str
-    planner: str
-    seed: int | None
+    map_id: str = Field(description="the map simulated on")
+    map: str = Field(description="the map's label")
+    planner: str = Field(description="the preset's name")
+    seed: int | None = Field(
+        description=(
+            "the seed of the obstacles' phases; null: the map's own phases"))
     reason: str = Field(description='"goal", "collision", "stuck" or "max_steps"')
-    metrics: dict[str, Any]
-    states: list[list[float]] | None = None
-    commands: list[list[float]] | None = None
-    path: list[list[float]] | None = None
-    goal: list[float] | None = None
-    obstacle_positions: list[list[list[float]]] | None = None
-    obstacle_radii: list[float] | None = None
+    metrics: dict[str, Any] = Field(
+        description=(
+            "success, TS (steps), PL (m), MSD (m), PC, jerk, planning_ms (ms), ..."))
+    states: list[list[float]] | None = Field(
+        None, description=(
+            "(T+1, 5) [x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s)"))
+    commands: list[list[float]] | None = Field(
+        None, description=(
+            "(T, 2) [v, yaw_rate] sent (m/s, rad/s)"))
+    path: list[list[float]] | None = Field(None, description="(M, 2) the global path followed, m")
+    goal: list[float] | None = Field(None, description="(x, y), m")
+    obstacle_positions: list[list[list[float]]] | None = Field(
+        None, description=(
+            "(T+1, J, 2) moving-obstacle centres, m"))
+    obstacle_radii: list[float] | None = Field(None, description="(J,) moving-obstacle radii, m")
 
 
 class Health(BaseModel):
-    status: str
-    version: str
-    maps: int
-    planners: list[str]
+    status: str = Field(description="\"ok\"")
+    version: str = Field(description="the mcdwa version")
+    maps: int = Field(description="maps registered: bundled, pinned and stored")
+    planners: list[str] = Field(description="the shipped preset names")
 
 
 class ParameterSpec(BaseModel):
     kind: str = Field(description='"float", "int", "bool" or "choice"')
-    default: Any
-    min: float | None = None
-    max: float | None = None
-    choices: list[str] | None = None
-    unit: str
-    group: str
-    help: str
+    default: Any = Field(description="the default value, in `unit`")
+    min: float | None = Field(
+        None, description=(
+            "smallest allowed value, in `unit`; null for choices and booleans"))
+    max: float | None = Field(
+        None, description=(
+            "largest allowed value, in `unit`; null for choices and booleans"))
+    choices: list[str] | None = Field(None, description="allowed values of a choice")
+    unit: str = Field(description="the value's unit (m, m/s, rad, s, 1, ...)")
+    group: str = Field(description="the group the viewer shows it in")
+    help: str = Field(description="what it does")
     term: str | None = Field(None, description="for `<term>.<option>`: the term it belongs to")
-    tunable: bool | None = None
+    tunable: bool | None = Field(None, description="whether the tuner may vary it")
 
 
 class TermInfo(BaseModel):
-    unit: str
-    source: str
-    description: str
-    default_weight: float
+    unit: str = Field(description="the raw value's unit")
+    source: str = Field(description="where the term comes from (paper, equation)")
+    description: str = Field(description="what the term scores")
+    default_weight: float = Field(description="dimensionless weight when a preset gives none")
     options: dict[str, dict[str, Any]] = Field(description="option -> its spec (default, kind, "
                                                            "range, unit, help)")
 
 
 class PlannerInfo(BaseModel):
-    name: str
-    description: str
+    name: str = Field(description="the preset name (send it as `planner`)")
+    description: str = Field(description="what the preset is")
     weights: dict[str, float] = Field(description="term key -> weight of the preset")
     terms: list[dict[str, Any]] = Field(description="the preset's term list: term, weight, "
                                                     "options")
-    weight_rule: str | None
+    weight_rule: str | None = Field(description="the weight rule, null: fixed weights")
     defaults: dict[str, Any] = Field(description="every parameter's value in this preset")
 
 
 class PlannerList(BaseModel):
-    planners: list[PlannerInfo]
-    parameters: dict[str, ParameterSpec]
-    terms: dict[str, TermInfo]
-    weight_range: list[float]
+    planners: list[PlannerInfo] = Field(description="every registered preset")
+    parameters: dict[str, ParameterSpec] = Field(
+        description=(
+            "parameter name (or `<term>.<option>`) -> its spec"))
+    terms: dict[str, TermInfo] = Field(
+        description=(
+            "term key -> its unit, source, default weight, options"))
+    weight_range: list[float] = Field(description="[min, max] of any weight, dimensionless")
 
 
 
@@ -473,14 +541,14 @@ class SessionInfo(BaseModel):
     """A session's state: its path, command history, obstacle tracks and metrics."""
 
     id: str = Field(description="the session id (`/sessions/{id}`)")
-    map_id: str
-    planner: str
+    map_id: str = Field(description="the session's map")
+    planner: str = Field(description="the preset's name")
     goal: list[float] = Field(description="(x, y), m")
     path: list[list[float]] = Field(description="(V, 2) vertices of the current path, m")
     corridor: float = Field(description="m; re-plan distance from the path")
     history: list[list[float]] = Field(description="commands [v, yaw_rate] sent, oldest first")
     obstacles: list[list[float]] = Field(description="obstacle tracks [x, y, vx, vy, radius]")
-    metrics: SessionMetrics
+    metrics: SessionMetrics = Field(description="counts and times so far")
 
 
 class SessionStepResponse(StepResponse):
