@@ -268,3 +268,83 @@ def test_a_slow_body_gets_408_after_the_body_read_timeout():
     finally:
         server.should_exit = True
         thread.join(timeout=10)
+
+
+# ------------------------------------------------------------------ map uploads
+NAV2_YAML = """image: /etc/passwd
+resolution: 0.1
+origin: [1.0, 2.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
+goal: [1.25, 2.05]
+"""
+
+
+def nav2_image() -> bytes:
+    """A 3 x 4 PGM: top row black (occupied), then grey 205 (unknown), then white (free)."""
+    import io
+
+    from PIL import Image
+
+    pixels = np.array([[0, 0, 0, 0], [205, 205, 205, 205], [254, 254, 254, 254]], np.uint8)
+    out = io.BytesIO()
+    Image.fromarray(pixels).save(out, format="PPM")
+    return out.getvalue()
+
+
+def test_a_nav2_yaml_and_image_upload_is_read_by_map_server_rules(client, tmp_path):
+    files = {"yaml": ("warehouse.yaml", NAV2_YAML.encode(), "application/x-yaml"),
+             "image": ("warehouse.pgm", nav2_image(), "image/x-portable-graymap")}
+    got = client.post("/maps", files=files)
+    assert got.status_code == 201, got.text
+    info = got.json()
+    assert info["name"] == "warehouse" and info["shape"] == [3, 4]
+    assert info["origin"] == [1.0, 2.0, 0.0] and info["resolution"] == 0.1
+    grid = client.get(f"/maps/{info['id']}", params={"include_grid": "true"}).json()
+    # row 0 is the lowest y: the image's bottom row (white: free) comes first
+    assert grid["occupancy"] == [[0, 0, 0, 0], [-1, -1, -1, -1], [100, 100, 100, 100]]
+    # the same as the core's file reader on the same two files (image named beside it)
+    (tmp_path / "warehouse.pgm").write_bytes(nav2_image())
+    (tmp_path / "warehouse.yaml").write_text(NAV2_YAML.replace("/etc/passwd", "warehouse.pgm"))
+    from app.api.state import content_id
+    from mcdwa.maps.formats import load_map
+
+    assert info["id"] == content_id(load_map(tmp_path / "warehouse.yaml"))
+
+
+@pytest.mark.parametrize("yaml_text,image,loc", [
+    (NAV2_YAML.replace("resolution: 0.1", "resolution: -1"), None, ["body", "yaml"]),
+    (NAV2_YAML, b"not an image", ["body", "image"]),
+    ("[1, 2", None, ["body", "yaml"]),
+    (NAV2_YAML.replace("goal: [1.25, 2.05]", "goal: [1.25, 2.25]"), None, ["body", "yaml", "goal"]),
+])
+def test_a_bad_nav2_upload_is_a_422_naming_the_part(client, yaml_text, image, loc):
+    files = {"yaml": ("m.yaml", yaml_text.encode(), "text/plain"),
+             "image": ("m.pgm", image if image is not None else nav2_image(), "image/png")}
+    got = client.post("/maps", files=files)
+    assert got.status_code == 422, got.text
+    assert got.json()["errors"][0]["loc"] == loc
+
+
+def test_a_nav2_upload_without_its_image_names_the_missing_part(client):
+    got = client.post("/maps", files={"yaml": ("m.yaml", NAV2_YAML.encode(), "text/plain")})
+    assert got.status_code == 422 and got.json()["errors"][0]["loc"] == ["body", "image"]
+
+
+def test_a_large_json_map_is_parsed_in_the_parse_process(client):
+    from app.api.routers.maps import PARSE_IN_PROCESS_BYTES
+    from app.api.state import content_id
+    from mcdwa.maps.grid import GridMap
+
+    occupancy = np.zeros((700, 700), dtype=int)
+    occupancy[::9] = 100
+    body = {"occupancy": occupancy.tolist(), "resolution": 0.05}
+    import json
+
+    assert len(json.dumps(body)) > PARSE_IN_PROCESS_BYTES
+    got = client.post("/maps", json=body)
+    assert got.status_code in (200, 201), got.text
+    assert got.json()["id"] == content_id(GridMap(occupancy=occupancy, resolution=0.05))
+    bad = client.post("/maps", json={**body, "resolution": -1})
+    assert bad.status_code == 422 and bad.json()["errors"][0]["loc"] == ["body", "resolution"]

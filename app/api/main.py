@@ -13,7 +13,7 @@ from fastapi_offline import FastAPIOffline
 from mcdwa import __version__
 
 from . import limits
-from .budget import WorkPool
+from .budget import ParsePool, WorkPool
 from .errors import BODY_ERRORS, install_error_handlers
 from .middleware import BodySizeLimit, TrustedHosts
 from .models import Problem
@@ -92,17 +92,18 @@ def create_app(*, maps_dir: str | Path | None = None,
         from mcdwa.maps.bundled import bundled_maps_dir
 
         maps_dir = bundled_maps_dir()
-    work = WorkPool()
+    work, parse = WorkPool(), ParsePool()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
         work.shutdown()
+        parse.shutdown()
 
     # Swagger UI and ReDoc from the fastapi-offline package's files, not a CDN.
     app = FastAPIOffline(title="mcdwa planning service", version=__version__,
                          description=DESCRIPTION, lifespan=lifespan)
-    app.state.work = work
+    app.state.work, app.state.parse = work, parse
     app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
     app.state.time_limits = {"plan": float(plan_time_limit_s),
                              "simulate": float(simulate_time_limit_s)}

@@ -15,6 +15,7 @@ import time
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from mcdwa.astar import (
     MIN_SPACING,
@@ -50,7 +51,7 @@ from .models import (
 )
 from .sessions import SessionStore
 from .state import MapRegistry
-from .store import map_meta
+from .store import encode_map, map_meta
 
 
 # ------------------------------------------------------------------ maps
@@ -67,20 +68,45 @@ def grid_from_inline(spec: InlineMap) -> GridMap:
                    start=tuple(spec.start) if spec.start is not None else None,
                    goal=tuple(spec.goal) if spec.goal is not None else None,
                    moving_obstacles=obstacles)
+    check_map_points(grid, ["body", "map"])
+    return grid
+
+
+def check_map_points(grid: GridMap, loc: list[str]) -> None:
+    """A map's own start and goal must be inside it and not in an obstacle (at upload)."""
     for name, point in (("start", grid.start), ("goal", grid.goal)):
         if point is None:
             continue
         xy = np.asarray(point[:2], dtype=float)
         if not grid.in_bounds(xy):
-            raise ApiError(422, ["body", "map", name],
+            raise ApiError(422, [*loc, name],
                            f"{name} {tuple(point[:2])} is outside the map {_bounds(grid)}",
                            "out_of_map")
         row, col = grid.world_to_cell(xy)
         if grid.blocked[int(row), int(col)]:  # refused at upload, not at the first request
-            raise ApiError(422, ["body", "map", name],
+            raise ApiError(422, [*loc, name],
                            f"{name} {tuple(point[:2])} lies in an obstacle (cell row "
                            f"{int(row)}, col {int(col)})", "in_obstacle")
-    return grid
+
+
+def parse_inline_map(raw: bytes) -> tuple:
+    """``POST /maps``'s JSON body -> ``("ok", meta, cells)`` (:func:`~app.api.store.encode_map`
+    bytes), ``("invalid", errors)`` or ``("error", status, loc, msg, kind)``: plain values,
+    so that it can run in another process (:class:`~app.api.budget.ParsePool`)."""
+    try:
+        spec = InlineMap.model_validate_json(raw)
+        return ("ok", *encode_map(grid_from_inline(spec)))
+    except ValidationError as exc:
+        return ("invalid", [{"loc": ["body", *map(_plain, e["loc"])], "msg": e["msg"],
+                             "type": e["type"]} for e in exc.errors(include_url=False)])
+    except ApiError as exc:
+        return ("error", exc.status, exc.loc, exc.msg, exc.kind)
+    except (MapError, ValueError) as exc:
+        return ("error", 422, ["body"], str(exc), "map_error")
+
+
+def _plain(part: Any) -> str | int:
+    return part if isinstance(part, int | str) else str(part)
 
 
 def _png_occupancy(text: str) -> np.ndarray:

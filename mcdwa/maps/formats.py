@@ -48,7 +48,7 @@ import numpy as np
 import yaml
 
 from mcdwa.maps.grid import MAX_CELLS, GridMap, MapError
-from mcdwa.maps.images import read_image, write_pgm, write_png
+from mcdwa.maps.images import decode_image, read_image, write_pgm, write_png
 from mcdwa.maps.obstacles import MovingObstacle
 
 NAV2_MODES = ("trinary", "scale", "raw")
@@ -198,7 +198,51 @@ def _load_nav2_yaml(path: Path) -> GridMap:
     if not isinstance(image, str) or not image:
         raise MapError(f"{src}: field 'image' must be a non-empty file name, got {image!r}")
     image_path = Path(image) if Path(image).is_absolute() else path.parent / image
+    settings = _nav2_settings(doc, src)
+    try:
+        pixels = read_image(image_path)
+    except MapError as exc:
+        raise MapError(f"{src}: cannot load field 'image' = {image!r}: {exc}") from None
+    return _nav2_grid(doc, pixels, settings, path)
 
+
+def load_nav2_upload(yaml_text: str, image: bytes, *, name: str = "upload") -> GridMap:
+    """A Nav2 map from its YAML text and image bytes (an upload), by map_server's rules.
+
+    The image is ``image`` (PGM, PNG or BMP, recognised from its bytes); the YAML's
+    ``image`` field is not read and no file is opened.
+
+    Parameters
+    ----------
+    yaml_text : str
+        The map YAML (resolution, origin, negate, occupied_thresh, free_thresh, mode,
+        and our optional name, description, start, goal, moving_obstacles).
+    image : bytes
+        The map image file's contents.
+    name : str
+        Names the map in error messages and is its default name.
+
+    Returns
+    -------
+    GridMap
+
+    Raises
+    ------
+    MapError
+        Invalid YAML, a missing or bad field, or an unreadable image (the message
+        names ``name`` and the field).
+    """
+    doc = _load_yaml(yaml_text, name)
+    settings = _nav2_settings(doc, name)
+    try:
+        pixels = decode_image(image, source=f"{name}: image")
+    except MapError as exc:
+        raise MapError(f"{name}: cannot load the image: {exc}") from None
+    return _nav2_grid(doc, pixels, settings, Path(name))
+
+
+def _nav2_settings(doc: dict, src: str) -> dict:
+    """The map_server fields of a map YAML, checked (MapError naming ``src``)."""
     resolution = _number(_required(doc, "resolution", src), "resolution", src)
     if not resolution > 0:
         raise MapError(f"{src}: field 'resolution' must be > 0 m/cell, got {resolution!r}")
@@ -216,15 +260,16 @@ def _load_nav2_yaml(path: Path) -> GridMap:
     negate = _required(doc, "negate", src)
     if not isinstance(negate, int):  # bool is an int: both accepted, like map_io.cpp
         raise MapError(f"{src}: field 'negate' must be 0/1 or true/false, got {negate!r}")
+    return dict(resolution=resolution, origin=origin, free_thresh=free_thresh,
+                occupied_thresh=occupied_thresh, mode=mode.lower(), negate=bool(negate))
 
-    try:
-        pixels = read_image(image_path)
-    except MapError as exc:
-        raise MapError(f"{src}: cannot load field 'image' = {image!r}: {exc}") from None
-    occupancy = nav2_occupancy(pixels, mode=mode.lower(), negate=bool(negate),
-                               free_thresh=free_thresh, occupied_thresh=occupied_thresh)
-    return _build_grid(path, occupancy[::-1], resolution=resolution, origin=origin,
-                       **_project_metadata(doc, path))
+
+def _nav2_grid(doc: dict, pixels: np.ndarray, settings: dict, path: Path) -> GridMap:
+    occupancy = nav2_occupancy(pixels, mode=settings["mode"], negate=settings["negate"],
+                               free_thresh=settings["free_thresh"],
+                               occupied_thresh=settings["occupied_thresh"])
+    return _build_grid(path, occupancy[::-1], resolution=settings["resolution"],
+                       origin=settings["origin"], **_project_metadata(doc, path))
 
 
 def _project_metadata(doc: dict, path: Path) -> dict:

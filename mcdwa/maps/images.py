@@ -101,6 +101,13 @@ def decode_png(data: bytes, *, source: str = "<bytes>", max_pixels: int = MAX_CE
     return _decode(io.BytesIO(data), source, max_pixels, ("PNG",))
 
 
+def decode_image(data: bytes, *, source: str = "<bytes>",
+                 max_pixels: int = MAX_CELLS) -> np.ndarray:
+    """Decode PGM/PPM, PNG or BMP bytes (recognised from their contents), as
+    :func:`read_image` decodes a file; MapError naming ``source`` otherwise."""
+    return _decode(io.BytesIO(data), source, max_pixels, READ_FORMATS)
+
+
 def write_png(path: str | os.PathLike, array: np.ndarray) -> Path:
     """Write an 8-bit grayscale PNG with deterministic bytes.
 

@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
+from pathlib import PurePath
 from typing import Annotated
 
 from fastapi import APIRouter, Path, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
+from starlette.datastructures import UploadFile
+
+from mcdwa.maps.formats import load_nav2_upload
+from mcdwa.maps.grid import GridMap, MapError
 
 from ..errors import BODY_ERRORS, ApiError
-from ..models import InlineMap, MapInfo, MapList
-from ..service import grid_from_inline, map_info
+from ..models import MapInfo, MapList
+from ..service import check_map_points, map_info, parse_inline_map
 from ..state import UnknownMapError, content_id
+from ..store import decode_map
 
 router = APIRouter(prefix="/maps", tags=["maps"])
 
@@ -54,19 +62,81 @@ def get_map(request: Request,
     return map_info(registry, map_id, grid, include_grid=include_grid)
 
 
+# A body this large is parsed in the parse process, not on the event loop's GIL.
+PARSE_IN_PROCESS_BYTES = 1 << 20
+
+_UPLOAD = {"required": True, "content": {
+    "application/json": {"schema": {"$ref": "#/components/schemas/InlineMap"}},
+    "multipart/form-data": {"schema": {
+        "type": "object", "required": ["yaml", "image"], "additionalProperties": False,
+        "properties": {
+            "yaml": {"type": "string", "format": "binary",
+                     "description": "a nav2_map_server map YAML (resolution in m/cell, origin "
+                                    "[x, y, yaw] in m and rad, negate, occupied_thresh, "
+                                    "free_thresh, mode; optional name, start, goal, "
+                                    "moving_obstacles); its `image` field is not read"},
+            "image": {"type": "string", "format": "binary",
+                      "description": "the map image (PGM, PNG or BMP; top row = highest y)"}}}}}}
+
+
 @router.post("", response_model=MapInfo, status_code=201, responses={
     200: {"description": "already registered (same content, same id)", "model": MapInfo},
     **{k: v for k, v in BODY_ERRORS.items() if k != 404}},
-    summary="Register an inline map; returns its content-derived id")
-def register_map(request: Request, response: Response, body: InlineMap) -> MapInfo:
-    """Occupancy rows (row 0 = lowest y) or a base64 PNG, resolution, origin, optional
-    start / goal / moving obstacles. The id is `sha256-<16 hex>` of the content, so posting
-    the same map again returns the same id (200 instead of 201). Server-side memory for
-    posted maps is bounded; the least recently used are dropped (then post again)."""
-    registry = request.app.state.maps
-    grid = grid_from_inline(body)
+    openapi_extra={"requestBody": _UPLOAD},
+    summary="Register a map (inline JSON, or a Nav2 YAML + image upload); its content id")
+async def register_map(request: Request, response: Response) -> MapInfo:
+    """JSON: occupancy rows (row 0 = lowest y) or a base64 PNG, resolution, origin, optional
+    start / goal / moving obstacles. Or `multipart/form-data` with the parts `yaml` (a
+    nav2_map_server map YAML) and `image` (its PGM, PNG or BMP), read by map_server's rules;
+    no path named in the YAML is opened. The id is `sha256-<16 hex>` of the content, so
+    posting the same map again returns the same id (200 instead of 201). A start or goal in
+    an obstacle is refused. The store is bounded by bytes; the least recently used maps are
+    dropped (then post again)."""
+    state = request.app.state
+    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if media == "multipart/form-data":
+        grid = await _nav2_upload(request)
+    else:
+        raw = await request.body()
+        parsed = (await state.parse.run(parse_inline_map, raw)
+                  if len(raw) > PARSE_IN_PROCESS_BYTES
+                  else await run_in_threadpool(parse_inline_map, raw))
+        if parsed[0] == "invalid":
+            raise RequestValidationError(parsed[1])
+        if parsed[0] == "error":
+            raise ApiError(*parsed[1:])
+        grid = decode_map(parsed[1], parsed[2])
+    return await run_in_threadpool(_register, state.maps, grid, response)
+
+
+def _register(registry, grid: GridMap, response: Response) -> MapInfo:
     existed = content_id(grid) in registry
     map_id = registry.add(grid, evictable=True)
     if existed:
         response.status_code = 200
     return map_info(registry, map_id, grid)
+
+
+async def _nav2_upload(request: Request) -> GridMap:
+    async with request.form(max_files=2, max_fields=2) as form:
+        parts = {}
+        for name in ("yaml", "image"):
+            part = form.get(name)
+            if not isinstance(part, UploadFile):
+                raise ApiError(422, ["body", name], f"the multipart part {name!r} (a file) is "
+                                                    "missing: send `yaml` (the map YAML) and "
+                                                    "`image` (its PGM, PNG or BMP)", "missing")
+            parts[name] = (part.filename, await part.read())
+    try:
+        text = parts["yaml"][1].decode("utf-8")
+    except UnicodeDecodeError:
+        raise ApiError(422, ["body", "yaml"], "the map YAML is not UTF-8 text",
+                       "invalid_yaml") from None
+    label = PurePath(parts["yaml"][0] or "upload.yaml").stem[:100] or "upload"
+    try:
+        grid = await run_in_threadpool(load_nav2_upload, text, parts["image"][1], name=label)
+    except MapError as exc:
+        where = "image" if "cannot load the image" in str(exc) else "yaml"
+        raise ApiError(422, ["body", where], str(exc), "map_error") from None
+    check_map_points(grid, ["body", "yaml"])
+    return grid
