@@ -10,3 +10,9 @@ from mcdwa.maps.grid import GridMap
 def open_grid() -> GridMap:
     """10 m x 10 m of free cells at 0.1 m; the centre (5, 5) is 5 m from every edge."""
     return GridMap.from_array(np.zeros((100, 100), dtype=bool), 0.1)
+
+
+# The API's time limits (503 past them) bound a request's wall-clock time, which a loaded
+# test machine stretches; tests of behaviour use apps with a generous limit
+# (tests/test_api_v2.py tests the limit itself with a tiny one).
+TEST_TIME_LIMITS = {"plan_time_limit_s": 300.0, "simulate_time_limit_s": 600.0}

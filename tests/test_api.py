@@ -20,13 +20,14 @@ from mcdwa.astar import plan_path, resample_path
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
 from mcdwa.maps.images import write_png
+from tests.conftest import TEST_TIME_LIMITS
 
 MAP_ID = "moving_00"
 
 
 @pytest.fixture(scope="module")
 def client():
-    with TestClient(create_app()) as test_client:
+    with TestClient(create_app(**TEST_TIME_LIMITS)) as test_client:
         yield test_client
 
 
@@ -310,11 +311,12 @@ def test_inline_map_value_and_shape_errors_name_the_cell(client):
     ragged = corridor_map()
     ragged["occupancy"][4] = ragged["occupancy"][4][:-1]
     assert_error(client.post("/maps", json=ragged), 422, ["body"], contains="row 4")
-    both = {**corridor_map(), "png_base64": "AAAA"}
+    both = {**corridor_map(), "png_base64": "iVBORw0KGgoAAAA"}
     assert_error(client.post("/maps", json=both), 422, ["body"], contains="exactly one")
     assert_error(client.post("/maps", json={"resolution": 0.1}), 422, ["body"],
                  contains="exactly one")
-    bad_png = {"png_base64": base64.b64encode(b"not a png").decode(), "resolution": 0.1}
+    bad_png = {"png_base64": base64.b64encode(b"\x89PNG\r\n\x1a\nnot a png").decode(),
+               "resolution": 0.1}
     assert_error(client.post("/maps", json=bad_png), 422, ["body", "map", "png_base64"],
                  contains="PNG")
     bad_goal = {**corridor_map(), "goal": [9.0, 9.0]}

@@ -24,8 +24,9 @@ from schemathesis.specs.openapi.checks import (
 
 import mcdwa
 from app.api import create_app
+from tests.conftest import TEST_TIME_LIMITS
 
-APP = create_app()
+APP = create_app(**TEST_TIME_LIMITS)
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
 

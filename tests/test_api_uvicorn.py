@@ -15,6 +15,7 @@ from app.api import create_app
 from app.client import ApiError, Client
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
+from tests.conftest import TEST_TIME_LIMITS
 
 
 def free_port() -> int:
@@ -26,8 +27,8 @@ def free_port() -> int:
 @pytest.fixture(scope="module")
 def server_url():
     port = free_port()
-    config = uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning",
-                            lifespan="on")
+    config = uvicorn.Config(create_app(**TEST_TIME_LIMITS), host="127.0.0.1", port=port,
+                            log_level="warning", lifespan="on")
     server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     began = time.perf_counter()

@@ -7,6 +7,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api import create_app, limits
+from tests.conftest import TEST_TIME_LIMITS
 from tests.test_path_smoothing import zigzag_maze
 
 
@@ -19,7 +20,7 @@ def maze_body(size: int) -> dict:
 
 @pytest.fixture(scope="module")
 def client():
-    with TestClient(create_app()) as test_client:
+    with TestClient(create_app(**TEST_TIME_LIMITS)) as test_client:
         yield test_client
 
 
@@ -348,3 +349,24 @@ def test_a_large_json_map_is_parsed_in_the_parse_process(client):
     assert got.json()["id"] == content_id(GridMap(occupancy=occupancy, resolution=0.05))
     bad = client.post("/maps", json={**body, "resolution": -1})
     assert bad.status_code == 422 and bad.json()["errors"][0]["loc"] == ["body", "resolution"]
+
+
+@pytest.mark.parametrize("body,loc", [
+    ({"map_id": "moving_00", "path_clearance": False}, ["body", "path_clearance"]),
+    ({"map_id": "moving_00", "goal": [True, 1.0]}, ["body", "goal", 0]),
+    ({"map_id": "moving_00", "robot_radius": "0.3"}, ["body", "robot_radius"]),
+])
+def test_numbers_are_strict_booleans_and_strings_are_not_numbers(client, body, loc):
+    got = client.post("/plan", json=body)
+    assert got.status_code == 422, got.text
+    assert got.json()["errors"][0]["loc"] == loc
+    assert client.post("/plan", json={"map_id": "moving_00", "robot_radius": 1}).status_code \
+        in (200, 422)  # an integer is a number (422 only if no path for that radius)
+
+
+def test_integers_refuse_booleans(client):
+    got = client.post("/simulate", json={"map_id": "moving_00", "seed": False, "max_steps": 1})
+    assert got.status_code == 422 and got.json()["errors"][0]["loc"] == ["body", "seed"]
+    bad = client.post("/maps", json={"occupancy": [[0, True], [0, 0]], "resolution": 0.1})
+    assert bad.status_code == 422
+    assert bad.json()["errors"][0]["loc"] == ["body", "occupancy", 0, 1]

@@ -28,12 +28,14 @@ from mcdwa.dwa.presets import PRESET_KEYS
 from . import limits
 
 _DEFAULTS = Params()
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-Coord = Annotated[float, Field(ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE,
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Coord = Annotated[float, Field(strict=True, ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE,
                                allow_inf_nan=False)]
-Angle = Annotated[float, Field(ge=-limits.MAX_ANGLE, le=limits.MAX_ANGLE, allow_inf_nan=False)]
-Rate = Annotated[float, Field(ge=-limits.MAX_SPEED, le=limits.MAX_SPEED, allow_inf_nan=False)]
-Radius = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
+Angle = Annotated[float, Field(strict=True, ge=-limits.MAX_ANGLE, le=limits.MAX_ANGLE,
+                               allow_inf_nan=False)]
+Rate = Annotated[float, Field(strict=True, ge=-limits.MAX_SPEED, le=limits.MAX_SPEED,
+                              allow_inf_nan=False)]
+Radius = Annotated[float, Field(strict=True, gt=0.0, le=100.0, allow_inf_nan=False)]
 Point = Annotated[list[Coord], Field(min_length=2, max_length=2, description="(x, y), metres")]
 State = Annotated[tuple[Coord, Coord, Angle, Rate, Rate],
                   Field(description="[x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s)")]
@@ -62,7 +64,8 @@ class TermEntry(BaseModel):
     term: Annotated[str, Field(max_length=100)] = Field(
         description=(
             "a registered score-term key (`GET /planners` lists them)"))
-    weight: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] | None = Field(
+    weight: Annotated[float, Field(strict=True, ge=0.0, le=100.0,
+                                   allow_inf_nan=False)] | None = Field(
         None, description=(
             "the term's weight, dimensionless, in [0, 100]; default the term's "
             "default weight"))
@@ -112,17 +115,18 @@ class MovingObstacleIn(Strict):
 
     start: Point
     end: Point
-    speed: Annotated[float, Field(ge=0.0, le=10.0, description="m/s")] = 0.5
-    radius: Annotated[float, Field(ge=0.01, le=10.0, description="m")] = 0.3
-    phase: Annotated[float, Field(ge=0.0, lt=1.0, description="fraction of a round trip "
-                                                             "done at t = 0")] = 0.0
+    speed: Annotated[float, Field(strict=True, ge=0.0, le=10.0, description="m/s")] = 0.5
+    radius: Annotated[float, Field(strict=True, ge=0.01, le=10.0, description="m")] = 0.3
+    phase: Annotated[float, Field(strict=True, ge=0.0, lt=1.0,
+                                  description="fraction of a round trip "
+                                              "done at t = 0")] = 0.0
 
 
 class InlineMap(Strict):
     """A map sent in the request: an occupancy array or a base64 PNG, plus its geometry."""
 
     occupancy: Annotated[
-        list[Annotated[list[Annotated[int, Field(ge=-1, le=100)]],
+        list[Annotated[list[Annotated[int, Field(strict=True, ge=-1, le=100)]],
                        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)]],
         Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] = Field(
         None, json_schema_extra=_no_default,
@@ -130,12 +134,15 @@ class InlineMap(Strict):
                           ">= 50 is an obstacle); row 0 is the LOWEST y. All rows the same "
                           f"length; at most {limits.MAX_MAP_CELLS} cells.",
         examples=[[[0, 0, 0, 0], [0, 100, 100, 0], [0, 0, 0, 0]]])
-    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES)] = Field(
+    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES,
+                                     pattern=r"^iVBORw0KGg")] = Field(
         None, json_schema_extra=_no_default,
-        description="a PNG image, base64: dark = occupied, light = free (Nav2 trinary "
+        description="a PNG image, base64 (so it begins with `iVBORw0KGg`, the PNG "
+                    "signature): dark = occupied, light = free (Nav2 trinary "
                           "rules, thresholds 0.65 / 0.196); the image's top row is the "
                           "highest y. Give this or `occupancy`, not both.")
-    resolution: Annotated[float, Field(ge=1e-4, le=100.0, description="cell size, m/cell",
+    resolution: Annotated[float, Field(strict=True, ge=1e-4, le=100.0,
+                                       description="cell size, m/cell",
                                        examples=[0.1])]
     origin: Annotated[list[Coord], Field(min_length=2, max_length=3)] = Field(
         default_factory=lambda: [0.0, 0.0, 0.0],
@@ -236,11 +243,11 @@ class PlanRequest(MapRequest):
     start: Annotated[list[Coord], Field(min_length=2, max_length=3)] | None = Field(
         None, description="(x, y[, yaw]); default the map's start")
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
-    robot_radius: Annotated[float, Field(ge=0.01, le=5.0, description="m")] = \
+    robot_radius: Annotated[float, Field(strict=True, ge=0.01, le=5.0, description="m")] = \
         _DEFAULTS.robot_radius
-    safety_margin: Annotated[float, Field(ge=0.0, le=5.0, description="m")] = \
+    safety_margin: Annotated[float, Field(strict=True, ge=0.0, le=5.0, description="m")] = \
         _DEFAULTS.safety_margin
-    path_clearance: Annotated[float, Field(ge=0.0, le=10.0, description=(
+    path_clearance: Annotated[float, Field(strict=True, ge=0.0, le=10.0, description=(
         "m; the path keeps this centre distance from obstacles where the map allows "
         "(the planners' `path_clearance`)"))] = _DEFAULTS.path_clearance
     smooth: StrictBool = Field(True, description="line-of-sight shortcutting and resampling")
@@ -372,9 +379,9 @@ class SimulateRequest(MapRequest):
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
-    max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = Field(
+    max_steps: Annotated[int, Field(strict=True, ge=1, le=limits.MAX_SIM_STEPS)] = Field(
         500, description="planning cycles (periods of dt) before the episode ends")
-    seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] | None = Field(
+    seed: Annotated[int, Field(strict=True, ge=0, le=2 ** 32 - 1)] | None = Field(
         None, description="shifts the moving obstacles' starting phases reproducibly")
     moving_obstacles: StrictBool = Field(True, description="use the map's moving obstacles")
     path: Annotated[list[Point], Field(min_length=2, max_length=limits.MAX_PATH_POINTS)] | None \
@@ -494,7 +501,8 @@ class SessionCreate(MapRequest):
     goal: Point | None = Field(None, description="(x, y), m; default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
-    corridor: Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)] | None = Field(
+    corridor: Annotated[float, Field(strict=True, gt=0.0, le=100.0,
+                                     allow_inf_nan=False)] | None = Field(
         None, description="m; a step whose state is farther than this from the path re-plans "
                           "from the state (default max(1 m, 2 * (robot_radius + "
                           "safety_margin)))")

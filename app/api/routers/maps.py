@@ -29,7 +29,7 @@ _NOT_FOUND = {404: {**BODY_ERRORS[404], "description": "unknown map id"},
             summary="Registered maps (metadata), a page at a time: bundled maps first")
 def list_maps(request: Request,
               limit: Annotated[int, Query(ge=1, le=1000, description="maps per page")] = 100,
-              cursor: Annotated[str, Query(max_length=200, description=(
+              cursor: Annotated[str, Query(max_length=200, pattern=r"^([bps]:.*)?$", description=(
                   "`next_cursor` of the previous page; empty for the first"))] = "",
               ) -> MapList:
     """Bundled maps (by name), then maps pinned by this process (the viewer's), then posted
