@@ -34,7 +34,7 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 @settings(max_examples=30, derandomize=True, deadline=None, database=None,
           suppress_health_check=list(HealthCheck))
 def test_no_server_errors(case):
-    response = case.call()
+    response = case.call(timeout=600)  # /simulate may take ~10 s of CPU; a loaded machine more
     assert response.status_code < 500, (case.method, case.path, case.body, response.text)
     case.validate_response(response, checks=[not_a_server_error, status_code_conformance,
                                              content_type_conformance,
