@@ -124,7 +124,7 @@ class MapRegistry:
             return map_meta(self.get(map_id))
         meta = self.store.meta(map_id) if is_store_id(map_id) else None
         if meta is None:
-            raise UnknownMapError(map_id, self.ids()[:20])
+            raise UnknownMapError(map_id, [*self._files, *self._pinned])
         return json.loads(meta)
 
     def __contains__(self, map_id: object) -> bool:
