@@ -15,16 +15,19 @@ from fastapi.testclient import TestClient
 import mcdwa
 from app.api import create_app, limits
 from app.api.state import MapRegistry, content_id
+from app.api.store import MemoryStore, encode_map
+from mcdwa.astar import plan_path, resample_path
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
 from mcdwa.maps.images import write_png
+from tests.conftest import TEST_TIME_LIMITS
 
 MAP_ID = "moving_00"
 
 
 @pytest.fixture(scope="module")
 def client():
-    with TestClient(create_app()) as test_client:
+    with TestClient(create_app(**TEST_TIME_LIMITS)) as test_client:
         yield test_client
 
 
@@ -43,14 +46,17 @@ def as_json(value):
 
 
 def error_locs(response) -> list[list]:
-    return [item["loc"] for item in response.json()["detail"]]
+    return [item["loc"] for item in response.json()["errors"]]
 
 
 def assert_error(response, status: int, loc: list, *, contains: str = "") -> dict:
     assert response.status_code == status, response.text
     body = response.json()
     assert loc in error_locs(response), body
-    item = next(i for i in body["detail"] if i["loc"] == loc)
+    assert response.headers["content-type"] == "application/problem+json"
+    assert body["status"] == status and body["type"] == "urn:mcdwa:problem:" + body["errors"][0][
+        "type"]
+    item = next(i for i in body["errors"] if i["loc"] == loc)
     assert contains.lower() in item["msg"].lower(), item
     return item
 
@@ -199,8 +205,11 @@ def test_register_png_map_flips_rows_to_lowest_y_first(client, tmp_path):
 
 
 def test_registry_evicts_least_recently_used_inline_maps():
-    registry = MapRegistry(None, inline_cells_budget=250)
     grids = [mcdwa.GridMap.from_array(np.zeros((10, 10), bool), 0.1 * (i + 1)) for i in range(3)]
+    sizes = [sum(len(part) for part in encode_map(g)) for g in grids]
+    assert sizes[0] > 100  # 100 cells of one byte, plus the meta JSON
+    # room for the first and the last map, not for all three
+    registry = MapRegistry(None, store=MemoryStore(max_bytes=sizes[0] + sizes[2]))
     pinned = registry.add(mcdwa.GridMap.from_array(np.zeros((20, 20), bool), 0.1))
     ids = [registry.add(g, evictable=True) for g in grids[:2]]
     registry.get(ids[0])  # now ids[1] is the least recently used
@@ -246,10 +255,15 @@ def test_plan_straight_corridor_has_the_known_length(client):
 
 def test_plan_matches_core_astar_on_a_bundled_map(client, grid):
     plan = client.post("/plan", json={"map_id": MAP_ID}).json()
-    expected = mcdwa.astar(grid, grid.start, grid.goal, clearance=0.4 + 0.2,
-                           preferred_clearance=1.0)
-    assert plan["path"] == as_json(expected.tolist())
-    assert plan["length"] == pytest.approx(path_length(expected), rel=1e-12)
+    expected = plan_path(grid, grid.start, grid.goal, clearance=0.4 + 0.2,
+                         preferred_clearance=1.0)
+    assert plan["path"] == as_json(expected.vertices.tolist())  # the polyline, not the samples
+    assert plan["point_count"] == len(expected.vertices) < len(expected.points)
+    assert plan["followed_point_count"] == len(expected.points)
+    # the polyline resampled is the path the simulator follows, bit for bit
+    assert np.array_equal(resample_path(grid, np.array(plan["path"]), clearance=0.6),
+                          expected.points)
+    assert plan["length"] == pytest.approx(path_length(expected.points), rel=1e-12)
     assert plan["clearance"] == 0.4 + 0.2
 
 
@@ -297,11 +311,12 @@ def test_inline_map_value_and_shape_errors_name_the_cell(client):
     ragged = corridor_map()
     ragged["occupancy"][4] = ragged["occupancy"][4][:-1]
     assert_error(client.post("/maps", json=ragged), 422, ["body"], contains="row 4")
-    both = {**corridor_map(), "png_base64": "AAAA"}
+    both = {**corridor_map(), "png_base64": "iVBORw0KGgoAAAA"}
     assert_error(client.post("/maps", json=both), 422, ["body"], contains="exactly one")
     assert_error(client.post("/maps", json={"resolution": 0.1}), 422, ["body"],
                  contains="exactly one")
-    bad_png = {"png_base64": base64.b64encode(b"not a png").decode(), "resolution": 0.1}
+    bad_png = {"png_base64": base64.b64encode(b"\x89PNG\r\n\x1a\nnot a png").decode(),
+               "resolution": 0.1}
     assert_error(client.post("/maps", json=bad_png), 422, ["body", "map", "png_base64"],
                  contains="PNG")
     bad_goal = {**corridor_map(), "goal": [9.0, 9.0]}
@@ -377,10 +392,16 @@ def test_step_without_path_plans_like_the_simulator(client, grid, core_path):
     response = client.post("/step", json=step_body(grid))
     assert response.status_code == 200, response.text
     got = response.json()
-    assert got["planned_path"] == as_json(core_path.tolist())
+    params = mcdwa.make_planner("mc-dwa").params
+    vertices = plan_path(grid, grid.start, grid.goal, preferred_clearance=params.path_clearance,
+                         clearance=params.robot_radius + params.safety_margin).vertices
+    assert got["planned_path"] == as_json(vertices.tolist())
     expected = mcdwa.make_planner("mc-dwa").step(start_state(grid), grid, core_path, grid.goal)
     assert strip_api_fields(got) == as_json(expected.to_dict())
     assert "candidates" not in strip_api_fields(got)
+    # the planned polyline sent back is resampled to the same path: the same decision
+    again = client.post("/step", json={**step_body(grid), "path": got["planned_path"]}).json()
+    assert strip_api_fields(again) == strip_api_fields(got)
 
 
 def test_step_candidates_without_rollouts(client, grid, core_path):

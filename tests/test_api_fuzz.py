@@ -24,8 +24,9 @@ from schemathesis.specs.openapi.checks import (
 
 import mcdwa
 from app.api import create_app
+from tests.conftest import TEST_TIME_LIMITS
 
-APP = create_app()
+APP = create_app(**TEST_TIME_LIMITS)
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
 
@@ -33,7 +34,7 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 @settings(max_examples=30, derandomize=True, deadline=None, database=None,
           suppress_health_check=list(HealthCheck))
 def test_no_server_errors(case):
-    response = case.call()
+    response = case.call(timeout=600)  # /simulate may take ~10 s of CPU; a loaded machine more
     assert response.status_code < 500, (case.method, case.path, case.body, response.text)
     case.validate_response(response, checks=[not_a_server_error, status_code_conformance,
                                              content_type_conformance,
@@ -94,7 +95,7 @@ def test_random_step_bodies_get_a_decision_or_a_named_4xx(body):
         assert all(math.isfinite(v) for v in decision["command"].values())
         assert 0 <= decision["admissible_count"] <= decision["candidate_count"]
     else:
-        detail = response.json()["detail"]
+        detail = response.json()["errors"]
         assert detail and all(item["msg"] for item in detail)
         assert detail[0]["loc"][0] == "body", detail
         assert all(isinstance(item["loc"], list) for item in detail)

@@ -15,6 +15,7 @@ from app.api import create_app
 from app.client import ApiError, Client
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
+from tests.conftest import TEST_TIME_LIMITS
 
 
 def free_port() -> int:
@@ -26,8 +27,8 @@ def free_port() -> int:
 @pytest.fixture(scope="module")
 def server_url():
     port = free_port()
-    config = uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning",
-                            lifespan="on")
+    config = uvicorn.Config(create_app(**TEST_TIME_LIMITS), host="127.0.0.1", port=port,
+                            log_level="warning", lifespan="on")
     server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     began = time.perf_counter()
@@ -84,6 +85,27 @@ def test_client_covers_every_endpoint(server_url):
         assert error.value.status == 404
 
 
+def test_client_drives_a_controller_session(server_url):
+    url, _ = server_url
+    grid = mcdwa.load_map(bundled_maps()["moving_00"])
+    planner = mcdwa.make_planner("dwa")
+    with Client(url) as api:
+        session = api.create_session(map_id="moving_00", planner="dwa")
+        state = [*grid.start, 0.0, 0.0]
+        decision = api.session_step(session["id"], state)
+        expected = planner.step(state, grid, planner.plan_path(grid, grid.start, grid.goal),
+                                grid.goal)
+        assert decision["command"] == {"v": float(expected.command[0]),
+                                       "yaw_rate": float(expected.command[1])}
+        assert api.session(session["id"])["metrics"]["steps"] == 1
+        moved = api.session_goal(session["id"], grid.start[:2] + np.array([1.0, 0.0]))
+        assert moved["metrics"]["replans"] == 1
+        api.end_session(session["id"])
+        with pytest.raises(ApiError) as error:
+            api.session(session["id"])
+        assert error.value.status == 404
+
+
 def test_large_body_is_refused_with_413_over_the_network(server_url):
     url, _ = server_url
     import httpx
@@ -94,7 +116,7 @@ def test_large_body_is_refused_with_413_over_the_network(server_url):
     response = httpx.post(f"{url}/maps", content=blob, timeout=30,
                           headers={"content-type": "application/json"})
     assert response.status_code == 413
-    assert response.json()["detail"][0]["type"] == "body_too_large"
+    assert response.json()["errors"][0]["type"] == "body_too_large"
 
 
 def test_serve_refuses_inconsistent_worker_settings():

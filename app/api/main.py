@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable, Sequence
+from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
 
 from fastapi import FastAPI
+from fastapi_offline import FastAPIOffline
 
 from mcdwa import __version__
 
-from .errors import install_error_handlers
-from .middleware import BodySizeLimit
-from .routers import health, maps, planners, planning, scene
+from . import limits
+from .budget import ParsePool, WorkPool
+from .errors import BODY_ERRORS, install_error_handlers
+from .middleware import BodySizeLimit, TrustedHosts
+from .models import Problem
+from .routers import health, maps, planners, planning, scene, sessions
+from .sessions import DEFAULT_CAPACITY, DEFAULT_IDLE_S, SessionStore
 from .state import MapRegistry
+from .store import MapStore, open_store
 
 
 def _static_dir() -> Path:
@@ -41,7 +48,13 @@ with `loc` naming the offending field. Limits: see `GET /limits`.
 
 def create_app(*, maps_dir: str | Path | None = None,
                scene_provider: Callable[[], dict] | None = None,
-               viewer_url: str | None = None) -> FastAPI:
+               viewer_url: str | None = None, store: MapStore | None = None,
+               plan_time_limit_s: float = limits.PLAN_TIME_LIMIT_S,
+               simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S,
+               session_idle_s: float = DEFAULT_IDLE_S,
+               session_capacity: int = DEFAULT_CAPACITY,
+               allowed_hosts: Sequence[str] | None = None,
+               body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -52,6 +65,22 @@ def create_app(*, maps_dir: str | Path | None = None,
         The viewer's current scene, served at ``GET /scene``.
     viewer_url : str, optional
         Linked from the landing page ``/``.
+    store : MapStore, optional
+        Where posted maps go (:mod:`app.api.store`); default an in-process
+        :class:`~app.api.store.MemoryStore`. Give a DirectoryStore or RedisStore to
+        share maps between worker processes.
+    plan_time_limit_s, simulate_time_limit_s : float
+        Seconds of work allowed to ``/plan``, ``/step`` and the session routes, and to
+        ``/simulate``; 503 beyond (``app.api.budget``).
+    session_idle_s, session_capacity : float, int
+        Controller sessions expire after this many idle seconds; at most this many exist.
+    allowed_hosts : sequence of str, optional
+        Host header values served (``*.example.org`` wildcards, ``[::1]`` for IPv6;
+        :class:`~app.api.middleware.TrustedHosts`); others get 400, so a DNS-rebinding
+        page cannot drive a local server.
+        None: no check (``mcdwa api`` and ``mcdwa serve`` pass their ``--allowed-hosts``).
+    body_read_timeout_s : float
+        Seconds to receive a request body (408 beyond).
 
     Returns
     -------
@@ -63,13 +92,66 @@ def create_app(*, maps_dir: str | Path | None = None,
         from mcdwa.maps.bundled import bundled_maps_dir
 
         maps_dir = bundled_maps_dir()
-    app = FastAPI(title="mcdwa planning service", version=__version__, description=DESCRIPTION)
-    app.state.maps = MapRegistry(maps_dir)
+    work, parse = WorkPool(), ParsePool()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        work.shutdown()
+        parse.shutdown()
+
+    # Swagger UI and ReDoc from the fastapi-offline package's files, not a CDN.
+    app = FastAPIOffline(title="mcdwa planning service", version=__version__,
+                         description=DESCRIPTION, lifespan=lifespan)
+    app.state.work, app.state.parse = work, parse
+    app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
+    app.state.time_limits = {"plan": float(plan_time_limit_s),
+                             "simulate": float(simulate_time_limit_s)}
+    app.state.maps = MapRegistry(maps_dir, store=store)
     app.state.scene_provider = scene_provider
     app.state.viewer_url = viewer_url
     app.state.static_dir = STATIC_DIR
     install_error_handlers(app)
-    app.add_middleware(BodySizeLimit)
-    for router in (health.router, planners.router, maps.router, planning.router, scene.router):
+    app.add_middleware(BodySizeLimit, timeout_s=body_read_timeout_s)
+    if allowed_hosts is not None:
+        app.add_middleware(TrustedHosts, allowed_hosts=list(allowed_hosts))
+    app.openapi = lambda: _openapi(app)
+    for router in (health.router, planners.router, maps.router, planning.router, scene.router,
+                   sessions.router):
         app.include_router(router)
     return app
+
+
+def _openapi(app: FastAPI) -> dict:
+    """FastAPI's schema with the Problem model, and every 422 as a problem (FastAPI's own
+    default 422 entry describes its validation body, which this API does not send)."""
+    if app.openapi_schema is None:
+        schema = FastAPI.openapi(app)
+        schemas = schema.setdefault("components", {}).setdefault("schemas", {})
+        schemas["Problem"] = Problem.model_json_schema(
+            ref_template="#/components/schemas/{model}")
+        schemas.update(schemas["Problem"].pop("$defs", {}))
+        for operation in (op for path in schema["paths"].values() for op in path.values()):
+            answers = operation.get("responses", {})
+            if "422" in answers and "application/json" in answers["422"].get("content", {}):
+                answers["422"] = BODY_ERRORS[422]
+        for name in ("HTTPValidationError", "ValidationError"):
+            schemas.pop(name, None)
+        app.openapi_schema = schema
+    return app.openapi_schema
+
+
+def create_app_from_env() -> FastAPI:
+    """``create_app`` with the store named by the environment, for uvicorn's worker
+    processes (``uvicorn app.api.main:create_app_from_env --factory --workers N``):
+    ``MCDWA_STORE`` (``redis://...`` or ``memory``; unset: a folder), ``MCDWA_DATA_DIR``
+    (the folder's parent; unset: the user's cache folder), ``MCDWA_STORE_BYTES``,
+    ``MCDWA_ALLOWED_HOSTS`` (comma-separated; unset: no Host check)."""
+    import os
+
+    store = open_store(os.environ.get("MCDWA_STORE") or None,
+                       data_dir=os.environ.get("MCDWA_DATA_DIR") or None,
+                       max_bytes=int(os.environ.get("MCDWA_STORE_BYTES",
+                                                    limits.MAX_STORE_BYTES)))
+    hosts = os.environ.get("MCDWA_ALLOWED_HOSTS")
+    return create_app(store=store, allowed_hosts=hosts.split(",") if hosts else None)

@@ -10,7 +10,16 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    GetJsonSchemaHandler,
+    StrictBool,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import CoreSchema
 
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import PLANNER_NAMES
@@ -19,12 +28,14 @@ from mcdwa.dwa.presets import PRESET_KEYS
 from . import limits
 
 _DEFAULTS = Params()
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-Coord = Annotated[float, Field(ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE,
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Coord = Annotated[float, Field(strict=True, ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE,
                                allow_inf_nan=False)]
-Angle = Annotated[float, Field(ge=-limits.MAX_ANGLE, le=limits.MAX_ANGLE, allow_inf_nan=False)]
-Rate = Annotated[float, Field(ge=-limits.MAX_SPEED, le=limits.MAX_SPEED, allow_inf_nan=False)]
-Radius = Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)]
+Angle = Annotated[float, Field(strict=True, ge=-limits.MAX_ANGLE, le=limits.MAX_ANGLE,
+                               allow_inf_nan=False)]
+Rate = Annotated[float, Field(strict=True, ge=-limits.MAX_SPEED, le=limits.MAX_SPEED,
+                              allow_inf_nan=False)]
+Radius = Annotated[float, Field(strict=True, gt=0.0, le=100.0, allow_inf_nan=False)]
 Point = Annotated[list[Coord], Field(min_length=2, max_length=2, description="(x, y), metres")]
 State = Annotated[tuple[Coord, Coord, Angle, Rate, Rate],
                   Field(description="[x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s)")]
@@ -50,21 +61,34 @@ class TermEntry(BaseModel):
     """One term of an inline preset: a registered term key, its weight, its options."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    term: Annotated[str, Field(max_length=100)]
-    weight: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] | None = None
+    term: Annotated[str, Field(max_length=100)] = Field(
+        description=(
+            "a registered score-term key (`GET /planners` lists them)"))
+    weight: Annotated[float, Field(strict=True, ge=0.0, le=100.0,
+                                   allow_inf_nan=False)] | None = Field(
+        None, description=(
+            "the term's weight, dimensionless, in [0, 100]; default the term's "
+            "default weight"))
     options: Annotated[dict[Annotated[str, Field(max_length=100)], ParamValue],
-                       Field(max_length=100)] = {}
+                       Field(max_length=100)] = Field(
+        {}, description="the term's options by name, in their units (`GET /planners`)")
 
 
 class PresetIn(BaseModel):
     """A whole preset in the request body, the same fields a preset YAML file holds."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    name: Annotated[str, Field(min_length=1, max_length=100)] = "inline"
-    description: Annotated[str, Field(max_length=2000)] = ""
+    name: Annotated[str, Field(min_length=1, max_length=100)] = Field(
+        "inline", description=(
+            "the preset's label in answers"))
+    description: Annotated[str, Field(max_length=2000)] = Field("", description="free text")
     params: ParamOverrides = {}
-    terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)]
-    weight_rule: Annotated[str, Field(max_length=100)] | None = None
+    terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)] = Field(
+        description="the score terms, each with its weight and options")
+    weight_rule: Annotated[str, Field(max_length=100)] | None = Field(
+        None, description=(
+            "a registered weight rule that re-weights terms per cycle; none: fixed "
+            "weights"))
 
 
 assert tuple(PresetIn.model_fields) == PRESET_KEYS  # one preset format everywhere
@@ -76,44 +100,71 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
+def _no_default(schema: dict[str, Any]) -> None:
+    """A field that may be left out but not sent as null: no null default in the schema."""
+    schema.pop("default", None)
+
+
+def _exactly_one_of(schema: dict[str, Any], *fields: str) -> dict[str, Any]:
+    schema["oneOf"] = [{"required": [name]} for name in fields]
+    return schema
+
+
 class MovingObstacleIn(Strict):
     """A disc patrolling between two points (ping-pong at constant speed)."""
 
     start: Point
     end: Point
-    speed: Annotated[float, Field(ge=0.0, le=10.0, description="m/s")] = 0.5
-    radius: Annotated[float, Field(ge=0.01, le=10.0, description="m")] = 0.3
-    phase: Annotated[float, Field(ge=0.0, lt=1.0, description="fraction of a round trip "
-                                                             "done at t = 0")] = 0.0
+    speed: Annotated[float, Field(strict=True, ge=0.0, le=10.0, description="m/s")] = 0.5
+    radius: Annotated[float, Field(strict=True, ge=0.01, le=10.0, description="m")] = 0.3
+    phase: Annotated[float, Field(strict=True, ge=0.0, lt=1.0,
+                                  description="fraction of a round trip "
+                                              "done at t = 0")] = 0.0
 
 
 class InlineMap(Strict):
     """A map sent in the request: an occupancy array or a base64 PNG, plus its geometry."""
 
     occupancy: Annotated[
-        list[Annotated[list[Annotated[int, Field(ge=-1, le=100)]],
+        list[Annotated[list[Annotated[int, Field(strict=True, ge=-1, le=100)]],
                        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)]],
-        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] | None = Field(
-        None, description="rows of occupancy percent (0 free .. 100 occupied, -1 unknown; "
+        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] = Field(
+        None, json_schema_extra=_no_default,
+        description="rows of occupancy percent (0 free .. 100 occupied, -1 unknown; "
                           ">= 50 is an obstacle); row 0 is the LOWEST y. All rows the same "
                           f"length; at most {limits.MAX_MAP_CELLS} cells.",
         examples=[[[0, 0, 0, 0], [0, 100, 100, 0], [0, 0, 0, 0]]])
-    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES)] | None = Field(
-        None, description="a PNG image, base64: dark = occupied, light = free (Nav2 trinary "
+    png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES,
+                                     pattern=r"^iVBORw0KGg")] = Field(
+        None, json_schema_extra=_no_default,
+        description="a PNG image, base64 (so it begins with `iVBORw0KGg`, the PNG "
+                    "signature): dark = occupied, light = free (Nav2 trinary "
                           "rules, thresholds 0.65 / 0.196); the image's top row is the "
                           "highest y. Give this or `occupancy`, not both.")
-    resolution: Annotated[float, Field(ge=1e-4, le=100.0, description="cell size, m/cell",
+    resolution: Annotated[float, Field(strict=True, ge=1e-4, le=100.0,
+                                       description="cell size, m/cell",
                                        examples=[0.1])]
     origin: Annotated[list[Coord], Field(min_length=2, max_length=3)] = Field(
         default_factory=lambda: [0.0, 0.0, 0.0],
         description="world (x, y[, yaw]) of the lower-left corner of cell (0, 0); yaw is "
                     "stored, not applied")
-    name: Annotated[str, Field(max_length=100)] = ""
-    description: Annotated[str, Field(max_length=1000)] = ""
+    name: Annotated[str, Field(max_length=100)] = Field(
+        "", description=(
+            "a label (not part of the content id)"))
+    description: Annotated[str, Field(max_length=1000)] = Field(
+        "", description=(
+            "free text (not part of the content id)"))
     start: Pose | None = Field(None, description="suggested start pose (x, y, yaw)")
     goal: Point | None = Field(None, description="suggested goal (x, y)")
     moving_obstacles: Annotated[list[MovingObstacleIn],
-                                Field(max_length=limits.MAX_OBSTACLES)] = []
+                                Field(max_length=limits.MAX_OBSTACLES)] = Field(
+        [], description="discs patrolling between two points (m, m/s)")
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core: CoreSchema,
+                                     handler: GetJsonSchemaHandler) -> dict[str, Any]:
+        schema = handler.resolve_ref_schema(handler(core))
+        return _exactly_one_of(schema, "occupancy", "png_base64")
 
     @model_validator(mode="after")
     def _one_source(self) -> InlineMap:
@@ -135,9 +186,16 @@ class InlineMap(Strict):
 class MapRequest(Strict):
     """Either a registered map id or an inline map (exactly one)."""
 
-    map_id: MapId | None = None
-    map: InlineMap | None = Field(None, description="an inline map (registered as a side "
-                                                    "effect; the response gives its id)")
+    map_id: MapId = Field(None, json_schema_extra=_no_default)
+    map: InlineMap = Field(None, json_schema_extra=_no_default,
+                           description="an inline map (registered as a side effect; the "
+                                       "response gives its id)")
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core: CoreSchema,
+                                     handler: GetJsonSchemaHandler) -> dict[str, Any]:
+        schema = handler.resolve_ref_schema(handler(core))
+        return _exactly_one_of(schema, "map_id", "map")
 
     @model_validator(mode="after")
     def _one_map(self) -> MapRequest:
@@ -149,24 +207,34 @@ class MapRequest(Strict):
 class MapInfo(BaseModel):
     """What a map is: id, geometry, suggested start and goal, moving obstacles."""
 
-    id: str
-    name: str
-    description: str
+    id: str = Field(
+        description=(
+            "the map id: a bundled map's name or `sha256-<16 hex>` of a posted "
+            "map's content"))
+    name: str = Field(description="the map's label")
+    description: str = Field(description="free text")
     bundled: bool = Field(description="one of the server's bundled maps")
     shape: list[int] = Field(description="[rows, cols] in cells")
     resolution: float = Field(description="m/cell")
     origin: list[float] = Field(description="(x, y, yaw) of the lower-left corner")
     bounds: list[float] = Field(description="[x_min, y_min, x_max, y_max], m")
-    start: list[float] | None
-    goal: list[float] | None
-    moving_obstacles: list[dict[str, Any]]
+    start: list[float] | None = Field(
+        description=(
+            "suggested start pose (x, y, yaw), m and rad; null if none"))
+    goal: list[float] | None = Field(description="suggested goal (x, y), m; null if none")
+    moving_obstacles: list[dict[str, Any]] = Field(
+        description=(
+            "discs patrolling between two points: start, end (m), speed (m/s), "
+            "radius (m), phase (fraction of a round trip)"))
     occupancy: list[list[int]] | None = Field(
         None, description="rows of occupancy percent, row 0 = lowest y (only with "
                           "`include_grid=true`)")
 
 
 class MapList(BaseModel):
-    maps: list[MapInfo]
+    maps: list[MapInfo] = Field(description="this page's maps")
+    next_cursor: str | None = Field(description="pass as `cursor` for the next page; null on "
+                                                "the last")
 
 
 class PlanRequest(MapRequest):
@@ -175,28 +243,35 @@ class PlanRequest(MapRequest):
     start: Annotated[list[Coord], Field(min_length=2, max_length=3)] | None = Field(
         None, description="(x, y[, yaw]); default the map's start")
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
-    robot_radius: Annotated[float, Field(ge=0.01, le=5.0, description="m")] = \
+    robot_radius: Annotated[float, Field(strict=True, ge=0.01, le=5.0, description="m")] = \
         _DEFAULTS.robot_radius
-    safety_margin: Annotated[float, Field(ge=0.0, le=5.0, description="m")] = \
+    safety_margin: Annotated[float, Field(strict=True, ge=0.0, le=5.0, description="m")] = \
         _DEFAULTS.safety_margin
-    path_clearance: Annotated[float, Field(ge=0.0, le=10.0, description=(
+    path_clearance: Annotated[float, Field(strict=True, ge=0.0, le=10.0, description=(
         "m; the path keeps this centre distance from obstacles where the map allows "
         "(the planners' `path_clearance`)"))] = _DEFAULTS.path_clearance
-    smooth: bool = Field(True, description="line-of-sight shortcutting and resampling")
+    smooth: StrictBool = Field(True, description="line-of-sight shortcutting and resampling")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"map_id": "moving_00", "start": [3.37, 6.01], "goal": [34.15, 36.32]}]})
 
 
 class PlanResponse(BaseModel):
-    map_id: str
-    start: list[float]
-    goal: list[float]
+    map_id: str = Field(description="the map planned on")
+    start: list[float] = Field(description="(x, y), m: the path's first point")
+    goal: list[float] = Field(description="(x, y), m: the path's last point")
     clearance: float = Field(description="robot_radius + safety_margin, m (A* inflation)")
-    path: list[list[float]] = Field(description="(M, 2) points, m; first = start, last = goal")
+    path: list[list[float]] = Field(
+        description="(M, 2) vertices of the smoothed polyline, m; first = start, last = goal "
+                    "(the raw cell path with `smooth=false`). Post it to `/step`, "
+                    "`/simulate` or `/sessions`: they resample it every `spacing` metres, "
+                    "exactly as the simulator's own path")
     length: float = Field(description="polyline length of `path`, m")
     grid_cost: float = Field(description="octile cost of the optimal cell path, m")
-    point_count: int
+    point_count: int = Field(description="M, points of `path` (at most `max_path_points`)")
+    followed_point_count: int = Field(description="points of the path once resampled every "
+                                                  "`spacing` metres (what a planner follows)")
+    spacing: float = Field(description="resampling step, m: max(resolution, 0.05)")
 
 
 class StepRequest(MapRequest):
@@ -216,9 +291,9 @@ class StepRequest(MapRequest):
     obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
                          Field(max_length=limits.MAX_OBSTACLES)] = Field(
         [], description="moving obstacles [x, y, vx, vy, radius] now")
-    include_candidates: bool = Field(False, description="every candidate's control, terms, "
+    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
                                                         "admissibility and rejecting constraint")
-    include_rollouts: bool = Field(False, description="with include_candidates: every "
+    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
                                                       "candidate's rollout (K, N+1, 5)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
@@ -232,17 +307,28 @@ class Command(BaseModel):
 
 
 class TermValues(BaseModel):
-    raw: list[float | None]
-    normalised: list[float | None]
-    weighted: list[float | None]
+    raw: list[float | None] = Field(
+        description=(
+            "(K,) the term's raw value per candidate, in the term's unit; null "
+            "where not finite"))
+    normalised: list[float | None] = Field(
+        description=(
+            "(K,) normalised to [0, 1] over the admissible candidates, "
+            "dimensionless"))
+    weighted: list[float | None] = Field(description="(K,) weight times normalised, dimensionless")
 
 
 class Candidates(BaseModel):
     controls: list[list[float]] = Field(description="(K, 2) [v, yaw_rate]")
-    total: list[float | None]
-    admissible: list[bool]
+    total: list[float | None] = Field(
+        description=(
+            "(K,) sum of the weighted terms, dimensionless; null for inadmissible "
+            "candidates"))
+    admissible: list[bool] = Field(description="(K,) passed every hard constraint")
     rejected_by: list[str] = Field(description='first failing constraint, "" if admissible')
-    terms: dict[str, TermValues]
+    terms: dict[str, TermValues] = Field(
+        description=(
+            "term key -> its raw / normalised / weighted values"))
     rollouts: list[list[list[float]]] | None = Field(
         None, description="(K, N+1, 5) [x, y, yaw, v, yaw_rate] (with include_rollouts)")
 
@@ -250,26 +336,39 @@ class Candidates(BaseModel):
 class StepResponse(BaseModel):
     """A Decision (``mcdwa.Decision.to_dict``) plus the map id and any planned path."""
 
-    map_id: str
-    planner: str
+    map_id: str = Field(description="the map planned on")
+    planner: str = Field(description="the preset's name")
     status: str = Field(description='"ok" or "no_admissible"')
     fallback: bool = Field(description="no candidate was admissible; `command` is the "
                                        "fallback (least braking deficit, else full braking)")
-    command: Command
+    command: Command = Field(description="the velocity command to send now")
     best: int = Field(description="index of the chosen candidate, -1 if none")
-    runner_up: int
-    candidate_count: int
-    admissible_count: int
-    rejected_counts: dict[str, int]
-    weights: dict[str, float]
-    window: dict[str, Any]
-    best_breakdown: dict[str, dict[str, float | None]] | None
-    local_path: list[list[float]]
-    path_heading: float | None
+    runner_up: int = Field(description="index of the second-best candidate, -1 if none")
+    candidate_count: int = Field(description="K, candidates evaluated")
+    admissible_count: int = Field(description="candidates passing every hard constraint")
+    rejected_counts: dict[str, int] = Field(
+        description=(
+            "constraint name -> candidates it rejected first"))
+    weights: dict[str, float] = Field(description="term key -> this cycle's weight, dimensionless")
+    window: dict[str, Any] = Field(
+        description=(
+            "the dynamic window: reachable v (m/s) and yaw_rate (rad/s) ranges"))
+    best_breakdown: dict[str, dict[str, float | None]] | None = Field(
+        description=(
+            "term key -> raw / normalised / weight / weighted of the chosen "
+            "candidate; null if none"))
+    local_path: list[list[float]] = Field(
+        description=(
+            "(M', 2) the path points ahead of the robot used this cycle, m"))
+    path_heading: float | None = Field(
+        description=(
+            "the path direction used for the heading term, rad; null without a path"))
     planned_path: list[list[float]] | None = Field(
-        None, description="the A* path used when the request had none (send it back with the "
-                          "next step to keep the same path)")
-    candidates: Candidates | None = None
+        None, description="the smoothed A* polyline (vertices, m) used when the request had "
+                          "none; send it back with the next step to keep the same path")
+    candidates: Candidates | None = Field(
+        None, description=(
+            "every candidate's detail (with include_candidates)"))
 
 
 class SimulateRequest(MapRequest):
@@ -280,13 +379,15 @@ class SimulateRequest(MapRequest):
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
-    max_steps: Annotated[int, Field(ge=1, le=limits.MAX_SIM_STEPS)] = 500
-    seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] | None = Field(
+    max_steps: Annotated[int, Field(strict=True, ge=1, le=limits.MAX_SIM_STEPS)] = Field(
+        500, description="planning cycles (periods of dt) before the episode ends")
+    seed: Annotated[int, Field(strict=True, ge=0, le=2 ** 32 - 1)] | None = Field(
         None, description="shifts the moving obstacles' starting phases reproducibly")
-    moving_obstacles: bool = Field(True, description="use the map's moving obstacles")
+    moving_obstacles: StrictBool = Field(True, description="use the map's moving obstacles")
     path: Annotated[list[Point], Field(min_length=2, max_length=limits.MAX_PATH_POINTS)] | None \
         = Field(None, description="global path; planned with A* if absent")
-    include_trajectory: bool = True
+    include_trajectory: StrictBool = Field(True, description="add the states, commands, path "
+                                                             "and obstacle positions")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"map_id": "moving_00", "planner": "mc-dwa", "max_steps": 200, "seed": 1}]})
@@ -312,62 +413,171 @@ class SimulateRequest(MapRequest):
 class SimulateResponse(BaseModel):
     """An Episode (``mcdwa.Episode.to_dict``) plus the map id."""
 
-    map_id: str
-    map: str
-    planner: str
-    seed: int | None
+    map_id: str = Field(description="the map simulated on")
+    map: str = Field(description="the map's label")
+    planner: str = Field(description="the preset's name")
+    seed: int | None = Field(
+        description=(
+            "the seed of the obstacles' phases; null: the map's own phases"))
     reason: str = Field(description='"goal", "collision", "stuck" or "max_steps"')
-    metrics: dict[str, Any]
-    states: list[list[float]] | None = None
-    commands: list[list[float]] | None = None
-    path: list[list[float]] | None = None
-    goal: list[float] | None = None
-    obstacle_positions: list[list[list[float]]] | None = None
-    obstacle_radii: list[float] | None = None
+    metrics: dict[str, Any] = Field(
+        description=(
+            "success, TS (steps), PL (m), MSD (m), PC, jerk, planning_ms (ms), ..."))
+    states: list[list[float]] | None = Field(
+        None, description=(
+            "(T+1, 5) [x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s)"))
+    commands: list[list[float]] | None = Field(
+        None, description=(
+            "(T, 2) [v, yaw_rate] sent (m/s, rad/s)"))
+    path: list[list[float]] | None = Field(None, description="(M, 2) the global path followed, m")
+    goal: list[float] | None = Field(None, description="(x, y), m")
+    obstacle_positions: list[list[list[float]]] | None = Field(
+        None, description=(
+            "(T+1, J, 2) moving-obstacle centres, m"))
+    obstacle_radii: list[float] | None = Field(None, description="(J,) moving-obstacle radii, m")
 
 
 class Health(BaseModel):
-    status: str
-    version: str
-    maps: int
-    planners: list[str]
+    status: str = Field(description="\"ok\"")
+    version: str = Field(description="the mcdwa version")
+    maps: int = Field(description="maps registered: bundled, pinned and stored")
+    planners: list[str] = Field(description="the shipped preset names")
 
 
 class ParameterSpec(BaseModel):
     kind: str = Field(description='"float", "int", "bool" or "choice"')
-    default: Any
-    min: float | None = None
-    max: float | None = None
-    choices: list[str] | None = None
-    unit: str
-    group: str
-    help: str
+    default: Any = Field(description="the default value, in `unit`")
+    min: float | None = Field(
+        None, description=(
+            "smallest allowed value, in `unit`; null for choices and booleans"))
+    max: float | None = Field(
+        None, description=(
+            "largest allowed value, in `unit`; null for choices and booleans"))
+    choices: list[str] | None = Field(None, description="allowed values of a choice")
+    unit: str = Field(description="the value's unit (m, m/s, rad, s, 1, ...)")
+    group: str = Field(description="the group the viewer shows it in")
+    help: str = Field(description="what it does")
     term: str | None = Field(None, description="for `<term>.<option>`: the term it belongs to")
-    tunable: bool | None = None
+    tunable: bool | None = Field(None, description="whether the tuner may vary it")
 
 
 class TermInfo(BaseModel):
-    unit: str
-    source: str
-    description: str
-    default_weight: float
+    unit: str = Field(description="the raw value's unit")
+    source: str = Field(description="where the term comes from (paper, equation)")
+    description: str = Field(description="what the term scores")
+    default_weight: float = Field(description="dimensionless weight when a preset gives none")
     options: dict[str, dict[str, Any]] = Field(description="option -> its spec (default, kind, "
                                                            "range, unit, help)")
 
 
 class PlannerInfo(BaseModel):
-    name: str
-    description: str
+    name: str = Field(description="the preset name (send it as `planner`)")
+    description: str = Field(description="what the preset is")
     weights: dict[str, float] = Field(description="term key -> weight of the preset")
     terms: list[dict[str, Any]] = Field(description="the preset's term list: term, weight, "
                                                     "options")
-    weight_rule: str | None
+    weight_rule: str | None = Field(description="the weight rule, null: fixed weights")
     defaults: dict[str, Any] = Field(description="every parameter's value in this preset")
 
 
 class PlannerList(BaseModel):
-    planners: list[PlannerInfo]
-    parameters: dict[str, ParameterSpec]
-    terms: dict[str, TermInfo]
-    weight_range: list[float]
+    planners: list[PlannerInfo] = Field(description="every registered preset")
+    parameters: dict[str, ParameterSpec] = Field(
+        description=(
+            "parameter name (or `<term>.<option>`) -> its spec"))
+    terms: dict[str, TermInfo] = Field(
+        description=(
+            "term key -> its unit, source, default weight, options"))
+    weight_range: list[float] = Field(description="[min, max] of any weight, dimensionless")
 
+
+
+class SessionCreate(MapRequest):
+    """A controller session: the map, the planner and the route, planned once."""
+
+    start: Annotated[list[Coord], Field(min_length=2, max_length=3)] | None = Field(
+        None, description="(x, y[, yaw]), m and rad, where the path starts; default the map's "
+                          "start")
+    goal: Point | None = Field(None, description="(x, y), m; default the map's goal")
+    planner: PlannerField = "mc-dwa"
+    params: ParamOverrides = {}
+    corridor: Annotated[float, Field(strict=True, gt=0.0, le=100.0,
+                                     allow_inf_nan=False)] | None = Field(
+        None, description="m; a step whose state is farther than this from the path re-plans "
+                          "from the state (default max(1 m, 2 * (robot_radius + "
+                          "safety_margin)))")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"map_id": "moving_00", "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
+
+
+class SessionStepRequest(Strict):
+    """One planning cycle of a session: the robot's state and what it sees now."""
+
+    state: State
+    obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
+                         Field(max_length=limits.MAX_OBSTACLES)] | None = Field(
+        None, description="moving obstacles [x, y, vx, vy, radius] now (m, m, m/s, m/s, m); "
+                          "absent: the last reported ones moved on at their velocity for one "
+                          "dt")
+    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
+                                                        "admissibility and rejecting constraint")
+    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
+                                                      "candidate's rollout (K, N+1, 5)")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"state": [3.37, 6.01, 0.532, 0.0, 0.0]}]})
+
+
+class SessionGoal(Strict):
+    """A new goal for a session: its path is re-planned from the last reported position."""
+
+    goal: Point
+
+
+class SessionMetrics(BaseModel):
+    steps: int = Field(description="planning cycles run")
+    replans: int = Field(description="global paths planned after the first")
+    fallbacks: int = Field(description="cycles with no admissible candidate")
+    distance: float = Field(description="m between the reported states")
+    mean_step_ms: float | None = Field(description="ms of planning per cycle")
+    age_s: float = Field(description="s since creation")
+    idle_s: float = Field(description="s since the last request")
+
+
+class SessionInfo(BaseModel):
+    """A session's state: its path, command history, obstacle tracks and metrics."""
+
+    id: str = Field(description="the session id (`/sessions/{id}`)")
+    map_id: str = Field(description="the session's map")
+    planner: str = Field(description="the preset's name")
+    goal: list[float] = Field(description="(x, y), m")
+    path: list[list[float]] = Field(description="(V, 2) vertices of the current path, m")
+    corridor: float = Field(description="m; re-plan distance from the path")
+    history: list[list[float]] = Field(description="commands [v, yaw_rate] sent, oldest first")
+    obstacles: list[list[float]] = Field(description="obstacle tracks [x, y, vx, vy, radius]")
+    metrics: SessionMetrics = Field(description="counts and times so far")
+
+
+class SessionStepResponse(StepResponse):
+    replanned: bool = Field(description="the state had left the corridor: the path was "
+                                        "re-planned from it (returned as `planned_path`)")
+
+
+class ProblemItem(BaseModel):
+    """One problem: where, what, which kind."""
+
+    loc: list[str | int] = Field(description='where: `["body", "params", "v_max"]`, '
+                                             '`["query", "cursor"]`, `[]` for the request')
+    msg: str = Field(description="what is wrong and what is allowed")
+    type: str = Field(description="machine-readable kind (`parameter_error`, `not_found`, ...)")
+
+
+class Problem(BaseModel):
+    """RFC 9457 problem details (`application/problem+json`)."""
+
+    type: str = Field(description="`urn:mcdwa:problem:<kind>`, the kind of the first problem")
+    title: str = Field(description="the HTTP status phrase")
+    status: int = Field(description="the HTTP status code")
+    detail: str = Field(description="every problem as `loc: msg`, joined by `; `")
+    errors: list[ProblemItem] = Field(description="every problem")

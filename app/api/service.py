@@ -11,11 +11,20 @@ import binascii
 import functools
 import json
 import math
+import time
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
-from mcdwa.astar import NoPathError, plan_path
+from mcdwa.astar import (
+    MIN_SPACING,
+    GlobalPath,
+    NoPathError,
+    PlanningBudgetError,
+    plan_path,
+    resample_path,
+)
 from mcdwa.dwa.params import ParameterError, Params, check_weight, coerce
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
@@ -34,10 +43,15 @@ from .models import (
     MapRequest,
     PlanRequest,
     PresetIn,
+    SessionCreate,
+    SessionGoal,
+    SessionStepRequest,
     SimulateRequest,
     StepRequest,
 )
+from .sessions import SessionStore
 from .state import MapRegistry
+from .store import encode_map, map_meta
 
 
 # ------------------------------------------------------------------ maps
@@ -54,12 +68,45 @@ def grid_from_inline(spec: InlineMap) -> GridMap:
                    start=tuple(spec.start) if spec.start is not None else None,
                    goal=tuple(spec.goal) if spec.goal is not None else None,
                    moving_obstacles=obstacles)
+    check_map_points(grid, ["body", "map"])
+    return grid
+
+
+def check_map_points(grid: GridMap, loc: list[str]) -> None:
+    """A map's own start and goal must be inside it and not in an obstacle (at upload)."""
     for name, point in (("start", grid.start), ("goal", grid.goal)):
-        if point is not None and not grid.in_bounds(np.asarray(point[:2])):
-            raise ApiError(422, ["body", "map", name],
+        if point is None:
+            continue
+        xy = np.asarray(point[:2], dtype=float)
+        if not grid.in_bounds(xy):
+            raise ApiError(422, [*loc, name],
                            f"{name} {tuple(point[:2])} is outside the map {_bounds(grid)}",
                            "out_of_map")
-    return grid
+        row, col = grid.world_to_cell(xy)
+        if grid.blocked[int(row), int(col)]:  # refused at upload, not at the first request
+            raise ApiError(422, [*loc, name],
+                           f"{name} {tuple(point[:2])} lies in an obstacle (cell row "
+                           f"{int(row)}, col {int(col)})", "in_obstacle")
+
+
+def parse_inline_map(raw: bytes) -> tuple:
+    """``POST /maps``'s JSON body -> ``("ok", meta, cells)`` (:func:`~app.api.store.encode_map`
+    bytes), ``("invalid", errors)`` or ``("error", status, loc, msg, kind)``: plain values,
+    so that it can run in another process (:class:`~app.api.budget.ParsePool`)."""
+    try:
+        spec = InlineMap.model_validate_json(raw)
+        return ("ok", *encode_map(grid_from_inline(spec)))
+    except ValidationError as exc:
+        return ("invalid", [{"loc": ["body", *map(_plain, e["loc"])], "msg": e["msg"],
+                             "type": e["type"]} for e in exc.errors(include_url=False)])
+    except ApiError as exc:
+        return ("error", exc.status, exc.loc, exc.msg, exc.kind)
+    except (MapError, ValueError) as exc:
+        return ("error", 422, ["body"], str(exc), "map_error")
+
+
+def _plain(part: Any) -> str | int:
+    return part if isinstance(part, int | str) else str(part)
 
 
 def _png_occupancy(text: str) -> np.ndarray:
@@ -91,16 +138,13 @@ def _bounds(grid: GridMap) -> str:
     return f"x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g})"
 
 
-def map_info(registry: MapRegistry, map_id: str, grid: GridMap, *,
+def map_info(registry: MapRegistry, map_id: str, grid: GridMap | None = None, *,
              include_grid: bool = False) -> MapInfo:
-    return MapInfo(
-        id=map_id, name=grid.name, description=grid.description,
-        bundled=registry.is_bundled(map_id), shape=list(grid.shape),
-        resolution=grid.resolution, origin=list(grid.origin), bounds=list(grid.bounds),
-        start=list(grid.start) if grid.start is not None else None,
-        goal=list(grid.goal) if grid.goal is not None else None,
-        moving_obstacles=[o.to_dict() for o in grid.moving_obstacles],
-        occupancy=grid.occupancy.tolist() if include_grid else None)
+    """A map's metadata (from the store's meta alone when ``grid`` is None)."""
+    meta = map_meta(grid) if grid is not None else registry.meta(map_id)
+    return MapInfo(id=map_id, bundled=registry.is_bundled(map_id), **meta,
+                   occupancy=grid.occupancy.tolist() if include_grid and grid is not None
+                   else None)
 
 
 def check_point(grid: GridMap, point: np.ndarray, field: str, *, radius: float = 0.0) -> None:
@@ -212,6 +256,58 @@ def check_work(params: Params, *, dumped: bool = False, sim_steps: int = 0) -> N
 
 
 # -------------------------------------------------------------- planning
+def global_path(grid: GridMap, start: np.ndarray, goal: np.ndarray, *, clearance: float,
+                preferred_clearance: float | None, smooth: bool = True,
+                field: str = "start") -> GlobalPath:
+    """plan_path within the API's smoothing budget, its vertex count within the path limit.
+
+    ``field`` names the request field the path starts at (``start`` or ``state``).
+    """
+    try:
+        result = plan_path(grid, start, goal, clearance=clearance, smooth=smooth,
+                           preferred_clearance=preferred_clearance,
+                           max_samples=limits.MAX_SMOOTHING_SAMPLES)
+    except PlanningBudgetError as exc:
+        raise ApiError(422, ["body", "map"], f"{exc} (max_smoothing_samples); send a path",
+                       "limit_exceeded") from None
+    except NoPathError as exc:
+        message = str(exc)
+        if field == "state":  # the path starts at the state: name that field
+            where = "goal" if message.startswith("goal") else "state"
+            message = "no path planned from the state: " + message
+        else:
+            where = next((name for name in ("start", "goal") if message.startswith(name)), None)
+        raise ApiError(422, ["body", where] if where else ["body"], message, "no_path") from None
+    vertices = result.vertices
+    if len(vertices) > limits.MAX_PATH_POINTS:
+        loc = ["body", "smooth"] if not smooth else ["body", "map"]
+        raise ApiError(422, loc, f"the path has {len(vertices)} points, more than the limit of "
+                                 f"{limits.MAX_PATH_POINTS} (max_path_points) that /step and "
+                                 "/simulate accept" + (" (send smooth=true)" if not smooth else ""),
+                       "limit_exceeded")
+    return result
+
+
+def followed_path(grid: GridMap, path: list | None, clearance: float) -> np.ndarray | None:
+    """A posted path as the planner follows it: resampled every ``max(resolution, 0.05)``
+    metres when it is a sparse polyline (a segment longer than 1.5 spacings, such as the
+    ``path`` of ``POST /plan``), unchanged when it is already dense."""
+    if path is None:
+        return None
+    points = np.asarray(path, dtype=float)
+    spacing = max(grid.resolution, MIN_SPACING)
+    lengths = np.hypot(*np.diff(points, axis=0).T)
+    if lengths.size == 0 or lengths.max() <= 1.5 * spacing:
+        return points
+    count = int(np.ceil(lengths.sum() / spacing)) + 1
+    if count > limits.MAX_FOLLOWED_POINTS:
+        raise ApiError(422, ["body", "path"], f"the path is {lengths.sum():g} m long: "
+                                              f"{count} points at {spacing:g} m, more than "
+                                              f"the limit of {limits.MAX_FOLLOWED_POINTS}",
+                       "limit_exceeded")
+    return resample_path(grid, points, clearance=clearance, spacing=spacing)
+
+
 def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
     map_id, grid = resolve_map(registry, request)
     start = _default_point(request.start, grid.start, "start")[:2]
@@ -219,11 +315,13 @@ def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
     check_point(grid, start, "start")
     check_point(grid, goal, "goal")
     clearance = request.robot_radius + request.safety_margin
-    result = plan_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
-                       preferred_clearance=request.path_clearance)
+    result = global_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
+                         preferred_clearance=request.path_clearance)
     return {"map_id": map_id, "start": start.tolist(), "goal": goal.tolist(),
-            "clearance": clearance, "path": result.points.tolist(), "length": result.length_m,
-            "grid_cost": result.cost_m, "point_count": len(result.points)}
+            "clearance": clearance, "path": result.vertices.tolist(),
+            "length": result.length_m, "grid_cost": result.cost_m,
+            "point_count": len(result.vertices), "followed_point_count": len(result.points),
+            "spacing": max(grid.resolution, MIN_SPACING)}
 
 
 def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
@@ -238,30 +336,101 @@ def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
     obstacles = np.asarray(request.obstacles, dtype=float).reshape(-1, 5)
     planned = None
     if request.path is None:
-        try:
-            planned = planner.plan_path(grid, state[:2], goal)
-        except NoPathError as exc:  # the path starts at the state: name that field
-            message = str(exc)
-            field = "goal" if message.startswith("goal") else "state"
-            raise ApiError(422, ["body", field], "no path planned from the state: " + message,
-                           "no_path") from None
-        path = planned
+        planned = planner_path(planner, grid, state[:2], goal)
+        path = planned.points
     else:
-        path = np.asarray(request.path, dtype=float)
+        path = followed_path(grid, request.path, _inflation(planner.params))
     history = np.asarray(request.history, dtype=float).reshape(-1, 2) if request.history else None
     decision = planner.step(state, grid, path, goal, obstacles=obstacles, history=history)
     out = decision.to_dict(include_candidates=request.include_candidates,
                            include_rollouts=request.include_rollouts)
     out.update(map_id=map_id, fallback=decision.status != "ok",
-               planned_path=planned.tolist() if planned is not None else None)
+               planned_path=planned.vertices.tolist() if planned is not None else None)
     return out
+
+
+def _inflation(params: Params) -> float:
+    return params.robot_radius + params.safety_margin
+
+
+def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.ndarray, *,
+                 field: str = "state") -> GlobalPath:
+    """``planner.plan_path``'s path (same clearance and preferred clearance) with its vertices."""
+    return global_path(grid, start, goal, clearance=_inflation(planner.params),
+                       preferred_clearance=planner.params.path_clearance, field=field)
+
+
+# -------------------------------------------------------------- sessions
+def create_session(registry: MapRegistry, sessions: SessionStore,
+                   request: SessionCreate) -> dict[str, Any]:
+    planner = build_planner(request.planner, request.params)
+    check_work(planner.params)
+    map_id, grid = resolve_map(registry, request)
+    start = _default_point(request.start, grid.start, "start")[:2]
+    goal = _default_point(request.goal, grid.goal, "goal")[:2]
+    check_point(grid, start, "start", radius=planner.params.robot_radius)
+    check_point(grid, goal, "goal")
+    planned = planner_path(planner, grid, start, goal, field="start")
+    corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
+    session = sessions.add(map_id=map_id, grid=grid, planner=planner, goal=goal,
+                           vertices=planned.vertices, path=planned.points, corridor=corridor,
+                           last_position=start)
+    return session.info()
+
+
+def session_step(sessions: SessionStore, session_id: str,
+                 request: SessionStepRequest) -> dict[str, Any]:
+    """One cycle of a session; re-plans first when the state is off the corridor."""
+    session = sessions.get(session_id)
+    params = session.planner.params
+    check_work(params, dumped=request.include_candidates and request.include_rollouts)
+    state = np.asarray(request.state, dtype=float)
+    with session.lock:
+        check_point(session.grid, state[:2], "state", radius=params.robot_radius)
+        replanned = session.off_corridor(state)
+        if replanned:
+            planned = planner_path(session.planner, session.grid, state[:2], session.goal)
+            session.vertices, session.path = planned.vertices, planned.points
+            session.replans += 1
+        obstacles = session.track_obstacles(
+            None if request.obstacles is None
+            else np.asarray(request.obstacles, dtype=float).reshape(-1, 5))
+        history = np.asarray(session.history, dtype=float).reshape(-1, 2)
+        began = time.perf_counter()
+        decision = session.planner.step(state, session.grid, session.path, session.goal,
+                                        obstacles=obstacles, history=history)
+        session.step_seconds += time.perf_counter() - began
+        session.history.append([float(decision.command[0]), float(decision.command[1])])
+        if session.last_position is not None:
+            session.distance += float(np.hypot(*(state[:2] - session.last_position)))
+        session.last_position = state[:2]
+        session.steps += 1
+        session.fallbacks += decision.status != "ok"
+        out = decision.to_dict(include_candidates=request.include_candidates,
+                               include_rollouts=request.include_rollouts)
+        out.update(map_id=session.map_id, fallback=decision.status != "ok", replanned=replanned,
+                   planned_path=session.vertices.tolist() if replanned else None)
+    return out
+
+
+def session_goal(sessions: SessionStore, session_id: str,
+                 request: SessionGoal) -> dict[str, Any]:
+    """A new goal: the path is re-planned from the last reported position."""
+    session = sessions.get(session_id)
+    goal = np.asarray(request.goal, dtype=float)
+    with session.lock:
+        check_point(session.grid, goal, "goal")
+        planned = planner_path(session.planner, session.grid, session.last_position, goal)
+        session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
+        session.replans += 1
+        return session.info()
 
 
 def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, Any]:
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, sim_steps=request.max_steps)
     map_id, grid = resolve_map(registry, request)
-    path = np.asarray(request.path, dtype=float) if request.path is not None else None
+    path = followed_path(grid, request.path, _inflation(planner.params))
     try:
         simulation = Simulation(grid, request.start, request.goal, planner,
                                 max_steps=request.max_steps, seed=request.seed, path=path,
