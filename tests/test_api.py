@@ -177,7 +177,9 @@ def test_register_inline_map_is_idempotent_and_content_addressed(client):
     fetched = client.get(f"/maps/{map_id}", params={"include_grid": True}).json()
     assert fetched["occupancy"] == body["occupancy"] and fetched["goal"] == [2.5, 0.5]
     assert fetched["bundled"] is False
-    assert map_id in [m["id"] for m in client.get("/maps").json()["maps"]]
+    # after the 100 bundled maps (train and test splits), on the next page
+    listing = client.get("/maps", params={"limit": 1000}).json()["maps"]
+    assert map_id in [m["id"] for m in listing]
 
 
 def test_in_process_registry_shares_ids_with_post_maps(client):
