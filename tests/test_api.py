@@ -350,6 +350,8 @@ def strip_api_fields(response_json: dict) -> dict:
     out = dict(response_json)
     for key in ("map_id", "fallback", "planned_path"):
         out.pop(key)
+    if out.get("sensitivity") is None:
+        out.pop("sensitivity", None)
     if out.get("candidates") is None:
         out.pop("candidates")
     elif out["candidates"]["rollouts"] is None:
@@ -388,6 +390,27 @@ def test_step_equals_planner_step(client, grid, core_path, planner, overrides):
     assert strip_api_fields(got) == expected
     assert got["candidates"]["terms"][decision.term_keys[0]]["raw"] == as_json(
         decision.raw[decision.term_keys[0]].tolist())
+
+
+def test_step_sensitivity_is_the_core_one_and_its_thresholds_change_the_choice(
+        client, grid, core_path):
+    from mcdwa.dwa.rescore import rescore
+    from mcdwa.dwa.sensitivity import weight_sensitivity
+
+    state = [grid.start[0], grid.start[1], grid.start[2], 0.3, 0.1]
+    body = step_body(grid, state=state, path=core_path.tolist(), include_sensitivity=True)
+    got = client.post("/step", json=body).json()
+    decision = mcdwa.make_planner("mc-dwa").step(state, grid, core_path, grid.goal)
+    expected = weight_sensitivity(decision)
+    assert got["sensitivity"] == as_json(expected) and set(expected) == set(decision.weights)
+    changes = [(key, entry[side]) for key, entry in expected.items()
+               for side in ("increase", "decrease") if entry[side] is not None]
+    assert changes
+    for key, change in changes:  # just past the threshold the named candidate is chosen
+        past = change["weight"] + 1e-6 * np.sign(change["delta"])
+        assert rescore(decision, {**decision.weights, key: past}).best == change["candidate"]
+    plain = client.post("/step", json={**body, "include_sensitivity": False}).json()
+    assert plain.get("sensitivity") is None
 
 
 def test_step_without_path_plans_like_the_simulator(client, grid, core_path):

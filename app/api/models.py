@@ -295,6 +295,10 @@ class StepRequest(MapRequest):
                                                         "admissibility and rejecting constraint")
     include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
                                                       "candidate's rollout (K, N+1, 5)")
+    include_sensitivity: StrictBool = Field(
+        False, description="for each weight, the smallest change of it alone that changes the "
+                           "chosen candidate, and to which candidate (exact: the total is "
+                           "linear in each weight)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"map_id": "moving_00", "state": [3.37, 6.01, 0.532, 0.0, 0.0],
@@ -333,6 +337,20 @@ class Candidates(BaseModel):
         None, description="(K, N+1, 5) [x, y, yaw, v, yaw_rate] (with include_rollouts)")
 
 
+class WeightChange(BaseModel):
+    delta: float = Field(description="change of the weight at which the choice changes")
+    weight: float = Field(description="the weight there, weight + delta")
+    candidate: int = Field(description="index of the candidate chosen just past it")
+
+
+class WeightSensitivity(BaseModel):
+    weight: float = Field(description="this cycle's weight of the term")
+    increase: WeightChange | None = Field(description="raising the weight alone; null when no "
+                                                      "candidate takes over within [0, 100]")
+    decrease: WeightChange | None = Field(description="lowering the weight alone; null when no "
+                                                      "candidate takes over within [0, 100]")
+
+
 class StepResponse(BaseModel):
     """A Decision (``mcdwa.Decision.to_dict``) plus the map id and any planned path."""
 
@@ -369,6 +387,9 @@ class StepResponse(BaseModel):
     candidates: Candidates | None = Field(
         None, description=(
             "every candidate's detail (with include_candidates)"))
+    sensitivity: dict[str, WeightSensitivity] | None = Field(
+        None, description="term key -> how far its weight may move before the choice changes "
+                          "(with include_sensitivity; empty without a choice to change)")
 
 
 class SimulateRequest(MapRequest):
@@ -524,6 +545,10 @@ class SessionStepRequest(Strict):
                                                         "admissibility and rejecting constraint")
     include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
                                                       "candidate's rollout (K, N+1, 5)")
+    include_sensitivity: StrictBool = Field(
+        False, description="for each weight, the smallest change of it alone that changes the "
+                           "chosen candidate, and to which candidate (exact: the total is "
+                           "linear in each weight)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"state": [3.37, 6.01, 0.532, 0.0, 0.0]}]})

@@ -29,6 +29,7 @@ from mcdwa.dwa.params import ParameterError, Params, check_weight, coerce
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.registry import TERMS, parameter_specs
+from mcdwa.dwa.sensitivity import weight_sensitivity
 from mcdwa.experiments.sim import Simulation, StartGoalError
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
@@ -346,6 +347,8 @@ def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
                            include_rollouts=request.include_rollouts)
     out.update(map_id=map_id, fallback=decision.status != "ok",
                planned_path=planned.vertices.tolist() if planned is not None else None)
+    if request.include_sensitivity:
+        out["sensitivity"] = weight_sensitivity(decision)
     return out
 
 
@@ -410,6 +413,8 @@ def session_step(sessions: SessionStore, session_id: str,
                                include_rollouts=request.include_rollouts)
         out.update(map_id=session.map_id, fallback=decision.status != "ok", replanned=replanned,
                    planned_path=session.vertices.tolist() if replanned else None)
+        if request.include_sensitivity:
+            out["sensitivity"] = weight_sensitivity(decision)
     return out
 
 
