@@ -89,7 +89,7 @@ def main(repeats: int = 300) -> None:
     for backend in backends:
         kernels.AVAILABLE = compiled and backend == "numba"
         for name in PLANNER_NAMES:
-            planner = make_planner(name, v_samples=20, yaw_rate_samples=40)
+            planner = make_planner(name, v_samples=20, yaw_rate_samples=40, horizon=2.0)
             decision = planner.step(state, grid, path, (38.0, 20.0), obstacles=obstacles,
                                     history=history)
             assert decision.rollouts.shape == (800, 21, 5)

@@ -21,6 +21,7 @@ import numpy as np
 from mcdwa import kernels
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import CycleContext, Option, Term, register_term
+from mcdwa.dwa.window import cumulative_sum
 from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
 
 CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
@@ -73,7 +74,7 @@ def free_arc_length(rollouts: np.ndarray, edge_clearance: np.ndarray, dt: float)
     """Arc length from point 0 to the first contact (edge clearance <= 0), (K,), m; inf
     where the rollout touches nothing, 0 where the robot is in contact already."""
     lengths = np.abs(rollouts[:, 1:, 3]) * dt  # (K, N), distance driven in each period
-    arc = np.cumsum(lengths, axis=1)  # distance to points 1..N
+    arc = cumulative_sum(lengths)  # distance to points 1..N
     contact = edge_clearance[:, 1:] <= 0.0
     first = np.argmax(contact, axis=1)  # period index of the first contact (0 if none)
     rows = np.arange(len(edge_clearance))
