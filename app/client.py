@@ -6,7 +6,7 @@ Example::
 
     with Client("http://127.0.0.1:8000") as api:
         session = api.create_session(map_id="moving_00", planner="mc-dwa")  # plans once
-        decision = api.session_step(session["id"], [3.37, 6.01, 0.532, 0.0, 0.0])
+        decision = api.session_step(session["id"], [5.37, 7.41, 0.545, 0.0, 0.0])
         decision["command"]          # {"v": ..., "yaw_rate": ...}
         api.end_session(session["id"])
 """

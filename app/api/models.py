@@ -253,7 +253,7 @@ class PlanRequest(MapRequest):
     smooth: StrictBool = Field(True, description="line-of-sight shortcutting and resampling")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
-        {"map_id": "moving_00", "start": [3.37, 6.01], "goal": [34.15, 36.32]}]})
+        {"map_id": "moving_00", "start": [5.37, 7.41], "goal": [28.15, 30.45]}]})
 
 
 class PlanResponse(BaseModel):
@@ -274,7 +274,20 @@ class PlanResponse(BaseModel):
     spacing: float = Field(description="resampling step, m: max(resolution, 0.05)")
 
 
-class StepRequest(MapRequest):
+class DecisionDetail(Strict):
+    """What a planning step returns beyond the command (the step requests share these)."""
+
+    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
+                                                        "admissibility and rejecting constraint")
+    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
+                                                      "candidate's rollout (K, N+1, 5)")
+    include_sensitivity: StrictBool = Field(
+        False, description="for each weight, the smallest change of it alone that changes the "
+                           "chosen candidate, and to which candidate (exact: the total is "
+                           "linear in each weight)")
+
+
+class StepRequest(DecisionDetail, MapRequest):
     """One planning cycle; everything it needs is here (stateless)."""
 
     state: State
@@ -291,18 +304,10 @@ class StepRequest(MapRequest):
     obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
                          Field(max_length=limits.MAX_OBSTACLES)] = Field(
         [], description="moving obstacles [x, y, vx, vy, radius] now")
-    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
-                                                        "admissibility and rejecting constraint")
-    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
-                                                      "candidate's rollout (K, N+1, 5)")
-    include_sensitivity: StrictBool = Field(
-        False, description="for each weight, the smallest change of it alone that changes the "
-                           "chosen candidate, and to which candidate (exact: the total is "
-                           "linear in each weight)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
-        {"map_id": "moving_00", "state": [3.37, 6.01, 0.532, 0.0, 0.0],
-         "goal": [34.15, 36.32], "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
+        {"map_id": "moving_00", "state": [5.37, 7.41, 0.545, 0.0, 0.0],
+         "goal": [28.15, 30.45], "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
 
 
 class Command(BaseModel):
@@ -532,7 +537,7 @@ class SessionCreate(MapRequest):
         {"map_id": "moving_00", "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
 
 
-class SessionStepRequest(Strict):
+class SessionStepRequest(DecisionDetail):
     """One planning cycle of a session: the robot's state and what it sees now."""
 
     state: State
@@ -541,17 +546,9 @@ class SessionStepRequest(Strict):
         None, description="moving obstacles [x, y, vx, vy, radius] now (m, m, m/s, m/s, m); "
                           "absent: the last reported ones moved on at their velocity for one "
                           "dt")
-    include_candidates: StrictBool = Field(False, description="every candidate's control, terms, "
-                                                        "admissibility and rejecting constraint")
-    include_rollouts: StrictBool = Field(False, description="with include_candidates: every "
-                                                      "candidate's rollout (K, N+1, 5)")
-    include_sensitivity: StrictBool = Field(
-        False, description="for each weight, the smallest change of it alone that changes the "
-                           "chosen candidate, and to which candidate (exact: the total is "
-                           "linear in each weight)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
-        {"state": [3.37, 6.01, 0.532, 0.0, 0.0]}]})
+        {"state": [5.37, 7.41, 0.545, 0.0, 0.0]}]})
 
 
 class SessionGoal(Strict):
