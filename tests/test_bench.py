@@ -88,6 +88,24 @@ def test_aggregate_means_over_own_and_common_successes():
     assert own_a["jerk_linear"] is None  # no row carries it
 
 
+def test_the_paper_planners_get_their_own_common_success_table():
+    """The paper's Table II compares its five planners: their common set ignores the others
+    (here mc-dwa-literal, which solves nothing, so the all-planner set is empty)."""
+    rows = [make_row("m1", "dwa", "goal", TS=100), make_row("m1", "mc-dwa", "goal", TS=140),
+            make_row("m2", "dwa", "goal", TS=200), make_row("m2", "mc-dwa", "stuck", TS=90),
+            make_row("m3", "dwa", "goal", TS=300), make_row("m3", "mc-dwa", "goal", TS=320)]
+    rows += [make_row(m, "mc-dwa-literal", "stuck", TS=50) for m in ("m1", "m2", "m3")]
+    table = aggregate(rows, ["dwa", "mc-dwa", "mc-dwa-literal"])
+    assert table["dwa"]["common_successes"]["n"] == 0
+    assert table["dwa"]["paper_common_successes"]["n"] == 2  # m1 and m3
+    assert table["dwa"]["paper_common_successes"]["TS"] == pytest.approx(200.0)  # (100+300)/2
+    assert table["mc-dwa"]["paper_common_successes"]["TS"] == pytest.approx(230.0)
+    assert table["mc-dwa-literal"]["paper_common_successes"] is None
+    text = summary_markdown(table)
+    assert "### Table II of the paper's planners (dwa, mc-dwa) over the 2 episodes" in text
+    assert "| mc-dwa-literal | 0 |" in text  # still in the all-planner table
+
+
 def test_common_successes_distinguish_seeds_and_need_every_planner():
     rows = [make_row("m1", "A", "goal", seed=0), make_row("m1", "B", "goal", seed=0),
             make_row("m1", "A", "goal", seed=1), make_row("m1", "B", "max_steps", seed=1),

@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from mcdwa.dwa.presets import PAPER_PLANNERS
+
 SIMULATED_REASONS = ("goal", "collision", "stuck", "max_steps")
 METRIC_KEYS = ("MSD", "PL", "PC", "PC_eq12", "TS", "jerk_linear", "jerk_angular", "planning_ms")
 INTERVAL_KEYS = METRIC_KEYS[:-1]  # wall time gets no interval
@@ -181,7 +183,10 @@ def aggregate(rows: Sequence[dict], planners: Sequence[str] | None = None, *,
         (their Wilson intervals), ``planning_ms`` (mean over simulated episodes),
         ``successful`` (means of :data:`METRIC_KEYS` over this planner's
         successful episodes, with their count ``n``) and
-        ``common_successes`` (the same over the cases every planner solved), each
+        ``common_successes`` (the same over the cases every planner solved),
+        ``paper_common_successes`` (for the planners of the paper's Table II in the run,
+        over the cases all of *them* solved: the paper's Table II compares those five;
+        None for other planners or with fewer than two of them), each
         with ``ci`` (metric -> bootstrap interval), and ``paired``
         (:func:`paired_success` against the reference; None for the reference)}.
         A mean over no episode is None, an interval over fewer than two None.
@@ -199,6 +204,8 @@ def aggregate(rows: Sequence[dict], planners: Sequence[str] | None = None, *,
         raise ValueError(f"--reference {reference!r} is not in the run; planners: "
                          f"{', '.join(planners)}")
     common = common_successes(rows, planners)
+    paper = [name for name in planners if name in PAPER_PLANNERS]
+    paper_common = common_successes(rows, paper) if len(paper) >= 2 else None
     table: dict[str, dict] = {}
     for name in planners:
         own = [r for r in rows if r["planner"] == name]
@@ -218,6 +225,9 @@ def aggregate(rows: Sequence[dict], planners: Sequence[str] | None = None, *,
             "successful": _means([r for r in own if r["reason"] == "goal"]),
             "common_successes": _means([r for r in own if r["reason"] == "goal"
                                         and case_key(r) in common]),
+            "paper_common_successes": None if paper_common is None or name not in paper
+            else _means([r for r in own if r["reason"] == "goal"
+                         and case_key(r) in paper_common]),
             "paired": None if name == reference else paired_success(rows, reference, name),
         }
     return table

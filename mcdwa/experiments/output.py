@@ -199,22 +199,34 @@ def summary_markdown(table: dict[str, dict], *, command: str | None = None,
         lines.append(f"| {name} | {entry['n_episodes']} | {entry['n_simulated']} | {rates} | "
                      f"{entry['n_no_path']} | {entry['n_error']} |")
     n_common = next(iter(table.values()))["common_successes"]["n"] if table else 0
-    for key, title in (("common_successes",
-                        f"### Table II over the common successes (n = {n_common}: the "
-                        f"{n_common} episodes every planner solved; [bootstrap 95 % interval])"),
-                       ("successful", "### Table II over each planner's own successes "
-                        "([bootstrap 95 % interval])")):
+    sections = [("common_successes",
+                 f"### Table II over the common successes (n = {n_common}: the "
+                 f"{n_common} episodes every planner solved; [bootstrap 95 % interval])")]
+    paper_rows = {name: e["paper_common_successes"] for name, e in table.items()
+                  if e.get("paper_common_successes") is not None}
+    if paper_rows and len(paper_rows) < len(table):
+        n_paper = next(iter(paper_rows.values()))["n"]
+        sections.append(("paper_common_successes",
+                         f"### Table II of the paper's planners ({', '.join(paper_rows)}) over "
+                         f"the {n_paper} episodes they all solved (n = {n_paper}; "
+                         "[bootstrap 95 % interval])"))
+    sections.append(("successful", "### Table II over each planner's own successes "
+                     "([bootstrap 95 % interval])"))
+    for key, title in sections:
+        with_paper = paper and key != "successful"
         header = "| planner | n | MSD (m) | PL (m) | PC (1/m) | PC_eq12 (1/m) | TS (steps) |"
         rule = "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"
-        if key == "common_successes" and paper:
+        if with_paper:
             header += " paper MSD | paper PL | paper PC | paper TS |"
             rule += " ---: | ---: | ---: | ---: |"
         lines += ["", title, "", header, rule]
         for name, entry in table.items():
             means = entry[key]
+            if means is None:
+                continue
             cells = [_fmt(means[m], d, means["ci"][m]) for m, d in _METRIC_DIGITS]
             line = f"| {name} | {means['n']} | " + " | ".join(cells) + " |"
-            if key == "common_successes" and paper:
+            if with_paper:
                 ref = PAPER_TABLE_II.get(name)
                 digits = dict(_METRIC_DIGITS)
                 line += (" " + " | ".join(_fmt(v, digits[m]) for v, m in zip(
