@@ -719,3 +719,49 @@ def test_stop_does_not_wait_out_a_slow_simulation_period():
     instance.stop()
     assert time.monotonic() - began < 1.0  # the old sleep: 2 s (the join timeout)
     assert not any(thread.is_alive() for thread in instance._threads)
+
+
+# ------------------------------------------- issue 11: save / load parameters
+@pytest.fixture
+def registered_presets():
+    """Forget the presets a test registers (the registry is process-wide)."""
+    from mcdwa.dwa import presets
+
+    before = set(presets.PRESETS)
+    yield
+    for name in set(presets.PRESETS) - before:
+        del presets._PRESETS[name]
+
+
+def test_save_and_load_parameters_round_trip(viewer, registered_presets):
+    """'Save current parameters' gives a preset file of what the sliders show; 'Load
+    parameters' registers it, runs it and sets the sliders; a shipped name is not replaced."""
+    from types import SimpleNamespace
+
+    from mcdwa.dwa.presets import PRESETS, preset_from_yaml
+
+    gui, playground = viewer.gui, viewer.playground
+    playground.set_param("path_adherence", 2.5)
+    playground.set_param("v_max", 1.2)
+    sent = []
+    client = SimpleNamespace(send_file_download=lambda name, data: sent.append((name, data)))
+    gui._on_save_params(client)
+    (filename, data), = sent
+    assert filename == "mc-dwa-custom.yaml"
+    saved = preset_from_yaml(data.decode(), source=filename)
+    assert saved.weights["path_adherence"] == 2.5 and saved.params["v_max"] == 1.2
+    playground.reset_params()
+    gui._on_load_params(SimpleNamespace(name=filename, content=data))
+    assert playground.planner_name == "mc-dwa-custom" and "mc-dwa-custom" in gui.planner.options
+    assert gui.planner.value == "mc-dwa-custom"
+    assert playground.planner.weights["path_adherence"] == 2.5
+    assert playground.planner.params.v_max == 1.2
+    assert gui.weight_controls["path_adherence"].value == 2.5
+    assert "Loaded `mc-dwa-custom.yaml`" in gui.params_note.content
+    shipped = data.decode().replace("name: mc-dwa-custom", "name: mc-dwa")
+    gui._on_load_params(SimpleNamespace(name="x.yaml", content=shipped.encode()))
+    assert playground.planner_name == "mc-dwa-loaded"
+    assert PRESETS["mc-dwa"].weights["path_adherence"] == 1.0  # the shipped one is intact
+    gui._on_load_params(SimpleNamespace(name="bad.yaml", content=b"terms: [{term: warp}]"))
+    assert "Not loaded" in gui.params_note.content and "warp" in gui.params_note.content
+    assert playground.planner_name == "mc-dwa-loaded"

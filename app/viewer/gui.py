@@ -208,6 +208,13 @@ class Gui:
 
         with self.tabs["Params"]:
             self.reset_params = gui.add_button("Reset to paper defaults")
+            self.save_params = gui.add_button(
+                "Save current parameters", hint="download the planner and every slider as a "
+                "preset YAML file (mcdwa run/bench --planner file.yaml, REST, Load)")
+            self.load_params = gui.add_upload_button(
+                "Load parameters", mime_type=".yaml,.yml",
+                hint="a preset YAML file (saved here, by mcdwa tune, or written by hand)")
+            self.params_note = gui.add_markdown("")
             specs = parameter_specs()
             titles = dict.fromkeys([*FOLDER_OF_GROUP.values(),
                                     *(folder_of(spec["group"]) for spec in specs.values())])
@@ -293,6 +300,9 @@ class Gui:
         self.camera.on_update(lambda e: self._guard(setattr, self.settings, "camera_view",
                                                     e.target.value))
         self.reset_params.on_click(lambda _: self._guard(self._on_reset_params))
+        self.save_params.on_click(lambda e: self._guard(self._on_save_params, e.client))
+        self.load_params.on_upload(lambda e: self._guard(self._on_load_params,
+                                                         e.target.value))
         self.history.on_update(lambda e: self._user(e, viewer.freeze, int(e.target.value)))
         self.history_buttons.on_click(lambda e: self._guard(
             viewer.freeze, None) if e.target.value == HISTORY_ACTIONS[0]
@@ -424,6 +434,23 @@ class Gui:
     def _on_reset_params(self) -> None:
         self.pg.reset_params()
         self.sync_params()
+
+    def _on_save_params(self, client: Any) -> None:
+        filename, text = self.pg.preset_yaml()
+        if client is not None:
+            client.send_file_download(filename, text.encode("utf-8"))
+        self.params_note.content = f"Saved `{filename}`."
+
+    def _on_load_params(self, upload: Any) -> None:
+        try:
+            name = self.pg.load_preset_yaml(upload.content.decode("utf-8"), upload.name)
+        except (ValueError, UnicodeDecodeError) as error:  # PresetError is a ValueError
+            self.params_note.content = f"**Not loaded:** {error}"
+            return
+        self.planner.options = tuple(PRESETS)
+        self.params_note.content = f"Loaded `{upload.name}` as planner **{name}**."
+        self.build_weights()
+        self.sync()
 
     def _explain(self, step: int | None) -> None:
         self.viewer.set_playing(False)

@@ -18,7 +18,7 @@ import math
 import threading
 from collections import deque
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import wraps
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,12 @@ from mcdwa import (
     parameter_specs,
 )
 from mcdwa.dwa.evaluate import edge_clearance
+from mcdwa.dwa.presets import (
+    SHIPPED_PRESETS,
+    preset_from_yaml,
+    preset_to_yaml,
+    register_preset,
+)
 from mcdwa.experiments.sim import RUNNING, Simulation, check_max_steps, check_point
 from mcdwa.maps.bundled import bundled_maps, resolve_map
 from mcdwa.maps.obstacles import MovingObstacle
@@ -351,6 +357,27 @@ class Playground:
         for name, ghost in self.ghosts.items():
             ghost.planner = make_planner(name, **self._shared_overrides())
         self._replan_preview()
+
+    def preset_yaml(self) -> tuple[str, str]:
+        """(file name, YAML text): the current planner and every slider as a preset file,
+        named ``<planner>-custom`` so loading it back never replaces a shipped preset."""
+        name = self.planner_name.removesuffix("-custom") + "-custom"
+        return f"{name}.yaml", preset_to_yaml(self.planner.to_preset(name=name))
+
+    @_locked
+    def load_preset_yaml(self, text: str, source: str) -> str:
+        """Register an uploaded preset file and run it as it is (its parameters replace the
+        sliders' overrides); a shipped preset's name gets ``-loaded`` appended. Returns
+        the planner name. Raises PresetError naming the file and the key."""
+        preset = preset_from_yaml(text, source=source)
+        if preset.name in SHIPPED_PRESETS:
+            preset = replace(preset, name=f"{preset.name}-loaded")
+        register_preset(preset)
+        self.planner_name, self.planner, self.overrides = preset.name, make_planner(preset), {}
+        for name, ghost in self.ghosts.items():
+            ghost.planner = make_planner(name, **self._shared_overrides())
+        self._replan_preview()
+        return preset.name
 
     @_locked
     def set_planner(self, name: str) -> None:
