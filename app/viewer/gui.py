@@ -208,13 +208,14 @@ class Gui:
 
         with self.tabs["Params"]:
             self.reset_params = gui.add_button("Reset to paper defaults")
-            self.save_params = gui.add_button(
-                "Save current parameters", hint="download the planner and every slider as a "
-                "preset YAML file (mcdwa run/bench --planner file.yaml, REST, Load)")
-            self.load_params = gui.add_upload_button(
-                "Load parameters", mime_type=".yaml,.yml",
-                hint="a preset YAML file (saved here, by mcdwa tune, or written by hand)")
-            self.params_note = gui.add_markdown("")
+            with gui.add_folder("Preset file: save / load", expand_by_default=False):
+                self.save_params = gui.add_button(
+                    "Save current parameters", hint="download the planner and every slider "
+                    "as a preset YAML file (mcdwa run/bench --planner file.yaml, REST, Load)")
+                self.load_params = gui.add_upload_button(
+                    "Load parameters", mime_type=".yaml,.yml",
+                    hint="a preset YAML file (saved here, by mcdwa tune, or written by hand)")
+                self.params_note = gui.add_markdown("")
             specs = parameter_specs()
             titles = dict.fromkeys([*FOLDER_OF_GROUP.values(),
                                     *(folder_of(spec["group"]) for spec in specs.values())])
