@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import shlex
 import sys
@@ -84,6 +85,13 @@ def find_maps(patterns: Sequence[str]) -> list[Path]:
 
 MAX_SEEDS = 1000  # seeds per run
 MAX_SEED = 2**32 - 1
+
+
+def map_paths_of(args: argparse.Namespace) -> list[Path]:
+    """The maps of ``--maps`` or of the bundled ``--split`` (default train), not both."""
+    if args.maps and args.split:
+        raise ValueError("give --maps or --split, not both")
+    return find_maps(args.maps or [str(split_dir(args.split or "train"))])
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -199,10 +207,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from mcdwa.experiments.aggregate import aggregate, default_reference
     from mcdwa.experiments.output import summary_markdown, to_jsonable, write_outputs
 
-    if args.maps and args.split:
-        raise ValueError("give --maps or --split, not both")
-    patterns = args.maps or [str(split_dir(args.split or "train"))]
-    map_paths = find_maps(patterns)
+    map_paths = map_paths_of(args)
     seeds = parse_seeds(args.seeds)
     overrides = parse_overrides(args.set)
     variants = []
@@ -275,9 +280,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from mcdwa.experiments.bench import make_tasks, run_tasks
     from mcdwa.experiments.output import summary_markdown
 
-    if args.maps and args.split:
-        raise ValueError("give --maps or --split, not both")
-    maps = find_maps(args.maps or [str(split_dir(args.split or "train"))])
+    maps = map_paths_of(args)
     seeds = parse_seeds(args.seeds)
     if args.address and args.executor != "ray":
         raise ValueError("--address needs --executor ray")
@@ -316,7 +319,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     try:
         study = tune.run_study(request, progress=progress)
     except KeyboardInterrupt:
-        study = tune.open_study(tune.TuneRequest(**{**request.__dict__, "resume": True}))
+        study = tune.open_study(dataclasses.replace(request, resume=True))
         files = tune.write_outputs(study, request)
         print(f"\nmcdwa tune: interrupted; finished trials are kept in {request.out}/study.db "
               f"(continue with --resume); wrote {', '.join(map(str, files.values()))}",

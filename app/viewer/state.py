@@ -354,8 +354,7 @@ class Playground:
         """Back to the planner's paper defaults (plus the command line's overrides)."""
         self.overrides = dict(self.base_overrides)
         self.planner = make_planner(self.planner_name, **self.overrides)
-        for name, ghost in self.ghosts.items():
-            ghost.planner = make_planner(name, **self._shared_overrides())
+        self._rebuild_ghosts()
         self._replan_preview()
 
     def preset_yaml(self) -> tuple[str, str]:
@@ -374,8 +373,7 @@ class Playground:
             preset = replace(preset, name=f"{preset.name}-loaded")
         register_preset(preset)
         self.planner_name, self.planner, self.overrides = preset.name, make_planner(preset), {}
-        for name, ghost in self.ghosts.items():
-            ghost.planner = make_planner(name, **self._shared_overrides())
+        self._rebuild_ghosts()
         self._replan_preview()
         return preset.name
 
@@ -390,6 +388,11 @@ class Playground:
         planner = make_planner(name, **kept)
         self.planner_name, self.planner, self.overrides = name, planner, kept
         self._replan_preview()
+
+    def _rebuild_ghosts(self) -> None:
+        """Every ghost's planner anew with the shared overrides only."""
+        for name, ghost in self.ghosts.items():
+            ghost.planner = make_planner(name, **self._shared_overrides())
 
     def _shared_overrides(self) -> dict[str, Any]:
         return {k: v for k, v in self.overrides.items() if _shared(k)}

@@ -336,17 +336,20 @@ def run_study(request: TuneRequest, *, progress: Progress | None = None):
     return study
 
 
-def _complete(study) -> int:
+def _done(study) -> list:
+    """The study's complete trials."""
     import optuna
 
-    return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def _complete(study) -> int:
+    return len(_done(study))
 
 
 def best_trial(study, objective: Objective):
     """The lexicographic best complete trial (None before any)."""
-    import optuna
-
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    done = _done(study)
     if not done:
         return None
     return max(done, key=lambda t: (objective.key(t.values), -t.number))
@@ -357,11 +360,6 @@ def describe(objective: Objective, values: Sequence[float]) -> str:
                                                                       strict=True))
 
 
-def tuned_planner(request: TuneRequest, params: dict[str, Any]) -> Planner:
-    base = make_planner(request.planner)
-    return base.with_params(**params)
-
-
 def write_outputs(study, request: TuneRequest) -> dict[str, Path]:
     """``best.yaml`` (a preset file), ``trials.csv`` (one row per trial)."""
     import optuna
@@ -370,7 +368,7 @@ def write_outputs(study, request: TuneRequest) -> dict[str, Path]:
     files: dict[str, Path] = {}
     if best is not None:
         base = make_planner(request.planner)
-        preset = tuned_planner(request, best.params).to_preset(
+        preset = base.with_params(**best.params).to_preset(
             name=f"{base.name}-tuned",
             description=f"{base.description} [tuned by mcdwa tune: trial {best.number}, "
                         f"{describe(request.objective, best.values)} on "
@@ -401,7 +399,7 @@ def write_report(study, request: TuneRequest, *, episodes_per_second: float | No
     import matplotlib.pyplot as plt
     import optuna
 
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    done = _done(study)
     best = best_trial(study, request.objective)
     default = next((t for t in done if t.user_attrs.get("default")), None)
     primary, sign = request.objective.metrics[0]
