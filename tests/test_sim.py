@@ -244,3 +244,67 @@ def test_a_bad_start_or_goal_names_its_field(start, goal, field, code):
         Simulation(grid, start, goal, make_planner("dwa"))
     assert (raised.value.field, raised.value.code) == (field, code)
     assert str(raised.value).startswith(field)
+
+
+def test_rewind_replays_the_same_cycles():
+    """Rewound to cycle 6 of 14, the simulation plans and executes cycles 6.. exactly as the
+    first time (state, history, obstacles and clock restored), counters cut to 6."""
+    grid = moving_map()
+    planner = make_planner("mc-dwa", **SMALL)
+    simulation = Simulation(grid, grid.start, grid.goal, planner, max_steps=14, seed=2)
+    first = [simulation.step() for _ in range(14)]
+    assert simulation.done and simulation.reason == "max_steps"
+    history = simulation.history
+    times = simulation.planning_times[:6]
+    simulation.rewind(6)
+    assert not simulation.done and simulation.steps == 6
+    np.testing.assert_array_equal(simulation.state, history.states[6])
+    assert simulation.time == pytest.approx(6 * planner.params.dt)
+    assert simulation.planning_times == times
+    assert simulation.no_admissible_steps == sum(d.status != "ok" for d in first[:6])
+    again = [simulation.step() for _ in range(8)]
+    for old, new in zip(first[6:], again, strict=True):
+        np.testing.assert_array_equal(new.total, old.total)
+        np.testing.assert_array_equal(new.rollouts, old.rollouts)
+    np.testing.assert_array_equal(simulation.history.states, history.states)
+    np.testing.assert_array_equal(simulation.history.obstacle_positions,
+                                  history.obstacle_positions)
+    assert simulation.reason == "max_steps"
+
+
+def test_rewind_restores_the_goal_and_clock_of_that_cycle():
+    grid = open_map()
+    path = np.array([[3.0, 10.0], [13.0, 10.0]])
+    simulation = Simulation(grid, (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"),
+                            path=path, start_time=1.0)
+    for _ in range(3):
+        simulation.step()
+    simulation.set_goal((13.0, 12.0), np.array([[3.5, 10.0], [13.0, 12.0]]))
+    simulation.planner = make_planner("dwa", dt=0.2)  # the clock now counts 0.2 s a cycle
+    for _ in range(2):
+        simulation.step()
+    assert simulation.time == pytest.approx(1.0 + 3 * 0.1 + 2 * 0.2)
+    simulation.rewind(4)  # after the goal change, with dt = 0.2 s since cycle 3
+    np.testing.assert_array_equal(simulation.goal, [13.0, 12.0])
+    assert simulation.time == pytest.approx(1.0 + 3 * 0.1 + 0.2)
+    simulation.rewind(2)  # before it: the first goal and path, the clock at 1.2 s
+    np.testing.assert_array_equal(simulation.goal, [13.0, 10.0])
+    np.testing.assert_array_equal(simulation.path, path)
+    assert simulation.time == pytest.approx(1.0 + 2 * 0.1)
+    simulation.step()  # now with dt = 0.2 s
+    assert simulation.time == pytest.approx(1.2 + 0.2)
+    simulation.rewind(0)
+    assert simulation.steps == 0 and simulation.time == 1.0
+    assert len(simulation.history.states) == 1
+
+
+@pytest.mark.parametrize("steps", [-1, 4, 1.5, True, "2"])
+def test_rewind_out_of_range_is_refused(steps):
+    grid = open_map()
+    simulation = Simulation(grid, (3.0, 10.0, 0.0), (13.0, 10.0), make_planner("dwa"),
+                            path=np.array([[3.0, 10.0], [13.0, 10.0]]))
+    for _ in range(3):
+        simulation.step()
+    with pytest.raises(ValueError, match=r"rewind to a cycle in \[0, 3\]"):
+        simulation.rewind(steps)
+    assert simulation.steps == 3

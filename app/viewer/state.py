@@ -78,7 +78,6 @@ class CycleRecord:
     decision : Decision
     params : Params
     goal : ndarray of shape (2,), path : ndarray of shape (M, 2)
-    no_admissible_steps : int, the simulation's count before this cycle
     """
 
     step: int
@@ -91,7 +90,6 @@ class CycleRecord:
     params: Params
     goal: np.ndarray
     path: np.ndarray
-    no_admissible_steps: int
 
 
 def cycle_series(record: CycleRecord, grid: GridMap) -> dict[str, float]:
@@ -109,28 +107,6 @@ def cycle_series(record: CycleRecord, grid: GridMap) -> dict[str, float]:
     for key in decision.term_keys:
         row[f"term:{key}"] = float(decision.weighted[key][best]) if best >= 0 else math.nan
     return row
-
-
-def rewind(simulation: Simulation, record: CycleRecord) -> None:
-    """Put ``simulation`` back to the moment before ``record``'s cycle was executed.
-
-    The trajectory, commands, obstacle track and counters are cut to ``record.step``
-    and the goal and path restored, so its next :meth:`~Simulation.decision` plans from
-    the recorded state with the same context (history, obstacles, clock). This edits the
-    simulation's internal lists (there is no public rewind; the viewer tests check that
-    the decision after a rewind equals the recorded one).
-    """
-    step = record.sim_step
-    simulation._states = simulation._states[:step + 1]
-    simulation._commands = simulation._commands[:step]
-    simulation._obstacle_track = simulation._obstacle_track[:step + 1]
-    simulation.planning_times = simulation.planning_times[:step]
-    simulation.no_admissible_steps = record.no_admissible_steps
-    simulation.reason = None
-    simulation.goal, simulation.path = record.goal.copy(), record.path
-    if simulation._clock[1] > step:
-        simulation._clock = (record.time, step)
-    simulation._preview = None
 
 
 def _locked(method: Callable) -> Callable:
@@ -530,7 +506,7 @@ class Playground:
                     time=simulation.time, state=simulation.state,
                     obstacles=simulation.obstacle_array(), decision=simulation.decision(),
                     params=simulation.planner.params, goal=simulation.goal,
-                    path=simulation.path, no_admissible_steps=simulation.no_admissible_steps)
+                    path=simulation.path)
                 self.records.setdefault(key, deque(maxlen=HISTORY_CYCLES)).append(record)
                 self.series.setdefault(key, []).append(cycle_series(record, self.grid))
                 simulation.step()
@@ -571,7 +547,7 @@ class Playground:
         for key, simulation in self._runs().items():
             record = self.record(step, key)
             if record is not None and record.simulation == id(simulation):
-                rewind(simulation, record)
+                simulation.rewind(record.sim_step)
                 records = self.records[key]
                 while records and records[-1].step >= step:
                     records.pop()

@@ -327,6 +327,8 @@ class Simulation:
     obstacles : tuple of MovingObstacle (phases seeded), obstacle_radii : ndarray of shape (J,)
     planning_times : list of float, s per executed cycle
     no_admissible_steps : int, executed cycles without an admissible candidate
+
+    :meth:`rewind` goes back to an earlier cycle of the episode.
     """
 
     def __init__(self, grid: GridMap, start: Any, goal: Any, planner: Planner, *,
@@ -354,10 +356,12 @@ class Simulation:
         self._commands: list[np.ndarray] = []
         self._obstacle_track: list[np.ndarray] = [positions]
         self.planning_times: list[float] = []
-        self.no_admissible_steps = 0
+        self._no_admissible: list[bool] = []  # per executed cycle
         self.reason: str | None = None
         # time = origin + (steps - steps at origin) * dt: k * dt exactly while dt is unchanged
         self._clock = (float(start_time), 0)
+        self._times = [float(start_time)]  # per state, s
+        self._goals = [(0, self.goal, self.path)]  # (steps when set, goal, path), for rewind
         self._preview: tuple[Decision, float] | None = None  # (decision, planning time s)
 
     # ------------------------------------------------------------ settings
@@ -396,6 +400,7 @@ class Simulation:
         if path is None:
             path = self.planner.plan_path(self.grid, self.state[:2], goal)
         self.goal, self.path = goal, np.asarray(path, dtype=float)
+        self._goals.append((self.steps, self.goal, self.path))
         self._preview = None
 
     # --------------------------------------------------------------- state
@@ -412,6 +417,11 @@ class Simulation:
     def state(self) -> np.ndarray:
         """The current [x, y, yaw, v, yaw_rate], ndarray of shape (5,)."""
         return self._states[-1]
+
+    @property
+    def no_admissible_steps(self) -> int:
+        """Executed cycles without an admissible candidate."""
+        return sum(self._no_admissible)
 
     @property
     def time(self) -> float:
@@ -473,7 +483,7 @@ class Simulation:
         assert self._preview is not None
         self.planning_times.append(self._preview[1])
         self._preview = None
-        self.no_admissible_steps += decision.status != "ok"
+        self._no_admissible.append(decision.status != "ok")
         params = self.planner.params
         now = self.time
         positions, _, radii = obstacle_states(self.obstacles, now)
@@ -483,12 +493,44 @@ class Simulation:
         self._commands.append(decision.command.copy())
         self._states.append(state)
         self._obstacle_track.append(next_positions)
+        self._times.append(self.time)
         self.reason = "collision" if collided else episode_end(
             self._states, swept, self.goal, goal_tolerance=self.goal_tolerance,
             stuck_steps=self.stuck_steps, stuck_distance=self.stuck_distance)
         if self.reason is None and self.steps >= self.max_steps:
             self.reason = "max_steps"
         return decision
+
+    def rewind(self, steps: int) -> None:
+        """Go back to the moment after ``steps`` executed cycles (0: the start), as if the
+        later cycles had never run.
+
+        The trajectory, commands, obstacle track, planning times and counters are cut to
+        ``steps``; the goal and path are those the cycle ``steps`` planned with, the
+        obstacles' clock reads the time it read then, and an ended episode runs again. So
+        the next :meth:`decision` plans from the same state with the same context (the two
+        previous states, the obstacles, the path): with the same planner it is the cycle
+        that ran then; with another (other weights, say), that cycle replanned. The planner
+        stays the current one.
+
+        Raises
+        ------
+        ValueError
+            ``steps`` is not an integer in [0, :attr:`steps`].
+        """
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) \
+                or not 0 <= steps <= self.steps:
+            raise ValueError(f"steps = {steps!r}: rewind to a cycle in [0, {self.steps}]")
+        steps = int(steps)
+        del self._states[steps + 1:], self._obstacle_track[steps + 1:], self._times[steps + 1:]
+        del self._commands[steps:], self.planning_times[steps:], self._no_admissible[steps:]
+        while self._goals[-1][0] > steps:
+            self._goals.pop()
+        _, self.goal, self.path = self._goals[-1]
+        if self._clock[1] > steps:  # dt changed since: count from the time then
+            self._clock = (self._times[steps], steps)
+        self.reason = None
+        self._preview = None
 
     def _check_running(self) -> None:
         if self.done:
