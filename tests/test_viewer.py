@@ -765,3 +765,98 @@ def test_save_and_load_parameters_round_trip(viewer, registered_presets):
     gui._on_load_params(SimpleNamespace(name="bad.yaml", content=b"terms: [{term: warp}]"))
     assert "Not loaded" in gui.params_note.content and "warp" in gui.params_note.content
     assert playground.planner_name == "mc-dwa-loaded"
+
+
+# ------------------------------------------------- pinning by a cell of the (v, ω) card
+def test_a_figure_pixel_names_the_cell_painted_there(playground):
+    from app.viewer.figures import cell_at, figure_axes
+
+    for _ in range(5):
+        playground.step()
+    decision, params = playground.decision, playground.planner.params
+    state, window = playground.main.state, decision.window
+    for zoom in (False, True):
+        axes = figure_axes(decision, params, state, zoom=zoom)
+        limits = axes.limits
+        for k, (v, w) in enumerate(decision.controls):  # each sample's own point -> it
+            col, row = axes.pixel(w, v)
+            assert (int(round(row)), int(round(col))) == figure_pixel(params, v, w,
+                                                                      limits=limits)
+            assert cell_at(decision, params, axes, col, row) == k
+            np.testing.assert_allclose(axes.velocity(col, row), (w, v))
+    axes = figure_axes(decision, params, state)
+    # ω samples lo + j * step, j = 0..8; cells change half-way between two samples
+    step = (window.yaw_rate_hi - window.yaw_rate_lo) / 8
+    v_mid = decision.controls[2 * 9, 0]  # v of row i = 2
+    for offset, column_index in ((3.4, 3), (3.6, 4)):
+        col, row = axes.pixel(window.yaw_rate_lo + offset * step, v_mid)
+        assert cell_at(decision, params, axes, col, row) == 2 * 9 + column_index
+    assert window.v_hi < params.v_max - 0.3  # the top of V_s has no cell...
+    col, row = axes.pixel(0.0, params.v_max - 0.1)
+    assert cell_at(decision, params, axes, col, row) is None
+    col, row = axes.pixel(0.0, v_mid)  # ...and a grid the figure does not draw has none
+    assert cell_at(decision, params, axes, col, row, v_samples=4) is None
+
+
+def test_the_window_card_maps_a_click_ray_to_its_figure_pixel():
+    from app.viewer.state import CARD_Z, window_card
+
+    size = (380, 300)
+    # camera looking along +y: the card's top is +y, its ω axis +x; it lies left of the
+    # robot: centre = robot - (radius 0.2 + gap 1.5 + half width 2.0) x + 1.0 y
+    card = window_card((10.0, 5.0), (0.0, 2.0), 0.2, 300 / 380)
+    np.testing.assert_allclose(card.centre, [6.3, 6.0])
+    assert card.height == pytest.approx(4.0 * 300 / 380)
+    # pixel (95, 75): x = (95/380 - 0.5) 4 = -1 m, y = (0.5 - 75/300) h = h / 4
+    target = np.array([5.3, 6.0 + card.height / 4, CARD_Z])
+    np.testing.assert_allclose(card.world(95, 75, size), target)
+    camera = np.array([8.0, -3.0, 9.0])
+    np.testing.assert_allclose(card.figure_pixel(camera, target - camera, size), (95, 75))
+    beside = target - np.array([1.5, 0.0, 0.0])  # 0.5 m beyond the card's left edge
+    assert card.figure_pixel(camera, beside - camera, size) is None
+    assert card.figure_pixel(camera, (0.0, 0.0, 1.0), size) is None  # looking up
+    # looking along +x: the card's top is +x, it lies on the robot's +y side
+    card = window_card((10.0, 5.0), (1.0, 0.0), 0.2, 300 / 380)
+    np.testing.assert_allclose(card.centre, [11.0, 8.7])
+    assert card.yaw == pytest.approx(-np.pi / 2)
+    np.testing.assert_allclose(card.world(380, 0, size)[:2],
+                               [11.0 + card.height / 2, 8.7 - 2.0])  # top right corner
+
+
+def test_a_click_on_a_cell_of_the_card_pins_its_candidate(viewer):
+    from types import SimpleNamespace
+
+    from app.viewer.figures import PIN_RGB
+
+    playground, settings = viewer.playground, viewer.settings
+    for _ in range(5):
+        playground.step()
+    settings.window_in_scene = True
+    viewer.draw()
+    card_handle = viewer.layers.card_handle
+    card, decision, params, axes = viewer._card_shown
+    assert card_handle.visible and card_handle.image.shape == (300, 380, 3)
+    k = next(i for i in range(len(decision.controls))
+             if i not in (decision.best, decision.runner_up))
+    v, w = decision.controls[k]
+    target = card.world(*axes.pixel(w, v), axes.size)
+    camera = target + np.array([0.0, -6.0, 9.0])
+
+    def click(point):
+        return SimpleNamespace(ray_origin=tuple(camera), ray_direction=tuple(point - camera))
+
+    goal = playground.goal.copy()
+    viewer._on_click(click(target), "goal")  # the scene's own click on the card: ignored
+    np.testing.assert_array_equal(playground.goal, goal)
+    viewer._on_card_click(click(target))
+    assert settings.pinned == k and viewer.gui.pin_number.value == k
+    viewer.draw()
+    assert f"pinned</b> #{k}" in viewer.gui.breakdown.content
+    assert (viewer.gui.vspace.image == PIN_RGB).all(axis=2).any()  # the cell outlined
+    np.testing.assert_array_equal(card_handle.image, viewer.gui.vspace.image[::-1])
+    top = card.world(axes.size[0] / 2, 12, axes.size)  # V_s above the window: no cell
+    viewer._on_card_click(click(top))
+    assert settings.pinned == k and "no candidate there" in viewer.gui.message.content
+    settings.window_in_scene = False
+    viewer.draw()
+    assert not card_handle.visible and viewer._card_shown is None

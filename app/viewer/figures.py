@@ -11,6 +11,7 @@ chosen cell outlined in black and a pinned one in magenta.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,10 +39,98 @@ def nice_ticks(low: float, high: float, count: int = 5) -> np.ndarray:
     return np.arange(first, high + 1e-9 * span, step)
 
 
+MARGINS = (52, 12, 10, 38)  # left, right, top, bottom, pixels
+FIGURE_SIZE = (380, 300)  # width, height, pixels
+
+
+@dataclass(frozen=True)
+class FigureAxes:
+    """Where (ω, v) lands in a figure image: ω along the columns, v up the rows.
+
+    Attributes
+    ----------
+    limits : (ω_lo, ω_hi, v_lo, v_hi), rad/s and m/s, the part of the space on the axes
+    size : (width, height), pixels
+    """
+
+    limits: tuple[float, float, float, float]
+    size: tuple[int, int] = FIGURE_SIZE
+
+    @property
+    def _frame(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """(left, top, plot width, plot height, ω at the left, ω at the right, v at the
+        bottom, v at the top): the limits padded 4 % each way."""
+        left, right, top, bottom = MARGINS
+        w_lo, w_hi, v_lo, v_hi = self.limits
+        pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * max(v_hi - v_lo, 1e-6)
+        return (left, top, self.size[0] - left - right, self.size[1] - top - bottom,
+                w_lo - pad_w, w_hi + pad_w, v_lo - pad_v, v_hi + pad_v)
+
+    def pixel(self, yaw_rate: Any, v: Any) -> tuple[Any, Any]:
+        """(column, row) of (ω, v); array-like in, same shape out (floats, pixel units)."""
+        left, top, plot_w, plot_h, x0, x1, y0, y1 = self._frame
+        return (left + (np.asarray(yaw_rate) - x0) / (x1 - x0) * plot_w,
+                top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h)
+
+    def velocity(self, column: Any, row: Any) -> tuple[Any, Any]:
+        """(ω, v) at pixel (column, row): the inverse of :meth:`pixel`."""
+        left, top, plot_w, plot_h, x0, x1, y0, y1 = self._frame
+        return (x0 + (np.asarray(column) - left) / plot_w * (x1 - x0),
+                y1 - (np.asarray(row) - top) / plot_h * (y1 - y0))
+
+
+def figure_axes(decision: Decision, params: Any, state: np.ndarray, *, zoom: bool = False,
+                size: tuple[int, int] = FIGURE_SIZE) -> FigureAxes:
+    """The axes of :func:`velocity_space_figure` for these arguments: all of V_s, or the
+    dynamic window (:func:`zoom_limits`) with ``zoom``."""
+    limits = (zoom_limits(decision, params, state) if zoom else
+              (params.yaw_rate_min, params.yaw_rate_max, params.v_min, params.v_max))
+    return FigureAxes(tuple(float(x) for x in limits), size)
+
+
+def _sample_index(value: Any, lo: float, hi: float, count: int, limit_lo: float,
+                  limit_hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The sample of the axis ``count`` samples over [lo, hi] (linspace) nearest ``value``,
+    and whether ``value`` lies on that sample's cell (the half-way lines between samples,
+    half a step beyond the ends, cut to the limits [limit_lo, limit_hi]; one sample's
+    cell is the span widened by 2 % of the limits).
+
+    Returns
+    -------
+    index : ndarray of int, same shape as ``value``, in [0, count - 1]
+    inside : ndarray of bool, same shape
+    """
+    value = np.asarray(value, float)
+    step = (hi - lo) / max(count - 1, 1)
+    half = step / 2 if count > 1 else 0.02 * (limit_hi - limit_lo)
+    index = np.rint((value - lo) / step) if count > 1 else np.zeros(value.shape)
+    inside = ((value >= lo - half) & (value <= hi + half)
+              & (value >= limit_lo) & (value <= limit_hi))
+    return np.clip(index, 0, count - 1).astype(int), inside
+
+
+def cell_at(decision: Decision, params: Any, axes: FigureAxes, column: float, row: float, *,
+            v_samples: int | None = None, yaw_rate_samples: int | None = None) -> int | None:
+    """The candidate whose cell :func:`velocity_space_figure` paints at pixel (column, row)
+    of a figure with these ``axes``, or None (no cell there, or the candidates are not one
+    ``v_samples`` x ``yaw_rate_samples`` grid). Sampling defaults: ``params``' own."""
+    n_v = v_samples or params.v_samples
+    n_w = yaw_rate_samples or params.yaw_rate_samples
+    if len(decision.controls) != n_v * n_w or n_v < 1 or n_w < 1:
+        return None
+    window = decision.window
+    yaw_rate, v = axes.velocity(column, row)
+    j, inside_w = _sample_index(yaw_rate, window.yaw_rate_lo, window.yaw_rate_hi, n_w,
+                                params.yaw_rate_min, params.yaw_rate_max)
+    i, inside_v = _sample_index(v, window.v_lo, window.v_hi, n_v, params.v_min, params.v_max)
+    return int(i * n_w + j) if inside_w and inside_v else None
+
+
 def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                           pinned: int | None = None, stage: int = FULL,
                           v_samples: int | None = None, yaw_rate_samples: int | None = None,
-                          size: tuple[int, int] = (380, 300), zoom: bool = False) -> np.ndarray:
+                          size: tuple[int, int] = FIGURE_SIZE,
+                          zoom: bool = False) -> np.ndarray:
     """Fox's figure of one cycle as an RGB image.
 
     Parameters
@@ -65,23 +154,21 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     Returns
     -------
     ndarray of shape (height, width, 3), uint8
+        Pixel (column, row) of (ω, v) as :func:`figure_axes` says; :func:`cell_at`
+        names the candidate painted at a pixel.
     """
     width, height = size
-    left, right, top, bottom = 52, 12, 10, 38
-    plot_w, plot_h = width - left - right, height - top - bottom
     w_lo, w_hi = params.yaw_rate_min, params.yaw_rate_max  # V_s
     v_lo, v_hi = params.v_min, params.v_max
-    axes = (w_lo, w_hi, v_lo, v_hi) if not zoom else zoom_limits(decision, params, state)
-    pad_w, pad_v = 0.04 * (axes[1] - axes[0]), 0.04 * max(axes[3] - axes[2], 1e-6)
-    x0, x1, y0, y1 = axes[0] - pad_w, axes[1] + pad_w, axes[2] - pad_v, axes[3] + pad_v
+    axes = figure_axes(decision, params, state, zoom=zoom, size=size)
 
     def px(w: Any) -> Any:
-        return left + (np.asarray(w) - x0) / (x1 - x0) * plot_w
+        return axes.pixel(w, 0.0)[0]
 
     def py(v: Any) -> Any:
-        return top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h
+        return axes.pixel(0.0, v)[1]
 
-    image = _axes(*axes, width, height).copy()  # V_s (or the zoomed part of it), ticks, units
+    image = _axes(*axes.limits, width, height).copy()  # V_s (or its zoomed part), ticks, units
     ix0, ix1 = int(round(px(w_lo))), int(round(px(w_hi)))
     iy0, iy1 = int(round(py(v_hi))), int(round(py(v_lo)))
     n_v = v_samples or params.v_samples
@@ -91,22 +178,10 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     if stage >= 4 and grid_ok:  # cells, vectorised over pixels: pixel -> nearest sample
         colors = _cell_colors(decision, stage)
         window = decision.window
-        step_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1)
-        step_v = (window.v_hi - window.v_lo) / max(n_v - 1, 1)
-        half_w = step_w / 2 if n_w > 1 else 0.02 * (w_hi - w_lo)
-        half_v = step_v / 2 if n_v > 1 else 0.02 * (v_hi - v_lo)
-        cols = np.arange(width)
-        rows = np.arange(height)
-        w_of = x0 + (cols - left) / plot_w * (x1 - x0)
-        v_of = y1 - (rows - top) / plot_h * (y1 - y0)
-        j = np.rint((w_of - window.yaw_rate_lo) / step_w) if n_w > 1 else np.zeros(width)
-        i = np.rint((v_of - window.v_lo) / step_v) if n_v > 1 else np.zeros(height)
-        inside_w = (w_of >= window.yaw_rate_lo - half_w) & (w_of <= window.yaw_rate_hi + half_w)
-        inside_v = (v_of >= window.v_lo - half_v) & (v_of <= window.v_hi + half_v)
-        j = np.clip(j, 0, n_w - 1).astype(int)
-        i = np.clip(i, 0, n_v - 1).astype(int)
-        inside_v &= (v_of >= v_lo) & (v_of <= v_hi)  # a cell never reaches outside V_s
-        inside_w &= (w_of >= w_lo) & (w_of <= w_hi)
+        w_of, v_of = axes.velocity(np.arange(width), np.arange(height))
+        j, inside_w = _sample_index(w_of, window.yaw_rate_lo, window.yaw_rate_hi, n_w,
+                                    w_lo, w_hi)
+        i, inside_v = _sample_index(v_of, window.v_lo, window.v_hi, n_v, v_lo, v_hi)
         rows, cols = np.flatnonzero(inside_v), np.flatnonzero(inside_w)
         if len(rows) and len(cols):  # the cells cover one rectangle: two gathers fill it
             grid = colors.reshape(n_v, n_w, 3)
@@ -171,16 +246,15 @@ def _axes(w_lo: float, w_hi: float, v_lo: float, v_hi: float, width: int,
           height: int) -> np.ndarray:
     """The figure's static part for these limits: V_s filled, axes, ticks and units
     (text rendering is most of a figure's cost, so it is drawn once per limits)."""
-    left, right, top, bottom = 52, 12, 10, 38
-    plot_w, plot_h = width - left - right, height - top - bottom
-    pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * max(v_hi - v_lo, 1e-6)
-    x0, x1, y0, y1 = w_lo - pad_w, w_hi + pad_w, v_lo - pad_v, v_hi + pad_v
+    left, right, top, bottom = MARGINS
+    plot_w = width - left - right
+    axes = FigureAxes((w_lo, w_hi, v_lo, v_hi), (width, height))
 
     def px(w: Any) -> Any:
-        return left + (np.asarray(w) - x0) / (x1 - x0) * plot_w
+        return axes.pixel(w, 0.0)[0]
 
     def py(v: Any) -> Any:
-        return top + (y1 - np.asarray(v)) / (y1 - y0) * plot_h
+        return axes.pixel(0.0, v)[1]
 
     image = np.empty((height, width, 3), np.uint8)
     image[:] = BACKGROUND

@@ -17,6 +17,7 @@ from mcdwa import CONSTRAINTS, Decision, GridMap, Params, Planner
 from mcdwa.dwa.rescore import rescore
 
 from .colours import _number, quantities
+from .figures import FigureAxes
 from .settings import ViewSettings
 from .state import RUNNING, Playground, outcome_of
 
@@ -69,6 +70,8 @@ class Frame:
     pinned: int | None = None
     margins: dict[str, dict] | None = None
     sensitivity: dict[str, Any] | None = None
+    figure: np.ndarray | None = None  # the (v, ω) figure, (H, W, 3) uint8
+    figure_axes: FigureAxes | None = None
 
 
 def rescored(decision: Decision, planner: Planner) -> tuple[Decision, str]:

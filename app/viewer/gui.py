@@ -38,7 +38,6 @@ from .colours import (
     swatch,
     vspace_caption,
 )
-from .figures import velocity_space_figure
 from .frame import EXPLAIN_STAGES, Frame, explain_text
 from .lessons import LESSONS
 from .scene import (
@@ -176,8 +175,12 @@ class Gui:
             self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
                                         label="velocity space (v, ω)", format="jpeg",
                                         jpeg_quality=92)  # 3x faster to encode than PNG
-            self.vspace_zoom = gui.add_checkbox("zoom on the window", False,
+            self.vspace_zoom = gui.add_checkbox("zoom on the window", self.settings.window_zoom,
                                                 hint="axes on V_d instead of all of V_s")
+            self.vspace_in_scene = gui.add_checkbox(
+                "show in the scene", self.settings.window_in_scene,
+                hint="lay this figure beside the robot in the 3D view: click a cell there to "
+                     "pin its candidate")
             self.vspace_caption = gui.add_html("")
             with gui.add_folder("Colouring", expand_by_default=False):
                 self.color_by = gui.add_dropdown("colour by", ["total"],
@@ -313,7 +316,10 @@ class Gui:
             self._explain, EXPLAIN_ACTIONS[e.target.value]))
         self.plot_quantity.on_update(lambda e: self._guard(self._forget_plots))
         self.sandbox_button.on_click(lambda e: self._guard(self._on_sandbox, e.client))
-        self.vspace_zoom.on_update(lambda e: viewer.request_redraw())
+        self.vspace_zoom.on_update(lambda e: self._guard(
+            setattr, self.settings, "window_zoom", bool(e.target.value)))
+        self.vspace_in_scene.on_update(lambda e: self._guard(
+            setattr, self.settings, "window_in_scene", bool(e.target.value)))
 
     # ---------------------------------------------------------- callbacks
     def _not_syncing(self, function: Any, *args: Any) -> None:
@@ -515,9 +521,7 @@ class Gui:
             self._set(self.color_by, wanted)
             self.breakdown.content = breakdown_table(decision, pinned=frame.pinned,
                                                      margins=frame.margins)
-            self.vspace.image = velocity_space_figure(
-                decision, frame.params, frame.state, pinned=frame.pinned,
-                stage=frame.stage or 9, zoom=bool(self.vspace_zoom.value))
+            self.vspace.image = frame.figure
             self.vspace.visible = True
             self.vspace_caption.content = vspace_caption(decision)
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,

@@ -11,6 +11,7 @@ everything, including the local path and the flat, translucent robot disc.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,7 @@ from .colours import (
     segments,
     speed_colors,
 )
+from .state import CARD_Z, WindowCard
 
 WALL_HEIGHT = 0.4  # m, height of the raised obstacle blocks
 MAX_IMAGE_PX = 2048  # longest side of the ground image after the integer upsample
@@ -131,9 +133,12 @@ def drawn_candidates(count: int, steps: int) -> np.ndarray:
 class SceneLayers:
     """Handles of the scene nodes; each ``draw_*`` replaces or moves one layer."""
 
-    def __init__(self, server: viser.ViserServer) -> None:
+    def __init__(self, server: viser.ViserServer, *,
+                 on_card_click: Callable[[Any], None] | None = None) -> None:
         self.server = server
         self.scene = server.scene
+        self.on_card_click = on_card_click
+        self.card_handle: Any = None
         self.obstacle_handles: list[Any] = []
         self.robot_handles: dict[str, Any] = {}
         self.candidate_handles: dict[str, Any] = {}  # node name -> the handle last drawn
@@ -301,6 +306,31 @@ class SceneLayers:
                                   np.full(len(decision.rollouts), ADMISSIBLE_Z)])
         self.scene.add_point_cloud("/explain/samples", points.astype(np.float32),
                                    colors=(20, 20, 20), point_size=0.03, point_shape="circle")
+
+    def draw_window_card(self, figure: np.ndarray | None, card: WindowCard | None) -> None:
+        """The (v, ω) figure (H, W, 3) as a flat card in the scene at ``card``, or hidden
+        (either None). A click on it (plain or ctrl) calls ``on_card_click(event)``."""
+        handle = self.card_handle
+        if figure is None or card is None:
+            if handle is not None and handle.visible:
+                handle.visible = False
+            return
+        image = np.ascontiguousarray(figure[::-1])  # viser puts image row 0 at the node's -y
+        pose = {"position": (*card.centre, CARD_Z), "wxyz": yaw_quaternion(card.yaw)}
+        if handle is None or (handle.render_width, handle.render_height) != (card.width,
+                                                                             card.height):
+            handle = self.scene.add_image("/window_card", image, render_width=card.width,
+                                          render_height=card.height, format="jpeg",
+                                          jpeg_quality=92, cast_shadow=False,
+                                          receive_shadow=False, **pose)
+            if self.on_card_click is not None:
+                handle.on_click(self.on_card_click)
+                handle.on_click(modifier="cmd/ctrl")(self.on_card_click)
+            self.card_handle = handle
+            return
+        handle.image = image
+        handle.position, handle.wxyz = pose["position"], pose["wxyz"]
+        handle.visible = True
 
 
 def nearest_candidate(decision: Decision, point: np.ndarray) -> int:

@@ -41,6 +41,11 @@ class ViewSettings:
         Candidate index whose per-term table and margins are shown, highlighted magenta.
     explain_stage : int
         0 = off, else stage 1..9 of explain-this-cycle.
+    window_zoom : bool
+        The (v, ω) figure's axes on the dynamic window instead of all of V_s.
+    window_in_scene : bool
+        Also lay the (v, ω) figure in the scene beside the robot, where a click on a
+        cell pins that candidate.
     """
 
     speed: float = 1.0
@@ -54,3 +59,5 @@ class ViewSettings:
     frozen_step: int | None = None
     pinned: int | None = None
     explain_stage: int = 0
+    window_zoom: bool = False
+    window_in_scene: bool = False

@@ -148,6 +148,75 @@ def ground_point(ray_origin: Any, ray_direction: Any, *, z: float = 0.0) -> np.n
     return origin[:2] + distance * direction[:2]
 
 
+#: The (v, ω) window card in the scene: width, m (height follows the figure's aspect),
+#: height above the ground (over the raised blocks and the obstacles), and how far its
+#: near edge keeps beside the robot's edge (the fan stays visible), m.
+CARD_WIDTH, CARD_Z, CARD_GAP = 4.0, 0.6, 1.5
+
+
+@dataclass(frozen=True)
+class WindowCard:
+    """The velocity-space figure laid flat in the scene, beside the robot, to be clicked.
+
+    The figure's top points along ``forward`` (the camera's view direction, so it reads
+    upright), its ω axis to the right of it; image column 0 is the card's left edge, row
+    0 its far (top) edge.
+
+    Attributes
+    ----------
+    centre : ndarray of shape (2,), m
+    forward : ndarray of shape (2,), unit vector
+    width, height : float, m
+    """
+
+    centre: np.ndarray
+    forward: np.ndarray
+    width: float
+    height: float
+
+    @property
+    def right(self) -> np.ndarray:
+        return np.array([self.forward[1], -self.forward[0]])
+
+    @property
+    def yaw(self) -> float:
+        """rad about +z taking the card's local +y (its top) to ``forward``."""
+        return math.atan2(self.forward[1], self.forward[0]) - math.pi / 2
+
+    def world(self, column: float, row: float, size: tuple[int, int]) -> np.ndarray:
+        """World (x, y, z) of pixel (column, row) of a figure of ``size`` (width, height)."""
+        x = (column / size[0] - 0.5) * self.width
+        y = (0.5 - row / size[1]) * self.height
+        return np.array([*(self.centre + x * self.right + y * self.forward), CARD_Z])
+
+    def figure_pixel(self, ray_origin: Any, ray_direction: Any,
+                     size: tuple[int, int]) -> tuple[float, float] | None:
+        """(column, row) of a figure of ``size`` that a click ray meets on the card, or None
+        if it passes beside it or points away (ray as viser reports a click, world m)."""
+        point = ground_point(ray_origin, ray_direction, z=CARD_Z)
+        if point is None:
+            return None
+        offset = point - self.centre
+        x, y = float(offset @ self.right), float(offset @ self.forward)
+        if abs(x) > self.width / 2 or abs(y) > self.height / 2:
+            return None
+        return (x / self.width + 0.5) * size[0], (0.5 - y / self.height) * size[1]
+
+
+def window_card(robot_xy: Any, forward: Any, robot_radius: float,
+                aspect: float) -> WindowCard:
+    """The card beside a robot at ``robot_xy`` (m) for a camera looking along ``forward``
+    (x, y; need not be unit): to the left of it, so the fan ahead and the panel on the
+    right of the screen stay clear; ``aspect`` = figure height / width."""
+    forward = np.asarray(forward, float)[:2]
+    length = float(np.hypot(*forward))
+    forward = forward / length if length > 1e-9 else np.array([0.0, 1.0])
+    right = np.array([forward[1], -forward[0]])
+    side = robot_radius + CARD_GAP + CARD_WIDTH / 2
+    centre = np.asarray(robot_xy, float)[:2] - side * right + 1.0 * forward
+    return WindowCard(centre, forward, CARD_WIDTH, CARD_WIDTH * aspect)
+
+
 CAMERA_VIEWS = ("robot", "follow robot", "top-down", "map overview")
 #: Views whose camera moves with the robot (by its displacement: zoom, orbit and pan stay).
 FOLLOWING_VIEWS = ("robot", "follow robot", "top-down")

@@ -26,6 +26,7 @@ from mcdwa.dwa.margins import constraint_margins
 from mcdwa.dwa.sensitivity import weight_sensitivity
 
 from .colours import candidate_colors
+from .figures import cell_at, figure_axes, velocity_space_figure
 from .frame import Frame, explain_colouring, rescored, status_text
 from .gui import Gui
 from .scene import (
@@ -38,7 +39,15 @@ from .scene import (
     nearest_candidate,
 )
 from .settings import ViewSettings
-from .state import FOLLOWING_VIEWS, Playground, camera_pose, follow, ground_point
+from .state import (
+    FOLLOWING_VIEWS,
+    Playground,
+    WindowCard,
+    camera_pose,
+    follow,
+    ground_point,
+    window_card,
+)
 
 DISPLAY_HZ = 20.0
 MAX_SANDBOXES = 8
@@ -86,7 +95,10 @@ class Viewer:
         self.settings = ViewSettings()
         self._camera_view = self.settings.camera_view  # the view the cameras were last moved to
         self._followed: np.ndarray | None = None  # robot (x, y) the cameras last followed
-        self.layers = SceneLayers(self.server)
+        self.layers = SceneLayers(self.server, on_card_click=self._on_card_click)
+        self._view_forward = np.array([0.0, 1.0])  # (x, y) the cameras were last pointed along
+        #: (card, decision, params, figure axes) of the (v, ω) card last drawn, for its clicks
+        self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
         self._drawn_version = -1
         self._drawn_map: Any = None
         self._drawn_paths: dict[str, np.ndarray] = {}
@@ -275,6 +287,11 @@ class Viewer:
                                                    params=frame.params)
             if not self.playing:  # the sensitivity of a still cycle (not per frame)
                 frame.sensitivity = weight_sensitivity(decision)
+            zoom = settings.window_zoom
+            frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
+            frame.figure = velocity_space_figure(decision, frame.params, frame.state,
+                                                 pinned=frame.pinned, stage=stage or 9,
+                                                 zoom=zoom)
         return frame
 
     def draw(self) -> None:
@@ -318,10 +335,22 @@ class Viewer:
                 hide_rejected=settings.hide_rejected, picked=stage in (0, 9),
                 pinned=frame.pinned if stage in (0, 9) else None)
             self.layers.draw_samples(decision, stage == 3)
+            self._draw_window_card(frame)
             self.gui.update_panels(frame)
             self._follow_cameras(frame.state)
         self._drawn_version = frame.version
         self.frames_drawn += 1
+
+    def _draw_window_card(self, frame: Frame) -> None:
+        """The (v, ω) card beside the robot, if asked for and there is a cycle."""
+        figure = frame.figure if self.settings.window_in_scene else None
+        card = None
+        if figure is not None:
+            card = window_card(frame.state[:2], self._view_forward, frame.params.robot_radius,
+                               figure.shape[0] / figure.shape[1])
+        self.layers.draw_window_card(figure, card)
+        self._card_shown = (None if card is None else
+                            (card, frame.decision, frame.params, frame.figure_axes))
 
     def _follow_cameras(self, robot_state: np.ndarray) -> None:
         """Move every camera with the robot (by its displacement, so a user's zoom and orbit
@@ -346,6 +375,7 @@ class Viewer:
             look_at = robot + (look_at - robot) * closer
             position = look_at + offset * closer
         self._camera_view = self.settings.camera_view
+        self._view_forward = (look_at - position)[:2]
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
         for client in self.server.get_clients().values():
@@ -369,7 +399,33 @@ class Viewer:
         def _(event: viser.SceneClickEvent) -> None:
             self._on_click(event, "pin candidate")
 
+    def _card_pixel(self, event: Any) -> tuple[float, float] | None:
+        """The (v, ω) figure pixel a click ray meets on the card, or None (no card shown,
+        or the ray passes beside it)."""
+        shown = self._card_shown
+        if shown is None:
+            return None
+        card, _, _, axes = shown
+        return card.figure_pixel(event.ray_origin, event.ray_direction, axes.size)
+
+    def _on_card_click(self, event: Any) -> None:
+        """A click on the (v, ω) card pins the candidate of the cell under it."""
+        pixel, shown = self._card_pixel(event), self._card_shown
+        index = None
+        if pixel is not None and shown is not None:
+            _, decision, params, axes = shown
+            index = cell_at(decision, params, axes, *pixel)
+        if index is None:
+            self.gui.show_error("no candidate there: click a coloured cell of the (v, ω) "
+                                "window to pin it")
+            return
+        self.gui.show_error("")
+        self.pin(index)
+        self.last_click = ("pin cell", pixel)
+
     def _on_click(self, event: Any, target: str) -> None:
+        if self._card_pixel(event) is not None:
+            return  # on the (v, ω) card, whose own click pins a cell: not the ground
         point = ground_point(event.ray_origin, event.ray_direction)
         if point is None:
             self.gui.show_error(f"click the ground to set the {target}")
