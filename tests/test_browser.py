@@ -5,7 +5,8 @@ software WebGL is slow), opens the viewer, waits for the scene nodes, checks
 every tab fits one screen at 1280 x 800, types a new weight into a slider's
 number box, checks the server's planner (GET /scene, POST /step) and the page's
 "Why this one" table saw it, clicks the ground and checks the goal moved there,
-then pins a candidate (ctrl-click), steps through explain mode, scrubs the
+then pins a candidate (ctrl-click a rollout, then click a cell of the (v, ω) window
+laid in the scene), steps through explain mode, scrubs the
 history back, re-scores the frozen cycle after a weight change (the robot stays)
 and resumes from it, checking /scene or the panel text each time; saves
 screenshots of every tab at 1280 x 800 and 1920 x 1080 (``$MCDWA_ARTIFACTS`` if
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -28,8 +30,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.viewer.state import camera_pose
-from mcdwa import load_map
+from app.viewer.figures import FIGURE_SIZE, FigureAxes
+from app.viewer.state import CARD_WIDTH, camera_pose
+from mcdwa import load_map, make_planner
 from mcdwa.maps.bundled import resolve_map
 
 CHROMIUM = "/usr/bin/chromium"
@@ -131,6 +134,18 @@ BREAKDOWN_WEIGHT = """(term) => {
 }"""
 
 
+#: Client (x, y) of a point (x, y) m in the (v, ω) card's own frame, and the element there.
+PROJECT_ON_CARD = """([x, y]) => {
+    const m = window.__viserMutable;
+    const card = m.nodeRefFromName['/window_card'];
+    card.updateWorldMatrix(true, false);
+    const p = card.localToWorld(new card.position.constructor(x, y, 0)).project(m.camera);
+    const box = m.canvas.getBoundingClientRect();
+    const cx = box.left + (p.x + 1) / 2 * box.width, cy = box.top + (1 - p.y) / 2 * box.height;
+    return [cx, cy, document.elementFromPoint(cx, cy).tagName];
+}"""
+
+
 def type_into(page, label: str, value: str) -> None:
     """Type into the number box of the control labelled ``label`` and press Enter."""
     wait_for(lambda: page.evaluate(FIND_NUMBER_BOX, label), 15, f"the {label} control")
@@ -228,6 +243,34 @@ def test_playground_in_chromium(served, tmp_path):
             page.keyboard.up("Control")
             wait_text(page, "pinned #", "the pinned candidate's table")
             assert "Margins (negative = broken by)" in panel_text(page)
+            ctrl_pinned = int(re.search(r"pinned #(\d+)", panel_text(page)).group(1))
+
+            # Pin by a cell of the (v, ω) window laid in the scene: a real click where the
+            # page projects that cell. The cell is worked out from POST /step (the viewer's
+            # decision), the card's size and the figure's axes.
+            page.get_by_role("tab", name="Window").click()
+            page.get_by_text("show in the scene").click()
+            page.wait_for_function("() => window.__viserMutable.nodeRefFromName"
+                                   "['/window_card'] !== undefined", timeout=10_000)
+            scene = get_json(f"{api}/scene")
+            decision = post_json(f"{api}/step", scene)
+            k = next(i for i in (12, 30, 20, 3) if i not in (
+                decision["best"], decision["runner_up"], ctrl_pinned))
+            params = make_planner("mc-dwa", **scene["params"]).params
+            v_k = np.linspace(*decision["window"]["v"], 5)[k // 9]
+            w_k = np.linspace(*decision["window"]["yaw_rate"], 9)[k % 9]
+            axes = FigureAxes((params.yaw_rate_min, params.yaw_rate_max, params.v_min,
+                               params.v_max), FIGURE_SIZE)
+            col, row = axes.pixel(w_k, v_k)
+            local = ((col / FIGURE_SIZE[0] - 0.5) * CARD_WIDTH,
+                     (0.5 - row / FIGURE_SIZE[1]) * CARD_WIDTH * FIGURE_SIZE[1] / FIGURE_SIZE[0])
+            time.sleep(1.0)  # the card's texture and pose reach the page
+            x, y, hit = page.evaluate(PROJECT_ON_CARD, list(local))
+            assert hit == "CANVAS", (x, y, hit)  # on screen, not under the panel
+            page.mouse.click(x, y)
+            page.get_by_role("tab", name="Inspect").click()
+            wait_text(page, f"pinned #{k}", f"the pinned candidate #{k} (cell click)")
+            assert get_json(f"{api}/scene")["goal"] == scene["goal"]  # not a ground click
 
             # Explain this cycle: three stages on, the samples.
             explain = page.get_by_role("button", name="next ▶")

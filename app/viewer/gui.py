@@ -175,7 +175,7 @@ class Gui:
             self.vspace = gui.add_image(np.zeros((8, 8, 3), np.uint8),
                                         label="velocity space (v, ω)", format="jpeg",
                                         jpeg_quality=92)  # 3x faster to encode than PNG
-            self.vspace_zoom = gui.add_checkbox("zoom on the window", self.settings.window_zoom,
+            self.vspace_zoom = gui.add_checkbox("zoom on V_d", self.settings.window_zoom,
                                                 hint="axes on V_d instead of all of V_s")
             self.vspace_in_scene = gui.add_checkbox(
                 "show in the scene", self.settings.window_in_scene,
