@@ -165,7 +165,8 @@ class Gui:
             with gui.add_folder("Pin and explain"):
                 self.pin_number = gui.add_number("pin #", -1, min=-1, max=20_000, step=1,
                                                  hint="candidate index to pin (-1: none); "
-                                                      "or ctrl-click a rollout")
+                                                      "or ctrl-click a rollout, or click a cell "
+                                                      "of Window → show in the scene")
                 self.explain_buttons = gui.add_button_group(
                     "explain", tuple(EXPLAIN_ACTIONS), hint="step through this cycle in 9 stages")
                 self.explain_note = gui.add_markdown("")
@@ -629,4 +630,6 @@ def scene_key() -> str:
     return ('<div style="font-size:0.8em;line-height:1.5">' + lines +
             "<br/>Executed trajectory coloured by speed, 0 → v_max on the same scale; "
             "ghost robots and their trajectories in their own colour. Click the ground to "
-            "set the goal, shift-click to move the start, ctrl-click to pin a rollout.</div>")
+            "set the goal, shift-click to move the start, ctrl-click to pin a rollout; "
+            "with Window → show in the scene, click a cell of the (v, ω) card to pin "
+            "it.</div>")
