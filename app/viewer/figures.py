@@ -197,7 +197,7 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     font, omega = _font()
     if not zoom:
         draw.rectangle([ix0, iy0, ix1, iy1], outline=(30, 30, 30), width=1)
-        draw.text((ix0 + 3, iy1 - 14), "Vs", fill=(30, 30, 30), font=font)
+        draw.text((ix0 + 3, iy0 + 2), "Vs", fill=(30, 30, 30), font=font)  # top: no cells
     v0, w0 = float(state[3]), float(state[4])
     if stage >= 2:
         one = (max(v0 - params.accel_max * params.dt, v_lo),
@@ -214,13 +214,14 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                    float(px(min(window.yaw_rate_hi + half_w, w_hi))) + 2,
                    float(py(max(window.v_lo - half_v, v_lo))) + 2]
             draw.rectangle(box, outline=(0, 90, 200), width=2)
-            draw.text((box[0] + 3, box[1] + 2), "Vd over T", fill=(0, 90, 200), font=font)
-        draw.text((px(one[3]) + 4, py(one[1]) - 12), "Vd (Δt)", fill=(0, 90, 200), font=font)
+            _label(draw, (box[0] + 3, box[1] - 14 if box[1] - 14 >= MARGINS[2] else box[1] + 2),
+                   "Vd over T", (0, 90, 200), font)  # above the box where there is room
+        _label(draw, (px(one[3]) + 4, py(one[1]) - 12), "Vd (Δt)", (0, 90, 200), font)
     if grid_ok and stage >= 4:
         for index, color in ((decision.best if stage >= 9 else -1, (0, 0, 0)),
                              (pinned if pinned is not None else -1, PIN_RGB)):
             if index is not None and 0 <= index < len(controls):
-                _outline_cell(draw, decision, index, n_v, n_w, px, py, color)
+                _outline_cell(draw, decision, params, index, n_v, n_w, px, py, color)
     cx, cy = float(px(w0)), float(py(v0))
     draw.line([cx - 6, cy, cx + 6, cy], fill=(200, 0, 0), width=2)
     draw.line([cx, cy - 6, cx, cy + 6], fill=(200, 0, 0), width=2)
@@ -310,15 +311,24 @@ def _cell_colors(decision: Decision, stage: int) -> np.ndarray:
     return colors
 
 
-def _outline_cell(draw: ImageDraw.ImageDraw, decision: Decision, index: int, n_v: int,
-                  n_w: int, px: Any, py: Any, color: tuple[int, int, int]) -> None:
+def _outline_cell(draw: ImageDraw.ImageDraw, decision: Decision, params: Any, index: int,
+                  n_v: int, n_w: int, px: Any, py: Any, color: tuple[int, int, int]) -> None:
+    """Outline candidate ``index``'s cell as painted (cut at the limits V_s)."""
     window = decision.window
     half_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1) / 2
     half_v = (window.v_hi - window.v_lo) / max(n_v - 1, 1) / 2
     v, w = decision.controls[index]
-    box = [float(px(w - half_w)) - 1, float(py(v + half_v)) - 1,
-           float(px(w + half_w)) + 1, float(py(v - half_v)) + 1]
+    box = [float(px(max(w - half_w, params.yaw_rate_min))) - 1,
+           float(py(min(v + half_v, params.v_max))) - 1,
+           float(px(min(w + half_w, params.yaw_rate_max))) + 1,
+           float(py(max(v - half_v, params.v_min))) + 1]
     draw.rectangle(box, outline=color, width=2)
+
+
+def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str,
+           color: tuple[int, int, int], font: Any) -> None:
+    """Text with a light halo, legible over the coloured cells."""
+    draw.text(xy, text, fill=color, font=font, stroke_width=2, stroke_fill=BACKGROUND)
 
 
 def _dashed_box(draw: ImageDraw.ImageDraw, x0: float, y0: float, x1: float, y1: float,
