@@ -249,7 +249,7 @@ def test_playground_in_chromium(served, tmp_path):
             # page projects that cell. The cell is worked out from POST /step (the viewer's
             # decision), the card's size and the figure's axes.
             page.get_by_role("tab", name="Window").click()
-            page.get_by_text("show in the scene").click()
+            page.get_by_text("show in the scene", exact=True).click()
             page.wait_for_function("() => window.__viserMutable.nodeRefFromName"
                                    "['/window_card'] !== undefined", timeout=10_000)
             scene = get_json(f"{api}/scene")

@@ -802,25 +802,34 @@ def test_the_window_card_maps_a_click_ray_to_its_figure_pixel():
     from app.viewer.state import CARD_Z, window_card
 
     size = (380, 300)
-    # camera looking along +y: the card's top is +y, its ω axis +x; it lies left of the
+    # straight down, the ground's "up" +y: a flat card, top +y, ω axis +x, left of the
     # robot: centre = robot - (radius 0.2 + gap 1.5 + half width 2.0) x + 1.0 y
-    card = window_card((10.0, 5.0), (0.0, 2.0), 0.2, 300 / 380)
-    np.testing.assert_allclose(card.centre, [6.3, 6.0])
-    assert card.height == pytest.approx(4.0 * 300 / 380)
+    card = window_card((10.0, 5.0), (0.0, 1e-12, -14.0), 0.2, 300 / 380)
+    np.testing.assert_allclose(card.centre, [6.3, 6.0, CARD_Z], atol=1e-9)
+    assert card.tilt == pytest.approx(0.0) and card.height == pytest.approx(4.0 * 300 / 380)
     # pixel (95, 75): x = (95/380 - 0.5) 4 = -1 m, y = (0.5 - 75/300) h = h / 4
     target = np.array([5.3, 6.0 + card.height / 4, CARD_Z])
-    np.testing.assert_allclose(card.world(95, 75, size), target)
+    np.testing.assert_allclose(card.world(95, 75, size), target, atol=1e-9)
     camera = np.array([8.0, -3.0, 9.0])
     np.testing.assert_allclose(card.figure_pixel(camera, target - camera, size), (95, 75))
     beside = target - np.array([1.5, 0.0, 0.0])  # 0.5 m beyond the card's left edge
     assert card.figure_pixel(camera, beside - camera, size) is None
-    assert card.figure_pixel(camera, (0.0, 0.0, 1.0), size) is None  # looking up
-    # looking along +x: the card's top is +x, it lies on the robot's +y side
-    card = window_card((10.0, 5.0), (1.0, 0.0), 0.2, 300 / 380)
-    np.testing.assert_allclose(card.centre, [11.0, 8.7])
-    assert card.yaw == pytest.approx(-np.pi / 2)
-    np.testing.assert_allclose(card.world(380, 0, size)[:2],
-                               [11.0 + card.height / 2, 8.7 - 2.0])  # top right corner
+    assert card.figure_pixel(camera, (0.0, 0.0, 1.0), size) is None  # looking away
+    # the "robot" view looks along +x, 45° down: the card, on the robot's +y side, faces
+    # the camera, tilted 45° up, its lower edge at CARD_Z
+    card = window_card((10.0, 5.0), (9.0, 0.0, -9.0), 0.2, 300 / 380)
+    h = card.height
+    assert card.tilt == pytest.approx(np.pi / 4)
+    np.testing.assert_allclose(card.centre, [11.0, 8.7, CARD_Z + h / 2 * np.sqrt(0.5)])
+    np.testing.assert_allclose(card.normal, [-np.sqrt(0.5), 0.0, np.sqrt(0.5)])
+    # top right corner: + h/2 along (cos 45°, 0, sin 45°), + 2 m along -y
+    corner = card.centre + [h / 2 * np.sqrt(0.5), -2.0, h / 2 * np.sqrt(0.5)]
+    np.testing.assert_allclose(card.world(380, 0, size), corner)
+    camera = np.array([4.0, 5.0, 9.0])
+    middle = card.world(190, 150, size)
+    np.testing.assert_allclose(card.figure_pixel(camera, middle - camera, size), (190, 150))
+    along = np.cross(card.normal, [0.0, 1.0, 0.0])  # a ray in the card's plane
+    assert card.figure_pixel(middle - along, along, size) is None
 
 
 def test_a_click_on_a_cell_of_the_card_pins_its_candidate(viewer):

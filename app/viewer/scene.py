@@ -29,7 +29,7 @@ from .colours import (
     segments,
     speed_colors,
 )
-from .state import CARD_Z, WindowCard
+from .state import WindowCard
 
 WALL_HEIGHT = 0.4  # m, height of the raised obstacle blocks
 MAX_IMAGE_PX = 2048  # longest side of the ground image after the integer upsample
@@ -316,7 +316,9 @@ class SceneLayers:
                 handle.visible = False
             return
         image = np.ascontiguousarray(figure[::-1])  # viser puts image row 0 at the node's -y
-        pose = {"position": (*card.centre, CARD_Z), "wxyz": yaw_quaternion(card.yaw)}
+        rotation = np.column_stack([card.right, card.up, card.normal])
+        pose = {"position": tuple(card.centre),
+                "wxyz": tuple(viser.transforms.SO3.from_matrix(rotation).wxyz)}
         if handle is None or (handle.render_width, handle.render_height) != (card.width,
                                                                              card.height):
             handle = self.scene.add_image("/window_card", image, render_width=card.width,

@@ -149,72 +149,94 @@ def ground_point(ray_origin: Any, ray_direction: Any, *, z: float = 0.0) -> np.n
 
 
 #: The (v, ω) window card in the scene: width, m (height follows the figure's aspect),
-#: height above the ground (over the raised blocks and the obstacles), and how far its
-#: near edge keeps beside the robot's edge (the fan stays visible), m.
+#: the height its lowest edge keeps above the ground (over the raised blocks and the
+#: obstacles), and how far its near edge keeps beside the robot's edge (the fan stays
+#: visible), m.
 CARD_WIDTH, CARD_Z, CARD_GAP = 4.0, 0.6, 1.5
+CARD_MAX_TILT = math.radians(75.0)
 
 
 @dataclass(frozen=True)
 class WindowCard:
-    """The velocity-space figure laid flat in the scene, beside the robot, to be clicked.
+    """The velocity-space figure as a card in the scene, beside the robot, to be clicked.
 
-    The figure's top points along ``forward`` (the camera's view direction, so it reads
-    upright), its ω axis to the right of it; image column 0 is the card's left edge, row
-    0 its far (top) edge.
+    The card faces the camera preset: its ω axis runs along :attr:`right` (horizontal),
+    its v axis along :attr:`up`, which is ``forward`` (the view direction on the ground)
+    tilted up by ``tilt`` (0: lying flat, as seen from straight above). Image column 0
+    is its left edge, row 0 its top edge.
 
     Attributes
     ----------
-    centre : ndarray of shape (2,), m
+    centre : ndarray of shape (3,), m
     forward : ndarray of shape (2,), unit vector
+    tilt : float, rad
     width, height : float, m
     """
 
     centre: np.ndarray
     forward: np.ndarray
+    tilt: float
     width: float
     height: float
 
     @property
     def right(self) -> np.ndarray:
-        return np.array([self.forward[1], -self.forward[0]])
+        """Unit (3,): the card's +x, the figure's ω axis."""
+        return np.array([self.forward[1], -self.forward[0], 0.0])
 
     @property
-    def yaw(self) -> float:
-        """rad about +z taking the card's local +y (its top) to ``forward``."""
-        return math.atan2(self.forward[1], self.forward[0]) - math.pi / 2
+    def up(self) -> np.ndarray:
+        """Unit (3,): the card's +y, the figure's v axis."""
+        return np.array([*(math.cos(self.tilt) * self.forward), math.sin(self.tilt)])
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit (3,): right x up, towards the camera."""
+        return np.cross(self.right, self.up)
 
     def world(self, column: float, row: float, size: tuple[int, int]) -> np.ndarray:
-        """World (x, y, z) of pixel (column, row) of a figure of ``size`` (width, height)."""
+        """World (x, y, z), m, of pixel (column, row) of a figure of ``size`` (width, height)."""
         x = (column / size[0] - 0.5) * self.width
         y = (0.5 - row / size[1]) * self.height
-        return np.array([*(self.centre + x * self.right + y * self.forward), CARD_Z])
+        return self.centre + x * self.right + y * self.up
 
     def figure_pixel(self, ray_origin: Any, ray_direction: Any,
                      size: tuple[int, int]) -> tuple[float, float] | None:
         """(column, row) of a figure of ``size`` that a click ray meets on the card, or None
-        if it passes beside it or points away (ray as viser reports a click, world m)."""
-        point = ground_point(ray_origin, ray_direction, z=CARD_Z)
-        if point is None:
+        if it passes beside it, along it or points away (ray as viser reports a click,
+        world m)."""
+        origin = np.asarray(ray_origin, float).ravel()
+        direction = np.asarray(ray_direction, float).ravel()
+        normal = self.normal
+        along = float(direction @ normal)
+        if abs(along) < 1e-12:
             return None
-        offset = point - self.centre
-        x, y = float(offset @ self.right), float(offset @ self.forward)
+        distance = float((self.centre - origin) @ normal) / along
+        if distance <= 0:
+            return None
+        offset = origin + distance * direction - self.centre
+        x, y = float(offset @ self.right), float(offset @ self.up)
         if abs(x) > self.width / 2 or abs(y) > self.height / 2:
             return None
         return (x / self.width + 0.5) * size[0], (0.5 - y / self.height) * size[1]
 
 
-def window_card(robot_xy: Any, forward: Any, robot_radius: float,
-                aspect: float) -> WindowCard:
-    """The card beside a robot at ``robot_xy`` (m) for a camera looking along ``forward``
-    (x, y; need not be unit): to the left of it, so the fan ahead and the panel on the
-    right of the screen stay clear; ``aspect`` = figure height / width."""
-    forward = np.asarray(forward, float)[:2]
-    length = float(np.hypot(*forward))
-    forward = forward / length if length > 1e-9 else np.array([0.0, 1.0])
+def window_card(robot_xy: Any, view: Any, robot_radius: float, aspect: float) -> WindowCard:
+    """The card beside a robot at ``robot_xy`` (m) for a camera looking along ``view``
+    ((3,), look-at minus position): to the left of the robot as the camera looks, so the
+    fan ahead and the panel on the right of the screen stay clear, and turned to face the
+    camera (tilted up by 90° minus the view's depression, at most
+    :data:`CARD_MAX_TILT`). ``aspect`` = figure height / width."""
+    view = np.asarray(view, float).ravel()
+    ground = float(np.hypot(view[0], view[1]))
+    forward = view[:2] / ground if ground > 1e-9 else np.array([0.0, 1.0])
+    tilt = min(math.atan2(ground, max(-view[2], 1e-9)), CARD_MAX_TILT)
+    height = CARD_WIDTH * aspect
     right = np.array([forward[1], -forward[0]])
     side = robot_radius + CARD_GAP + CARD_WIDTH / 2
     centre = np.asarray(robot_xy, float)[:2] - side * right + 1.0 * forward
-    return WindowCard(centre, forward, CARD_WIDTH, CARD_WIDTH * aspect)
+    lift = CARD_Z + height / 2 * math.sin(tilt)  # the lower edge at CARD_Z
+    return WindowCard(np.array([*centre, lift]), forward, tilt, CARD_WIDTH, height)
 
 
 CAMERA_VIEWS = ("robot", "follow robot", "top-down", "map overview")

@@ -96,7 +96,7 @@ class Viewer:
         self._camera_view = self.settings.camera_view  # the view the cameras were last moved to
         self._followed: np.ndarray | None = None  # robot (x, y) the cameras last followed
         self.layers = SceneLayers(self.server, on_card_click=self._on_card_click)
-        self._view_forward = np.array([0.0, 1.0])  # (x, y) the cameras were last pointed along
+        self._view = np.array([0.0, 1.0, -1.0])  # look-at - position the cameras last had
         #: (card, decision, params, figure axes) of the (v, ω) card last drawn, for its clicks
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
         self._drawn_version = -1
@@ -346,7 +346,7 @@ class Viewer:
         figure = frame.figure if self.settings.window_in_scene else None
         card = None
         if figure is not None:
-            card = window_card(frame.state[:2], self._view_forward, frame.params.robot_radius,
+            card = window_card(frame.state[:2], self._view, frame.params.robot_radius,
                                figure.shape[0] / figure.shape[1])
         self.layers.draw_window_card(figure, card)
         self._card_shown = (None if card is None else
@@ -375,7 +375,7 @@ class Viewer:
             look_at = robot + (look_at - robot) * closer
             position = look_at + offset * closer
         self._camera_view = self.settings.camera_view
-        self._view_forward = (look_at - position)[:2]
+        self._view = np.asarray(look_at, float) - position
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
         for client in self.server.get_clients().values():
