@@ -8,17 +8,19 @@ number box, checks the server's planner (GET /scene, POST /step) and the page's
 then pins a candidate (ctrl-click a rollout, then click a cell of the (v, ω) window
 laid in the scene), steps through explain mode, scrubs the
 history back, re-scores the frozen cycle after a weight change (the robot stays)
-and resumes from it, checking /scene or the panel text each time; saves
-screenshots of every tab at 1280 x 800 and 1920 x 1080 (``$MCDWA_ARTIFACTS`` if
-set, else pytest's tmp dir) and checks Ctrl-C stops the server promptly.
+and resumes from it, checking /scene or the panel text each time, and checks Ctrl-C
+stops the server promptly. A second test stages the moving-obstacle lesson at the
+paper's K = 800 with the (v, ω) card in the scene and a pinned candidate, and saves
+screenshots of every tab and of an explain stage at 1280 x 800 and 1920 x 1080
+(``$MCDWA_ARTIFACTS`` if set, else pytest's tmp dir).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
-import shutil
 import signal
 import socket
 import subprocess
@@ -31,7 +33,7 @@ import numpy as np
 import pytest
 
 from app.viewer.figures import FIGURE_SIZE, FigureAxes
-from app.viewer.state import CARD_WIDTH, camera_pose
+from app.viewer.state import camera_pose
 from mcdwa import load_map, make_planner
 from mcdwa.maps.bundled import resolve_map
 
@@ -81,12 +83,15 @@ def wait_for(predicate, timeout: float, what: str):
     pytest.fail(f"timed out after {timeout} s waiting for {what} (last error: {last_error!r})")
 
 
-@pytest.fixture(scope="module")
-def served():
+@contextlib.contextmanager
+def serving(*settings: str):
+    """`mcdwa serve` on free ports (moving_00, mc-dwa, ``--set`` each of ``settings``);
+    yields (viewer URL, API URL, process) once GET /scene answers; SIGINT at the end."""
     viewer_port, api_port = free_port(), free_port()
     command = [sys.executable, "-m", "app.cli", "serve", "--viewer-port", str(viewer_port),
-               "--api-port", str(api_port), "--map", "moving_00", "--planner", "mc-dwa",
-               "--set", "v_samples=5", "--set", "yaw_rate_samples=9"]
+               "--api-port", str(api_port), "--map", "moving_00", "--planner", "mc-dwa"]
+    for setting in settings:
+        command += ["--set", setting]
     process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
     api = f"http://127.0.0.1:{api_port}"
@@ -100,6 +105,12 @@ def served():
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+
+
+@pytest.fixture(scope="module")
+def served():
+    with serving("v_samples=5", "yaw_rate_samples=9") as server:
+        yield server
 
 
 NODES = ("/map/ground", "/map/blocks", "/path/main", "/robots/main", "/goal",
@@ -134,16 +145,66 @@ BREAKDOWN_WEIGHT = """(term) => {
 }"""
 
 
-#: Client (x, y) of a point (x, y) m in the (v, ω) card's own frame, and the element there.
-PROJECT_ON_CARD = """([x, y]) => {
+#: Client (x, y) of the point at fractions (fx, fy) of the (v, ω) card's width and height
+#: from its top left corner (its image plane's size read from the page), and the element
+#: there.
+PROJECT_ON_CARD = """([fx, fy]) => {
     const m = window.__viserMutable;
     const card = m.nodeRefFromName['/window_card'];
-    card.updateWorldMatrix(true, false);
-    const p = card.localToWorld(new card.position.constructor(x, y, 0)).project(m.camera);
+    let size = null;
+    card.traverse(o => { if (o.geometry && o.geometry.parameters
+                             && o.geometry.parameters.width) size = o.geometry.parameters; });
+    card.updateWorldMatrix(true, true);
+    const local = new card.position.constructor((fx - 0.5) * size.width,
+                                                (0.5 - fy) * size.height, 0);
+    const p = card.localToWorld(local).project(m.camera);
     const box = m.canvas.getBoundingClientRect();
     const cx = box.left + (p.x + 1) / 2 * box.width, cy = box.top + (1 - p.y) / 2 * box.height;
     return [cx, cy, document.elementFromPoint(cx, cy).tagName];
 }"""
+
+
+def click_cell(page, api: str, planner: str, choices, exclude=()) -> int:
+    """Click, for real, the cell of the (v, ω) card of the first candidate in ``choices``
+    that is neither chosen, runner-up nor in ``exclude``; returns its index. The cell is
+    worked out from POST /step (the viewer's live decision: its window), the planner's
+    sampling and limits and the figure's axes; the page projects it with its camera."""
+    scene = get_json(f"{api}/scene")
+    decision = post_json(f"{api}/step", scene)
+    k = next(i for i in choices
+             if i not in (decision["best"], decision["runner_up"], *exclude))
+    params = make_planner(planner, **scene["params"]).params
+    n_v, n_w = params.v_samples, params.yaw_rate_samples
+    v_k = np.linspace(*decision["window"]["v"], n_v)[k // n_w]
+    w_k = np.linspace(*decision["window"]["yaw_rate"], n_w)[k % n_w]
+    axes = FigureAxes((params.yaw_rate_min, params.yaw_rate_max, params.v_min, params.v_max),
+                      FIGURE_SIZE)
+    col, row = axes.pixel(w_k, v_k)
+    time.sleep(1.0)  # the card's texture and pose reach the page
+    x, y, hit = page.evaluate(PROJECT_ON_CARD, [col / FIGURE_SIZE[0], row / FIGURE_SIZE[1]])
+    assert hit == "CANVAS", (x, y, hit)  # on screen, not under the panel or a message
+    page.mouse.click(x, y)
+    return k
+
+
+def open_viewer(page, url: str, nodes=NODES) -> None:
+    """Load the page, wait for the scene nodes, close the software-WebGL notice (headless
+    Chromium has no GPU) so it covers nothing in clicks and screenshots."""
+    page.goto(url)
+    page.wait_for_function(
+        "(names) => window.__viserMutable && names.every("
+        "n => window.__viserMutable.nodeRefFromName[n] !== undefined)",
+        arg=list(nodes), timeout=30_000)
+    notice = page.locator(".mantine-Notification-root", has_text="Software WebGL")
+    with contextlib.suppress(sync_api.TimeoutError):  # no notice with a GPU
+        notice.wait_for(timeout=10_000)
+        close_notices(page)
+
+
+def close_notices(page) -> None:
+    """Close every notification on the page (viser's own notices, not ours)."""
+    for notice in page.locator(".mantine-Notification-root").all():
+        notice.get_by_role("button").click()
 
 
 def type_into(page, label: str, value: str) -> None:
@@ -162,6 +223,22 @@ def wait_text(page, text: str, what: str) -> None:
     wait_for(lambda: text in panel_text(page), 15, what)
 
 
+def save_shots(page, tmp_path, name: str, tabs=TABS) -> None:
+    """Screenshots of ``tabs`` at 1280 x 800 and 1920 x 1080, into ``$MCDWA_ARTIFACTS``
+    if set (else pytest's tmp dir), named ``<name>-<width>x<height>-<tab>.png``."""
+    target = Path(os.environ.get("MCDWA_ARTIFACTS") or tmp_path)
+    target.mkdir(parents=True, exist_ok=True)
+    close_notices(page)
+    for width, height in ((1280, 800), (1920, 1080)):
+        page.set_viewport_size({"width": width, "height": height})
+        for tab in tabs:
+            page.get_by_role("tab", name=tab).click()
+            time.sleep(0.8)  # the panel and the resized canvas render
+            shot = target / f"{name}-{width}x{height}-{tab.lower()}.png"
+            page.screenshot(path=str(shot))
+            assert shot.stat().st_size > 10_000  # a rendered page, not a blank one
+
+
 def test_playground_in_chromium(served, tmp_path):
     viewer_url, api, process = served
     scene = get_json(f"{api}/scene")
@@ -173,11 +250,7 @@ def test_playground_in_chromium(served, tmp_path):
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 900})
-            page.goto(viewer_url)
-            page.wait_for_function(
-                "(names) => window.__viserMutable && names.every("
-                "n => window.__viserMutable.nodeRefFromName[n] !== undefined)",
-                arg=list(NODES), timeout=30_000)
+            open_viewer(page, viewer_url)
 
             # Defect 11: each tab fits one screen at 1280 x 800 (no scrolling).
             page.set_viewport_size({"width": 1280, "height": 800})
@@ -246,31 +319,16 @@ def test_playground_in_chromium(served, tmp_path):
             ctrl_pinned = int(re.search(r"pinned #(\d+)", panel_text(page)).group(1))
 
             # Pin by a cell of the (v, ω) window laid in the scene: a real click where the
-            # page projects that cell. The cell is worked out from POST /step (the viewer's
-            # decision), the card's size and the figure's axes.
+            # page projects that cell.
             page.get_by_role("tab", name="Window").click()
             page.get_by_text("show in the scene", exact=True).click()
             page.wait_for_function("() => window.__viserMutable.nodeRefFromName"
                                    "['/window_card'] !== undefined", timeout=10_000)
-            scene = get_json(f"{api}/scene")
-            decision = post_json(f"{api}/step", scene)
-            k = next(i for i in (12, 30, 20, 3) if i not in (
-                decision["best"], decision["runner_up"], ctrl_pinned))
-            params = make_planner("mc-dwa", **scene["params"]).params
-            v_k = np.linspace(*decision["window"]["v"], 5)[k // 9]
-            w_k = np.linspace(*decision["window"]["yaw_rate"], 9)[k % 9]
-            axes = FigureAxes((params.yaw_rate_min, params.yaw_rate_max, params.v_min,
-                               params.v_max), FIGURE_SIZE)
-            col, row = axes.pixel(w_k, v_k)
-            local = ((col / FIGURE_SIZE[0] - 0.5) * CARD_WIDTH,
-                     (0.5 - row / FIGURE_SIZE[1]) * CARD_WIDTH * FIGURE_SIZE[1] / FIGURE_SIZE[0])
-            time.sleep(1.0)  # the card's texture and pose reach the page
-            x, y, hit = page.evaluate(PROJECT_ON_CARD, list(local))
-            assert hit == "CANVAS", (x, y, hit)  # on screen, not under the panel
-            page.mouse.click(x, y)
+            goal = get_json(f"{api}/scene")["goal"]
+            k = click_cell(page, api, "mc-dwa", (12, 30, 20, 3), exclude=(ctrl_pinned,))
             page.get_by_role("tab", name="Inspect").click()
             wait_text(page, f"pinned #{k}", f"the pinned candidate #{k} (cell click)")
-            assert get_json(f"{api}/scene")["goal"] == scene["goal"]  # not a ground click
+            assert get_json(f"{api}/scene")["goal"] == goal  # not a ground click
 
             # Explain this cycle: three stages on, the samples.
             explain = page.get_by_role("button", name="next ▶")
@@ -306,31 +364,64 @@ def test_playground_in_chromium(served, tmp_path):
             assert resumed["history"] == at_cycle[2]["history"]
             assert resumed["params"]["path_adherence"] == 9.5
 
+            # Play runs the episode on from there; Pause stops it.
             page.get_by_role("tab", name="Run").click()
-            page.get_by_role("button", name="Play").click()  # run ~3 s for the screenshots
-            time.sleep(3.0)
+            page.get_by_role("button", name="Play").click()
+            wait_for(lambda: len(re.findall(r"step (\d+),", panel_text(page))) and int(
+                re.search(r"step (\d+),", panel_text(page)).group(1)) >= 5, 15,
+                "Play to run a few cycles")
             page.get_by_role("button", name="Pause").click()
-            time.sleep(1.0)  # let the last frame render
-            shots = []
-            for width, height in ((1280, 800), (1920, 1080)):
-                page.set_viewport_size({"width": width, "height": height})
-                for tab in TABS:
-                    page.get_by_role("tab", name=tab).click()
-                    time.sleep(0.8)
-                    shot = tmp_path / f"playground-{width}x{height}-{tab.lower()}.png"
-                    page.screenshot(path=str(shot))
-                    assert shot.stat().st_size > 10_000
-                    shots.append(shot)
-            if os.environ.get("MCDWA_ARTIFACTS"):
-                target = Path(os.environ["MCDWA_ARTIFACTS"])
-                target.mkdir(parents=True, exist_ok=True)
-                for shot in shots:
-                    shutil.copy(shot, target / shot.name)
+            wait_text(page, "Play", "the Play button back after Pause")
 
             # Defect 10: Ctrl-C stops the server promptly, with a browser connected.
             began = time.monotonic()
             process.send_signal(signal.SIGINT)
             process.wait(timeout=10)
             assert time.monotonic() - began < 2.0
+        finally:
+            browser.close()
+
+
+def test_a_lesson_at_full_size_with_the_window_card(tmp_path):
+    """The moving-obstacle lesson at the paper's K = 800 candidates: it pauses at its key
+    cycle; the (v, ω) card goes into the scene, zoomed on V_d; a candidate that swerves is
+    pinned by its index; explain mode steps to the constraints. Screenshots of every tab
+    there, and of the explain stage, at 1280 x 800 and 1920 x 1080."""
+    with serving() as (viewer_url, api, _), sync_api.sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            open_viewer(page, viewer_url)
+            page.get_by_role("tab", name="Lesson").click()
+            page.locator("input.mantine-Select-input:visible").first.click()
+            page.get_by_role("option", name="Moving obstacle").click()
+            wait_for(lambda: "Paused at cycle 146" in panel_text(page), 60,
+                     "the lesson to pause at its key cycle")
+            scene = get_json(f"{api}/scene")
+            assert scene["planner"] == "dwa" and scene["params"] == {}
+
+            page.get_by_role("tab", name="Window").click()
+            page.get_by_text("show in the scene", exact=True).click()
+            page.get_by_text("zoom on V_d", exact=True).click()
+            page.wait_for_function("() => window.__viserMutable.nodeRefFromName"
+                                   "['/window_card'] !== undefined", timeout=10_000)
+            decision = post_json(f"{api}/step", {**scene, "include_candidates": True})
+            assert decision["candidate_count"] == 800
+            candidates = decision["candidates"]
+            swerve = max((i for i, ok in enumerate(candidates["admissible"]) if ok),
+                         key=lambda i: abs(candidates["controls"][i][1]))
+            page.get_by_role("tab", name="Inspect").click()
+            type_into(page, "pin #", str(swerve))
+            wait_text(page, f"pinned #{swerve}", "the swerving candidate's table")
+            assert "Margins (negative = broken by)" in panel_text(page)
+            save_shots(page, tmp_path, "lesson")
+
+            page.set_viewport_size({"width": 1280, "height": 800})
+            page.get_by_role("tab", name="Inspect").click()
+            for _ in range(5):
+                page.get_by_role("button", name="next ▶").click()
+                time.sleep(0.3)
+            wait_text(page, "5/9 — constraints", "explain stage 5")
+            save_shots(page, tmp_path, "explain", tabs=("Inspect", "Window"))
         finally:
             browser.close()

@@ -618,6 +618,14 @@ def test_pin_shows_table_and_rejection_margins(viewer):
     assert len(chosen.points) == 3 * (decision.rollouts.shape[1] - 1)  # best, runner-up, pin
 
 
+def test_margins_line_reads_round_off_as_zero():
+    from app.viewer.colours import margins_table
+
+    html = margins_table({"dynamic": {"margin": -2.78e-17, "unit": "m/s", "satisfied": True},
+                          "braking": {"margin": -0.036, "unit": "m", "satisfied": False}})
+    assert "dynamic +0 m/s" in html and "braking -0.036 m broken" in html
+
+
 def test_explain_stages_show_one_stage_each(viewer):
     gui, settings = viewer.gui, viewer.settings
     texts = []
@@ -802,28 +810,34 @@ def test_the_window_card_maps_a_click_ray_to_its_figure_pixel():
     from app.viewer.state import CARD_Z, window_card
 
     size = (380, 300)
-    # straight down, the ground's "up" +y: a flat card, top +y, ω axis +x, left of the
-    # robot: centre = robot - (radius 0.2 + gap 1.5 + half width 2.0) x + 1.0 y
+    # 14 m straight down, the ground's "up" +y: a flat card 0.4 x 14 = 5.6 m wide, top +y,
+    # ω axis +x, left of the robot: centre = robot - (radius 0.2 + gap 0.1 x 14 + half
+    # width 2.8) x + (height / 4) y
     card = window_card((10.0, 5.0), (0.0, 1e-12, -14.0), 0.2, 300 / 380)
-    np.testing.assert_allclose(card.centre, [6.3, 6.0, CARD_Z], atol=1e-9)
-    assert card.tilt == pytest.approx(0.0) and card.height == pytest.approx(4.0 * 300 / 380)
-    # pixel (95, 75): x = (95/380 - 0.5) 4 = -1 m, y = (0.5 - 75/300) h = h / 4
-    target = np.array([5.3, 6.0 + card.height / 4, CARD_Z])
+    h = 5.6 * 300 / 380
+    assert card.width == pytest.approx(5.6) and card.height == pytest.approx(h)
+    np.testing.assert_allclose(card.centre, [5.6, 5.0 + h / 4, CARD_Z], atol=1e-9)
+    assert card.tilt == pytest.approx(0.0)
+    # pixel (95, 75): x = (95/380 - 0.5) 5.6 = -1.4 m, y = (0.5 - 75/300) h = h / 4
+    target = np.array([4.2, 5.0 + h / 2, CARD_Z])
     np.testing.assert_allclose(card.world(95, 75, size), target, atol=1e-9)
     camera = np.array([8.0, -3.0, 9.0])
     np.testing.assert_allclose(card.figure_pixel(camera, target - camera, size), (95, 75))
-    beside = target - np.array([1.5, 0.0, 0.0])  # 0.5 m beyond the card's left edge
+    beside = target - np.array([1.95, 0.0, 0.0])  # 0.55 m beyond its left edge, x = 2.8
     assert card.figure_pixel(camera, beside - camera, size) is None
     assert card.figure_pixel(camera, (0.0, 0.0, 1.0), size) is None  # looking away
-    # the "robot" view looks along +x, 45° down: the card, on the robot's +y side, faces
-    # the camera, tilted 45° up, its lower edge at CARD_Z
+    # the "robot" view looks along +x, 45° down, from 9 √2 m: the card, 0.4 x 9 √2 m wide
+    # on the robot's +y side, faces the camera, tilted 45° up, its lower edge at CARD_Z
     card = window_card((10.0, 5.0), (9.0, 0.0, -9.0), 0.2, 300 / 380)
-    h = card.height
-    assert card.tilt == pytest.approx(np.pi / 4)
-    np.testing.assert_allclose(card.centre, [11.0, 8.7, CARD_Z + h / 2 * np.sqrt(0.5)])
+    width = 0.4 * 9 * np.sqrt(2)
+    h = width * 300 / 380
+    assert card.tilt == pytest.approx(np.pi / 4) and card.width == pytest.approx(width)
+    side = 0.2 + 0.1 * 9 * np.sqrt(2) + width / 2
+    np.testing.assert_allclose(card.centre, [10.0 + h / 4, 5.0 + side,
+                                             CARD_Z + h / 2 * np.sqrt(0.5)])
     np.testing.assert_allclose(card.normal, [-np.sqrt(0.5), 0.0, np.sqrt(0.5)])
-    # top right corner: + h/2 along (cos 45°, 0, sin 45°), + 2 m along -y
-    corner = card.centre + [h / 2 * np.sqrt(0.5), -2.0, h / 2 * np.sqrt(0.5)]
+    # top right corner: + h/2 along (cos 45°, 0, sin 45°), + width / 2 along -y
+    corner = card.centre + [h / 2 * np.sqrt(0.5), -width / 2, h / 2 * np.sqrt(0.5)]
     np.testing.assert_allclose(card.world(380, 0, size), corner)
     camera = np.array([4.0, 5.0, 9.0])
     middle = card.world(190, 150, size)
@@ -845,8 +859,9 @@ def test_a_click_on_a_cell_of_the_card_pins_its_candidate(viewer):
     card_handle = viewer.layers.card_handle
     card, decision, params, axes = viewer._card_shown
     assert card_handle.visible and card_handle.image.shape == (300, 380, 3)
-    k = next(i for i in range(len(decision.controls))
-             if i not in (decision.best, decision.runner_up))
+    k = next(i for i in range(len(decision.controls))  # an inner cell (5 x 9 grid)
+             if 0 < i // 9 < 4 and 0 < i % 9 < 8 and i not in (decision.best,
+                                                               decision.runner_up))
     v, w = decision.controls[k]
     target = card.world(*axes.pixel(w, v), axes.size)
     camera = target + np.array([0.0, -6.0, 9.0])

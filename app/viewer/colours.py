@@ -113,8 +113,8 @@ def candidate_colors(decision: Decision, quantity: str = "total",
             lines.append(f"{swatch(CONSTRAINT_COLORS[name])} <b>{name}</b>: {int(mask.sum())}")
         score = _scaled(decision.total, admissible)[0]
         return Coloring(colors, score, 0.0, 1.0, "rejected_by", _html(
-            "Candidates by the first constraint that rejected them (lift uses the total):"
-            "<br/>" + "<br/>".join(lines)))
+            "Candidates by the first constraint that rejected them (lift uses the total): "
+            + ", ".join(lines)))  # one paragraph: the Window tab still fits one screen
     if quantity == "total":
         values, label = decision.total, "total"
     elif quantity in decision.raw:
@@ -274,7 +274,8 @@ def margins_table(margins: dict[str, dict[str, Any]]) -> str:
     for name, m in margins.items():
         if not np.isfinite(m["margin"]):
             continue
-        text = f"{name} {m['margin'] + 0.0:+.3g} {m['unit']}"
+        margin = 0.0 if abs(m["margin"]) < 1e-9 else m["margin"]  # round-off at the limit
+        text = f"{name} {margin + 0.0:+.3g} {m['unit']}"
         items.append(text if m["satisfied"] else f'<b style="color:#c00">{text} broken</b>')
     return _html("Margins (negative = broken by): " + ", ".join(items))
 

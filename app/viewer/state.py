@@ -148,11 +148,11 @@ def ground_point(ray_origin: Any, ray_direction: Any, *, z: float = 0.0) -> np.n
     return origin[:2] + distance * direction[:2]
 
 
-#: The (v, ω) window card in the scene: width, m (height follows the figure's aspect),
-#: the height its lowest edge keeps above the ground (over the raised blocks and the
-#: obstacles), and how far its near edge keeps beside the robot's edge (the fan stays
-#: visible), m.
-CARD_WIDTH, CARD_Z, CARD_GAP = 4.0, 0.6, 1.5
+#: The (v, ω) window card in the scene: its width and the gap between its near edge and
+#: the robot's edge, as shares of the camera's distance to what it looks at (so the card
+#: fills the same part of the screen in every camera preset); the height its lowest edge
+#: keeps above the ground (over the raised blocks and the obstacles), m; its largest tilt.
+CARD_WIDTH_SHARE, CARD_GAP_SHARE, CARD_Z = 0.4, 0.1, 0.6
 CARD_MAX_TILT = math.radians(75.0)
 
 
@@ -223,20 +223,22 @@ class WindowCard:
 
 def window_card(robot_xy: Any, view: Any, robot_radius: float, aspect: float) -> WindowCard:
     """The card beside a robot at ``robot_xy`` (m) for a camera looking along ``view``
-    ((3,), look-at minus position): to the left of the robot as the camera looks, so the
-    fan ahead and the panel on the right of the screen stay clear, and turned to face the
-    camera (tilted up by 90° minus the view's depression, at most
+    ((3,), look-at minus position, m): to the left of the robot as the camera looks, so
+    the fan ahead and the panel on the right of the screen stay clear, sized by the
+    view's length (:data:`CARD_WIDTH_SHARE`, :data:`CARD_GAP_SHARE`), and turned to face
+    the camera (tilted up by 90° minus the view's depression, at most
     :data:`CARD_MAX_TILT`). ``aspect`` = figure height / width."""
     view = np.asarray(view, float).ravel()
-    ground = float(np.hypot(view[0], view[1]))
+    ground, distance = float(np.hypot(view[0], view[1])), float(np.linalg.norm(view))
     forward = view[:2] / ground if ground > 1e-9 else np.array([0.0, 1.0])
     tilt = min(math.atan2(ground, max(-view[2], 1e-9)), CARD_MAX_TILT)
-    height = CARD_WIDTH * aspect
+    width = CARD_WIDTH_SHARE * distance
+    height = width * aspect
     right = np.array([forward[1], -forward[0]])
-    side = robot_radius + CARD_GAP + CARD_WIDTH / 2
-    centre = np.asarray(robot_xy, float)[:2] - side * right + 1.0 * forward
+    side = robot_radius + CARD_GAP_SHARE * distance + width / 2
+    centre = np.asarray(robot_xy, float)[:2] - side * right + height / 4 * forward
     lift = CARD_Z + height / 2 * math.sin(tilt)  # the lower edge at CARD_Z
-    return WindowCard(np.array([*centre, lift]), forward, tilt, CARD_WIDTH, height)
+    return WindowCard(np.array([*centre, lift]), forward, tilt, width, height)
 
 
 CAMERA_VIEWS = ("robot", "follow robot", "top-down", "map overview")
