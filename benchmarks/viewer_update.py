@@ -10,7 +10,10 @@ weight is changed, as the slider does; timed are :func:`mcdwa.dwa.rescore.rescor
 alone, and the whole server-side reaction: ``Playground.set_param`` (which also
 replans every robot's live preview) + the redraw of the frozen cycle re-scored
 (colours, sensitivity, margins of a pinned candidate, figure, panels). Target: 20 ms.
-Run: ``python benchmarks/viewer_update.py [--cycles 200] [--map moving_00] [--planner mc-dwa]``.
+The (v, ω) card in the scene (Window → show in the scene: the figure encoded a second
+time, for the scene) is on unless ``--no-card``.
+Run: ``python benchmarks/viewer_update.py [--cycles 200] [--map moving_00] [--planner mc-dwa]
+[--no-card]``.
 """
 
 from __future__ import annotations
@@ -38,10 +41,13 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=200)
     parser.add_argument("--map", default="moving_00")
     parser.add_argument("--planner", default="mc-dwa")
+    parser.add_argument("--card", action=argparse.BooleanOptionalAction, default=True,
+                        help="draw the (v, ω) card in the scene (default: on)")
     args = parser.parse_args()
     playground = Playground(args.map, args.planner, overrides={"v_samples": 20,
                                                                "yaw_rate_samples": 40})
     viewer = Viewer(playground, port=free_port(), threads=False)
+    viewer.settings.window_in_scene = args.card
     params = playground.planner.params
     assert (params.candidates, params.steps) == (800, 20)
     step_ms, colour_ms, draw_ms, total_ms = [], [], [], []
@@ -53,7 +59,8 @@ def main() -> None:
             playground.step()
             playground.decision  # noqa: B018 (the next cycle is planned lazily; count it here)
             stepped = time.perf_counter()
-            candidate_colors(playground.decision, "total")
+            if playground.decision is not None:  # None: the cycle just ended the episode
+                candidate_colors(playground.decision, "total")
             coloured = time.perf_counter()
             viewer.draw()  # colours again, then every layer + panels
             drawn = time.perf_counter()
@@ -88,8 +95,9 @@ def main() -> None:
         print(f"{name:32s} median {np.median(values):7.2f} ms, "
               f"p95 {np.percentile(values, 95):7.2f} ms")
     verdict = "fits" if np.percentile(total_ms, 95) <= 50.0 else "exceeds"
-    print(f"K=800 N=20 on {args.map} ({args.planner}), {args.cycles} cycles: p95 {verdict} "
-          f"the 50 ms budget of 20 Hz")
+    card = "with" if args.card else "without"
+    print(f"K=800 N=20 on {args.map} ({args.planner}), {args.cycles} cycles, {card} the (v, ω) "
+          f"card: p95 {verdict} the 50 ms budget of 20 Hz")
     verdict = "within" if np.percentile(react_ms, 95) <= 20.0 else "over"
     print(f"re-score of frozen cycle {frozen} after a weight change: p95 {verdict} the "
           f"20 ms target")

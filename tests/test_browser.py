@@ -224,14 +224,17 @@ def wait_text(page, text: str, what: str) -> None:
 
 
 def save_shots(page, tmp_path, name: str, tabs=TABS) -> None:
-    """Screenshots of ``tabs`` at 1280 x 800 and 1920 x 1080, into ``$MCDWA_ARTIFACTS``
-    if set (else pytest's tmp dir), named ``<name>-<width>x<height>-<tab>.png``."""
-    target = Path(os.environ.get("MCDWA_ARTIFACTS") or tmp_path)
+    """Screenshots of ``tabs`` at 1280 x 800 and 1920 x 1080 into ``$MCDWA_ARTIFACTS``,
+    named ``<name>-<width>x<height>-<tab>.png``. Without it, only the first tab at
+    1280 x 800, into pytest's tmp dir (software WebGL takes ~13 s a shot at K = 800)."""
+    artifacts = os.environ.get("MCDWA_ARTIFACTS")
+    target = Path(artifacts or tmp_path)
     target.mkdir(parents=True, exist_ok=True)
     close_notices(page)
-    for width, height in ((1280, 800), (1920, 1080)):
+    sizes = ((1280, 800), (1920, 1080)) if artifacts else ((1280, 800),)
+    for width, height in sizes:
         page.set_viewport_size({"width": width, "height": height})
-        for tab in tabs:
+        for tab in tabs if artifacts else tabs[:1]:
             page.get_by_role("tab", name=tab).click()
             time.sleep(0.8)  # the panel and the resized canvas render
             shot = target / f"{name}-{width}x{height}-{tab.lower()}.png"
@@ -386,7 +389,8 @@ def test_a_lesson_at_full_size_with_the_window_card(tmp_path):
     """The moving-obstacle lesson at the paper's K = 800 candidates: it pauses at its key
     cycle; the (v, ω) card goes into the scene, zoomed on V_d; a candidate that swerves is
     pinned by its index; explain mode steps to the constraints. Screenshots of every tab
-    there, and of the explain stage, at 1280 x 800 and 1920 x 1080."""
+    there, and of the explain stage, at 1280 x 800 and 1920 x 1080 (with
+    ``$MCDWA_ARTIFACTS``; see :func:`save_shots`)."""
     with serving() as (viewer_url, api, _), sync_api.sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
@@ -414,7 +418,8 @@ def test_a_lesson_at_full_size_with_the_window_card(tmp_path):
             type_into(page, "pin #", str(swerve))
             wait_text(page, f"pinned #{swerve}", "the swerving candidate's table")
             assert "Margins (negative = broken by)" in panel_text(page)
-            save_shots(page, tmp_path, "lesson")
+            save_shots(page, tmp_path, "lesson", tabs=("Inspect", *(t for t in TABS
+                                                               if t != "Inspect")))
 
             page.set_viewport_size({"width": 1280, "height": 800})
             page.get_by_role("tab", name="Inspect").click()
