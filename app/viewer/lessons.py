@@ -66,7 +66,7 @@ LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
         "Narrow door", "door_00", "dwa-fox", ("mc-dwa",), "rejected_by",
         "**Narrow door.** The door is only a little wider than the robot. Colour by "
         "`rejected_by`: near the walls most candidates are removed by `braking` (V_safe) "
-        "or `collision`, and the (v, ω) view in *Why this one* shows how few admissible "
+        "or `collision`, and the (v, ω) figure (Window tab) shows how few admissible "
         "cells remain. Lower `safety_margin` or `v_max`, or raise `path_adherence` on the "
         "MC-DWA ghost, and see which robot finds the gap.",
         key_step=70, tab="Window"),
@@ -78,7 +78,8 @@ LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
         "What happens with the paper defaults: DWA is hit at cycle 156 (t = 15.6 s), "
         "Pred-DWA sees the disc coming, gives way and reaches the goal; MC-DWA, which does "
         "not predict obstacles either, is hit at the same moment as DWA. The lesson pauses "
-        "10 cycles before the crash: colour by `clearance`, pin a rollout that swerves, and "
-        "single-step to watch the admissible set shrink.",
+        "10 cycles before the crash: colour by `clearance`, pin a rollout that swerves (or "
+        "its cell, with Window → show in the scene), and single-step to watch the "
+        "admissible set shrink.",
         key_step=146),
 )}
