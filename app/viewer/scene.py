@@ -308,8 +308,8 @@ class SceneLayers:
                                    colors=(20, 20, 20), point_size=0.03, point_shape="circle")
 
     def draw_window_card(self, figure: np.ndarray | None, card: WindowCard | None) -> None:
-        """The (v, ω) figure (H, W, 3) as a flat card in the scene at ``card``, or hidden
-        (either None). A click on it (plain or ctrl) calls ``on_card_click(event)``."""
+        """The (v, ω) figure (H, W, 3) as a card in the scene, posed as ``card`` says, or
+        hidden (either None). A click on it (plain or ctrl) calls ``on_card_click(event)``."""
         handle = self.card_handle
         if figure is None or card is None:
             if handle is not None and handle.visible:

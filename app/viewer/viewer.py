@@ -399,21 +399,21 @@ class Viewer:
         def _(event: viser.SceneClickEvent) -> None:
             self._on_click(event, "pin candidate")
 
-    def _card_pixel(self, event: Any) -> tuple[float, float] | None:
-        """The (v, ω) figure pixel a click ray meets on the card, or None (no card shown,
-        or the ray passes beside it)."""
+    def _card_hit(self, event: Any) -> tuple[tuple, tuple[float, float]] | None:
+        """(the card as last drawn, the figure pixel) a click ray meets, or None (no card
+        shown, or the ray passes beside it). One snapshot: the draw thread may replace it."""
         shown = self._card_shown
         if shown is None:
             return None
-        card, _, _, axes = shown
-        return card.figure_pixel(event.ray_origin, event.ray_direction, axes.size)
+        pixel = shown[0].figure_pixel(event.ray_origin, event.ray_direction, shown[3].size)
+        return None if pixel is None else (shown, pixel)
 
     def _on_card_click(self, event: Any) -> None:
         """A click on the (v, ω) card pins the candidate of the cell under it."""
-        pixel, shown = self._card_pixel(event), self._card_shown
+        hit = self._card_hit(event)
         index = None
-        if pixel is not None and shown is not None:
-            _, decision, params, axes = shown
+        if hit is not None:
+            (_, decision, params, axes), pixel = hit
             index = cell_at(decision, params, axes, *pixel)
         if index is None:
             self.gui.show_error("no candidate there: click a coloured cell of the (v, ω) "
@@ -424,7 +424,7 @@ class Viewer:
         self.last_click = ("pin cell", pixel)
 
     def _on_click(self, event: Any, target: str) -> None:
-        if self._card_pixel(event) is not None:
+        if self._card_hit(event) is not None:
             return  # on the (v, ω) card, whose own click pins a cell: not the ground
         point = ground_point(event.ray_origin, event.ray_direction)
         if point is None:
