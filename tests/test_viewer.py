@@ -628,11 +628,12 @@ def test_margins_line_reads_round_off_as_zero():
 
 def test_explain_stages_show_one_stage_each(viewer):
     gui, settings = viewer.gui, viewer.settings
-    texts = []
+    texts, captions = [], []
     for stage in range(1, 10):
         settings.explain_stage = stage
         viewer.draw()
         texts.append(gui.explain_note.content)
+        captions.append(gui.vspace_caption.content)
         visible = viewer.layers.candidate_handles["/candidates/admissible"].visible
         assert visible == (stage >= 4), stage
         picked = viewer.layers.candidate_handles["/candidates/chosen"].visible
@@ -641,6 +642,9 @@ def test_explain_stages_show_one_stage_each(viewer):
     decision = viewer.playground.decision
     assert f"#{decision.best} (white)" in texts[8]
     assert f"K = {len(decision.controls)} candidates" in texts[2]
+    assert "No cells until stage 4" in captions[2] and "one colour" in captions[3]
+    assert "by the constraint that rejected them" in captions[4]
+    assert "coloured by total" in captions[8]
 
 
 def test_plots_fill_per_robot(viewer):

@@ -302,16 +302,22 @@ def sensitivity_table(table: dict[str, Any]) -> str:
             f'{"".join(rows)}</table>')
 
 
-def vspace_caption(decision: Any) -> str:
-    """HTML legend of the (v, ω) image: axes, colours, counts per constraint."""
+def vspace_caption(decision: Any, stage: int = 0) -> str:
+    """HTML legend of the (v, ω) image at explain ``stage`` (0 = off): axes, what the
+    cells' colours mean, counts per constraint."""
     window = decision.window
+    admissible = swatch(CONSTRAINT_COLORS["admissible"])
+    cells = ("no cells until stage 4" if 1 <= stage <= 3 else
+             "cells in one colour (the rollouts stage)" if stage == 4 else
+             f"cells by the constraint that rejected them, {admissible} admissible"
+             if stage == 5 else "admissible cells coloured by total (viridis, low → high)")
     counts = decision.to_dict()["rejected_counts"]
     marks = " ".join(f"{swatch(CONSTRAINT_COLORS[name])} {name} {counts[name]}"
                      for name in CONSTRAINTS)
     return ('<div style="font-size:0.8em;line-height:1.5">'
             f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
             f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right).<br/>"
-            f"Admissible cells coloured by total (scale above); rejected: {marks}<br/>"
+            f"{cells[0].upper() + cells[1:]}; rejected: {marks}<br/>"
             f"{swatch(CHOSEN_COLOR)} chosen (white, black outline) {swatch(RUNNER_UP_COLOR)} "
             f"runner-up {swatch(PINNED_COLOR)} pinned</div>")
 

@@ -524,7 +524,7 @@ class Gui:
                                                      margins=frame.margins)
             self.vspace.image = frame.figure
             self.vspace.visible = True
-            self.vspace_caption.content = vspace_caption(decision)
+            self.vspace_caption.content = vspace_caption(decision, frame.stage)
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
                                                       frame.state, settings, frame.coloring)
                                          if frame.stage else
