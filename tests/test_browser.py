@@ -332,6 +332,9 @@ def test_playground_in_chromium(served, tmp_path):
             page.get_by_role("tab", name="Inspect").click()
             wait_text(page, f"pinned #{k}", f"the pinned candidate #{k} (cell click)")
             assert get_json(f"{api}/scene")["goal"] == goal  # not a ground click
+            save_shots(page, tmp_path, "cell-pin", tabs=("Inspect", "Window"))
+            page.set_viewport_size({"width": 1400, "height": 900})
+            page.get_by_role("tab", name="Inspect").click()
 
             # Explain this cycle: three stages on, the samples.
             explain = page.get_by_role("button", name="next ▶")
