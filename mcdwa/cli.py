@@ -6,7 +6,9 @@ import argparse
 import dataclasses
 import json
 import shlex
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -303,10 +305,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
         objective=tune.Objective.parse(args.objective), space=space,
         out=Path(args.out or f"tune-{planner.name}"), seed=args.sampler_seed,
         max_steps=args.max_steps, executor=args.executor, workers=args.workers,
-        address=args.address, resume=args.resume)
+        address=args.address, resume=args.resume, halving=args.halving)
     tune.check_request(request)
     began = time.perf_counter()
-    finished: list[int] = []  # complete-trial counts seen by the progress callback
+    finished: list[int] = []  # finished-trial counts seen by the progress callback
 
     def progress(done: int, wanted: int, best: str) -> None:
         finished.append(done)
@@ -316,8 +318,19 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print(f"\rmcdwa tune: trial {done}/{wanted}  best {best}  "
               f"ETA {(wanted - done) / rate / 60:.1f} min", end="", file=sys.stderr, flush=True)
 
+    stop = threading.Event()
+
+    def on_ctrl_c(signum, frame) -> None:  # the first ends the running trial at its next
+        if stop.is_set():                   # finished map; a second one stops at once
+            signal.default_int_handler(signum, frame)
+        stop.set()
+        print("\nmcdwa tune: stopping after the running maps (Ctrl-C again to stop now)",
+              file=sys.stderr, flush=True)
+
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, on_ctrl_c) if in_main_thread else None
     try:
-        study = tune.run_study(request, progress=progress)
+        study = tune.run_study(request, progress=progress, stop=stop)
     except KeyboardInterrupt:
         study = tune.open_study(dataclasses.replace(request, resume=True))
         files = tune.write_outputs(study, request)
@@ -325,19 +338,19 @@ def cmd_tune(args: argparse.Namespace) -> int:
               f"(continue with --resume); wrote {', '.join(map(str, files.values()))}",
               file=sys.stderr)
         return 130
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGINT, previous)
     if not args.quiet:
         print(file=sys.stderr)
-    wall = time.perf_counter() - began
-    episodes = len(maps) * len(seeds) * len(finished)
     files = tune.write_outputs(study, request)
     try:
-        files["report"] = tune.write_report(
-            study, request, episodes_per_second=episodes / wall if finished else None)
+        files["report"] = tune.write_report(study, request)
     except ImportError:
         print("mcdwa tune: matplotlib is not installed: no report.md (pip install "
               "'mcdwa[report]')", file=sys.stderr)
     best = tune.best_trial(study, request.objective)
-    print(f"best trial {best.number}: {tune.describe(request.objective, best.values)}; "
+    print(f"best trial {best.number}: {tune.describe(request.objective, tune.metrics_of(best))}; "
           f"wrote {', '.join(map(str, files.values()))}")
     return 0
 
@@ -431,12 +444,18 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     tune.add_argument("--maps", action="append", metavar="DIR_OR_GLOB",
                       help="as for bench (default: the train split)")
     tune.add_argument("--split", metavar="SPLIT", help=f"{' or '.join(SPLITS)} (default train)")
-    tune.add_argument("--trials", type=int, default=50, help="complete trials wanted (>= 1)")
+    tune.add_argument("--trials", type=int, default=50,
+                      help="finished (complete or pruned) trials wanted (>= 1)")
     tune.add_argument("--seeds", default="1", help="as for bench (default 1: seed 0)")
     tune.add_argument("--objective", default="success,-TS",
-                      help="signed metrics in priority order (default success,-TS); metrics: "
-                      "success, collision, stuck, timeout, MSD, PL, PC, TS, jerk_linear, "
-                      "jerk_angular")
+                      help="signed metrics in priority order (default success,-TS), or a "
+                      "weighted sum when any has a coefficient (success,-0.0001*TS); metrics: "
+                      "success, collision, stuck, timeout, MSD, PL, PC, PC_eq12, TS, "
+                      "jerk_linear, jerk_angular")
+    tune.add_argument("--halving", type=int, default=0, metavar="MAPS",
+                      help="successive halving (Optuna SuccessiveHalvingPruner): a trial runs "
+                      "MAPS maps, then 3x as many while it stays in the best third; needs "
+                      "one metric or a weighted sum")
     tune.add_argument("--space", help="YAML file narrowing or widening the search space")
     tune.add_argument("--out", help="output folder (default tune-<planner>)")
     tune.add_argument("--resume", action="store_true", help="continue the study in --out")

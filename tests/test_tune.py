@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
 
+import numpy as np
 import pytest
 
 import mcdwa
@@ -12,6 +19,8 @@ from mcdwa.cli import main
 from mcdwa.dwa.presets import save_preset
 from mcdwa.experiments import tune
 from mcdwa.maps.bundled import bundled_maps
+from mcdwa.maps.formats import save_map_yaml
+from mcdwa.maps.grid import GridMap
 
 pytest.importorskip("optuna", reason="Optuna is not installed (pip install 'mcdwa[tune]')")
 
@@ -21,6 +30,18 @@ def small_preset(tmp_path):
     """dwa with a 5 x 5 window: fast trials."""
     planner = mcdwa.make_planner("dwa", v_samples=5, yaw_rate_samples=5)
     return str(save_preset(planner.to_preset(name="dwa-small"), tmp_path / "dwa-small.yaml"))
+
+
+@pytest.fixture
+def short_maps(tmp_path):
+    """Four open 6 m x 4 m rooms with goals 2-3.2 m ahead: episodes that succeed in
+    well under 80 cycles, with a TS that depends on the weights."""
+    blocked = np.zeros((40, 60), dtype=bool)
+    blocked[[0, -1], :] = blocked[:, [0, -1]] = True
+    goals = [(4.0, 2.0), (3.5, 2.8), (4.2, 1.4), (3.0, 2.6)]
+    return [save_map_yaml(GridMap.from_array(blocked, 0.1, name=f"room_{i}", start=(1.0, 2.0, 0.0),
+                                             goal=goal), tmp_path / f"room_{i}.yaml")
+            for i, goal in enumerate(goals)]
 
 
 def request(tmp_path, planner, **changes):
@@ -95,6 +116,24 @@ def test_objective_is_lexicographic_in_priority_order():
     assert not math.isfinite(tune.Objective.parse("MSD").values(summary, 500)[0])
 
 
+def test_a_weighted_objective_is_one_sum_to_maximise():
+    objective = tune.Objective.parse("success,-0.001*TS")
+    assert objective.coefficients == (1.0, 0.001) and objective.single
+    assert objective.directions == ["maximize"]
+    assert str(objective) == "success,-0.001*TS"
+    assert objective.study_values([0.8, 300.0]) == [pytest.approx(0.8 - 0.3)]
+    # 0.9 - 0.48 = 0.42 < 0.8 - 0.3 = 0.5: unlike the lexicographic order, TS can outweigh
+    ranked = sorted([(0.9, 480.0), (0.8, 300.0), (0.7, 100.0)], key=objective.key,
+                    reverse=True)
+    assert ranked == [(0.7, 100.0), (0.8, 300.0), (0.9, 480.0)]  # 0.6, 0.5, 0.42
+    assert tune.Objective.parse("2*success,-PC_eq12").coefficients == (2.0, 1.0)
+    assert not tune.Objective.parse("success,-TS").single
+    assert tune.Objective.parse("-TS").single
+    for bad in ("0*TS", "x*TS", "success,-TS*2", "inf*TS"):
+        with pytest.raises(tune.TuneError, match="coefficient must be a positive number"):
+            tune.Objective.parse(bad)
+
+
 # ------------------------------------------------------------------------- study
 def trials_table(path):
     with open(path, newline="") as handle:
@@ -127,6 +166,92 @@ def test_resume_continues_and_refuses_another_request(tmp_path, small_preset):
     other = request(tmp_path, "dwa", trials=4, resume=True)
     with pytest.raises(tune.TuneError, match="differs from the stored study.*planner: stored"):
         tune.run_study(other)
+
+
+def test_halving_rungs_grow_by_three_up_to_every_map():
+    assert tune.rungs(50, 5) == [5, 15, 45, 50]
+    assert tune.rungs(15, 5) == [5, 15]
+    assert tune.rungs(4, 1) == [1, 3, 4]
+
+
+def test_halving_prunes_trials_at_the_rungs_and_is_reproducible(tmp_path, small_preset,
+                                                                short_maps):
+    tables = []
+    for run in ("a", "b"):
+        req = request(tmp_path, small_preset, maps=short_maps, trials=8, max_steps=80,
+                      objective=tune.Objective.parse("success,-0.001*TS"), halving=1,
+                      out=tmp_path / run)
+        study = tune.run_study(req)
+        tune.write_outputs(study, req)
+        tables.append(trials_table(req.out / "trials.csv"))
+    assert tables[0] == tables[1]
+    by_state = {state: [t for t in study.trials if t.state.name == state]
+                for state in ("COMPLETE", "PRUNED")}
+    assert len(by_state["COMPLETE"]) + len(by_state["PRUNED"]) == 8  # --trials counts both
+    assert by_state["PRUNED"], "no trial was pruned"
+    for trial in by_state["PRUNED"]:  # stopped at a rung: 1 or 3 of the 4 maps
+        assert trial.user_attrs["maps"] in (1, 3) and trial.user_attrs["episodes"] < 4
+        assert list(trial.intermediate_values) == [1, 3][:len(trial.intermediate_values)]
+    for trial in by_state["COMPLETE"]:
+        assert trial.user_attrs["maps"] == 4 and trial.user_attrs["episodes"] == 4
+        success, ts = tune.metrics_of(trial)
+        assert trial.values[0] == pytest.approx(success - 0.001 * ts)
+    best = tune.best_trial(study, req.objective)
+    assert best.values[0] == max(t.values[0] for t in by_state["COMPLETE"])
+    report = tune.write_report(study, req).read_text()
+    assert f"{len(by_state['PRUNED'])} trials pruned" in report
+
+
+def test_halving_is_refused_for_a_lexicographic_list_or_too_few_maps(tmp_path, short_maps):
+    with pytest.raises(tune.TuneError, match="--halving needs one objective value"):
+        tune.check_request(request(tmp_path, "dwa", maps=short_maps, halving=1))
+    with pytest.raises(tune.TuneError, match=r"--halving must be in \[1, 3\]"):
+        tune.check_request(request(tmp_path, "dwa", maps=short_maps, halving=4,
+                                   objective=tune.Objective.parse("success")))
+
+
+def completed_trials(database) -> int:
+    """Complete trials in an Optuna SQLite study (0 while its tables are being made)."""
+    if not database.exists():
+        return 0
+    with sqlite3.connect(database) as connection:
+        try:
+            return connection.execute("SELECT COUNT(*) FROM trials WHERE state = 'COMPLETE'"
+                                      ).fetchone()[0]
+        except sqlite3.OperationalError:
+            return 0
+
+
+def test_ctrl_c_ends_cleanly_and_keeps_the_finished_trials(tmp_path, small_preset, short_maps):
+    out = tmp_path / "interrupted"
+    argv = ["tune", "--planner", small_preset, "--trials", "500", "--max-steps", "80",
+            "--workers", "2", "--out", str(out), "--quiet"]
+    for path in short_maps:
+        argv += ["--maps", str(path)]
+    code = "import sys; from app.cli import main; sys.exit(main(sys.argv[1:]))"
+    process = subprocess.Popen([sys.executable, "-c", code, *argv], stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)  # its own process group
+    try:
+        deadline = time.monotonic() + 120
+        while completed_trials(out / "study.db") < 2:
+            assert process.poll() is None and time.monotonic() < deadline, "no trial finished"
+            time.sleep(0.2)
+        os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends: the group
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, err
+    assert f"interrupted; finished trials are kept in {out}/study.db" in err
+    assert "stopping after the running maps" in err
+    assert "Traceback" not in err and "failed" not in err
+    kept = completed_trials(out / "study.db")
+    rows = trials_table(out / "trials.csv")
+    assert sum(row["state"] == "COMPLETE" for row in rows) == kept >= 2
+    assert mcdwa.make_planner(str(out / "best.yaml")).name == "dwa-small-tuned"
+    resumed = argv[:3] + ["--trials", str(kept + 1)] + argv[5:] + ["--resume"]
+    assert main(resumed) == 0
+    assert completed_trials(out / "study.db") == kept + 1
 
 
 def test_trials_must_be_at_least_one(tmp_path):

@@ -12,6 +12,7 @@ Every executor calls ``function(task)`` once per task and hands each result to
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -61,9 +62,20 @@ def _run_local(function: Callable[[Any], Any], tasks: Sequence[Any],
         for task in tasks:
             collect(function(task))
         return
-    with ProcessPoolExecutor(max_workers=min(processes, len(tasks))) as pool:
-        for future in as_completed([pool.submit(function, t) for t in tasks]):
-            collect(future.result())
+    with ProcessPoolExecutor(max_workers=min(processes, len(tasks)),
+                             initializer=_leave_ctrl_c_to_the_parent) as pool:
+        try:
+            for future in as_completed([pool.submit(function, t) for t in tasks]):
+                collect(future.result())
+        except BaseException:  # Ctrl-C or a failed task: drop the queued tasks, let the
+            pool.shutdown(wait=False, cancel_futures=True)  # running ones finish
+            raise
+
+
+def _leave_ctrl_c_to_the_parent() -> None:
+    """Pool workers ignore SIGINT: Ctrl-C reaches the whole process group, and the parent
+    alone stops the run (no traceback from every worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _run_ray(function: Callable[[Any], Any], tasks: Sequence[Any],

@@ -15,7 +15,11 @@ Pareto front), and the best trial is the lexicographic best of the front.
 from __future__ import annotations
 
 import csv
+import logging
 import math
+import random
+import threading
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -36,10 +40,16 @@ WEIGHT_RANGE = (0.01, 10.0)  # default search range of a weight, log-uniform
 RATE_METRICS = {"success": "success_rate", "collision": "collision_rate",
                 "stuck": "stuck_rate", "timeout": "timeout_rate"}
 STUDY_NAME = "mcdwa-tune"
+HALVING_FACTOR = 3  # successive halving: each rung keeps the best third, on 3x the maps
+FINISHED = ("COMPLETE", "PRUNED")  # the trial states --trials counts
 
 
 class TuneError(ValueError):
     """A bad tuning request (space, objective, resume); the message names the key."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was asked to stop (``stop`` set, e.g. by Ctrl-C) and ended its trial."""
 
 
 @dataclass(frozen=True)
@@ -163,30 +173,61 @@ def _parse_dimension(source: Path, planner: Planner, key: str, spec: Any) -> Dim
 # ------------------------------------------------------------------------- objective
 @dataclass(frozen=True)
 class Objective:
-    """Signed metrics in priority order: ``(("success", 1), ("TS", -1))``."""
+    """Signed summary metrics: ``(("success", 1), ("TS", -1))``.
+
+    Without coefficients (``"success,-TS"``) the list is lexicographic, in priority
+    order: a multi-objective study whose best trial is the lexicographic best. With any
+    coefficient (``"success,-0.0001*TS"``) it is one weighted sum to maximise,
+    ``sum(coefficient * sign * metric)`` (a metric without one has coefficient 1).
+    """
 
     metrics: tuple[tuple[str, int], ...]
+    coefficients: tuple[float, ...] | None = None  # None: lexicographic
 
     @classmethod
     def parse(cls, text: str) -> Objective:
-        metrics = []
+        metrics, coefficients, weighted = [], [], False
         for part in (p.strip() for p in text.split(",")):
             sign = -1 if part.startswith("-") else 1
-            name = part.lstrip("+-")
+            factor, star, name = part.lstrip("+-").rpartition("*")
+            if star:
+                weighted = True
+                try:
+                    coefficient = float(factor)
+                except ValueError:
+                    coefficient = math.nan
+                if not (math.isfinite(coefficient) and coefficient > 0):
+                    raise TuneError(f"--objective: {part!r}: the coefficient must be a "
+                                    "positive number (write the sign before it)")
+            else:
+                coefficient = 1.0
             if name not in RATE_METRICS and name not in METRICS:
                 known = ", ".join([*RATE_METRICS, *METRICS])
                 raise TuneError(f"--objective: unknown metric {name!r}; known: {known}")
             metrics.append((name, sign))
+            coefficients.append(coefficient)
         if not metrics or len({m for m, _ in metrics}) != len(metrics):
             raise TuneError(f"--objective {text!r}: list each metric once")
-        return cls(tuple(metrics))
+        return cls(tuple(metrics), tuple(coefficients) if weighted else None)
+
+    def __str__(self) -> str:
+        factors = self.coefficients or (None,) * len(self.metrics)
+        return ",".join(("-" if sign < 0 else "") + (f"{c:g}*" if c not in (None, 1.0) else "")
+                        + name for (name, sign), c in zip(self.metrics, factors, strict=True))
+
+    @property
+    def single(self) -> bool:
+        """One value for Optuna (one metric or a weighted sum): a pruner can be used."""
+        return self.coefficients is not None or len(self.metrics) == 1
 
     @property
     def directions(self) -> list[str]:
+        if self.coefficients is not None:
+            return ["maximize"]
         return ["maximize" if sign > 0 else "minimize" for _, sign in self.metrics]
 
     def values(self, summary: dict[str, Any], max_steps: int) -> list[float]:
-        """The trial's metric values; a mean over no success counts as the worst value."""
+        """The metric values of a summary row; a mean over no success counts as the worst."""
         out = []
         for name, sign in self.metrics:
             value = (summary[RATE_METRICS[name]] if name in RATE_METRICS
@@ -196,12 +237,22 @@ class Objective:
             out.append(float(value))
         return out
 
+    def study_values(self, values: Sequence[float]) -> list[float]:
+        """What Optuna optimises: the metric values, or their weighted sum."""
+        if self.coefficients is None:
+            return list(values)
+        return [math.fsum(c * sign * v for (_, sign), c, v
+                          in zip(self.metrics, self.coefficients, values, strict=True))]
+
     def key(self, values: Sequence[float]) -> tuple[float, ...]:
-        """Sort key, larger is better: lexicographic in the priority order."""
+        """Sort key of metric values, larger is better: lexicographic in the priority
+        order, or the weighted sum."""
+        if self.coefficients is not None:
+            return tuple(self.study_values(values))
         return tuple(sign * value for (_, sign), value in zip(self.metrics, values, strict=True))
 
 
-METRICS = ("MSD", "PL", "PC", "TS", "jerk_linear", "jerk_angular")
+METRICS = ("MSD", "PL", "PC", "PC_eq12", "TS", "jerk_linear", "jerk_angular")
 
 
 def _worst(name: str, sign: int, max_steps: int) -> float:
@@ -226,18 +277,28 @@ class TuneRequest:
     workers: int | None = None
     address: str | None = None
     resume: bool = False
+    halving: int = 0  # successive halving: maps in the first rung (0: off)
 
     def identity(self) -> dict[str, Any]:
         """What a resumed study must share with the stored one."""
-        return {"planner": self.planner, "objective": [list(m) for m in self.objective.metrics],
+        return {"planner": self.planner, "objective": str(self.objective),
                 "space": {d.key: d.to_dict() for d in self.space},
                 "maps": [p.name for p in self.maps], "seeds": list(self.seeds),
-                "max_steps": self.max_steps, "seed": self.seed}
+                "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving}
 
 
 def check_request(request: TuneRequest) -> None:
     if request.trials < 1:
         raise TuneError(f"--trials must be >= 1, got {request.trials}")
+    if request.halving:
+        if not 1 <= request.halving < len(request.maps):
+            raise TuneError(f"--halving must be in [1, {len(request.maps) - 1}] (maps in the "
+                            f"first rung, fewer than the {len(request.maps)} maps), got "
+                            f"{request.halving}")
+        if not request.objective.single:
+            raise TuneError(f"--halving needs one objective value, got the lexicographic "
+                            f"list {str(request.objective)!r}: give one metric or a weighted "
+                            "sum such as 'success,-0.0001*TS'")
     for dimension in request.space:
         if dimension.key in TERMS:
             check_weight(dimension.key, dimension.low)
@@ -258,8 +319,12 @@ def open_study(request: TuneRequest):
     if request.resume and not database.exists():
         raise TuneError(f"--resume: no study in {request.out}")
     sampler = optuna.samplers.TPESampler(seed=request.seed)
+    pruner = (optuna.pruners.SuccessiveHalvingPruner(min_resource=request.halving,
+                                                     reduction_factor=HALVING_FACTOR)
+              if request.halving else optuna.pruners.NopPruner())
     if request.resume:
-        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler)
+        study = optuna.load_study(study_name=STUDY_NAME, storage=storage, sampler=sampler,
+                                  pruner=pruner)
         stored = study.user_attrs.get("identity", {})
         changed = {key: (stored.get(key), value) for key, value in identity.items()
                    if stored.get(key) != value}
@@ -269,7 +334,7 @@ def open_study(request: TuneRequest):
             raise TuneError(f"--resume: the request differs from the stored study ({lines})")
         return study
     study = optuna.create_study(study_name=STUDY_NAME, storage=storage, sampler=sampler,
-                                directions=request.objective.directions)
+                                pruner=pruner, directions=request.objective.directions)
     study.set_user_attr("identity", identity)
     base = make_planner(request.planner)
     defaults = {d.key: _current_value(base, d.key) for d in request.space}
@@ -294,23 +359,78 @@ def suggest(trial, space: Sequence[Dimension]) -> dict[str, float]:
     return values
 
 
-def evaluate_planner(planner: str, overrides: dict[str, Any], request: TuneRequest) -> dict:
-    """One batch of bench episodes; the planner's aggregate summary row."""
-    tasks = make_tasks(request.maps, (planner,), request.seeds, overrides=overrides,
-                       max_steps=request.max_steps)
-    result = run_tasks(tasks, executor=request.executor, workers=request.workers,
-                       address=request.address)
-    return aggregate(result.rows, [planner])[planner]
+def evaluate_planner(planner: str, overrides: dict[str, Any], request: TuneRequest,
+                     maps: Sequence[Path] | None = None, *,
+                     stop: threading.Event | None = None) -> list[dict]:
+    """One batch of bench episodes on ``maps`` (default the request's); their rows.
+
+    Raises :class:`Interrupted` after the next finished map once ``stop`` is set."""
+    def check_stop(*_) -> None:
+        if stop is not None and stop.is_set():
+            raise Interrupted("stop requested")
+
+    tasks = make_tasks(request.maps if maps is None else maps, (planner,), request.seeds,
+                       overrides=overrides, max_steps=request.max_steps)
+    return run_tasks(tasks, executor=request.executor, workers=request.workers,
+                     address=request.address, progress=check_stop).rows
 
 
-Progress = Callable[[int, int, str], None]  # (trials done, trials wanted, best so far)
+def rungs(n_maps: int, first: int) -> list[int]:
+    """Map counts after which a successive-halving trial reports (and may be pruned):
+    ``first * 3**k`` below ``n_maps``, then ``n_maps``."""
+    stops = []
+    while first < n_maps:
+        stops.append(first)
+        first *= HALVING_FACTOR
+    return [*stops, n_maps]
 
 
-def run_study(request: TuneRequest, *, progress: Progress | None = None):
-    """Run trials until ``request.trials`` are complete. Returns the Optuna study.
+def halving_order(request: TuneRequest) -> list[Path]:
+    """The maps in the seeded order every halving trial runs them (categories mixed, so a
+    rung is a sample of the suite rather than its first category)."""
+    maps = list(request.maps)
+    random.Random(request.seed).shuffle(maps)
+    return maps
 
-    A KeyboardInterrupt stops after the running trial is marked failed; the finished ones
-    stay in the study (and in its files, written by :func:`write_outputs`)."""
+
+def run_trial(trial, request: TuneRequest, *,
+              stop: threading.Event | None = None) -> list[float]:
+    """The trial's Optuna values. With halving the maps run rung by rung, each rung
+    reporting the objective on the maps so far; a pruned trial raises TrialPruned."""
+    import optuna
+
+    overrides = suggest(trial, request.space)
+    maps = halving_order(request) if request.halving else list(request.maps)
+    stops = rungs(len(maps), request.halving) if request.halving else [len(maps)]
+    began, rows, done = time.perf_counter(), [], 0
+    for stop_at in stops:
+        rows += evaluate_planner(request.planner, overrides, request, maps[done:stop_at],
+                                 stop=stop)
+        done = stop_at
+        metrics = request.objective.values(aggregate(rows, [request.planner])[request.planner],
+                                           request.max_steps)
+        trial.set_user_attr("metrics", metrics)
+        trial.set_user_attr("maps", done)
+        trial.set_user_attr("episodes", len(rows))
+        trial.set_user_attr("seconds", time.perf_counter() - began)
+        if request.halving and stop_at < len(maps):
+            trial.report(request.objective.study_values(metrics)[0], step=done)
+            if trial.should_prune():
+                raise optuna.TrialPruned(f"pruned after {done} maps")
+    return request.objective.study_values(metrics)
+
+
+Progress = Callable[[int, int, str], None]  # (trials finished, trials wanted, best so far)
+
+
+def run_study(request: TuneRequest, *, progress: Progress | None = None,
+              stop: threading.Event | None = None):
+    """Run trials until ``request.trials`` are finished (complete or pruned). Returns the
+    Optuna study.
+
+    Setting ``stop`` (the CLI's Ctrl-C) ends the running trial after its next finished
+    map: it is marked failed and :class:`Interrupted` is raised. The finished trials stay
+    in the study (and in its files, written by :func:`write_outputs`)."""
     import optuna
 
     check_request(request)
@@ -318,33 +438,52 @@ def run_study(request: TuneRequest, *, progress: Progress | None = None):
     study = open_study(request)
 
     def objective(trial):
-        values = request.objective.values(
-            evaluate_planner(request.planner, suggest(trial, request.space), request),
-            request.max_steps)
+        values = run_trial(trial, request, stop=stop)
         return values[0] if len(values) == 1 else values
 
     def callback(study, trial):
         if progress is not None:
             best = best_trial(study, request.objective)
-            text = "" if best is None else describe(request.objective, best.values)
-            progress(_complete(study), request.trials, text)
+            text = "" if best is None else describe(request.objective, metrics_of(best))
+            progress(_finished(study), request.trials, text)
 
-    remaining = request.trials - _complete(study)
-    if remaining > 0:
-        study.optimize(objective, n_trials=remaining, callbacks=[callback],
-                       catch=(ParameterError,))
+    def quiet_interrupt(record: logging.LogRecord) -> bool:
+        """Ctrl-C is the caller's to report: drop Optuna's lines on the interrupted trial."""
+        interrupt = record.exc_info and issubclass(record.exc_info[0], KeyboardInterrupt)
+        return not (interrupt or (stop is not None and stop.is_set()))
+
+    remaining = request.trials - _finished(study)
+    optimize_log = logging.getLogger("optuna.study._optimize")
+    optimize_log.addFilter(quiet_interrupt)
+    try:
+        if remaining > 0:
+            study.optimize(objective, n_trials=remaining, callbacks=[callback],
+                           catch=(ParameterError,))
+    finally:
+        optimize_log.removeFilter(quiet_interrupt)
     return study
+
+
+def metrics_of(trial) -> list[float]:
+    """A finished trial's metric values (on the maps it ran)."""
+    return list(trial.user_attrs["metrics"])
+
+
+def throughput(study) -> float | None:
+    """Episodes per second of the study's finished trials (None before any)."""
+    trials = [t for t in study.trials if "seconds" in t.user_attrs]
+    seconds = sum(t.user_attrs["seconds"] for t in trials)
+    return sum(t.user_attrs["episodes"] for t in trials) / seconds if seconds else None
+
+
+def _finished(study) -> int:
+    """Complete and pruned trials: what ``--trials`` counts."""
+    return sum(t.state.name in FINISHED for t in study.trials)
 
 
 def _done(study) -> list:
     """The study's complete trials."""
-    import optuna
-
-    return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-
-
-def _complete(study) -> int:
-    return len(_done(study))
+    return [t for t in study.trials if t.state.name == "COMPLETE"]
 
 
 def best_trial(study, objective: Objective):
@@ -352,17 +491,20 @@ def best_trial(study, objective: Objective):
     done = _done(study)
     if not done:
         return None
-    return max(done, key=lambda t: (objective.key(t.values), -t.number))
+    return max(done, key=lambda t: (objective.key(metrics_of(t)), -t.number))
 
 
 def describe(objective: Objective, values: Sequence[float]) -> str:
-    return ", ".join(f"{name} {value:.4g}" for (name, _), value in zip(objective.metrics, values,
+    """``"success 0.8, TS 231"`` (and the weighted sum's score)."""
+    text = ", ".join(f"{name} {value:.4g}" for (name, _), value in zip(objective.metrics, values,
                                                                       strict=True))
+    if objective.coefficients is not None:
+        text += f" (score {objective.study_values(values)[0]:.4g})"
+    return text
 
 
 def write_outputs(study, request: TuneRequest) -> dict[str, Path]:
     """``best.yaml`` (a preset file), ``trials.csv`` (one row per trial)."""
-    import optuna
 
     best = best_trial(study, request.objective)
     files: dict[str, Path] = {}
@@ -371,28 +513,33 @@ def write_outputs(study, request: TuneRequest) -> dict[str, Path]:
         preset = base.with_params(**best.params).to_preset(
             name=f"{base.name}-tuned",
             description=f"{base.description} [tuned by mcdwa tune: trial {best.number}, "
-                        f"{describe(request.objective, best.values)} on "
+                        f"{describe(request.objective, metrics_of(best))} on "
                         f"{len(request.maps)} maps x {len(request.seeds)} seeds]")
         files["best"] = save_preset(preset, request.out / "best.yaml")
     keys = [d.key for d in request.space]
     metrics = [name for name, _ in request.objective.metrics]
-    pareto = {t.number for t in study.best_trials} if len(metrics) > 1 else set()
+    pareto = {t.number for t in study.best_trials} if len(study.directions) > 1 else set()
     path = request.out / "trials.csv"
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["trial", "state", "default", "pareto", *keys, *metrics])
-        for t in study.trials:
-            values = t.values if t.state == optuna.trial.TrialState.COMPLETE else None
+        writer.writerow(["trial", "state", "default", "pareto", "maps", "episodes", *keys,
+                         *metrics, *(["score"] if request.objective.coefficients else [])])
+        for t in study.trials:  # a pruned trial's metrics are over the maps it ran
+            values = t.user_attrs.get("metrics") if t.state.name in FINISHED else None
+            if values is not None and request.objective.coefficients:
+                values = [*values, *request.objective.study_values(values)]
             writer.writerow([t.number, t.state.name, bool(t.user_attrs.get("default")),
-                             t.number in pareto, *(t.params.get(k, "") for k in keys),
-                             *(values if values is not None else [""] * len(metrics))])
+                             t.number in pareto, t.user_attrs.get("maps", ""),
+                             t.user_attrs.get("episodes", ""),
+                             *(t.params.get(k, "") for k in keys),
+                             *(values if values is not None else [])])
     files["trials"] = path
     return files
 
 
-def write_report(study, request: TuneRequest, *, episodes_per_second: float | None) -> Path:
+def write_report(study, request: TuneRequest) -> Path:
     """``report.md`` with PNG plots: optimisation history, parameter importances, default
-    vs tuned on the tuning maps."""
+    vs tuned on the tuning maps, and the throughput."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -402,7 +549,8 @@ def write_report(study, request: TuneRequest, *, episodes_per_second: float | No
     done = _done(study)
     best = best_trial(study, request.objective)
     default = next((t for t in done if t.user_attrs.get("default")), None)
-    primary, sign = request.objective.metrics[0]
+    primary, sign = (("score", 1) if request.objective.coefficients
+                     else request.objective.metrics[0])
     figure, axis = plt.subplots(figsize=(6, 3.5))
     numbers = [t.number for t in done]
     values = [t.values[0] for t in done]
@@ -416,15 +564,22 @@ def write_report(study, request: TuneRequest, *, episodes_per_second: float | No
     figure.tight_layout()
     figure.savefig(request.out / "history.png", dpi=100)
     plt.close(figure)
+    kind = "weighted sum" if request.objective.coefficients else "priority order"
     lines = [f"# mcdwa tune: {request.planner}", "",
              f"{len(done)} complete trials of {len(study.trials)}; {len(request.maps)} maps x "
-             f"{len(request.seeds)} seeds per trial; objective "
-             f"{', '.join(('-' if s < 0 else '') + m for m, s in request.objective.metrics)} "
-             "(priority order); TPE sampler seed "
-             f"{request.seed}.", ""]
-    if episodes_per_second is not None:
-        lines += [f"Throughput: {episodes_per_second:.2f} episodes/s "
-                  f"({request.executor} executor).", ""]
+             f"{len(request.seeds)} seeds per trial; objective {request.objective} ({kind}); "
+             f"TPE sampler seed {request.seed}.", ""]
+    if request.halving:
+        pruned = [t for t in study.trials if t.state.name == "PRUNED"]
+        run = sum(t.user_attrs.get("episodes", 0) for t in study.trials)
+        full = len(request.maps) * len(request.seeds) * _finished(study)
+        lines += [f"Successive halving (Optuna SuccessiveHalvingPruner, reduction factor "
+                  f"{HALVING_FACTOR}; rungs at {rungs(len(request.maps), request.halving)} "
+                  f"maps): {len(pruned)} trials pruned; {run} episodes run, "
+                  f"{run / full:.0%} of the {full} without pruning." if full else "", ""]
+    rate = throughput(study)
+    if rate is not None:
+        lines += [f"Throughput: {rate:.2f} episodes/s ({request.executor} executor).", ""]
     lines += ["![optimisation history](history.png)", ""]
     try:  # Optuna's default evaluator, PED-ANOVA (fANOVA would need scikit-learn); it
         # ranks what leads to low targets, so a maximised metric is negated
@@ -449,7 +604,7 @@ def write_report(study, request: TuneRequest, *, episodes_per_second: float | No
         for label, trial in (("default", default), ("tuned", best)):
             if trial is not None:
                 lines.append(f"| {label} | {trial.number} | "
-                             + " | ".join(f"{v:.4g}" for v in trial.values) + " |")
+                             + " | ".join(f"{v:.4g}" for v in metrics_of(trial)) + " |")
         lines += ["", "Tuned parameters:", ""]
         lines += [f"- `{key}`: {value:.4g}" for key, value in best.params.items()]
     path = request.out / "report.md"
