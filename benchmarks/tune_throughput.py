@@ -11,6 +11,7 @@ import time
 
 from mcdwa import make_planner
 from mcdwa.experiments import tune
+from mcdwa.experiments.aggregate import aggregate
 from mcdwa.maps.bundled import bundled_maps
 
 
@@ -25,8 +26,9 @@ def main() -> None:
         objective=tune.Objective.parse("success,-TS"),
         space=tune.default_space(make_planner(args.planner)), out=None)
     began = time.perf_counter()
-    summary = tune.evaluate_planner(args.planner, {}, request)
+    rows = tune.evaluate_planner(args.planner, {}, request)
     wall = time.perf_counter() - began
+    summary = aggregate(rows, [args.planner])[args.planner]
     rate = len(maps) / wall
     print(f"{args.planner}: one trial = {len(maps)} episodes in {wall:.1f} s on "
           f"{os.cpu_count()} cores: {rate:.2f} episodes/s (success "
