@@ -200,6 +200,7 @@ def test_halving_prunes_trials_at_the_rungs_and_is_reproducible(tmp_path, small_
     assert best.values[0] == max(t.values[0] for t in by_state["COMPLETE"])
     report = tune.write_report(study, req).read_text()
     assert f"{len(by_state['PRUNED'])} trials pruned" in report
+    assert "| trial | success | TS | score |" in report
 
 
 def test_halving_is_refused_for_a_lexicographic_list_or_too_few_maps(tmp_path, short_maps):

@@ -598,13 +598,15 @@ def write_report(study, request: TuneRequest) -> Path:
         plt.close(figure)
         lines += ["![parameter importances](importances.png)", ""]
     if best is not None:
-        header = [name for name, _ in request.objective.metrics]
+        weighted = request.objective.coefficients is not None
+        header = [name for name, _ in request.objective.metrics] + ["score"] * weighted
         lines += ["| | trial | " + " | ".join(header) + " |",
                   "| --- | ---: |" + " ---: |" * len(header)]
         for label, trial in (("default", default), ("tuned", best)):
             if trial is not None:
+                cells = metrics_of(trial) + (list(trial.values) if weighted else [])
                 lines.append(f"| {label} | {trial.number} | "
-                             + " | ".join(f"{v:.4g}" for v in metrics_of(trial)) + " |")
+                             + " | ".join(f"{v:.4g}" for v in cells) + " |")
         lines += ["", "Tuned parameters:", ""]
         lines += [f"- `{key}`: {value:.4g}" for key, value in best.params.items()]
     path = request.out / "report.md"
