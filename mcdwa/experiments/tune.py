@@ -556,8 +556,13 @@ def write_report(study, request: TuneRequest) -> Path:
     values = [t.values[0] for t in done]
     running = [max(values[:i + 1]) if sign > 0 else min(values[:i + 1])
                for i in range(len(values))]
-    axis.plot(numbers, values, "o", ms=3, label="trial")
+    axis.plot(numbers, values, "o", ms=3, label="complete trial")
     axis.plot(numbers, running, "-", label="best so far")
+    pruned = [t for t in study.trials if t.state.name == "PRUNED" and t.intermediate_values]
+    if pruned:
+        axis.plot([t.number for t in pruned],
+                  [t.intermediate_values[max(t.intermediate_values)] for t in pruned], "x",
+                  ms=4, color="0.6", label="pruned (on the maps it ran)")
     axis.set_xlabel("trial")
     axis.set_ylabel(primary)
     axis.legend()
