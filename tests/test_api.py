@@ -313,7 +313,7 @@ def test_inline_map_value_and_shape_errors_name_the_cell(client):
     ragged = corridor_map()
     ragged["occupancy"][4] = ragged["occupancy"][4][:-1]
     assert_error(client.post("/maps", json=ragged), 422, ["body"], contains="row 4")
-    both = {**corridor_map(), "png_base64": "iVBORw0KGgoAAAA"}
+    both = {**corridor_map(), "png_base64": "iVBORw0KGgoAAAA="}
     assert_error(client.post("/maps", json=both), 422, ["body"], contains="exactly one")
     assert_error(client.post("/maps", json={"resolution": 0.1}), 422, ["body"],
                  contains="exactly one")
@@ -664,7 +664,8 @@ def test_simulate_equals_core_simulate(client, grid):
 def test_simulate_limits(client):
     response = client.post("/simulate", json={"map_id": MAP_ID,
                                               "max_steps": limits.MAX_SIM_STEPS + 1})
-    assert_error(response, 422, ["body", "max_steps"], contains="less than or equal")
+    assert_error(response, 422, ["body", "max_steps"],
+                 contains=f"an integer in [1, {limits.MAX_SIM_STEPS}]")
     heavy = {"map_id": MAP_ID, "max_steps": limits.MAX_SIM_STEPS,
              "params": {"v_samples": 50, "yaw_rate_samples": 50}}
     assert_error(client.post("/simulate", json=heavy), 422, ["body", "max_steps"],

@@ -10,8 +10,16 @@ codes and, when it is a success, to the documented response schema.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace
 
+import pytest
 import schemathesis
+import uvicorn
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -25,6 +33,7 @@ from schemathesis.specs.openapi.checks import (
 import mcdwa
 from app.api import create_app
 from tests.conftest import TEST_TIME_LIMITS
+from tests.test_api_uvicorn import free_port
 
 APP = create_app(**TEST_TIME_LIMITS)
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
@@ -99,3 +108,68 @@ def test_random_step_bodies_get_a_decision_or_a_named_4xx(body):
         assert detail and all(item["msg"] for item in detail)
         assert detail[0]["loc"][0] == "body", detail
         assert all(isinstance(item["loc"], list) for item in detail)
+
+
+# ------------------------------------- the schemathesis CLI, as docs/API.md says to run it
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _case(label: str, positive: bool) -> SimpleNamespace:
+    mode = SimpleNamespace(is_positive=positive)
+    return SimpleNamespace(meta=SimpleNamespace(generation=SimpleNamespace(mode=mode)),
+                           operation=SimpleNamespace(label=label))
+
+
+def _answer(status: int, *kinds: str) -> SimpleNamespace:
+    body = {"errors": [{"loc": ["body"], "msg": "m", "type": kind} for kind in kinds]}
+    return SimpleNamespace(status_code=status, json=lambda: body)
+
+
+def test_the_semantic_check_refuses_a_422_the_schema_could_have_prevented():
+    from schemathesis.checks import CHECKS
+    from schemathesis.core.hooks import load_from_path
+
+    load_from_path(str(REPO / "tests" / "schemathesis_hooks.py"))  # as schemathesis.toml does
+    check = CHECKS.get_one("semantic_rejections_only")
+
+    check(None, _answer(422, "in_obstacle"), _case("POST /step", True))  # map-dependent: fine
+    check(None, _answer(422, "float_type"), _case("POST /step", False))  # negative data: fine
+    check(None, _answer(200), _case("POST /step", True))
+    with pytest.raises(AssertionError, match="float_type"):
+        check(None, _answer(422, "in_obstacle", "float_type"), _case("POST /step", True))
+    with pytest.raises(AssertionError, match="parameter_error"):  # not for a session's step
+        check(None, _answer(422, "parameter_error"), _case("POST /sessions/{session_id}/step",
+                                                          True))
+    with pytest.raises(AssertionError, match="in_obstacle"):  # no 422 expected on GET /maps
+        check(None, _answer(422, "in_obstacle"), _case("GET /maps", True))
+
+
+def test_schemathesis_cli_all_checks_and_the_stateful_phase_find_nothing():
+    """The done-when of issue 12, small: ``schemathesis run --checks all`` with every phase
+    against a real uvicorn, reading the repo's schemathesis.toml. A failure or a
+    schema-mismatch warning makes it exit non-zero."""
+    port = free_port()
+    config = uvicorn.Config(create_app(**TEST_TIME_LIMITS), host="127.0.0.1", port=port,
+                            log_level="warning", lifespan="on")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    while not server.started:
+        assert thread.is_alive(), "uvicorn exited during startup"
+        time.sleep(0.01)
+    try:
+        run = subprocess.run(
+            [str(Path(sys.executable).with_name("schemathesis")), "run",
+             f"http://127.0.0.1:{port}/openapi.json", "--checks", "all",
+             "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", "10",
+             "--seed", "1", "--workers", "1", "--no-color"],
+            cwd=REPO, capture_output=True, text=True, timeout=900)
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)
+    summary = run.stdout[run.stdout.find("SUMMARY"):]
+    assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-2000:]
+    assert "Configuration:" in run.stdout and "schemathesis.toml" in run.stdout
+    assert "Failures:" not in summary and "Schema validation mismatch" not in run.stdout
+    assert "Stateful" in summary and "Scenarios:" in run.stdout

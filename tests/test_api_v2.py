@@ -370,3 +370,39 @@ def test_integers_refuse_booleans(client):
     bad = client.post("/maps", json={"occupancy": [[0, True], [0, 0]], "resolution": 0.1})
     assert bad.status_code == 422
     assert bad.json()["errors"][0]["loc"] == ["body", "occupancy", 0, 1]
+
+
+@pytest.mark.parametrize("value,accepted", [(3, True), (3.0, True), (3.5, False), (True, False),
+                                            ("3", False), (2.5e-42, False), (-0.0, True)])
+def test_integers_are_json_schema_integers(client, value, accepted):
+    """`{"type": "integer"}` admits 3.0 (a number with a zero fraction), not a bool or a
+    string; one error naming the range otherwise."""
+    got = client.post("/simulate", json={"map_id": "moving_00", "seed": value, "max_steps": 1,
+                                         "include_trajectory": False})
+    if accepted:
+        assert got.status_code == 200 and got.json()["seed"] == int(value), got.text
+    else:
+        assert got.status_code == 422
+        assert got.json()["errors"] == [{"loc": ["body", "seed"], "type": "integer",
+                                         "msg": "Input should be an integer in [0, 4294967295]"}]
+    cells = client.post("/maps", json={"occupancy": [[0, 100.0], [value, 0]], "resolution": 0.1})
+    assert (cells.status_code in (200, 201)) == (accepted and 0 <= value <= 100), cells.text
+
+
+def test_ragged_occupancy_and_a_bad_base64_png_are_named(client):
+    ragged = client.post("/maps", json={"occupancy": [[0, 0, 0], [0, 0]], "resolution": 0.1})
+    assert ragged.status_code == 422 and ragged.json()["errors"][0]["type"] == "ragged_occupancy"
+    for text in ("iVBORw0KGg", "iVBORw0KGgoA=", "iVBORw0KGgoAAA", "iVBORw0KGgoAAAA=\n"):
+        got = client.post("/maps", json={"png_base64": text, "resolution": 0.1})
+        assert got.status_code == 422, text
+        assert got.json()["errors"][0]["loc"] == ["body", "png_base64"]
+        assert got.json()["errors"][0]["type"] == "string_pattern_mismatch", text
+
+
+def test_a_simulate_start_is_three_or_five_numbers_in_the_schema(client):
+    start = client.get("/openapi.json").json()["components"]["schemas"]["SimulateRequest"][
+        "properties"]["start"]["anyOf"][0]["oneOf"]
+    assert [(s["minItems"], s["maxItems"]) for s in start] == [(3, 3), (5, 5)]
+    assert [item["maximum"] for item in start[1]["prefixItems"]] == [
+        limits.MAX_COORDINATE, limits.MAX_COORDINATE, limits.MAX_ANGLE, limits.MAX_SPEED,
+        limits.MAX_SPEED]

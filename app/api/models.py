@@ -16,10 +16,11 @@ from pydantic import (
     Field,
     GetJsonSchemaHandler,
     StrictBool,
+    WithJsonSchema,
     field_validator,
     model_validator,
 )
-from pydantic_core import CoreSchema
+from pydantic_core import CoreSchema, PydanticCustomError, core_schema
 
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import PLANNER_NAMES
@@ -28,6 +29,37 @@ from mcdwa.dwa.presets import PRESET_KEYS
 from . import limits
 
 _DEFAULTS = Params()
+
+
+def _whole(value: float) -> int:
+    if not value.is_integer():
+        raise ValueError("not a whole number")
+    return int(value)
+
+
+class _Integer:
+    """pydantic metadata: a strict int, or a float with a zero fraction, in [ge, le]; one
+    error (type ``integer``) naming the range otherwise."""
+
+    def __init__(self, ge: int, le: int) -> None:
+        self.ge, self.le = ge, le
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: Any) -> CoreSchema:
+        return core_schema.union_schema(
+            [core_schema.int_schema(strict=True, ge=self.ge, le=self.le),
+             core_schema.no_info_after_validator_function(
+                 _whole, core_schema.float_schema(strict=True, ge=self.ge, le=self.le))],
+            custom_error_type="integer",
+            custom_error_message=f"Input should be an integer in [{self.ge}, {self.le}]")
+
+
+def integer(ge: int, le: int) -> Any:
+    """An integer in [ge, le] as JSON Schema means one: ``3`` or ``3.0``, not ``true``,
+    ``"3"`` or ``3.5`` (``{"type": "integer"}`` admits a number with a zero fraction)."""
+    return Annotated[int, _Integer(ge, le),
+                     WithJsonSchema({"type": "integer", "minimum": ge, "maximum": le})]
+
+
 FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Coord = Annotated[float, Field(strict=True, ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE,
                                allow_inf_nan=False)]
@@ -52,6 +84,12 @@ ParamOverrides = Annotated[
                                       "weight) or `<term>.<option>` (`goal_attraction.alpha`); "
                                       "see `GET /planners` for names and ranges",
           examples=[{"v_max": 1.5, "path_adherence": 2.0}])]
+PresetParams = Annotated[
+    dict[Annotated[str, Field(max_length=100)], ParamValue],
+    Field(max_length=100, description="the preset's parameters by field name (`v_max`, "
+                                      "`v_samples`, ...; `GET /planners` for names and "
+                                      "ranges); term weights and options go in `terms`",
+          examples=[{"v_max": 1.5, "v_samples": 11}])]
 PlannerName = Annotated[str, Field(description="a registered preset name (shipped: "
                                    + ", ".join(PLANNER_NAMES) + "; `GET /planners` lists all)",
                                    max_length=100, examples=["mc-dwa"])]
@@ -82,7 +120,7 @@ class PresetIn(BaseModel):
         "inline", description=(
             "the preset's label in answers"))
     description: Annotated[str, Field(max_length=2000)] = Field("", description="free text")
-    params: ParamOverrides = {}
+    params: PresetParams = {}
     terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)] = Field(
         description="the score terms, each with its weight and options")
     weight_rule: Annotated[str, Field(max_length=100)] | None = Field(
@@ -122,11 +160,17 @@ class MovingObstacleIn(Strict):
                                               "done at t = 0")] = 0.0
 
 
+# Base64 (RFC 4648, padded, no line breaks) of bytes that begin with the 8-byte PNG
+# signature: "iVBORw0KGg" and one of o-r encode it, then whole 4-character groups.
+PNG_BASE64_PATTERN = (r"^iVBORw0KGg[o-r][A-Za-z0-9+/]([A-Za-z0-9+/]{4})*"
+                      r"([A-Za-z0-9+/]{2}==|[A-Za-z0-9+/]{3}=)?$")
+
+
 class InlineMap(Strict):
     """A map sent in the request: an occupancy array or a base64 PNG, plus its geometry."""
 
     occupancy: Annotated[
-        list[Annotated[list[Annotated[int, Field(strict=True, ge=-1, le=100)]],
+        list[Annotated[list[integer(-1, 100)],
                        Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)]],
         Field(min_length=2, max_length=limits.MAX_MAP_CELLS // 2)] = Field(
         None, json_schema_extra=_no_default,
@@ -135,10 +179,10 @@ class InlineMap(Strict):
                           f"length; at most {limits.MAX_MAP_CELLS} cells.",
         examples=[[[0, 0, 0, 0], [0, 100, 100, 0], [0, 0, 0, 0]]])
     png_base64: Annotated[str, Field(max_length=limits.MAX_BODY_BYTES,
-                                     pattern=r"^iVBORw0KGg")] = Field(
+                                     pattern=PNG_BASE64_PATTERN)] = Field(
         None, json_schema_extra=_no_default,
-        description="a PNG image, base64 (so it begins with `iVBORw0KGg`, the PNG "
-                    "signature): dark = occupied, light = free (Nav2 trinary "
+        description="a PNG image, base64 without line breaks (so it begins with "
+                    "`iVBORw0KGg`, the PNG signature): dark = occupied, light = free (Nav2 trinary "
                           "rules, thresholds 0.65 / 0.196); the image's top row is the "
                           "highest y. Give this or `occupancy`, not both.")
     resolution: Annotated[float, Field(strict=True, ge=1e-4, le=100.0,
@@ -172,14 +216,17 @@ class InlineMap(Strict):
             raise ValueError("give exactly one of `occupancy` (2-D array) or `png_base64`")
         if self.occupancy is not None:
             width = len(self.occupancy[0])
-            for row, values in enumerate(self.occupancy):
+            for row, values in enumerate(self.occupancy):  # a rule JSON Schema cannot state
                 if len(values) != width:
-                    raise ValueError(f"occupancy row {row} has {len(values)} cells, row 0 has "
-                                     f"{width}: all rows must have the same length")
+                    raise PydanticCustomError(
+                        "ragged_occupancy", "occupancy row {row} has {cells} cells, row 0 has "
+                        "{width}: all rows must have the same length",
+                        {"row": row, "cells": len(values), "width": width})
             cells = width * len(self.occupancy)
             if cells > limits.MAX_MAP_CELLS:
-                raise ValueError(f"occupancy has {cells} cells, the limit is "
-                                 f"{limits.MAX_MAP_CELLS}")
+                raise PydanticCustomError("limit_exceeded", "occupancy has {cells} cells, the "
+                                          "limit is {limit}",
+                                          {"cells": cells, "limit": limits.MAX_MAP_CELLS})
         return self
 
 
@@ -397,17 +444,30 @@ class StepResponse(BaseModel):
                           "(with include_sensitivity; empty without a choice to change)")
 
 
+def _bounded(bound: float, unit: str) -> dict[str, Any]:
+    return {"type": "number", "minimum": -bound, "maximum": bound, "description": unit}
+
+
+# What SimulateRequest._start_bounds checks: 3 or 5 numbers, each within its own bound.
+_START_ITEMS = [_bounded(limits.MAX_COORDINATE, "x, m"), _bounded(limits.MAX_COORDINATE, "y, m"),
+                _bounded(limits.MAX_ANGLE, "yaw, rad"), _bounded(limits.MAX_SPEED, "v, m/s"),
+                _bounded(limits.MAX_SPEED, "yaw_rate, rad/s")]
+_START_SCHEMA = {"oneOf": [{"type": "array", "prefixItems": _START_ITEMS[:n], "minItems": n,
+                            "maxItems": n} for n in (3, 5)]}
+
+
 class SimulateRequest(MapRequest):
     """A whole episode."""
 
-    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=5)] | None = Field(
+    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=5),
+                     WithJsonSchema(_START_SCHEMA)] | None = Field(
         None, description="(x, y, yaw) or (x, y, yaw, v, yaw_rate); default the map's start")
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
-    max_steps: Annotated[int, Field(strict=True, ge=1, le=limits.MAX_SIM_STEPS)] = Field(
+    max_steps: integer(1, limits.MAX_SIM_STEPS) = Field(
         500, description="planning cycles (periods of dt) before the episode ends")
-    seed: Annotated[int, Field(strict=True, ge=0, le=2 ** 32 - 1)] | None = Field(
+    seed: integer(0, 2 ** 32 - 1) | None = Field(
         None, description="shifts the moving obstacles' starting phases reproducibly")
     moving_obstacles: StrictBool = Field(True, description="use the map's moving obstacles")
     path: Annotated[list[Point], Field(min_length=2, max_length=limits.MAX_PATH_POINTS)] | None \

@@ -70,7 +70,7 @@ _UPLOAD = {"required": True, "content": {
     "multipart/form-data": {"schema": {
         "type": "object", "required": ["yaml", "image"], "additionalProperties": False,
         "properties": {
-            "yaml": {"type": "string", "format": "binary",
+            "yaml": {"type": "string", "contentMediaType": "application/yaml",
                      "description": "a nav2_map_server map YAML (resolution in m/cell, origin "
                                     "[x, y, yaw] in m and rad, negate, occupied_thresh, "
                                     "free_thresh, mode; optional name, start, goal, "
@@ -122,11 +122,16 @@ async def _nav2_upload(request: Request) -> GridMap:
         parts = {}
         for name in ("yaml", "image"):
             part = form.get(name)
-            if not isinstance(part, UploadFile):
-                raise ApiError(422, ["body", name], f"the multipart part {name!r} (a file) is "
-                                                    "missing: send `yaml` (the map YAML) and "
-                                                    "`image` (its PGM, PNG or BMP)", "missing")
-            parts[name] = (part.filename, await part.read())
+            if isinstance(part, UploadFile):
+                parts[name] = (part.filename, await part.read())
+            elif name == "yaml" and isinstance(part, str):  # a text field: the YAML itself
+                parts[name] = (None, part.encode("utf-8"))
+            else:
+                raise ApiError(422, ["body", name], f"the multipart part {name!r} is missing"
+                                                    + (" or not a file" if part else "")
+                                                    + ": send `yaml` (the map YAML) and "
+                                                    "`image` (its PGM, PNG or BMP file)",
+                               "missing")
     try:
         text = parts["yaml"][1].decode("utf-8")
     except UnicodeDecodeError:

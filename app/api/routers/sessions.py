@@ -28,7 +28,22 @@ def _bounded(request: Request, fn, *args):
     return state.work.run(state.time_limits["plan"], "plan_time_limit_s", fn, *args)
 
 
-@router.post("", response_model=SessionInfo, status_code=201, responses=_ERRORS,
+_ID = {"session_id": "$response.body#/id"}
+# What a client does next with a new session (OpenAPI links; schemathesis's stateful phase
+# follows them): step from the path's first point, which is the checked start.
+_LINKS = {
+    "step": {"operationId": "session_step", "parameters": _ID,
+             "requestBody": {"state": ["$response.body#/path/0/0", "$response.body#/path/0/1",
+                                       0.0, 0.0, 0.0]}},
+    "goal": {"operationId": "session_goal", "parameters": _ID,
+             "requestBody": {"goal": "$response.body#/goal"}},
+    "get": {"operationId": "session_info", "parameters": _ID},
+    "end": {"operationId": "session_end", "parameters": _ID},
+}
+
+
+@router.post("", response_model=SessionInfo, status_code=201,
+             responses={**_ERRORS, 201: {"description": "the session", "links": _LINKS}},
              summary="Start a session: plan the global path once")
 def start(request: Request, body: SessionCreate) -> dict:
     """Answers with the session id and the planned path (polyline vertices). The server
@@ -37,7 +52,8 @@ def start(request: Request, body: SessionCreate) -> dict:
     return _bounded(request, create_session, state.maps, state.sessions, body)
 
 
-@router.post("/{session_id}/step", response_model=SessionStepResponse, responses=_ERRORS,
+@router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
+             responses=_ERRORS,
              summary="One planning cycle of a session")
 def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> dict:
     """The Decision for `state`, against the session's path, history and obstacles; the
@@ -46,19 +62,22 @@ def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> d
     return _bounded(request, session_step, request.app.state.sessions, session_id, body)
 
 
-@router.post("/{session_id}/goal", response_model=SessionInfo, responses=_ERRORS,
+@router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
+             responses=_ERRORS,
              summary="A new goal: re-plan from the last reported position")
 def goal(request: Request, session_id: SessionId, body: SessionGoal) -> dict:
     return _bounded(request, session_goal, request.app.state.sessions, session_id, body)
 
 
-@router.get("/{session_id}", response_model=SessionInfo, responses={404: BODY_ERRORS[404]},
+@router.get("/{session_id}", response_model=SessionInfo, operation_id="session_info",
+            responses={404: BODY_ERRORS[404]},
             summary="A session's path, history, obstacle tracks and metrics")
 def get(request: Request, session_id: SessionId) -> dict:
     return request.app.state.sessions.get(session_id).info()
 
 
-@router.delete("/{session_id}", status_code=204, responses={404: BODY_ERRORS[404]},
+@router.delete("/{session_id}", status_code=204, operation_id="session_end",
+               responses={404: BODY_ERRORS[404]},
                summary="End a session")
 def end(request: Request, session_id: SessionId) -> Response:
     request.app.state.sessions.delete(session_id)
