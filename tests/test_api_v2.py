@@ -8,6 +8,7 @@ from fastapi.testclient import TestClient
 
 from app.api import create_app, limits
 from tests.conftest import TEST_TIME_LIMITS
+from tests.test_api import corridor_map
 from tests.test_path_smoothing import zigzag_maze
 
 
@@ -333,22 +334,103 @@ def test_a_nav2_upload_without_its_image_names_the_missing_part(client):
     assert got.status_code == 422 and got.json()["errors"][0]["loc"] == ["body", "image"]
 
 
-def test_a_large_json_map_is_parsed_in_the_parse_process(client):
-    from app.api.routers.maps import PARSE_IN_PROCESS_BYTES
+class GatedParse:
+    """Stands in for the app's ParsePool: records each body it is given, holds it until
+    ``open`` is set, then parses it in the real parse process."""
+
+    def __init__(self, pool) -> None:
+        self.pool, self.models, self.open = pool, [], None
+
+    async def run(self, fn, model, raw, build_map):
+        self.models.append(model.__name__)
+        if self.open is not None:
+            await self.open.wait()
+        return await self.pool.run(fn, model, raw, build_map)
+
+
+def large_map() -> dict:
+    """A 600 x 600 map at 0.05 m (30 m square, a wall row every 50 cells with a gap): its
+    JSON is past PARSE_IN_PROCESS_BYTES."""
+    occupancy = np.zeros((600, 600), dtype=int)
+    occupancy[50::50, 40:] = 100
+    return {"occupancy": occupancy.tolist(), "resolution": 0.05, "start": [1.0, 1.0, 0.0],
+            "goal": [1.0, 2.0]}
+
+
+LARGE_BODIES = {
+    "/maps": lambda m: m,
+    "/plan": lambda m: {"map": m},
+    "/step": lambda m: {"map": m, "state": [1.0, 1.0, 0.0, 0.0, 0.0],
+                        "path": [[1.0, 1.0], [1.0, 2.0]]},
+    "/simulate": lambda m: {"map": m, "max_steps": 2, "path": [[1.0, 1.0], [1.0, 2.0]]},
+    "/sessions": lambda m: {"map": m},
+}
+
+
+@pytest.fixture
+def gated_app():
+    app = create_app(**TEST_TIME_LIMITS)
+    app.state.parse = GatedParse(app.state.parse)
+    yield app
+    app.state.parse.pool.shutdown()
+    app.state.work.shutdown()
+
+
+@pytest.mark.parametrize("route", sorted(LARGE_BODIES))
+def test_a_large_inline_map_is_parsed_in_the_parse_process_on_every_route(gated_app, route):
+    import json
+
+    from app.api.body import PARSE_IN_PROCESS_BYTES
     from app.api.state import content_id
     from mcdwa.maps.grid import GridMap
 
-    occupancy = np.zeros((700, 700), dtype=int)
-    occupancy[::9] = 100
-    body = {"occupancy": occupancy.tolist(), "resolution": 0.05}
-    import json
-
+    spec = large_map()
+    body = LARGE_BODIES[route](spec)
     assert len(json.dumps(body)) > PARSE_IN_PROCESS_BYTES
-    got = client.post("/maps", json=body)
+    with TestClient(gated_app) as test_client:
+        got = test_client.post(route, json=body)
+        small = test_client.post(route, json=LARGE_BODIES[route]({
+            **corridor_map(30, 30), "start": [1.0, 1.0, 0.0], "goal": [1.0, 2.0]}))
+        bad = test_client.post(route, json=LARGE_BODIES[route]({**spec, "resolution": -1}))
     assert got.status_code in (200, 201), got.text
-    assert got.json()["id"] == content_id(GridMap(occupancy=occupancy, resolution=0.05))
-    bad = client.post("/maps", json={**body, "resolution": -1})
-    assert bad.status_code == 422 and bad.json()["errors"][0]["loc"] == ["body", "resolution"]
+    grid = GridMap(occupancy=np.asarray(spec["occupancy"]), resolution=0.05,
+                   start=(1.0, 1.0, 0.0), goal=(1.0, 2.0))
+    answered = got.json().get("id") if route == "/maps" else got.json()["map_id"]
+    assert answered == content_id(grid)
+    assert small.status_code in (200, 201), small.text
+    model = {"/maps": "InlineMap", "/plan": "PlanRequest", "/step": "StepRequest",
+             "/simulate": "SimulateRequest", "/sessions": "SessionCreate"}[route]
+    assert gated_app.state.parse.models == [model, model]  # the large and the bad, not small
+    loc = ["body", "resolution"] if route == "/maps" else ["body", "map", "resolution"]
+    assert bad.status_code == 422 and bad.json()["errors"][0]["loc"] == loc
+
+
+def test_health_answers_while_a_large_inline_map_step_is_being_parsed(gated_app):
+    """The /step body waits in the parse process's queue (held by the gate), and /health
+    is answered meanwhile: the event loop is not the one parsing it."""
+    import asyncio
+
+    import httpx
+
+    async def scenario():
+        gated_app.state.parse.open = asyncio.Event()
+        transport = httpx.ASGITransport(app=gated_app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://test") as api:
+            step = asyncio.create_task(api.post("/step", json=LARGE_BODIES["/step"](
+                large_map()), timeout=300))
+            for _ in range(3000):
+                if gated_app.state.parse.models or step.done():
+                    break
+                await asyncio.sleep(0.01)
+            assert gated_app.state.parse.models == ["StepRequest"], "not sent to be parsed"
+            health = await api.get("/health")
+            assert health.status_code == 200 and not step.done()
+            gated_app.state.parse.open.set()
+            return (await step)
+
+    answer = asyncio.run(scenario())
+    assert answer.status_code == 200, answer.text
+    assert answer.json()["status"] in ("ok", "no_admissible")
 
 
 @pytest.mark.parametrize("body,loc", [

@@ -9,10 +9,12 @@ from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
+from pydantic.json_schema import models_json_schema
 
 from mcdwa import __version__
 
 from . import limits
+from .body import BODY_MODELS
 from .budget import ParsePool, WorkPool
 from .errors import BODY_ERRORS, install_error_handlers
 from .middleware import BodySizeLimit, TrustedHosts
@@ -128,6 +130,11 @@ def _openapi(app: FastAPI) -> dict:
     if app.openapi_schema is None:
         schema = FastAPI.openapi(app)
         schemas = schema.setdefault("components", {}).setdefault("schemas", {})
+        # The bodies json_body reads (FastAPI sees no body parameter on those routes).
+        _, bodies = models_json_schema([(model, "validation") for model in BODY_MODELS],
+                                       ref_template="#/components/schemas/{model}")
+        for name, body_schema in bodies.get("$defs", {}).items():
+            schemas.setdefault(name, body_schema)
         schemas["Problem"] = Problem.model_json_schema(
             ref_template="#/components/schemas/{model}")
         schemas.update(schemas["Problem"].pop("$defs", {}))

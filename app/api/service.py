@@ -12,10 +12,9 @@ import functools
 import json
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import ValidationError
 
 from mcdwa.astar import (
     MIN_SPACING,
@@ -52,7 +51,10 @@ from .models import (
 )
 from .sessions import SessionStore
 from .state import MapRegistry
-from .store import encode_map, map_meta
+from .store import decode_map, map_meta
+
+if TYPE_CHECKING:
+    from .body import Parsed
 
 
 # ------------------------------------------------------------------ maps
@@ -90,26 +92,6 @@ def check_map_points(grid: GridMap, loc: list[str]) -> None:
                            f"{int(row)}, col {int(col)})", "in_obstacle")
 
 
-def parse_inline_map(raw: bytes) -> tuple:
-    """``POST /maps``'s JSON body -> ``("ok", meta, cells)`` (:func:`~app.api.store.encode_map`
-    bytes), ``("invalid", errors)`` or ``("error", status, loc, msg, kind)``: plain values,
-    so that it can run in another process (:class:`~app.api.budget.ParsePool`)."""
-    try:
-        spec = InlineMap.model_validate_json(raw)
-        return ("ok", *encode_map(grid_from_inline(spec)))
-    except ValidationError as exc:
-        return ("invalid", [{"loc": ["body", *map(_plain, e["loc"])], "msg": e["msg"],
-                             "type": e["type"]} for e in exc.errors(include_url=False)])
-    except ApiError as exc:
-        return ("error", exc.status, exc.loc, exc.msg, exc.kind)
-    except (MapError, ValueError) as exc:
-        return ("error", 422, ["body"], str(exc), "map_error")
-
-
-def _plain(part: Any) -> str | int:
-    return part if isinstance(part, int | str) else str(part)
-
-
 def _png_occupancy(text: str) -> np.ndarray:
     loc = ["body", "map", "png_base64"]
     try:
@@ -126,12 +108,19 @@ def _png_occupancy(text: str) -> np.ndarray:
     return nav2_occupancy(image, mode="trinary")[::-1]  # image top row = highest y
 
 
-def resolve_map(registry: MapRegistry, request: MapRequest) -> tuple[str, GridMap]:
-    """(id, grid) of the request's map; an inline map is registered (evictable)."""
-    if request.map is not None:
-        grid = grid_from_inline(request.map)
+def resolve_map(registry: MapRegistry, parsed: Parsed) -> tuple[str, GridMap]:
+    """(id, grid) of the request's map; an inline map (built already when ``parsed.encoded``)
+    is registered (evictable)."""
+    request: MapRequest = parsed.body
+    if parsed.encoded is not None or request.map is not None:
+        grid = built_grid(parsed.encoded, request.map)
         return registry.add(grid, evictable=True), grid
     return request.map_id, registry.get(request.map_id)
+
+
+def built_grid(encoded: tuple[bytes, bytes] | None, spec: InlineMap | None) -> GridMap:
+    """The map the parse process built (``encoded``), else the inline ``spec`` built here."""
+    return decode_map(*encoded) if encoded is not None else grid_from_inline(spec)
 
 
 def _bounds(grid: GridMap) -> str:
@@ -309,8 +298,9 @@ def followed_path(grid: GridMap, path: list | None, clearance: float) -> np.ndar
     return resample_path(grid, points, clearance=clearance, spacing=spacing)
 
 
-def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
-    map_id, grid = resolve_map(registry, request)
+def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+    request: PlanRequest = parsed.body
+    map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
     check_point(grid, start, "start")
@@ -325,11 +315,12 @@ def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
             "spacing": max(grid.resolution, MIN_SPACING)}
 
 
-def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
+def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     """One Planner.step; returns Decision.to_dict plus map_id, fallback, planned_path."""
+    request: StepRequest = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, dumped=request.include_candidates and request.include_rollouts)
-    map_id, grid = resolve_map(registry, request)
+    map_id, grid = resolve_map(registry, parsed)
     state = np.asarray(request.state, dtype=float)
     goal = _default_point(request.goal, grid.goal, "goal")
     check_point(grid, state[:2], "state", radius=planner.params.robot_radius)
@@ -365,10 +356,11 @@ def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.nd
 
 # -------------------------------------------------------------- sessions
 def create_session(registry: MapRegistry, sessions: SessionStore,
-                   request: SessionCreate) -> dict[str, Any]:
+                   parsed: Parsed) -> dict[str, Any]:
+    request: SessionCreate = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params)
-    map_id, grid = resolve_map(registry, request)
+    map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
     check_point(grid, start, "start", radius=planner.params.robot_radius)
@@ -431,10 +423,11 @@ def session_goal(sessions: SessionStore, session_id: str,
         return session.info()
 
 
-def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, Any]:
+def run_simulate(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+    request: SimulateRequest = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, sim_steps=request.max_steps)
-    map_id, grid = resolve_map(registry, request)
+    map_id, grid = resolve_map(registry, parsed)
     path = followed_path(grid, request.path, _inflation(planner.params))
     try:
         simulation = Simulation(grid, request.start, request.goal, planner,

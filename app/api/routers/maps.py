@@ -7,17 +7,16 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
-from fastapi.exceptions import RequestValidationError
 from starlette.datastructures import UploadFile
 
 from mcdwa.maps.formats import load_nav2_upload
 from mcdwa.maps.grid import GridMap, MapError
 
+from ..body import Parsed, read_json_body
 from ..errors import BODY_ERRORS, ApiError
-from ..models import MapInfo, MapList
-from ..service import check_map_points, map_info, parse_inline_map
+from ..models import InlineMap, MapInfo, MapList
+from ..service import built_grid, check_map_points, map_info
 from ..state import UnknownMapError, content_id
-from ..store import decode_map
 
 router = APIRouter(prefix="/maps", tags=["maps"])
 
@@ -62,9 +61,6 @@ def get_map(request: Request,
     return map_info(registry, map_id, grid, include_grid=include_grid)
 
 
-# A body this large is parsed in the parse process, not on the event loop's GIL.
-PARSE_IN_PROCESS_BYTES = 1 << 20
-
 _UPLOAD = {"required": True, "content": {
     "application/json": {"schema": {"$ref": "#/components/schemas/InlineMap"}},
     "multipart/form-data": {"schema": {
@@ -95,21 +91,14 @@ async def register_map(request: Request, response: Response) -> MapInfo:
     state = request.app.state
     media = request.headers.get("content-type", "").split(";")[0].strip().lower()
     if media == "multipart/form-data":
-        grid = await _nav2_upload(request)
+        grid: GridMap | Parsed = await _nav2_upload(request)
     else:
-        raw = await request.body()
-        parsed = (await state.parse.run(parse_inline_map, raw)
-                  if len(raw) > PARSE_IN_PROCESS_BYTES
-                  else await run_in_threadpool(parse_inline_map, raw))
-        if parsed[0] == "invalid":
-            raise RequestValidationError(parsed[1])
-        if parsed[0] == "error":
-            raise ApiError(*parsed[1:])
-        grid = decode_map(parsed[1], parsed[2])
+        grid = await read_json_body(request, InlineMap)
     return await run_in_threadpool(_register, state.maps, grid, response)
 
 
-def _register(registry, grid: GridMap, response: Response) -> MapInfo:
+def _register(registry, source: GridMap | Parsed, response: Response) -> MapInfo:
+    grid = source if isinstance(source, GridMap) else built_grid(source.encoded, source.body)
     existed = content_id(grid) in registry
     map_id = registry.add(grid, evictable=True)
     if existed:

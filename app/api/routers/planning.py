@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from fastapi import APIRouter, Request
 
+from ..body import Parsed, json_body, request_body
 from ..errors import BODY_ERRORS
 from ..models import (
     PlanRequest,
@@ -28,8 +31,9 @@ def bounded(request: Request, kind: str, fn, body):
 
 
 @router.post("/plan", response_model=PlanResponse, responses=_ERRORS,
+             openapi_extra=request_body(PlanRequest),
              summary="Global path (A* / Dijkstra on the inflated grid, smoothed)")
-def plan(request: Request, body: PlanRequest) -> dict:
+def plan(request: Request, body: Annotated[Parsed, json_body(PlanRequest)]) -> dict:
     """The path the simulator and the viewer would plan: optimal 8-connected grid path on
     the map inflated by `robot_radius + safety_margin`, line-of-sight shortcut, resampled.
     422 with the reason when there is none (endpoint outside the map, in an obstacle, in
@@ -38,8 +42,9 @@ def plan(request: Request, body: PlanRequest) -> dict:
 
 
 @router.post("/step", response_model=StepResponse, response_model_exclude_none=False,
-             responses=_ERRORS, summary="One planning cycle: the command and why")
-def step(request: Request, body: StepRequest) -> dict:
+             responses=_ERRORS, openapi_extra=request_body(StepRequest),
+             summary="One planning cycle: the command and why")
+def step(request: Request, body: Annotated[Parsed, json_body(StepRequest)]) -> dict:
     """Exactly `mcdwa.make_planner(planner, **params).step(state, grid, path, goal,
     obstacles=obstacles, history=history).to_dict(...)`. With `include_candidates`,
     every candidate's control, total, admissibility, rejecting constraint and each term's
@@ -48,8 +53,10 @@ def step(request: Request, body: StepRequest) -> dict:
 
 
 @router.post("/simulate", response_model=SimulateResponse, responses=_ERRORS,
+             openapi_extra=request_body(SimulateRequest),
              summary="A whole episode: trajectory, commands, metrics")
-def simulate(request: Request, body: SimulateRequest) -> dict:
+def simulate(request: Request,
+             body: Annotated[Parsed, json_body(SimulateRequest)]) -> dict:
     """`mcdwa.simulate` on the map with the map's moving obstacles (seeded phases);
     ends on goal, collision, stuck or max_steps."""
     return bounded(request, "simulate", run_simulate, body)

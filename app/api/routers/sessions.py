@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Request, Response
 
+from ..body import Parsed, json_body, request_body
 from ..errors import BODY_ERRORS
 from ..models import (
     SessionCreate,
@@ -44,8 +45,9 @@ _LINKS = {
 
 @router.post("", response_model=SessionInfo, status_code=201,
              responses={**_ERRORS, 201: {"description": "the session", "links": _LINKS}},
+             openapi_extra=request_body(SessionCreate),
              summary="Start a session: plan the global path once")
-def start(request: Request, body: SessionCreate) -> dict:
+def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -> dict:
     """Answers with the session id and the planned path (polyline vertices). The server
     keeps the path, the command history and the obstacle tracks."""
     state = request.app.state
