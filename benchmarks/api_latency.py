@@ -193,8 +193,10 @@ def main() -> None:
             server_cpu = (tree_cpu_s(process.pid) if process else 0.0) - server_began
             session_url = f"/sessions/{open_session(client)}/step"
             timed_posts(client, session_url, {"state": state}, 30)  # warm up
+            session_began = tree_cpu_s(process.pid) if process else 0.0
             session_latencies = np.array(timed_posts(client, session_url, {"state": state},
                                                      args.requests)) * 1e3
+            session_cpu = (tree_cpu_s(process.pid) if process else 0.0) - session_began
         per_client = max(args.requests // args.clients, 50)
         steps_per_s = throughput(url, body, args.clients, per_client)
         session_steps_per_s = throughput(url, {"state": state}, args.clients, per_client,
@@ -220,7 +222,8 @@ def main() -> None:
           f"GET /health median {statistics.median(health) * 1e3:.2f} ms")
     if process is not None:
         print(f"  CPU per sequential /step: server {server_cpu / args.requests * 1e3:.2f} ms, "
-              f"client {client_cpu / args.requests * 1e3:.2f} ms")
+              f"client {client_cpu / args.requests * 1e3:.2f} ms; per session step: server "
+              f"{session_cpu / args.requests * 1e3:.2f} ms")
     print(f"  load average (1 min) before / after: {load_before:.2f} / {os.getloadavg()[0]:.2f} "
           f"on {os.cpu_count()} CPUs")
 

@@ -12,6 +12,7 @@ import functools
 import json
 import math
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -373,9 +374,13 @@ def create_session(registry: MapRegistry, sessions: SessionStore,
     return session.info()
 
 
-def session_step(sessions: SessionStore, session_id: str,
-                 request: SessionStepRequest) -> dict[str, Any]:
-    """One cycle of a session; re-plans first when the state is off the corridor."""
+def session_step(sessions: SessionStore, session_id: str, request: SessionStepRequest, *,
+                 bounded: Callable[..., Any] | None = None) -> dict[str, Any]:
+    """One cycle of a session; re-plans first when the state is off the corridor.
+
+    ``bounded(fn, *args)`` runs the re-plan (the one unbounded part: a path search on the
+    map) within a time limit; the cycle itself is bounded by :func:`check_work`'s limits.
+    """
     session = sessions.get(session_id)
     params = session.planner.params
     check_work(params, dumped=request.include_candidates and request.include_rollouts)
@@ -384,7 +389,8 @@ def session_step(sessions: SessionStore, session_id: str,
         check_point(session.grid, state[:2], "state", radius=params.robot_radius)
         replanned = session.off_corridor(state)
         if replanned:
-            planned = planner_path(session.planner, session.grid, state[:2], session.goal)
+            planned = (bounded or _call)(planner_path, session.planner, session.grid,
+                                         state[:2], session.goal)
             session.vertices, session.path = planned.vertices, planned.points
             session.replans += 1
         obstacles = session.track_obstacles(
@@ -408,6 +414,10 @@ def session_step(sessions: SessionStore, session_id: str,
         if request.include_sensitivity:
             out["sensitivity"] = weight_sensitivity(decision)
     return out
+
+
+def _call(fn: Callable[..., Any], *args: Any) -> Any:
+    return fn(*args)
 
 
 def session_goal(sessions: SessionStore, session_id: str,

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from mcdwa.dwa.planners import Planner
-from mcdwa.geometry import polyline_distance
+from mcdwa.geometry import project_onto_polyline
 from mcdwa.maps.grid import GridMap
 
 from . import limits
@@ -54,7 +54,9 @@ class Session:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def off_corridor(self, position: np.ndarray) -> bool:
-        return float(polyline_distance(position[None, :2], self.vertices)[0]) > self.corridor
+        # one point: project_onto_polyline's segment-vectorised form (polyline_distance
+        # loops over the segments, which pays off only for batches of points)
+        return float(project_onto_polyline(position[:2], self.vertices)[0]) > self.corridor
 
     def track_obstacles(self, obstacles: np.ndarray | None) -> np.ndarray:
         """The reported obstacles, or the last ones moved on at their velocity for one dt."""

@@ -61,7 +61,10 @@ def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> d
     """The Decision for `state`, against the session's path, history and obstacles; the
     path is re-planned from the state only when the state is farther than `corridor` from
     it (`replanned`)."""
-    return _bounded(request, session_step, request.app.state.sessions, session_id, body)
+    # The cycle runs right here (bounded by the work limits): only a re-plan takes the hop
+    # to the work pool for its time limit.
+    return session_step(request.app.state.sessions, session_id, body,
+                        bounded=lambda fn, *args: _bounded(request, fn, *args))
 
 
 @router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
