@@ -693,16 +693,20 @@ def test_memoised_planners_do_not_confuse_true_with_one(client, grid, core_path)
     assert again.json() == ok.json()
 
 
-def test_quick_collision_check_agrees_with_the_simulators(grid):
-    from app.api.service import _clearance
-
+def test_the_api_refuses_exactly_the_states_the_simulator_refuses(client, grid):
+    """/step's state check is the simulator's (mcdwa.experiments.sim.check_position):
+    refused exactly when the robot disc overlaps an obstacle, clearance_at < radius."""
     rng = np.random.default_rng(0)
-    points = rng.uniform(0.0, 40.0, size=(800, 2))
-    for radius in (0.2, 0.4, 1.0):
-        quick = np.array([_clearance(grid, p, radius) < radius for p in points])
-        exact = grid.clearance_at(points) < radius
-        assert np.array_equal(quick, exact)
-        assert 0 < exact.sum() < len(points)  # both outcomes occur
+    points = rng.uniform(0.0, 40.0, size=(60, 2))
+    radius = 0.4
+    exact = grid.clearance_at(points) < radius
+    assert 0 < exact.sum() < len(points)  # both outcomes occur
+    for point, collides in zip(points, exact, strict=True):
+        got = client.post("/step", json=step_body(
+            grid, state=[*point, 0.0, 0.0, 0.0], path=[point.tolist(), list(grid.goal)],
+            params={"robot_radius": radius, "v_samples": 3, "yaw_rate_samples": 3}))
+        refused = got.status_code == 422 and ["body", "state"] in error_locs(got)
+        assert refused == collides, (point, got.text)
 
 
 def test_scene_provider_failure_is_503_not_500():

@@ -9,7 +9,8 @@
 ``errors`` lists every problem; ``loc`` names the offending field
 (``["body", "params", "v_max"]``). Core exceptions are mapped to 4xx here, so a bad
 value the core rejects never becomes a 500: :class:`~mcdwa.ParameterError`,
-:class:`~mcdwa.MapError`, :class:`~mcdwa.NoPathError` and any other ``ValueError``
+:class:`~mcdwa.MapError`, :class:`~mcdwa.NoPathError`, a start, state or goal off
+the map or in an obstacle (``StartGoalError``) and any other ``ValueError``
 give 422. Anything else is a 500 whose body names no file, line or value.
 """
 
@@ -26,6 +27,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mcdwa.astar import NoPathError
 from mcdwa.dwa.params import ParameterError
+from mcdwa.experiments.sim import StartGoalError
 from mcdwa.maps.grid import MapError
 
 from .state import UnknownMapError
@@ -148,6 +150,10 @@ async def _no_path(request: Request, exc: NoPathError) -> JSONResponse:
     return _response(422, ["body", field] if field else ["body"], message, "no_path")
 
 
+async def _start_goal(request: Request, exc: StartGoalError) -> JSONResponse:
+    return _response(422, ["body", exc.field], str(exc), exc.code)
+
+
 async def _value_error(request: Request, exc: ValueError) -> JSONResponse:
     return _response(422, ["body"], str(exc) or type(exc).__name__, "value_error")
 
@@ -194,6 +200,7 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ParameterError, _parameter_error)
     app.add_exception_handler(NoPathError, _no_path)
     app.add_exception_handler(MapError, _map_error)
+    app.add_exception_handler(StartGoalError, _start_goal)
     app.add_exception_handler(ValueError, _value_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(Exception, _server_error)

@@ -30,7 +30,7 @@ from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.registry import TERMS, parameter_specs
 from mcdwa.dwa.sensitivity import weight_sensitivity
-from mcdwa.experiments.sim import Simulation, StartGoalError
+from mcdwa.experiments.sim import Simulation, StartGoalError, check_position
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png
@@ -81,16 +81,10 @@ def check_map_points(grid: GridMap, loc: list[str]) -> None:
     for name, point in (("start", grid.start), ("goal", grid.goal)):
         if point is None:
             continue
-        xy = np.asarray(point[:2], dtype=float)
-        if not grid.in_bounds(xy):
-            raise ApiError(422, [*loc, name],
-                           f"{name} {tuple(point[:2])} is outside the map {_bounds(grid)}",
-                           "out_of_map")
-        row, col = grid.world_to_cell(xy)
-        if grid.blocked[int(row), int(col)]:  # refused at upload, not at the first request
-            raise ApiError(422, [*loc, name],
-                           f"{name} {tuple(point[:2])} lies in an obstacle (cell row "
-                           f"{int(row)}, col {int(col)})", "in_obstacle")
+        try:  # refused at upload, not at the first request
+            check_position(grid, np.asarray(point[:2], dtype=float), name, 0.0)
+        except StartGoalError as exc:
+            raise ApiError(422, [*loc, name], str(exc), exc.code) from None
 
 
 def _png_occupancy(text: str) -> np.ndarray:
@@ -124,11 +118,6 @@ def built_grid(encoded: tuple[bytes, bytes] | None, spec: InlineMap | None) -> G
     return decode_map(*encoded) if encoded is not None else grid_from_inline(spec)
 
 
-def _bounds(grid: GridMap) -> str:
-    x0, y0, x1, y1 = grid.bounds
-    return f"x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g})"
-
-
 def map_info(registry: MapRegistry, map_id: str, grid: GridMap | None = None, *,
              include_grid: bool = False) -> MapInfo:
     """A map's metadata (from the store's meta alone when ``grid`` is None)."""
@@ -136,28 +125,6 @@ def map_info(registry: MapRegistry, map_id: str, grid: GridMap | None = None, *,
     return MapInfo(id=map_id, bundled=registry.is_bundled(map_id), **meta,
                    occupancy=grid.occupancy.tolist() if include_grid and grid is not None
                    else None)
-
-
-def check_point(grid: GridMap, point: np.ndarray, field: str, *, radius: float = 0.0) -> None:
-    """ApiError if ``point`` is outside the map, in a blocked cell or (radius > 0) in collision."""
-    loc = ["body", field]
-    xy = (float(point[0]), float(point[1]))
-    if not grid.in_bounds(np.asarray(xy)):
-        raise ApiError(422, loc, f"{field} {xy} is outside the map: {_bounds(grid)}",
-                       "out_of_map")
-    row, col = grid.world_to_cell(np.asarray(xy))
-    if grid.blocked[int(row), int(col)]:
-        raise ApiError(422, loc, f"{field} {xy} lies in an obstacle (cell row {int(row)}, col "
-                                 f"{int(col)})", "in_obstacle")
-    if radius > 0 and _clearance(grid, np.asarray(xy), radius) < radius:
-        raise ApiError(422, loc, f"{field} {xy} is in collision: the robot disc of radius "
-                                 f"{radius:g} m overlaps an obstacle", "in_obstacle")
-
-
-def _clearance(grid: GridMap, point: np.ndarray, radius: float) -> float:
-    """``grid.clearance_at(point)``, the exact clearance the simulator's collision test reads
-    (``radius`` is unused; kept for the callers)."""
-    return float(grid.clearance_at(point))
 
 
 def _default_point(value: list[float] | None, default: Any, field: str) -> np.ndarray:
@@ -304,8 +271,8 @@ def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
-    check_point(grid, start, "start")
-    check_point(grid, goal, "goal")
+    check_position(grid, start, "start", 0.0)
+    check_position(grid, goal, "goal", 0.0)
     clearance = request.robot_radius + request.safety_margin
     result = global_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
                          preferred_clearance=request.path_clearance)
@@ -324,8 +291,8 @@ def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     map_id, grid = resolve_map(registry, parsed)
     state = np.asarray(request.state, dtype=float)
     goal = _default_point(request.goal, grid.goal, "goal")
-    check_point(grid, state[:2], "state", radius=planner.params.robot_radius)
-    check_point(grid, goal, "goal")
+    check_position(grid, state[:2], "state", planner.params.robot_radius)
+    check_position(grid, goal, "goal", 0.0)
     obstacles = np.asarray(request.obstacles, dtype=float).reshape(-1, 5)
     planned = None
     if request.path is None:
@@ -364,8 +331,8 @@ def create_session(registry: MapRegistry, sessions: SessionStore,
     map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
-    check_point(grid, start, "start", radius=planner.params.robot_radius)
-    check_point(grid, goal, "goal")
+    check_position(grid, start, "start", planner.params.robot_radius)
+    check_position(grid, goal, "goal", 0.0)
     planned = planner_path(planner, grid, start, goal, field="start")
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
     session = sessions.add(map_id=map_id, grid=grid, planner=planner, goal=goal,
@@ -386,7 +353,7 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
     check_work(params, dumped=request.include_candidates and request.include_rollouts)
     state = np.asarray(request.state, dtype=float)
     with session.lock:
-        check_point(session.grid, state[:2], "state", radius=params.robot_radius)
+        check_position(session.grid, state[:2], "state", params.robot_radius)
         replanned = session.off_corridor(state)
         if replanned:
             planned = (bounded or _call)(planner_path, session.planner, session.grid,
@@ -426,7 +393,7 @@ def session_goal(sessions: SessionStore, session_id: str,
     session = sessions.get(session_id)
     goal = np.asarray(request.goal, dtype=float)
     with session.lock:
-        check_point(session.grid, goal, "goal")
+        check_position(session.grid, goal, "goal", 0.0)
         planned = planner_path(session.planner, session.grid, session.last_position, goal)
         session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
         session.replans += 1
@@ -439,12 +406,9 @@ def run_simulate(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     check_work(planner.params, sim_steps=request.max_steps)
     map_id, grid = resolve_map(registry, parsed)
     path = followed_path(grid, request.path, _inflation(planner.params))
-    try:
-        simulation = Simulation(grid, request.start, request.goal, planner,
-                                max_steps=request.max_steps, seed=request.seed, path=path,
-                                obstacles=None if request.moving_obstacles else ())
-    except StartGoalError as exc:
-        raise ApiError(422, ["body", exc.field], str(exc), exc.code) from None
+    simulation = Simulation(grid, request.start, request.goal, planner,  # StartGoalError: 422
+                            max_steps=request.max_steps, seed=request.seed, path=path,
+                            obstacles=None if request.moving_obstacles else ())
     while not simulation.done:
         simulation.step()
     out = simulation.episode().to_dict(include_trajectory=request.include_trajectory)

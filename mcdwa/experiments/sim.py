@@ -208,7 +208,8 @@ class StartGoalError(ValueError):
 
     Attributes
     ----------
-    field : "start" or "goal"
+    field : str
+        "start" or "goal" (the API's "state" too)
     code : "missing", "invalid", "out_of_map" or "in_obstacle"
     """
 
@@ -257,16 +258,46 @@ def check_point(grid: GridMap, point: Any, field: str, robot_radius: float) -> n
         value = as_state(point) if field == "start" else as_point(point, field)
     except ValueError as error:
         raise StartGoalError(f"{field}: {error}", field, "invalid") from None
-    x, y = float(value[0]), float(value[1])
-    if not grid.in_bounds(value[:2]):
+    check_position(grid, value[:2], field, robot_radius)
+    return value.copy()  # never a view of the caller's array
+
+
+def check_position(grid: GridMap, xy: np.ndarray, field: str, robot_radius: float) -> None:
+    """The one position check: on the map, and the robot disc free (robot_radius > 0) or
+    the point outside every blocked cell (robot_radius = 0). Episodes' starts and goals
+    (:func:`check_point`) and the REST API's start, state and goal use it.
+
+    Parameters
+    ----------
+    grid : GridMap
+    xy : ndarray of shape (2,), m
+    field : str
+        The name the error gives the point ("start", "goal", "state", ...).
+    robot_radius : float
+        m; > 0: ``grid.clearance_at(xy)`` (the one clearance model) must reach it;
+        0: only the point's cell is read (no clearance tables are built).
+
+    Raises
+    ------
+    StartGoalError
+        Code "out_of_map" or "in_obstacle", naming ``field``.
+    """
+    x, y = float(xy[0]), float(xy[1])
+    point = np.array([x, y])
+    if not grid.in_bounds(point):
         bounds = tuple(round(b, 2) for b in grid.bounds)
         raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is outside the map {bounds}",
                              field, "out_of_map")
-    if grid.clearance_at(value[:2]) < robot_radius:
-        raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is in collision: too close to an "
-                             f"obstacle for the robot disc of radius {robot_radius} m",
-                             field, "in_obstacle")
-    return value.copy()  # never a view of the caller's array
+    if robot_radius > 0:
+        if grid.clearance_at(point) < robot_radius:
+            raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m is in collision: too close to "
+                                 f"an obstacle for the robot disc of radius {robot_radius} m",
+                                 field, "in_obstacle")
+        return
+    row, col = (int(v) for v in grid.world_to_cell(point))
+    if grid.blocked[row, col]:
+        raise StartGoalError(f"{field} ({x:.2f}, {y:.2f}) m lies in an obstacle (cell row "
+                             f"{row}, col {col})", field, "in_obstacle")
 
 
 class History(NamedTuple):
