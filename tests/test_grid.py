@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mcdwa.maps.grid import GridMap, MapError
 
@@ -192,3 +194,31 @@ def test_error_names_the_source():
 def test_bad_origin():
     with pytest.raises(MapError, match="origin"):
         GridMap.from_array(np.zeros((2, 2)), 1.0, origin=(0.0, np.inf, 0.0))
+
+
+# --------------------------------------- the tables' candidate search, a row block at a time
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(seed=st.integers(0, 2**32 - 1), rows=st.integers(1, 70), cols=st.integers(1, 70),
+       density=st.sampled_from([0.0, 0.02, 0.1, 0.3, 0.7]), maze=st.booleans(),
+       block_pairs=st.sampled_from([1, 37, 1000, 1 << 20]))
+def test_blocked_candidate_search_equals_the_whole_grid_search(seed, rows, cols, density, maze,
+                                                                block_pairs):
+    """Split into row blocks (issue 12: bounded memory), the candidate search gives exactly
+    the arrays of the search over the whole grid at once (tests/reference_clearance.py, the
+    code as it was), for blocks from one row to the whole map."""
+    from mcdwa.maps.grid import _nearest_square_candidates
+    from tests.reference_clearance import nearest_square_candidates_whole
+
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((rows, cols)) < density
+    if maze:  # zig-zag walls, the shape of the big mazes
+        blocked[3::4] = True
+        blocked[3::8, :2] = False
+        blocked[7::8, -2:] = False
+    framed = np.pad(blocked, 1, constant_values=True)
+    expected = nearest_square_candidates_whole(framed)
+    got = _nearest_square_candidates(framed, block_pairs=block_pairs)
+    for new, old in zip(got, expected, strict=True):
+        assert new.dtype == old.dtype and np.array_equal(new, old)

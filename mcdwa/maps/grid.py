@@ -326,14 +326,15 @@ class GridMap:
 def _nearest_blocked_1d(blocked: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
     """Index of the nearest blocked entry at or before / at or after each entry along axis.
 
-    Missing ones are -2**40 (before) and 2**40 (after).
+    int32; missing ones are -1 (before) and ``blocked.shape[axis]`` (after).
     """
+    length = blocked.shape[axis]
     shape = [1, 1]
-    shape[axis] = blocked.shape[axis]
-    index = np.arange(blocked.shape[axis]).reshape(shape)
-    before = np.maximum.accumulate(np.where(blocked, index, -(1 << 40)), axis=axis)
-    after = np.flip(np.minimum.accumulate(np.flip(np.where(blocked, index, 1 << 40), axis),
-                                          axis=axis), axis)
+    shape[axis] = length
+    index = np.arange(length, dtype=np.int32).reshape(shape)
+    before = np.maximum.accumulate(np.where(blocked, index, np.int32(-1)), axis=axis)
+    after = np.flip(np.minimum.accumulate(np.flip(np.where(blocked, index, np.int32(length)),
+                                                  axis), axis=axis), axis)
     return before, after
 
 
@@ -356,17 +357,31 @@ def _end_gaps(offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.maximum(np.maximum(offset - 1, -offset), 0))
 
 
-def _nearest_square_candidates(framed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+# Candidate pairs (and the arrays of the same length behind them) built at once: bounds the
+# tables' working memory to a few hundred MB whatever the map's size.
+_BLOCK_PAIRS = 1 << 20
+
+
+def _nearest_square_candidates(framed: np.ndarray, *,
+                               block_pairs: int = _BLOCK_PAIRS) -> tuple[np.ndarray, np.ndarray]:
     """For every cell of the framed grid, the blocked squares that can be nearest to a point.
 
     See the comment above: the union of each cell's candidates is exact, i.e.
     ``min over candidates of dist(p, S) == min over all blocked S of dist(p, S)`` for
     every point p of the cell (edges included).
 
+    The per-vertex and per-line lookups are computed for the whole grid (a few arrays of
+    its size); the candidates, whose count can be many times the cells', are generated,
+    deduplicated and pruned a block of cell rows at a time (about ``block_pairs`` pairs
+    each; a cell's candidates all come from its own row's edges and lines), so the working
+    memory stays bounded. The result does not depend on the blocks.
+
     Parameters
     ----------
     framed : ndarray of shape (R, C), bool
         Blocked cells, with a blocked outer ring.
+    block_pairs : int, keyword-only
+        Candidate pairs generated per block (at least one row per block).
 
     Returns
     -------
@@ -381,37 +396,67 @@ def _nearest_square_candidates(framed: np.ndarray) -> tuple[np.ndarray, np.ndarr
             vertex_blocked[di:di + rows, dj:dj + cols] |= framed
     vertex_distance, (near_row, near_col) = ndimage.distance_transform_edt(
         ~vertex_blocked, return_indices=True)
-    below, above = _nearest_blocked_1d(vertex_blocked, 0)  # along each vertex column
-    left, right = _nearest_blocked_1d(vertex_blocked, 1)  # along each vertex row
+    lookups = {"vertex_distance": vertex_distance, "near_row": near_row, "near_col": near_col,
+               "vertical": _nearest_blocked_1d(vertex_blocked, 0),  # along each vertex column
+               "horizontal": _nearest_blocked_1d(vertex_blocked, 1),  # along each vertex row
+               "cell_lines": (_nearest_blocked_1d(framed, 0), _nearest_blocked_1d(framed, 1))}
+    del vertex_blocked
     # one blocked square owning each blocked vertex
     padded = np.pad(framed, 1)
-    owner = np.full((rows + 1, cols + 1), -1, dtype=np.int64)
+    owner = np.full((rows + 1, cols + 1), -1, dtype=np.int32)
     vertex_row, vertex_col = np.mgrid[0:rows + 1, 0:cols + 1]
     for di in (0, 1):
         for dj in (0, 1):
             take = (owner < 0) & padded[di:di + rows + 1, dj:dj + cols + 1]
             owner[take] = ((vertex_row + di - 1) * cols + vertex_col + dj - 1)[take]
+    del padded, vertex_row, vertex_col
+    lookups["owner"] = owner
+    # pairs each cell row adds: 4 line neighbours per cell, plus the expanded column
+    # (row) ranges of its horizontal edges (the row's lower edge line) and vertical edges
+    horizontal_pairs = near_col[:, -1] - near_col[:, 0] + cols  # sum of range lengths per line
+    vertical_pairs = (near_row[1:] - near_row[:-1] + 1).sum(axis=1)
+    row_pairs = 4 * cols + 2 * horizontal_pairs[:-1] + 2 * vertical_pairs
+    cells, squares = [], []
+    begin = 0
+    while begin < rows:
+        end = begin + 1 + int(np.searchsorted(np.cumsum(row_pairs[begin + 1:]),
+                                              block_pairs - row_pairs[begin], side="right"))
+        cell, square = _block_candidates(framed, begin, min(end, rows), lookups)
+        cells.append(cell)
+        squares.append(square)
+        begin = end
+    return np.concatenate(cells), np.concatenate(squares)
 
+
+def _block_candidates(framed: np.ndarray, begin: int, end: int,
+                      lookups: dict) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_nearest_square_candidates` for the cells of rows ``begin`` to ``end - 1``."""
+    rows, cols = framed.shape
+    vertex_distance, near_row, near_col = (lookups[name] for name in
+                                           ("vertex_distance", "near_row", "near_col"))
+    below, above = lookups["vertical"]
+    left, right = lookups["horizontal"]
+    owner = lookups["owner"]
     cells, squares = [], []
     # the nearest blocked square straight below / above / left / right, in the cell's column
     # or row (a gap perpendicular to a square's edge)
-    cell_row, cell_col = np.mgrid[0:rows, 0:cols]
+    cell_row, cell_col = np.mgrid[begin:end, 0:cols]
     flat = (cell_row * cols + cell_col).ravel()
-    for before, after, same in (_nearest_blocked_1d(framed, 0) + (cell_col,),
-                                _nearest_blocked_1d(framed, 1) + (cell_row,)):
-        for line in (before, after):
-            found = ((line >= 0) & (line < max(rows, cols))).ravel()
+    for (before, after), same, length in zip(lookups["cell_lines"], (cell_col, cell_row),
+                                              (rows, cols), strict=True):
+        for line in (before[begin:end], after[begin:end]):
+            found = ((line >= 0) & (line < length)).ravel()
             square = (line * cols + same if same is cell_col else same * cols + line).ravel()
             cells.append(flat[found])
             squares.append(square[found])
     # the corner winners on each cell edge; horizontal edges first, then vertical ones
     for horizontal in (True, False):
-        if horizontal:  # edge from vertex (line, k) to (line, k + 1)
-            line, k = (a.ravel() for a in np.mgrid[0:rows + 1, 0:cols])
+        if horizontal:  # edge from vertex (line, k) to (line, k + 1); lines begin..end
+            line, k = (a.ravel() for a in np.mgrid[begin:end + 1, 0:cols])
             ends = near_col[line, k], near_col[line, k + 1]
             reach = vertex_distance[line, k] + vertex_distance[line, k + 1]
-        else:  # edge from vertex (k, line) to (k + 1, line)
-            k, line = (a.ravel() for a in np.mgrid[0:rows, 0:cols + 1])
+        else:  # edge from vertex (k, line) to (k + 1, line); rows begin..end - 1
+            k, line = (a.ravel() for a in np.mgrid[begin:end, 0:cols + 1])
             ends = near_row[k, line], near_row[k + 1, line]
             reach = vertex_distance[k, line] + vertex_distance[k + 1, line]
         bound_sq = ((reach + 1.0) / 2.0) ** 2
@@ -421,12 +466,15 @@ def _nearest_square_candidates(framed: np.ndarray) -> tuple[np.ndarray, np.ndarr
         nearest = ((below, above) if horizontal else (left, right))
         for site in nearest:
             site_at = site[edge_line, across] if horizontal else site[across, edge_line]
-            keep = (site_at >= 0) & (site_at < (1 << 40))
+            keep = (site_at >= 0) & (site_at <= (rows if horizontal else cols))
             keep &= along**2 + (site_at - edge_line) ** 2 <= bound_sq[edge] + 1e-9
             site_at = site_at[keep]
             square = owner[site_at, across[keep]] if horizontal else owner[across[keep], site_at]
             for side in (edge_line[keep] - 1, edge_line[keep]):  # the two cells sharing the edge
-                inside = (side >= 0) & (side < (rows if horizontal else cols))
+                if horizontal:  # cells of this block's rows only
+                    inside = (side >= begin) & (side < end)
+                else:
+                    inside = (side >= 0) & (side < cols)
                 along_k = edge_k[keep][inside]
                 cells.append(side[inside] * cols + along_k if horizontal
                              else along_k * cols + side[inside])
