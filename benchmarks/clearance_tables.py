@@ -1,10 +1,11 @@
 """Time and peak memory of building a map's clearance tables on big zig-zag mazes (issue 12).
 
 The tables (``GridMap._tables``, the exact clearance model's per-cell candidate squares)
-are built on a map's first clearance query; a 5 kB request naming a 2000 x 2000 maze
-makes the server build them. Each size runs in a fresh child process, which reports the
-build's wall time and its peak resident memory above the process's baseline (Linux
-``ru_maxrss``), so sizes do not share a heap.
+are built on a map's first clearance query: a 5 kB request (a 2000 x 2000 maze as a
+base64 PNG) makes the server build them. Each size runs in a fresh child process, which
+reports the build's wall time and its peak resident memory above the process's baseline
+(Linux ``ru_maxrss``), so sizes do not share a heap. The maze is
+tests/test_path_smoothing.zigzag_maze.
 
 Run:  python benchmarks/clearance_tables.py [--sizes 1200 2000] [--wall-every 4]
 """
@@ -17,19 +18,10 @@ import resource
 import subprocess
 import sys
 import time
+from pathlib import Path
 
-import numpy as np
-
-
-def zigzag_maze(size: int, wall_every: int) -> np.ndarray:
-    """Walls across every ``wall_every``-th row, each open by two cells at alternate ends
-    (the maze of tests/test_path_smoothing.py)."""
-    occupancy = np.zeros((size, size), dtype=np.int16)
-    for k, row in enumerate(range(wall_every, size - 1, wall_every)):
-        occupancy[row, :] = 100
-        occupancy[row, 1:3] = 0 if k % 2 else 100
-        occupancy[row, -3:-1] = 100 if k % 2 else 0
-    return occupancy
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.test_path_smoothing import zigzag_maze  # noqa: E402
 
 
 def child(size: int, wall_every: int) -> None:
