@@ -148,7 +148,9 @@ def test_the_semantic_check_refuses_a_422_the_schema_could_have_prevented():
 def test_schemathesis_cli_all_checks_and_the_stateful_phase_find_nothing():
     """The done-when of issue 12, small: ``schemathesis run --checks all`` with every phase
     against a real uvicorn, reading the repo's schemathesis.toml. A failure or a
-    schema-mismatch warning makes it exit non-zero."""
+    schema-mismatch warning makes it exit non-zero. (30 examples per operation, seeded:
+    with 10, every generated /plan of one phase can miss the map, and schemathesis's
+    "all valid data refused" heuristic fires; the map-dependent refusals are semantic.)"""
     port = free_port()
     config = uvicorn.Config(create_app(**TEST_TIME_LIMITS), host="127.0.0.1", port=port,
                             log_level="warning", lifespan="on")
@@ -162,7 +164,7 @@ def test_schemathesis_cli_all_checks_and_the_stateful_phase_find_nothing():
         run = subprocess.run(
             [str(Path(sys.executable).with_name("schemathesis")), "run",
              f"http://127.0.0.1:{port}/openapi.json", "--checks", "all",
-             "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", "10",
+             "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", "30",
              "--seed", "1", "--workers", "1", "--no-color"],
             cwd=REPO, capture_output=True, text=True, timeout=900)
     finally:
