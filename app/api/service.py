@@ -12,10 +12,10 @@ import functools
 import json
 import math
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import ValidationError
 
 from mcdwa.astar import (
     MIN_SPACING,
@@ -30,7 +30,7 @@ from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.registry import TERMS, parameter_specs
 from mcdwa.dwa.sensitivity import weight_sensitivity
-from mcdwa.experiments.sim import Simulation, StartGoalError
+from mcdwa.experiments.sim import Simulation, StartGoalError, check_position
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png
@@ -52,7 +52,10 @@ from .models import (
 )
 from .sessions import SessionStore
 from .state import MapRegistry
-from .store import encode_map, map_meta
+from .store import decode_map, map_meta
+
+if TYPE_CHECKING:
+    from .body import Parsed
 
 
 # ------------------------------------------------------------------ maps
@@ -78,36 +81,10 @@ def check_map_points(grid: GridMap, loc: list[str]) -> None:
     for name, point in (("start", grid.start), ("goal", grid.goal)):
         if point is None:
             continue
-        xy = np.asarray(point[:2], dtype=float)
-        if not grid.in_bounds(xy):
-            raise ApiError(422, [*loc, name],
-                           f"{name} {tuple(point[:2])} is outside the map {_bounds(grid)}",
-                           "out_of_map")
-        row, col = grid.world_to_cell(xy)
-        if grid.blocked[int(row), int(col)]:  # refused at upload, not at the first request
-            raise ApiError(422, [*loc, name],
-                           f"{name} {tuple(point[:2])} lies in an obstacle (cell row "
-                           f"{int(row)}, col {int(col)})", "in_obstacle")
-
-
-def parse_inline_map(raw: bytes) -> tuple:
-    """``POST /maps``'s JSON body -> ``("ok", meta, cells)`` (:func:`~app.api.store.encode_map`
-    bytes), ``("invalid", errors)`` or ``("error", status, loc, msg, kind)``: plain values,
-    so that it can run in another process (:class:`~app.api.budget.ParsePool`)."""
-    try:
-        spec = InlineMap.model_validate_json(raw)
-        return ("ok", *encode_map(grid_from_inline(spec)))
-    except ValidationError as exc:
-        return ("invalid", [{"loc": ["body", *map(_plain, e["loc"])], "msg": e["msg"],
-                             "type": e["type"]} for e in exc.errors(include_url=False)])
-    except ApiError as exc:
-        return ("error", exc.status, exc.loc, exc.msg, exc.kind)
-    except (MapError, ValueError) as exc:
-        return ("error", 422, ["body"], str(exc), "map_error")
-
-
-def _plain(part: Any) -> str | int:
-    return part if isinstance(part, int | str) else str(part)
+        try:  # refused at upload, not at the first request
+            check_position(grid, np.asarray(point[:2], dtype=float), name, 0.0)
+        except StartGoalError as exc:
+            raise ApiError(422, [*loc, name], str(exc), exc.code) from None
 
 
 def _png_occupancy(text: str) -> np.ndarray:
@@ -126,17 +103,19 @@ def _png_occupancy(text: str) -> np.ndarray:
     return nav2_occupancy(image, mode="trinary")[::-1]  # image top row = highest y
 
 
-def resolve_map(registry: MapRegistry, request: MapRequest) -> tuple[str, GridMap]:
-    """(id, grid) of the request's map; an inline map is registered (evictable)."""
-    if request.map is not None:
-        grid = grid_from_inline(request.map)
+def resolve_map(registry: MapRegistry, parsed: Parsed) -> tuple[str, GridMap]:
+    """(id, grid) of the request's map; an inline map (built already when ``parsed.encoded``)
+    is registered (evictable)."""
+    request: MapRequest = parsed.body
+    if parsed.encoded is not None or request.map is not None:
+        grid = built_grid(parsed.encoded, request.map)
         return registry.add(grid, evictable=True), grid
     return request.map_id, registry.get(request.map_id)
 
 
-def _bounds(grid: GridMap) -> str:
-    x0, y0, x1, y1 = grid.bounds
-    return f"x in [{x0:g}, {x1:g}), y in [{y0:g}, {y1:g})"
+def built_grid(encoded: tuple[bytes, bytes] | None, spec: InlineMap | None) -> GridMap:
+    """The map the parse process built (``encoded``), else the inline ``spec`` built here."""
+    return decode_map(*encoded) if encoded is not None else grid_from_inline(spec)
 
 
 def map_info(registry: MapRegistry, map_id: str, grid: GridMap | None = None, *,
@@ -146,28 +125,6 @@ def map_info(registry: MapRegistry, map_id: str, grid: GridMap | None = None, *,
     return MapInfo(id=map_id, bundled=registry.is_bundled(map_id), **meta,
                    occupancy=grid.occupancy.tolist() if include_grid and grid is not None
                    else None)
-
-
-def check_point(grid: GridMap, point: np.ndarray, field: str, *, radius: float = 0.0) -> None:
-    """ApiError if ``point`` is outside the map, in a blocked cell or (radius > 0) in collision."""
-    loc = ["body", field]
-    xy = (float(point[0]), float(point[1]))
-    if not grid.in_bounds(np.asarray(xy)):
-        raise ApiError(422, loc, f"{field} {xy} is outside the map: {_bounds(grid)}",
-                       "out_of_map")
-    row, col = grid.world_to_cell(np.asarray(xy))
-    if grid.blocked[int(row), int(col)]:
-        raise ApiError(422, loc, f"{field} {xy} lies in an obstacle (cell row {int(row)}, col "
-                                 f"{int(col)})", "in_obstacle")
-    if radius > 0 and _clearance(grid, np.asarray(xy), radius) < radius:
-        raise ApiError(422, loc, f"{field} {xy} is in collision: the robot disc of radius "
-                                 f"{radius:g} m overlaps an obstacle", "in_obstacle")
-
-
-def _clearance(grid: GridMap, point: np.ndarray, radius: float) -> float:
-    """``grid.clearance_at(point)``, the exact clearance the simulator's collision test reads
-    (``radius`` is unused; kept for the callers)."""
-    return float(grid.clearance_at(point))
 
 
 def _default_point(value: list[float] | None, default: Any, field: str) -> np.ndarray:
@@ -309,12 +266,13 @@ def followed_path(grid: GridMap, path: list | None, clearance: float) -> np.ndar
     return resample_path(grid, points, clearance=clearance, spacing=spacing)
 
 
-def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
-    map_id, grid = resolve_map(registry, request)
+def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+    request: PlanRequest = parsed.body
+    map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
-    check_point(grid, start, "start")
-    check_point(grid, goal, "goal")
+    check_position(grid, start, "start", 0.0)
+    check_position(grid, goal, "goal", 0.0)
     clearance = request.robot_radius + request.safety_margin
     result = global_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
                          preferred_clearance=request.path_clearance)
@@ -325,15 +283,16 @@ def run_plan(registry: MapRegistry, request: PlanRequest) -> dict[str, Any]:
             "spacing": max(grid.resolution, MIN_SPACING)}
 
 
-def run_step(registry: MapRegistry, request: StepRequest) -> dict[str, Any]:
+def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     """One Planner.step; returns Decision.to_dict plus map_id, fallback, planned_path."""
+    request: StepRequest = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, dumped=request.include_candidates and request.include_rollouts)
-    map_id, grid = resolve_map(registry, request)
+    map_id, grid = resolve_map(registry, parsed)
     state = np.asarray(request.state, dtype=float)
     goal = _default_point(request.goal, grid.goal, "goal")
-    check_point(grid, state[:2], "state", radius=planner.params.robot_radius)
-    check_point(grid, goal, "goal")
+    check_position(grid, state[:2], "state", planner.params.robot_radius)
+    check_position(grid, goal, "goal", 0.0)
     obstacles = np.asarray(request.obstacles, dtype=float).reshape(-1, 5)
     planned = None
     if request.path is None:
@@ -365,14 +324,15 @@ def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.nd
 
 # -------------------------------------------------------------- sessions
 def create_session(registry: MapRegistry, sessions: SessionStore,
-                   request: SessionCreate) -> dict[str, Any]:
+                   parsed: Parsed) -> dict[str, Any]:
+    request: SessionCreate = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params)
-    map_id, grid = resolve_map(registry, request)
+    map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
-    check_point(grid, start, "start", radius=planner.params.robot_radius)
-    check_point(grid, goal, "goal")
+    check_position(grid, start, "start", planner.params.robot_radius)
+    check_position(grid, goal, "goal", 0.0)
     planned = planner_path(planner, grid, start, goal, field="start")
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
     session = sessions.add(map_id=map_id, grid=grid, planner=planner, goal=goal,
@@ -381,18 +341,23 @@ def create_session(registry: MapRegistry, sessions: SessionStore,
     return session.info()
 
 
-def session_step(sessions: SessionStore, session_id: str,
-                 request: SessionStepRequest) -> dict[str, Any]:
-    """One cycle of a session; re-plans first when the state is off the corridor."""
+def session_step(sessions: SessionStore, session_id: str, request: SessionStepRequest, *,
+                 bounded: Callable[..., Any] | None = None) -> dict[str, Any]:
+    """One cycle of a session; re-plans first when the state is off the corridor.
+
+    ``bounded(fn, *args)`` runs the re-plan (the one unbounded part: a path search on the
+    map) within a time limit; the cycle itself is bounded by :func:`check_work`'s limits.
+    """
     session = sessions.get(session_id)
     params = session.planner.params
     check_work(params, dumped=request.include_candidates and request.include_rollouts)
     state = np.asarray(request.state, dtype=float)
     with session.lock:
-        check_point(session.grid, state[:2], "state", radius=params.robot_radius)
+        check_position(session.grid, state[:2], "state", params.robot_radius)
         replanned = session.off_corridor(state)
         if replanned:
-            planned = planner_path(session.planner, session.grid, state[:2], session.goal)
+            planned = (bounded or _call)(planner_path, session.planner, session.grid,
+                                         state[:2], session.goal)
             session.vertices, session.path = planned.vertices, planned.points
             session.replans += 1
         obstacles = session.track_obstacles(
@@ -418,30 +383,32 @@ def session_step(sessions: SessionStore, session_id: str,
     return out
 
 
+def _call(fn: Callable[..., Any], *args: Any) -> Any:
+    return fn(*args)
+
+
 def session_goal(sessions: SessionStore, session_id: str,
                  request: SessionGoal) -> dict[str, Any]:
     """A new goal: the path is re-planned from the last reported position."""
     session = sessions.get(session_id)
     goal = np.asarray(request.goal, dtype=float)
     with session.lock:
-        check_point(session.grid, goal, "goal")
+        check_position(session.grid, goal, "goal", 0.0)
         planned = planner_path(session.planner, session.grid, session.last_position, goal)
         session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
         session.replans += 1
         return session.info()
 
 
-def run_simulate(registry: MapRegistry, request: SimulateRequest) -> dict[str, Any]:
+def run_simulate(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+    request: SimulateRequest = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, sim_steps=request.max_steps)
-    map_id, grid = resolve_map(registry, request)
+    map_id, grid = resolve_map(registry, parsed)
     path = followed_path(grid, request.path, _inflation(planner.params))
-    try:
-        simulation = Simulation(grid, request.start, request.goal, planner,
-                                max_steps=request.max_steps, seed=request.seed, path=path,
-                                obstacles=None if request.moving_obstacles else ())
-    except StartGoalError as exc:
-        raise ApiError(422, ["body", exc.field], str(exc), exc.code) from None
+    simulation = Simulation(grid, request.start, request.goal, planner,  # StartGoalError: 422
+                            max_steps=request.max_steps, seed=request.seed, path=path,
+                            obstacles=None if request.moving_obstacles else ())
     while not simulation.done:
         simulation.step()
     out = simulation.episode().to_dict(include_trajectory=request.include_trajectory)
