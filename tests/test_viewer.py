@@ -482,6 +482,8 @@ def test_moving_obstacle_lesson_note_says_what_happens():
     for _ in range(lesson.key_step):
         playground.step()
     assert playground.outcome == "running"
+    assert playground.decision.admissible.all()  # "every one of DWA's candidates is admissible"
+    assert "every one of DWA's candidates is admissible" in lesson.note
     for _ in range(10):
         playground.step()
     assert playground.outcome == "collision"

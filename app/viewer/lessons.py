@@ -79,7 +79,8 @@ LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
         "Pred-DWA sees the disc coming, gives way and reaches the goal; MC-DWA, which does "
         "not predict obstacles either, is hit at the same moment as DWA. The lesson pauses "
         "10 cycles before the crash: colour by `clearance`, pin a rollout that swerves (or "
-        "its cell, with Window → show in the scene), and single-step to watch the "
-        "admissible set shrink.",
+        "its cell, with Window → show in the scene). Here every one of DWA's candidates is "
+        "admissible (explain stage 5 shows it): DWA checks the disc where it is now, not "
+        "where it will be. Single-step and watch the disc close in.",
         key_step=146),
 )}
