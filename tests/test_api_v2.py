@@ -123,6 +123,56 @@ def test_sessions_expire_when_idle_and_are_capped():
         assert small.post("/sessions", json=body).status_code == 201
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_session_steps_run_at_most_step_threads_at_once(monkeypatch, threads):
+    """Four clients step at once; the cycles overlap only up to ``step_threads``."""
+    import asyncio
+    import threading
+    import time
+
+    import httpx
+
+    from app.api.routers import sessions as sessions_router
+
+    running, most, lock = [0], [0], threading.Lock()
+    real_step = sessions_router.session_step
+
+    def counting_step(*args, **kwargs):
+        with lock:
+            running[0] += 1
+            most[0] = max(most[0], running[0])
+        time.sleep(0.05)  # long enough for the other requests to arrive
+        try:
+            return real_step(*args, **kwargs)
+        finally:
+            with lock:
+                running[0] -= 1
+
+    monkeypatch.setattr(sessions_router, "session_step", counting_step)
+    app = create_app(**TEST_TIME_LIMITS, step_threads=threads)
+    body = {"map": {"occupancy": np.zeros((20, 60), dtype=int).tolist(), "resolution": 0.1},
+            "start": [0.5, 0.5], "goal": [5.5, 0.5],
+            "params": {"robot_radius": 0.1, "safety_margin": 0.0, "path_clearance": 0.0}}
+
+    async def scenario():
+        transport = httpx.ASGITransport(app=app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://test") as api:
+            ids = [(await api.post("/sessions", json=body)).json()["id"] for _ in range(4)]
+            return await asyncio.gather(*(
+                api.post(f"/sessions/{i}/step", json={"state": [0.5, 0.5, 0.0, 0.0, 0.0]})
+                for i in ids))
+
+    try:
+        answers = asyncio.run(scenario())
+    finally:
+        app.state.work.shutdown()
+        app.state.parse.shutdown()
+    assert [a.status_code for a in answers] == [200] * 4
+    assert most[0] == threads
+    with pytest.raises(ValueError, match="step_threads must be >= 1, got 0"):
+        create_app(step_threads=0)
+
+
 def test_a_session_refuses_a_bad_state_naming_it(client):
     session = client.post("/sessions", json={"map_id": "moving_00"}).json()
     got = client.post(f"/sessions/{session['id']}/step", json={"state": [-5, 0, 0, 0, 0]})

@@ -8,6 +8,7 @@ from mcdwa.maps.grid import MAX_CELLS as CORE_MAX_CELLS
 
 MAX_BODY_BYTES = 20 * 1024 * 1024  # request body, bytes (413 beyond)
 BODY_READ_TIMEOUT_S = 30.0  # s to receive a whole request body (408 beyond)
+SESSION_STEP_THREADS = 1  # session steps run at once (create_app's step_threads)
 MAX_MAP_CELLS = CORE_MAX_CELLS  # cells of one inline map (2000 x 2000)
 MAX_STORE_BYTES = 512 * 1024 * 1024  # bytes of posted maps kept (default; LRU dropped)
 MAX_CANDIDATES = 5_000  # K = v_samples * yaw_rate_samples per request

@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
 
+import anyio
 from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
 from pydantic.json_schema import models_json_schema
@@ -56,7 +57,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                session_idle_s: float = DEFAULT_IDLE_S,
                session_capacity: int = DEFAULT_CAPACITY,
                allowed_hosts: Sequence[str] | None = None,
-               body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S) -> FastAPI:
+               body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S,
+               step_threads: int = limits.SESSION_STEP_THREADS) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -83,6 +85,11 @@ def create_app(*, maps_dir: str | Path | None = None,
         None: no check (``mcdwa api`` and ``mcdwa serve`` pass their ``--allowed-hosts``).
     body_read_timeout_s : float
         Seconds to receive a request body (408 beyond).
+    step_threads : int
+        Session steps that run at once (the others queue). The cycle is CPU work that
+        holds the GIL most of the time: on this 2-core machine 4 clients reach about 340
+        steps/s with 1 thread and about 230 with one thread per client, which spend the
+        difference contending for the GIL (``benchmarks/api_latency.py``).
 
     Returns
     -------
@@ -90,6 +97,8 @@ def create_app(*, maps_dir: str | Path | None = None,
         ``app.state.maps`` is the :class:`~app.api.state.MapRegistry`
         (available right away, also before startup).
     """
+    if int(step_threads) < 1:
+        raise ValueError(f"step_threads must be >= 1, got {step_threads!r}")
     if maps_dir is None:
         from mcdwa.maps.bundled import bundled_maps_dir
 
@@ -107,6 +116,7 @@ def create_app(*, maps_dir: str | Path | None = None,
                          description=DESCRIPTION, lifespan=lifespan)
     app.state.work, app.state.parse = work, parse
     app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
+    app.state.step_limiter = anyio.CapacityLimiter(int(step_threads))
     app.state.time_limits = {"plan": float(plan_time_limit_s),
                              "simulate": float(simulate_time_limit_s)}
     app.state.maps = MapRegistry(maps_dir, store=store)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated
 
+import anyio
 from fastapi import APIRouter, Path, Request, Response
 
 from ..body import Parsed, json_body, request_body
@@ -57,14 +59,19 @@ def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
              responses=_ERRORS,
              summary="One planning cycle of a session")
-def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> dict:
+async def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> dict:
     """The Decision for `state`, against the session's path, history and obstacles; the
     path is re-planned from the state only when the state is farther than `corridor` from
     it (`replanned`)."""
-    # The cycle runs right here (bounded by the work limits): only a re-plan takes the hop
-    # to the work pool for its time limit.
-    return session_step(request.app.state.sessions, session_id, body,
-                        bounded=lambda fn, *args: _bounded(request, fn, *args))
+    # The cycle runs in a worker thread, as a plain `def` route's would, but on the
+    # app's own limiter (`step_threads`, default 1): concurrent CPU-bound cycles in more
+    # threads only contend for the GIL. Only a re-plan takes the hop to the work pool,
+    # for its time limit.
+    state = request.app.state
+    return await anyio.to_thread.run_sync(
+        partial(session_step, state.sessions, session_id, body,
+                bounded=lambda fn, *args: _bounded(request, fn, *args)),
+        limiter=state.step_limiter)
 
 
 @router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
