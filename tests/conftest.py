@@ -1,5 +1,7 @@
 """Shared fixtures: an obstacle-free map large enough that the map edge stays far away."""
 
+import socket
+
 import numpy as np
 import pytest
 
@@ -16,3 +18,10 @@ def open_grid() -> GridMap:
 # test machine stretches; tests of behaviour use apps with a generous limit
 # (tests/test_api_v2.py tests the limit itself with a tiny one).
 TEST_TIME_LIMITS = {"plan_time_limit_s": 300.0, "simulate_time_limit_s": 600.0}
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago (for a test server)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]

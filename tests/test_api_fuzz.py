@@ -32,8 +32,7 @@ from schemathesis.specs.openapi.checks import (
 
 import mcdwa
 from app.api import create_app
-from tests.conftest import TEST_TIME_LIMITS
-from tests.test_api_uvicorn import free_port
+from tests.conftest import TEST_TIME_LIMITS, free_port
 
 APP = create_app(**TEST_TIME_LIMITS)
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)

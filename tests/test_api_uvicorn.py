@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 
@@ -15,13 +14,7 @@ from app.api import create_app
 from app.client import ApiError, Client
 from mcdwa.geometry import path_length
 from mcdwa.maps.bundled import bundled_maps
-from tests.conftest import TEST_TIME_LIMITS
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+from tests.conftest import TEST_TIME_LIMITS, free_port
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -22,14 +21,9 @@ from app.api.state import MapRegistry, content_id
 from app.api.store import DirectoryStore, MemoryStore, RedisStore, decode_map, encode_map
 from mcdwa.maps.bundled import bundled_maps
 from mcdwa.maps.obstacles import MovingObstacle
+from tests.conftest import free_port
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 @pytest.fixture(scope="module")

@@ -133,7 +133,7 @@ def test_viewer_shows_the_external_term(plugin):
     from app.viewer.colours import quantities
     from app.viewer.state import Playground
     from app.viewer.viewer import Viewer
-    from tests.test_viewer import free_port
+    from tests.conftest import free_port
 
     playground = Playground("moving_00", "dwa", overrides={"v_samples": 5, "yaw_rate_samples": 5,
                                                             "prefer_forward": 1.0})

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import socket
 
 import numpy as np
 import pytest
@@ -23,6 +22,7 @@ from app.viewer.state import Playground, ground_point
 from mcdwa import CONSTRAINTS, Decision, MapError, ParameterError, load_map, make_planner
 from mcdwa.dwa.window import Window
 from mcdwa.maps.bundled import resolve_map
+from tests.conftest import free_port
 
 SMALL = {"v_samples": 5, "yaw_rate_samples": 9}  # K = 45
 
@@ -322,12 +322,6 @@ def test_scene_posted_to_the_api_gives_the_viewer_decision():
 
 
 # ------------------------------------------------------------------ GUI wiring
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 @pytest.fixture
 def viewer():
     pytest.importorskip("viser")
