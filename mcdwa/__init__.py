@@ -15,9 +15,16 @@ presets, planners), :mod:`mcdwa.maps` (grid, formats, suite, bundled maps),
 """
 
 from mcdwa.astar import NoPathError, astar, inflate
-from mcdwa.dwa.evaluate import Decision
+from mcdwa.dwa.constraints import (
+    CONSTRAINTS,
+    Constraint,
+    ConstraintError,
+    register_constraint,
+    unregister_constraint,
+)
+from mcdwa.dwa.evaluate import Cycle, CycleContext, Decision
 from mcdwa.dwa.params import ParameterError, Params
-from mcdwa.dwa.planners import PLANNER_NAMES, Planner, make_planner, planner_names
+from mcdwa.dwa.planners import PLANNER_NAMES, Controller, Planner, make_planner, planner_names
 from mcdwa.dwa.presets import (
     PRESETS,
     Preset,
@@ -30,7 +37,7 @@ from mcdwa.dwa.presets import (
 )
 from mcdwa.dwa.registry import (
     TERMS,
-    CycleContext,
+    BaseTerm,
     Option,
     Term,
     TermError,
@@ -39,19 +46,20 @@ from mcdwa.dwa.registry import (
     register_term,
     unregister_term,
 )
-from mcdwa.dwa.window import CONSTRAINTS
 from mcdwa.experiments.sim import Episode, Simulation, simulate
 from mcdwa.maps.formats import load_map, load_scenario, save_map_yaml
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 
 __all__ = [
-    "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "CycleContext", "Decision", "Episode",
+    "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "BaseTerm", "Constraint",
+    "ConstraintError", "Controller", "Cycle", "CycleContext", "Decision", "Episode",
     "GridMap", "MapError", "MovingObstacle", "NoPathError", "Option", "ParameterError", "Params",
     "Planner", "Preset", "PresetError", "Simulation", "Term", "TermError", "TermUse", "astar",
     "inflate", "load_map", "load_plugins", "load_preset", "load_scenario", "make_planner",
     "obstacle_states", "parameter_specs", "planner_names", "register_preset", "register_term",
-    "register_weight_rule", "save_map_yaml", "save_preset", "simulate", "unregister_term",
+    "register_constraint", "register_weight_rule", "save_map_yaml", "save_preset", "simulate",
+    "unregister_constraint", "unregister_term",
 ]
 __version__ = "0.1.0"
 

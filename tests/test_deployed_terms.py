@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from test_terms import make_ctx, poses
+from test_window import margins_of
 
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.terms import (
@@ -18,7 +19,7 @@ from mcdwa.dwa.terms import (
     path_align,
     path_distance,
 )
-from mcdwa.dwa.window import constraint_masks, rollout
+from mcdwa.dwa.window import rollout
 
 COSTMAP = {"inflation_radius": 0.55, "cost_scaling_factor": 3.0}
 
@@ -122,7 +123,7 @@ def test_full_collision_horizon_rejects_a_late_contact_fox_admits():
     rolls = rollout(st, controls, dt=0.1, steps=20)
     edge = np.full((1, 21), 1.0)
     edge[0, 15:] = -0.1  # 0.7 m ahead, far beyond the 0.36 m the robot needs to stop
-    fox = constraint_masks(controls, rolls, edge, st, Params())
-    deployed = constraint_masks(controls, rolls, edge, st, Params(collision_horizon="full"))
+    fox = margins_of(controls, rolls, edge, st, Params())
+    deployed = margins_of(controls, rolls, edge, st, Params(collision_horizon="full"))
     assert fox["collision"].tolist() == [True]
     assert deployed["collision"].tolist() == [False]

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from mcdwa.dwa.constraints import CONSTRAINTS, admissibility
 from mcdwa.dwa.evaluate import (
     Decision,
     as_obstacle_array,
@@ -15,11 +16,10 @@ from mcdwa.dwa.evaluate import (
     local_path_segment,
     normalise,
     path_heading,
-    rejection_reasons,
 )
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import make_planner
-from mcdwa.dwa.window import CONSTRAINTS, Window
+from mcdwa.dwa.window import Window
 from mcdwa.geometry import simplify_polyline
 from mcdwa.maps.grid import GridMap
 
@@ -27,17 +27,23 @@ P = Params()
 
 
 # ------------------------------------------------------- rejection reasons
+def as_margins(masks):
+    """Margins +0.5 where a mask holds, -0.5 where it does not."""
+    return {name: np.where(mask, 0.5, -0.5) for name, mask in masks.items()}
+
+
 def test_rejection_reason_is_first_failing_in_constraints_order():
     # candidate j fails CONSTRAINTS[j:], so its first failure is CONSTRAINTS[j];
     # candidate 5 passes everything, candidate 6 fails only the last one
-    count = len(CONSTRAINTS) + 2
-    masks = {name: np.ones(count, dtype=bool) for name in CONSTRAINTS}
-    for j in range(len(CONSTRAINTS)):
-        for name in CONSTRAINTS[j:]:
+    names = list(CONSTRAINTS)
+    count = len(names) + 2
+    masks = {name: np.ones(count, dtype=bool) for name in names}
+    for j in range(len(names)):
+        for name in names[j:]:
             masks[name][j] = False
-    masks[CONSTRAINTS[-1]][count - 1] = False
-    admissible, rejected_by = rejection_reasons(masks)
-    assert rejected_by.tolist() == [*CONSTRAINTS, "", CONSTRAINTS[-1]]
+    masks[names[-1]][count - 1] = False
+    admissible, rejected_by = admissibility(as_margins(masks))
+    assert rejected_by.tolist() == [*names, "", names[-1]]
     assert admissible.tolist() == [False] * len(CONSTRAINTS) + [True, False]
     assert admissible.dtype == bool
 
@@ -47,7 +53,7 @@ def test_rejection_reason_named_cases():
     masks["kinematic"][0] = masks["collision"][0] = False  # kinematic comes first
     masks["lateral"][1] = masks["braking"][1] = False  # lateral comes before braking
     masks["dynamic"][2] = masks["lateral"][2] = False  # dynamic before lateral
-    _, rejected_by = rejection_reasons(masks)
+    _, rejected_by = admissibility(as_margins(masks))
     assert rejected_by.tolist() == ["kinematic", "lateral", "dynamic"]
 
 
@@ -293,7 +299,7 @@ def hand_decision():
     constraints = {name: np.ones(3, dtype=bool) for name in CONSTRAINTS}
     constraints["braking"][1] = False
     constraints["kinematic"][2] = False
-    admissible, rejected_by = rejection_reasons(constraints)
+    admissible, rejected_by = admissibility(as_margins(constraints))
     return Decision(
         planner="dwa", controls=np.array([[0.1, 0.0], [0.2, 0.1], [0.3, -0.1]]),
         rollouts=np.zeros((3, 2, 5)), raw=raw, normalised=normalised, weighted=weighted,

@@ -9,9 +9,9 @@ from reference_astar import plan_path_astar
 
 import mcdwa
 from mcdwa.astar import plan_path
-from mcdwa.dwa.evaluate import path_heading
+from mcdwa.dwa.evaluate import CycleContext, path_heading
 from mcdwa.dwa.params import Params
-from mcdwa.dwa.terms import CycleContext, goal_attraction
+from mcdwa.dwa.terms import goal_attraction
 from mcdwa.dwa.window import braking_slack, dynamic_window, rollout
 from mcdwa.geometry import project_onto_polyline
 from mcdwa.maps.grid import GridMap

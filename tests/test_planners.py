@@ -7,6 +7,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from mcdwa.dwa.constraints import CONSTRAINTS
+from mcdwa.dwa.evaluate import CycleContext
 from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.planners import (
     PLANNER_NAMES,
@@ -16,8 +18,6 @@ from mcdwa.dwa.planners import (
     make_planner,
 )
 from mcdwa.dwa.presets import BENCH_PLANNERS, PAPER_PLANNERS, PRESETS, fuzzy_weight_rule
-from mcdwa.dwa.registry import CycleContext
-from mcdwa.dwa.window import CONSTRAINTS
 from mcdwa.maps.grid import GridMap
 
 FOX = {"heading": 2.0, "clearance": 0.2, "velocity": 0.2}

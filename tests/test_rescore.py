@@ -131,29 +131,26 @@ def test_margins_by_hand(real_cycle):
     decision, grid, planner, state = real_cycle
     params = planner.params
     k = decision.best
-    margins = constraint_margins(decision, k, state=state, grid=grid,
-                                 obstacles=np.zeros((0, 5)), params=params)
-    assert set(margins) == set(CONSTRAINTS)
+    margins = constraint_margins(decision, k)
+    assert list(margins) == list(CONSTRAINTS)
     v, w = decision.controls[k]
-    # dynamic: the smaller of a_max·T - |v - v0| and yaw_accel_max·T - |ω - ω0|, T the reach
-    # time (MC-DWA ramps its rollouts over the horizon)
+    # dynamic, in seconds to spare: the smaller of T - |v - v0|/a_max and
+    # T - |ω - ω0|/yaw_accel_max, T the reach time (MC-DWA ramps over the horizon)
     assert params.rollout_model == "ramp"
-    expected = min(params.accel_max * params.horizon - abs(v - 0.5),
-                   params.yaw_accel_max * params.horizon - abs(w))
+    expected = min(params.horizon - abs(v - 0.5) / params.accel_max,
+                   params.horizon - abs(w) / params.yaw_accel_max)
     assert margins["dynamic"]["margin"] == pytest.approx(expected)
+    assert margins["dynamic"]["unit"] == "s"
     assert all(m["satisfied"] for m in margins.values())  # the chosen one is admissible
     assert margins["collision"]["margin"] > 0 and margins["braking"]["margin"] >= -1e-9
     rejected = np.flatnonzero(~decision.admissible)
     for index in rejected[:20]:
         reason = decision.rejected_by[index]
-        margin = constraint_margins(decision, index, state=state, grid=grid,
-                                    obstacles=np.zeros((0, 5)), params=params)[reason]
+        margin = constraint_margins(decision, index)[reason]
         assert not margin["satisfied"]
-        assert margin["margin"] < 1e-6, (index, reason, margin)  # broken: negative
+        assert margin["margin"] < 0, (index, reason, margin)  # broken: negative
     for index in np.flatnonzero(decision.admissible)[:20]:  # kept: not negative
-        margins = constraint_margins(decision, index, state=state, grid=grid,
-                                     obstacles=np.zeros((0, 5)), params=params)
-        assert margins["collision"]["margin"] > 0 and margins["braking"]["margin"] > -1e-9
+        margins = constraint_margins(decision, index)
+        assert all(m["margin"] >= 0 for m in margins.values())
     with pytest.raises(ValueError, match="candidate index 120 is outside"):
-        constraint_margins(decision, 120, state=state, grid=grid, obstacles=np.zeros((0, 5)),
-                           params=params)
+        constraint_margins(decision, 120)

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from mcdwa.dwa.evaluate import CycleContext
 from mcdwa.dwa.params import Params
-from mcdwa.dwa.registry import TERMS, CycleContext
+from mcdwa.dwa.registry import TERMS
 from mcdwa.dwa.terms import (
     CURVATURE_EPS,
     clearance,
@@ -64,7 +65,7 @@ def test_registry_keys():
     assert set(TERMS) == {"heading", "clearance", "velocity", "dual_heading", "goal_attraction",
                           "path_adherence", "curvature_variation", "jerk_linear",
                           "jerk_angular", "energy", "obstacle_cost", "path_distance",
-                          "goal_distance", "path_align", "goal_align"}
+                          "goal_distance", "path_align", "goal_align", "oscillation"}
 
 
 def test_wrap_angle():

@@ -3,14 +3,13 @@
 import numpy as np
 import pytest
 
+from mcdwa.dwa.constraints import CONSTRAINTS, fallback_command
+from mcdwa.dwa.evaluate import Cycle
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.window import (
-    CONSTRAINTS,
     Window,
     braking_slack,
-    constraint_masks,
     dynamic_window,
-    fallback_command,
     rollout,
     sample_controls,
 )
@@ -120,7 +119,18 @@ def masks(controls, v0, w0, clearance, params=P):
     clearance = np.asarray(clearance, dtype=float)
     st = state(v0, w0)
     rolls = rollout(st, controls, dt=params.dt, steps=clearance.shape[1] - 1)
-    return constraint_masks(controls, rolls, clearance, st, params)
+    return margins_of(controls, rolls, clearance, st, params)
+
+
+def margins_of(controls, rolls, clearance, st, params, *, masks_only=True):
+    """Every constraint on a hand-built cycle; the first period's bound is the static
+    (e0 + e1 - L) / 2 of the given clearance."""
+    length = np.hypot(*(rolls[:, 1, :2] - rolls[:, 0, :2]).T)
+    cycle = Cycle(state=st, goal=np.zeros(2), params=params, rollouts=rolls, controls=controls,
+                  edge_clearance=clearance,
+                  first_period_clearance=0.5 * (clearance[:, 0] + clearance[:, 1] - length))
+    margins = {key: c.evaluate(cycle) for key, c in CONSTRAINTS.items()}
+    return {key: m >= 0 for key, m in margins.items()} if masks_only else (cycle, margins)
 
 
 FREE = [[10.0] * 4]  # plenty of room: every braking and collision check passes
@@ -132,8 +142,7 @@ def failing(result):
 
 def test_constraint_names():
     # the velocity-space constraints come first; collision and braking need the rollout
-    assert set(CONSTRAINTS) == {"kinematic", "dynamic", "lateral", "braking", "collision"}
-    assert CONSTRAINTS[:3] == ("kinematic", "dynamic", "lateral")
+    assert list(CONSTRAINTS) == ["kinematic", "dynamic", "lateral", "collision", "braking"]
 
 
 def test_all_pass_in_free_space():
@@ -283,43 +292,42 @@ def test_braking_min_clearance_variant():
 
 
 # --------------------------------------------------------------- fallback
-def all_true(k):
-    return {name: np.ones(k, dtype=bool) for name in CONSTRAINTS}
+def fallback(controls, v0, w0, masks_broken, braking):
+    """fallback_command on a cycle of ``controls`` whose margins are +1 except where
+    ``masks_broken`` (key -> (K,) bool) says -1, and the braking margins ``braking``."""
+    controls = np.asarray(controls, dtype=float)
+    st = state(v0, w0)
+    rolls = rollout(st, controls, dt=P.dt, steps=3)
+    cycle = Cycle(state=st, goal=np.zeros(2), params=P, rollouts=rolls, controls=controls)
+    margins = {key: np.where(masks_broken.get(key, np.zeros(len(controls), bool)), -1.0, 1.0)
+               for key in CONSTRAINTS}
+    margins["braking"] = np.asarray(braking, dtype=float)
+    return fallback_command(cycle, margins, CONSTRAINTS), rolls
 
 
 def test_fallback_picks_smallest_braking_deficit_among_braking_only():
-    controls = np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0]])
-    cons = all_true(3)
-    cons["braking"][:] = False
-    cons["dynamic"][2] = False  # candidate 2 has the best slack but breaks another constraint
-    slack = np.array([-0.3, -0.1, 0.5])
-    command = fallback_command(controls, cons, slack, state(0.2), P)
+    # candidate 2 has the best slack but breaks another constraint
+    command, _ = fallback([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0]], 0.2, 0.0,
+                          {"dynamic": np.array([False, False, True])}, [-0.3, -0.1, 0.5])
     assert command == pytest.approx([0.2, 0.0])  # index 1: largest slack among 0, 1
 
 
 def test_fallback_brakes_when_nothing_usable():
-    controls = np.array([[0.1, 0.0], [0.2, 0.0]])
-    cons = all_true(2)
-    cons["kinematic"][:] = False
-    slack = np.zeros(2)
+    broken = {"kinematic": np.ones(2, bool)}
+    controls = [[0.1, 0.0], [0.2, 0.0]]
     # v: 1.0 - 0.04 = 0.96; ω: -(0.5 - 0.078) = -0.422
-    assert fallback_command(controls, cons, slack, state(1.0, -0.5), P) == pytest.approx(
-        [0.96, -0.422])
+    assert fallback(controls, 1.0, -0.5, broken, [0, 0])[0] == pytest.approx([0.96, -0.422])
     # slow values stop exactly at 0 rather than overshoot: 0.03 - 0.04 < 0, 0.05 - 0.078 < 0
-    assert fallback_command(controls, cons, slack, state(0.03, 0.05), P) == pytest.approx(
-        [0.0, 0.0])
+    assert fallback(controls, 0.03, 0.05, broken, [0, 0])[0] == pytest.approx([0.0, 0.0])
     # reversing brakes toward 0 too: -0.5 + 0.04 = -0.46
-    assert fallback_command(controls, cons, slack, state(-0.5, 0.0), P) == pytest.approx(
-        [-0.46, 0.0])
+    assert fallback(controls, -0.5, 0.0, broken, [0, 0])[0] == pytest.approx([-0.46, 0.0])
 
 
 def test_fallback_returns_copy():
-    controls = np.array([[0.1, 0.0]])
-    cons = all_true(1)
-    command = fallback_command(controls, cons, np.array([-1.0]), state(0.1), P)
+    command, rolls = fallback([[0.1, 0.0]], 0.1, 0.0, {}, [-1.0])
     assert command == pytest.approx([0.1, 0.0])
     command[0] = 99.0
-    assert controls[0, 0] == 0.1
+    assert rolls[0, 1, 3] == 0.1
 
 
 def test_collision_verdict_continuous_at_standstill():

@@ -382,6 +382,10 @@ class Candidates(BaseModel):
             "candidates"))
     admissible: list[bool] = Field(description="(K,) passed every hard constraint")
     rejected_by: list[str] = Field(description='first failing constraint, "" if admissible')
+    margins: dict[str, list[float | None]] = Field(
+        description=(
+            "constraint key -> (K,) margin in the constraint's unit (GET /planners lists "
+            "them); >= 0 where satisfied, null where nothing is kept (+inf)"))
     terms: dict[str, TermValues] = Field(
         description=(
             "term key -> its raw / normalised / weighted values"))

@@ -365,8 +365,9 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
             else np.asarray(request.obstacles, dtype=float).reshape(-1, 5))
         history = np.asarray(session.history, dtype=float).reshape(-1, 2)
         began = time.perf_counter()
-        decision = session.planner.step(state, session.grid, session.path, session.goal,
-                                        obstacles=obstacles, history=history)
+        decision = session.controller.plan(state, session.grid, session.path, session.goal,
+                                           obstacles=obstacles, history=history)
+        session.controller.debrief(decision)
         session.step_seconds += time.perf_counter() - began
         session.history.append([float(decision.command[0]), float(decision.command[1])])
         if session.last_position is not None:
@@ -397,6 +398,7 @@ def session_goal(sessions: SessionStore, session_id: str,
         planned = planner_path(session.planner, session.grid, session.last_position, goal)
         session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
         session.replans += 1
+        session.controller.reset()  # a new plan resets the terms' memory, as DWB's setPlan
         return session.info()
 
 

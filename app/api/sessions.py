@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from mcdwa.dwa.planners import Planner
+from mcdwa.dwa.planners import Controller, Planner
 from mcdwa.geometry import project_onto_polyline
 from mcdwa.maps.grid import GridMap
 
@@ -52,6 +52,11 @@ class Session:
     created: float = field(default_factory=time.monotonic)
     touched: float = field(default_factory=time.monotonic)
     lock: threading.Lock = field(default_factory=threading.Lock)
+    controller: Controller | None = None  # the planner's term instances (state across steps)
+
+    def __post_init__(self) -> None:
+        if self.controller is None:
+            self.controller = self.planner.controller()
 
     def off_corridor(self, position: np.ndarray) -> bool:
         # one point: project_onto_polyline's segment-vectorised form (polyline_distance

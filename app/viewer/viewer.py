@@ -282,9 +282,7 @@ class Viewer:
             pinned = settings.pinned
             if pinned is not None and 0 <= pinned < len(decision.controls):
                 frame.pinned = pinned
-                frame.margins = constraint_margins(decision, pinned, state=frame.state,
-                                                   grid=frame.grid, obstacles=obstacles,
-                                                   params=frame.params)
+                frame.margins = constraint_margins(decision, pinned)
             if not self.playing:  # the sensitivity of a still cycle (not per frame)
                 frame.sensitivity = weight_sensitivity(decision)
             zoom = settings.window_zoom

@@ -1,21 +1,23 @@
 """One planning cycle's evaluation: context, normalisation, weighting, the Decision.
 
-Nothing short-circuits: every candidate gets every term, every constraint
-mask is kept, and a rejected candidate records the first constraint (in
-:data:`mcdwa.dwa.window.CONSTRAINTS` order) that failed.
+Nothing short-circuits: every candidate gets every term, every constraint's
+margin is kept, and a rejected candidate records the first constraint (in
+:data:`mcdwa.dwa.constraints.CONSTRAINTS` order) with a negative margin.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from mcdwa import kernels
 from mcdwa.dwa.params import Params
-from mcdwa.dwa.registry import CycleContext
-from mcdwa.dwa.window import CONSTRAINTS, Window
+from mcdwa.dwa.window import Window, cumulative_sum, step_lengths
 from mcdwa.geometry import path_length, simplify_polyline
 from mcdwa.maps.grid import GridMap
 
@@ -135,22 +137,165 @@ def path_heading(path: np.ndarray | None, local_path: np.ndarray, params: Params
     return float(np.arctan2(delta[1], delta[0]))
 
 
+class Cycle:
+    """One planning cycle's inputs and the values terms and constraints share.
+
+    Built once per cycle (:meth:`mcdwa.dwa.planners.Controller.plan`). Each shared value
+    is computed the first time something reads it and then kept (``functools.cached_property``),
+    so a term or constraint that needs the edge clearance, the local path or the path
+    projection pays for it once per cycle and only if some term asks. Terms may share
+    their own prepared work through :meth:`shared`. Nothing here changes during the cycle.
+
+    Parameters
+    ----------
+    state : ndarray of shape (5,)
+        [x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s).
+    goal : ndarray of shape (2,)
+        The final goal; :attr:`goal` is what the heading and goal terms aim at.
+    params : Params
+    rollouts : ndarray of shape (K, N+1, 5), optional
+    controls : ndarray of shape (K, 2), optional
+        The sampled [v, yaw_rate] targets (default: each rollout's first-period velocity).
+    grid : GridMap, optional
+    path : ndarray of shape (M, 2), optional
+        The global path.
+    obstacles : ndarray of shape (J, 5), optional
+        Moving obstacles [x, y, vx, vy, radius].
+    velocity_history : ndarray of shape (H, 2), optional
+        The robot's previous [v, yaw_rate], oldest first.
+    **given
+        Values of the shared attributes below, taken as they are instead of computed
+        (for tests and hand-built cycles).
+
+    Attributes (computed when first read)
+    -------------------------------------
+    edge_clearance : ndarray of shape (K, N+1)
+        Robot-edge distance to the nearest static or moving obstacle, m.
+    first_period_clearance : ndarray of shape (K,)
+        A lower bound of the robot-edge clearance along the whole first period, m.
+    step_lengths, arc_lengths : ndarray of shape (K, N)
+        Distance driven in each period, and to points 1..N, m.
+    local_path : ndarray of shape (M', 2)
+        P_local (Eq. 10); empty without a path. ``nearest_index``: i* (-1 without).
+    local_polyline : ndarray of shape (S+1, 2)
+        P_local with collinear interior points dropped (same polyline, fewer vertices).
+    path_heading : float or None
+        θ_final (Eq. 5), rad; None without a path.
+    goal : ndarray of shape (2,)
+        The goal, or with ``goal_source="path_lookahead"`` / ``"path_progress"`` the last
+        point of P_local.
+    path_remaining : float or None
+        Path length from P_local's first point to the goal, m; only with
+        ``goal_source="path_progress"``.
+    options : mapping
+        Empty here; a function term sees its own options through :meth:`for_term`.
+    """
+
+    _SHARED = ("edge_clearance", "first_period_clearance", "step_lengths", "arc_lengths",
+               "local_path", "nearest_index", "local_polyline", "path_heading", "goal",
+               "path_remaining", "options")
+
+    def __init__(self, *, state: np.ndarray, goal: np.ndarray, params: Params,
+                 rollouts: np.ndarray | None = None, controls: np.ndarray | None = None,
+                 grid: GridMap | None = None, path: np.ndarray | None = None,
+                 obstacles: np.ndarray | None = None,
+                 velocity_history: np.ndarray | None = None, **given: Any) -> None:
+        unknown = set(given) - set(self._SHARED)
+        if unknown:
+            raise TypeError(f"Cycle got unknown values {sorted(unknown)}; "
+                            f"known: {', '.join(self._SHARED)}")
+        self.state, self.final_goal, self.params = state, np.asarray(goal, float), params
+        self.rollouts, self.grid, self.path = rollouts, grid, path
+        if controls is None and rollouts is not None:
+            controls = rollouts[:, 1, 3:5]
+        self.controls = controls
+        self.obstacles = np.zeros((0, 5)) if obstacles is None else obstacles
+        self.velocity_history = (np.zeros((0, 2)) if velocity_history is None
+                                 else velocity_history)
+        self._shared: dict[str, Any] = {}
+        self.__dict__.update({"options": MappingProxyType({}), **given})
+
+    # ------------------------------------------------------------ shared values
+    @cached_property
+    def edge_clearance(self) -> np.ndarray:
+        return edge_clearance(self.rollouts, self.grid, self.obstacles, self.params)
+
+    @cached_property
+    def first_period_clearance(self) -> np.ndarray:
+        return first_period_clearance(self.rollouts, self.grid, self.obstacles, self.params)
+
+    @cached_property
+    def step_lengths(self) -> np.ndarray:
+        return step_lengths(self.rollouts, self.params.dt)
+
+    @cached_property
+    def arc_lengths(self) -> np.ndarray:
+        return cumulative_sum(self.step_lengths)
+
+    @cached_property
+    def nearest_index(self) -> int:
+        return local_path_segment(self.path, self.state, self.params)[1]
+
+    @cached_property
+    def local_path(self) -> np.ndarray:
+        return local_path_segment(self.path, self.state, self.params)[0]
+
+    @cached_property
+    def local_polyline(self) -> np.ndarray:
+        return simplify_polyline(self.local_path)
+
+    @cached_property
+    def path_heading(self) -> float | None:
+        return path_heading(self.path, self.local_path, self.params)
+
+    @cached_property
+    def goal(self) -> np.ndarray:
+        if self.params.goal_source != "final" and len(self.local_path):
+            return self.local_path[-1]
+        return self.final_goal
+
+    @cached_property
+    def path_remaining(self) -> float | None:
+        if self.params.goal_source == "path_progress" and len(self.local_path):
+            return path_length(self.path[self.nearest_index:])
+        return None
+
+    def shared(self, key: str, compute: Callable[[], Any]) -> Any:
+        """``compute()`` the first time ``key`` is asked for in this cycle, then the same
+        value: work several terms need (a projection, a cost field) done once."""
+        if key not in self._shared:
+            self._shared[key] = compute()
+        return self._shared[key]
+
+    def for_term(self, options: Mapping[str, Any]) -> TermView:
+        """This cycle as one term sees it: every value above, plus its own ``options``."""
+        return TermView(self, options)
+
+
+class TermView:
+    """A :class:`Cycle` with one term's options (what a function term reads as ``ctx``);
+    reads go to the cycle, so shared values are still computed once per cycle."""
+
+    __slots__ = ("_cycle", "options")
+
+    def __init__(self, cycle: Cycle, options: Mapping[str, Any]) -> None:
+        self._cycle, self.options = cycle, options
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._cycle, name)
+
+
+#: The name terms and weight rules have used for the cycle since core v2.
+CycleContext = Cycle
+
+
 def build_context(state: np.ndarray, rollouts: np.ndarray, grid: GridMap,
                   path: np.ndarray | None, goal: np.ndarray, obstacles: np.ndarray,
-                  history: np.ndarray, params: Params) -> CycleContext:
-    local, nearest = local_path_segment(path, state, params)
-    remaining = None
-    if params.goal_source != "final" and len(local):
-        goal = local[-1]
-        if params.goal_source == "path_progress":
-            remaining = path_length(path[nearest:])
-    return CycleContext(
-        state=state, goal=goal, params=params,
-        edge_clearance=edge_clearance(rollouts, grid, obstacles, params),
-        first_period_clearance=first_period_clearance(rollouts, grid, obstacles, params),
-        local_path=local, local_polyline=simplify_polyline(local),
-        path_heading=path_heading(path, local, params), path_remaining=remaining,
-        velocity_history=history)
+                  history: np.ndarray, params: Params, *,
+                  controls: np.ndarray | None = None) -> Cycle:
+    """The :class:`Cycle` of these inputs (its shared values are computed when read)."""
+    return Cycle(state=state, goal=goal, params=params, rollouts=rollouts, controls=controls,
+                 grid=grid, path=path, obstacles=obstacles, velocity_history=history)
 
 
 def normalise(raw: np.ndarray, admissible: np.ndarray, method: str, *,
@@ -194,17 +339,23 @@ class Decision:
     raw, normalised, weighted : dict of term key -> ndarray of shape (K,)
     weights : dict of term key -> float (this cycle's weights, after any hook)
     total : ndarray of shape (K,), Σ weighted
-    constraints : dict of constraint name -> ndarray of shape (K,), bool, True = satisfied
+    margins : dict of constraint key -> ndarray of shape (K,), float
+        Each constraint's margin in its own unit (:mod:`mcdwa.dwa.constraints`), in
+        attribution order; >= 0 where it is satisfied.
+    constraints : dict of constraint key -> ndarray of shape (K,), bool, ``margins >= 0``
     admissible : ndarray of shape (K,), bool
-    rejected_by : ndarray of shape (K,), str; "" when admissible
+    rejected_by : ndarray of shape (K,), str; the first constraint with a negative margin,
+        "" when admissible
     best : int, index of the chosen candidate, -1 when none is admissible
     runner_up : int, second-best admissible index, -1 if none
     command : ndarray of shape (2,), the [v, yaw_rate] to execute
     status : "ok" or "no_admissible"; then ``command`` is the candidate with the smallest
         braking deficit among those breaking only V_safe, else maximum braking
+        (:func:`mcdwa.dwa.constraints.fallback_command`)
     window : Window
     local_path : ndarray of shape (M, 2)
     path_heading : float or None
+    state : ndarray of shape (5,) or None, the robot state the cycle planned from
     """
 
     planner: str
@@ -225,6 +376,13 @@ class Decision:
     window: Window
     local_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     path_heading: float | None = None
+    margins: dict[str, np.ndarray] = field(default_factory=dict)
+    state: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not self.margins:  # a hand-built decision: margins of ±1 from the masks
+            self.margins = {key: np.where(mask, 1.0, -1.0)
+                            for key, mask in self.constraints.items()}
 
     @property
     def term_keys(self) -> list[str]:
@@ -249,7 +407,7 @@ class Decision:
             "candidate_count": int(len(self.controls)),
             "admissible_count": int(self.admissible.sum()),
             "rejected_counts": {name: int((self.rejected_by == name).sum())
-                                for name in CONSTRAINTS},
+                                for name in self.constraints},
             "weights": {k: float(v) for k, v in self.weights.items()},
             "window": self.window.to_dict(),
             "best_breakdown": self.breakdown(self.best) if self.best >= 0 else None,
@@ -262,6 +420,8 @@ class Decision:
                 "total": self.total.tolist(),
                 "admissible": self.admissible.tolist(),
                 "rejected_by": self.rejected_by.tolist(),
+                "margins": {key: [m if np.isfinite(m) else None for m in values.tolist()]
+                            for key, values in self.margins.items()},
                 "terms": {key: {"raw": self.raw[key].tolist(),
                                 "normalised": self.normalised[key].tolist(),
                                 "weighted": self.weighted[key].tolist()} for key in self.raw},
@@ -285,13 +445,3 @@ def choose(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
         return best, -1
     masked[best] = -np.inf
     return best, int(np.argmax(masked))
-
-
-def rejection_reasons(constraints: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """(admissible (K,) bool, rejected_by (K,) str) from the constraint masks."""
-    count = len(next(iter(constraints.values())))
-    rejected_by = np.full(count, "", dtype="<U10")
-    for name in reversed(CONSTRAINTS):  # earlier constraints overwrite later ones
-        rejected_by[~constraints[name]] = name
-    admissible = rejected_by == ""
-    return admissible.astype(bool), rejected_by

@@ -1,10 +1,17 @@
 """A planner: validated parameters plus a preset's term list, and the one planning cycle.
 
-:meth:`Planner.step` is the loop every variant shares: window -> sample ->
-rollout -> constraints -> terms -> normalise/weight -> choose. What differs
-between classic DWA, E-DWA, Fuzzy-DWA, Pred-DWA, MC-DWA and a user's variant
-is data: a :class:`~mcdwa.dwa.presets.Preset` (terms, weights, options,
-parameters, weight rule), built with :func:`make_planner`.
+:meth:`Controller.plan` is the loop every variant shares: window -> sample ->
+rollout -> cycle -> prepare terms -> constraint margins -> terms -> normalise/weight ->
+choose; :meth:`Controller.debrief` then tells the terms what was executed. What
+differs between classic DWA, E-DWA, Fuzzy-DWA, Pred-DWA, MC-DWA and a user's variant
+is data: a :class:`~mcdwa.dwa.presets.Preset` (terms, weights, options, parameters,
+weight rule), built with :func:`make_planner`.
+
+A :class:`Planner` is an immutable value (safe to share between threads and
+requests); its :meth:`Planner.step` plans one cycle with fresh term instances, so it
+has no memory. A :class:`Controller` (``planner.controller()``) owns the term
+instances of one robot's run and keeps their state from cycle to cycle: the
+simulator, the REST sessions and the viewer drive one.
 """
 
 from __future__ import annotations
@@ -19,14 +26,8 @@ from typing import Any
 import numpy as np
 
 from mcdwa.astar import astar
-from mcdwa.dwa.evaluate import (
-    Decision,
-    as_obstacle_array,
-    build_context,
-    choose,
-    normalise,
-    rejection_reasons,
-)
+from mcdwa.dwa.constraints import CONSTRAINTS, admissibility, checked_margin, fallback_command
+from mcdwa.dwa.evaluate import Cycle, Decision, as_obstacle_array, choose, normalise
 from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.presets import (
     BENCH_PLANNERS,
@@ -40,20 +41,12 @@ from mcdwa.dwa.presets import (
     is_preset_file,
     load_preset,
 )
-from mcdwa.dwa.registry import TERMS, Term, get_term, split_option_key
-from mcdwa.dwa.window import (
-    braking_slack,
-    constraint_masks,
-    dynamic_window,
-    fallback_command,
-    rollout,
-    sample_controls,
-    step_lengths,
-)
+from mcdwa.dwa.registry import TERMS, Term, TermProtocol, get_term, split_option_key
+from mcdwa.dwa.window import dynamic_window, rollout, sample_controls
 from mcdwa.maps.grid import GridMap
 
-__all__ = ["BENCH_PLANNERS", "PAPER_PLANNERS", "PLANNER_NAMES", "Planner", "make_planner",
-           "planner_names"]
+__all__ = ["BENCH_PLANNERS", "PAPER_PLANNERS", "PLANNER_NAMES", "Controller", "Planner",
+           "make_planner", "planner_names"]
 
 
 def as_state(state: Any) -> np.ndarray:
@@ -213,9 +206,13 @@ class Planner:
         return astar(grid, start, goal, clearance=p.robot_radius + p.safety_margin,
                      preferred_clearance=p.path_clearance)
 
+    def controller(self) -> Controller:
+        """A :class:`Controller` of this planner: term instances that keep state."""
+        return Controller(self)
+
     def step(self, state: Any, grid: GridMap, path: Any, goal: Any, *, obstacles: Any = None,
              history: Any = None) -> Decision:
-        """Run one planning cycle.
+        """Run one planning cycle with fresh term instances (no memory of earlier cycles).
 
         Parameters
         ----------
@@ -234,7 +231,57 @@ class Planner:
         -------
         Decision
         """
-        params = self.params
+        return Controller(self).plan(state, grid, path, goal, obstacles=obstacles,
+                                     history=history)
+
+
+class Controller:
+    """One robot's run of a planner: the term instances and their state across cycles.
+
+    :meth:`plan` runs a cycle (as often as wanted for the same state: nothing changes);
+    :meth:`debrief` tells every term the decision whose command was executed;
+    :meth:`reset` starts over (a new episode or goal). :meth:`with_planner` swaps in
+    other weights or parameters and keeps the state of the terms both planners use.
+
+    Attributes
+    ----------
+    planner : Planner
+    terms : dict of term key -> TermProtocol, the configured instances in evaluation order
+    """
+
+    def __init__(self, planner: Planner) -> None:
+        self.planner = planner
+        self.terms: dict[str, TermProtocol] = {
+            use.term: Planner._term(use.term).create(use.options) for use in planner.terms}
+
+    def with_planner(self, planner: Planner) -> Controller:
+        """A controller of ``planner`` that keeps this one's instances of the terms both
+        use (re-configured with the new options), so their memory survives a weight change."""
+        new = Controller.__new__(Controller)
+        new.planner, new.terms = planner, {}
+        for use in planner.terms:
+            term = self.terms.get(use.term)
+            if term is None:
+                term = Planner._term(use.term).create(use.options)
+            else:
+                term.configure(MappingProxyType(Planner._term(use.term).check_options(
+                    use.options)))
+            new.terms[use.term] = term
+        return new
+
+    def reset(self) -> None:
+        for term in self.terms.values():
+            term.reset()
+
+    def debrief(self, decision: Decision) -> None:
+        """Tell every term the decision that was executed (DWB's debrief)."""
+        for term in self.terms.values():
+            term.debrief(decision)
+
+    def plan(self, state: Any, grid: GridMap, path: Any, goal: Any, *, obstacles: Any = None,
+             history: Any = None) -> Decision:
+        """One planning cycle; the arguments are those of :meth:`Planner.step`."""
+        planner, params = self.planner, self.planner.params
         state = as_state(state)
         goal = as_point(goal, "goal")
         path = as_path(path)
@@ -246,38 +293,42 @@ class Planner:
         ramp = ((params.accel_max, params.yaw_accel_max)
                 if params.rollout_model == "ramp" else None)
         rollouts = rollout(state, controls, dt=params.dt, steps=params.steps, accel_limits=ramp)
-        first_step = rollouts[:, 1, 3:5]  # what each candidate commands in this period
-        ctx = build_context(state, rollouts, grid, path, goal, obstacles, history, params)
-        constraints = constraint_masks(controls, rollouts, ctx.edge_clearance, state, params,
-                                       first_period=ctx.first_period_clearance)
-        admissible, rejected_by = rejection_reasons(constraints)
+        count = len(controls)
+        cycle = Cycle(state=state, goal=goal, params=params, rollouts=rollouts,
+                      controls=controls, grid=grid, path=path, obstacles=obstacles,
+                      velocity_history=history)
+        for term in self.terms.values():
+            term.prepare(cycle)
+        margins = {key: constraint.evaluate(cycle) for key, constraint in CONSTRAINTS.items()}
+        for key, term in self.terms.items():
+            if callable(getattr(term, "margin", None)):
+                margins[key] = checked_margin(key, term.margin(rollouts, cycle), count)
+        admissible, rejected_by = admissibility(margins)
 
-        weights = self.weights
-        if self.weight_rule is not None:
-            weights = WEIGHT_RULES[self.weight_rule](ctx, weights)
+        weights = planner.weights
+        if planner.weight_rule is not None:
+            weights = WEIGHT_RULES[planner.weight_rule](cycle, weights)
         raw, normalised = {}, {}
-        for use in self.terms:
-            term = self._term(use.term)
-            ctx.options = use.options
-            raw[use.term] = values = term.evaluate(rollouts, ctx)
+        for use in planner.terms:
+            spec = Planner._term(use.term)
+            raw[use.term] = values = spec.checked(
+                self.terms[use.term].score(rollouts, cycle), count)
             normalised[use.term] = normalise(values, admissible, params.normalization,
-                                             span_floor=term.floor(params, use.options))
+                                             span_floor=spec.floor(params, use.options))
         weighted = {k: weights[k] * normalised[k] for k in raw}
-        total = np.sum(list(weighted.values()), axis=0) if weighted else np.zeros(len(controls))
+        total = np.sum(list(weighted.values()), axis=0) if weighted else np.zeros(count)
         best, runner_up = choose(total, admissible)
         if best >= 0:
-            command, status = first_step[best].copy(), "ok"
+            command, status = rollouts[best, 1, 3:5].copy(), "ok"
         else:
-            slack = braking_slack(first_step[:, 0], ctx.edge_clearance, params,
-                                  lengths=step_lengths(rollouts, params.dt))
-            command = fallback_command(first_step, constraints, slack, state, params)
-            status = "no_admissible"
+            command, status = fallback_command(cycle, margins, CONSTRAINTS), "no_admissible"
         return Decision(
-            planner=self.name, controls=controls, rollouts=rollouts, raw=raw,
+            planner=planner.name, controls=controls, rollouts=rollouts, raw=raw,
             normalised=normalised, weighted=weighted, weights=weights, total=total,
-            constraints=constraints, admissible=admissible, rejected_by=rejected_by,
-            best=best, runner_up=runner_up, command=command, status=status, window=window,
-            local_path=ctx.local_path, path_heading=ctx.path_heading)
+            constraints={key: margin >= 0 for key, margin in margins.items()},
+            admissible=admissible, rejected_by=rejected_by, best=best, runner_up=runner_up,
+            command=command, status=status, window=window, local_path=cycle.local_path,
+            path_heading=cycle.path_heading, margins=margins, state=state)
 
 
 PLANNER_NAMES = SHIPPED_PRESETS  # the shipped presets

@@ -32,15 +32,16 @@ import numpy as np
 import yaml
 
 import mcdwa.dwa.terms  # noqa: F401  (registers the built-in terms the presets use)
+from mcdwa.dwa.evaluate import Cycle
 from mcdwa.dwa.params import ParameterError, Params, check_weight
-from mcdwa.dwa.registry import CycleContext, get_term
+from mcdwa.dwa.registry import get_term
 from mcdwa.geometry import wrap_angle
 
 PRESET_KEYS = ("name", "description", "params", "terms", "weight_rule")
 TERM_ENTRY_KEYS = ("term", "weight", "options")
 PRESET_SUFFIXES = (".yaml", ".yml")
 
-WeightRule = Callable[[CycleContext, dict[str, float]], dict[str, float]]
+WeightRule = Callable[[Cycle, dict[str, float]], dict[str, float]]
 
 
 class PresetError(ParameterError):
@@ -63,7 +64,7 @@ FUZZY_RULES = (
 )
 
 
-def fuzzy_weight_rule(ctx: CycleContext, weights: dict[str, float]) -> dict[str, float]:
+def fuzzy_weight_rule(ctx: Cycle, weights: dict[str, float]) -> dict[str, float]:
     """Fuzzy-DWA: this cycle's heading / clearance / velocity weights.
 
     Inputs: obstacle distance from the robot's edge (near below 0.2 m, far

@@ -1,10 +1,27 @@
 """The open term registry: score terms (critics) as plugins that own their options.
 
-A :class:`Term` holds its key, its function ``(rollouts, ctx) -> (K,)``, unit,
-description, source, default weight, the smallest span its min-max
-normalisation may use, and its own option specs. Nav2's critics work the same
-way: each plugin owns its parameters, and a controller is a list of critics
-with scales (here: a :class:`mcdwa.dwa.presets.Preset`).
+A :class:`Term` is the registry record: key, implementation, unit, description,
+source, default weight, the smallest span its min-max normalisation may use, and
+its own option specs. Nav2's critics work the same way: each plugin owns its
+parameters, and a controller is a list of critics with scales (here: a
+:class:`mcdwa.dwa.presets.Preset`).
+
+The implementation has Nav2 DWB's lifecycle (``TrajectoryCritic``: initialize,
+prepare, scoreTrajectory, debrief, reset), scoring the whole batch at once as
+Nav2 MPPI's critics do (:class:`TermProtocol`)::
+
+    configure(options)        once, with the planner's checked options
+    prepare(cycle)            each cycle, before any candidate is scored
+    score(rollouts, cycle)    -> (K,) raw values, higher is better
+    debrief(decision)         after the command was executed (state across cycles)
+    reset()                   a new episode or goal
+
+One instance per planner controller (:class:`mcdwa.dwa.planners.Controller`), so a
+term may keep state across cycles (DWB's Oscillation critic). A plain function
+``(rollouts, ctx) -> (K,)`` is still a term: :class:`FunctionTerm` adapts it, and
+``ctx`` is the cycle with that term's ``options``. A term may also impose a hard
+constraint of its own with a ``margin(rollouts, cycle) -> (K,)`` method (>= 0 where
+satisfied; DWB critics reject trajectories by throwing).
 
 - :func:`register_term` adds one; third-party packages can also register
   through the entry point group ``mcdwa.terms`` (:func:`load_plugins`, run
@@ -24,62 +41,19 @@ from __future__ import annotations
 import re
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from mcdwa.dwa.params import WEIGHT_RANGE, ParameterError, Params, check_weight, coerce, field_specs
 
+if TYPE_CHECKING:
+    from mcdwa.dwa.evaluate import Cycle, Decision
+
 KEY_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")  # one snake_case key per term
 ENTRY_POINT_GROUP = "mcdwa.terms"
-
-
-@dataclass
-class CycleContext:
-    """Everything a term may read besides the rollouts; computed once per cycle.
-
-    Attributes
-    ----------
-    state : ndarray of shape (5,)
-        [x, y, yaw, v, yaw_rate] (m, m, rad, m/s, rad/s).
-    goal : ndarray of shape (2,)
-        What the heading and goal terms aim at: the goal, or with
-        ``goal_source="path_lookahead"`` / ``"path_progress"`` the last point of P_local.
-    params : Params
-    edge_clearance : ndarray of shape (K, N+1)
-        Robot-edge distance to the nearest static or moving obstacle, m.
-    local_path : ndarray of shape (M, 2)
-        P_local (Eq. 10); empty when no global path was given.
-    local_polyline : ndarray of shape (S+1, 2)
-        P_local with collinear interior points dropped (same polyline, fewer vertices).
-    path_heading : float or None
-        θ_final (Eq. 5), rad; None without a path.
-    velocity_history : ndarray of shape (H, 2)
-        The robot's previous [v, yaw_rate], oldest first (may be empty).
-    first_period_clearance : ndarray of shape (K,) or None
-        A lower bound of the robot-edge clearance along the whole first period (the
-        segment the simulator executes), static and moving obstacles, m.
-    path_remaining : float or None
-        Path length from P_local's first point to the goal, m; set only with
-        ``goal_source="path_progress"`` (G_att then measures d_goal along the path).
-    options : mapping
-        The options of the term being evaluated, name -> value; the evaluator sets
-        it before each term's call (a term reads only its own options).
-    """
-
-    state: np.ndarray
-    goal: np.ndarray
-    params: Params
-    edge_clearance: np.ndarray
-    local_path: np.ndarray
-    local_polyline: np.ndarray
-    path_heading: float | None
-    velocity_history: np.ndarray
-    path_remaining: float | None = None
-    first_period_clearance: np.ndarray | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -115,7 +89,54 @@ class Option:
         return coerce(label, value, self.meta)
 
 
-TermFunction = Callable[[np.ndarray, CycleContext], np.ndarray]
+TermFunction = Callable[[np.ndarray, "Cycle"], np.ndarray]
+
+
+@runtime_checkable
+class TermProtocol(Protocol):
+    """What a planner calls on a term, in this order (DWB's TrajectoryCritic, batched)."""
+
+    def configure(self, options: Mapping[str, Any]) -> None: ...
+    def prepare(self, cycle: Cycle) -> None: ...
+    def score(self, rollouts: np.ndarray, cycle: Cycle) -> np.ndarray: ...
+    def debrief(self, decision: Decision) -> None: ...
+    def reset(self) -> None: ...
+
+
+class BaseTerm:
+    """A term with the lifecycle's defaults: subclass it and write :meth:`score`.
+
+    ``self.options`` holds the checked options after :meth:`configure`. Define
+    ``margin(self, rollouts, cycle) -> (K,)`` as well to reject candidates (the planner
+    attributes a negative margin to the term's key, as it does for a constraint).
+    """
+
+    options: Mapping[str, Any] = MappingProxyType({})
+
+    def configure(self, options: Mapping[str, Any]) -> None:
+        self.options = options
+
+    def prepare(self, cycle: Cycle) -> None:
+        """Work done once per cycle before scoring (default: nothing)."""
+
+    def score(self, rollouts: np.ndarray, cycle: Cycle) -> np.ndarray:
+        raise NotImplementedError(f"{type(self).__name__}.score")
+
+    def debrief(self, decision: Decision) -> None:
+        """Told the executed decision (default: nothing)."""
+
+    def reset(self) -> None:
+        """Forget what earlier cycles taught (default: nothing)."""
+
+
+class FunctionTerm(BaseTerm):
+    """A one-function term ``(rollouts, ctx) -> (K,)``: stateless, ``ctx.options`` its own."""
+
+    def __init__(self, function: TermFunction) -> None:
+        self.function = function
+
+    def score(self, rollouts: np.ndarray, cycle: Cycle) -> np.ndarray:
+        return self.function(rollouts, cycle.for_term(self.options))
 
 
 @dataclass(frozen=True)
@@ -126,8 +147,10 @@ class Term:
     ----------
     key : str
         snake_case name, used for the weight, the GUI label, the JSON key and the CSV column.
-    function : callable(rollouts, ctx) -> ndarray of shape (K,)
-        ``rollouts`` of shape (K, N+1, 5); reads its options from ``ctx.options``.
+    function : callable(rollouts, ctx) -> ndarray of shape (K,), or a BaseTerm subclass
+        A function of ``rollouts`` (K, N+1, 5) reading its options from ``ctx.options``
+        (wrapped in :class:`FunctionTerm`), or a class with the :class:`TermProtocol`
+        lifecycle, instantiated with no arguments once per controller.
     unit : str
         Unit of the raw value.
     description : str
@@ -158,6 +181,10 @@ class Term:
         if not callable(self.function):
             raise ParameterError(f"term {self.key}: function must be callable, "
                                  f"got {type(self.function).__name__}")
+        if isinstance(self.function, type) and not issubclass(self.function, TermProtocol):
+            raise ParameterError(f"term {self.key}: class {self.function.__name__} lacks the "
+                                 "lifecycle (configure, prepare, score, debrief, reset); "
+                                 "subclass mcdwa.BaseTerm")
         check_weight(f"{self.key} (default_weight)", self.default_weight)
         names = [option.name for option in self.options]
         if len(set(names)) != len(names):
@@ -194,14 +221,21 @@ class Term:
     def floor(self, params: Params, options: Mapping[str, Any]) -> float:
         return float(self.span_floor(params, options)) if self.span_floor is not None else 0.0
 
-    def evaluate(self, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
-        """The raw values, checked: shape (K,), finite; TermError names the term otherwise."""
+    def create(self, options: Mapping[str, Any] | None = None) -> TermProtocol:
+        """A new configured instance: the class's, or the function's adapter."""
+        instance = (self.function() if isinstance(self.function, type)
+                    else FunctionTerm(self.function))
+        instance.configure(MappingProxyType(self.check_options(options)))
+        return instance
+
+    def checked(self, values: Any, count: int) -> np.ndarray:
+        """Raw values as returned by a score call, checked: shape (count,), finite;
+        TermError names the term otherwise."""
         try:
-            values = np.asarray(self.function(rollouts, ctx), dtype=float)
+            values = np.asarray(values, dtype=float)
         except (TypeError, ValueError) as exc:
             raise TermError(f"term {self.key} returned something that is not an array of "
                             f"numbers: {exc}") from None
-        count = rollouts.shape[0]
         if values.shape != (count,):
             raise TermError(f"term {self.key} returned shape {values.shape}; expected "
                             f"({count},), one value per candidate")
@@ -210,6 +244,13 @@ class Term:
             raise TermError(f"term {self.key} returned NaN or inf for {bad} of {count} "
                             "candidates; a term must return finite values")
         return values
+
+    def evaluate(self, rollouts: np.ndarray, cycle: Cycle,
+                 options: Mapping[str, Any] | None = None) -> np.ndarray:
+        """One stateless evaluation (a fresh instance, prepared and scored), checked."""
+        instance = self.create(options)
+        instance.prepare(cycle)
+        return self.checked(instance.score(rollouts, cycle), rollouts.shape[0])
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (no function)."""

@@ -3,9 +3,11 @@
 Every term returns a *raw score where higher is better* (penalties are
 negative, as in the paper). Weights live outside the terms and each term reads
 its own options from ``ctx.options``; normalisation and weighting happen once,
-in :mod:`mcdwa.dwa.evaluate`. Shared per-cycle work (edge
-clearance of every rollout point, the local path segment, θ_final) is done
-once in :func:`mcdwa.dwa.evaluate.build_context` and only read here.
+in :mod:`mcdwa.dwa.planners`. Shared per-cycle work (edge clearance of every
+rollout point, the local path segment, θ_final) is computed once per cycle, when
+first read, by :class:`mcdwa.dwa.evaluate.Cycle`, and only read here. Most terms
+are plain functions; :class:`Oscillation` keeps state across cycles with the
+lifecycle of :class:`mcdwa.dwa.registry.BaseTerm`.
 
 Rollout layout: ``rollouts[k, i] = [x, y, yaw, v, yaw_rate]`` for candidate k
 at time ``i * dt``, i = 0..N (index 0 is the current state).
@@ -14,15 +16,18 @@ at time ``i * dt``, i = 0..N (index 0 is the current state).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mcdwa import kernels
 from mcdwa.dwa.params import Params
-from mcdwa.dwa.registry import CycleContext, Option, Term, register_term
+from mcdwa.dwa.registry import BaseTerm, Option, Term, register_term
 from mcdwa.dwa.window import cumulative_sum
 from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
+
+if TYPE_CHECKING:
+    from mcdwa.dwa.evaluate import Cycle, Decision
 
 CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
 MAX_EXPONENT = 700.0  # α·d_goal is capped here so -exp() stays finite
@@ -49,12 +54,12 @@ def _goal_direction_error(rollouts: np.ndarray, goal: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------- classic DWA
-def heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def heading(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """Fox 1997 heading: π - |angle between end yaw and end->goal direction|, rad."""
     return np.pi - _goal_direction_error(rollouts, ctx.goal)
 
 
-def clearance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def clearance(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """Clearance, capped at ``cap``, m. Option ``measure``:
 
     - ``"min_edge"``: the smallest robot-edge clearance along points 1..N (the common
@@ -84,13 +89,13 @@ def free_arc_length(rollouts: np.ndarray, edge_clearance: np.ndarray, dt: float)
     return np.where(contact[rows, first], start + fraction * lengths[rows, first], np.inf)
 
 
-def velocity(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def velocity(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """Fox 1997 velocity: the candidate's forward speed, m/s."""
     return rollouts[:, -1, 3]
 
 
 # ---------------------------------------------------------------------- MC-DWA
-def dual_heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def dual_heading(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """H (Eq. 5-6): λ1 (π - Δθ_goal)/π + λ2 (π - Δθ_final)/π, dimensionless in [0, λ1+λ2]."""
     goal_error = _goal_direction_error(rollouts, ctx.goal)
     if ctx.path_heading is None:
@@ -101,7 +106,7 @@ def dual_heading(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return (lambda_goal * (np.pi - goal_error) + lambda_path * (np.pi - path_error)) / np.pi
 
 
-def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def goal_attraction(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """G_att (Eq. 7): -exp(α · d_goal) of the end point (exponent capped at 700).
 
     d_goal is the straight distance to ``ctx.goal``; with
@@ -118,7 +123,7 @@ def goal_attraction(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -np.exp(np.minimum(ctx.options["alpha"] * distance, MAX_EXPONENT))
 
 
-def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def path_adherence(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """D (Eq. 11): -max over points 1..N of the distance to the local path, m.
 
     The distance is to the polyline through P_local, i.e. Eq. 11's
@@ -136,7 +141,7 @@ def path_adherence(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -distance.max(axis=1)
 
 
-def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def curvature_variation(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """C_var (Eq. 12) over points t_1..t_N, 1/m.
 
     Option ``mode="y_only"`` is the paper's formula (second difference of y
@@ -160,7 +165,7 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -row_mean(bend / denominator)
 
 
-def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def _jerk(column: int, rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """Jerk penalty of velocity column 0 (v) or 1 (ω), shape (K,).
 
     The series is [previous velocity, current, candidate, ...]. With option
@@ -183,12 +188,12 @@ def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -row_mean(np.abs(np.diff(accel, axis=1) / dt))
 
 
-def jerk_linear(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def jerk_linear(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """J_v (Eq. 13) with the previous velocity prepended, m/s³."""
     return _jerk(0, rollouts, ctx)
 
 
-def jerk_angular(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def jerk_angular(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """J_ω (Eq. 13) with the previous yaw rate prepended, rad/s³."""
     return _jerk(1, rollouts, ctx)
 
@@ -207,7 +212,7 @@ def inflated_cost(centre_distance: np.ndarray, robot_radius: float, options) -> 
     return cost
 
 
-def obstacle_cost(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def obstacle_cost(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """-costmap cost of the rollout's poses 1..N, aggregated by option ``aggregation``:
     ``"last"`` (Nav2 DWB BaseObstacle, sum_scores false), ``"max"`` (ROS
     base_local_planner's occupancy cost) or ``"sum"``; cost units 0-253."""
@@ -219,7 +224,7 @@ def obstacle_cost(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -(cost.max(axis=1) if aggregation == "max" else np.ascontiguousarray(cost).sum(axis=1))
 
 
-def _distance_to_path(points: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def _distance_to_path(points: np.ndarray, ctx: Cycle) -> np.ndarray:
     vertices = ctx.local_polyline
     if len(vertices) == 0:
         return np.zeros(len(points))
@@ -233,24 +238,24 @@ def _forward_point(rollouts: np.ndarray, distance: float) -> np.ndarray:
     return end[:, :2] + distance * np.column_stack([np.cos(end[:, 2]), np.sin(end[:, 2])])
 
 
-def _near_goal(ctx: CycleContext) -> bool:
+def _near_goal(ctx: Cycle) -> bool:
     return bool(np.hypot(*(ctx.state[:2] - ctx.goal)) <= ctx.options["forward_point_distance"])
 
 
-def path_distance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def path_distance(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """-distance from the end pose to the local path, in ``cell_size`` units (DWB
     PathDist counts costmap cells; ROS base_local_planner with meter_scoring, metres)."""
     return -_distance_to_path(rollouts[:, -1, :2], ctx) / ctx.options["cell_size"]
 
 
-def goal_distance(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def goal_distance(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """-distance from the end pose to the local goal (the carrot, ``ctx.goal``), in
     ``cell_size`` units (DWB GoalDist, ROS goal_distance)."""
     end = rollouts[:, -1]
     return -np.hypot(end[:, 0] - ctx.goal[0], end[:, 1] - ctx.goal[1]) / ctx.options["cell_size"]
 
 
-def path_align(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def path_align(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """DWB PathAlign: :func:`path_distance` at a point ``forward_point_distance`` ahead of
     the end pose along its heading; 0 once the robot is that close to the goal."""
     if _near_goal(ctx):
@@ -259,7 +264,7 @@ def path_align(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     return -_distance_to_path(ahead, ctx) / ctx.options["cell_size"]
 
 
-def goal_align(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def goal_align(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """DWB GoalAlign: :func:`goal_distance` at the point ahead of the end pose."""
     if _near_goal(ctx):
         return np.zeros(rollouts.shape[0])
@@ -268,8 +273,99 @@ def goal_align(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
             / ctx.options["cell_size"])
 
 
+class _Trend:
+    """DWB's CommandTrend for one velocity axis: the last non-zero sign and which sign is
+    the only one allowed since it flipped."""
+
+    def __init__(self) -> None:
+        self.sign, self.positive_only, self.negative_only = 0, False, False
+
+    def update(self, velocity: float) -> bool:
+        """Record a command; True when this one flipped the sign (a flag was set)."""
+        flipped = False
+        if velocity < 0.0:
+            if self.sign > 0:
+                self.negative_only = flipped = True
+            self.sign = -1
+        elif velocity > 0.0:
+            if self.sign < 0:
+                self.positive_only = flipped = True
+            self.sign = 1
+        return flipped
+
+    @property
+    def flipped(self) -> bool:
+        return self.positive_only or self.negative_only
+
+    def margin(self, velocity: np.ndarray) -> np.ndarray:
+        """>= 0 where ``velocity`` (K,) keeps the allowed sign (0 is always allowed)."""
+        if self.positive_only:
+            return velocity
+        if self.negative_only:
+            return -velocity
+        return np.full(velocity.shape, np.inf)
+
+
+class Oscillation(BaseTerm):
+    """Nav2 DWB Oscillation: rejects a command that flips v or ω back after a sign flip.
+
+    dwb_critics/src/oscillation.cpp: after each executed command (``debrief``) the sign
+    of v, and of ω while |v| <= ``x_only_threshold``, is tracked; once a sign has flipped,
+    only that new sign is allowed (a candidate of the other sign is illegal), until the
+    robot has moved ``oscillation_reset_dist`` or turned ``oscillation_reset_angle`` from
+    where the flip happened (or ``oscillation_reset_time`` passed, if >= 0). The score is
+    0 for every candidate, as DWB's; the rejection is a margin (m/s or rad/s: the
+    candidate's velocity along the allowed sign).
+    """
+
+    margin_unit = "m/s or rad/s"
+
+    def __init__(self) -> None:
+        self.reset()
+        self._pose = np.zeros(3)
+        self._anchor = np.zeros(3)  # DWB's prev_stationary_pose_
+        self._since_anchor = 0.0  # s since the last flag was set
+        self._dt = 0.0  # s, the control period of the cycle being planned
+
+    def reset(self) -> None:
+        self._v, self._yaw_rate = _Trend(), _Trend()
+
+    def prepare(self, cycle: Cycle) -> None:
+        self._pose, self._dt = np.array(cycle.state[:3], dtype=float), cycle.params.dt
+
+    def score(self, rollouts: np.ndarray, cycle: Cycle) -> np.ndarray:
+        return np.zeros(rollouts.shape[0])
+
+    def margin(self, rollouts: np.ndarray, cycle: Cycle) -> np.ndarray:
+        command = rollouts[:, 1, 3:5]  # what each candidate executes this period
+        return np.minimum(self._v.margin(command[:, 0]), self._yaw_rate.margin(command[:, 1]))
+
+    def debrief(self, decision: Decision) -> None:
+        v, yaw_rate = (float(x) for x in decision.command)
+        flag_set = self._v.update(v)
+        threshold = self.options["x_only_threshold"]
+        if threshold < 0.0 or abs(v) <= threshold:
+            flag_set |= self._yaw_rate.update(yaw_rate)
+        self._since_anchor += self._dt
+        if flag_set:
+            self._anchor, self._since_anchor = self._pose.copy(), 0.0
+        if (self._v.flipped or self._yaw_rate.flipped) and self._reset_available():
+            self.reset()
+
+    def _reset_available(self) -> bool:
+        distance, angle, elapsed = (self.options["oscillation_reset_dist"],
+                                    self.options["oscillation_reset_angle"],
+                                    self.options["oscillation_reset_time"])
+        moved = self._pose[:2] - self._anchor[:2]
+        if distance >= 0.0 and float(moved @ moved) > distance * distance:
+            return True
+        if angle >= 0.0 and abs(float(wrap_angle(self._pose[2] - self._anchor[2]))) > angle:
+            return True
+        return elapsed >= 0.0 and self._since_anchor > elapsed
+
+
 # ---------------------------------------------------------------------- E-DWA
-def energy(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
+def energy(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """-E over the horizon with P = m g c_rr |v| + m |a v| + c_turn ω² per period: in J
     (option ``per="horizon"``), or per metre driven, J/m (``per="metre"``, the
     distance floored at 1 mm: standing still costs the most per metre)."""
@@ -359,6 +455,18 @@ BUILTIN_TERMS = (
          options=(_CELL_SIZE, _FORWARD_POINT)),
     Term("goal_align", goal_align, "cells", source="Nav2 DWB GoalAlign",
          options=(_CELL_SIZE, _FORWARD_POINT)),
+    Term("oscillation", Oscillation, "", source="Nav2 DWB Oscillation",
+         options=(Option("oscillation_reset_dist", 0.05, min=-1.0, max=10.0, unit="m",
+                         help="distance from the flip after which both signs are allowed "
+                         "again (< 0: never by distance)"),
+                  Option("oscillation_reset_angle", 0.2, min=-1.0, max=6.3, unit="rad",
+                         help="turn from the flip after which both signs are allowed again "
+                         "(< 0: never by angle)"),
+                  Option("oscillation_reset_time", -1.0, min=-1.0, max=3600.0, unit="s",
+                         help="time after the flip after which both signs are allowed again "
+                         "(< 0: never by time)"),
+                  Option("x_only_threshold", 0.05, min=-1.0, max=5.0, unit="m/s",
+                         help="ω flips count only while |v| is at most this (< 0: always)"))),
     Term("energy", energy, "J", source="E-DWA power model", default_weight=0.3,
          options=(Option("mass", 20.0, min=0.1, max=1000.0, unit="kg",
                          help="mass in the E-DWA power model"),

@@ -1,4 +1,6 @@
-"""Dynamic window, candidate sampling, rollouts and the hard constraints.
+"""Dynamic window, candidate sampling, rollouts and the V_safe braking slack.
+
+The hard constraints built on these are in :mod:`mcdwa.dwa.constraints`.
 
 State layout, everywhere: ``state = [x, y, yaw, v, yaw_rate]`` in
 (m, m, rad, m/s, rad/s). A control is ``[v, yaw_rate]``.
@@ -13,13 +15,7 @@ import numpy as np
 from mcdwa import kernels
 from mcdwa.dwa.params import Params
 
-# Hard constraints in the order a rejection is attributed (the first that fails).
-CONSTRAINTS = ("kinematic", "dynamic", "lateral", "collision", "braking")
 _TOL = 1e-9
-# m: the first-period segment must be provably clear by this much more than 0, which covers
-# the float32 headings of :func:`rollout` (its point 1 may differ from the simulator's
-# float64 step by < 0.1 µm)
-SEGMENT_SLACK = 1e-6
 
 
 @dataclass(frozen=True)
@@ -189,73 +185,6 @@ def step_lengths(rollouts: np.ndarray, dt: float) -> np.ndarray:
     return np.abs(rollouts[:, 1:, 3]) * dt
 
 
-def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance: np.ndarray,
-                     state: np.ndarray, params: Params, *,
-                     first_period: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Every hard constraint as a (K,) boolean mask, True = satisfied.
-
-    - kinematic: V_kin (Eq. 1), the robot's velocity limits.
-    - dynamic: V_dyn (Eq. 2), reachable within one period.
-    - lateral: V_lat (Eq. 15), |v·ω| ≤ a_lat; all True unless ``use_lateral_limit``.
-    - collision: the robot disc would touch an obstacle (edge clearance <= 0) before it
-      could stop. A contact at rollout point i >= 1 counts when i = 1 (the first period is
-      executed whatever follows) or when the robot would still be moving as it sets out
-      for point i: the distance to point i-1 is less than the stopping distance
-      ``v·dt + v²/(2 a_max)`` (Fox 1997: a rollout that hits something later than that is
-      admissible, the robot brakes first). A standing robot (v = 0) therefore counts its
-      first point only, the limit of a slow one. With ``collision_horizon="full"`` (Nav2
-      DWB, ROS base_local_planner) a contact anywhere on the rollout counts. The first
-      period must moreover be free along its whole straight segment from point 0 to
-      point 1 (the motion the simulator executes, not just its end points): the
-      candidate is a collision unless a lower bound of the edge clearance along it is
-      positive (by more than :data:`SEGMENT_SLACK`). That bound is ``first_period``
-      (:func:`mcdwa.dwa.evaluate.first_period_clearance`, which also bounds moving
-      obstacles); by default ``(e0 + e1 - L) / 2``, true of a 1-Lipschitz (static) clearance.
-    - braking: V_safe (Eq. 3), the robot can stop before entering the safety margin
-      (:func:`braking_slack`).
-
-    Parameters
-    ----------
-    controls : ndarray of shape (K, 2)
-    rollouts : ndarray of shape (K, N+1, 5)
-    edge_clearance : ndarray of shape (K, N+1)
-        Distance from the robot's edge to the nearest obstacle at each rollout point, m.
-    first_period : ndarray of shape (K,), optional
-        Lower bound of the edge clearance along the first period's segment, m.
-    """
-    v, yaw_rate = controls[:, 0], controls[:, 1]
-    v0, yaw_rate0 = float(state[3]), float(state[4])
-    kinematic = ((v >= params.v_min - _TOL) & (v <= params.v_max + _TOL)
-                 & (yaw_rate >= params.yaw_rate_min - _TOL)
-                 & (yaw_rate <= params.yaw_rate_max + _TOL))
-    reach = reach_time(params)
-    dynamic = ((np.abs(v - v0) <= params.accel_max * reach + _TOL)
-               & (np.abs(yaw_rate - yaw_rate0) <= params.yaw_accel_max * reach + _TOL))
-    if params.use_lateral_limit:
-        centripetal = np.abs(rollouts[:, 1:, 3] * rollouts[:, 1:, 4]).max(axis=1)
-        lateral = centripetal <= params.lateral_accel_max + _TOL
-    else:
-        lateral = np.ones_like(kinematic)
-    lengths = step_lengths(rollouts, params.dt)  # (K, N)
-    arc = cumulative_sum(lengths)  # (K, N), distance to points 1..N
-    command_v = rollouts[:, 1, 3]
-    braking = braking_slack(command_v, edge_clearance, params, lengths=lengths, arc=arc) >= -_TOL
-    stopping = lengths[:, 0] + command_v**2 / (2.0 * params.accel_max)
-    reached = np.empty_like(arc, dtype=bool)  # (K, N): contact at point i counts
-    reached[:, 0] = True  # the first period is executed in any case
-    if params.collision_horizon == "full":
-        reached[:, 1:] = True
-    else:
-        np.less(arc[:, :-1], stopping[:, None], out=reached[:, 1:])  # still moving at i-1
-    contact = edge_clearance[:, 1:] <= 0.0
-    contact &= reached
-    if first_period is None:
-        first_period = 0.5 * (edge_clearance[:, 0] + edge_clearance[:, 1] - lengths[:, 0])
-    collision = (first_period > SEGMENT_SLACK) & ~contact.any(axis=1)
-    return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
-            "braking": braking, "collision": collision}
-
-
 def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
                   lengths: np.ndarray | None = None, arc: np.ndarray | None = None) -> np.ndarray:
     """V_safe (Eq. 3) as a margin: free distance d_obs minus the distance needed to stop, m.
@@ -316,26 +245,3 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     free_end = arc[:, -1] + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
     available = np.where(has_conflict, to_conflict, free_end)
     return available - (np.abs(v) * params.dt + stopping)
-
-
-def fallback_command(controls: np.ndarray, constraints: dict[str, np.ndarray],
-                     slack: np.ndarray, state: np.ndarray, params: Params) -> np.ndarray:
-    """The command when no candidate is admissible, ndarray of shape (2,).
-
-    Among the candidates that break only the braking constraint, the one with
-    the smallest braking deficit (largest ``slack``); if there is none, brake
-    both velocities toward 0 as fast as the limits allow.
-    """
-    usable = np.ones(len(controls), dtype=bool)
-    for name in CONSTRAINTS:
-        if name != "braking":
-            usable &= constraints[name]
-    if usable.any():
-        return controls[int(np.argmax(np.where(usable, slack, -np.inf)))].copy()
-    # Head for standstill, or for the nearest allowed velocity when 0 is outside the limits.
-    v0, yaw_rate0 = float(state[3]), float(state[4])
-    v_target = float(np.clip(0.0, params.v_min, params.v_max))
-    w_target = float(np.clip(0.0, params.yaw_rate_min, params.yaw_rate_max))
-    dv, dw = params.accel_max * params.dt, params.yaw_accel_max * params.dt
-    return np.array([v0 + np.clip(v_target - v0, -dv, dv),
-                     yaw_rate0 + np.clip(w_target - yaw_rate0, -dw, dw)])

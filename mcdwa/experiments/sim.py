@@ -383,6 +383,7 @@ class Simulation:
             grid.moving_obstacles if obstacles is None else obstacles, seed)
         positions, _, self.obstacle_radii = obstacle_states(self.obstacles, float(start_time))
         self._planner = planner
+        self._controller = planner.controller()  # term instances, state across cycles
         self._states: list[np.ndarray] = [state]
         self._commands: list[np.ndarray] = []
         self._obstacle_track: list[np.ndarray] = [positions]
@@ -405,6 +406,7 @@ class Simulation:
         if planner.params.dt != self._planner.params.dt:
             self._clock = (self.time, self.steps)
         self._planner = planner
+        self._controller = self._controller.with_planner(planner)
         self._preview = None
 
     @property
@@ -432,6 +434,7 @@ class Simulation:
             path = self.planner.plan_path(self.grid, self.state[:2], goal)
         self.goal, self.path = goal, np.asarray(path, dtype=float)
         self._goals.append((self.steps, self.goal, self.path))
+        self._controller.reset()  # a new plan resets the terms' memory, as DWB's setPlan
         self._preview = None
 
     # --------------------------------------------------------------- state
@@ -489,9 +492,9 @@ class Simulation:
             return None
         if self._preview is None:
             began = time.perf_counter()
-            decision = self.planner.step(self.state, self.grid, self.path, self.goal,
-                                         obstacles=self.obstacle_array(),
-                                         history=self.planner_history)
+            decision = self._controller.plan(self.state, self.grid, self.path, self.goal,
+                                             obstacles=self.obstacle_array(),
+                                             history=self.planner_history)
             self._preview = (decision, time.perf_counter() - began)
         return self._preview[0]
 
@@ -514,6 +517,7 @@ class Simulation:
         assert self._preview is not None
         self.planning_times.append(self._preview[1])
         self._preview = None
+        self._controller.debrief(decision)
         self._no_admissible.append(decision.status != "ok")
         params = self.planner.params
         now = self.time
@@ -542,7 +546,8 @@ class Simulation:
         the next :meth:`decision` plans from the same state with the same context (the two
         previous states, the obstacles, the path): with the same planner it is the cycle
         that ran then; with another (other weights, say), that cycle replanned. The planner
-        stays the current one.
+        stays the current one; terms that keep state across cycles (DWB's Oscillation)
+        start afresh.
 
         Raises
         ------
@@ -561,6 +566,7 @@ class Simulation:
         if self._clock[1] > steps:  # dt changed since: count from the time then
             self._clock = (self._times[steps], steps)
         self.reason = None
+        self._controller.reset()  # the terms' memory of the cut cycles is forgotten
         self._preview = None
 
     def _check_running(self) -> None:
