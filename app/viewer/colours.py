@@ -10,6 +10,8 @@ panels' HTML (the velocity-space figure is :mod:`app.viewer.figures`).
 
 from __future__ import annotations
 
+import zlib
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,18 +23,36 @@ from mcdwa import CONSTRAINTS, TERMS, Decision
 VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98],
                     [253, 231, 37]], dtype=float)
 INADMISSIBLE_GREY = np.array([90, 90, 96], dtype=np.uint8)
-#: One colour per constraint of :data:`mcdwa.CONSTRAINTS`, plus "admissible".
-#: Hues kept away from the viridis scale (purple-blue-green-yellow) so a rejected cell
-#: never reads as a score.
-CONSTRAINT_COLORS: dict[str, tuple[int, int, int]] = {
-    "admissible": (46, 204, 113),
-    "kinematic": (140, 86, 75),
-    "dynamic": (60, 60, 60),
-    "lateral": (247, 129, 191),
-    "collision": (214, 39, 40),
-    "braking": (255, 127, 14),
-}
-assert set(CONSTRAINT_COLORS) == {"admissible", *CONSTRAINTS}
+ADMISSIBLE_COLOR = (46, 204, 113)
+#: Colours for constraints that name none (a registered one, or a term's own such as
+#: Oscillation), picked by the key; hues kept away from the viridis scale
+#: (purple-blue-green-yellow) so a rejected cell never reads as a score.
+EXTRA_CONSTRAINT_PALETTE = ((188, 143, 143), (128, 128, 0), (255, 187, 120), (127, 127, 127),
+                            (196, 156, 148), (140, 20, 60))
+
+
+class _ConstraintColors(Mapping):
+    """Constraint key -> RGB: the constraint's own colour (:class:`mcdwa.Constraint`), else a
+    palette colour fixed by the key; plus "admissible". Iterates over the registered ones."""
+
+    def __getitem__(self, name: str) -> tuple[int, int, int]:
+        if name == "admissible":
+            return ADMISSIBLE_COLOR
+        constraint = CONSTRAINTS.get(name)
+        if constraint is not None and constraint.color is not None:
+            return constraint.color
+        palette = EXTRA_CONSTRAINT_PALETTE
+        return palette[zlib.crc32(name.encode()) % len(palette)]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(("admissible", *CONSTRAINTS))
+
+    def __len__(self) -> int:
+        return 1 + len(CONSTRAINTS)
+
+
+#: One colour per constraint, plus "admissible" (a live view of the registry).
+CONSTRAINT_COLORS: Mapping[str, tuple[int, int, int]] = _ConstraintColors()
 VALUE_KINDS = ("weighted", "normalised", "raw")
 CHOSEN_COLOR = (255, 255, 255)  # drawn over a black outline, so it shows on any ground
 RUNNER_UP_COLOR = (0, 229, 255)
@@ -84,7 +104,7 @@ def candidate_colors(decision: Decision, quantity: str = "total",
     ----------
     decision : Decision
     quantity : str
-        "total", "rejected_by" (one colour per constraint of ``CONSTRAINTS``,
+        "total", "rejected_by" (one colour per constraint of the decision,
         plus admissible) or a term key present in the decision.
     kind : str
         For a term: "raw", "normalised" or "weighted" (ignored otherwise).
@@ -107,7 +127,7 @@ def candidate_colors(decision: Decision, quantity: str = "total",
         colors = np.empty((count, 3), dtype=np.uint8)
         colors[admissible] = CONSTRAINT_COLORS["admissible"]
         lines = []
-        for name in ("admissible", *CONSTRAINTS):
+        for name in ("admissible", *decision.constraints):
             mask = admissible if name == "admissible" else decision.rejected_by == name
             colors[mask] = CONSTRAINT_COLORS[name]
             lines.append(f"{swatch(CONSTRAINT_COLORS[name])} <b>{name}</b>: {int(mask.sum())}")
@@ -313,7 +333,7 @@ def vspace_caption(decision: Any, stage: int = 0) -> str:
              if stage == 5 else "admissible cells coloured by total (viridis, low → high)")
     counts = decision.to_dict()["rejected_counts"]
     marks = " ".join(f"{swatch(CONSTRAINT_COLORS[name])} {name} {counts[name]}"
-                     for name in CONSTRAINTS)
+                     for name in decision.constraints)
     return ('<div style="font-size:0.8em;line-height:1.5">'
             f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
             f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right).<br/>"

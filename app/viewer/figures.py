@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from mcdwa import CONSTRAINTS, Decision
+from mcdwa import Decision
 
 from .colours import CHOSEN_COLOR, CONSTRAINT_COLORS, RUNNER_UP_COLOR, candidate_colors
 
@@ -301,7 +301,7 @@ def _cell_colors(decision: Decision, stage: int) -> np.ndarray:
         return np.tile(np.array([120, 140, 170], np.uint8), (count, 1))
     colors = (np.tile(np.array(CONSTRAINT_COLORS["admissible"], np.uint8), (count, 1))
               if stage == 5 else candidate_colors(decision, "total").colors.copy())
-    for name in CONSTRAINTS:
+    for name in decision.constraints:
         colors[decision.rejected_by == name] = CONSTRAINT_COLORS[name]
     if stage >= 9:
         if decision.runner_up >= 0:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from mcdwa import CONSTRAINTS, Decision, GridMap, Params, Planner
+from mcdwa import Decision, GridMap, Params, Planner
 from mcdwa.dwa.rescore import rescore
 
 from .colours import _number, quantities
@@ -111,7 +111,7 @@ def explain_text(stage: int, decision: Decision, params: Params, state: np.ndarr
                  settings: ViewSettings, coloring: Any) -> str:
     """Markdown: "stage i/9 — title" and the sentence for this cycle's numbers."""
     title, template = EXPLAIN_STAGES[stage - 1]
-    counts = {name: int((decision.rejected_by == name).sum()) for name in CONSTRAINTS}
+    counts = {name: int((decision.rejected_by == name).sum()) for name in decision.constraints}
     term = explain_term(decision, settings)
     from mcdwa import TERMS
 

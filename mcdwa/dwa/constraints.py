@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mcdwa.dwa.params import ParameterError
-from mcdwa.dwa.registry import KEY_PATTERN
+from mcdwa.dwa.registry import KEY_PATTERN, TERMS
 from mcdwa.dwa.window import braking_slack, cumulative_sum, reach_time, step_lengths
 
 if TYPE_CHECKING:
@@ -181,19 +181,19 @@ def braking_margin(cycle: Cycle) -> np.ndarray:
 BUILTIN_CONSTRAINTS = (
     Constraint("kinematic", kinematic_margin, "of range",
                "distance to the nearest velocity limit (fraction of that axis' range)",
-               color=(150, 150, 150)),
+               color=(140, 86, 75)),
     Constraint("dynamic", dynamic_margin, "s",
                "time to spare reaching the velocity within the window time",
-               color=(120, 90, 200)),
+               color=(60, 60, 60)),
     Constraint("lateral", lateral_margin, "m/s²",
                "lateral_accel_max minus the largest |v·ω| along the rollout",
-               color=(240, 160, 30)),
+               color=(247, 129, 191)),
     Constraint("collision", collision_margin, "m",
                "smallest edge clearance where a contact counts (before the robot could stop, "
-               "and along the first period's segment)", color=(220, 40, 40)),
+               "and along the first period's segment)", color=(214, 39, 40)),
     Constraint("braking", braking_margin, "m",
                "free distance minus the distance needed to stop", fallback_may_break=True,
-               color=(230, 110, 180)),
+               color=(255, 127, 14)),
 )
 
 _CONSTRAINTS: dict[str, Constraint] = {c.key: c for c in BUILTIN_CONSTRAINTS}
@@ -206,6 +206,8 @@ def register_constraint(constraint: Constraint, *, replace: bool = False) -> Con
     if not isinstance(constraint, Constraint):
         raise TypeError(f"register_constraint expects a mcdwa.Constraint, got "
                         f"{type(constraint).__name__}")
+    if constraint.key in TERMS:
+        raise ParameterError(f"constraint key {constraint.key!r} is already a score term")
     if constraint.key in _CONSTRAINTS and not replace:
         raise ParameterError(f"a constraint {constraint.key!r} is already registered; "
                              "pass replace=True")

@@ -54,6 +54,7 @@ if TYPE_CHECKING:
 
 KEY_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")  # one snake_case key per term
 ENTRY_POINT_GROUP = "mcdwa.terms"
+CONSTRAINT_ENTRY_POINT_GROUP = "mcdwa.constraints"
 
 
 @dataclass(frozen=True)
@@ -272,8 +273,12 @@ def register_term(term: Term, *, replace: bool = False) -> Term:
     """Add a term to the registry (``replace=True`` to redefine a key); returns it."""
     if not isinstance(term, Term):
         raise TypeError(f"register_term expects a mcdwa.Term, got {type(term).__name__}")
+    from mcdwa.dwa.constraints import CONSTRAINTS
+
     if term.key in field_specs():
         raise ParameterError(f"term key {term.key!r} is already a parameter name")
+    if term.key in CONSTRAINTS:
+        raise ParameterError(f"term key {term.key!r} is already a constraint")
     if term.key in _TERMS and not replace and _TERMS[term.key] is not term:
         raise ParameterError(f"a term {term.key!r} is already registered "
                              f"({_TERMS[term.key].source or 'no source'}); pass replace=True")
@@ -296,26 +301,34 @@ def get_term(key: str) -> Term:
 
 
 def load_plugins() -> list[str]:
-    """Register the terms of every ``mcdwa.terms`` entry point; returns the keys added.
+    """Register what every ``mcdwa.terms`` and ``mcdwa.constraints`` entry point names;
+    returns the keys added.
 
-    A plugin that fails to load is skipped with a warning naming it, so one broken
-    package cannot stop the planner from starting.
+    An entry point names a :class:`Term` or a :class:`mcdwa.Constraint`, an iterable of
+    them, or a callable returning either. A plugin that fails to load is skipped with a
+    warning naming it, so one broken package cannot stop the planner from starting.
     """
     from importlib.metadata import entry_points
 
+    from mcdwa.dwa.constraints import Constraint, register_constraint
+
     added = []
-    for entry in entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            loaded = entry.load()
-            if callable(loaded) and not isinstance(loaded, Term):
-                loaded = loaded()
-            terms = [loaded] if isinstance(loaded, Term) else list(loaded)
-            for term in terms:
-                register_term(term, replace=True)
-                added.append(term.key)
-        except Exception as exc:  # noqa: BLE001 - a third-party plugin may raise anything
-            warnings.warn(f"mcdwa: term plugin {entry.name!r} ({entry.value}) was not "
-                          f"loaded: {exc}", RuntimeWarning, stacklevel=2)
+    for group in (ENTRY_POINT_GROUP, CONSTRAINT_ENTRY_POINT_GROUP):
+        for entry in entry_points(group=group):
+            try:
+                loaded = entry.load()
+                if callable(loaded) and not isinstance(loaded, Term):
+                    loaded = loaded()
+                items = [loaded] if isinstance(loaded, Term | Constraint) else list(loaded)
+                for item in items:
+                    if isinstance(item, Constraint):
+                        register_constraint(item, replace=True)
+                    else:
+                        register_term(item, replace=True)
+                    added.append(item.key)
+            except Exception as exc:  # noqa: BLE001 - a third-party plugin may raise anything
+                warnings.warn(f"mcdwa: plugin {entry.name!r} ({entry.value}) was not "
+                              f"loaded: {exc}", RuntimeWarning, stacklevel=2)
     return added
 
 
