@@ -65,11 +65,13 @@ def test_make_planner_presets(name, weights, lateral, predict, has_rule):
 
 
 @pytest.mark.parametrize("name, weights, options, sampling", [
-    ("dwb", {"obstacle_cost": 0.02, "goal_align": 24.0, "path_align": 32.0,
+    ("dwb", {"oscillation": 1.0, "obstacle_cost": 0.02, "goal_align": 24.0, "path_align": 32.0,
              "path_distance": 32.0, "goal_distance": 24.0},
      {"obstacle_cost": {"inflation_radius": 0.55, "cost_scaling_factor": 3.0,
                         "aggregation": "last"},
-      "path_align": {"cell_size": 0.05, "forward_point_distance": 0.1}},
+      "path_align": {"cell_size": 0.05, "forward_point_distance": 0.1},
+      "oscillation": {"oscillation_reset_dist": 0.05, "oscillation_reset_angle": 0.2,
+                      "oscillation_reset_time": -1.0, "x_only_threshold": 0.05}},
      (20, 20, 1.7)),
     ("ros-dwa", {"path_distance": 0.75, "goal_distance": 1.0, "obstacle_cost": 0.1},
      {"obstacle_cost": {"inflation_radius": 0.55, "cost_scaling_factor": 10.0,
@@ -329,8 +331,10 @@ def test_property_decision_shapes(name, seed, x, y, yaw, v_frac, w0, v_max, acce
     assert set(decision.raw) == set(planner.weights)
     for key in decision.raw:
         assert decision.raw[key].shape == decision.weighted[key].shape == (k,)
-    assert set(decision.constraints) == set(CONSTRAINTS)
-    every = np.logical_and.reduce([decision.constraints[c] for c in CONSTRAINTS])
+    # the registered constraints, then those of terms that impose one (dwb's oscillation)
+    own = [use.term for use in planner.terms if use.term == "oscillation"]
+    assert list(decision.constraints) == [*CONSTRAINTS, *own]
+    every = np.logical_and.reduce([decision.constraints[c] for c in decision.constraints])
     assert np.array_equal(decision.admissible, every)
     assert np.array_equal(decision.admissible, decision.rejected_by == "")
     assert np.allclose(decision.total, np.sum([decision.weighted[key] for key in decision.raw],
