@@ -42,7 +42,7 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
     return overrides
 
 
-MAP_SUFFIXES = (".yaml", ".yml", ".map")
+MAP_SUFFIXES = (".yaml", ".yml", ".map", ".world")  # .world: BARN Gazebo worlds
 
 
 def find_maps(patterns: Sequence[str]) -> list[Path]:
@@ -209,6 +209,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from mcdwa.experiments.aggregate import aggregate, default_reference
     from mcdwa.experiments.output import summary_markdown, to_jsonable, write_outputs
 
+    if args.protocol == "barn":
+        return _bench_barn(args)
+    if args.runs is not None:
+        raise ValueError("--runs is for --protocol barn; use --seeds N")
     map_paths = map_paths_of(args)
     seeds = parse_seeds(args.seeds)
     overrides = parse_overrides(args.set)
@@ -272,6 +276,77 @@ def cmd_bench(args: argparse.Namespace) -> int:
     else:
         print(summary_markdown(table, paper=False, variants=descriptions), end="")
         print(f"\n{len(result.rows)} episodes on {len(map_paths)} maps in "
+              f"{result.wall_time:.1f} s; wrote " + ", ".join(str(p) for p in files.values()))
+    return 0
+
+
+def _bench_barn(args: argparse.Namespace) -> int:
+    """``mcdwa bench --protocol barn``: BARN worlds, start, goal, end conditions and metric."""
+    from mcdwa.experiments import barn, bench
+    from mcdwa.experiments.aggregate import aggregate, default_reference
+    from mcdwa.experiments.output import summary_markdown, to_jsonable, write_outputs
+
+    if not args.maps:
+        raise ValueError("--protocol barn needs --maps: a folder of BARN world_N.world files "
+                         "(../shared/fixtures/barn/worlds, or jackal_helper/worlds/BARN in a "
+                         "clone of the BARN repository)")
+    refused = [flag for flag, used in (
+        ("--ablate", args.ablate is not None), ("--scen", args.scen is not None),
+        ("--start-goal", args.start_goal != "auto"), ("--episodes-per-map",
+                                                     args.episodes_per_map != 1),
+        ("--max-steps", args.max_steps != 500), ("--seeds", args.seeds != "1")) if used]
+    if refused:
+        raise ValueError(f"--protocol barn fixes the start, goal and 100 s timeout and counts "
+                         f"runs with --runs; drop {', '.join(refused)}")
+    if args.resolution is not None and not args.resolution > 0:
+        raise ValueError(f"--resolution must be > 0 m, got {args.resolution}")
+    if args.address and args.executor != "ray":
+        raise ValueError("--address needs --executor ray")
+    report_maps = [m.strip() for m in (args.report_maps or "").split(",") if m.strip()]
+    if report_maps and not args.report:
+        raise ValueError("--report-maps needs --report DIR")
+    worlds = barn.select_worlds(find_maps(args.maps), args.split)
+    runs = 1 if args.runs is None else args.runs
+    planners = parse_planners(args.planners)
+    reference = args.reference or default_reference(planners)
+    if reference not in planners:
+        raise ValueError(f"--reference {reference!r} is not in the run; planners: "
+                         f"{', '.join(planners)}")
+    user = parse_overrides(args.set)
+    tasks = barn.make_barn_tasks(worlds, planners, runs, overrides=user,
+                                 resolution=args.resolution,
+                                 keep_trajectories=bool(args.report))
+    if args.report:
+        from mcdwa.experiments import report
+        report.require_matplotlib()
+    result = bench.run_tasks(tasks, executor=args.executor, workers=args.workers,
+                             address=args.address, progress=_bench_progress(args.quiet),
+                             runner=barn.run_barn_task)
+    command = "mcdwa " + shlex.join(args.argv) if args.argv is not None else None
+    settings = {"command": command, "protocol": "barn", "maps": [str(p) for p in worlds],
+                "split": args.split, "planners": list(planners), "runs": runs,
+                "overrides": barn.barn_overrides(user), "user_overrides": user,
+                "reference": reference, "resolution": args.resolution,
+                "executor": args.executor}
+    table = aggregate(result.rows, planners, reference=reference)
+    summary = barn.barn_summary(result.rows, planners)
+    preface = barn.barn_markdown(summary)
+    files = write_outputs(result, args.out, planners, settings=settings, reference=reference,
+                          table=table, extra={"barn": summary}, preface=preface)
+    files["barn_csv"] = barn.write_barn_csv(result.rows, Path(args.out) / "barn_episodes.csv")
+    errors = [row for row in result.rows if row["reason"] == "error"]
+    if errors:
+        print(f"mcdwa bench: warning: {len(errors)} of {len(result.rows)} episodes ended in an "
+              f"error (reason 'error' in episodes.csv), first: {errors[0]['map']} "
+              f"{errors[0]['planner']}: {errors[0]['message']}", file=sys.stderr)
+    if args.report:
+        files["report"] = report.write_report(args.report, result, table, planners,
+                                              maps=report_maps or None, command=command)
+    if args.json:
+        print(json.dumps(to_jsonable({"barn": summary, "planners": table})))
+    else:
+        print(preface + "\n" + summary_markdown(table, paper=False), end="")
+        print(f"\n{len(result.rows)} episodes on {len(worlds)} BARN worlds in "
               f"{result.wall_time:.1f} s; wrote " + ", ".join(str(p) for p in files.values()))
     return 0
 
@@ -392,7 +467,16 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                        "(default: the bundled train split)")
     bench.add_argument("--split", metavar="SPLIT",
                        help=f"a bundled suite: {' or '.join(SPLITS)} (default train; settings "
-                       "are chosen on train, test is for judging)")
+                       "are chosen on train, test is for judging); under --protocol barn, "
+                       "the worlds of --maps in barn-train (6k+1), barn-val (6k+4), "
+                       "barn-test (6k: the challenge's test worlds) or barn-all")
+    bench.add_argument("--protocol", choices=("default", "barn"), default="default",
+                       help="barn: BARN's start (-2.25, 3), goal (-2.25, 13), 1 m success "
+                       "radius, 100 s timeout, metric and Jackal limits, on the BARN "
+                       ".world files of --maps (docs/DECISIONS.md, BARN protocol)")
+    bench.add_argument("--runs", type=int, default=None, metavar="N",
+                       help="--protocol barn: runs per world (default 1); run 0 starts at "
+                       "BARN's start, run k > 0 up to 0.1 m and 0.1 rad away")
     bench.add_argument("--planners", help=f"comma-separated (default: {','.join(BENCH_PLANNERS)})")
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter or term-weight override for every planner, repeatable")
@@ -419,7 +503,8 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                        help="also write DIR/report.md with PNG figures (needs matplotlib)")
     bench.add_argument("--report-maps", metavar="NAMES",
                        help="comma-separated maps to draw (default: one per category)")
-    bench.add_argument("--resolution", type=float, help="cell size for MovingAI .map files, m")
+    bench.add_argument("--resolution", type=float, help="cell size for MovingAI .map files "
+                       "(and for BARN worlds: default 0.025), m")
     bench.add_argument("--start-goal", choices=("auto", "map", "scen", "sample"),
                        default="auto", help="where start/goal come from (default auto: the "
                        "map's own, else a .scen file, else sampled)")

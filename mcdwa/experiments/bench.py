@@ -349,17 +349,21 @@ def run_map_task(task: MapTask) -> MapResult:
 Progress = Callable[[int, int, int], None]  # (maps done, maps total, episodes done)
 
 
-def run_tasks(tasks: Sequence[MapTask], *, executor: str = "local", workers: int | None = None,
-              address: str | None = None, progress: Progress | None = None) -> BenchResult:
+def run_tasks(tasks: Sequence[Any], *, executor: str = "local", workers: int | None = None,
+              address: str | None = None, progress: Progress | None = None,
+              runner: Callable[[Any], MapResult] = run_map_task) -> BenchResult:
     """Run tasks on an executor and collect the rows in a fixed order.
 
     Parameters
     ----------
-    tasks : sequence of MapTask
+    tasks : sequence of MapTask (or of what ``runner`` takes)
     executor, workers, address
         As for :func:`mcdwa.experiments.executors.run_on`.
     progress : callable(maps_done, maps_total, episodes_done), optional
         Called after each finished map.
+    runner : callable(task) -> MapResult
+        A module-level function (picklable); default :func:`run_map_task`
+        (:func:`mcdwa.experiments.barn.run_barn_task` for the BARN protocol).
 
     Returns
     -------
@@ -374,7 +378,7 @@ def run_tasks(tasks: Sequence[MapTask], *, executor: str = "local", workers: int
         if progress is not None:
             progress(len(results), len(tasks), sum(len(r.rows) for r in results))
 
-    run_on(executor, run_map_task, tasks, collect, workers=workers, address=address)
+    run_on(executor, runner, tasks, collect, workers=workers, address=address)
     results.sort(key=lambda r: r.index)
     return BenchResult(rows=[row for r in results for row in r.rows],
                        trajectories=[t for r in results for t in r.trajectories],

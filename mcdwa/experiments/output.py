@@ -272,7 +272,8 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
                   planners: Sequence[str] | None = None, *,
                   settings: dict[str, Any] | None = None, reference: str | None = None,
                   variants: dict[str, str] | None = None,
-                  table: dict[str, dict] | None = None) -> dict[str, Path]:
+                  table: dict[str, dict] | None = None, extra: dict[str, Any] | None = None,
+                  preface: str = "") -> dict[str, Path]:
     """Write ``episodes.csv``, ``episodes.json``, ``summary.json`` and ``summary.md``.
 
     Parameters
@@ -292,6 +293,10 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
     table : dict, optional
         :func:`aggregate` of these rows with these planners and reference, if the caller
         has it already (the bootstrap intervals are not free).
+    extra : dict, optional
+        More top-level entries of ``summary.json`` (the BARN protocol's ``"barn"``).
+    preface : str
+        Markdown put before the tables of ``summary.md``.
 
     Returns
     -------
@@ -306,13 +311,14 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike,
     summary = {"planners": table, "n_common_successes": len(common_successes(
         result.rows, list(table))), "reference": default_reference(list(table))
         if reference is None else reference, "ablation": dict(variants or {}),
-        "wall_time_s": result.wall_time, "settings": settings}
+        "wall_time_s": result.wall_time, "settings": settings, **dict(extra or {})}
     return {
         "episodes_csv": write_rows_csv(result.rows, out / "episodes.csv"),
         "episodes_json": write_json(result.rows, out / "episodes.json"),
         "summary_json": write_json(summary, out / "summary.json"),
-        "summary_md": _write_text(out / "summary.md", summary_markdown(
-            table, command=settings.get("command"), variants=variants)),
+        "summary_md": _write_text(out / "summary.md", (preface + "\n" if preface else "")
+                                  + summary_markdown(table, command=settings.get("command"),
+                                                     variants=variants)),
     }
 
 

@@ -83,6 +83,9 @@ def load_map(source: str | os.PathLike | np.ndarray, *,
           ``resolution`` is required; the image is read like a Nav2 trinary map
           with ``negate: 0``, ``occupied_thresh: 0.65``, ``free_thresh: 0.196``
           and origin (0, 0, 0).
+        * ``.world`` / ``.sdf``: a BARN Gazebo world, its cylinders rasterised
+          (:func:`mcdwa.maps.barn.load_barn_world`); ``resolution`` defaults to
+          0.025 m; start and goal are BARN's.
         * ndarray of shape (H, W): :meth:`GridMap.from_array` (row 0 = lowest y;
           booleans mean blocked, numbers are occupancy percent, -1 unknown);
           ``resolution`` is required.
@@ -107,9 +110,14 @@ def load_map(source: str | os.PathLike | np.ndarray, *,
         raise TypeError(f"load_map expects a path or a numpy array, got {type(source).__name__}")
     path = Path(source)
     suffix = path.suffix.lower()
+    if suffix in (".world", ".sdf"):
+        from mcdwa.maps.barn import load_barn_world  # BARN Gazebo worlds
+
+        return load_barn_world(path, resolution=resolution).grid
     if suffix not in (".yaml", ".yml", ".map", ".pgm", ".png"):
         raise MapError(f"{path}: unsupported map file type {path.suffix!r}; expected a Nav2 "
-                       "map .yaml/.yml, a MovingAI .map, or a .pgm/.png image with resolution=")
+                       "map .yaml/.yml, a MovingAI .map, a BARN Gazebo .world, or a .pgm/.png "
+                       "image with resolution=")
     if not path.is_file():
         raise MapError(f"{path}: map file not found" if not path.exists()
                        else f"{path}: is not a file")

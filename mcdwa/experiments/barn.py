@@ -1,0 +1,398 @@
+"""The BARN protocol: BARN's start, goal, end conditions and metric, run by the bench.
+
+What BARN's ``run.py`` does (the copy in ``../shared/fixtures/barn/run.py.txt``,
+commit bf5a226), and what we do:
+
+- Start (-2.25, 3, 1.57), goal (-2.25, 13) (:mod:`mcdwa.maps.barn`).
+- Success: within 1 m of the goal, no collision, before 100 s. A collision ends
+  the run. ``run.py`` has no "stuck": a robot that stops waits for the 100 s
+  timeout. Without recoveries (navigator ``none``, today) a robot that has not
+  moved 0.5 m in 10 s does not get out, so the episode ends early with reason
+  ``stuck``; BARN would call it a timeout, and ``barn_status`` does.
+- The metric: ``success * OT / clip(AT, 2 OT, 8 OT)``, ``OT = path_length / 2``
+  (m/s). ``AT`` runs, as in run.py, from the moment the robot is first 0.1 m from
+  its start (run.py: from the initial position) to the end of the episode.
+- Runs: BARN runs each world 10 times in Gazebo, whose physics, sensor noise and
+  timing make runs differ. Our simulator is deterministic, so the noise of run k
+  is its start pose: run 0 starts exactly at BARN's start, run k > 0 moves it by
+  up to ±0.1 m in x and y and ±0.1 rad in yaw, drawn reproducibly from (k, world)
+  (:func:`mcdwa.experiments.pairs.perturbed_start`; run.py accepts any reset
+  within 0.1 m of the start). The simulator's seed is the run number too (it only
+  moves scripted obstacles, which BARN's static worlds do not have).
+- The robot: BARN's Jackal limits (:data:`JACKAL_BARN`), applied before ``--set``.
+
+An episode that cannot run (``no_path``: A* finds no path for the robot's disc;
+``error``) scores 0 and counts as a failure in the BARN columns.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mcdwa.astar import NoPathError
+from mcdwa.experiments.aggregate import bootstrap_mean_interval, wilson_interval
+from mcdwa.experiments.bench import MapResult, MapTask, Trajectory, _row, build_planner
+from mcdwa.experiments.pairs import Pair, perturbed_start
+from mcdwa.experiments.sim import simulate
+from mcdwa.geometry import path_length
+from mcdwa.maps.barn import BARN_GOAL, BARN_START, is_barn_world, load_barn_world
+from mcdwa.maps.grid import MapError
+
+PROTOCOLS = ("default", "barn")
+SUCCESS_RADIUS = 1.0  # m: run.py ends the run within 1 m of the goal
+TIMEOUT = 100.0  # s
+OPTIMAL_SPEED = 2.0  # m/s: run.py's optimal_time = path_length / 2
+MOVED_DISTANCE = 0.1  # m: run.py starts its clock once the robot is this far from the start
+STUCK_TIME = 10.0  # s: no recoveries yet, so a robot this long within STUCK_DISTANCE is stuck
+STUCK_DISTANCE = 0.5  # m
+
+# ---------------------------------------------------------------------------------------
+# BARN's Jackal, as explicit overrides (TrajectoryPlannerROS limits of
+# ../shared/fixtures/barn/configs/base_local_planner_params.yaml, controller_frequency 20,
+# costmap_common_params.yaml's footprint and padding).
+# TODO(lead): replace this one dict by the `jackal-barn` robot profile
+# (mcdwa/robots/jackal-barn.yaml) once it lands; nothing else reads these numbers.
+JACKAL_FOOTPRINT_HALF = (0.21, 0.165)  # m: footprint [[-0.21,-0.165], ..., [0.21,-0.165]]
+JACKAL_FOOTPRINT_PADDING = 0.1  # m: footprint_padding
+# costmap_2d's padFootprint moves each vertex out by the padding along x and along y
+# (pt.x += sign0(pt.x) * padding, same for y), so the padded footprint is 0.62 x 0.53 m and
+# the disc around it has radius hypot(0.31, 0.265) = 0.4078 m.
+JACKAL_RADIUS = math.hypot(JACKAL_FOOTPRINT_HALF[0] + JACKAL_FOOTPRINT_PADDING,
+                           JACKAL_FOOTPRINT_HALF[1] + JACKAL_FOOTPRINT_PADDING)
+JACKAL_BARN: dict[str, Any] = {
+    "v_max": 0.5,            # max_vel_x
+    # min_vel_x is 0.1, but it is not our v_min: base_local_planner samples forward speeds
+    # from min_vel_x and still stops (no valid trajectory: zero command) and rotates in place
+    # (min_in_place_vel_theta). Our v_min bounds the whole window, stopping included: at 0.1
+    # the robot can never stop, and with no admissible candidate the fallback
+    # (window.fallback_command) keeps 0.1 m/s into the obstacle (mc-dwa and dwa collided on
+    # world_4 that way). v_min 0 keeps stopping and turning in place.
+    "v_min": 0.0,
+    "yaw_rate_max": 1.57,    # max_vel_theta
+    "yaw_rate_min": -1.57,   # min_vel_theta
+    "accel_max": 10.0,       # acc_lim_x
+    "yaw_accel_max": 20.0,   # acc_lim_theta
+    "dt": 0.05,              # controller_frequency 20 Hz
+    "robot_radius": round(JACKAL_RADIUS, 4),
+    "safety_margin": 0.0,    # the footprint padding (in the radius) is BARN's margin
+}
+# ---------------------------------------------------------------------------------------
+
+BARN_SPLITS = {  # --split under --protocol barn: world index -> in the split
+    "barn-train": lambda index: index % 6 == 1,
+    "barn-val": lambda index: index % 6 == 4,
+    "barn-test": lambda index: index % 6 == 0,  # the challenge's 50 test worlds: never tune on
+    "barn-all": lambda index: True,
+}
+BARN_COLUMNS = ("barn_status", "barn_time", "barn_path_length", "barn_optimal_time",
+                "barn_metric")
+
+_WORLD = re.compile(r"^world_(\d+)$")
+
+
+def barn_metric(success: bool | np.ndarray, actual_time: float | np.ndarray,
+                path_length: float | np.ndarray) -> float | np.ndarray:
+    """BARN's navigation metric, ``success * OT / clip(AT, 2 OT, 8 OT)``.
+
+    Parameters
+    ----------
+    success : bool or ndarray of shape (E,)
+    actual_time : float or ndarray of shape (E,)
+        AT, s.
+    path_length : float or ndarray of shape (E,)
+        The reference path length, m; OT = path_length / 2 m/s.
+
+    Returns
+    -------
+    float or ndarray of shape (E,)
+        In [0, 0.5].
+
+    Raises
+    ------
+    ValueError
+        A path length that is not finite and > 0, or a negative or non-finite time
+        where the episode succeeded.
+    """
+    length = np.asarray(path_length, dtype=float)
+    time = np.asarray(actual_time, dtype=float)
+    won = np.asarray(success, dtype=bool)
+    if not (np.isfinite(length).all() and (length > 0).all()):
+        raise ValueError(f"path_length must be finite and > 0 m, got {path_length!r}")
+    if not (np.isfinite(time[won]).all() and (time[won] >= 0).all()):
+        raise ValueError(f"actual_time of a success must be finite and >= 0 s, "
+                         f"got {actual_time!r}")
+    optimal = length / OPTIMAL_SPEED
+    clipped = np.clip(np.where(won, time, 0.0), 2.0 * optimal, 8.0 * optimal)
+    value = np.where(won, optimal / clipped, 0.0)
+    return float(value) if value.ndim == 0 else value
+
+
+def barn_status(reason: str) -> str:
+    """run.py's status of an episode: ``succeeded``, ``collided`` or ``timeout``.
+
+    ``stuck`` and ``max_steps`` are timeouts in BARN's terms; ``no_path`` and
+    ``error`` (episodes that did not run) are kept as they are.
+    """
+    return {"goal": "succeeded", "collision": "collided", "stuck": "timeout",
+            "max_steps": "timeout"}.get(reason, reason)
+
+
+def moving_time(positions: np.ndarray, dt: float) -> float:
+    """When the robot is first ``MOVED_DISTANCE`` from its first position, s (run.py's clock
+    start); the episode's end if it never is.
+
+    Parameters
+    ----------
+    positions : ndarray of shape (T+1, 2), m
+    dt : float, s per step
+    """
+    away = np.hypot(*(positions - positions[0]).T) >= MOVED_DISTANCE
+    return float(np.argmax(away) * dt) if away.any() else float((len(positions) - 1) * dt)
+
+
+def world_index(path: str | os.PathLike) -> int | None:
+    """N of ``world_N.world``, else None."""
+    match = _WORLD.match(Path(path).stem)
+    return int(match.group(1)) if match else None
+
+
+def select_worlds(paths: Sequence[Path], split: str | None) -> list[Path]:
+    """The BARN worlds of ``paths`` (``.world`` files), in one split, sorted by index.
+
+    Raises
+    ------
+    ValueError
+        A path that is not a BARN world, an unknown split, or no world left.
+    """
+    if split is not None and split not in BARN_SPLITS:
+        raise ValueError(f"--split {split!r} under --protocol barn: expected one of "
+                         f"{', '.join(BARN_SPLITS)}")
+    bad = [str(p) for p in paths if not is_barn_world(p)]
+    if bad:
+        raise ValueError(f"--protocol barn runs BARN Gazebo worlds (.world); not one: {bad[0]}")
+    worlds = [p for p in paths if split is None or (
+        world_index(p) is not None and BARN_SPLITS[split](world_index(p)))]
+    if not worlds:
+        raise ValueError(f"--split {split}: none of the {len(paths)} worlds given is in it")
+    return sorted(worlds, key=lambda p: (world_index(p) is None, world_index(p) or 0, str(p)))
+
+
+def barn_overrides(user: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The protocol's parameter overrides: BARN's Jackal, then the user's ``--set``."""
+    return {**JACKAL_BARN, **dict(user or {})}
+
+
+@dataclass(frozen=True)
+class BarnTask:
+    """One world of a BARN run: every planner x run on it.
+
+    Attributes
+    ----------
+    task : MapTask
+        Map, planners, seeds (the runs), overrides (Jackal + ``--set``) and
+        ``keep_trajectories``; its ``max_steps`` is ignored (the timeout is 100 s).
+    resolution : float or None
+        Raster cell size, m (None: 0.025).
+    """
+
+    task: MapTask
+    resolution: float | None = None
+
+
+def make_barn_tasks(world_paths: Sequence[str | os.PathLike], planners: Sequence[str],
+                    runs: int, *, overrides: dict[str, Any] | None = None,
+                    resolution: float | None = None,
+                    keep_trajectories: bool = False) -> list[BarnTask]:
+    """One :class:`BarnTask` per world (runs 0..runs-1), planners and overrides checked once.
+
+    Raises
+    ------
+    ValueError
+        ``runs`` outside 1..1000; :class:`mcdwa.ParameterError` for a bad override.
+    """
+    if isinstance(runs, bool) or not 1 <= int(runs) <= 1000:
+        raise ValueError(f"--runs must be in 1..1000, got {runs!r}")
+    merged = barn_overrides(overrides)
+    for name in planners:
+        build_planner(name, merged)  # raises ParameterError naming a bad key or value
+    frozen = tuple((str(k), str(v)) for k, v in merged.items())
+    return [BarnTask(MapTask(index=i, map_path=str(path), planners=tuple(planners),
+                             seeds=tuple(range(int(runs))), overrides=frozen,
+                             start_goal="map", keep_trajectories=keep_trajectories),
+                     resolution=resolution)
+            for i, path in enumerate(world_paths)]
+
+
+def _barn_columns(reason: str, time: float | None, length: float | None) -> dict[str, Any]:
+    status = barn_status(reason)
+    optimal = None if length is None else length / OPTIMAL_SPEED
+    metric = 0.0
+    if status == "succeeded" and length is not None and time is not None:
+        metric = barn_metric(True, time, length)
+    elif length is None:
+        metric = None
+    return {"barn_status": status, "barn_time": time, "barn_path_length": length,
+            "barn_optimal_time": optimal, "barn_metric": metric}
+
+
+def run_barn_task(barn: BarnTask) -> MapResult:
+    """Run every planner x run of one BARN world; never raises for a bad world.
+
+    Returns
+    -------
+    MapResult
+        The bench's rows (:func:`mcdwa.experiments.bench.run_map_task`'s columns) plus
+        :data:`BARN_COLUMNS`, ordered by (run, planner).
+    """
+    task = barn.task
+    path = Path(task.map_path)
+    overrides = dict(task.overrides)
+    planners = [build_planner(label, overrides) for label in task.planners]
+    result = MapResult(task.index, [])
+    try:
+        world = load_barn_world(path, resolution=barn.resolution)
+        if world.path_length is None:
+            raise MapError(f"{path}: no path file path_files/path_{world.index}.npy next to "
+                           "the world or in the folder above it (BARN's metric needs it)")
+    except (MapError, OSError, ValueError) as error:
+        for seed in task.seeds:
+            for label in task.planners:
+                row = _row(task, path.stem, 0, None, label, seed, "error", str(error))
+                result.rows.append({**row, **_barn_columns("error", None, None)})
+        return result
+    grid, length = world.grid, world.path_length
+    name = grid.name or path.stem
+    pair = Pair("barn", BARN_START, BARN_GOAL)
+    radius = max(p.params.robot_radius for p in planners)
+    routes: dict[tuple, np.ndarray | str] = {}
+    for seed in task.seeds:
+        start = perturbed_start(grid, BARN_START, seed, robot_radius=radius, key=f"{name}/0")
+        for planner in planners:
+            params = planner.params
+            key = (start, params.robot_radius + params.safety_margin, params.path_clearance)
+            if key not in routes:
+                try:
+                    routes[key] = planner.plan_path(grid, start[:2], BARN_GOAL)
+                except NoPathError as error:
+                    routes[key] = str(error)
+            route = routes[key]
+            if isinstance(route, str):
+                row = _row(task, name, 0, pair, planner, seed, "no_path", route, start=start)
+                result.rows.append({**row, **_barn_columns("no_path", None, length)})
+                continue
+            steps = math.ceil(round(TIMEOUT / params.dt, 6))
+            try:
+                episode = simulate(grid, start, BARN_GOAL, planner, max_steps=steps, seed=seed,
+                                   path=route, goal_tolerance=SUCCESS_RADIUS,
+                                   stuck_steps=math.ceil(round(STUCK_TIME / params.dt, 6)),
+                                   stuck_distance=STUCK_DISTANCE)
+            except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
+                row = _row(task, name, 0, pair, planner, seed, "error",
+                           f"{type(error).__name__}: {error}", astar_length=path_length(route),
+                           start=start)
+                result.rows.append({**row, **_barn_columns("error", None, length)})
+                continue
+            positions = episode.states[:, :2]
+            elapsed = len(episode.commands) * params.dt - moving_time(positions, params.dt)
+            row = _row(task, name, 0, pair, planner, seed, episode.reason,
+                       metrics=episode.metrics, astar_length=path_length(route), start=start)
+            result.rows.append({**row, **_barn_columns(episode.reason, elapsed, length)})
+            if task.keep_trajectories:
+                result.trajectories.append(Trajectory(
+                    map=name, planner=planner.name, seed=seed, pair=0, reason=episode.reason,
+                    map_path=task.map_path, resolution=barn.resolution,
+                    positions=positions.copy(), path=route, start=np.asarray(start, float),
+                    goal=np.asarray(BARN_GOAL, float),
+                    obstacle_positions=episode.obstacle_positions,
+                    obstacle_radii=episode.obstacle_radii))
+    return result
+
+
+def barn_summary(rows: Sequence[dict], planners: Sequence[str]) -> dict[str, dict]:
+    """Per planner, BARN's figures over every episode of the run.
+
+    Returns
+    -------
+    dict
+        planner -> {``n`` (episodes), ``metric`` (mean BARN metric, failures and
+        episodes that did not run scoring 0), ``metric_ci`` (bootstrap 95 %),
+        ``success``, ``collision``, ``timeout`` (BARN's statuses; stuck counts as a
+        timeout), ``stuck``, ``no_path``, ``error`` (rates over all episodes) with
+        ``<rate>_ci`` (Wilson 95 %), ``time`` (mean AT over the successes, s)}.
+    """
+    summary: dict[str, dict] = {}
+    for name in planners:
+        own = [r for r in rows if r["planner"] == name]
+        n = len(own)
+        metrics = [float(r["barn_metric"] or 0.0) for r in own]
+        entry: dict[str, Any] = {
+            "n": n, "metric": float(np.mean(metrics)) if metrics else None,
+            "metric_ci": bootstrap_mean_interval(metrics)}
+        counts = {
+            "success": sum(r["barn_status"] == "succeeded" for r in own),
+            "collision": sum(r["barn_status"] == "collided" for r in own),
+            "timeout": sum(r["barn_status"] == "timeout" for r in own),
+            "stuck": sum(r["reason"] == "stuck" for r in own),
+            "no_path": sum(r["reason"] == "no_path" for r in own),
+            "error": sum(r["reason"] == "error" for r in own)}
+        for key, count in counts.items():
+            entry[key] = count / n if n else None
+            entry[f"{key}_ci"] = wilson_interval(count, n)
+        times = [float(r["barn_time"]) for r in own if r["barn_status"] == "succeeded"]
+        entry["time"] = float(np.mean(times)) if times else None
+        summary[name] = entry
+    return summary
+
+
+def barn_markdown(summary: dict[str, dict]) -> str:
+    """:func:`barn_summary` as a Markdown table (rates in %, [95 % interval])."""
+    def pct(value, interval):
+        if value is None:
+            return "—"
+        text = f"{100 * value:.1f}"
+        return text + (f" [{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]"
+                       if interval else "")
+
+    lines = ["### BARN protocol (metric: success · OT / clip(AT, 2 OT, 8 OT); rates over "
+             "all episodes, %; [95 % interval]; stuck is part of timeout)", "",
+             "| planner | episodes | BARN metric | success | collision | timeout | stuck "
+             "| no path | error | time (s) |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for name, e in summary.items():
+        metric = "—" if e["metric"] is None else f"{e['metric']:.4f}" + (
+            f" [{e['metric_ci'][0]:.4f}, {e['metric_ci'][1]:.4f}]" if e["metric_ci"] else "")
+        rates = " | ".join(pct(e[k], e[f"{k}_ci"]) for k in
+                           ("success", "collision", "timeout", "stuck", "no_path", "error"))
+        time = "—" if e["time"] is None else f"{e['time']:.2f}"
+        lines.append(f"| {name} | {e['n']} | {metric} | {rates} | {time} |")
+    return "\n".join(lines) + "\n"
+
+
+BARN_CSV_COLUMNS = ("world", "index", "planner", "run", "start_x", "start_y", "start_yaw",
+                    "reason", "barn_status", "barn_time", "barn_path_length",
+                    "barn_optimal_time", "barn_metric", "message")
+
+
+def write_barn_csv(rows: Sequence[dict], path: str | os.PathLike) -> Path:
+    """One line per episode in BARN's terms (``barn_episodes.csv``): world, planner, run,
+    start, reason, BARN status, time, path length, optimal time, metric ('' = None)."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(BARN_CSV_COLUMNS)
+        for row in rows:
+            values = {**row, "world": row["map"], "index": world_index(row["map_path"]),
+                      "run": row["seed"]}
+            writer.writerow(["" if values.get(c) is None else
+                             repr(float(values[c])) if isinstance(values[c], float)
+                             else str(values[c]) for c in BARN_CSV_COLUMNS])
+    return path
