@@ -1,0 +1,67 @@
+"""Episodes per second under the BARN protocol (mcdwa bench --protocol barn), per planner.
+
+Runs every planner on BARN worlds (default: the first 6 validation worlds of
+``../shared/fixtures/barn/worlds``, 1 run each) through the bench's own task
+runner on the local executor, and prints, per planner, the episodes, the
+simulated seconds, the wall time, episodes/s and simulated seconds per wall
+second, plus the whole batch. Under the protocol a cycle is 0.05 s (20 Hz) and
+an episode lasts up to 100 s of simulated time (2000 cycles).
+
+Sensing is not there yet: the planners see the whole map (no ray casting, no
+costmap), and there is no navigator (no recoveries, no re-planning). Loading a
+world (SDF parse, rasterisation, the clearance tables) is inside the timing.
+
+Run: ``python benchmarks/barn_throughput.py [--worlds DIR] [--count 6] [--workers 2]
+[--planners ros-dwa,mc-dwa,dwb,dwa]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from mcdwa.cli import find_maps
+from mcdwa.experiments.barn import JACKAL_BARN, make_barn_tasks, run_barn_task, select_worlds
+from mcdwa.experiments.bench import run_tasks
+
+FIXTURES = Path(__file__).resolve().parents[1] / ".." / "shared" / "fixtures" / "barn" / "worlds"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--worlds", default=str(FIXTURES))
+    parser.add_argument("--split", default="barn-val")
+    parser.add_argument("--count", type=int, default=6, help="worlds (first N of the split)")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--planners", default="ros-dwa,mc-dwa,dwb,dwa")
+    args = parser.parse_args()
+    worlds = select_worlds(find_maps([args.worlds]), args.split)[:args.count]
+    planners = args.planners.split(",")
+    print(f"BARN protocol, {len(worlds)} worlds ({args.split}: "
+          f"{', '.join(p.stem for p in worlds)}), 1 run, {args.workers} workers, "
+          "sensing off (whole map known), no navigator")
+    total_episodes, total_sim, total_wall = 0, 0.0, 0.0
+    for name in planners:
+        tasks = make_barn_tasks(worlds, [name], 1)
+        began = time.perf_counter()
+        result = run_tasks(tasks, workers=args.workers, runner=run_barn_task)
+        wall = time.perf_counter() - began
+        simulated = sum((row["TS"] or 0) * JACKAL_BARN["dt"] for row in result.rows)
+        episodes = len(result.rows)
+        reasons: dict[str, int] = {}
+        for row in result.rows:
+            reasons[row["reason"]] = reasons.get(row["reason"], 0) + 1
+        outcome = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items()))
+        total_episodes, total_sim, total_wall = (total_episodes + episodes,
+                                                 total_sim + simulated, total_wall + wall)
+        print(f"{name:10s} {episodes:3d} episodes  {simulated:7.1f} s simulated  "
+              f"{wall:6.1f} s wall  {episodes / wall:5.2f} episodes/s  "
+              f"{simulated / wall:6.1f} sim-s/s  ({outcome})")
+    print(f"{'all':10s} {total_episodes:3d} episodes  {total_sim:7.1f} s simulated  "
+          f"{total_wall:6.1f} s wall  {total_episodes / total_wall:5.2f} episodes/s  "
+          f"{total_sim / total_wall:6.1f} sim-s/s")
+
+
+if __name__ == "__main__":
+    main()
