@@ -272,3 +272,28 @@ def test_bench_protocol_barn_refuses_what_it_fixes(tmp_path):
                  "--out", str(tmp_path / "o")]) == 2
     assert main(["bench", "--runs", "2", "--maps", str(world), "--out",
                  str(tmp_path / "o")]) == 2
+
+
+def test_runs_move_the_start_reproducibly(tmp_path):
+    # one cylinder off to the side: every run reaches the goal; run 0 starts at BARN's
+    # start, run 1 within ±0.1 m and ±0.1 rad of it, the same on a rerun
+    from mcdwa.experiments.barn import make_barn_tasks, run_barn_task
+
+    world = tmp_path / "world_4.world"
+    world.write_text(sdf(cylinder("c", -0.5, 8.0)))
+    (tmp_path / "path_files").mkdir()
+    np.save(tmp_path / "path_files" / "path_4.npy", np.array([[15, 0], [15, 29]]))
+    task = make_barn_tasks([world], ["dwb"], 2, resolution=0.05)[0]
+    assert task.task.seeds == (0, 1)
+    first, second = run_barn_task(task).rows, run_barn_task(task).rows
+    starts = [(r["start_x"], r["start_y"], r["start_yaw"]) for r in first]
+    assert starts == [(r["start_x"], r["start_y"], r["start_yaw"]) for r in second]
+    assert starts[0] == BARN_START
+    assert starts[1] != BARN_START
+    np.testing.assert_array_less(np.abs(np.subtract(starts[1], BARN_START)), 0.1 + 1e-12)
+    # path: start, (15·0.15 − 4.575, 5.075) = (−2.325, 5.075), (−2.325, 9.425), goal
+    expected = (math.dist((-2.25, 3.0), (-2.325, 5.075)) + 4.35
+                + math.dist((-2.325, 9.425), (-2.25, 13.0)))
+    for row in first:
+        assert row["barn_path_length"] == pytest.approx(expected)
+        assert row["barn_status"] == "succeeded"
