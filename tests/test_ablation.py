@@ -14,7 +14,8 @@ from mcdwa.experiments.bench import build_planner
 from mcdwa.experiments.output import read_rows_csv
 
 MC_DWA_VARIANTS = {
-    "mc-dwa-classic-heading": {"dual_heading": 0.0, "heading": 1.0},
+    "mc-dwa-classic-heading": {"dual_heading": 0.0, "heading": 1.0,
+                               "heading.goal_source": "path_progress"},
     "mc-dwa-gatt-straight": {"goal_source": "path_lookahead"},
     "mc-dwa-gatt-final": {"goal_source": "final"},
     "mc-dwa-no-gatt": {"goal_attraction": 0.0},
@@ -41,9 +42,17 @@ def test_each_variant_differs_from_mc_dwa_in_its_change_only():
         changes = dict(variant.changes)
         weights = {**base.weights, **{k: v for k, v in changes.items() if k in base.weights
                                       or k == "heading"}}
+        changes.pop("heading.goal_source", None)
         assert built.weights == weights, variant.label
+        aims = changes.pop("goal_source", None)  # a term option: of every term with it
         params = {k: v for k, v in changes.items() if k not in weights}
         assert built.params == base.params.replace(**params), variant.label
+        expected = {use.term: aims or use.options["goal_source"] for use in base.terms
+                    if "goal_source" in use.options}
+        if "heading" in built.weights:  # Fox's heading aims where the dual heading did
+            expected["heading"] = "path_progress"
+        assert {use.term: use.options["goal_source"] for use in built.terms
+                if "goal_source" in use.options} == expected, variant.label
     heading = build_planner("mc-dwa-classic-heading", {}, variants)
     assert heading.weights["heading"] == 1.0 and heading.weights["dual_heading"] == 0.0
 

@@ -193,14 +193,14 @@ def test_path_heading_global_final_vs_local():
     path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]])
     local = path[:2]
     # global_final: last global segment (2,0)->(2,1) points along +y
-    assert path_heading(path, local, P) == pytest.approx(math.pi / 2)
+    assert path_heading(path, local) == pytest.approx(math.pi / 2)
     # local: last local segment (0,0)->(1,0) points along +x
-    assert path_heading(path, local, P.replace(path_heading="local")) == pytest.approx(0.0)
+    assert path_heading(path, local, "local") == pytest.approx(0.0)
     # a local segment of one point falls back to the global path
-    assert path_heading(path, path[3:], P.replace(path_heading="local")) == pytest.approx(
+    assert path_heading(path, path[3:], "local") == pytest.approx(
         math.pi / 2)
-    assert path_heading(None, np.zeros((0, 2)), P) is None
-    assert path_heading(path[:1], path[:1], P) is None  # one point has no direction
+    assert path_heading(None, np.zeros((0, 2))) is None
+    assert path_heading(path[:1], path[:1]) is None  # one point has no direction
 
 
 # ----------------------------------------------------------- simplify
@@ -257,21 +257,26 @@ def test_build_context(open_grid):
     assert ctx.local_polyline.tolist() == [[5, 5], [7, 5], [7, 6]]
     assert ctx.path_heading == pytest.approx(math.pi / 2)  # last global segment points +y
     assert ctx.edge_clearance[0] == pytest.approx([4.6, 4.5, 4.4])
-    assert ctx.goal.tolist() == [7.0, 6.0]  # goal_source "final": the goal itself
+    assert ctx.goal.tolist() == [7.0, 6.0]  # the final goal itself
+    assert ctx.path_remaining == pytest.approx(3.0)  # (5,5) -> (7,5) -> (7,6)
 
 
 def test_build_context_goal_source_path_lookahead(open_grid):
     path = np.array([[4.0, 5.0], [5.0, 5.0], [6.0, 5.0], [7.0, 5.0], [7.0, 6.0]])
-    p = P.replace(path_points=2, goal_source="path_lookahead")
+    p = P.replace(path_points=2)
     ctx = build_context(np.array([5.1, 5.2, 0.0, 0.0, 0.0]), line_rollout(), open_grid, path,
                         np.array([7.0, 6.0]), np.zeros((0, 5)), np.zeros((0, 2)), p)
-    # P_local = (5, 5), (6, 5): the terms aim at its last point instead of the goal
+    # P_local = (5, 5), (6, 5): a term with goal_source path_lookahead aims at its last point
     assert ctx.local_path.tolist() == [[5.0, 5.0], [6.0, 5.0]]
-    assert ctx.goal.tolist() == [6.0, 5.0]
+    assert ctx.goal_for("path_lookahead").tolist() == [6.0, 5.0]
+    view = ctx.for_term({"goal_source": "path_lookahead"})
+    assert view.goal.tolist() == [6.0, 5.0] and view.path_remaining is None
+    assert ctx.for_term({"goal_source": "path_progress"}).path_remaining == pytest.approx(3.0)
+    assert ctx.for_term({}).goal.tolist() == [7.0, 6.0]  # a term without the option: final
     # without a path there is no lookahead point: the goal stays
     ctx = build_context(np.array([5.1, 5.2, 0.0, 0.0, 0.0]), line_rollout(), open_grid, None,
                         np.array([7.0, 6.0]), np.zeros((0, 5)), np.zeros((0, 2)), p)
-    assert ctx.goal.tolist() == [7.0, 6.0]
+    assert ctx.goal_for("path_lookahead").tolist() == [7.0, 6.0]
 
 
 def two_cell_grid():
@@ -367,4 +372,4 @@ def test_real_decision_is_json_serialisable(open_grid):
 def test_path_heading_ignores_repeated_end_point():
     # the last real segment (0,0)->(0,1) points along +y; the repeated (0,1) adds nothing
     path = np.array([[0.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
-    assert path_heading(path, path, P) == pytest.approx(math.pi / 2)
+    assert path_heading(path, path) == pytest.approx(math.pi / 2)

@@ -5,6 +5,7 @@ import math
 
 import pytest
 
+from mcdwa import make_planner
 from mcdwa.dwa.params import MAX_CANDIDATES, ParameterError, Params, check_weight
 from mcdwa.dwa.registry import TERMS, parameter_specs
 
@@ -26,8 +27,10 @@ def test_defaults_are_table_one():
     assert p.safety_margin == 0.2
     # Eq. 6: λ1 = λ2 = 0.5 and Eq. 7: α = 0.5 are the defaults of the terms' own options
     heading, attraction = TERMS["dual_heading"], TERMS["goal_attraction"]
-    assert heading.default_options() == {"lambda_goal": 0.5, "lambda_path": 0.5}
-    assert attraction.default_options() == {"alpha": 0.5}
+    # the literal readings: aim at the final goal, θ_final from the global path's last segment
+    assert heading.default_options() == {"lambda_goal": 0.5, "lambda_path": 0.5,
+                                         "goal_source": "final", "path_heading": "global_final"}
+    assert attraction.default_options() == {"alpha": 0.5, "goal_source": "final"}
 
 
 def test_steps_and_candidates_from_defaults():
@@ -38,11 +41,11 @@ def test_steps_and_candidates_from_defaults():
 
 def test_replace_float_int_bool_choice():
     p = Params().replace(v_max="1.5", v_samples=7.0, use_lateral_limit="true",
-                         path_heading="tangent", horizon=1.0)
+                         braking_check="min_clearance", horizon=1.0)
     assert p.v_max == 1.5 and isinstance(p.v_max, float)  # string "1.5" -> 1.5
     assert p.v_samples == 7 and isinstance(p.v_samples, int)  # 7.0 is an integer value
     assert p.use_lateral_limit is True  # "true" -> True
-    assert p.path_heading == "tangent"
+    assert p.braking_check == "min_clearance"
     assert p.steps == 10  # 1.0 / 0.1
     assert p.candidates == 7 * 40
 
@@ -190,3 +193,29 @@ def test_to_dict_is_json():
     assert data["dt"] == 0.1
     assert math.isclose(data["yaw_rate_max"], 1.57)
     assert "weights" not in data
+
+
+def test_core_v2_path_parameters_became_term_options(tmp_path):
+    # A preset file (or --set) of core v2 names goal_source / path_heading as parameters:
+    # they set the option of every term of the planner that has it.
+    old = tmp_path / "old-dwa.yaml"
+    old.write_text("name: old-dwa\nparams: {goal_source: path_lookahead, v_max: 1.0}\n"
+                   "terms:\n  - {term: heading, weight: 2.0}\n  - {term: velocity, weight: 0.2}\n")
+    planner = make_planner(str(old))
+    assert planner.options("heading")["goal_source"] == "path_lookahead"
+    assert planner.params.v_max == 1.0
+    assert make_planner("dwa").options("heading") == planner.options("heading")
+    moved = make_planner("mc-dwa", goal_source="final", path_heading="local")
+    assert moved.options("goal_attraction")["goal_source"] == "final"
+    assert moved.options("dual_heading")["goal_source"] == "final"
+    assert moved.options("dual_heading")["path_heading"] == "local"
+    with pytest.raises(ParameterError, match="goal_source"):
+        make_planner("mc-dwa", goal_source="sideways")
+    # an entry's own option wins over the moved parameter
+    both = tmp_path / "both.yaml"
+    both.write_text("name: both\nparams: {goal_source: final}\nterms:\n"
+                    "  - {term: heading, weight: 2.0, options: {goal_source: path_lookahead}}\n"
+                    "  - {term: goal_distance, weight: 1.0}\n")
+    planner = make_planner(str(both))
+    assert planner.options("heading")["goal_source"] == "path_lookahead"
+    assert planner.options("goal_distance")["goal_source"] == "final"

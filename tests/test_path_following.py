@@ -89,7 +89,7 @@ def test_goal_attraction_along_the_path():
     rollouts[0, -1, :2] = (1.0, 0.5)  # 0.5 m off the path, 1 m along it
     rollouts[1, -1, :2] = (2.5, 1.0)  # 0.5 m off, 3 m along
     ctx = CycleContext(state=np.zeros(5), goal=np.array([2.0, 2.0]),
-                       params=Params().replace(goal_source="path_progress"),
+                       params=Params(),
                        edge_clearance=np.zeros((2, 3)), local_path=vertices,
                        local_polyline=vertices, path_heading=None,
                        velocity_history=np.zeros((0, 2)), path_remaining=10.0,
@@ -101,9 +101,8 @@ def test_goal_attraction_along_the_path():
 def test_path_tangent_is_the_direction_where_the_robot_is():
     path = np.array([[0.1 * i, 0.0] for i in range(10)] + [[0.9, 0.1 * j] for j in range(1, 10)])
     local = path[:40]
-    tangent = Params().replace(path_heading="tangent")
-    assert path_heading(path, local, tangent) == pytest.approx(0.0)
-    assert path_heading(path, local, Params().replace(path_heading="local")) == pytest.approx(
+    assert path_heading(path, local, "tangent") == pytest.approx(0.0)
+    assert path_heading(path, local, "local") == pytest.approx(
         math.pi / 2)
 
 

@@ -59,7 +59,8 @@ def test_make_planner_presets(name, weights, lateral, predict, has_rule):
     assert planner.params.v_max == 2.0 and planner.params.dt == 0.1
     # the Table II baselines follow the global plan (a carrot on it); dwa-fox the final goal
     expected_goal = {"dwa-fox": "final", "mc-dwa-literal": "final", "mc-dwa": "path_progress"}
-    assert planner.params.goal_source == expected_goal.get(name, "path_lookahead")
+    aims = {use.options["goal_source"] for use in planner.terms if "goal_source" in use.options}
+    assert aims == {expected_goal.get(name, "path_lookahead")}
     if name in FOX_FAMILY:
         assert planner.options("clearance") == {"cap": 2.0, "measure": "free_arc"}  # Fox's dist
 
@@ -69,14 +70,16 @@ def test_make_planner_presets(name, weights, lateral, predict, has_rule):
              "path_distance": 32.0, "goal_distance": 24.0},
      {"obstacle_cost": {"inflation_radius": 0.55, "cost_scaling_factor": 3.0,
                         "aggregation": "last"},
-      "path_align": {"cell_size": 0.05, "forward_point_distance": 0.1},
+      "path_align": {"cell_size": 0.05, "forward_point_distance": 0.1,
+                     "goal_source": "path_lookahead"},
       "oscillation": {"oscillation_reset_dist": 0.05, "oscillation_reset_angle": 0.2,
                       "oscillation_reset_time": -1.0, "x_only_threshold": 0.05}},
      (20, 20, 1.7)),
     ("ros-dwa", {"path_distance": 0.75, "goal_distance": 1.0, "obstacle_cost": 0.1},
      {"obstacle_cost": {"inflation_radius": 0.55, "cost_scaling_factor": 10.0,
                         "aggregation": "max"},
-      "path_distance": {"cell_size": 1.0}},
+      "path_distance": {"cell_size": 1.0},
+      "goal_distance": {"cell_size": 1.0, "goal_source": "path_lookahead"}},
      (6, 20, 2.0)),
 ])
 def test_deployed_controller_presets(name, weights, options, sampling):
@@ -89,7 +92,9 @@ def test_deployed_controller_presets(name, weights, options, sampling):
     p = planner.params
     assert (p.v_samples, p.yaw_rate_samples, p.horizon) == sampling
     assert p.normalization == "none" and p.collision_horizon == "full"
-    assert p.goal_source == "path_lookahead" and p.rollout_model == "constant"
+    assert p.rollout_model == "constant"
+    assert {use.options["goal_source"] for use in planner.terms
+            if "goal_source" in use.options} == {"path_lookahead"}
 
 
 def test_make_planner_unknown_name():

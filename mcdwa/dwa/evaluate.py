@@ -114,15 +114,20 @@ def local_path_segment(path: np.ndarray | None, position: np.ndarray,
 TANGENT_POINTS = 6  # path points (0.5 m at 0.1 m spacing) that define the tangent at i*
 
 
-def path_heading(path: np.ndarray | None, local_path: np.ndarray, params: Params) -> float | None:
+GOAL_SOURCES = ("final", "path_lookahead", "path_progress")
+PATH_HEADINGS = ("global_final", "local", "tangent")
+
+
+def path_heading(path: np.ndarray | None, local_path: np.ndarray,
+                 mode: str = "global_final") -> float | None:
     """θ_final (Eq. 5), rad: direction of the last segment of the global path
-    (``path_heading="global_final"``, literal), of P_local (``"local"``), or the
+    (``mode="global_final"``, literal), of P_local (``"local"``), or the
     path's own direction where the robot is, over its first ``TANGENT_POINTS``
     points from i* (``"tangent"``)."""
     source = path
-    if params.path_heading == "local" and len(local_path) >= 2:
+    if mode == "local" and len(local_path) >= 2:
         source = local_path
-    elif params.path_heading == "tangent" and len(local_path) >= 2:
+    elif mode == "tangent" and len(local_path) >= 2:
         ahead = local_path[:TANGENT_POINTS]
         delta = ahead[-1] - ahead[0]
         if np.hypot(*delta) > 1e-9:
@@ -180,19 +185,20 @@ class Cycle:
     local_polyline : ndarray of shape (S+1, 2)
         P_local with collinear interior points dropped (same polyline, fewer vertices).
     path_heading : float or None
-        θ_final (Eq. 5), rad; None without a path.
-    goal : ndarray of shape (2,)
-        The goal, or with ``goal_source="path_lookahead"`` / ``"path_progress"`` the last
-        point of P_local.
+        θ_final (Eq. 5) read from the last segment of the global path, rad; None without
+        a path (:meth:`path_heading_for` gives the other readings).
     path_remaining : float or None
-        Path length from P_local's first point to the goal, m; only with
-        ``goal_source="path_progress"``.
+        Path length from P_local's first point to the goal, m; None without a path.
+    goal : ndarray of shape (2,)
+        The final goal (:meth:`goal_for` gives the carrot on the path).
     options : mapping
-        Empty here; a function term sees its own options through :meth:`for_term`.
+        Empty here; a function term sees its own options through :meth:`for_term`, and
+        there ``goal``, ``path_heading`` and ``path_remaining`` follow its options
+        ``goal_source`` and ``path_heading``.
     """
 
     _SHARED = ("edge_clearance", "first_period_clearance", "step_lengths", "arc_lengths",
-               "local_path", "nearest_index", "local_polyline", "path_heading", "goal",
+               "local_path", "nearest_index", "local_polyline", "path_heading",
                "path_remaining", "options")
 
     def __init__(self, *, state: np.ndarray, goal: np.ndarray, params: Params,
@@ -204,7 +210,7 @@ class Cycle:
         if unknown:
             raise TypeError(f"Cycle got unknown values {sorted(unknown)}; "
                             f"known: {', '.join(self._SHARED)}")
-        self.state, self.final_goal, self.params = state, np.asarray(goal, float), params
+        self.state, self.goal, self.params = state, np.asarray(goal, float), params
         self.rollouts, self.grid, self.path = rollouts, grid, path
         if controls is None and rollouts is not None:
             controls = rollouts[:, 1, 3:5]
@@ -246,19 +252,27 @@ class Cycle:
 
     @cached_property
     def path_heading(self) -> float | None:
-        return path_heading(self.path, self.local_path, self.params)
-
-    @cached_property
-    def goal(self) -> np.ndarray:
-        if self.params.goal_source != "final" and len(self.local_path):
-            return self.local_path[-1]
-        return self.final_goal
+        return path_heading(self.path, self.local_path)
 
     @cached_property
     def path_remaining(self) -> float | None:
-        if self.params.goal_source == "path_progress" and len(self.local_path):
-            return path_length(self.path[self.nearest_index:])
-        return None
+        if self.path is None or not len(self.local_path):
+            return None
+        return path_length(self.path[self.nearest_index:])
+
+    def path_heading_for(self, mode: str) -> float | None:
+        """θ_final read as ``mode`` (one of :data:`PATH_HEADINGS`), rad; None without a path."""
+        if mode == "global_final":
+            return self.path_heading
+        return self.shared(f"path_heading:{mode}",
+                           lambda: path_heading(self.path, self.local_path, mode))
+
+    def goal_for(self, source: str) -> np.ndarray:
+        """What a term aims at (one of :data:`GOAL_SOURCES`): the final goal, or the last
+        point of P_local (``"path_lookahead"``, ``"path_progress"``) when there is a path."""
+        if source != "final" and len(self.local_path):
+            return self.local_path[-1]
+        return self.goal
 
     def shared(self, key: str, compute: Callable[[], Any]) -> Any:
         """``compute()`` the first time ``key`` is asked for in this cycle, then the same
@@ -274,7 +288,12 @@ class Cycle:
 
 class TermView:
     """A :class:`Cycle` with one term's options (what a function term reads as ``ctx``);
-    reads go to the cycle, so shared values are still computed once per cycle."""
+    reads go to the cycle, so shared values are still computed once per cycle.
+
+    ``goal``, ``path_heading`` and ``path_remaining`` follow the term's own options
+    ``goal_source`` (default "final") and ``path_heading`` (default "global_final"):
+    ``path_remaining`` is set only with ``goal_source="path_progress"``.
+    """
 
     __slots__ = ("_cycle", "options")
 
@@ -283,6 +302,20 @@ class TermView:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._cycle, name)
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self._cycle.goal_for(self.options.get("goal_source", "final"))
+
+    @property
+    def path_heading(self) -> float | None:
+        return self._cycle.path_heading_for(self.options.get("path_heading", "global_final"))
+
+    @property
+    def path_remaining(self) -> float | None:
+        if self.options.get("goal_source") != "path_progress":
+            return None
+        return self._cycle.path_remaining
 
 
 #: The name terms and weight rules have used for the cycle since core v2.

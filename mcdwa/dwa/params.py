@@ -83,18 +83,11 @@ class Params:
     predict_obstacles: bool = _flag(False, "constraints",
                                     "predict moving obstacles at matched time steps "
                                     "(constant velocity) instead of a snapshot")
-    # --- evaluation and the use of the global path (shared by several terms)
+    # --- evaluation and the local path segment (shared by several terms)
     normalization: str = _choice("minmax", ("minmax", "sum", "none"), "evaluation",
                                  "how raw terms are normalised across admissible candidates")
-    goal_source: str = _choice("final", ("final", "path_lookahead", "path_progress"), "path",
-                               "goal the heading and goal terms aim at: the final goal (literal), "
-                               "the last point of P_local (a carrot on the global path), or the "
-                               "carrot for heading and the distance left along the path for G_att")
     path_points: int = _num(40, 2, 2000, "", "path",
                             "M, points in the local path segment P_local (Eq. 10)", integer=True)
-    path_heading: str = _choice("global_final", ("global_final", "local", "tangent"), "path",
-                                "θ_final: last segment of the global path (literal), of the "
-                                "local path segment, or the path's direction at the robot")
 
     @property
     def steps(self) -> int:

@@ -31,6 +31,7 @@ from mcdwa.dwa.evaluate import Cycle, Decision, as_obstacle_array, choose, norma
 from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.presets import (
     BENCH_PLANNERS,
+    MOVED_TO_TERM_OPTIONS,
     PAPER_PLANNERS,
     PRESETS,
     SHIPPED_PRESETS,
@@ -40,6 +41,7 @@ from mcdwa.dwa.presets import (
     TermUse,
     is_preset_file,
     load_preset,
+    spread_option,
 )
 from mcdwa.dwa.registry import TERMS, Term, TermProtocol, get_term, split_option_key
 from mcdwa.dwa.window import dynamic_window, rollout, sample_controls
@@ -125,7 +127,7 @@ class Planner:
         with weight 0, which changes no decision). ``weights`` takes a mapping of term
         key -> weight.
         """
-        fields, weights, options = {}, {}, {}
+        fields, weights, options, moved = {}, {}, {}, {}
         for key, value in overrides.items():
             parts = split_option_key(key)
             if key == "weights":
@@ -140,6 +142,8 @@ class Planner:
                 weights[key] = check_weight(key, value)
             elif key in Params.__dataclass_fields__:
                 fields[key] = value
+            elif key in MOVED_TO_TERM_OPTIONS:
+                moved[key] = value
             else:
                 raise ParameterError(
                     f"unknown parameter {key!r}; known: {', '.join(Params.__dataclass_fields__)}"
@@ -157,8 +161,10 @@ class Planner:
                 uses[key] = TermUse(key, 0.0, MappingProxyType(get_term(key).default_options()))
             merged = self._term(key).check_options({**uses[key].options, **changed})
             uses[key] = TermUse(key, uses[key].weight, MappingProxyType(merged))
-        return Planner(self.name, params, tuple(uses.values()), self.weight_rule,
-                       self.description)
+        terms = list(uses.values())
+        for key, value in moved.items():  # core v2's path parameters: every term with it
+            terms = spread_option(terms, key, value)
+        return Planner(self.name, params, tuple(terms), self.weight_rule, self.description)
 
     def value(self, name: str) -> Any:
         """Current value of a parameter field, a term weight (0 when the term is unused) or a
@@ -328,7 +334,15 @@ class Controller:
             constraints={key: margin >= 0 for key, margin in margins.items()},
             admissible=admissible, rejected_by=rejected_by, best=best, runner_up=runner_up,
             command=command, status=status, window=window, local_path=cycle.local_path,
-            path_heading=cycle.path_heading, margins=margins, state=state)
+            path_heading=cycle.path_heading_for(self._heading_mode()), margins=margins,
+            state=state)
+
+    def _heading_mode(self) -> str:
+        """How θ_final is read for the Decision: dual_heading's option, else literally."""
+        for use in self.planner.terms:
+            if "path_heading" in use.options:
+                return use.options["path_heading"]
+        return "global_final"
 
 
 PLANNER_NAMES = SHIPPED_PRESETS  # the shipped presets

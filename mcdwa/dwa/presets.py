@@ -21,7 +21,7 @@ parameter set is just another preset file::
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -75,9 +75,10 @@ def fuzzy_weight_rule(ctx: Cycle, weights: dict[str, float]) -> dict[str, float]
     """
     state = ctx.state
     obstacle_distance = float(ctx.edge_clearance[0, 0])
-    goal_distance = float(np.hypot(*(ctx.goal - state[:2])))
+    goal = ctx.goal_for("path_lookahead")
+    goal_distance = float(np.hypot(*(goal - state[:2])))
     heading_error = abs(float(wrap_angle(
-        state[2] - np.arctan2(ctx.goal[1] - state[1], ctx.goal[0] - state[0]))))
+        state[2] - np.arctan2(goal[1] - state[1], goal[0] - state[0]))))
     near = _ramp(obstacle_distance, 1.5, 0.2)
     off = _ramp(heading_error, np.pi / 6, np.pi / 2)
     close = _ramp(goal_distance, 4.0, 1.0)
@@ -178,6 +179,8 @@ class Preset:
         if not isinstance(params, Mapping):
             raise PresetError(f"{where}params must be a mapping of parameter -> value, "
                               f"got {params!r}")
+        moved = {key: params[key] for key in MOVED_TO_TERM_OPTIONS if key in params}
+        params = {key: value for key, value in params.items() if key not in moved}
         try:
             checked = Params().replace(**{str(k): v for k, v in params.items()})
         except ParameterError as exc:
@@ -194,12 +197,39 @@ class Preset:
                 raise PresetError(f"{where}terms[{index}]: term {terms[-1].term!r} is listed "
                                   "twice")
             seen.add(terms[-1].term)
+        explicit = {(use.term, name) for use, entry in zip(terms, entries, strict=True)
+                    for name in (entry.get("options") or {})}
+        for name, value in moved.items():  # a core-v2 file: the option of every term with it
+            try:
+                terms = spread_option(terms, name, value, skip=explicit)
+            except ParameterError as exc:
+                raise PresetError(f"{where}params: {exc}") from None
         rule = data.get("weight_rule")
         if rule is not None and rule not in _WEIGHT_RULES:
             raise PresetError(f"{where}weight_rule {rule!r} is not registered; known: "
                               f"{', '.join(_WEIGHT_RULES)} (or null)")
         return cls(name=name, description=description.strip(), terms=tuple(terms),
                    params=MappingProxyType(params), weight_rule=rule, source=source)
+
+
+#: Parameters of core v2 that are term options since core v3. A preset file's
+#: ``params`` or an override that still names one sets that option on every term of the
+#: planner that has it (terms whose entry sets it themselves keep theirs).
+MOVED_TO_TERM_OPTIONS = ("goal_source", "path_heading")
+
+
+def spread_option(uses: Sequence[TermUse], name: str, value: Any, *,
+                  skip: Collection[tuple[str, str]] = ()) -> list[TermUse]:
+    """``uses`` with option ``name`` set to ``value`` (checked) on every term that has it,
+    except the (term, option) pairs in ``skip``."""
+    out = []
+    for use in uses:
+        term = get_term(use.term)
+        if any(o.name == name for o in term.options) and (use.term, name) not in skip:
+            options = term.check_options({**use.options, name: value})
+            use = TermUse(use.term, use.weight, MappingProxyType(options))
+        out.append(use)
+    return out
 
 
 def _term_use(entry: Any, where: str) -> TermUse:

@@ -21,13 +21,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mcdwa import kernels
+from mcdwa.dwa.evaluate import GOAL_SOURCES, PATH_HEADINGS
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import BaseTerm, Option, Term, register_term
 from mcdwa.dwa.window import cumulative_sum
 from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
 
 if TYPE_CHECKING:
-    from mcdwa.dwa.evaluate import Cycle, Decision
+    from mcdwa.dwa.evaluate import Cycle, Decision  # noqa: F401
 
 CURVATURE_EPS = 1e-4  # ε of Eq. 12, m² (a 1 cm step)
 MAX_EXPONENT = 700.0  # α·d_goal is capped here so -exp() stays finite
@@ -109,7 +110,7 @@ def dual_heading(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
 def goal_attraction(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     """G_att (Eq. 7): -exp(α · d_goal) of the end point (exponent capped at 700).
 
-    d_goal is the straight distance to ``ctx.goal``; with
+    d_goal is the straight distance to ``ctx.goal``; with option
     ``goal_source="path_progress"`` it is the distance still to go along the
     path: the end point's offset from P_local plus the path length from its
     projection onto P_local to the goal.
@@ -405,6 +406,14 @@ _JERK_SERIES = Option("series", "command", "choice", choices=("command", "rollou
                       help="Eq. 13 jerk of the command after the recent history, or the mean "
                       "over the whole constant-velocity rollout")
 
+_GOAL_SOURCE = Option("goal_source", "final", "choice", choices=GOAL_SOURCES,
+                      help="what the term aims at: the final goal (literal), the last point "
+                      "of P_local (a carrot on the global path), or with path_progress the "
+                      "carrot, and for G_att the distance left along the path")
+_PATH_HEADING = Option("path_heading", "global_final", "choice", choices=PATH_HEADINGS,
+                       help="θ_final: last segment of the global path (literal), of the local "
+                       "path segment, or the path's direction at the robot")
+
 _CELL_SIZE = Option("cell_size", 0.05, min=1e-3, max=10.0, unit="m",
                     help="distance unit: the costmap cell the controller counts (Nav2's "
                     "local costmap: 0.05 m), or 1 for metres")
@@ -412,7 +421,8 @@ _FORWARD_POINT = Option("forward_point_distance", 0.1, min=0.0, max=5.0, unit="m
                         help="the point ahead of the end pose that is scored")
 
 BUILTIN_TERMS = (
-    Term("heading", heading, "rad", source="Fox 1997", default_weight=2.0),
+    Term("heading", heading, "rad", source="Fox 1997", default_weight=2.0,
+         options=(_GOAL_SOURCE,)),
     Term("clearance", clearance, "m", source="Fox 1997 dist (free arc) or min edge clearance",
          default_weight=0.2,
          options=(Option("cap", 2.0, min=0.1, max=50.0, unit="m", tunable=True,
@@ -425,10 +435,11 @@ BUILTIN_TERMS = (
          options=(Option("lambda_goal", 0.5, min=0.0, max=1.0, tunable=True,
                          help="λ1, goal direction part of H (Eq. 6)"),
                   Option("lambda_path", 0.5, min=0.0, max=1.0, tunable=True,
-                         help="λ2, path direction part of H (Eq. 6)"))),
+                         help="λ2, path direction part of H (Eq. 6)"),
+                  _GOAL_SOURCE, _PATH_HEADING)),
     Term("goal_attraction", goal_attraction, "", source="Eq. 7",
          options=(Option("alpha", 0.5, min=0.0, max=5.0, unit="1/m", tunable=True,
-                         help="α of G_att = -exp(α·d_goal) (Eq. 7)"),)),
+                         help="α of G_att = -exp(α·d_goal) (Eq. 7)"), _GOAL_SOURCE)),
     Term("path_adherence", path_adherence, "m", source="Eq. 9-11",
          span_floor=lambda params, options: params.robot_radius),
     Term("curvature_variation", curvature_variation, "1/m", source="Eq. 12",
@@ -450,11 +461,11 @@ BUILTIN_TERMS = (
     Term("path_distance", path_distance, "cells", source="Nav2 DWB PathDist, ROS pdist",
          options=(_CELL_SIZE,)),
     Term("goal_distance", goal_distance, "cells", source="Nav2 DWB GoalDist, ROS gdist",
-         options=(_CELL_SIZE,)),
+         options=(_CELL_SIZE, _GOAL_SOURCE)),
     Term("path_align", path_align, "cells", source="Nav2 DWB PathAlign",
-         options=(_CELL_SIZE, _FORWARD_POINT)),
+         options=(_CELL_SIZE, _FORWARD_POINT, _GOAL_SOURCE)),
     Term("goal_align", goal_align, "cells", source="Nav2 DWB GoalAlign",
-         options=(_CELL_SIZE, _FORWARD_POINT)),
+         options=(_CELL_SIZE, _FORWARD_POINT, _GOAL_SOURCE)),
     Term("oscillation", Oscillation, "", source="Nav2 DWB Oscillation",
          options=(Option("oscillation_reset_dist", 0.05, min=-1.0, max=10.0, unit="m",
                          help="distance from the flip after which both signs are allowed "

@@ -65,13 +65,16 @@ def ablation_variants(planner: str, overrides: dict[str, Any] | None = None
                                        tuple(changes.items()), description))
 
     if weights.get("dual_heading", 0.0) > 0:
-        add("classic-heading", "dual heading -> Fox heading at the same weight",
-            dual_heading=0.0, heading=weights.get("heading", 0.0) + weights["dual_heading"])
+        add("classic-heading", "dual heading -> Fox heading at the same weight, aimed where "
+            "it aimed", dual_heading=0.0,
+            heading=weights.get("heading", 0.0) + weights["dual_heading"],
+            **{"heading.goal_source": built.options("dual_heading")["goal_source"]})
     if weights.get("goal_attraction", 0.0) > 0:
-        if params.goal_source == "path_progress":
+        goal_source = built.options("goal_attraction")["goal_source"]
+        if goal_source == "path_progress":
             add("gatt-straight", "G_att along the path -> straight line to the path carrot "
                 "(goal_source=path_lookahead)", goal_source="path_lookahead")
-        if params.goal_source != "final":
+        if goal_source != "final":
             add("gatt-final", "G_att straight to the final goal, heading terms aimed at the "
                 "final goal too (goal_source=final)", goal_source="final")
         add("no-gatt", "G_att off", goal_attraction=0.0)

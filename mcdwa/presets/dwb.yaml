@@ -13,14 +13,13 @@ params:
   v_samples: 20
   yaw_rate_samples: 20
   normalization: none
-  goal_source: path_lookahead
   path_points: 15
   collision_horizon: full
 terms:
   - {term: oscillation, weight: 1.0, options: {oscillation_reset_dist: 0.05, oscillation_reset_angle: 0.2, oscillation_reset_time: -1.0, x_only_threshold: 0.05}}
   - {term: obstacle_cost, weight: 0.02, options: {inflation_radius: 0.55, cost_scaling_factor: 3.0, aggregation: last}}
-  - {term: goal_align, weight: 24.0, options: {cell_size: 0.05, forward_point_distance: 0.1}}
-  - {term: path_align, weight: 32.0, options: {cell_size: 0.05, forward_point_distance: 0.1}}
+  - {term: goal_align, weight: 24.0, options: {cell_size: 0.05, forward_point_distance: 0.1, goal_source: path_lookahead}}
+  - {term: path_align, weight: 32.0, options: {cell_size: 0.05, forward_point_distance: 0.1, goal_source: path_lookahead}}
   - {term: path_distance, weight: 32.0, options: {cell_size: 0.05}}
-  - {term: goal_distance, weight: 24.0, options: {cell_size: 0.05}}
+  - {term: goal_distance, weight: 24.0, options: {cell_size: 0.05, goal_source: path_lookahead}}
 weight_rule: null

@@ -5,11 +5,9 @@ description: "MC-DWA: the paper's terms, window and weights, its open points rea
 params:
   use_lateral_limit: true
   rollout_model: ramp
-  goal_source: path_progress
-  path_heading: tangent
 terms:
-  - {term: dual_heading, weight: 1.0, options: {lambda_goal: 0.5, lambda_path: 0.5}}
-  - {term: goal_attraction, weight: 1.0, options: {alpha: 0.5}}
+  - {term: dual_heading, weight: 1.0, options: {lambda_goal: 0.5, lambda_path: 0.5, goal_source: path_progress, path_heading: tangent}}
+  - {term: goal_attraction, weight: 1.0, options: {alpha: 0.5, goal_source: path_progress}}
   - {term: path_adherence, weight: 1.0}
   - {term: curvature_variation, weight: 0.3333333333333333, options: {mode: rotation_invariant}}
   - {term: jerk_linear, weight: 0.3333333333333333, options: {series: command}}

@@ -2,9 +2,9 @@
 # the carrot on the global path, like dwa.
 name: pred-dwa
 description: "Predictive DWA: classic terms, moving obstacles predicted at constant velocity and checked at matched time steps; aims at a carrot on the global path"
-params: {predict_obstacles: true, goal_source: path_lookahead}
+params: {predict_obstacles: true}
 terms:
-  - {term: heading, weight: 2.0}
+  - {term: heading, weight: 2.0, options: {goal_source: path_lookahead}}
   - {term: clearance, weight: 0.2, options: {cap: 2.0, measure: free_arc}}
   - {term: velocity, weight: 0.2}
 weight_rule: null

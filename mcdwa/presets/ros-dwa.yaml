@@ -10,10 +10,9 @@ params:
   v_samples: 6
   yaw_rate_samples: 20
   normalization: none
-  goal_source: path_lookahead
   collision_horizon: full
 terms:
   - {term: path_distance, weight: 0.75, options: {cell_size: 1.0}}
-  - {term: goal_distance, weight: 1.0, options: {cell_size: 1.0}}
+  - {term: goal_distance, weight: 1.0, options: {cell_size: 1.0, goal_source: path_lookahead}}
   - {term: obstacle_cost, weight: 0.1, options: {inflation_radius: 0.55, cost_scaling_factor: 10.0, aggregation: max}}
 weight_rule: null
