@@ -154,7 +154,10 @@ def test_csv_round_trip_keeps_columns_and_types(tmp_path):
     path = write_rows_csv(rows, tmp_path / "episodes.csv")
     with path.open() as handle:
         header = next(csv.reader(handle))
-    assert tuple(header) == (*ROW_COLUMNS, *(f"w_{key}" for key in mcdwa.TERMS))
+    # a weight column per term, a rejection-share column per constraint (oscillation is a
+    # term that imposes one)
+    assert tuple(header) == (*ROW_COLUMNS, *(f"w_{key}" for key in mcdwa.TERMS),
+                             *(f"rej_{key}" for key in (*mcdwa.CONSTRAINTS, "oscillation")))
     back = read_rows_csv(path)
     assert back == rows  # floats written with repr: exact
     assert isinstance(back[0]["TS"], int) and back[0]["success"] is True

@@ -37,27 +37,44 @@ PLUGIN_SOURCE = textwrap.dedent('''
                 options=(Option("cap", 3.0, min=0.0, max=20.0, unit="m",
                                 help="progress counted up to this distance"),))
 ''')
+# A constraint from outside: no right turns. Margin = the yaw rate, rad/s.
+CONSTRAINT_SOURCE = textwrap.dedent('''
+    """An mcdwa constraint plugin: never turn right."""
+    from mcdwa import Constraint
+
+
+    def yaw_rate_margin(cycle):
+        return cycle.controls[:, 1]
+
+
+    CONSTRAINT = Constraint("no_right_turn", yaw_rate_margin, "rad/s",
+                            "the commanded yaw rate, which must not be negative")
+''')
 
 
 @pytest.fixture
 def plugin_dir(tmp_path, monkeypatch):
     """An installed-looking distribution on sys.path whose entry point names the term."""
     (tmp_path / "mcdwa_prefer_forward.py").write_text(PLUGIN_SOURCE)
+    (tmp_path / "mcdwa_no_right_turn.py").write_text(CONSTRAINT_SOURCE)
     info = tmp_path / "mcdwa_prefer_forward-1.0.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: mcdwa-prefer-forward\n"
                                    "Version: 1.0\n")
-    (info / "entry_points.txt").write_text("[mcdwa.terms]\n"
-                                           "prefer_forward = mcdwa_prefer_forward:TERM\n")
+    (info / "entry_points.txt").write_text(
+        "[mcdwa.terms]\nprefer_forward = mcdwa_prefer_forward:TERM\n"
+        "[mcdwa.constraints]\nno_right_turn = mcdwa_no_right_turn:CONSTRAINT\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     yield tmp_path
     unregister_term("prefer_forward")
+    mcdwa.unregister_constraint("no_right_turn")
     sys.modules.pop("mcdwa_prefer_forward", None)
+    sys.modules.pop("mcdwa_no_right_turn", None)
 
 
 @pytest.fixture
 def plugin(plugin_dir):
-    assert load_plugins() == ["prefer_forward"]
+    assert load_plugins() == ["prefer_forward", "no_right_turn"]
     return mcdwa.TERMS["prefer_forward"]
 
 
@@ -275,3 +292,74 @@ def test_bench_rows_carry_a_weight_column_per_registered_term(plugin, tmp_path):
     assert [row["w_heading"] for row in rows] == [2.0, 2.0]
     back = read_rows_csv(write_rows_csv(rows, tmp_path / "episodes.csv"))
     assert back[1]["w_prefer_forward"] == 0.7 and back[1]["TS"] == 3
+
+
+# --------------------------------------- a term and a constraint, every surface at once
+def test_an_external_term_and_constraint_reach_every_surface(plugin_dir, plugin, tmp_path):
+    """Registered from files outside the package (entry points), the term and the
+    constraint appear in the Decision, the CLI, REST, the viewer's colouring and pin table,
+    tune's space and the bench CSV, with no other edit."""
+    from mcdwa.maps.bundled import bundled_maps
+
+    grid = mcdwa.load_map(bundled_maps()["trap_00"])
+    state = [4.0, 21.28, 0.0, 0.3, 0.0]
+    # Decision: the term scored, the constraint's margins, rejections named
+    planner = mcdwa.make_planner("dwa", prefer_forward=1.0, v_samples=5, yaw_rate_samples=5)
+    decision = planner.step(state, grid, None, grid.goal)
+    right = decision.controls[:, 1] < 0
+    assert "prefer_forward" in decision.raw and right.any()
+    assert list(decision.margins)[-1] == "no_right_turn"
+    assert np.all(decision.rejected_by[right] == "no_right_turn")
+    np.testing.assert_array_equal(decision.margins["no_right_turn"], decision.controls[:, 1])
+    # CLI: a fresh interpreter finds both through their entry points
+    env = {**os.environ, "PYTHONPATH": str(plugin_dir)}
+    done = subprocess.run([sys.executable, "-m", "mcdwa.cli", "run", "--map", "trap_00",
+                           "--planner", "dwa", "--set", "prefer_forward=1.5", "--max-steps",
+                           "5", "--json"], capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr
+    metrics = json.loads(done.stdout)
+    assert metrics["rejections"]["no_right_turn"] > 0  # it rejected right turns
+    # REST: listed, and its rejections counted
+    from fastapi.testclient import TestClient
+
+    from app.api import create_app
+
+    with TestClient(create_app()) as client:
+        listing = client.get("/planners").json()
+        assert listing["constraints"]["no_right_turn"]["unit"] == "rad/s"
+        assert "prefer_forward" in listing["terms"]
+        body = {"map_id": "trap_00", "state": state, "planner": "dwa",
+                "params": {"prefer_forward": 1.0, "v_samples": 5, "yaw_rate_samples": 5},
+                "include_candidates": True}
+        answer = client.post("/step", json=body)
+        assert answer.status_code == 200, answer.text
+        data = answer.json()
+        assert data["rejected_counts"]["no_right_turn"] == int(right.sum())
+        assert data["candidates"]["margins"]["no_right_turn"] == decision.controls[:, 1].tolist()
+    # viewer: colouring by the rejecting constraint, the pin table's margins
+    from app.viewer.colours import CONSTRAINT_COLORS, breakdown_table, candidate_colors
+    from mcdwa.dwa.margins import constraint_margins
+
+    coloring = candidate_colors(decision, "rejected_by", "raw")
+    rejected = int(np.flatnonzero(right)[0])
+    assert tuple(coloring.colors[rejected]) == CONSTRAINT_COLORS["no_right_turn"]
+    assert "no_right_turn" in coloring.legend
+    margins = constraint_margins(decision, rejected)
+    assert margins["no_right_turn"]["margin"] < 0 and not margins["no_right_turn"]["satisfied"]
+    assert "no_right_turn" in breakdown_table(decision, pinned=rejected, margins=margins)
+    # tune: the term's weight and its option are in the search space
+    from mcdwa.experiments.tune import default_space
+
+    keys = {dimension.key for dimension in default_space(
+        mcdwa.make_planner("dwa", prefer_forward=1.0))}
+    assert "prefer_forward" in keys
+    # CSV: a weight column for the term, a rejection-share column for the constraint
+    from mcdwa.experiments.bench import make_tasks, run_map_task
+    from mcdwa.experiments.output import read_rows_csv, write_rows_csv
+
+    tasks = make_tasks([bundled_maps()["trap_00"]], ["dwa"], [0], max_steps=3,
+                       overrides={"v_samples": "5", "yaw_rate_samples": "5",
+                                  "prefer_forward": "1.0"})
+    row = read_rows_csv(write_rows_csv(run_map_task(tasks[0]).rows, tmp_path / "e.csv"))[0]
+    assert row["w_prefer_forward"] == 1.0
+    assert 0.0 < row["rej_no_right_turn"] <= 1.0

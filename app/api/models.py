@@ -560,6 +560,13 @@ class TermInfo(BaseModel):
                                                            "range, unit, help)")
 
 
+class ConstraintInfo(BaseModel):
+    unit: str = Field(description="the unit of its margin (>= 0 where satisfied)")
+    description: str = Field(description="what the margin measures")
+    fallback_may_break: bool = Field(description="the fallback command may break it when no "
+                                                 "candidate is admissible")
+
+
 class PlannerInfo(BaseModel):
     name: str = Field(description="the preset name (send it as `planner`)")
     description: str = Field(description="what the preset is")
@@ -579,6 +586,10 @@ class PlannerList(BaseModel):
         description=(
             "term key -> its unit, source, default weight, options"))
     weight_range: list[float] = Field(description="[min, max] of any weight, dimensionless")
+    constraints: dict[str, ConstraintInfo] = Field(
+        description="constraint key -> its margin's unit and meaning, in the order a "
+                    "rejection is attributed (terms that impose one, such as oscillation, "
+                    "come after these)")
 
 
 

@@ -42,7 +42,7 @@ from mcdwa.astar import NoPathError
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.experiments.aggregate import METRIC_KEYS
 from mcdwa.experiments.executors import run_on
-from mcdwa.experiments.output import weight_columns
+from mcdwa.experiments.output import rejection_columns, weight_columns
 from mcdwa.experiments.pairs import START_GOAL_SOURCES, Pair, perturbed_start, start_goal_pairs
 from mcdwa.experiments.sim import simulate
 from mcdwa.geometry import path_length
@@ -258,6 +258,7 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
     row["message"] = message
     if not isinstance(planner, str):
         row.update(weight_columns(planner.weights))
+    row.update(rejection_columns(metrics.get("rejections") or {}))
     return row
 
 

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mcdwa.dwa.constraints import CONSTRAINTS
 from mcdwa.dwa.registry import TERMS
 from mcdwa.experiments.aggregate import aggregate, common_successes, default_reference
 
@@ -33,11 +34,31 @@ ROW_SCHEMA: MappingProxyType[str, str] = MappingProxyType({
 })
 ROW_COLUMNS = tuple(ROW_SCHEMA)
 WEIGHT_PREFIX = "w_"  # then one float column per registered term: its weight in the row's planner
+# then one float column per constraint (registered, or a term's own): the share of the
+# episode's evaluated candidates it rejected first
+REJECTION_PREFIX = "rej_"
+
+
+def constraint_keys() -> list[str]:
+    """Every key a candidate can be rejected by: the registered constraints, then the terms
+    that impose a constraint of their own (a ``margin`` method, as Oscillation has)."""
+    own = [key for key, term in TERMS.items()
+           if isinstance(term.function, type) and callable(getattr(term.function, "margin",
+                                                                   None))]
+    return [*CONSTRAINTS, *own]
 
 
 def row_schema() -> dict[str, str]:
-    """:data:`ROW_SCHEMA` plus a ``w_<term>`` column for every registered term, now."""
-    return {**ROW_SCHEMA, **{WEIGHT_PREFIX + key: "float" for key in TERMS}}
+    """:data:`ROW_SCHEMA` plus a ``w_<term>`` column for every registered term and a
+    ``rej_<constraint>`` column for every constraint key, now."""
+    return {**ROW_SCHEMA, **{WEIGHT_PREFIX + key: "float" for key in TERMS},
+            **{REJECTION_PREFIX + key: "float" for key in constraint_keys()}}
+
+
+def rejection_columns(rejections: dict[str, float]) -> dict[str, float | None]:
+    """``rej_<constraint>`` -> share for every constraint key (None without an episode)."""
+    return {REJECTION_PREFIX + key: rejections.get(key, 0.0) if rejections else None
+            for key in constraint_keys()}
 
 
 def weight_columns(weights: dict[str, float]) -> dict[str, float]:
@@ -100,17 +121,18 @@ def read_rows_csv(path: str | os.PathLike) -> list[dict[str, Any]]:
     Raises
     ------
     ValueError
-        The header is not :data:`ROW_COLUMNS` followed by ``w_<term>`` columns, or a
-        value has the wrong type.
+        The header is not :data:`ROW_COLUMNS` followed by ``w_<term>`` and
+        ``rej_<constraint>`` columns, or a value has the wrong type.
     """
     with Path(path).open(newline="", encoding="utf-8") as handle:
         reader = csv.reader(handle)
         header = next(reader, None)
         count = len(ROW_COLUMNS)
         if (header is None or tuple(header[:count]) != ROW_COLUMNS
-                or not all(c.startswith(WEIGHT_PREFIX) for c in header[count:])):
+                or not all(c.startswith((WEIGHT_PREFIX, REJECTION_PREFIX))
+                           for c in header[count:])):
             raise ValueError(f"{path}: expected the columns {', '.join(ROW_COLUMNS)}, then "
-                             f"{WEIGHT_PREFIX}<term> columns")
+                             f"{WEIGHT_PREFIX}<term> and {REJECTION_PREFIX}<constraint> columns")
         kinds = [ROW_SCHEMA.get(c, "float") for c in header]
         return [{c: _parse_value(v, kind) for c, v, kind in zip(header, values, kinds,
                                                                  strict=True)}

@@ -55,6 +55,9 @@ class Episode:
     reason : "goal", "collision", "stuck" or "max_steps"
     planning_times : ndarray of shape (T,), seconds per cycle
     no_admissible_steps : int, cycles where no candidate was admissible
+    rejections : dict of constraint key -> float
+        Share of the evaluated candidates (over all executed cycles) that this constraint
+        rejected first, in [0, 1].
     metrics : dict, see :mod:`mcdwa.experiments.metrics`
     """
 
@@ -70,6 +73,7 @@ class Episode:
     reason: str
     planning_times: np.ndarray
     no_admissible_steps: int
+    rejections: dict[str, float] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -111,6 +115,7 @@ def episode_metrics(episode: Episode, grid: GridMap, robot_radius: float, dt: fl
         "planning_ms": float(times.mean() * 1e3) if len(times) else 0.0,
         "final_goal_distance": float(np.hypot(*(positions[-1] - episode.goal))),
         "no_admissible_steps": episode.no_admissible_steps,
+        "rejections": dict(episode.rejections),
     }
 
 
@@ -389,6 +394,7 @@ class Simulation:
         self._obstacle_track: list[np.ndarray] = [positions]
         self.planning_times: list[float] = []
         self._no_admissible: list[bool] = []  # per executed cycle
+        self._rejected: list[tuple[int, dict[str, int]]] = []  # per cycle: K, key -> count
         self.reason: str | None = None
         # time = origin + (steps - steps at origin) * dt: k * dt exactly while dt is unchanged
         self._clock = (float(start_time), 0)
@@ -519,6 +525,9 @@ class Simulation:
         self._preview = None
         self._controller.debrief(decision)
         self._no_admissible.append(decision.status != "ok")
+        self._rejected.append((len(decision.controls), {
+            key: int(np.count_nonzero(decision.rejected_by == key))
+            for key in decision.constraints}))
         params = self.planner.params
         now = self.time
         positions, _, radii = obstacle_states(self.obstacles, now)
@@ -560,6 +569,7 @@ class Simulation:
         steps = int(steps)
         del self._states[steps + 1:], self._obstacle_track[steps + 1:], self._times[steps + 1:]
         del self._commands[steps:], self.planning_times[steps:], self._no_admissible[steps:]
+        del self._rejected[steps:]
         while self._goals[-1][0] > steps:
             self._goals.pop()
         _, self.goal, self.path = self._goals[-1]
@@ -584,10 +594,19 @@ class Simulation:
             obstacle_positions=history.obstacle_positions, obstacle_radii=self.obstacle_radii,
             path=self.path, reason=self.reason or RUNNING,
             planning_times=np.array(self.planning_times),
-            no_admissible_steps=self.no_admissible_steps)
+            no_admissible_steps=self.no_admissible_steps, rejections=self.rejections())
         params = self.planner.params
         episode.metrics = episode_metrics(episode, self.grid, params.robot_radius, params.dt)
         return episode
+
+    def rejections(self) -> dict[str, float]:
+        """Constraint key -> share of the candidates evaluated so far it rejected first."""
+        evaluated = sum(count for count, _ in self._rejected)
+        totals: dict[str, int] = {}
+        for _, counts in self._rejected:
+            for key, count in counts.items():
+                totals[key] = totals.get(key, 0) + count
+        return {key: total / evaluated for key, total in totals.items()} if evaluated else {}
 
     def metrics(self) -> dict[str, Any]:
         """Table II's metrics of the run so far (the keys of :func:`episode_metrics`)."""

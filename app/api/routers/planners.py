@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from mcdwa.dwa.constraints import constraint_specs
 from mcdwa.dwa.params import WEIGHT_RANGE
 from mcdwa.dwa.planners import make_planner, planner_names
 from mcdwa.dwa.registry import TERMS, parameter_specs
@@ -23,7 +24,7 @@ def _planner_list() -> PlannerList:
              for key, spec in parameter_specs().items()}
     terms = {key: term.to_dict() for key, term in TERMS.items()}
     return PlannerList(planners=planners, parameters=specs, terms=terms,
-                       weight_range=list(WEIGHT_RANGE))
+                       weight_range=list(WEIGHT_RANGE), constraints=constraint_specs())
 
 
 @router.get("/planners", response_model=PlannerList,
