@@ -39,6 +39,8 @@ from mcdwa.dwa.registry import (
     register_term,
     unregister_term,
 )
+from mcdwa.dwa.robots import ROBOTS, RobotError, RobotProfile, load_robot, robot_names
+from mcdwa.dwa.space import PARAMETERS, ParameterSpace
 from mcdwa.dwa.window import CONSTRAINTS
 from mcdwa.experiments.sim import Episode, Simulation, simulate
 from mcdwa.maps.formats import load_map, load_scenario, save_map_yaml
@@ -46,12 +48,14 @@ from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.obstacles import MovingObstacle, obstacle_states
 
 __all__ = [
-    "CONSTRAINTS", "PLANNER_NAMES", "PRESETS", "TERMS", "CycleContext", "Decision", "Episode",
-    "GridMap", "MapError", "MovingObstacle", "NoPathError", "Option", "ParameterError", "Params",
-    "Planner", "Preset", "PresetError", "Simulation", "Term", "TermError", "TermUse", "astar",
-    "inflate", "load_map", "load_plugins", "load_preset", "load_scenario", "make_planner",
-    "obstacle_states", "parameter_specs", "planner_names", "register_preset", "register_term",
-    "register_weight_rule", "save_map_yaml", "save_preset", "simulate", "unregister_term",
+    "CONSTRAINTS", "PARAMETERS", "PLANNER_NAMES", "PRESETS", "ROBOTS", "TERMS", "CycleContext",
+    "Decision", "Episode", "GridMap", "MapError", "MovingObstacle", "NoPathError", "Option",
+    "ParameterError", "ParameterSpace", "Params", "Planner", "Preset", "PresetError",
+    "RobotError", "RobotProfile", "Simulation", "Term", "TermError", "TermUse", "astar",
+    "inflate", "load_map", "load_plugins", "load_preset", "load_robot", "load_scenario",
+    "make_planner", "obstacle_states", "parameter_specs", "planner_names", "register_preset",
+    "register_term", "register_weight_rule", "robot_names", "save_map_yaml", "save_preset",
+    "simulate", "unregister_term",
 ]
 __version__ = "0.1.0"
 

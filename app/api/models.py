@@ -25,6 +25,7 @@ from pydantic_core import CoreSchema, PydanticCustomError, core_schema
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import PLANNER_NAMES
 from mcdwa.dwa.presets import PRESET_KEYS
+from mcdwa.dwa.robots import SHIPPED_ROBOTS
 
 from . import limits
 
@@ -90,6 +91,13 @@ PresetParams = Annotated[
                                       "`v_samples`, ...; `GET /planners` for names and "
                                       "ranges); term weights and options go in `terms`",
           examples=[{"v_max": 1.5, "v_samples": 11}])]
+RobotName = Annotated[str, Field(description="a registered robot profile name (shipped: "
+                                 + ", ".join(SHIPPED_ROBOTS) + "; `GET /planners` lists all "
+                                 "under `robots`); the profile's limits, accelerations, "
+                                 "radius and control period are the base the preset's "
+                                 "parameters and `params` apply to; default: the preset's "
+                                 "robot, else Table I", max_length=100,
+                                 examples=["jackal-barn"])]
 PlannerName = Annotated[str, Field(description="a registered preset name (shipped: "
                                    + ", ".join(PLANNER_NAMES) + "; `GET /planners` lists all)",
                                    max_length=100, examples=["mc-dwa"])]
@@ -127,6 +135,8 @@ class PresetIn(BaseModel):
         None, description=(
             "a registered weight rule that re-weights terms per cycle; none: fixed "
             "weights"))
+    robot: RobotName | None = Field(None, description="the robot profile the preset is "
+                                                      "written for (a registered name)")
 
 
 assert tuple(PresetIn.model_fields) == PRESET_KEYS  # one preset format everywhere
@@ -346,6 +356,9 @@ class StepRequest(DecisionDetail, MapRequest):
                                   "`planned_path`)")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
+    robot: RobotName | None = Field(None, description="a registered robot profile name "
+                                                      "(`GET /planners`: `robots`); default "
+                                                      "the preset's robot, else Table I")
     history: Annotated[list[tuple[Rate, Rate]], Field(max_length=limits.MAX_HISTORY)] = Field(
         [], description="previous commands [v, yaw_rate], oldest first (jerk terms)")
     obstacles: Annotated[list[tuple[Coord, Coord, Rate, Rate, Radius]],
@@ -465,6 +478,9 @@ class SimulateRequest(MapRequest):
     goal: Point | None = Field(None, description="(x, y); default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
+    robot: RobotName | None = Field(None, description="a registered robot profile name "
+                                                      "(`GET /planners`: `robots`); default "
+                                                      "the preset's robot, else Table I")
     max_steps: integer(1, limits.MAX_SIM_STEPS) = Field(
         500, description="planning cycles (periods of dt) before the episode ends")
     seed: integer(0, 2 ** 32 - 1) | None = Field(
@@ -563,11 +579,16 @@ class PlannerInfo(BaseModel):
     terms: list[dict[str, Any]] = Field(description="the preset's term list: term, weight, "
                                                     "options")
     weight_rule: str | None = Field(description="the weight rule, null: fixed weights")
+    robot: str | None = Field(None, description="the robot profile the preset names, null: "
+                                                "Table I")
     defaults: dict[str, Any] = Field(description="every parameter's value in this preset")
 
 
 class PlannerList(BaseModel):
     planners: list[PlannerInfo] = Field(description="every registered preset")
+    robots: dict[str, dict[str, Any]] = Field(
+        {}, description="robot profile name (send it as `robot`) -> its limits, "
+                        "accelerations, control period `dt`, radius or footprint")
     parameters: dict[str, ParameterSpec] = Field(
         description=(
             "parameter name (or `<term>.<option>`) -> its spec"))
@@ -587,6 +608,9 @@ class SessionCreate(MapRequest):
     goal: Point | None = Field(None, description="(x, y), m; default the map's goal")
     planner: PlannerField = "mc-dwa"
     params: ParamOverrides = {}
+    robot: RobotName | None = Field(None, description="a registered robot profile name "
+                                                      "(`GET /planners`: `robots`); default "
+                                                      "the preset's robot, else Table I")
     corridor: Annotated[float, Field(strict=True, gt=0.0, le=100.0,
                                      allow_inf_nan=False)] | None = Field(
         None, description="m; a step whose state is farther than this from the path re-plans "

@@ -25,11 +25,12 @@ from mcdwa.astar import (
     plan_path,
     resample_path,
 )
-from mcdwa.dwa.params import ParameterError, Params, check_weight, coerce
+from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
-from mcdwa.dwa.registry import TERMS, parameter_specs
+from mcdwa.dwa.robots import ROBOTS
 from mcdwa.dwa.sensitivity import weight_sensitivity
+from mcdwa.dwa.space import PARAMETERS
 from mcdwa.experiments.sim import Simulation, StartGoalError, check_position
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
@@ -137,46 +138,58 @@ def _default_point(value: list[float] | None, default: Any, field: str) -> np.nd
 
 
 # -------------------------------------------------------------- planners
-def build_planner(planner: str | PresetIn, overrides: dict[str, Any]) -> Planner:
+def build_planner(planner: str | PresetIn, overrides: dict[str, Any],
+                  robot: str | None = None) -> Planner:
     """make_planner with each override checked alone first, so the error names its field.
 
-    ``planner`` is a registered preset name or an inline preset. Planners are immutable
-    and a pure function of (preset, overrides), so built ones are memoised; the key
-    carries each value's type, so ``True`` and ``1`` (equal in Python) are not confused.
+    ``planner`` is a registered preset name or an inline preset; ``robot`` a registered
+    robot profile name (never a file: the API reads no server paths). Planners are
+    immutable and a pure function of (preset, robot, overrides), so built ones are
+    memoised; the key carries each value's type, so ``True`` and ``1`` (equal in Python)
+    are not confused.
     """
     if isinstance(planner, PresetIn):
+        if planner.robot is not None and planner.robot not in ROBOTS:
+            raise ApiError(422, ["body", "planner", "robot"], unknown_robot(planner.robot),
+                           "unknown_robot")
         try:
-            preset = Preset.from_dict(planner.model_dump(), source="planner")
+            preset = Preset.from_dict(planner.model_dump(exclude_none=True), source="planner")
         except ParameterError as exc:
             raise ApiError(422, ["body", "planner"], str(exc), "parameter_error") from None
         planner_key: Any = json.dumps(preset.to_dict(), sort_keys=True)  # hashable
     elif planner in PRESETS:
         planner_key = planner
+        if robot is None and PRESETS[planner].robot not in (None, *ROBOTS):
+            raise ApiError(422, ["body", "planner"], f"preset {planner!r} names the robot "
+                           f"file {PRESETS[planner].robot!r}; send a registered robot",
+                           "unknown_robot")
     else:
         raise ApiError(422, ["body", "planner"],
                        f"unknown planner {planner!r}; known: {', '.join(PRESETS)}",
                        "unknown_planner")
-    specs = parameter_specs()
+    if robot is not None and robot not in ROBOTS:
+        raise ApiError(422, ["body", "robot"], unknown_robot(robot), "unknown_robot")
     for field, value in overrides.items():
         try:
-            if field in TERMS:
-                check_weight(field, value)
-            elif field in specs:
-                coerce(field, value, specs[field])
-            else:
-                make_planner(PRESETS["dwa"]).with_params(**{field: value})  # names the field
+            PARAMETERS.validate(field, value)  # names the field; one message everywhere
         except ParameterError as exc:
             raise ApiError(422, ["body", "params", field], str(exc), "parameter_error") from None
     key = tuple(sorted((k, type(v).__name__, v) for k, v in overrides.items()))
-    return _cached_planner(planner_key, key)
+    return _cached_planner(planner_key, robot, key)
+
+
+def unknown_robot(name: str) -> str:
+    """The API's message for a robot that is not a registered profile name."""
+    return f"unknown robot {name!r}; known: {', '.join(ROBOTS)}"
 
 
 @functools.lru_cache(maxsize=256)
-def _cached_planner(preset: str, key: tuple[tuple[str, str, Any], ...]) -> Planner:
+def _cached_planner(preset: str, robot: str | None,
+                    key: tuple[tuple[str, str, Any], ...]) -> Planner:
     """``preset``: a registered name, or an inline preset's JSON."""
     source = json.loads(preset) if preset.startswith("{") else preset
     try:
-        planner = make_planner(source, **{k: v for k, _, v in key})
+        planner = make_planner(source, robot=robot, **{k: v for k, _, v in key})
     except ParameterError as exc:
         raise ApiError(422, ["body", "params"], str(exc), "parameter_error") from None
     check_work(planner.params)
@@ -286,7 +299,7 @@ def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
 def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     """One Planner.step; returns Decision.to_dict plus map_id, fallback, planned_path."""
     request: StepRequest = parsed.body
-    planner = build_planner(request.planner, request.params)
+    planner = build_planner(request.planner, request.params, request.robot)
     check_work(planner.params, dumped=request.include_candidates and request.include_rollouts)
     map_id, grid = resolve_map(registry, parsed)
     state = np.asarray(request.state, dtype=float)
@@ -326,7 +339,7 @@ def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.nd
 def create_session(registry: MapRegistry, sessions: SessionStore,
                    parsed: Parsed) -> dict[str, Any]:
     request: SessionCreate = parsed.body
-    planner = build_planner(request.planner, request.params)
+    planner = build_planner(request.planner, request.params, request.robot)
     check_work(planner.params)
     map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
@@ -402,7 +415,7 @@ def session_goal(sessions: SessionStore, session_id: str,
 
 def run_simulate(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     request: SimulateRequest = parsed.body
-    planner = build_planner(request.planner, request.params)
+    planner = build_planner(request.planner, request.params, request.robot)
     check_work(planner.params, sim_steps=request.max_steps)
     map_id, grid = resolve_map(registry, parsed)
     path = followed_path(grid, request.path, _inflation(planner.params))

@@ -23,6 +23,7 @@ import numpy as np
 
 from mcdwa import PLANNER_NAMES, PRESETS, TERMS, ParameterError, parameter_specs
 from mcdwa.dwa.params import WEIGHT_RANGE, WEIGHT_SLIDER_MAX
+from mcdwa.dwa.robots import DEFAULT_ROBOT, robot_names
 from mcdwa.experiments.sim import MAX_EPISODE_STEPS
 
 from .colours import (
@@ -139,6 +140,10 @@ class Gui:
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
                 self.planner_note = gui.add_markdown("")
+                self.robot = gui.add_dropdown(
+                    "robot", robot_names(), initial_value=self.pg_robot(),
+                    hint="robot profile: limits, accelerations, radius and control period "
+                         "(mcdwa/robots/*.yaml); the preset's weights run on it")
                 self.map = gui.add_dropdown("map", self.pg.map_names,
                                             initial_value=self.pg.map_name)
                 with gui.add_folder("ghosts (compare mode)", expand_by_default=False):
@@ -295,6 +300,7 @@ class Gui:
         self.max_steps.on_update(lambda e: self._guard(setattr, self.pg, "max_steps",
                                                        e.target.value, near="max_steps"))
         self.planner.on_update(lambda e: self._not_syncing(self._on_planner, e.target.value))
+        self.robot.on_update(lambda e: self._not_syncing(self._on_robot, e.target.value))
         self.map.on_update(lambda e: self._not_syncing(self._on_map, e.target.value))
         for name, box in self.compare.items():
             box.on_update(lambda e, n=name: self._not_syncing(self._on_compare))
@@ -397,6 +403,18 @@ class Gui:
         self.build_weights()
         self.sync()
 
+    def pg_robot(self) -> str:
+        """The name of the profile the main robot runs (Table I's when none is set)."""
+        profile = self.pg.planner.robot
+        return DEFAULT_ROBOT if profile is None else profile.name
+
+    def _on_robot(self, name: str) -> None:
+        try:
+            self.pg.set_robot(name)
+        except ParameterError as error:
+            self.show_error(f"{error} — kept robot {self.pg_robot()}", near="robot")
+        self.sync()
+
     def _on_map(self, name: str) -> None:
         try:
             self.viewer.load_map(name)
@@ -495,6 +513,8 @@ class Gui:
         self._syncing = True
         try:
             self.planner.value = self.pg.planner_name
+            self.robot.options = robot_names()
+            self.robot.value = self.pg_robot()
             self.map.options = self.pg.map_names
             self.map.value = self.pg.map_name
             for name, box in self.compare.items():

@@ -17,7 +17,7 @@ import contextlib
 import math
 import threading
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from functools import wraps
 from pathlib import Path
@@ -27,7 +27,6 @@ import numpy as np
 
 from mcdwa import (
     PRESETS,
-    TERMS,
     Decision,
     GridMap,
     MapError,
@@ -38,7 +37,6 @@ from mcdwa import (
     load_map,
     make_planner,
     obstacle_states,
-    parameter_specs,
 )
 from mcdwa.dwa.evaluate import edge_clearance
 from mcdwa.dwa.presets import (
@@ -47,6 +45,8 @@ from mcdwa.dwa.presets import (
     preset_to_yaml,
     register_preset,
 )
+from mcdwa.dwa.robots import ROBOTS, RobotProfile, load_robot, register_robot
+from mcdwa.dwa.space import PARAMETERS, FieldKey, OptionKey
 from mcdwa.experiments.sim import RUNNING, Simulation, check_max_steps, check_point
 from mcdwa.maps.bundled import bundled_maps, resolve_map
 from mcdwa.maps.obstacles import MovingObstacle
@@ -302,6 +302,10 @@ class Playground:
         One of :data:`mcdwa.PLANNER_NAMES`.
     overrides : dict, optional
         Parameter overrides (field names or term keys), validated like ``--set``.
+    robot : str, path or RobotProfile, optional
+        The robot profile every robot runs (name or profile file); None: the preset's,
+        else Table I. A profile from a file is registered under its name (``-loaded``
+        appended if a different profile has it), so the scene's ``robot`` works in the API.
     map_registrar : callable(GridMap) -> str, optional
         Called with every grid the playground loads; returns the id under which
         a REST client can reference it (the API's map registry). Without it the
@@ -322,13 +326,15 @@ class Playground:
 
     def __init__(self, map_source: str | Path | GridMap = "moving_00",
                  planner_name: str = "mc-dwa", *, overrides: dict[str, Any] | None = None,
+                 robot: str | Path | RobotProfile | None = None,
                  map_registrar: Callable[[GridMap], str] | None = None,
                  max_steps: int = DEFAULT_MAX_STEPS) -> None:
         self.lock = threading.RLock()
         self.map_registrar = map_registrar
         self._max_steps = check_max_steps(max_steps)
         self.planner_name = planner_name
-        self.planner = make_planner(planner_name, **(overrides or {}))
+        self.robot_name: str | None = None if robot is None else _registered_robot(robot)
+        self.planner = make_planner(planner_name, robot=self.robot_name, **(overrides or {}))
         # typed values (a command line gives strings), so /scene carries numbers
         self.base_overrides: dict[str, Any] = {k: self.param_value(k) for k in overrides or {}}
         self.overrides: dict[str, Any] = dict(self.base_overrides)
@@ -422,7 +428,7 @@ class Playground:
     def reset_params(self) -> None:
         """Back to the planner's paper defaults (plus the command line's overrides)."""
         self.overrides = dict(self.base_overrides)
-        self.planner = make_planner(self.planner_name, **self.overrides)
+        self.planner = make_planner(self.planner_name, robot=self.robot_name, **self.overrides)
         self._rebuild_ghosts()
         self._replan_preview()
 
@@ -442,6 +448,7 @@ class Playground:
             preset = replace(preset, name=f"{preset.name}-loaded")
         register_preset(preset)
         self.planner_name, self.planner, self.overrides = preset.name, make_planner(preset), {}
+        self.robot_name = None if self.planner.robot is None else self.planner.robot.name
         self._rebuild_ghosts()
         self._replan_preview()
         return preset.name
@@ -452,16 +459,36 @@ class Playground:
         robot limits, sampling and the options of terms the new planner uses are kept.
         The robot continues."""
         used = PRESETS[name].weights
-        kept = {k: v for k, v in self.overrides.items()
-                if k not in TERMS and ("." not in k or k.split(".")[0] in used)}
-        planner = make_planner(name, **kept)
+        kept = {k: v for k, v in self.overrides.items() if _kept_on_switch(k, used)}
+        planner = make_planner(name, robot=self.robot_name, **kept)
         self.planner_name, self.planner, self.overrides = name, planner, kept
+        self._replan_preview()
+
+    @_locked
+    def set_robot(self, robot: str | Path | RobotProfile | None) -> None:
+        """Switch every robot to another profile (name or file; None: the preset's, else
+        Table I). The overrides are kept; the robot continues.
+
+        Raises
+        ------
+        ParameterError
+            An unknown profile, or an override that does not fit the new limits (named);
+            nothing changes.
+        """
+        name = None if robot is None else _registered_robot(robot)
+        planner = make_planner(self.planner_name, robot=name, **self.overrides)
+        ghosts = {key: make_planner(key, robot=name, **self._shared_overrides())
+                  for key in self.ghosts}
+        self.robot_name, self.planner = name, planner
+        for key, ghost in self.ghosts.items():
+            ghost.planner = ghosts[key]
         self._replan_preview()
 
     def _rebuild_ghosts(self) -> None:
         """Every ghost's planner anew with the shared overrides only."""
         for name, ghost in self.ghosts.items():
-            ghost.planner = make_planner(name, **self._shared_overrides())
+            ghost.planner = make_planner(name, robot=self.robot_name,
+                                         **self._shared_overrides())
 
     def _shared_overrides(self) -> dict[str, Any]:
         return {k: v for k, v in self.overrides.items() if _shared(k)}
@@ -521,7 +548,8 @@ class Playground:
         """New episodes from ``start`` (default: the current start), or nothing changes."""
         start = self.start if start is None else start
         main = self._new_simulation(self.planner, start, self.goal)
-        ghosts = {name: self._new_simulation(make_planner(name, **self._shared_overrides()),
+        ghosts = {name: self._new_simulation(make_planner(name, robot=self.robot_name,
+                                                          **self._shared_overrides()),
                                              start, self.goal)
                   for name in self.compare if name != self.planner_name}
         self.start, self.main, self.ghosts = start, main, ghosts
@@ -668,7 +696,8 @@ class Playground:
         current decision (same planner, overrides, state, goal, path, history, obstacles).
 
         Keys (exactly the API's StepRequest fields): ``map_id``, ``planner``,
-        ``params`` (the overrides: field names and term keys), ``state`` (5,),
+        ``robot`` (the profile's name, None: the preset's), ``params`` (the overrides:
+        field names and term keys), ``state`` (5,),
         ``goal`` (2,), ``path`` (M, 2), ``history`` (H, 2), ``obstacles`` (J, 5)
         [x, y, vx, vy, radius] at the main robot's current time.
         """
@@ -676,6 +705,7 @@ class Playground:
         return {
             "map_id": self.map_id,
             "planner": self.planner_name,
+            "robot": self.robot_name,
             "params": {k: _plain(v) for k, v in self.overrides.items()},
             "state": main.state.tolist(),
             "goal": self.goal.tolist(),
@@ -708,8 +738,30 @@ def _no_path_is_a_value_error() -> Iterator[None]:
 
 
 def _shared(name: str) -> bool:
-    spec = parameter_specs().get(name)
-    return spec is not None and spec["group"] in SHARED_GROUPS
+    """Whether ghosts share an override: a field of a shared group or a term option."""
+    key = PARAMETERS.resolve(name)
+    return isinstance(key, OptionKey) or (isinstance(key, FieldKey)
+                                          and key.spec["group"] in SHARED_GROUPS)
+
+
+def _kept_on_switch(name: str, used: Mapping[str, float]) -> bool:
+    """Whether an override survives a planner switch: not a weight (weights belong to a
+    planner), and an option only of a term the new planner uses."""
+    key = PARAMETERS.resolve(name)
+    if isinstance(key, OptionKey):
+        return key.term.key in used
+    return isinstance(key, FieldKey)
+
+
+def _registered_robot(robot: str | Path | RobotProfile) -> str:
+    """The registered name of a robot profile (a file's profile is registered first)."""
+    if isinstance(robot, str) and robot in ROBOTS:
+        return robot
+    profile = load_robot(robot)
+    if ROBOTS.get(profile.name) not in (None, profile):
+        profile = replace(profile, name=f"{profile.name}-loaded")
+    register_robot(profile)
+    return profile.name
 
 
 def _plain(value: Any) -> Any:

@@ -186,7 +186,7 @@ class Viewer:
         pg = self.playground
         with pg.lock:
             own = Playground(pg.grid, pg.planner_name, overrides=dict(pg.overrides),
-                             max_steps=pg.max_steps)
+                             robot=pg.robot_name, max_steps=pg.max_steps)
         sandbox = Viewer(own, host=self.host, port=self.port + 1 + len(self.sandboxes),
                          display_hz=self.display_hz, threads=self._threaded, sandboxes=False)
         sandbox.gui.message.content = "*Your sandbox: only you see and drive this simulation.*"

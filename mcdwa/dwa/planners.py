@@ -27,7 +27,7 @@ from mcdwa.dwa.evaluate import (
     normalise,
     rejection_reasons,
 )
-from mcdwa.dwa.params import ParameterError, Params, check_weight
+from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.presets import (
     BENCH_PLANNERS,
     PAPER_PLANNERS,
@@ -40,7 +40,9 @@ from mcdwa.dwa.presets import (
     is_preset_file,
     load_preset,
 )
-from mcdwa.dwa.registry import TERMS, Term, get_term, split_option_key
+from mcdwa.dwa.registry import TERMS, Term, get_term
+from mcdwa.dwa.robots import ROBOTS, RobotProfile, load_robot
+from mcdwa.dwa.space import PARAMETERS
 from mcdwa.dwa.window import (
     braking_slack,
     constraint_masks,
@@ -98,6 +100,8 @@ class Planner:
     weight_rule : str or None
         A key of :data:`mcdwa.dwa.presets.WEIGHT_RULES` applied to the weights each cycle.
     description : str
+    robot : RobotProfile or None
+        The robot profile the parameters were built on (None: the Table I defaults).
     """
 
     name: str
@@ -105,6 +109,7 @@ class Planner:
     terms: tuple[TermUse, ...]
     weight_rule: str | None = None
     description: str = ""
+    robot: RobotProfile | None = None
 
     @property
     def weights(self) -> dict[str, float]:
@@ -130,76 +135,43 @@ class Planner:
         the planner does not use yet is added with its default options), or
         ``"<term>.<option>"`` (an option; a term the planner does not use yet is added
         with weight 0, which changes no decision). ``weights`` takes a mapping of term
-        key -> weight.
+        key -> weight. Routed by :meth:`mcdwa.dwa.space.ParameterSpace.apply`.
         """
-        fields, weights, options = {}, {}, {}
-        for key, value in overrides.items():
-            parts = split_option_key(key)
-            if key == "weights":
-                if not isinstance(value, Mapping):
-                    raise ParameterError(f"weights must be a mapping of term key -> weight, "
-                                         f"got {value!r}")
-                for term, weight in value.items():
-                    weights[get_term(term).key] = check_weight(term, weight)
-            elif parts is not None:
-                options.setdefault(get_term(parts[0]).key, {})[parts[1]] = value
-            elif key in TERMS:
-                weights[key] = check_weight(key, value)
-            elif key in Params.__dataclass_fields__:
-                fields[key] = value
-            else:
-                raise ParameterError(
-                    f"unknown parameter {key!r}; known: {', '.join(Params.__dataclass_fields__)}"
-                    f", a term weight ({', '.join(TERMS)}) or <term>.<option>")
-        params = self.params.replace(**fields) if fields else self.params
-        uses = {use.term: use for use in self.terms}
-        for key, weight in weights.items():
-            if key in uses:
-                uses[key] = TermUse(key, weight, uses[key].options)
-            else:
-                term = get_term(key)
-                uses[key] = TermUse(key, weight, MappingProxyType(term.default_options()))
-        for key, changed in options.items():
-            if key not in uses:
-                uses[key] = TermUse(key, 0.0, MappingProxyType(get_term(key).default_options()))
-            merged = self._term(key).check_options({**uses[key].options, **changed})
-            uses[key] = TermUse(key, uses[key].weight, MappingProxyType(merged))
-        return Planner(self.name, params, tuple(uses.values()), self.weight_rule,
-                       self.description)
+        return PARAMETERS.apply(self, overrides)
 
     def value(self, name: str) -> Any:
         """Current value of a parameter field, a term weight (0 when the term is unused) or a
-        ``"<term>.<option>"`` (its default when the term is unused)."""
-        parts = split_option_key(name)
-        if parts is not None:
-            term, option = parts
-            uses = {use.term: use for use in self.terms}
-            if term in uses:
-                return uses[term].options[get_term(term).option(option).name]
-            return get_term(term).option(option).default
-        if name in TERMS:
-            return self.weights.get(name, 0.0)
-        if name in Params.__dataclass_fields__:
-            return getattr(self.params, name)
-        raise ParameterError(f"unknown parameter {name!r}")
+        ``"<term>.<option>"`` (its default when the term is unused); see
+        :meth:`mcdwa.dwa.space.ParameterSpace.get`."""
+        return PARAMETERS.get(self, name)
 
     def to_preset(self, *, name: str | None = None, description: str | None = None) -> Preset:
-        """This planner as a preset: parameters that differ from the defaults, every term."""
-        defaults = Params()
+        """This planner as a preset: its robot profile (if any), the parameters that differ
+        from that profile (or from the defaults), every term."""
+        defaults = Params() if self.robot is None else self.robot.base_params()
         changed = {key: value for key, value in self.params.to_dict().items()
                    if value != getattr(defaults, key)}
+        robot = None
+        if self.robot is not None:
+            registered = ROBOTS.get(self.robot.name) == self.robot
+            robot = self.robot.name if registered else (self.robot.source or None)
+            if robot is None:  # a profile built in code: keep its values as parameters
+                changed = {key: value for key, value in self.params.to_dict().items()
+                           if value != getattr(Params(), key)}
         return Preset(name=name or self.name,
                       description=self.description if description is None else description,
                       terms=self.terms, params=MappingProxyType(changed),
-                      weight_rule=self.weight_rule)
+                      weight_rule=self.weight_rule, robot=robot)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: name, description, every parameter, the term list, the weight rule."""
+        """JSON-ready: name, description, every parameter, the term list, the weight rule,
+        the robot profile's name (None: Table I defaults)."""
         return {"name": self.name, "description": self.description,
                 "params": self.params.to_dict(),
                 "terms": [{"term": u.term, "weight": u.weight, "options": dict(u.options)}
                           for u in self.terms],
-                "weight_rule": self.weight_rule}
+                "weight_rule": self.weight_rule,
+                "robot": None if self.robot is None else self.robot.name}
 
     def plan_path(self, grid: GridMap, start: Any, goal: Any) -> np.ndarray:
         """The global path this planner follows: A* inflated by radius + margin, kept
@@ -304,15 +276,27 @@ def resolve_preset(planner: str | os.PathLike | Preset | Mapping[str, Any]) -> P
                       "or a preset file path ending in .yaml")
 
 
-def make_planner(planner: str | os.PathLike | Preset | Mapping[str, Any] = "mc-dwa",
+def make_planner(planner: str | os.PathLike | Preset | Mapping[str, Any] = "mc-dwa", *,
+                 robot: str | os.PathLike | RobotProfile | Mapping[str, Any] | None = None,
                  **overrides: Any) -> Planner:
     """Build a planner from a preset name, a preset YAML file, a Preset or a preset mapping.
 
+    ``robot`` is a robot profile (name, YAML file, :class:`RobotProfile` or mapping); None
+    takes the preset's ``robot``, and without one the Table I defaults. The parameters are
+    built in layers, each over the one before: ``Params()`` defaults, the profile's fields,
+    the preset's ``params``, then ``overrides``.
+
     ``overrides`` are parameter field names (``v_max=1.0``), term keys (``path_adherence=2.0``
     sets that weight) or ``"<term>.<option>"`` names (passed as ``**{"goal_attraction.alpha":
-    0.8}``); unknown names and out-of-range values raise :class:`ParameterError`.
+    0.8}``); unknown names and out-of-range values raise :class:`ParameterError`
+    (:data:`mcdwa.dwa.space.PARAMETERS` routes them).
     """
     preset = resolve_preset(planner)
-    params = Params().replace(**preset.params)
-    built = Planner(preset.name, params, preset.terms, preset.weight_rule, preset.description)
+    if robot is None and preset.robot is not None:
+        robot = preset.robot
+    profile = None if robot is None else load_robot(robot)
+    base = Params() if profile is None else profile.base_params()
+    params = PARAMETERS.apply_params(base, preset.params, what="params")
+    built = Planner(preset.name, params, preset.terms, preset.weight_rule, preset.description,
+                    robot=profile)
     return built.with_params(**overrides) if overrides else built

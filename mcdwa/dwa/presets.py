@@ -10,6 +10,7 @@ parameter set is just another preset file::
 
     name: my-dwa
     description: classic terms, more clearance
+    robot: jackal-barn      # optional: a robot profile name or file (mcdwa/dwa/robots.py)
     params: {v_max: 1.2}
     terms:
       - {term: heading, weight: 2.0}
@@ -34,9 +35,11 @@ import yaml
 import mcdwa.dwa.terms  # noqa: F401  (registers the built-in terms the presets use)
 from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.registry import CycleContext, get_term
+from mcdwa.dwa.robots import ROBOTS, load_robot
+from mcdwa.dwa.space import PARAMETERS
 from mcdwa.geometry import wrap_angle
 
-PRESET_KEYS = ("name", "description", "params", "terms", "weight_rule")
+PRESET_KEYS = ("name", "description", "params", "terms", "weight_rule", "robot")
 TERM_ENTRY_KEYS = ("term", "weight", "options")
 PRESET_SUFFIXES = (".yaml", ".yml")
 
@@ -135,6 +138,9 @@ class Preset:
         A key of :data:`WEIGHT_RULES`.
     source : str
         The file it was read from ("" for presets built in code).
+    robot : str or None
+        The robot profile it is written for (a registered name or a profile file path);
+        None: the Table I defaults. Its ``params`` apply on top of the profile's.
     """
 
     name: str
@@ -143,6 +149,7 @@ class Preset:
     params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     weight_rule: str | None = None
     source: str = ""
+    robot: str | None = None
 
     @property
     def weights(self) -> dict[str, float]:
@@ -150,10 +157,14 @@ class Preset:
         return {use.term: use.weight for use in self.terms}
 
     def to_dict(self) -> dict[str, Any]:
-        """The YAML/JSON form: name, description, params, terms, weight_rule."""
-        return {"name": self.name, "description": self.description,
-                "params": dict(self.params), "terms": [use.to_dict() for use in self.terms],
-                "weight_rule": self.weight_rule}
+        """The YAML/JSON form: name, description, params, terms, weight_rule (and robot,
+        when the preset names one)."""
+        out = {"name": self.name, "description": self.description,
+               "params": dict(self.params), "terms": [use.to_dict() for use in self.terms],
+               "weight_rule": self.weight_rule}
+        if self.robot is not None:
+            out["robot"] = self.robot
+        return out
 
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "") -> Preset:
@@ -177,8 +188,21 @@ class Preset:
         if not isinstance(params, Mapping):
             raise PresetError(f"{where}params must be a mapping of parameter -> value, "
                               f"got {params!r}")
+        robot = data.get("robot")
+        base = Params()
+        if robot is not None:
+            if not isinstance(robot, str) or not robot:
+                raise PresetError(f"{where}robot must be a robot profile name or file, got "
+                                  f"{robot!r}")
+            folder = Path(source).parent if source and Path(source).is_file() else None
+            try:
+                profile = load_robot(robot, relative_to=folder)
+            except ParameterError as exc:
+                raise PresetError(f"{where}robot: {exc}") from None
+            robot = robot if robot in ROBOTS else profile.source  # a file: its resolved path
+            base = profile.base_params()
         try:
-            checked = Params().replace(**{str(k): v for k, v in params.items()})
+            checked = PARAMETERS.apply_params(base, {str(k): v for k, v in params.items()})
         except ParameterError as exc:
             raise PresetError(f"{where}params: {exc}") from None
         params = {str(k): getattr(checked, str(k)) for k in params}
@@ -198,7 +222,8 @@ class Preset:
             raise PresetError(f"{where}weight_rule {rule!r} is not registered; known: "
                               f"{', '.join(_WEIGHT_RULES)} (or null)")
         return cls(name=name, description=description.strip(), terms=tuple(terms),
-                   params=MappingProxyType(params), weight_rule=rule, source=source)
+                   params=MappingProxyType(params), weight_rule=rule, source=source,
+                   robot=robot)
 
 
 def _term_use(entry: Any, where: str) -> TermUse:

@@ -7,6 +7,7 @@ from fastapi import APIRouter
 from mcdwa.dwa.params import WEIGHT_RANGE
 from mcdwa.dwa.planners import make_planner, planner_names
 from mcdwa.dwa.registry import TERMS, parameter_specs
+from mcdwa.dwa.robots import ROBOTS
 
 from ..models import PlannerList
 
@@ -22,7 +23,8 @@ def _planner_list() -> PlannerList:
     specs = {key: {**spec, "choices": list(spec["choices"]) if "choices" in spec else None}
              for key, spec in parameter_specs().items()}
     terms = {key: term.to_dict() for key, term in TERMS.items()}
-    return PlannerList(planners=planners, parameters=specs, terms=terms,
+    robots = {name: profile.to_dict() for name, profile in ROBOTS.items()}
+    return PlannerList(planners=planners, robots=robots, parameters=specs, terms=terms,
                        weight_range=list(WEIGHT_RANGE))
 
 
