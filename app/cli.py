@@ -18,7 +18,7 @@ def cmd_api(args: argparse.Namespace) -> int:
 
     serve(host=args.host, port=args.port, workers=args.workers, store=args.store,
           data_dir=args.data_dir, store_bytes=args.store_bytes or limits.MAX_STORE_BYTES,
-          allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host))
+          allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host), robot=args.robot)
     return 0
 
 
@@ -29,7 +29,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     serve_all(allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host),
               host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
               map_name=args.map, planner_name=args.planner,
-              overrides=core_cli.parse_overrides(args.set))
+              overrides=core_cli.parse_overrides(args.set), robot=args.robot)
     return 0
 
 
@@ -59,6 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
     api.add_argument("--store-bytes", type=int, default=None, metavar="BYTES",
                      help="bytes of posted maps kept (default 512 MiB)")
     api.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
+    core_cli.add_robot_argument(api, "robot profile of requests that name none (default: "
+                                "the preset's, else table-i)")
     api.set_defaults(handler=cmd_api)
 
     serve = sub.add_parser("serve", help="start the 3D playground and the REST API")
@@ -71,6 +73,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="start-up parameter or term-weight override, repeatable")
     serve.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
+    core_cli.add_robot_argument(serve, "robot profile of the playground and of API requests "
+                                "that name none (default: the preset's, else table-i)")
     serve.set_defaults(handler=cmd_serve)
     return parser
 

@@ -16,7 +16,7 @@ from typing import Any
 
 def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int = 8000,
               map_name: str = "moving_00", planner_name: str = "mc-dwa",
-              overrides: dict[str, Any] | None = None,
+              overrides: dict[str, Any] | None = None, robot: str | None = None,
               stop_event: threading.Event | None = None,
               allowed_hosts: list[str] | None = None) -> None:
     """Start the viewer and the API, print both URLs, block until Ctrl-C (or ``stop_event``).
@@ -34,6 +34,8 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
     overrides : dict, optional
         Parameter overrides (field names or term keys) applied at start and kept by
         "reset to paper defaults" (``mcdwa serve --set key=value``).
+    robot : str, optional
+        Robot profile (name or file) of the viewer and of API requests naming none.
     stop_event : threading.Event, optional
         Set it to shut both servers down (tests).
     allowed_hosts : list of str, optional
@@ -52,8 +54,8 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
     viewer_url = f"http://{display_host}:{viewer_port}"
     holder: dict[str, Playground] = {}
     app = create_app(scene_provider=lambda: holder["playground"].scene_dict(),
-                     viewer_url=viewer_url, allowed_hosts=allowed_hosts)
-    playground = Playground(map_name, planner_name, overrides=overrides,
+                     viewer_url=viewer_url, allowed_hosts=allowed_hosts, robot=robot)
+    playground = Playground(map_name, planner_name, overrides=overrides, robot=robot,
                             map_registrar=app.state.maps.add)
     holder["playground"] = playground
     viewer = Viewer(playground, host=host, port=viewer_port)

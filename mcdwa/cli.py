@@ -17,6 +17,7 @@ from mcdwa.astar import NoPathError
 from mcdwa.dwa.params import ParameterError
 from mcdwa.dwa.planners import BENCH_PLANNERS, PLANNER_NAMES, make_planner, planner_names
 from mcdwa.dwa.presets import is_preset_file
+from mcdwa.dwa.robots import robot_names
 from mcdwa.maps.bundled import SPLITS, bundled_maps, resolve_map, split_dir
 from mcdwa.maps.grid import MapError
 
@@ -158,13 +159,24 @@ def _summary(metrics: dict) -> str:
             f"planning {metrics['planning_ms']:.2f} ms/cycle")
 
 
+def add_robot_argument(parser: argparse.ArgumentParser, help_text: str) -> None:
+    """``--robot NAME|file.yaml``: a robot profile (mcdwa/robots/*.yaml or a file)."""
+    parser.add_argument("--robot", default=None, metavar="NAME_OR_YAML",
+                        help=f"robot profile ({', '.join(robot_names())}) or a profile YAML "
+                        f"file: {help_text}")
+
+
+ROBOT_HELP = ("limits, accelerations, radius and control period; the preset's params and "
+              "--set apply on top (default: the preset's robot, else table-i)")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from mcdwa.experiments.sim import simulate
     from mcdwa.maps.formats import load_map
 
     grid = load_map(resolve_map(args.map), **({"resolution": args.resolution}
                                               if args.resolution else {}))
-    planner = make_planner(args.planner, **parse_overrides(args.set))
+    planner = make_planner(args.planner, robot=args.robot, **parse_overrides(args.set))
     start = parse_numbers(args.start, (2, 3), "start") if args.start else grid.start
     goal = parse_numbers(args.goal, (2,), "goal") if args.goal else grid.goal
     if start is None or goal is None:
@@ -173,7 +185,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         start = [*start, 0.0]
     episode = simulate(grid, start, goal, planner, max_steps=args.max_steps, seed=args.seed)
     if args.json:
-        print(json.dumps({"map": grid.name, "planner": planner.name, "seed": args.seed,
+        print(json.dumps({"map": grid.name, "planner": planner.name,
+                          "robot": None if planner.robot is None else planner.robot.name,
+                          "seed": args.seed,
                           "start": list(start), "goal": list(goal), **episode.metrics}))
     else:
         print(f"{planner.name} on {grid.name or args.map}: {_summary(episode.metrics)}")
@@ -240,7 +254,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         map_paths, planners, seeds, overrides=overrides, variants=variants,
         max_steps=args.max_steps, resolution=args.resolution, start_goal=args.start_goal,
         scen_path=args.scen, pairs=args.episodes_per_map, sample_seed=args.sample_seed,
-        min_distance=args.min_distance, keep_trajectories=bool(args.report))
+        min_distance=args.min_distance, keep_trajectories=bool(args.report), robot=args.robot)
     if args.report:  # fail before the run if matplotlib is missing
         from mcdwa.experiments import report
         report.require_matplotlib()
@@ -249,7 +263,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     command = "mcdwa " + shlex.join(args.argv) if args.argv is not None else None
     settings = {"command": command, "maps": [str(p) for p in map_paths],
                 "planners": list(planners), "seeds": list(seeds),
-                "overrides": overrides, "max_steps": args.max_steps,
+                "overrides": overrides, "robot": args.robot, "max_steps": args.max_steps,
                 "reference": reference, "ablate": args.ablate,
                 "start_goal": args.start_goal, "episodes_per_map": args.episodes_per_map,
                 "sample_seed": args.sample_seed, "executor": args.executor}
@@ -287,17 +301,17 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if args.address and args.executor != "ray":
         raise ValueError("--address needs --executor ray")
     if args.evaluate:
-        tuned = make_planner(args.evaluate)  # a preset file (or name)
+        tuned = make_planner(args.evaluate, robot=args.robot)  # a preset file (or name)
         baseline = args.baseline or tuned.name.removesuffix("-tuned")
         planners = parse_planners([baseline, args.evaluate])
-        tasks = make_tasks(maps, planners, seeds, max_steps=args.max_steps)
+        tasks = make_tasks(maps, planners, seeds, max_steps=args.max_steps, robot=args.robot)
         result = run_tasks(tasks, executor=args.executor, workers=args.workers,
                            address=args.address, progress=_bench_progress(args.quiet))
         print(summary_markdown(aggregate(result.rows, planners), paper=False), end="")
         return 0
     if not args.planner:
         raise ValueError("--planner is required (or --evaluate PRESET)")
-    planner = make_planner(args.planner)
+    planner = make_planner(args.planner, robot=args.robot)
     space = (tune.load_space(args.space, planner) if args.space
              else tune.default_space(planner))
     request = tune.TuneRequest(
@@ -305,7 +319,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         objective=tune.Objective.parse(args.objective), space=space,
         out=Path(args.out or f"tune-{planner.name}"), seed=args.sampler_seed,
         max_steps=args.max_steps, executor=args.executor, workers=args.workers,
-        address=args.address, resume=args.resume, halving=args.halving)
+        address=args.address, resume=args.resume, halving=args.halving, robot=args.robot)
     tune.check_request(request)
     began = time.perf_counter()
     finished: list[int] = []  # finished-trial counts seen by the progress callback
@@ -373,6 +387,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="parameter, term weight (KEY is a term key) or term option "
                      "(KEY is <term>.<option>) override, repeatable")
+    add_robot_argument(run, ROBOT_HELP)
     run.add_argument("--max-steps", type=int, default=500)
     run.add_argument("--seed", type=int, default=None)
     run.add_argument("--resolution", type=float, help="cell size for MovingAI .map files, m")
@@ -396,6 +411,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     bench.add_argument("--planners", help=f"comma-separated (default: {','.join(BENCH_PLANNERS)})")
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter or term-weight override for every planner, repeatable")
+    add_robot_argument(bench, "every planner runs on it; " + ROBOT_HELP)
     bench.add_argument("--seeds", default="1",
                        help="N (seeds 0..N-1) or a comma list such as 0,5,7 (default 1: seed "
                        "0); a seed shifts the moving obstacles' phases and, except seed 0, "
@@ -457,6 +473,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                       "MAPS maps, then 3x as many while it stays in the best third; needs "
                       "one metric or a weighted sum")
     tune.add_argument("--space", help="YAML file narrowing or widening the search space")
+    add_robot_argument(tune, "the trials run on it and best.yaml names it; " + ROBOT_HELP)
     tune.add_argument("--out", help="output folder (default tune-<planner>)")
     tune.add_argument("--resume", action="store_true", help="continue the study in --out")
     tune.add_argument("--sampler-seed", type=int, default=0, help="TPE sampler seed")

@@ -81,9 +81,10 @@ def test_space_file_narrows_fixes_and_adds(tmp_path):
 
 
 @pytest.mark.parametrize("body, message", [
-    ("dimensions:\n  warp: [0, 1]\n", "warp: unknown score term 'warp'"),
+    ("dimensions:\n  warp: [0, 1]\n", "unknown parameter 'warp'"),
     ("dimensions:\n  energy: [0, 1]\n", "planner 'dwa' does not use term 'energy'"),
-    ("dimensions:\n  clearance.radius: [0, 1]\n", "term 'clearance' has no option 'radius'"),
+    ("dimensions:\n  clearance.radius: [0, 1]\n", "term clearance has no option 'radius'"),
+        ("dimensions:\n  v_max: [0, 1]\n", "v_max: tune searches term weights"),
     ("dimensions:\n  clearance.measure: [0, 1]\n", "clearance.measure is a choice option"),
     ("dimensions:\n  heading: [3, 1]\n", r"heading: empty or inverted range \[3.0, 1.0\]"),
     ("dimensions:\n  heading: [2, 2]\n", "empty or inverted range"),

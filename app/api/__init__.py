@@ -19,7 +19,8 @@ __all__ = ["MapRegistry", "UnknownMapError", "content_id", "create_app", "serve"
 
 def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
           workers: int = 1, store: str | None = None, data_dir: str | None = None,
-          store_bytes: int = MAX_STORE_BYTES, allowed_hosts: list[str] | None = None) -> None:
+          store_bytes: int = MAX_STORE_BYTES, allowed_hosts: list[str] | None = None,
+          robot: str | None = None) -> None:
     """Run the API on uvicorn until interrupted (blocks).
 
     Parameters
@@ -42,6 +43,8 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
     allowed_hosts : list of str, optional
         Host headers served; None: ``default_allowed_hosts(host)`` (the loopback names
         for a loopback bind, any for 0.0.0.0).
+    robot : str, optional
+        Default robot profile (name or file) of requests that name none.
     """
     import os
 
@@ -59,11 +62,12 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
         open_store(store, data_dir=data_dir, max_bytes=store_bytes)  # fail here, not per worker
         os.environ.update({"MCDWA_STORE": store or "", "MCDWA_DATA_DIR": data_dir or "",
                            "MCDWA_STORE_BYTES": str(store_bytes),
-                           "MCDWA_ALLOWED_HOSTS": ",".join(hosts)})
+                           "MCDWA_ALLOWED_HOSTS": ",".join(hosts),
+                           "MCDWA_ROBOT": str(robot or "")})
         uvicorn.run("app.api.main:create_app_from_env", factory=True, host=host, port=port,
                     workers=workers, log_level="warning")
         return
     if app is None:
         app = create_app(store=open_store(store, data_dir=data_dir, max_bytes=store_bytes),
-                         allowed_hosts=hosts)
+                         allowed_hosts=hosts, robot=robot)
     uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -13,6 +13,7 @@ from fastapi_offline import FastAPIOffline
 from pydantic.json_schema import models_json_schema
 
 from mcdwa import __version__
+from mcdwa.dwa.robots import registered_name
 
 from . import limits
 from .body import BODY_MODELS
@@ -58,7 +59,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                session_capacity: int = DEFAULT_CAPACITY,
                allowed_hosts: Sequence[str] | None = None,
                body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S,
-               step_threads: int = limits.SESSION_STEP_THREADS) -> FastAPI:
+               step_threads: int = limits.SESSION_STEP_THREADS,
+               robot: str | None = None) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -90,6 +92,9 @@ def create_app(*, maps_dir: str | Path | None = None,
         holds the GIL most of the time: on this 2-core machine 4 clients reach about 340
         steps/s with 1 thread and about 230 with one thread per client, which spend the
         difference contending for the GIL (``benchmarks/api_latency.py``).
+    robot : str, optional
+        The robot profile (name or profile file, registered here) of requests that name
+        none (``mcdwa api --robot``); None: the preset's, else Table I.
 
     Returns
     -------
@@ -123,6 +128,7 @@ def create_app(*, maps_dir: str | Path | None = None,
     app.state.scene_provider = scene_provider
     app.state.viewer_url = viewer_url
     app.state.static_dir = STATIC_DIR
+    app.state.default_robot = None if robot is None else registered_name(robot)
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit, timeout_s=body_read_timeout_s)
     if allowed_hosts is not None:
@@ -163,7 +169,8 @@ def create_app_from_env() -> FastAPI:
     processes (``uvicorn app.api.main:create_app_from_env --factory --workers N``):
     ``MCDWA_STORE`` (``redis://...`` or ``memory``; unset: a folder), ``MCDWA_DATA_DIR``
     (the folder's parent; unset: the user's cache folder), ``MCDWA_STORE_BYTES``,
-    ``MCDWA_ALLOWED_HOSTS`` (comma-separated; unset: no Host check)."""
+    ``MCDWA_ALLOWED_HOSTS`` (comma-separated; unset: no Host check), ``MCDWA_ROBOT``
+    (the default robot profile; unset: none)."""
     import os
 
     store = open_store(os.environ.get("MCDWA_STORE") or None,
@@ -171,4 +178,5 @@ def create_app_from_env() -> FastAPI:
                        max_bytes=int(os.environ.get("MCDWA_STORE_BYTES",
                                                     limits.MAX_STORE_BYTES)))
     hosts = os.environ.get("MCDWA_ALLOWED_HOSTS")
-    return create_app(store=store, allowed_hosts=hosts.split(",") if hosts else None)
+    return create_app(store=store, allowed_hosts=hosts.split(",") if hosts else None,
+                      robot=os.environ.get("MCDWA_ROBOT") or None)

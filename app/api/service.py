@@ -296,10 +296,11 @@ def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
             "spacing": max(grid.resolution, MIN_SPACING)}
 
 
-def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+def run_step(registry: MapRegistry, parsed: Parsed, *,
+             default_robot: str | None = None) -> dict[str, Any]:
     """One Planner.step; returns Decision.to_dict plus map_id, fallback, planned_path."""
     request: StepRequest = parsed.body
-    planner = build_planner(request.planner, request.params, request.robot)
+    planner = build_planner(request.planner, request.params, request.robot or default_robot)
     check_work(planner.params, dumped=request.include_candidates and request.include_rollouts)
     map_id, grid = resolve_map(registry, parsed)
     state = np.asarray(request.state, dtype=float)
@@ -336,10 +337,10 @@ def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.nd
 
 
 # -------------------------------------------------------------- sessions
-def create_session(registry: MapRegistry, sessions: SessionStore,
-                   parsed: Parsed) -> dict[str, Any]:
+def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed, *,
+                   default_robot: str | None = None) -> dict[str, Any]:
     request: SessionCreate = parsed.body
-    planner = build_planner(request.planner, request.params, request.robot)
+    planner = build_planner(request.planner, request.params, request.robot or default_robot)
     check_work(planner.params)
     map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
@@ -413,9 +414,10 @@ def session_goal(sessions: SessionStore, session_id: str,
         return session.info()
 
 
-def run_simulate(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+def run_simulate(registry: MapRegistry, parsed: Parsed, *,
+                 default_robot: str | None = None) -> dict[str, Any]:
     request: SimulateRequest = parsed.body
-    planner = build_planner(request.planner, request.params, request.robot)
+    planner = build_planner(request.planner, request.params, request.robot or default_robot)
     check_work(planner.params, sim_steps=request.max_steps)
     map_id, grid = resolve_map(registry, parsed)
     path = followed_path(grid, request.path, _inflation(planner.params))

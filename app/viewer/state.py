@@ -45,7 +45,7 @@ from mcdwa.dwa.presets import (
     preset_to_yaml,
     register_preset,
 )
-from mcdwa.dwa.robots import ROBOTS, RobotProfile, load_robot, register_robot
+from mcdwa.dwa.robots import RobotProfile, registered_name
 from mcdwa.dwa.space import PARAMETERS, FieldKey, OptionKey
 from mcdwa.experiments.sim import RUNNING, Simulation, check_max_steps, check_point
 from mcdwa.maps.bundled import bundled_maps, resolve_map
@@ -333,7 +333,7 @@ class Playground:
         self.map_registrar = map_registrar
         self._max_steps = check_max_steps(max_steps)
         self.planner_name = planner_name
-        self.robot_name: str | None = None if robot is None else _registered_robot(robot)
+        self.robot_name: str | None = None if robot is None else registered_name(robot)
         self.planner = make_planner(planner_name, robot=self.robot_name, **(overrides or {}))
         # typed values (a command line gives strings), so /scene carries numbers
         self.base_overrides: dict[str, Any] = {k: self.param_value(k) for k in overrides or {}}
@@ -475,7 +475,7 @@ class Playground:
             An unknown profile, or an override that does not fit the new limits (named);
             nothing changes.
         """
-        name = None if robot is None else _registered_robot(robot)
+        name = None if robot is None else registered_name(robot)
         planner = make_planner(self.planner_name, robot=name, **self.overrides)
         ghosts = {key: make_planner(key, robot=name, **self._shared_overrides())
                   for key in self.ghosts}
@@ -751,17 +751,6 @@ def _kept_on_switch(name: str, used: Mapping[str, float]) -> bool:
     if isinstance(key, OptionKey):
         return key.term.key in used
     return isinstance(key, FieldKey)
-
-
-def _registered_robot(robot: str | Path | RobotProfile) -> str:
-    """The registered name of a robot profile (a file's profile is registered first)."""
-    if isinstance(robot, str) and robot in ROBOTS:
-        return robot
-    profile = load_robot(robot)
-    if ROBOTS.get(profile.name) not in (None, profile):
-        profile = replace(profile, name=f"{profile.name}-loaded")
-    register_robot(profile)
-    return profile.name
 
 
 def _plain(value: Any) -> Any:

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
@@ -319,6 +319,20 @@ def load_robot(robot: str | os.PathLike | RobotProfile | Mapping[str, Any],
         return load_robot_file(path)
     raise RobotError(f"unknown robot {robot!r}; known: {', '.join(_ROBOTS)}, or a robot "
                      "profile file path ending in .yaml")
+
+
+def registered_name(robot: str | os.PathLike | RobotProfile) -> str:
+    """The registered name of a robot profile; a profile from a file (or built in code) is
+    registered first, with ``-loaded`` appended when a different profile has its name.
+
+    For surfaces that pass a robot on by name (the viewer's scene, the API's default)."""
+    if isinstance(robot, str) and robot in _ROBOTS:
+        return robot
+    profile = load_robot(robot)
+    if _ROBOTS.get(profile.name) not in (None, profile):
+        profile = replace(profile, name=f"{profile.name}-loaded")
+    register_robot(profile)
+    return profile.name
 
 
 def _load_shipped() -> None:

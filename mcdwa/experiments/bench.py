@@ -109,6 +109,9 @@ class MapTask:
         Return each episode's executed positions (for the report).
     variants : tuple of PlannerVariant
         How the labels in ``planners`` that are not presets are built.
+    robot : str or None
+        Robot profile name or file every planner runs on (None: each preset's, else
+        Table I).
     """
 
     index: int
@@ -125,6 +128,7 @@ class MapTask:
     min_distance: float | None = None
     keep_trajectories: bool = False
     variants: tuple[PlannerVariant, ...] = ()
+    robot: str | None = None
 
 
 @dataclass
@@ -182,14 +186,15 @@ def map_category(name: str) -> str:
 
 
 def build_planner(label: str, overrides: dict[str, Any],
-                  variants: Sequence[PlannerVariant] = ()) -> Planner:
+                  variants: Sequence[PlannerVariant] = (), *,
+                  robot: str | None = None) -> Planner:
     """The planner of a row label: a variant's base with its changes, else the preset itself,
-    with the run's ``overrides``, named ``label``."""
+    on ``robot`` with the run's ``overrides``, named ``label``."""
     variant = next((v for v in variants if v.label == label), None)
     if variant is None:
-        return replace(make_planner(label, **overrides), name=label)
-    return replace(make_planner(variant.base, **{**overrides, **dict(variant.changes)}),
-                   name=label)
+        return replace(make_planner(label, robot=robot, **overrides), name=label)
+    return replace(make_planner(variant.base, robot=robot,
+                                **{**overrides, **dict(variant.changes)}), name=label)
 
 
 def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
@@ -210,7 +215,7 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
     **options
         Other :class:`MapTask` fields (``max_steps``, ``resolution``,
         ``start_goal``, ``scen_path``, ``pairs``, ``sample_seed``,
-        ``min_distance``, ``keep_trajectories``).
+        ``min_distance``, ``keep_trajectories``, ``robot``).
 
     Returns
     -------
@@ -218,7 +223,8 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
     """
     overrides = dict(overrides or {})
     for name in planners:
-        build_planner(name, overrides, variants)  # raises ParameterError on a bad override
+        # raises ParameterError on a bad override or robot
+        build_planner(name, overrides, variants, robot=options.get("robot"))
     if options.get("start_goal", "auto") not in START_GOAL_SOURCES:
         raise ValueError(f"start_goal must be one of {', '.join(START_GOAL_SOURCES)}, "
                          f"got {options['start_goal']!r}")
@@ -277,7 +283,8 @@ def run_map_task(task: MapTask) -> MapResult:
     path = Path(task.map_path)
     overrides = dict(task.overrides)
     # a planner is labelled as the run names it (a preset name or a preset file path)
-    planners = [build_planner(label, overrides, task.variants) for label in task.planners]
+    planners = [build_planner(label, overrides, task.variants, robot=task.robot)
+                for label in task.planners]
     result = MapResult(task.index, [])
     try:
         grid = load_map(path, **({"resolution": task.resolution}

@@ -33,6 +33,7 @@ from mcdwa.dwa.params import ParameterError, check_weight
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import save_preset
 from mcdwa.dwa.registry import TERMS
+from mcdwa.dwa.space import PARAMETERS, OptionKey, WeightKey
 from mcdwa.experiments.aggregate import aggregate
 from mcdwa.experiments.bench import make_tasks, run_tasks
 
@@ -128,20 +129,20 @@ def load_space(path: str | Path, planner: Planner) -> list[Dimension]:
 
 def _check_key(source: Path, planner: Planner, key: str):
     """The Option of ``term.option`` (None for a weight), after checking the key."""
-    term, _, option_name = key.partition(".")
+    try:
+        resolved = PARAMETERS.resolve(key)
+    except ParameterError as error:  # the one message of an unknown key
+        raise TuneError(f"--space {source}: {error}") from None
+    if not isinstance(resolved, (WeightKey, OptionKey)):
+        raise TuneError(f"--space {source}: {key}: tune searches term weights and numeric "
+                        "term options, not parameter fields (fix those with --set)")
     used = [use.term for use in planner.terms]
-    if term not in TERMS:
-        raise TuneError(f"--space {source}: {key}: unknown score term {term!r}")
-    if term not in used:
+    if resolved.term.key not in used:
         raise TuneError(f"--space {source}: {key}: planner {planner.name!r} does not use "
-                        f"term {term!r}; its terms: {', '.join(used)}")
-    if not option_name:
+                        f"term {resolved.term.key!r}; its terms: {', '.join(used)}")
+    if isinstance(resolved, WeightKey):
         return None
-    options = {option.name: option for option in TERMS[term].options}
-    if option_name not in options:
-        raise TuneError(f"--space {source}: {key}: term {term!r} has no option "
-                        f"{option_name!r}; its options: {', '.join(options) or '(none)'}")
-    option = options[option_name]
+    option = resolved.option
     if option.kind not in ("float", "int"):
         raise TuneError(f"--space {source}: {key} is a {option.kind} option, not a number")
     return option
@@ -278,10 +279,11 @@ class TuneRequest:
     address: str | None = None
     resume: bool = False
     halving: int = 0  # successive halving: maps in the first rung (0: off)
+    robot: str | None = None  # robot profile name or file (None: the preset's, else Table I)
 
     def identity(self) -> dict[str, Any]:
         """What a resumed study must share with the stored one."""
-        return {"planner": self.planner, "objective": str(self.objective),
+        return {"planner": self.planner, "robot": self.robot, "objective": str(self.objective),
                 "space": {d.key: d.to_dict() for d in self.space},
                 "maps": [p.name for p in self.maps], "seeds": list(self.seeds),
                 "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving}
@@ -300,7 +302,7 @@ def check_request(request: TuneRequest) -> None:
                             f"list {str(request.objective)!r}: give one metric or a weighted "
                             "sum such as 'success,-0.0001*TS'")
     for dimension in request.space:
-        if dimension.key in TERMS:
+        if isinstance(PARAMETERS.resolve(dimension.key), WeightKey):
             check_weight(dimension.key, dimension.low)
             check_weight(dimension.key, dimension.high)
 
@@ -336,16 +338,15 @@ def open_study(request: TuneRequest):
     study = optuna.create_study(study_name=STUDY_NAME, storage=storage, sampler=sampler,
                                 pruner=pruner, directions=request.objective.directions)
     study.set_user_attr("identity", identity)
-    base = make_planner(request.planner)
+    base = make_planner(request.planner, robot=request.robot)
     defaults = {d.key: _current_value(base, d.key) for d in request.space}
     study.enqueue_trial({k: v for k, v in defaults.items() if v is not None},
                         user_attrs={"default": True})  # trial 0: the untuned preset
     return study
 
 
-def _current_value(planner: Planner, key: str) -> float | None:
-    value = planner.value(key) if "." in key else planner.weights.get(key)
-    return None if value is None else float(value)
+def _current_value(planner: Planner, key: str) -> float:
+    return float(PARAMETERS.get(planner, key))
 
 
 def suggest(trial, space: Sequence[Dimension]) -> dict[str, float]:
@@ -370,7 +371,7 @@ def evaluate_planner(planner: str, overrides: dict[str, Any], request: TuneReque
             raise Interrupted("stop requested")
 
     tasks = make_tasks(request.maps if maps is None else maps, (planner,), request.seeds,
-                       overrides=overrides, max_steps=request.max_steps)
+                       overrides=overrides, max_steps=request.max_steps, robot=request.robot)
     return run_tasks(tasks, executor=request.executor, workers=request.workers,
                      address=request.address, progress=check_stop).rows
 
@@ -509,7 +510,7 @@ def write_outputs(study, request: TuneRequest) -> dict[str, Path]:
     best = best_trial(study, request.objective)
     files: dict[str, Path] = {}
     if best is not None:
-        base = make_planner(request.planner)
+        base = make_planner(request.planner, robot=request.robot)
         preset = base.with_params(**best.params).to_preset(
             name=f"{base.name}-tuned",
             description=f"{base.description} [tuned by mcdwa tune: trial {best.number}, "

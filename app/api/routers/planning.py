@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Annotated
 
 from fastapi import APIRouter, Request
@@ -30,6 +31,11 @@ def bounded(request: Request, kind: str, fn, body):
     return state.work.run(state.time_limits[kind], f"{kind}_time_limit_s", fn, state.maps, body)
 
 
+def with_robot(request: Request, fn):
+    """``fn`` with the app's default robot (``mcdwa api --robot``) for bodies naming none."""
+    return functools.partial(fn, default_robot=request.app.state.default_robot)
+
+
 @router.post("/plan", response_model=PlanResponse, responses=_ERRORS,
              openapi_extra=request_body(PlanRequest),
              summary="Global path (A* / Dijkstra on the inflated grid, smoothed)")
@@ -49,7 +55,7 @@ def step(request: Request, body: Annotated[Parsed, json_body(StepRequest)]) -> d
     obstacles=obstacles, history=history).to_dict(...)`. With `include_candidates`,
     every candidate's control, total, admissibility, rejecting constraint and each term's
     raw / normalised / weighted value (and rollouts with `include_rollouts`)."""
-    return bounded(request, "plan", run_step, body)
+    return bounded(request, "plan", with_robot(request, run_step), body)
 
 
 @router.post("/simulate", response_model=SimulateResponse, responses=_ERRORS,
@@ -59,4 +65,4 @@ def simulate(request: Request,
              body: Annotated[Parsed, json_body(SimulateRequest)]) -> dict:
     """`mcdwa.simulate` on the map with the map's moving obstacles (seeded phases);
     ends on goal, collision, stuck or max_steps."""
-    return bounded(request, "simulate", run_simulate, body)
+    return bounded(request, "simulate", with_robot(request, run_simulate), body)

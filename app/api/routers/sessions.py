@@ -18,6 +18,7 @@ from ..models import (
     SessionStepResponse,
 )
 from ..service import create_session, session_goal, session_step
+from .planning import with_robot
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 
@@ -53,7 +54,8 @@ def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -
     """Answers with the session id and the planned path (polyline vertices). The server
     keeps the path, the command history and the obstacle tracks."""
     state = request.app.state
-    return _bounded(request, create_session, state.maps, state.sessions, body)
+    return _bounded(request, with_robot(request, create_session), state.maps, state.sessions,
+                    body)
 
 
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
