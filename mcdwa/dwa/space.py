@@ -288,7 +288,7 @@ def unknown_key_message(key: Any, known: Iterable[str],
     text = f"unknown parameter {key!r}"
     known = list(known)
     hint = ("a key is a parameter field, a score term (its weight), <term>.<option> or "
-            f"{WEIGHTS_KEY} (GET /planners and parameter_specs() list them)")
+            f"{WEIGHTS_KEY} (GET /planners and mcdwa.parameter_specs() list them)")
     if not isinstance(key, str):
         return f"{text}; {hint}"
     parts = split_option_key(key)
@@ -299,8 +299,9 @@ def unknown_key_message(key: Any, known: Iterable[str],
         return (f"{text}: term {parts[0]} has no option {parts[1]!r} (its options: "
                 f"{', '.join(names) or 'none'}){maybe}")
     close = difflib.get_close_matches(key, known, n=CLOSE_MATCHES)
-    maybe = f"; did you mean {', '.join(close)}?" if close else ""
-    return f"{text}{maybe}; {hint}"
+    if close:
+        return f"{text}; did you mean {' or '.join(close)}? A {hint[2:]}"
+    return f"{text}; {hint}"
 
 
 #: The parameter space over the live term registry (stateless: it reads the registry).
