@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -160,17 +161,17 @@ GOOD = robot_to_yaml(load_robot("turtlebot3"))
     (GOOD.replace("robot_radius: 0.22", "footprint: [[1, 1], [2, 1], [2, 2]]"),
      r"\(0, 0\) is not inside it"),
     (GOOD.replace("robot_radius: 0.22", "footprint: [[0.2, 0.2], [-0.2, 0.2], [0, -0.2]]\n"
-                  "footprint_padding: -0.1"), r"footprint_padding = -0.1 m is outside \[0, 1.0\]"),
+                  "footprint_padding: -0.1"),
+     r"footprint_padding = -0.1 m is outside \[0.0, 1.0\]"),
     (GOOD.replace("robot_radius: 0.22", "footprint: [[5, 5], [-5, 5], [-5, -5], [5, -5]]"),
      r"circumscribed radius: robot_radius = 7.07\d* m is outside \[0.01, 5.0\]"),
     ("name: [x\n", "not valid YAML"),
 ])
 def test_bad_profile_files_name_the_file_key_and_range(tmp_path, text, message):
-    path = tmp_path / "bad.yaml"
-    path.write_text(text)
-    with pytest.raises(RobotError, match=message) as caught:
-        load_robot(path)
-    assert str(caught.value).startswith(str(path))
+    (tmp_path / "bad.yaml").write_text(text)
+    error = str(pytest.raises(RobotError, load_robot, tmp_path / "bad.yaml").value)
+    assert re.search(message, error), error
+    assert error.startswith(f"{tmp_path / 'bad.yaml'}")  # names the file
 
 
 def test_unknown_robot_and_missing_file():

@@ -24,7 +24,6 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -33,6 +32,13 @@ import numpy as np
 import yaml
 
 import mcdwa.dwa.terms  # noqa: F401  (registers the built-in terms the presets use)
+from mcdwa.dwa.datafiles import (
+    check_keys,
+    parse_yaml,
+    read_text,
+    register_named,
+    shipped_files,
+)
 from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.registry import CycleContext, get_term
 from mcdwa.dwa.robots import ROBOTS, load_robot
@@ -169,14 +175,7 @@ class Preset:
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "") -> Preset:
         """Validate a preset mapping; PresetError names ``source``, the key and the range."""
-        where = f"{source}: " if source else "preset: "
-        if not isinstance(data, Mapping):
-            raise PresetError(f"{where}a preset must be a mapping with keys "
-                              f"{', '.join(PRESET_KEYS)}; got {type(data).__name__}")
-        unknown = [str(key) for key in data if key not in PRESET_KEYS]
-        if unknown:
-            raise PresetError(f"{where}unknown key {unknown[0]!r}; allowed: "
-                              f"{', '.join(PRESET_KEYS)}")
+        where = check_keys(data, PRESET_KEYS, source, "preset", PresetError)
         name = data.get("name") or (Path(source).stem if source else "")
         description = data.get("description") or ""
         for key, value in (("name", name), ("description", description)):
@@ -244,26 +243,12 @@ def _term_use(entry: Any, where: str) -> TermUse:
 
 def load_preset(path: str | os.PathLike) -> Preset:
     """Read a preset YAML file; PresetError names the file and what is wrong."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PresetError(f"{path}: cannot read preset file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise PresetError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return preset_from_yaml(text, source=str(path))
+    return preset_from_yaml(read_text(path, "preset file", PresetError), source=str(path))
 
 
 def preset_from_yaml(text: str, *, source: str = "<string>") -> Preset:
     """Parse a preset from YAML text (``yaml.safe_load``)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise PresetError(f"{source}{line}: not valid YAML: "
-                          f"{getattr(exc, 'problem', None) or exc}") from None
-    return Preset.from_dict(data, source=source)
+    return Preset.from_dict(parse_yaml(text, source, PresetError), source=source)
 
 
 def preset_to_yaml(preset: Preset) -> str:
@@ -290,18 +275,12 @@ PRESETS: Mapping[str, Preset] = MappingProxyType(_PRESETS)
 
 def register_preset(preset: Preset) -> Preset:
     """Make a preset available by name wherever a planner name is taken."""
-    if not isinstance(preset, Preset):
-        raise TypeError(f"register_preset expects a Preset, got {type(preset).__name__}")
-    _PRESETS[preset.name] = preset
-    return preset
+    return register_named(_PRESETS, preset, Preset, "register_preset")
 
 
 def _load_shipped() -> None:
-    folder = resources.files("mcdwa") / "presets"
-    for name in SHIPPED_PRESETS:
-        entry = folder / f"{name}.yaml"
-        register_preset(preset_from_yaml(entry.read_text(encoding="utf-8"),
-                                         source=f"mcdwa/presets/{name}.yaml"))
+    for text, source in shipped_files("presets", SHIPPED_PRESETS):
+        register_preset(preset_from_yaml(text, source=source))
 
 
 # The paper's Table II compares the first five; "mc-dwa-literal" is MC-DWA read literally;

@@ -29,11 +29,9 @@ disc: ``robot_radius`` is set to that radius.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -41,7 +39,14 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mcdwa.dwa.params import ParameterError, Params
+from mcdwa.dwa.datafiles import (
+    check_keys,
+    parse_yaml,
+    read_text,
+    register_named,
+    shipped_files,
+)
+from mcdwa.dwa.params import ParameterError, Params, coerce
 from mcdwa.dwa.space import PARAMETERS
 
 #: The Params fields a profile must give (plus robot_radius or footprint).
@@ -52,6 +57,7 @@ ROBOT_KEYS = ("name", "description", "reference", *ROBOT_FIELDS, "robot_radius",
 ROBOT_SUFFIXES = (".yaml", ".yml")
 MAX_FOOTPRINT_VERTICES = 64
 MAX_PADDING = 1.0  # m
+PADDING_SPEC = {"kind": "float", "min": 0.0, "max": MAX_PADDING, "unit": "m"}
 SHIPPED_ROBOTS = ("table-i", "jackal-barn", "turtlebot3")
 DEFAULT_ROBOT = "table-i"
 
@@ -116,29 +122,10 @@ class RobotProfile:
         """Params defaults with this profile's fields."""
         return Params().replace(**self.params)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The YAML/JSON form (the keys of a profile file)."""
-        out: dict[str, Any] = {"name": self.name, "description": self.description,
-                               "reference": self.reference}
-        out.update({key: self.params[key] for key in ROBOT_FIELDS})
-        if self.footprint is None:
-            out["robot_radius"] = self.params["robot_radius"]
-        else:
-            out["footprint"] = [list(point) for point in self.footprint]
-            out["footprint_padding"] = self.footprint_padding
-        return out
-
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "") -> RobotProfile:
         """Validate a profile mapping; RobotError names ``source``, the key and the range."""
-        where = f"{source}: " if source else "robot profile: "
-        if not isinstance(data, Mapping):
-            raise RobotError(f"{where}a robot profile must be a mapping with keys "
-                             f"{', '.join(ROBOT_KEYS)}; got {type(data).__name__}")
-        unknown = [str(key) for key in data if key not in ROBOT_KEYS]
-        if unknown:
-            raise RobotError(f"{where}unknown key {unknown[0]!r}; allowed: "
-                             f"{', '.join(ROBOT_KEYS)}")
+        where = check_keys(data, ROBOT_KEYS, source, "robot profile", RobotError)
         texts = {}
         for key in ("name", "description", "reference"):
             value = data.get(key) or ""
@@ -192,6 +179,18 @@ class RobotProfile:
                    else tuple((float(x), float(y)) for x, y in footprint),
                    footprint_padding=padding, source=source)
 
+    def to_dict(self) -> dict[str, Any]:
+        """The YAML/JSON form (the keys of a profile file)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description,
+                               "reference": self.reference}
+        out.update({key: self.params[key] for key in ROBOT_FIELDS})
+        if self.footprint is None:
+            out["robot_radius"] = self.params["robot_radius"]
+        else:
+            out["footprint"] = [list(point) for point in self.footprint]
+            out["footprint_padding"] = self.footprint_padding
+        return out
+
 
 def _footprint(value: Any, where: str) -> np.ndarray:
     allowed = (f"a list of 3..{MAX_FOOTPRINT_VERTICES} [x, y] vertices in metres, a convex "
@@ -219,17 +218,10 @@ def _footprint(value: Any, where: str) -> np.ndarray:
 
 
 def _padding(value: Any, where: str) -> float:
-    if isinstance(value, bool):
-        raise RobotError(f"{where}footprint_padding = {value!r} must be a number in "
-                         f"[0, {MAX_PADDING}] m")
     try:
-        padding = float(value)
-    except (TypeError, ValueError):
-        raise RobotError(f"{where}footprint_padding = {value!r} is not a number in "
-                         f"[0, {MAX_PADDING}] m") from None
-    if not (math.isfinite(padding) and 0.0 <= padding <= MAX_PADDING):
-        raise RobotError(f"{where}footprint_padding = {value!r} m is outside [0, {MAX_PADDING}]")
-    return padding
+        return float(coerce("footprint_padding", value, PADDING_SPEC))
+    except ParameterError as exc:
+        raise RobotError(f"{where}{exc}") from None
 
 
 def _inscribed(polygon: np.ndarray) -> float:
@@ -244,26 +236,12 @@ def _inscribed(polygon: np.ndarray) -> float:
 # ------------------------------------------------------------------ files and registry
 def robot_from_yaml(text: str, *, source: str = "<string>") -> RobotProfile:
     """Parse a profile from YAML text (``yaml.safe_load``)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise RobotError(f"{source}{line}: not valid YAML: "
-                         f"{getattr(exc, 'problem', None) or exc}") from None
-    return RobotProfile.from_dict(data, source=source)
+    return RobotProfile.from_dict(parse_yaml(text, source, RobotError), source=source)
 
 
 def load_robot_file(path: str | os.PathLike) -> RobotProfile:
     """Read a profile YAML file; RobotError names the file and what is wrong."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise RobotError(f"{path}: cannot read robot profile ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise RobotError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return robot_from_yaml(text, source=str(path))
+    return robot_from_yaml(read_text(path, "robot profile", RobotError), source=str(path))
 
 
 def robot_to_yaml(profile: RobotProfile) -> str:
@@ -278,10 +256,7 @@ ROBOTS: Mapping[str, RobotProfile] = MappingProxyType(_ROBOTS)
 
 def register_robot(profile: RobotProfile) -> RobotProfile:
     """Make a profile available by name wherever a robot name is taken."""
-    if not isinstance(profile, RobotProfile):
-        raise TypeError(f"register_robot expects a RobotProfile, got {type(profile).__name__}")
-    _ROBOTS[profile.name] = profile
-    return profile
+    return register_named(_ROBOTS, profile, RobotProfile, "register_robot")
 
 
 def robot_names() -> tuple[str, ...]:
@@ -336,11 +311,8 @@ def registered_name(robot: str | os.PathLike | RobotProfile) -> str:
 
 
 def _load_shipped() -> None:
-    folder = resources.files("mcdwa") / "robots"
-    for name in SHIPPED_ROBOTS:
-        entry = folder / f"{name}.yaml"
-        register_robot(robot_from_yaml(entry.read_text(encoding="utf-8"),
-                                       source=f"mcdwa/robots/{name}.yaml"))
+    for text, source in shipped_files("robots", SHIPPED_ROBOTS):
+        register_robot(robot_from_yaml(text, source=source))
 
 
 _load_shipped()
