@@ -246,3 +246,43 @@ def test_viewer_state_switches_robot_and_scene_names_it():
     with pytest.raises(RobotError, match="unknown robot"):
         playground.set_robot("r2d2")
     assert playground.planner.robot.name == "turtlebot3"
+
+
+def test_tune_runs_on_the_robot_and_best_yaml_names_it(tmp_path, capsys):
+    pytest.importorskip("optuna", reason="Optuna is not installed")
+    from mcdwa.dwa.presets import save_preset
+    from mcdwa.maps.bundled import bundled_maps
+
+    small = save_preset(make_planner("dwa", **SMALL).to_preset(name="dwa-small"),
+                        tmp_path / "dwa-small.yaml")
+    argv = ["tune", "--planner", str(small), "--maps", str(bundled_maps()["trap_00"]),
+            "--trials", "1", "--max-steps", "5", "--workers", "1", "--quiet",
+            "--out", str(tmp_path / "out"), "--robot", "turtlebot3"]
+    assert main(argv) == 0
+    best = load_preset(tmp_path / "out" / "best.yaml")
+    assert best.robot == "turtlebot3" and "v_max" not in best.params
+    assert make_planner(best).params.v_max == 0.26
+    capsys.readouterr()
+    assert main([*argv[:-1], "jackal-barn", "--resume"]) == 2  # another robot: not resumed
+    assert "robot: stored 'turtlebot3', now 'jackal-barn'" in capsys.readouterr().err
+
+
+def test_serve_and_api_take_robot():
+    from app.cli import build_parser
+
+    for command in ("serve", "api"):
+        assert build_parser().parse_args([command, "--robot", "jackal-barn"]).robot == \
+            "jackal-barn"
+
+
+def test_an_uploaded_preset_cannot_make_the_server_read_a_file(tmp_path):
+    (tmp_path / "bot.yaml").write_text(GOOD)
+    text = f"name: up\nrobot: {tmp_path / 'bot.yaml'}\nterms:\n  - {{term: heading}}\n"
+    assert preset_from_yaml(text).robot == str(tmp_path / "bot.yaml")  # a local file: fine
+    with pytest.raises(ParameterError, match="is not a registered robot profile"):
+        preset_from_yaml(text, robot_files=False)
+    playground = Playground("moving_00", "dwa", overrides=SMALL)
+    with pytest.raises(ParameterError, match="is not a registered robot profile"):
+        playground.load_preset_yaml(text, "up.yaml")
+    assert preset_from_yaml(text.replace(str(tmp_path / "bot.yaml"), "turtlebot3"),
+                            robot_files=False).robot == "turtlebot3"

@@ -153,7 +153,8 @@ def build_planner(planner: str | PresetIn, overrides: dict[str, Any],
             raise ApiError(422, ["body", "planner", "robot"], unknown_robot(planner.robot),
                            "unknown_robot")
         try:
-            preset = Preset.from_dict(planner.model_dump(exclude_none=True), source="planner")
+            preset = Preset.from_dict(planner.model_dump(exclude_none=True), source="planner",
+                                      robot_files=False)
         except ParameterError as exc:
             raise ApiError(422, ["body", "planner"], str(exc), "parameter_error") from None
         planner_key: Any = json.dumps(preset.to_dict(), sort_keys=True)  # hashable

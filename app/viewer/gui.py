@@ -436,6 +436,7 @@ class Gui:
         viewer.set_playing(False)
         self.settings.frozen_step, self.settings.pinned = None, None
         viewer.load_map(lesson.map_name)
+        pg.set_robot(None)  # the lessons are written for the paper's Table I robot
         pg.set_planner(lesson.planner)
         pg.reset_params()
         pg.set_compare(lesson.compare)

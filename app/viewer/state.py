@@ -443,7 +443,7 @@ class Playground:
         """Register an uploaded preset file and run it as it is (its parameters replace the
         sliders' overrides); a shipped preset's name gets ``-loaded`` appended. Returns
         the planner name. Raises PresetError naming the file and the key."""
-        preset = preset_from_yaml(text, source=source)
+        preset = preset_from_yaml(text, source=source, robot_files=False)  # an upload
         if preset.name in SHIPPED_PRESETS:
             preset = replace(preset, name=f"{preset.name}-loaded")
         register_preset(preset)

@@ -173,8 +173,11 @@ class Preset:
         return out
 
     @classmethod
-    def from_dict(cls, data: Any, *, source: str = "") -> Preset:
-        """Validate a preset mapping; PresetError names ``source``, the key and the range."""
+    def from_dict(cls, data: Any, *, source: str = "", robot_files: bool = True) -> Preset:
+        """Validate a preset mapping; PresetError names ``source``, the key and the range.
+
+        ``robot_files=False`` refuses a ``robot`` that is not a registered profile name (a
+        preset uploaded to a server must not make it read a file of the server's)."""
         where = check_keys(data, PRESET_KEYS, source, "preset", PresetError)
         name = data.get("name") or (Path(source).stem if source else "")
         description = data.get("description") or ""
@@ -193,6 +196,9 @@ class Preset:
             if not isinstance(robot, str) or not robot:
                 raise PresetError(f"{where}robot must be a robot profile name or file, got "
                                   f"{robot!r}")
+            if not robot_files and robot not in ROBOTS:
+                raise PresetError(f"{where}robot {robot!r} is not a registered robot profile; "
+                                  f"known: {', '.join(ROBOTS)} (no files here)")
             folder = Path(source).parent if source and Path(source).is_file() else None
             try:
                 profile = load_robot(robot, relative_to=folder)
@@ -246,9 +252,11 @@ def load_preset(path: str | os.PathLike) -> Preset:
     return preset_from_yaml(read_text(path, "preset file", PresetError), source=str(path))
 
 
-def preset_from_yaml(text: str, *, source: str = "<string>") -> Preset:
-    """Parse a preset from YAML text (``yaml.safe_load``)."""
-    return Preset.from_dict(parse_yaml(text, source, PresetError), source=source)
+def preset_from_yaml(text: str, *, source: str = "<string>", robot_files: bool = True) -> Preset:
+    """Parse a preset from YAML text (``yaml.safe_load``); ``robot_files`` as for
+    :meth:`Preset.from_dict`."""
+    return Preset.from_dict(parse_yaml(text, source, PresetError), source=source,
+                            robot_files=robot_files)
 
 
 def preset_to_yaml(preset: Preset) -> str:
