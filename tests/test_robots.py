@@ -199,11 +199,15 @@ def test_bench_runs_every_planner_on_the_robot():
     from mcdwa.experiments.bench import make_tasks, run_map_task
     from mcdwa.maps.bundled import resolve_map
 
-    (task,) = make_tasks([resolve_map("dense_00")], ["dwa"], [0], max_steps=3,
-                         robot="turtlebot3")
-    assert task.robot == "turtlebot3"
-    (row,) = run_map_task(task).rows
-    assert row["reason"] == "max_steps"  # 3 steps of 0.05 s at <= 0.26 m/s
+    rows = {}
+    for robot in ("table-i", "turtlebot3"):
+        (task,) = make_tasks([resolve_map("dense_00")], ["dwa"], [0], max_steps=30,
+                             robot=robot)
+        assert task.robot == robot
+        (rows[robot],) = run_map_task(task).rows
+    # straight at full acceleration: Table I gains 0.4 m/s² x 0.1 s = 0.04 m/s a period
+    assert rows["table-i"]["PL"] == pytest.approx(0.1 * 0.04 * sum(range(1, 31)))
+    assert rows["turtlebot3"]["PL"] == pytest.approx(0.05 * (0.125 + 0.25 + 28 * 0.26))
 
 
 def test_rest_accepts_a_registered_robot_only():
@@ -286,3 +290,20 @@ def test_an_uploaded_preset_cannot_make_the_server_read_a_file(tmp_path):
         playground.load_preset_yaml(text, "up.yaml")
     assert preset_from_yaml(text.replace(str(tmp_path / "bot.yaml"), "turtlebot3"),
                             robot_files=False).robot == "turtlebot3"
+
+
+def test_bench_cli_robot_reaches_the_rows_and_the_settings(tmp_path, capsys):
+    from mcdwa.maps.bundled import bundled_maps
+
+    out = tmp_path / "bench"
+    assert main(["bench", "--maps", str(bundled_maps()["dense_00"]), "--planners", "dwa",
+                 "--robot", "turtlebot3", "--max-steps", "30", "--workers", "1", "--quiet",
+                 "--out", str(out), "--json"]) == 0
+    capsys.readouterr()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["robot"] == "turtlebot3"
+    (row,) = json.loads((out / "episodes.json").read_text())
+    # dwa from rest on an open start goes straight at full speed: 30 periods of 0.05 s at
+    # 0.125, 0.25 (2.5 m/s² x 0.05 s a period), then 28 x 0.26 m/s
+    assert row["reason"] == "max_steps"
+    assert row["PL"] == pytest.approx(0.05 * (0.125 + 0.25 + 28 * 0.26))
