@@ -307,3 +307,22 @@ def test_bench_cli_robot_reaches_the_rows_and_the_settings(tmp_path, capsys):
     # 0.125, 0.25 (2.5 m/s² x 0.05 s a period), then 28 x 0.26 m/s
     assert row["reason"] == "max_steps"
     assert row["PL"] == pytest.approx(0.05 * (0.125 + 0.25 + 28 * 0.26))
+
+
+def test_viewer_robot_dropdown_switches_the_profile():
+    pytest.importorskip("viser")
+    from app.viewer.viewer import Viewer
+    from tests.conftest import free_port
+
+    viewer = Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port(),
+                    threads=False)
+    try:
+        gui, playground = viewer.gui, viewer.playground
+        assert gui.robot.value == "table-i" and "jackal-barn" in gui.robot.options
+        gui.robot.value = "jackal-barn"  # as a browser's dropdown would
+        assert playground.planner.robot.name == "jackal-barn"
+        assert playground.planner.params.v_max == 0.5
+        assert gui.param_controls["v_max"].value == 0.5  # the sliders follow
+        assert playground.planner.params.v_samples == 5  # the overrides are kept
+    finally:
+        viewer.stop()
