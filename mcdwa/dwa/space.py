@@ -55,10 +55,6 @@ class FieldKey:
     key: str
     spec: Mapping[str, Any]
 
-    @property
-    def name(self) -> str:
-        return self.key
-
 
 @dataclass(frozen=True)
 class WeightKey:
@@ -166,7 +162,9 @@ class ParameterSpace:
         ParameterError
             Unknown key, or a value outside its range (the message names the key).
         """
-        resolved = self.resolve(key)
+        return self._check(self.resolve(key), value)
+
+    def _check(self, resolved: ParameterKey, value: Any) -> Any:
         if isinstance(resolved, FieldKey):
             return coerce(resolved.key, value, resolved.spec)
         if isinstance(resolved, WeightKey):
@@ -187,10 +185,6 @@ class ParameterSpace:
                                      f"known: {', '.join(self._terms)}")
             out[resolved.key] = check_weight(resolved.key, weight)
         return out
-
-    def validate_all(self, values: Mapping[str, Any]) -> dict[str, Any]:
-        """:meth:`validate` of every pair; ParameterError names the first bad key."""
-        return {key: self.validate(key, value) for key, value in values.items()}
 
     # --------------------------------------------------------------- planners
     def get(self, planner: Planner, key: str) -> Any:
@@ -229,7 +223,7 @@ class ParameterSpace:
         options: dict[str, dict[str, Any]] = {}
         for key, value in values.items():
             resolved = self.resolve(key)
-            checked = self.validate(key, value)
+            checked = self._check(resolved, value)
             if isinstance(resolved, FieldKey):
                 fields[resolved.key] = checked
             elif isinstance(resolved, WeightKey):
@@ -255,14 +249,12 @@ class ParameterSpace:
         return dataclasses.replace(planner, params=params, terms=tuple(uses.values()))
 
     def apply_params(self, params: Params, values: Mapping[str, Any], *,
-                     only: Iterable[str] | None = None, what: str = "") -> Params:
-        """``params`` with field ``values`` applied (a preset's ``params``, a robot profile).
+                     what: str = "") -> Params:
+        """``params`` with the field ``values`` applied (a preset's ``params``).
 
-        ``only`` restricts the accepted fields; a weight, option or ``weights`` key, or a
-        field outside ``only``, raises ParameterError saying where it belongs (``what``
-        names the caller, e.g. ``"params"``).
+        A weight, option or ``weights`` key raises ParameterError saying it belongs in the
+        preset's terms (``what`` names the caller, e.g. ``"params"``).
         """
-        allowed = None if only is None else set(only)
         where = f"{what}: " if what else ""
         fields = {}
         for key, value in values.items():
@@ -270,10 +262,7 @@ class ParameterSpace:
             if not isinstance(resolved, FieldKey):
                 raise ParameterError(f"{where}{key!r} is a term weight or option, not a "
                                      "parameter field; put it in the preset's terms")
-            if allowed is not None and key not in allowed:
-                raise ParameterError(f"{where}{key!r} is not allowed here; allowed: "
-                                     f"{', '.join(sorted(allowed))}")
-            fields[key] = self.validate(key, value)
+            fields[key] = self._check(resolved, value)
         return params.replace(**fields)
 
 
