@@ -18,7 +18,13 @@ from app.viewer.state import Playground
 from mcdwa import PRESETS, ParameterError, Params, RobotError, load_robot, make_planner
 from mcdwa.cli import main
 from mcdwa.dwa.presets import load_preset, preset_from_yaml
-from mcdwa.dwa.robots import ROBOT_FIELDS, SHIPPED_ROBOTS, robot_from_yaml, robot_to_yaml
+from mcdwa.dwa.robots import (
+    OPTIONAL_FIELDS,
+    ROBOT_FIELDS,
+    SHIPPED_ROBOTS,
+    robot_from_yaml,
+    robot_to_yaml,
+)
 from tests.conftest import TEST_TIME_LIMITS
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "fixtures"
@@ -33,7 +39,8 @@ def test_shipped_profiles_load_by_name():
     for name in SHIPPED_ROBOTS:
         profile = load_robot(name)
         assert profile.name == name and profile.source == f"mcdwa/robots/{name}.yaml"
-        assert set(profile.params) == {*ROBOT_FIELDS, "robot_radius"}
+        assert {*ROBOT_FIELDS, "robot_radius"} <= set(profile.params) <= {
+            *ROBOT_FIELDS, *OPTIONAL_FIELDS, "robot_radius"}
         assert robot_from_yaml(robot_to_yaml(profile), source=profile.source) == profile
 
 
@@ -66,7 +73,9 @@ def test_jackal_barn_equals_the_barn_config_files():
     profile = load_robot("jackal-barn")
     p = profile.params
     assert p["v_max"] == planner["max_vel_x"] == 0.5
-    assert p["v_min"] == planner["min_vel_x"] == 0.1
+    # min_vel_x is TrajectoryPlannerROS's slowest forward sample; it still stops and turns
+    # in place, so the window's lower bound is 0 (see the profile's comment)
+    assert (p["v_min"], planner["min_vel_x"]) == (0.0, 0.1)
     assert p["yaw_rate_max"] == planner["max_vel_theta"] == 1.57
     assert p["yaw_rate_min"] == planner["min_vel_theta"] == -1.57
     assert p["accel_max"] == planner["acc_lim_x"] == 10.0
@@ -74,6 +83,7 @@ def test_jackal_barn_equals_the_barn_config_files():
     assert p["dt"] == pytest.approx(1.0 / move_base["controller_frequency"]) == 0.05
     assert [list(v) for v in profile.footprint] == costmap["footprint"]
     assert profile.footprint_padding == costmap["footprint_padding"] == 0.1
+    assert p["safety_margin"] == 0.0  # the padding is the margin
 
 
 @pytest.mark.skipif(not NAV2.is_dir(), reason="../shared/fixtures/nav2_params not available")
@@ -112,7 +122,8 @@ def test_precedence_defaults_then_profile_then_preset_params_then_set(tmp_path):
     assert planner.robot.name == "jackal-barn"  # the preset names its robot
     assert planner.params.v_max == 0.3  # the preset's params over the profile
     assert planner.params.accel_max == 10.0  # the profile over Table I
-    assert planner.params.safety_margin == Params().safety_margin  # neither sets it
+    assert planner.params.safety_margin == 0.0  # the profile's (optional) margin
+    assert planner.params.path_clearance == Params().path_clearance  # neither sets it
     assert make_planner(path, v_max=0.4).params.v_max == 0.4  # --set over both
     explicit = make_planner(path, robot="turtlebot3")  # --robot over the preset's robot
     assert (explicit.robot.name, explicit.params.v_max, explicit.params.accel_max) == (

@@ -52,8 +52,10 @@ from mcdwa.dwa.space import PARAMETERS
 #: The Params fields a profile must give (plus robot_radius or footprint).
 ROBOT_FIELDS = ("dt", "v_min", "v_max", "yaw_rate_min", "yaw_rate_max", "accel_max",
                 "yaw_accel_max", "lateral_accel_max")
-ROBOT_KEYS = ("name", "description", "reference", *ROBOT_FIELDS, "robot_radius", "footprint",
-              "footprint_padding")
+#: Params fields a profile may give (absent: the preset's value, else Table I's).
+OPTIONAL_FIELDS = ("safety_margin",)
+ROBOT_KEYS = ("name", "description", "reference", *ROBOT_FIELDS, *OPTIONAL_FIELDS,
+              "robot_radius", "footprint", "footprint_padding")
 ROBOT_SUFFIXES = (".yaml", ".yml")
 MAX_FOOTPRINT_VERTICES = 64
 MAX_PADDING = 1.0  # m
@@ -76,7 +78,8 @@ class RobotProfile:
     reference : str
         Where the values come from (files and keys).
     params : mapping
-        Params field -> value: every field of :data:`ROBOT_FIELDS` and ``robot_radius``
+        Params field -> value: every field of :data:`ROBOT_FIELDS`, those of
+        :data:`OPTIONAL_FIELDS` the file gives, and ``robot_radius``
         (for a footprint: the padded footprint's circumscribed radius).
     footprint : tuple of (x, y) or None
         The polygon as written (unpadded), robot frame, m; None for a disc.
@@ -140,7 +143,7 @@ class RobotProfile:
             raise RobotError(f"{where}missing key {missing[0]!r}; a profile gives "
                              f"{', '.join(ROBOT_FIELDS)} and robot_radius or footprint")
         values = {}
-        for key in ROBOT_FIELDS:
+        for key in (*ROBOT_FIELDS, *(k for k in OPTIONAL_FIELDS if k in data)):
             try:
                 values[key] = PARAMETERS.validate(key, data[key])
             except ParameterError as exc:
@@ -183,7 +186,8 @@ class RobotProfile:
         """The YAML/JSON form (the keys of a profile file)."""
         out: dict[str, Any] = {"name": self.name, "description": self.description,
                                "reference": self.reference}
-        out.update({key: self.params[key] for key in ROBOT_FIELDS})
+        out.update({key: self.params[key] for key in (*ROBOT_FIELDS, *OPTIONAL_FIELDS)
+                    if key in self.params})
         if self.footprint is None:
             out["robot_radius"] = self.params["robot_radius"]
         else:

@@ -12,3 +12,4 @@ accel_max: 0.4          # m/s², also the braking deceleration
 yaw_accel_max: 0.78     # rad/s²
 lateral_accel_max: 1.0  # a_lat of Eq. 15, m/s²
 robot_radius: 0.4       # m
+safety_margin: 0.2      # safe margin, m
