@@ -10,6 +10,7 @@ parameter set is just another preset file::
 
     name: my-dwa
     description: classic terms, more clearance
+    robot: jackal-barn      # optional: a robot profile name or file (mcdwa/dwa/robots.py)
     params: {v_max: 1.2}
     terms:
       - {term: heading, weight: 2.0}
@@ -21,9 +22,8 @@ parameter set is just another preset file::
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -32,12 +32,21 @@ import numpy as np
 import yaml
 
 import mcdwa.dwa.terms  # noqa: F401  (registers the built-in terms the presets use)
+from mcdwa.dwa.datafiles import (
+    check_keys,
+    parse_yaml,
+    read_text,
+    register_named,
+    shipped_files,
+)
 from mcdwa.dwa.evaluate import Cycle
 from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.registry import get_term
+from mcdwa.dwa.robots import ROBOTS, load_robot
+from mcdwa.dwa.space import MOVED_TO_TERM_OPTIONS, PARAMETERS, spread_option
 from mcdwa.geometry import wrap_angle
 
-PRESET_KEYS = ("name", "description", "params", "terms", "weight_rule")
+PRESET_KEYS = ("name", "description", "params", "terms", "weight_rule", "robot")
 TERM_ENTRY_KEYS = ("term", "weight", "options")
 PRESET_SUFFIXES = (".yaml", ".yml")
 
@@ -137,6 +146,9 @@ class Preset:
         A key of :data:`WEIGHT_RULES`.
     source : str
         The file it was read from ("" for presets built in code).
+    robot : str or None
+        The robot profile it is written for (a registered name or a profile file path);
+        None: the Table I defaults. Its ``params`` apply on top of the profile's.
     """
 
     name: str
@@ -145,6 +157,7 @@ class Preset:
     params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     weight_rule: str | None = None
     source: str = ""
+    robot: str | None = None
 
     @property
     def weights(self) -> dict[str, float]:
@@ -152,22 +165,22 @@ class Preset:
         return {use.term: use.weight for use in self.terms}
 
     def to_dict(self) -> dict[str, Any]:
-        """The YAML/JSON form: name, description, params, terms, weight_rule."""
-        return {"name": self.name, "description": self.description,
-                "params": dict(self.params), "terms": [use.to_dict() for use in self.terms],
-                "weight_rule": self.weight_rule}
+        """The YAML/JSON form: name, description, params, terms, weight_rule (and robot,
+        when the preset names one)."""
+        out = {"name": self.name, "description": self.description,
+               "params": dict(self.params), "terms": [use.to_dict() for use in self.terms],
+               "weight_rule": self.weight_rule}
+        if self.robot is not None:
+            out["robot"] = self.robot
+        return out
 
     @classmethod
-    def from_dict(cls, data: Any, *, source: str = "") -> Preset:
-        """Validate a preset mapping; PresetError names ``source``, the key and the range."""
-        where = f"{source}: " if source else "preset: "
-        if not isinstance(data, Mapping):
-            raise PresetError(f"{where}a preset must be a mapping with keys "
-                              f"{', '.join(PRESET_KEYS)}; got {type(data).__name__}")
-        unknown = [str(key) for key in data if key not in PRESET_KEYS]
-        if unknown:
-            raise PresetError(f"{where}unknown key {unknown[0]!r}; allowed: "
-                              f"{', '.join(PRESET_KEYS)}")
+    def from_dict(cls, data: Any, *, source: str = "", robot_files: bool = True) -> Preset:
+        """Validate a preset mapping; PresetError names ``source``, the key and the range.
+
+        ``robot_files=False`` refuses a ``robot`` that is not a registered profile name (a
+        preset uploaded to a server must not make it read a file of the server's)."""
+        where = check_keys(data, PRESET_KEYS, source, "preset", PresetError)
         name = data.get("name") or (Path(source).stem if source else "")
         description = data.get("description") or ""
         for key, value in (("name", name), ("description", description)):
@@ -181,8 +194,24 @@ class Preset:
                               f"got {params!r}")
         moved = {key: params[key] for key in MOVED_TO_TERM_OPTIONS if key in params}
         params = {key: value for key, value in params.items() if key not in moved}
+        robot = data.get("robot")
+        base = Params()
+        if robot is not None:
+            if not isinstance(robot, str) or not robot:
+                raise PresetError(f"{where}robot must be a robot profile name or file, got "
+                                  f"{robot!r}")
+            if not robot_files and robot not in ROBOTS:
+                raise PresetError(f"{where}robot {robot!r} is not a registered robot profile; "
+                                  f"known: {', '.join(ROBOTS)} (no files here)")
+            folder = Path(source).parent if source and Path(source).is_file() else None
+            try:
+                profile = load_robot(robot, relative_to=folder)
+            except ParameterError as exc:
+                raise PresetError(f"{where}robot: {exc}") from None
+            robot = robot if robot in ROBOTS else profile.source  # a file: its resolved path
+            base = profile.base_params()
         try:
-            checked = Params().replace(**{str(k): v for k, v in params.items()})
+            checked = PARAMETERS.apply_params(base, {str(k): v for k, v in params.items()})
         except ParameterError as exc:
             raise PresetError(f"{where}params: {exc}") from None
         params = {str(k): getattr(checked, str(k)) for k in params}
@@ -209,27 +238,8 @@ class Preset:
             raise PresetError(f"{where}weight_rule {rule!r} is not registered; known: "
                               f"{', '.join(_WEIGHT_RULES)} (or null)")
         return cls(name=name, description=description.strip(), terms=tuple(terms),
-                   params=MappingProxyType(params), weight_rule=rule, source=source)
-
-
-#: Parameters of core v2 that are term options since core v3. A preset file's
-#: ``params`` or an override that still names one sets that option on every term of the
-#: planner that has it (terms whose entry sets it themselves keep theirs).
-MOVED_TO_TERM_OPTIONS = ("goal_source", "path_heading")
-
-
-def spread_option(uses: Sequence[TermUse], name: str, value: Any, *,
-                  skip: Collection[tuple[str, str]] = ()) -> list[TermUse]:
-    """``uses`` with option ``name`` set to ``value`` (checked) on every term that has it,
-    except the (term, option) pairs in ``skip``."""
-    out = []
-    for use in uses:
-        term = get_term(use.term)
-        if any(o.name == name for o in term.options) and (use.term, name) not in skip:
-            options = term.check_options({**use.options, name: value})
-            use = TermUse(use.term, use.weight, MappingProxyType(options))
-        out.append(use)
-    return out
+                   params=MappingProxyType(params), weight_rule=rule, source=source,
+                   robot=robot)
 
 
 def _term_use(entry: Any, where: str) -> TermUse:
@@ -250,26 +260,14 @@ def _term_use(entry: Any, where: str) -> TermUse:
 
 def load_preset(path: str | os.PathLike) -> Preset:
     """Read a preset YAML file; PresetError names the file and what is wrong."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PresetError(f"{path}: cannot read preset file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise PresetError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return preset_from_yaml(text, source=str(path))
+    return preset_from_yaml(read_text(path, "preset file", PresetError), source=str(path))
 
 
-def preset_from_yaml(text: str, *, source: str = "<string>") -> Preset:
-    """Parse a preset from YAML text (``yaml.safe_load``)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise PresetError(f"{source}{line}: not valid YAML: "
-                          f"{getattr(exc, 'problem', None) or exc}") from None
-    return Preset.from_dict(data, source=source)
+def preset_from_yaml(text: str, *, source: str = "<string>", robot_files: bool = True) -> Preset:
+    """Parse a preset from YAML text (``yaml.safe_load``); ``robot_files`` as for
+    :meth:`Preset.from_dict`."""
+    return Preset.from_dict(parse_yaml(text, source, PresetError), source=source,
+                            robot_files=robot_files)
 
 
 def preset_to_yaml(preset: Preset) -> str:
@@ -296,18 +294,12 @@ PRESETS: Mapping[str, Preset] = MappingProxyType(_PRESETS)
 
 def register_preset(preset: Preset) -> Preset:
     """Make a preset available by name wherever a planner name is taken."""
-    if not isinstance(preset, Preset):
-        raise TypeError(f"register_preset expects a Preset, got {type(preset).__name__}")
-    _PRESETS[preset.name] = preset
-    return preset
+    return register_named(_PRESETS, preset, Preset, "register_preset")
 
 
 def _load_shipped() -> None:
-    folder = resources.files("mcdwa") / "presets"
-    for name in SHIPPED_PRESETS:
-        entry = folder / f"{name}.yaml"
-        register_preset(preset_from_yaml(entry.read_text(encoding="utf-8"),
-                                         source=f"mcdwa/presets/{name}.yaml"))
+    for text, source in shipped_files("presets", SHIPPED_PRESETS):
+        register_preset(preset_from_yaml(text, source=source))
 
 
 # The paper's Table II compares the first five; "mc-dwa-literal" is MC-DWA read literally;
