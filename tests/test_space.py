@@ -197,3 +197,12 @@ def test_same_message_in_a_preset_file(tmp_path):
     with pytest.raises(PresetError) as caught:
         load_preset(path)
     assert str(caught.value) == f"{path}: params: {MESSAGE}"
+
+
+def test_rest_inline_preset_term_without_weight_takes_its_default_weight():
+    with TestClient(create_app(**TEST_TIME_LIMITS)) as client:
+        body = {"map_id": "moving_00", "state": [5.37, 7.41, 0.545, 0, 0], "params": SMALL,
+                "planner": {"name": "x", "terms": [{"term": "heading"}]}}
+        response = client.post("/step", json=body)
+    assert response.status_code == 200, response.text
+    assert response.json()["weights"] == {"heading": 2.0}  # heading's default weight
