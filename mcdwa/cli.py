@@ -444,6 +444,53 @@ def cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_import(args: argparse.Namespace) -> int:
+    from mcdwa import bridge
+
+    if args.format == "nav2":
+        if len(args.files) != 1:
+            raise ValueError("import nav2 takes one params file")
+        result = bridge.import_nav2(args.files[0], controller=args.controller, name=args.name)
+    else:
+        result = bridge.import_move_base(args.files, name=args.name)
+    if args.strict:
+        result.check_strict(", ".join(args.files))
+    preset, robot = bridge.write_import(result, args.out)
+    make_planner(str(preset))  # the preset runs (raises naming the key otherwise)
+    for line in result.unmapped:
+        print(f"not mapped: {line}", file=sys.stderr)
+    for line in result.ignored:
+        print(f"not the local planner's: {line}", file=sys.stderr)
+    print(f"wrote {preset} and {robot} ({len(result.unmapped)} value(s) not mapped)")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    import yaml
+
+    from mcdwa import bridge
+
+    planner = make_planner(args.planner, robot=args.robot)
+    if args.format == "nav2":
+        tree, lost = bridge.export_nav2(planner, controller=args.controller,
+                                        distro=args.distro)
+    else:
+        tree, lost = bridge.export_move_base(planner)
+    if lost and args.strict:
+        raise ValueError(f"--strict: {args.format} has no key for: " + "; ".join(lost))
+    for line in lost:
+        print(f"not exported: {line}", file=sys.stderr)
+    if args.format == "move-base" and args.out:
+        written = bridge.write_move_base(tree, args.out)
+        print(f"wrote {', '.join(map(str, written))}")
+    elif args.out:
+        Path(args.out).write_text(yaml.safe_dump(tree, sort_keys=False), encoding="utf-8")
+        print(f"wrote {args.out}")
+    else:
+        print(yaml.safe_dump(tree, sort_keys=False), end="")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mcdwa", description=__doc__)
     add_core_commands(parser.add_subparsers(dest="command", required=True))
@@ -575,6 +622,35 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
 
     maps = sub.add_parser("maps", help="list the bundled maps")
     maps.set_defaults(handler=cmd_maps)
+
+    imports = sub.add_parser("import", help="a Nav2 or move_base params file -> a preset and "
+                             "a robot profile")
+    imports.add_argument("format", choices=("nav2", "move-base"))
+    imports.add_argument("files", nargs="+", metavar="FILE_OR_DIR",
+                         help="nav2: one params YAML; move-base: the folder or files move_base "
+                         "loads (base_local_planner, costmap_common, local costmap, move_base)")
+    imports.add_argument("--controller", default="FollowPath",
+                         help="nav2: the controller_server plugin to read (default FollowPath)")
+    imports.add_argument("--name", help="preset name (default nav2-<controller> / move-base)")
+    imports.add_argument("--out", default=".", help="folder for PRESET.yaml and its robot "
+                         "profile (default: here)")
+    imports.add_argument("--strict", action="store_true",
+                         help="refuse a file with values that cannot be mapped")
+    imports.set_defaults(handler=cmd_import)
+
+    export = sub.add_parser("export", help="a preset on a robot -> Nav2 or move_base params")
+    export.add_argument("format", choices=("nav2", "move-base"))
+    export.add_argument("planner", metavar="PRESET", help="preset name or preset YAML file")
+    add_robot_argument(export, "robot profile whose limits and size are exported (default: "
+                       "the preset's, else table-i)")
+    export.add_argument("--controller", default="FollowPath", help="nav2: the controller name")
+    export.add_argument("--distro", default="humble", choices=("humble", "jazzy", "kilted"),
+                        help="nav2: the ROS 2 distribution whose key names are written")
+    export.add_argument("--out", help="nav2: a YAML file (default stdout); move-base: a folder "
+                        "(default stdout, one document per file)")
+    export.add_argument("--strict", action="store_true",
+                        help="refuse a preset with values the target has no key for")
+    export.set_defaults(handler=cmd_export)
 
 
 def run_parsed(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:

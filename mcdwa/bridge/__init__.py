@@ -1,0 +1,54 @@
+"""Tune here, deploy there: Nav2 and move_base parameter files in and out.
+
+- :func:`import_nav2` / :func:`import_move_base`: a robot's parameter files -> a preset and
+  a robot profile (:class:`ImportResult`, which names everything it could not map);
+- :func:`export_nav2` / :func:`export_move_base`: a preset on its robot -> the parameter
+  tree those stacks load, plus the values they have no key for.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import yaml
+
+from mcdwa.bridge.common import BridgeError, ImportResult
+from mcdwa.bridge.move_base import export_move_base, import_move_base
+from mcdwa.bridge.nav2 import DISTROS, export_nav2, import_nav2
+
+__all__ = ["DISTROS", "BridgeError", "ImportResult", "export_move_base", "export_nav2",
+           "import_move_base", "import_nav2", "write_import"]
+
+# the files move_base's launch loads, and which part of the export each gets
+MOVE_BASE_FILES = {"base_local_planner_params.yaml": "TrajectoryPlannerROS",
+                   "costmap_common_params.yaml": "costmap_common_params",
+                   "local_costmap_params.yaml": "local_costmap",
+                   "move_base_params.yaml": "move_base"}
+
+
+def write_import(result: ImportResult, folder: str | os.PathLike) -> tuple[Path, Path]:
+    """Write the preset and its robot profile (named by the preset's ``robot``) into
+    ``folder``; returns their paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    preset = folder / f"{result.preset['name']}.yaml"
+    robot = folder / result.preset["robot"]
+    robot.write_text(yaml.safe_dump(result.robot, sort_keys=False), encoding="utf-8")
+    preset.write_text(yaml.safe_dump(result.preset, sort_keys=False), encoding="utf-8")
+    return preset, robot
+
+
+def write_move_base(tree: dict, folder: str | os.PathLike) -> list[Path]:
+    """The move_base export as the files move_base's launch loads."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, part in MOVE_BASE_FILES.items():
+        body = tree[part]
+        if part in ("TrajectoryPlannerROS", "local_costmap"):
+            body = {part: body}
+        path = folder / name
+        path.write_text(yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
+        written.append(path)
+    return written

@@ -1,0 +1,154 @@
+"""What the Nav2 and move_base bridges share: reading a ROS parameter tree with errors that
+name the YAML path, and the result of an import (a preset, a robot profile, and what could
+not be mapped)."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from mcdwa.dwa.params import ParameterError
+
+MAX_FILE_BYTES = 4 * 1024 * 1024
+
+
+class BridgeError(ParameterError):
+    """A parameter file cannot be read or mapped; the message names the file and the YAML
+    path (``controller_server.ros__parameters.FollowPath.BaseObstacle.scale``)."""
+
+
+@dataclass
+class ImportResult:
+    """What an import gives.
+
+    Attributes
+    ----------
+    preset : dict
+        A preset mapping (``mcdwa.Preset.from_dict`` reads it; ``robot`` names the profile).
+    robot : dict
+        A robot profile mapping (``mcdwa.load_robot`` reads it).
+    unmapped : list of str
+        "yaml.path: why" for every value that changes what the robot does but has no
+        counterpart here (a critic we do not implement, a holonomic limit, ...). ``--strict``
+        refuses the file when this is not empty.
+    ignored : list of str
+        "yaml.path: why" for values that are not part of the local planner's decision
+        (topics, frames, tolerances of other servers, visualisation).
+    """
+
+    preset: dict[str, Any]
+    robot: dict[str, Any]
+    unmapped: list[str] = field(default_factory=list)
+    ignored: list[str] = field(default_factory=list)
+
+    def check_strict(self, source: str) -> None:
+        if self.unmapped:
+            raise BridgeError(f"{source}: --strict: {len(self.unmapped)} value(s) cannot be "
+                              "mapped: " + "; ".join(self.unmapped))
+
+
+def read_tree(source: str | os.PathLike) -> tuple[Any, str]:
+    """The YAML document of ``source`` (a file path), and its name for messages."""
+    path = Path(source)
+    name = str(path)
+    try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise BridgeError(f"{name}: larger than {MAX_FILE_BYTES // (1024 * 1024)} MiB")
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BridgeError(f"{name}: cannot read the parameter file: {exc}") from None
+    return parse_tree(text, name), name
+
+
+def parse_tree(text: str, name: str) -> Any:
+    """YAML text -> a tree; BridgeError "not YAML" naming ``name`` otherwise."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BridgeError(f"{name}: not YAML: {str(exc).splitlines()[0]}") from None
+
+
+class Tree:
+    """A node of a ROS parameter tree with its YAML path, for reads that name the path."""
+
+    def __init__(self, data: Any, path: str, source: str) -> None:
+        self.data, self.path, self.source = data, path, source
+
+    def where(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def error(self, key: str, message: str) -> BridgeError:
+        return BridgeError(f"{self.source}: {self.where(key)}: {message}")
+
+    def child(self, key: str, *, required: bool = True) -> Tree | None:
+        value = self.data.get(key) if isinstance(self.data, Mapping) else None
+        if value is None:
+            if required:
+                raise BridgeError(f"{self.source}: no {self.where(key)} (a mapping)")
+            return None
+        if not isinstance(value, Mapping):
+            raise self.error(key, f"must be a mapping, got {type(value).__name__}")
+        return Tree(value, self.where(key), self.source)
+
+    def has(self, key: str) -> bool:
+        return isinstance(self.data, Mapping) and key in self.data
+
+    def number(self, key: str, default: float | None = None, *, lo: float = -math.inf,
+               hi: float = math.inf) -> float:
+        """A finite number in [lo, hi] (ints and floats; not bools)."""
+        if not self.has(key):
+            if default is None:
+                raise BridgeError(f"{self.source}: no {self.where(key)} (a number)")
+            return default
+        value = self.data[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(key, f"must be a number, got {type(value).__name__} {value!r}")
+        if not math.isfinite(value) or not lo <= value <= hi:
+            raise self.error(key, f"{value!r} is outside [{lo}, {hi}]")
+        return float(value)
+
+    def flag(self, key: str, default: bool) -> bool:
+        if not self.has(key):
+            return default
+        value = self.data[key]
+        if not isinstance(value, bool):
+            raise self.error(key, f"must be true or false, got {value!r}")
+        return value
+
+    def text(self, key: str, default: str | None = None) -> str:
+        if not self.has(key):
+            if default is None:
+                raise BridgeError(f"{self.source}: no {self.where(key)} (a string)")
+            return default
+        value = self.data[key]
+        if not isinstance(value, str):
+            raise self.error(key, f"must be a string, got {value!r}")
+        return value
+
+    def strings(self, key: str) -> list[str]:
+        value = self.data.get(key) if isinstance(self.data, Mapping) else None
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise self.error(key, f"must be a list of names, got {value!r}")
+        return value
+
+    def footprint(self, key: str) -> list[list[float]]:
+        """A footprint: a list of [x, y] (or its string form "[[x, y], ...]", as Nav2
+        writes it)."""
+        value = self.data[key]
+        if isinstance(value, str):
+            try:
+                value = yaml.safe_load(value)
+            except yaml.YAMLError:
+                value = None
+        if (not isinstance(value, list) or len(value) < 3
+                or not all(isinstance(p, list) and len(p) == 2
+                           and all(isinstance(c, int | float) and not isinstance(c, bool)
+                                   for c in p) for p in value)):
+            raise self.error(key, f"must be a list of at least 3 [x, y] points, got {value!r}")
+        return [[float(x), float(y)] for x, y in value]
