@@ -394,7 +394,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         objective=tune.Objective.parse(args.objective), space=space,
         out=Path(args.out or f"tune-{planner.name}"), seed=args.sampler_seed,
         max_steps=args.max_steps, executor=args.executor, workers=args.workers,
-        address=args.address, resume=args.resume, halving=args.halving, robot=args.robot)
+        address=args.address, resume=args.resume, halving=args.halving, robot=args.robot,
+        parallel_trials=args.parallel_trials, storage=args.storage)
     tune.check_request(request)
     began = time.perf_counter()
     finished: list[int] = []  # finished-trial counts seen by the progress callback
@@ -604,6 +605,14 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                       help="successive halving (Optuna SuccessiveHalvingPruner): a trial runs "
                       "MAPS maps, then 3x as many while it stays in the best third; needs "
                       "one metric or a weighted sum")
+    tune.add_argument("--parallel-trials", type=int, default=1, metavar="N",
+                      help="ask N trials at once (TPE with a constant liar) and run their "
+                      "episodes in one batch on the executor, so a cluster stays busy; the "
+                      "study is the same for the same seed and N (default 1)")
+    tune.add_argument("--storage", metavar="URL", help="Optuna storage: journal:FILE (or a "
+                      ".log file; shareable on a network file system), redis://HOST:PORT, or "
+                      "an RDB URL (postgresql://..., sqlite:///FILE); default <out>/study.db. "
+                      "--resume continues a study from another machine")
     tune.add_argument("--space", help="YAML file narrowing or widening the search space")
     add_robot_argument(tune, "the trials run on it and best.yaml names it; " + ROBOT_HELP)
     tune.add_argument("--out", help="output folder (default tune-<planner>)")

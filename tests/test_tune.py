@@ -159,7 +159,7 @@ def test_a_tiny_seeded_study_is_reproducible_and_starts_from_the_preset(tmp_path
 def test_resume_continues_and_refuses_another_request(tmp_path, small_preset):
     req = request(tmp_path, small_preset, trials=2)
     tune.run_study(req)
-    with pytest.raises(tune.TuneError, match="exists: add --resume"):
+    with pytest.raises(tune.TuneError, match="holds a study: add --resume"):
         tune.run_study(req)
     more = request(tmp_path, small_preset, trials=3, resume=True)
     study = tune.run_study(more)
@@ -289,3 +289,61 @@ def test_ray_executor_gives_a_study(tmp_path, small_preset):
     finally:
         ray.shutdown()
     assert len(study.trials) == 2 and all(t.values is not None for t in study.trials)
+
+
+# -------------------------------------------------------------- parallel trials
+def test_parallel_trials_ask_a_batch_are_reproducible_and_distinct(tmp_path, small_preset,
+                                                                   short_maps):
+    tables = []
+    for run in ("a", "b"):
+        req = request(tmp_path, small_preset, maps=short_maps, trials=6, max_steps=80,
+                      parallel_trials=3, out=tmp_path / run)
+        study = tune.run_study(req)
+        tune.write_outputs(study, req)
+        tables.append(trials_table(req.out / "trials.csv"))
+    assert tables[0] == tables[1] and len(tables[0]) == 6  # same seed and N: same study
+    first = tables[0][0]
+    assert first["default"] == "True" and float(first["heading"]) == 2.0  # trial 0
+    # the constant liar keeps the trials of a batch apart: no two share their point
+    points = {tuple(row[d.key] for d in req.space) for row in tables[0]}
+    assert len(points) == 6
+    for trial in study.trials:  # every trial ran all its maps
+        assert trial.state.name == "COMPLETE" and trial.user_attrs["episodes"] == 4
+    # a batch's episodes are the same ones a one-at-a-time study runs for the same point
+    single = request(tmp_path, small_preset, maps=short_maps, trials=1, max_steps=80,
+                     out=tmp_path / "single")
+    alone = tune.run_study(single).trials[0]
+    assert alone.user_attrs["metrics"] == study.trials[0].user_attrs["metrics"]
+
+
+def test_parallel_trials_with_halving_prune_at_the_rungs(tmp_path, small_preset, short_maps):
+    req = request(tmp_path, small_preset, maps=short_maps, trials=8, max_steps=80,
+                  objective=tune.Objective.parse("success,-0.001*TS"), halving=1,
+                  parallel_trials=4, out=tmp_path / "halving")
+    study = tune.run_study(req)
+    states = [t.state.name for t in study.trials]
+    assert len(states) == 8 and set(states) <= {"COMPLETE", "PRUNED"}
+    for trial in study.trials:
+        maps = trial.user_attrs["maps"]
+        assert maps == 4 if trial.state.name == "COMPLETE" else maps in (1, 3)
+
+
+def test_journal_storage_works_resumes_and_is_refused_when_bad(tmp_path, small_preset):
+    journal = tmp_path / "shared" / "study.log"
+    req = request(tmp_path, small_preset, trials=2, parallel_trials=2,
+                  storage=f"journal:{journal}")
+    study = tune.run_study(req)
+    assert journal.exists() and len(study.trials) == 2
+    with pytest.raises(tune.TuneError, match="holds a study: add --resume"):
+        tune.run_study(req)
+    # another machine (another out folder) resumes the same study from the shared journal
+    more = request(tmp_path, small_preset, trials=4, parallel_trials=2, resume=True,
+                   storage=str(journal), out=tmp_path / "elsewhere")
+    assert [t.number for t in tune.run_study(more).trials] == [0, 1, 2, 3]
+    with pytest.raises(tune.TuneError, match="--resume: no study in"):
+        tune.run_study(request(tmp_path, small_preset, resume=True,
+                               storage=f"journal:{tmp_path / 'none.log'}"))
+    with pytest.raises(tune.TuneError, match="--storage 'somewhere': give an RDB URL"):
+        tune.run_study(request(tmp_path, small_preset, storage="somewhere"))
+    with pytest.raises(tune.TuneError, match=r"--parallel-trials must be in \[1, 1024\]"):
+        tune.run_study(request(tmp_path, small_preset, parallel_trials=0))

@@ -22,7 +22,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +35,8 @@ from mcdwa.dwa.presets import save_preset
 from mcdwa.dwa.registry import TERMS
 from mcdwa.dwa.space import PARAMETERS, OptionKey, WeightKey
 from mcdwa.experiments.aggregate import aggregate
-from mcdwa.experiments.bench import make_tasks, run_tasks
+from mcdwa.experiments.bench import MapResult, make_tasks, run_map_task, run_tasks
+from mcdwa.experiments.executors import run_on
 
 WEIGHT_RANGE = (0.01, 10.0)  # default search range of a weight, log-uniform
 RATE_METRICS = {"success": "success_rate", "collision": "collision_rate",
@@ -280,18 +281,27 @@ class TuneRequest:
     resume: bool = False
     halving: int = 0  # successive halving: maps in the first rung (0: off)
     robot: str | None = None  # robot profile name or file (None: the preset's, else Table I)
+    parallel_trials: int = 1  # trials asked at once and run in one batch of episodes
+    storage: str | None = None  # Optuna storage URL or journal file (None: <out>/study.db)
 
     def identity(self) -> dict[str, Any]:
         """What a resumed study must share with the stored one."""
         return {"planner": self.planner, "robot": self.robot, "objective": str(self.objective),
                 "space": {d.key: d.to_dict() for d in self.space},
                 "maps": [p.name for p in self.maps], "seeds": list(self.seeds),
-                "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving}
+                "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving,
+                "parallel_trials": self.parallel_trials}
+
+
+MAX_PARALLEL_TRIALS = 1024
 
 
 def check_request(request: TuneRequest) -> None:
     if request.trials < 1:
         raise TuneError(f"--trials must be >= 1, got {request.trials}")
+    if not 1 <= request.parallel_trials <= MAX_PARALLEL_TRIALS:
+        raise TuneError(f"--parallel-trials must be in [1, {MAX_PARALLEL_TRIALS}], got "
+                        f"{request.parallel_trials}")
     if request.halving:
         if not 1 <= request.halving < len(request.maps):
             raise TuneError(f"--halving must be in [1, {len(request.maps) - 1}] (maps in the "
@@ -307,20 +317,58 @@ def check_request(request: TuneRequest) -> None:
             check_weight(dimension.key, dimension.high)
 
 
+def study_storage(request: TuneRequest):
+    """(Optuna storage, a name for messages): ``<out>/study.db`` (SQLite) by default; a
+    ``journal:PATH`` or a ``*.log`` / ``*.journal`` path: a journal file (several machines
+    may share it on one file system); ``redis://...``: a Redis journal; any other URL an
+    RDB (``postgresql://``, ``mysql://``, ``sqlite:///``)."""
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend, JournalRedisBackend
+
+    url = request.storage
+    if url is None:
+        return f"sqlite:///{request.out / 'study.db'}", str(request.out / "study.db")
+    if url.startswith("redis://"):
+        return JournalStorage(JournalRedisBackend(url)), url
+    path = url.removeprefix("journal:")
+    if url.startswith("journal:") or path.endswith((".log", ".journal")):
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        return JournalStorage(JournalFileBackend(path)), path
+    if "://" not in url:
+        raise TuneError(f"--storage {url!r}: give an RDB URL (sqlite:///FILE, "
+                        "postgresql://...), redis://HOST, or journal:FILE (or a .log file)")
+    return url, url
+
+
+def _study_exists(storage, name: str) -> bool:
+    import optuna
+
+    try:
+        return STUDY_NAME in optuna.get_all_study_names(storage)
+    except Exception as exc:  # noqa: BLE001 - any backend's connection error
+        raise TuneError(f"--storage {name}: cannot be opened: {exc}") from None
+
+
 def open_study(request: TuneRequest):
-    """Create the study in ``<out>/study.db`` or, with ``resume``, load and check it."""
+    """Create the study in its storage (:func:`study_storage`) or, with ``resume``, load and
+    check it."""
     import optuna
 
     request.out.mkdir(parents=True, exist_ok=True)
-    database = request.out / "study.db"
-    storage = f"sqlite:///{database}"
-    identity = request.identity()
-    if database.exists() and not request.resume:
-        raise TuneError(f"{database} exists: add --resume to continue it, or choose another "
-                        "--out")
-    if request.resume and not database.exists():
+    if request.storage is None and request.resume and not (request.out / "study.db").exists():
         raise TuneError(f"--resume: no study in {request.out}")
-    sampler = optuna.samplers.TPESampler(seed=request.seed)
+    storage, name = study_storage(request)
+    identity = request.identity()
+    exists = _study_exists(storage, name)
+    if exists and not request.resume:
+        raise TuneError(f"{name} holds a study: add --resume to continue it, or choose "
+                        "another --out / --storage")
+    if request.resume and not exists:
+        raise TuneError(f"--resume: no study in {name}")
+    # with parallel trials, pending ones count as their worst observed value (constant
+    # liar), so the trials of one batch do not all sample the same point
+    sampler = optuna.samplers.TPESampler(seed=request.seed,
+                                         constant_liar=request.parallel_trials > 1)
     pruner = (optuna.pruners.SuccessiveHalvingPruner(min_resource=request.halving,
                                                      reduction_factor=HALVING_FACTOR)
               if request.halving else optuna.pruners.NopPruner())
@@ -421,6 +469,83 @@ def run_trial(trial, request: TuneRequest, *,
     return request.objective.study_values(metrics)
 
 
+def run_batch(trials: Sequence, request: TuneRequest, *,
+              stop: threading.Event | None = None) -> list[list[float] | None]:
+    """Several trials at once: each rung's episodes of every live trial in one run on the
+    executor (so a cluster is filled by the batch, not by one trial's maps). Returns each
+    trial's Optuna values, or None where successive halving pruned it."""
+    def check_stop(*_) -> None:
+        if stop is not None and stop.is_set():
+            raise Interrupted("stop requested")
+
+    overrides = [suggest(trial, request.space) for trial in trials]
+    maps = halving_order(request) if request.halving else list(request.maps)
+    stops = rungs(len(maps), request.halving) if request.halving else [len(maps)]
+    began = time.perf_counter()
+    rows: list[list[dict]] = [[] for _ in trials]
+    outcome: list[list[float] | None] = [None] * len(trials)
+    live, done = list(range(len(trials))), 0
+    results: list[MapResult] = []
+
+    def collect(result: MapResult) -> None:
+        results.append(result)
+        check_stop()
+
+    for stop_at in stops:
+        tasks = []
+        for slot in live:
+            for task in make_tasks(maps[done:stop_at], (request.planner,), request.seeds,
+                                   overrides=overrides[slot], max_steps=request.max_steps,
+                                   robot=request.robot):
+                tasks.append(replace(task, index=slot * len(maps) + task.index))
+        results.clear()
+        run_on(request.executor, run_map_task, tasks, collect, workers=request.workers,
+               address=request.address)
+        for result in sorted(results, key=lambda r: r.index):
+            rows[result.index // len(maps)].extend(result.rows)
+        done = stop_at
+        for slot in list(live):
+            trial = trials[slot]
+            metrics = request.objective.values(
+                aggregate(rows[slot], [request.planner])[request.planner], request.max_steps)
+            trial.set_user_attr("metrics", metrics)
+            trial.set_user_attr("maps", done)
+            trial.set_user_attr("episodes", len(rows[slot]))
+            trial.set_user_attr("seconds", time.perf_counter() - began)
+            if request.halving and stop_at < len(maps):
+                trial.report(request.objective.study_values(metrics)[0], step=done)
+                if trial.should_prune():
+                    live.remove(slot)
+                    continue
+            outcome[slot] = request.objective.study_values(metrics)
+    return outcome
+
+
+def optimize_in_batches(study, request: TuneRequest, remaining: int, *,
+                        callback: Callable[[Any, Any], None],
+                        stop: threading.Event | None = None) -> None:
+    """Optuna's ask/tell, ``parallel_trials`` at a time: ask a batch (TPE's constant liar
+    keeps them apart), run it (:func:`run_batch`), tell the results in trial order, so
+    the study is the same for the same seed and batch size."""
+    import optuna
+
+    while remaining > 0:
+        batch = [study.ask() for _ in range(min(request.parallel_trials, remaining))]
+        try:
+            outcomes = run_batch(batch, request, stop=stop)
+        except (Interrupted, KeyboardInterrupt):
+            for trial in batch:
+                study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            raise
+        for trial, values in zip(batch, outcomes, strict=True):
+            if values is None:
+                study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+            else:
+                study.tell(trial, values[0] if len(values) == 1 else values)
+            callback(study, study.trials[trial.number])
+        remaining -= len(batch)
+
+
 Progress = Callable[[int, int, str], None]  # (trials finished, trials wanted, best so far)
 
 
@@ -457,7 +582,9 @@ def run_study(request: TuneRequest, *, progress: Progress | None = None,
     optimize_log = logging.getLogger("optuna.study._optimize")
     optimize_log.addFilter(quiet_interrupt)
     try:
-        if remaining > 0:
+        if remaining > 0 and request.parallel_trials > 1:
+            optimize_in_batches(study, request, remaining, callback=callback, stop=stop)
+        elif remaining > 0:
             study.optimize(objective, n_trials=remaining, callbacks=[callback],
                            catch=(ParameterError,))
     finally:
