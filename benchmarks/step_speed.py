@@ -5,18 +5,20 @@ straight global path and two moving obstacles. Prints one line per planner, then
 the same for ``plain-numpy``: a self-contained vectorised DWA with six simple
 terms (below), the yardstick the full cycle (every term for every candidate,
 every constraint mask, the Decision) is measured against. With numba installed
-(``pip install 'mcdwa[fast]'``) every planner is timed twice, with the compiled
-kernels of :mod:`mcdwa.kernels` and with the pure-numpy fallback (same decisions).
-Run: ``python benchmarks/step_speed.py``.
+(``pip install 'mcdwa[fast]'``) every planner is timed on both backends of
+:mod:`mcdwa.backend` (numba, then numpy; same decisions), and the last lines give each
+backend's mc-dwa median as a ratio of the yardstick's. Run:
+``python benchmarks/step_speed.py [repeats]``.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
 
-from mcdwa import PLANNER_NAMES, GridMap, kernels, make_planner
+from mcdwa import PLANNER_NAMES, GridMap, backend, make_planner
 
 
 def build_map(seed: int = 0) -> GridMap:
@@ -82,28 +84,31 @@ def main(repeats: int = 300) -> None:
     state = np.array([5.0, 20.0, 0.1, 1.0, 0.05])
     obstacles = np.array([[12.0, 21.0, -0.3, 0.0, 0.4], [15.0, 18.0, 0.0, 0.4, 0.4]])
     history = np.array([[0.96, 0.05]])
-    compiled = kernels.AVAILABLE
-    backends = ("numba", "numpy") if compiled else ("numpy",)
-    if not compiled:
+    backends = backend.available()
+    if "numba" not in backends:
         print("numba is not installed (pip install 'mcdwa[fast]'): numpy only")
-    for backend in backends:
-        kernels.AVAILABLE = compiled and backend == "numba"
-        for name in PLANNER_NAMES:
-            planner = make_planner(name, v_samples=20, yaw_rate_samples=40, horizon=2.0)
-            decision = planner.step(state, grid, path, (38.0, 20.0), obstacles=obstacles,
-                                    history=history)
-            assert decision.rollouts.shape == (800, 21, 5)
-            median, p90 = median_ms(lambda p=planner: p.step(
-                state, grid, path, (38.0, 20.0), obstacles=obstacles, history=history), repeats)
-            print(f"{name:14s} [{backend}] K=800 N=20: median {median:.3f} ms, "
-                  f"p90 {p90:.3f} ms per step")
-    kernels.AVAILABLE = False  # the reference is numpy throughout, its clearance lookup too
-    median, p90 = median_ms(lambda: plain_numpy_dwa(state, grid, path, (38.0, 20.0), obstacles),
-                            repeats)
-    kernels.AVAILABLE = compiled
+    mc_dwa = {}
+    for name_of_backend in backends:
+        with backend.use(name_of_backend):
+            for name in PLANNER_NAMES:
+                planner = make_planner(name, v_samples=20, yaw_rate_samples=40, horizon=2.0)
+                decision = planner.step(state, grid, path, (38.0, 20.0), obstacles=obstacles,
+                                        history=history)
+                assert decision.rollouts.shape == (800, 21, 5)
+                median, p90 = median_ms(lambda p=planner: p.step(
+                    state, grid, path, (38.0, 20.0), obstacles=obstacles, history=history),
+                    repeats)
+                if name == "mc-dwa":
+                    mc_dwa[name_of_backend] = median
+                print(f"{name:14s} [{name_of_backend}] K=800 N=20: median {median:.3f} ms, "
+                      f"p90 {p90:.3f} ms per step")
+    with backend.use("numpy"):  # the reference is numpy throughout, its clearance lookup too
+        median, p90 = median_ms(lambda: plain_numpy_dwa(state, grid, path, (38.0, 20.0),
+                                                        obstacles), repeats)
     print(f"{'plain-numpy':14s} [numpy] K=800 N=20: median {median:.3f} ms, "
           f"p90 {p90:.3f} ms per step (6 terms, reference)")
-
+    for name_of_backend, value in mc_dwa.items():
+        print(f"mc-dwa [{name_of_backend}] / plain-numpy: {value / median:.2f}x")
 
 if __name__ == "__main__":
-    main()
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 300)

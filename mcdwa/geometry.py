@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcdwa import kernels
+from mcdwa import backend
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -48,24 +48,8 @@ def project_onto_polyline(points: np.ndarray,
     -------
     distance, along : ndarrays of shape (...), m
     """
-    if kernels.AVAILABLE:
-        flat = np.asarray(points, dtype=float).reshape(-1, 2)
-        distance, along = np.empty(len(flat)), np.empty(len(flat))
-        kernels.project_onto_polyline(flat[:, 0], flat[:, 1],
-                                      np.ascontiguousarray(vertices, dtype=float), distance, along)
-        return distance.reshape(points.shape[:-1]), along.reshape(points.shape[:-1])
-    px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
-    ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
-    ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
-    length_sq = np.maximum(ux * ux + uy * uy, 1e-18)
-    t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (..., S)
-    ex, ey = px - ax - t * ux, py - ay - t * uy
-    distance_sq = ex * ex + ey * ey
-    nearest = np.argmin(distance_sq, axis=-1)[..., None]
-    start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(length_sq))[:-1]])
-    arc = start_arc + t * np.sqrt(length_sq)
-    return (np.sqrt(np.take_along_axis(distance_sq, nearest, axis=-1)[..., 0]),
-            np.take_along_axis(arc, nearest, axis=-1)[..., 0])
+    return backend.get().project_onto_polyline(np.asarray(points, dtype=float),
+                                               np.asarray(vertices, dtype=float))
 
 
 def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -84,30 +68,7 @@ def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     -------
     distance : ndarray of shape (...), m
     """
-    px, py = points[..., 0], points[..., 1]  # (...)
-    if kernels.AVAILABLE and px.ndim == 2:
-        out = np.empty_like(px)  # laid out like the points
-        px, py, inner_out = kernels.inner_last(px, py, out)
-        kernels.polyline_distance(px, py, np.ascontiguousarray(vertices, dtype=float),
-                                  inner_out)
-        return out
-    nearest_sq = None
-    t, scratch = np.empty_like(px), np.empty_like(px)  # (...), laid out like the points
-    for (ax, ay), (bx, by) in zip(vertices[:-1].tolist(), vertices[1:].tolist(), strict=True):
-        ux, uy = bx - ax, by - ay
-        length_sq = max(ux * ux + uy * uy, 1e-18)
-        ex, ey = px - ax, py - ay  # offsets from the segment start, then from the foot point
-        np.multiply(ex, ux, out=t)  # t = clip((e · u) / |u|², 0, 1), in place
-        t += np.multiply(ey, uy, out=scratch)
-        t /= length_sq
-        np.clip(t, 0.0, 1.0, out=t)
-        ex -= np.multiply(t, ux, out=scratch)
-        ey -= np.multiply(t, uy, out=scratch)
-        ex *= ex
-        ey *= ey
-        ex += ey  # squared distance to this segment
-        nearest_sq = ex if nearest_sq is None else np.minimum(nearest_sq, ex, out=nearest_sq)
-    return np.sqrt(nearest_sq, out=nearest_sq)
+    return backend.get().polyline_distance(points, np.asarray(vertices, dtype=float))
 
 
 def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:

@@ -5,6 +5,7 @@ import socket
 import numpy as np
 import pytest
 
+from mcdwa import backend
 from mcdwa.maps.grid import GridMap
 
 
@@ -25,3 +26,11 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
+
+
+@pytest.fixture(params=backend.available())
+def each_backend(request):
+    """Runs the test once per installed compute backend (numba and numpy where numba is
+    installed, numpy alone otherwise), switched on for the test; yields its name."""
+    with backend.use(request.param):
+        yield request.param

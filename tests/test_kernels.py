@@ -1,29 +1,38 @@
-"""The compiled kernels (numba, ``mcdwa[fast]``) give bit-identical values to the numpy code.
+"""The compute backends (:mod:`mcdwa.backend`): the same primitives, the same bytes.
 
-Each test computes the same thing twice, with the kernels and with ``kernels.AVAILABLE``
-switched off (the pure-numpy fallback a plain install runs), and compares the bytes.
+Each primitive is checked on every installed backend (the ``each_backend`` fixture) against
+a value computed independently here (numpy's own cumsum, brute-force distances, the
+formula written out); where numba is installed, every compiled primitive and whole
+``Decision``s of every preset are moreover compared byte for byte with the numpy backend.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
-pytest.importorskip("numba")
+from mcdwa import PLANNER_NAMES, GridMap, backend, load_map, make_planner
+from mcdwa.dwa.params import Params
+from mcdwa.dwa.window import braking_slack, cumulative_sum, rollout
+from mcdwa.geometry import polyline_distance, project_onto_polyline
+from mcdwa.maps.bundled import resolve_map
+from mcdwa.maps.obstacles import obstacle_states
+from mcdwa.world import World
 
-from mcdwa import PLANNER_NAMES, GridMap, kernels, load_map, make_planner  # noqa: E402
-from mcdwa.dwa.params import Params  # noqa: E402
-from mcdwa.dwa.window import braking_slack, cumulative_sum, rollout  # noqa: E402
-from mcdwa.geometry import polyline_distance, project_onto_polyline  # noqa: E402
-from mcdwa.maps.bundled import resolve_map  # noqa: E402
-from mcdwa.maps.obstacles import obstacle_states  # noqa: E402
+compiled = pytest.mark.skipif("numba" not in backend.available(),
+                              reason="numba is not installed (pip install 'mcdwa[fast]')")
 
 
-def both(monkeypatch, compute):
-    """(with kernels, without kernels) results of ``compute()``."""
-    fast = compute()
-    with monkeypatch.context() as patch:
-        patch.setattr(kernels, "AVAILABLE", False)
+def both(compute):
+    """(numba backend, numpy backend) results of ``compute()``."""
+    with backend.use("numba"):
+        fast = compute()
+    with backend.use("numpy"):
         slow = compute()
     return fast, slow
 
@@ -40,26 +49,143 @@ def rng():
     return np.random.default_rng(7)
 
 
+# ------------------------------------------------------------------ the selector
+def test_every_backend_has_every_primitive():
+    for name in backend.available():
+        with backend.use(name) as module:
+            assert module.NAME == name == backend.name()
+            assert all(callable(getattr(module, p)) for p in backend.PRIMITIVES)
+
+
+def test_use_switches_back_on_leaving_the_block():
+    before = backend.name()
+    with backend.use("numpy"):
+        assert backend.name() == "numpy"
+    assert backend.name() == before
+
+
+def test_unknown_backend_names_the_choices():
+    with pytest.raises(ValueError, match="backend = 'cuda'.*numba, numpy"):
+        backend.use("cuda")
+
+
+def test_environment_variable_selects_numpy_even_where_numba_is_installed():
+    code = ("import numpy as np; from mcdwa import backend, make_planner, GridMap;"
+            "g = GridMap.from_array(np.zeros((40, 40), bool), 0.1);"
+            "d = make_planner('mc-dwa').step([2, 2, 0, 0.2, 0], g, None, (3.5, 2.5));"
+            "print(backend.name(), d.best)")
+    env = {**os.environ, backend.ENV_VAR: "numpy"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[0] == "numpy"
+    with backend.use("numpy"):
+        grid = GridMap.from_array(np.zeros((40, 40), bool), 0.1)
+        expected = make_planner("mc-dwa").step([2, 2, 0, 0.2, 0], grid, None, (3.5, 2.5)).best
+    assert int(out[1]) == expected
+
+
+# --------------------------------------------------------- values, every backend
 @pytest.mark.parametrize("ramp", [None, (0.5, 1.2)])
-def test_rollout_is_bit_identical(monkeypatch, rng, ramp):
+def test_rollout_follows_the_euler_recursion(each_backend, rng, ramp):
+    state = np.array([1.3, -2.0, 0.7, 0.4, -0.3])
+    controls = np.column_stack([rng.uniform(0, 1, 30), rng.uniform(-1.5, 1.5, 30)])
+    out = rollout(state, controls, dt=0.1, steps=12, accel_limits=ramp)
+    x, y, yaw = state[0], state[1], state[2]
+    for i in range(12):  # the recursion written out, in float64 throughout
+        if ramp is None:
+            v, w = controls[:, 0], controls[:, 1]
+        else:
+            reach_v, reach_w = ramp[0] * 0.1 * (i + 1), ramp[1] * 0.1 * (i + 1)
+            v = state[3] + np.clip(controls[:, 0] - state[3], -reach_v, reach_v)
+            w = state[4] + np.clip(controls[:, 1] - state[4], -reach_w, reach_w)
+        x, y, yaw = x + v * np.cos(yaw) * 0.1, y + v * np.sin(yaw) * 0.1, yaw + w * 0.1
+        np.testing.assert_allclose(out[:, i + 1, 0], x, atol=1e-6)  # float32 headings
+        np.testing.assert_allclose(out[:, i + 1, 1], y, atol=1e-6)
+        np.testing.assert_allclose(out[:, i + 1, 2], yaw, atol=1e-12)
+        np.testing.assert_array_equal(out[:, i + 1, 3], v)
+    # point 1 is the float64 Euler step exactly (what the simulator executes)
+    v1, w1 = out[:, 1, 3], out[:, 1, 4]
+    assert np.array_equal(out[:, 1, 0], state[0] + v1 * math.cos(state[2]) * 0.1)
+    assert np.array_equal(out[:, 1, 1], state[1] + v1 * math.sin(state[2]) * 0.1)
+    assert np.array_equal(out[:, 1, 2], state[2] + w1 * 0.1)
+
+
+def test_cumulative_sum_equals_numpy_cumsum_in_both_layouts(each_backend, rng):
+    values = rng.normal(size=(200, 17))
+    for array in (values, np.asfortranarray(values)):
+        assert np.array_equal(cumulative_sum(array), np.cumsum(values, axis=1))
+
+
+def test_clearance_equals_brute_force(each_backend, rng):
+    blocked = rng.random((20, 15)) < 0.2
+    grid = GridMap.from_array(blocked, 0.3, origin=(-1.0, 2.0, 0.0))
+    x_min, y_min, x_max, y_max = grid.bounds
+    points = np.stack([rng.uniform(x_min, x_max, (7, 9)), rng.uniform(y_min, y_max, (7, 9))],
+                      axis=-1)
+    rows, cols = np.nonzero(np.pad(blocked, 1, constant_values=True))
+    lower_x = x_min + (cols - 1) * 0.3  # the squares of the blocked cells and of the frame
+    lower_y = y_min + (rows - 1) * 0.3
+    px, py = points[..., 0, None], points[..., 1, None]
+    gap_x = np.maximum(np.maximum(lower_x - px, px - lower_x - 0.3), 0.0)
+    gap_y = np.maximum(np.maximum(lower_y - py, py - lower_y - 0.3), 0.0)
+    expected = np.sqrt(gap_x**2 + gap_y**2).min(axis=-1)
+    np.testing.assert_allclose(grid.clearance_at(points), expected, atol=1e-12)
+
+
+def test_world_disc_distance_is_the_formula(each_backend, open_grid):
+    discs = np.array([[5.0, 5.0, 1.0, 0.0, 0.5], [7.0, 5.0, 0.0, -1.0, 0.2]])
+    world = World(open_grid, discs)
+    points = np.array([[[5.0, 6.0], [6.0, 6.0]], [[7.0, 4.0], [2.0, 2.0]]])  # (2, 2, 2)
+    times = np.array([0.0, 1.0])
+    # (6, 6) at t = 1: disc 0 is at (6, 5): 1 - 0.5; (7, 4) at t = 0: disc 1 at (7, 5): 1 - 0.2
+    expected = np.array([[0.5, 0.5], [0.8, 3.0]])
+    expected[1, 1] = min(np.hypot(4, 3) - 0.5, np.hypot(5, 2) - 0.2, 2.0)  # map edge at 2 m
+    np.testing.assert_allclose(world.clearance(points, times=times), expected, atol=1e-12)
+    np.testing.assert_allclose(world.clearance(points[0, 0]), 0.5, atol=1e-12)
+
+
+def test_polyline_distance_and_projection_by_hand(each_backend):
+    vertices = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    points = np.array([[[1.0, 1.0], [3.0, 1.0]], [[-1.0, 0.0], [2.5, 3.0]]])
+    expected = np.array([[1.0, 1.0], [1.0, np.hypot(0.5, 1.0)]])
+    np.testing.assert_allclose(polyline_distance(points, vertices), expected, atol=1e-12)
+    distance, along = project_onto_polyline(points[0], vertices)
+    np.testing.assert_allclose(distance, [1.0, 1.0])
+    np.testing.assert_allclose(along, [1.0, 3.0])  # (1, 1) -> (1, 0); (3, 1) -> (2, 1)
+
+
+def test_braking_slack_by_hand(each_backend):
+    edge = np.array([[0.6, 0.5, 0.1, 0.0], [0.6, 0.6, 0.6, 0.6]])  # (2, N+1 = 4)
+    lengths = np.full((2, 3), 0.05)
+    params = Params()  # safety margin 0.2, a_max 0.4, dt 0.1
+    slack = braking_slack(np.array([0.5, 0.5]), edge, params, lengths=lengths)
+    need = 0.5 * 0.1 + 0.25 / 0.8
+    # first conflict between points 1 (0.5) and 2 (0.1): 0.05 + (0.3 / 0.4) * 0.05; none in
+    # the second: its length plus the free 0.6 - 0.2 around its end
+    np.testing.assert_allclose(slack, [0.0875 - need, 0.15 + 0.4 - need])
+
+
+# ----------------------------------------------- numba and numpy: the same bytes
+@compiled
+@pytest.mark.parametrize("ramp", [None, (0.5, 1.2)])
+def test_rollout_is_bit_identical(rng, ramp):
     state = np.array([1.3, -2.0, 0.7, 0.4, -0.3])
     controls = np.column_stack([rng.uniform(0, 1, 300), rng.uniform(-1.5, 1.5, 300)])
-    fast, slow = both(monkeypatch, lambda: rollout(state, controls, dt=0.1, steps=25,
-                                                  accel_limits=ramp))
+    fast, slow = both(lambda: rollout(state, controls, dt=0.1, steps=25, accel_limits=ramp))
     assert fast.strides == slow.strides  # the same time-major layout
     assert_same(fast, slow)
 
 
-def test_cumulative_sum_is_bit_identical_in_both_layouts(monkeypatch, rng):
+@compiled
+def test_cumulative_sum_is_bit_identical_in_both_layouts(rng):
     values = rng.normal(size=(200, 17))
     for array in (values, np.asfortranarray(values)):
-        fast, slow = both(monkeypatch, lambda a=array: cumulative_sum(a))
-        assert_same(fast, slow)
-        assert np.array_equal(fast, np.cumsum(values, axis=1))
+        assert_same(*both(lambda a=array: cumulative_sum(a)))
 
 
+@compiled
 @pytest.mark.parametrize("resolution", [0.05, 0.3, 1.5])
-def test_clearance_is_bit_identical(monkeypatch, rng, resolution):
+def test_clearance_is_bit_identical(rng, resolution):
     blocked = rng.random((60, 45)) < 0.15
     grid = GridMap.from_array(blocked, resolution, origin=(-1.0, 2.0, 0.0))
     x_min, y_min, x_max, y_max = grid.bounds
@@ -68,34 +194,51 @@ def test_clearance_is_bit_identical(monkeypatch, rng, resolution):
     time_major = np.ascontiguousarray(points[0].transpose(2, 1, 0)).transpose(2, 1, 0)
     for batch in (points, points[0], points[0, 0], points.transpose(2, 1, 0, 3)[:, :, 0],
                   time_major[:1], time_major[:, :1], time_major[3], points[0, :1, :1]):
-        fast, slow = both(monkeypatch, lambda b=batch: grid.clearance_at(b))
-        assert_same(fast, slow)
+        assert_same(*both(lambda b=batch: grid.clearance_at(b)))
 
 
-def test_polyline_kernels_are_bit_identical(monkeypatch, rng):
+@compiled
+def test_world_clearance_is_bit_identical(rng):
+    grid = GridMap.from_array(rng.random((60, 45)) < 0.1, 0.1)
+    discs = np.column_stack([rng.uniform(0, 4, (3, 2)), rng.normal(size=(3, 2)),
+                             rng.uniform(0.1, 0.5, 3)])
+    world = World(grid, discs)
+    points = rng.uniform(0, 4, (50, 21, 2))
+    times = np.arange(21) * 0.1
+    time_major = np.ascontiguousarray(points.transpose(1, 0, 2)).transpose(1, 0, 2)
+    for batch in (points, time_major):
+        assert_same(*both(lambda b=batch: world.clearance(b, times=times)))
+        assert_same(*both(lambda b=batch: world.clearance(b)))
+    assert_same(*both(lambda: world.segment_bound(points[0, 0], points[:, 1], 0.1)))
+
+
+@compiled
+def test_polyline_kernels_are_bit_identical(rng):
     vertices = np.cumsum(rng.normal(size=(7, 2)), axis=0)
     vertices[3] = vertices[2]  # a zero-length segment
     points = rng.normal(scale=3.0, size=(40, 12, 2))
     time_major = np.ascontiguousarray(points.transpose(1, 0, 2)).transpose(1, 0, 2)
-    for batch in (points, time_major):
-        assert_same(*both(monkeypatch, lambda b=batch: polyline_distance(b, vertices)))
-    assert_same(*both(monkeypatch, lambda: project_onto_polyline(points[:, 0], vertices)))
+    for batch in (points, time_major, points[0]):
+        assert_same(*both(lambda b=batch: polyline_distance(b, vertices)))
+    assert_same(*both(lambda: project_onto_polyline(points[:, 0], vertices)))
 
 
-def test_braking_slack_is_bit_identical(monkeypatch, rng):
+@compiled
+def test_braking_slack_is_bit_identical(rng):
     edge = rng.uniform(-0.1, 1.0, (300, 21))
     edge[:, 0] = 0.6
     edge[::3] += 1.0  # some candidates without a conflict
     v = rng.uniform(-0.5, 1.0, 300)
     lengths = np.abs(rng.uniform(0.0, 0.1, (300, 20)))
     params = Params()
-    fast, slow = both(monkeypatch, lambda: braking_slack(v, edge, params, lengths=lengths))
+    fast, slow = both(lambda: braking_slack(v, edge, params, lengths=lengths))
     assert_same(fast, slow)
     assert np.any(fast < 0) and np.any(fast > 0)
 
 
+@compiled
 @pytest.mark.parametrize("name", PLANNER_NAMES)
-def test_planner_decisions_are_bit_identical(monkeypatch, name):
+def test_planner_decisions_are_bit_identical(name):
     """Every term, mask, total and the command, on a map with moving obstacles."""
     grid = load_map(resolve_map("moving_01"))
     planner = make_planner(name)
@@ -109,11 +252,12 @@ def test_planner_decisions_are_bit_identical(monkeypatch, name):
         state = np.array([*path[index], rng.uniform(-np.pi, np.pi), rng.uniform(0, 0.8),
                           rng.uniform(-0.5, 0.5)])
         history = rng.uniform(-0.3, 0.8, (3, 2))
-        fast, slow = both(monkeypatch, lambda s=state, h=history: planner.step(
+        fast, slow = both(lambda s=state, h=history: planner.step(
             s, grid, path, grid.goal, obstacles=obstacles, history=h))
         assert (fast.best, fast.runner_up, fast.status) == (slow.best, slow.runner_up,
                                                             slow.status)
         assert_same(fast.command, slow.command)
+        assert_same(fast.rollouts, slow.rollouts)
         assert_same(fast.total, slow.total)
         for key in fast.raw:
             assert_same(fast.raw[key], slow.raw[key])

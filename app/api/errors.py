@@ -26,8 +26,8 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mcdwa.astar import NoPathError
+from mcdwa.checks import StartGoalError
 from mcdwa.dwa.params import ParameterError
-from mcdwa.experiments.sim import StartGoalError
 from mcdwa.maps.grid import MapError
 
 from .state import UnknownMapError

@@ -25,12 +25,13 @@ from mcdwa.astar import (
     plan_path,
     resample_path,
 )
+from mcdwa.checks import StartGoalError, check_position
 from mcdwa.dwa.params import ParameterError, Params, check_weight, coerce
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.registry import TERMS, parameter_specs
 from mcdwa.dwa.sensitivity import weight_sensitivity
-from mcdwa.experiments.sim import Simulation, StartGoalError, check_position
+from mcdwa.experiments.stepper import Simulation
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png

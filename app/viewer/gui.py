@@ -17,7 +17,7 @@ from __future__ import annotations
 import contextlib
 import math
 from collections.abc import Iterator
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -52,9 +52,6 @@ from .scene import (
 )
 from .settings import CLICK_TARGETS
 from .state import CAMERA_VIEWS, SERIES
-
-if TYPE_CHECKING:
-    from .viewer import Viewer
 
 TABS = ("Run", "Lesson", "Inspect", "Window", "Plots", "Params")
 CYCLE_ACTIONS = ("Step", "Reset")
@@ -92,7 +89,7 @@ class Gui:
     the top of the panel *and* right under the control that caused it.
     """
 
-    def __init__(self, viewer: Viewer) -> None:
+    def __init__(self, viewer: Any) -> None:  # an app.viewer.viewer.Viewer, which imports us
         self.viewer = viewer
         self.pg = viewer.playground
         self.settings = viewer.settings

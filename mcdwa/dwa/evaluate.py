@@ -12,12 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from mcdwa import kernels
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import CycleContext
 from mcdwa.dwa.window import CONSTRAINTS, Window
 from mcdwa.geometry import path_length, simplify_polyline
 from mcdwa.maps.grid import GridMap
+from mcdwa.world import World
 
 
 def as_obstacle_array(obstacles: Any) -> np.ndarray:
@@ -41,25 +41,10 @@ def edge_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.ndarray,
 
     Moving obstacles are taken where they are now (snapshot), or, with
     ``predict_obstacles``, where a constant-velocity prediction puts them at
-    the same time step as the rollout point.
+    the same time step as the rollout point (:meth:`mcdwa.world.World.clearance`).
     """
-    distance = grid.clearance_at(rollouts[:, :, :2])
-    if len(obstacles) and kernels.AVAILABLE:
-        kernels.disc_clearance(rollouts[:, :, 0], rollouts[:, :, 1], obstacles, params.dt,
-                               params.predict_obstacles, distance)
-    elif len(obstacles):
-        times = np.arange(rollouts.shape[1]) * params.dt  # (N+1,)
-        x, y = rollouts[:, :, 0], rollouts[:, :, 1]
-        for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
-            if params.predict_obstacles:
-                centre_x, centre_y = obstacle_x + vx * times, obstacle_y + vy * times
-            else:  # the snapshot: where the obstacle is now, at every rollout point
-                centre_x, centre_y = obstacle_x, obstacle_y
-            gap_sq = np.square(x - centre_x)  # (K, N+1), then squared centre distance
-            gap_sq += np.square(y - centre_y)
-            gap = np.sqrt(gap_sq, out=gap_sq)
-            gap -= radius
-            np.minimum(distance, gap, out=distance)
+    times = np.arange(rollouts.shape[1]) * params.dt if params.predict_obstacles else None
+    distance = World(grid, obstacles).clearance(rollouts[:, :, :2], times=times)
     distance -= params.robot_radius
     return distance
 
@@ -69,26 +54,11 @@ def first_period_clearance(rollouts: np.ndarray, grid: GridMap, obstacles: np.nd
     """A lower bound of the robot-edge clearance along the whole first period, (K,), m.
 
     The simulator executes the first period as the straight segment from rollout point 0
-    to point 1, of length L. The static clearance is 1-Lipschitz, so along the segment it
-    stays at least ``(s0 + s1 - L) / 2``. A moving obstacle j moves at most
-    ``|v_j| dt`` in the period, whatever the planner predicts: measured to where it is
-    now (distances f0, f1 from points 0 and 1), its edge distance stays at least
-    ``(f0 + f1 - L - 2 |v_j| dt) / 2``. The minimum of these bounds is returned.
+    to point 1 (:meth:`mcdwa.world.World.segment_bound` bounds the clearance along it,
+    moving obstacles included, whatever the planner predicts of them).
     """
-    start = rollouts[0, 0, :2]  # point 0 is the current position, the same for every k
-    x, y = rollouts[:, 1, 0], rollouts[:, 1, 1]  # point 1, (K,)
-    length = np.hypot(x - start[0], y - start[1])
-    bound = grid.clearance_at(rollouts[:, 1, :2])
-    bound += float(grid.clearance_at(start))
-    bound -= length
-    bound *= 0.5
-    for obstacle_x, obstacle_y, vx, vy, radius in obstacles:  # J is small; K is not
-        gap = np.hypot(x - obstacle_x, y - obstacle_y)
-        gap += float(np.hypot(start[0] - obstacle_x, start[1] - obstacle_y)) - 2.0 * radius
-        gap -= length
-        gap *= 0.5
-        gap -= float(np.hypot(vx, vy)) * params.dt
-        np.minimum(bound, gap, out=bound)
+    bound = World(grid, obstacles).segment_bound(rollouts[0, 0, :2], rollouts[:, 1, :2],
+                                                 params.dt)
     bound -= params.robot_radius
     return bound
 

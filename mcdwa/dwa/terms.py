@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from mcdwa import kernels
+from mcdwa import backend
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import CycleContext, Option, Term, register_term
 from mcdwa.dwa.window import cumulative_sum
@@ -145,19 +145,8 @@ def curvature_variation(rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:
     scores 0 at any speed profile and an arc of radius R scores about 1/R.
     """
     x, y = rollouts[:, 1:, 0], rollouts[:, 1:, 1]  # (K, N)
-    if kernels.AVAILABLE:
-        ratio = np.empty((x.shape[0], x.shape[1] - 2))
-        kernels.curvature_ratio(x, y, ctx.options["mode"] == "y_only", CURVATURE_EPS, ratio)
-        return -row_mean(ratio)
-    step_x, step_y = x[:, 1:] - x[:, :-1], y[:, 1:] - y[:, :-1]  # (K, N-1)
-    before_x, before_y = step_x[:, :-1], step_y[:, :-1]  # d_i, (K, N-2)
-    denominator = before_x * before_x + before_y * before_y + CURVATURE_EPS
-    if ctx.options["mode"] == "y_only":
-        bend = np.abs(step_y[:, 1:] - before_y)
-    else:  # |d_i × d_{i+1}| / |d_i|
-        cross = before_x * step_y[:, 1:] - before_y * step_x[:, 1:]
-        bend = np.abs(cross) / np.sqrt(denominator)
-    return -row_mean(bend / denominator)
+    ratio = backend.get().curvature_ratio(x, y, ctx.options["mode"] == "y_only", CURVATURE_EPS)
+    return -row_mean(ratio)
 
 
 def _jerk(column: int, rollouts: np.ndarray, ctx: CycleContext) -> np.ndarray:

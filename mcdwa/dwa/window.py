@@ -10,16 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcdwa import kernels
+from mcdwa import backend
 from mcdwa.dwa.params import Params
+from mcdwa.motion import UNICYCLE
 
 # Hard constraints in the order a rejection is attributed (the first that fails).
 CONSTRAINTS = ("kinematic", "dynamic", "lateral", "collision", "braking")
 _TOL = 1e-9
-# m: the first-period segment must be provably clear by this much more than 0, which covers
-# the float32 headings of :func:`rollout` (its point 1 may differ from the simulator's
-# float64 step by < 0.1 µm)
-SEGMENT_SLACK = 1e-6
 
 
 @dataclass(frozen=True)
@@ -89,13 +86,12 @@ def sample_controls(window: Window, params: Params) -> np.ndarray:
 
 def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
             accel_limits: tuple[float, float] | None = None) -> np.ndarray:
-    """Forward-simulate every candidate for ``steps`` periods (unicycle, Euler).
+    """Forward-simulate every candidate for ``steps`` periods (:data:`mcdwa.motion.UNICYCLE`).
 
-    ``x[i+1] = x[i] + v[i+1] cos(yaw[i]) dt``, ``y[i+1] = y[i] + v[i+1] sin(yaw[i]) dt``,
-    ``yaw[i+1] = yaw[i] + yaw_rate[i+1] dt``. Without ``accel_limits`` the control
-    is held constant from the first period on (DWA: it lies in the dynamic
-    window); with ``accel_limits = (a_max, yaw_accel_max)`` the velocities ramp
-    from the current ones toward the control at those limits.
+    Without ``accel_limits`` the control is held constant from the first period on (DWA:
+    it lies in the dynamic window); with ``accel_limits = (a_max, yaw_accel_max)`` the
+    velocities ramp from the current ones toward the control at those limits
+    (:func:`control_sequence`). The motion model then integrates the sequences.
 
     Parameters
     ----------
@@ -109,50 +105,35 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
         a time-major (5, N+1, K) array (not C-contiguous; same values either way).
     """
     state = np.asarray(state, dtype=float)
+    sequence = control_sequence(state, controls, dt=dt, steps=steps, accel_limits=accel_limits)
+    return UNICYCLE.propagate(state, sequence, dt, steps)
+
+
+def control_sequence(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
+                     accel_limits: tuple[float, float] | None = None) -> np.ndarray:
+    """Each candidate's control as the sequence of velocities held in each period.
+
+    Parameters
+    ----------
+    state : ndarray of shape (5,)
+    controls : ndarray of shape (K, 2), target [v, yaw_rate]
+    accel_limits : (a_max, yaw_accel_max), optional
+        None: the control in every period (a read-only broadcast view); else the velocity
+        ramping from ``state[3:5]`` toward the control at these limits.
+
+    Returns
+    -------
+    sequence : ndarray of shape (K, N, 2)
+    """
     controls = np.asarray(controls, dtype=float)
     count = controls.shape[0]
-    # Stored time-major, (5, N+1, K) in memory, and returned as the (K, N+1, 5) view: each
-    # (K, N) column below is then contiguous along K, so every per-step operation (here
-    # and in the terms and constraints) runs over all K candidates in one inner loop.
-    out = np.empty((5, steps + 1, count)).transpose(2, 1, 0)
-    out[:, 0] = state
-    x, y, yaw, v, yaw_rate = (out[:, 1:, column] for column in range(5))  # (K, N) views
-    if kernels.AVAILABLE:
-        heading = np.empty((steps, count), dtype=np.float32)  # (N, K)
-        limits = (0.0, 0.0) if accel_limits is None else tuple(map(float, accel_limits))
-        kernels.ramp_velocities(state, controls, dt, limits, accel_limits is not None, v.T,
-                                yaw_rate.T, yaw.T, heading)
-        kernels.integrate_positions(state, v.T, np.cos(heading), np.sin(heading), dt, x.T, y.T)
-        return out
-    step_index = np.arange(1, steps + 1)[None, :]  # (1, N)
     if accel_limits is None:
-        v[:] = controls[:, :1]  # (K, 1), held from the first period
-        yaw_rate[:] = controls[:, 1:]
-        np.multiply(controls[:, 1:] * dt, step_index, out=yaw)  # yaw at points 1..N
-        yaw += state[2]
-    else:
-        elapsed = dt * step_index
-        reach_v, reach_w = accel_limits[0] * elapsed, accel_limits[1] * elapsed  # (1, N)
-        # current + (target - current) clamped to ±reach, written straight into the views
-        np.maximum(controls[:, :1] - state[3], -reach_v, out=v)
-        np.minimum(v, reach_v, out=v)
-        v += state[3]
-        np.maximum(controls[:, 1:] - state[4], -reach_w, out=yaw_rate)
-        np.minimum(yaw_rate, reach_w, out=yaw_rate)
-        yaw_rate += state[4]
-        cumulative_sum(yaw_rate * dt, out=yaw)
-        yaw += state[2]
-    # heading during each period = yaw at its start; float32 trigonometry is ~5x faster
-    # and its 1e-7 error moves a 20-step rollout by < 1 µm
-    heading = np.empty((steps, count), dtype=np.float32).T  # (K, N), time-major like out
-    heading[:, 0] = state[2]
-    heading[:, 1:] = yaw[:, :-1]
-    distance = v * dt
-    cumulative_sum(distance * np.cos(heading), out=x)
-    x += state[0]
-    cumulative_sum(distance * np.sin(heading), out=y)
-    y += state[1]
-    return out
+        return np.broadcast_to(controls[:, None, :], (count, steps, 2))
+    sequence = np.empty((2, steps, count)).transpose(2, 1, 0)  # time-major, as the rollouts
+    limits = (float(accel_limits[0]), float(accel_limits[1]))
+    backend.get().ramp_sequence(np.asarray(state, dtype=float), controls, dt, limits,
+                                sequence[:, :, 0], sequence[:, :, 1])
+    return sequence
 
 
 def cumulative_sum(values: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
@@ -172,16 +153,7 @@ def cumulative_sum(values: np.ndarray, *, out: np.ndarray | None = None) -> np.n
     -------
     sums : ndarray of shape (K, N), ``sums[:, i] = values[:, 0] + ... + values[:, i]``
     """
-    if out is None:
-        out = np.empty_like(values)
-    steps, sums = values.T, out.T  # (N, K) views: row i is step i of every candidate
-    if kernels.AVAILABLE:
-        kernels.cumulative_sum_time_major(steps, sums)
-        return out
-    sums[0] = steps[0]
-    for previous, step, total in zip(sums[:-1], steps[1:], sums[1:], strict=True):
-        np.add(previous, step, out=total)
-    return out
+    return backend.get().cumulative_sum(values, np.empty_like(values) if out is None else out)
 
 
 def step_lengths(rollouts: np.ndarray, dt: float) -> np.ndarray:
@@ -208,7 +180,8 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
       period must moreover be free along its whole straight segment from point 0 to
       point 1 (the motion the simulator executes, not just its end points): the
       candidate is a collision unless a lower bound of the edge clearance along it is
-      positive (by more than :data:`SEGMENT_SLACK`). That bound is ``first_period``
+      positive (point 1 is the simulator's step bit for bit: both are the motion model's
+      first period, :mod:`mcdwa.motion`). That bound is ``first_period``
       (:func:`mcdwa.dwa.evaluate.first_period_clearance`, which also bounds moving
       obstacles); by default ``(e0 + e1 - L) / 2``, true of a 1-Lipschitz (static) clearance.
     - braking: V_safe (Eq. 3), the robot can stop before entering the safety margin
@@ -251,7 +224,7 @@ def constraint_masks(controls: np.ndarray, rollouts: np.ndarray, edge_clearance:
     contact &= reached
     if first_period is None:
         first_period = 0.5 * (edge_clearance[:, 0] + edge_clearance[:, 1] - lengths[:, 0])
-    collision = (first_period > SEGMENT_SLACK) & ~contact.any(axis=1)
+    collision = (first_period > 0.0) & ~contact.any(axis=1)
     return {"kinematic": kinematic, "dynamic": dynamic, "lateral": lateral,
             "braking": braking, "collision": collision}
 
@@ -295,27 +268,11 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     if lengths is None:
         lengths = np.repeat((np.abs(v) * params.dt)[:, None], steps, axis=1)
     threshold = min(params.safety_margin, float(edge_clearance[0, 0]))
-    if kernels.AVAILABLE:
-        if arc is None:
-            arc = cumulative_sum(lengths)
-        slack = np.empty(len(v))
-        kernels.braking_slack_arc(np.asarray(v, dtype=float), edge_clearance, lengths, arc,
-                                  threshold, params.dt, params.accel_max, slack)
-        return slack
-    conflict = edge_clearance[:, 1:] < threshold  # (K, N)
-    first = np.argmax(conflict, axis=1)  # the first conflict, or 0 when there is none
-    rows = np.arange(len(v))
-    has_conflict = conflict[rows, first]
-    first += 1  # rollout index of the first conflict point
-    before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
-    fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
     if arc is None:
         arc = cumulative_sum(lengths)  # (K, N), distance to points 1..N
-    previous = np.where(first >= 2, arc[rows, first - 2], 0.0)  # distance to point first-1
-    to_conflict = previous + fraction * lengths[rows, first - 1]
-    free_end = arc[:, -1] + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
-    available = np.where(has_conflict, to_conflict, free_end)
-    return available - (np.abs(v) * params.dt + stopping)
+    return backend.get().braking_slack_arc(np.asarray(v, dtype=float), edge_clearance,
+                                           lengths, arc, threshold, params.dt,
+                                           params.accel_max)
 
 
 def fallback_command(controls: np.ndarray, constraints: dict[str, np.ndarray],

@@ -25,6 +25,7 @@ import numpy as np
 from mcdwa.dwa.terms import CURVATURE_EPS
 from mcdwa.geometry import wrap_angle
 from mcdwa.maps.grid import GridMap
+from mcdwa.world import World
 
 __all__ = ["mean_jerk", "min_edge_clearance", "path_curvature", "path_curvature_eq12",
            "resample_by_arc_length"]
@@ -115,9 +116,9 @@ def min_edge_clearance(positions: np.ndarray, grid: GridMap, robot_radius: float
         Moving obstacle centres at the same instants.
     obstacle_radii : ndarray of shape (J,), optional
     """
-    distance = grid.clearance_at(positions)
-    if obstacle_positions is not None and obstacle_positions.shape[1] > 0:
-        gap = positions[:, None, :] - obstacle_positions
-        to_obstacle = np.hypot(gap[..., 0], gap[..., 1]) - obstacle_radii[None, :]
-        distance = np.minimum(distance, to_obstacle.min(axis=1))
+    if obstacle_positions is None or obstacle_positions.shape[1] == 0:
+        distance = World(grid).clearance(positions)
+    else:
+        distance = World.with_radii(grid, obstacle_radii).clearance(positions,
+                                                                    centres=obstacle_positions)
     return float(max(distance.min() - robot_radius, 0.0))

@@ -28,7 +28,7 @@ import numpy as np
 from scipy import ndimage
 
 from mcdwa.astar import NoPathError, astar, inflate
-from mcdwa.experiments.sim import StartGoalError, check_point
+from mcdwa.checks import StartGoalError, check_point
 from mcdwa.geometry import wrap_angle
 from mcdwa.maps.formats import load_scenario, scenario_to_world
 from mcdwa.maps.grid import GridMap, MapError
@@ -140,7 +140,7 @@ def perturbed_start(grid: GridMap, start: tuple[float, float, float], seed: int,
     The offset (dx, dy, dyaw) is drawn uniformly from ``±START_JITTER`` by a generator
     seeded with ``(seed, crc32(key))`` (``key`` names the map and pair, so every
     episode gets its own offset and a rerun the same one). A moved start that fails the
-    episode's start check (:func:`mcdwa.experiments.sim.check_point`: on the map, robot
+    episode's start check (:func:`mcdwa.checks.check_point`: on the map, robot
     disc free) is retried with the offset halved, up to ``START_JITTER_HALVINGS`` times,
     then the pair's own start is used. The yaw is wrapped to [-π, π).
 

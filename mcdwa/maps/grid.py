@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from mcdwa import kernels
+from mcdwa import backend
+from mcdwa.backend import ClearanceTable
 from mcdwa.maps.obstacles import MovingObstacle
 
 BLOCKED_AT = 50  # occupancy percent from which a cell counts as an obstacle
@@ -59,11 +60,8 @@ class GridMap:
     moving_obstacles: tuple[MovingObstacle, ...] = ()
     blocked: np.ndarray = field(init=False, repr=False)
     # Per cell of the framed grid, the blocked squares that can be nearest to a point of the
-    # cell (see _nearest_square_candidates), built on the first clearance query: the first
-    # square's lower-left corner (x, y) per cell, and the other squares' corners, cell after
-    # cell, as (corner_x, corner_y, extra_count, extra_start, extra_x, extra_y).
-    _clearance_tables: tuple[np.ndarray, ...] | None = field(
-        init=False, repr=False, default=None)
+    # cell (see _nearest_square_candidates), built on the first clearance query.
+    _clearance_tables: ClearanceTable | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         occupancy = np.asarray(self.occupancy)
@@ -97,8 +95,9 @@ class GridMap:
         object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "blocked", blocked)
 
-    def _tables(self) -> tuple[np.ndarray, ...]:
-        """The clearance tables (built once, ~2 µs per cell; shared by :meth:`with_metadata`)."""
+    def clearance_table(self) -> ClearanceTable:
+        """What the backend's clearance lookup reads (built once, ~2 µs per cell; shared by
+        :meth:`with_metadata`)."""
         if self._clearance_tables is not None:
             return self._clearance_tables
         # The map is framed by a ring of blocked cells, so the map edge is an obstacle too.
@@ -113,8 +112,9 @@ class GridMap:
         extra[first] = False
         extra_count = np.bincount(cell[extra], minlength=framed.size).astype(np.int32)
         extra_start = (np.cumsum(extra_count) - extra_count).astype(np.intp)
-        tables = (corner_x[first], corner_y[first], extra_count, extra_start, corner_x[extra],
-                  corner_y[extra])
+        tables = ClearanceTable(self.bounds, resolution, framed_cols, corner_x[first],
+                                corner_y[first], extra_count, extra_start, corner_x[extra],
+                                corner_y[extra])
         object.__setattr__(self, "_clearance_tables", tables)
         return tables
 
@@ -201,61 +201,7 @@ class GridMap:
         points = np.asarray(points, dtype=float)
         if points.ndim == 1:
             return self.clearance_at(points[None])[0]
-        x_min, y_min, x_max, y_max = self.bounds
-        if kernels.AVAILABLE:
-            px, py = points[..., 0], points[..., 1]
-            if px.ndim != 2:
-                px, py = px.reshape(-1, px.shape[-1]), py.reshape(-1, py.shape[-1])
-            out = np.empty_like(px)  # laid out like the points
-            px, py, inner_out = kernels.inner_last(px, py, out)  # one decision for all three
-            kernels.clearance(px, py, self.bounds, self.resolution, self.shape[1] + 2,
-                              *self._tables(), inner_out)
-            return out.reshape(points.shape[:-1])
-        # C-ordered working arrays of shape (...), whatever the layout of the points (rollout
-        # points are time-major); outside points project onto the map edge
-        px = np.clip(points[..., 0], x_min, x_max, out=np.empty(points.shape[:-1]))
-        py = np.clip(points[..., 1], y_min, y_max, out=np.empty(points.shape[:-1]))
-        inverse = 1.0 / self.resolution
-        framed_cols = self.shape[1] + 2
-        # rows/cols of clipped points lie inside the framed grid (+1: the frame ring)
-        flat = ((py - y_min) * inverse).astype(np.intp)
-        flat *= framed_cols
-        flat += ((px - x_min) * inverse).astype(np.intp)
-        flat += framed_cols + 1
-        corner_x, corner_y, extra_count, extra_start, extra_x, extra_y = self._tables()
-        distance_sq = self._square_distance_sq(corner_x[flat], corner_y[flat], px, py)
-        several = np.flatnonzero(extra_count[flat])
-        if len(several):  # cells with more candidates: minimum over the rest of them
-            cells = flat.ravel()[several]
-            count = extra_count[cells]
-            owner = np.repeat(several, count)
-            run_start = np.cumsum(count) - count
-            index = (np.arange(len(owner)) - np.repeat(run_start, count)
-                     + np.repeat(extra_start[cells], count))
-            other_sq = self._square_distance_sq(extra_x[index], extra_y[index],
-                                                px.ravel()[owner], py.ravel()[owner])
-            flat_sq = distance_sq.ravel()  # a view: C-ordered
-            flat_sq[several] = np.minimum(flat_sq[several],
-                                          np.minimum.reduceat(other_sq, run_start))
-        return np.sqrt(distance_sq, out=distance_sq)
-
-    def _square_distance_sq(self, corner_x: np.ndarray, corner_y: np.ndarray, px: np.ndarray,
-                            py: np.ndarray) -> np.ndarray:
-        """Squared distance from points to the squares with these lower-left corners, m².
-
-        The gathered corner arrays are overwritten (scratch).
-        """
-        gaps = []
-        for corner, p in ((corner_x, px), (corner_y, py)):
-            gap = np.subtract(corner, p, out=corner)  # > 0: the point is before the square
-            beyond = np.negative(gap)
-            beyond -= self.resolution  # > 0: the point is past the square
-            np.maximum(gap, beyond, out=gap)
-            np.maximum(gap, 0.0, out=gap)
-            gap *= gap
-            gaps.append(gap)
-        gaps[0] += gaps[1]
-        return gaps[0]
+        return backend.get().static_clearance(points, self.clearance_table())
 
     def is_free(self, points: np.ndarray, radius: float = 0.0) -> np.ndarray:
         """Whether a disc of ``radius`` metres at each point touches no obstacle, shape (...)."""

@@ -1,0 +1,297 @@
+"""The primitives in vectorised numpy (always available; the reference of the numba ones).
+
+Every function here has a twin of the same name and signature in
+:mod:`mcdwa.backend.numba_impl`; see :mod:`mcdwa.backend`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mcdwa.backend import ClearanceTable
+
+NAME = "numpy"
+
+
+def cumulative_sum(values: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``np.cumsum(values, axis=1)`` bit for bit, one vectorised addition per step.
+
+    Parameters
+    ----------
+    values, out : ndarray of shape (K, N), any layout
+
+    Returns
+    -------
+    out, with ``out[:, i] = values[:, 0] + ... + values[:, i]``
+    """
+    steps, sums = values.T, out.T  # (N, K) views: row i is step i of every candidate
+    sums[0] = steps[0]
+    for previous, step, total in zip(sums[:-1], steps[1:], sums[1:], strict=True):
+        np.add(previous, step, out=total)
+    return out
+
+
+def static_clearance(points: np.ndarray, table: ClearanceTable) -> np.ndarray:
+    """Exact distance from each point to the nearest blocked square or the map edge, m.
+
+    Parameters
+    ----------
+    points : ndarray of shape (..., 2), at least 2-D, any layout
+    table : ClearanceTable
+
+    Returns
+    -------
+    clearance : ndarray of shape (...), C order
+    """
+    x_min, y_min, x_max, y_max = table.bounds
+    # C-ordered working arrays of shape (...), whatever the layout of the points (rollout
+    # points are time-major); outside points project onto the map edge
+    px = np.clip(points[..., 0], x_min, x_max, out=np.empty(points.shape[:-1]))
+    py = np.clip(points[..., 1], y_min, y_max, out=np.empty(points.shape[:-1]))
+    inverse = 1.0 / table.resolution
+    framed_cols = table.framed_cols
+    # rows/cols of clipped points lie inside the framed grid (+1: the frame ring)
+    flat = ((py - y_min) * inverse).astype(np.intp)
+    flat *= framed_cols
+    flat += ((px - x_min) * inverse).astype(np.intp)
+    flat += framed_cols + 1
+    distance_sq = _square_distance_sq(table.corner_x[flat], table.corner_y[flat], px, py,
+                                      table.resolution)
+    extra_count = table.extra_count
+    several = np.flatnonzero(extra_count[flat])
+    if len(several):  # cells with more candidates: minimum over the rest of them
+        cells = flat.ravel()[several]
+        count = extra_count[cells]
+        owner = np.repeat(several, count)
+        run_start = np.cumsum(count) - count
+        index = (np.arange(len(owner)) - np.repeat(run_start, count)
+                 + np.repeat(table.extra_start[cells], count))
+        other_sq = _square_distance_sq(table.extra_x[index], table.extra_y[index],
+                                       px.ravel()[owner], py.ravel()[owner], table.resolution)
+        flat_sq = distance_sq.ravel()  # a view: C-ordered
+        flat_sq[several] = np.minimum(flat_sq[several], np.minimum.reduceat(other_sq, run_start))
+    return np.sqrt(distance_sq, out=distance_sq)
+
+
+def _square_distance_sq(corner_x: np.ndarray, corner_y: np.ndarray, px: np.ndarray,
+                        py: np.ndarray, resolution: float) -> np.ndarray:
+    """Squared distance from points to the squares with these lower-left corners, m².
+
+    The gathered corner arrays are overwritten (scratch).
+    """
+    gaps = []
+    for corner, p in ((corner_x, px), (corner_y, py)):
+        gap = np.subtract(corner, p, out=corner)  # > 0: the point is before the square
+        beyond = np.negative(gap)
+        beyond -= resolution  # > 0: the point is past the square
+        np.maximum(gap, beyond, out=gap)
+        np.maximum(gap, 0.0, out=gap)
+        gap *= gap
+        gaps.append(gap)
+    gaps[0] += gaps[1]
+    return gaps[0]
+
+
+def disc_clearance(x: np.ndarray, y: np.ndarray, centre_x: np.ndarray, centre_y: np.ndarray,
+                   radius: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Lower ``out`` to the distance from each point to the edge of the nearest disc, m.
+
+    The one place (with its numba twin) the moving-disc distance is written:
+    ``sqrt((x - cx)² + (y - cy)²) - r``, negative inside a disc.
+
+    Parameters
+    ----------
+    x, y : ndarray of shape (A, B), points; column b is seen at the discs' b-th positions
+    centre_x, centre_y : ndarray of shape (B, J), the disc centres for each column, m
+    radius : ndarray of shape (J,), m
+    out : ndarray of shape (A, B), overwritten with ``min(out, distance)``
+
+    Returns
+    -------
+    out
+    """
+    for j in range(len(radius)):  # J is small; A x B is not
+        gap_sq = np.square(x - centre_x[:, j])  # (A, B), then the squared centre distance
+        gap_sq += np.square(y - centre_y[:, j])
+        gap = np.sqrt(gap_sq, out=gap_sq)
+        gap -= radius[j]
+        np.minimum(out, gap, out=out)
+    return out
+
+
+def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Distance of each point to the polyline through ``vertices`` (S+1, 2), S >= 1, m.
+
+    The segments are visited in turn, each over all points at once, keeping the running
+    minimum, so the working arrays stay of shape (...).
+
+    Parameters
+    ----------
+    points : ndarray of shape (..., 2)
+    vertices : ndarray of shape (S+1, 2)
+
+    Returns
+    -------
+    distance : ndarray of shape (...), laid out like the points
+    """
+    px, py = points[..., 0], points[..., 1]  # (...)
+    nearest_sq = None
+    t, scratch = np.empty_like(px), np.empty_like(px)  # (...), laid out like the points
+    for (ax, ay), (bx, by) in zip(vertices[:-1].tolist(), vertices[1:].tolist(), strict=True):
+        ux, uy = bx - ax, by - ay
+        length_sq = max(ux * ux + uy * uy, 1e-18)
+        ex, ey = px - ax, py - ay  # offsets from the segment start, then from the foot point
+        np.multiply(ex, ux, out=t)  # t = clip((e · u) / |u|², 0, 1), in place
+        t += np.multiply(ey, uy, out=scratch)
+        t /= length_sq
+        np.clip(t, 0.0, 1.0, out=t)
+        ex -= np.multiply(t, ux, out=scratch)
+        ey -= np.multiply(t, uy, out=scratch)
+        ex *= ex
+        ey *= ey
+        ex += ey  # squared distance to this segment
+        nearest_sq = ex if nearest_sq is None else np.minimum(nearest_sq, ex, out=nearest_sq)
+    return np.sqrt(nearest_sq, out=nearest_sq)
+
+
+def project_onto_polyline(points: np.ndarray,
+                          vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each point to a polyline and the arc length of its nearest point, m.
+
+    Parameters
+    ----------
+    points : ndarray of shape (..., 2)
+    vertices : ndarray of shape (S+1, 2), S >= 1
+
+    Returns
+    -------
+    distance, along : ndarrays of shape (...); the first of equal minima wins
+    """
+    px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
+    ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
+    ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
+    length_sq = np.maximum(ux * ux + uy * uy, 1e-18)
+    t = np.clip(((px - ax) * ux + (py - ay) * uy) / length_sq, 0.0, 1.0)  # (..., S)
+    ex, ey = px - ax - t * ux, py - ay - t * uy
+    distance_sq = ex * ex + ey * ey
+    nearest = np.argmin(distance_sq, axis=-1)[..., None]
+    start_arc = np.concatenate([[0.0], np.cumsum(np.sqrt(length_sq))[:-1]])
+    arc = start_arc + t * np.sqrt(length_sq)
+    return (np.sqrt(np.take_along_axis(distance_sq, nearest, axis=-1)[..., 0]),
+            np.take_along_axis(arc, nearest, axis=-1)[..., 0])
+
+
+def curvature_ratio(x: np.ndarray, y: np.ndarray, y_only: bool, eps: float) -> np.ndarray:
+    """Per-point bend over squared step of every rollout (Eq. 12's summand), 1/m.
+
+    Parameters
+    ----------
+    x, y : ndarray of shape (K, N), the rollout points 1..N
+    y_only : bool
+        True: ``|Δ²y| / (|d_i|² + eps)`` (the paper's formula); False: the part of the
+        second difference across the motion, ``|d_i × d_{i+1}| / |d_i| / (|d_i|² + eps)``.
+    eps : float, m²
+
+    Returns
+    -------
+    ratio : ndarray of shape (K, N-2)
+    """
+    step_x, step_y = x[:, 1:] - x[:, :-1], y[:, 1:] - y[:, :-1]  # (K, N-1)
+    before_x, before_y = step_x[:, :-1], step_y[:, :-1]  # d_i, (K, N-2)
+    denominator = before_x * before_x + before_y * before_y + eps
+    if y_only:
+        bend = np.abs(step_y[:, 1:] - before_y)
+    else:  # |d_i × d_{i+1}| / |d_i|
+        cross = before_x * step_y[:, 1:] - before_y * step_x[:, 1:]
+        bend = np.abs(cross) / np.sqrt(denominator)
+    return bend / denominator
+
+
+def braking_slack_arc(v: np.ndarray, edge_clearance: np.ndarray, lengths: np.ndarray,
+                      arc: np.ndarray, threshold: float, dt: float,
+                      accel_max: float) -> np.ndarray:
+    """V_safe's arc reading: free distance to the first conflict minus the stopping need, m.
+
+    Parameters
+    ----------
+    v : ndarray of shape (K,), the command held in the first period, m/s
+    edge_clearance : ndarray of shape (K, N+1), m
+    lengths, arc : ndarray of shape (K, N), distance driven in each period and to points
+        1..N, m
+    threshold : float, the clearance below which a point is a conflict, m
+    dt, accel_max : float, s and m/s²
+
+    Returns
+    -------
+    slack : ndarray of shape (K,), see :func:`mcdwa.dwa.window.braking_slack`
+    """
+    conflict = edge_clearance[:, 1:] < threshold  # (K, N)
+    first = np.argmax(conflict, axis=1)  # the first conflict, or 0 when there is none
+    rows = np.arange(len(v))
+    has_conflict = conflict[rows, first]
+    first += 1  # rollout index of the first conflict point
+    before, after = edge_clearance[rows, first - 1], edge_clearance[rows, first]
+    fraction = np.clip((before - threshold) / np.maximum(before - after, 1e-12), 0.0, 1.0)
+    previous = np.where(first >= 2, arc[rows, first - 2], 0.0)  # distance to point first-1
+    to_conflict = previous + fraction * lengths[rows, first - 1]
+    free_end = arc[:, -1] + np.maximum(edge_clearance[:, -1] - threshold, 0.0)
+    available = np.where(has_conflict, to_conflict, free_end)
+    return available - (np.abs(v) * dt + v**2 / (2.0 * accel_max))
+
+
+def ramp_sequence(state: np.ndarray, targets: np.ndarray, dt: float,
+                  accel_limits: tuple[float, float], v: np.ndarray,
+                  yaw_rate: np.ndarray) -> None:
+    """Velocities ramping from the current ones toward each target at the limits.
+
+    ``v[:, i] = v0 + clip(target - v0, -a (i+1) dt, a (i+1) dt)``, the same for the yaw rate.
+
+    Parameters
+    ----------
+    state : ndarray of shape (5,), [x, y, yaw, v0, yaw_rate0]
+    targets : ndarray of shape (K, 2), [v, yaw_rate]
+    accel_limits : (a_max, yaw_accel_max), m/s², rad/s²
+    v, yaw_rate : ndarray of shape (K, N), written: the velocity held in each period
+    """
+    elapsed = dt * np.arange(1, v.shape[1] + 1)[None, :]  # (1, N)
+    reach_v, reach_w = accel_limits[0] * elapsed, accel_limits[1] * elapsed  # (1, N)
+    # current + (target - current) clamped to ±reach, written straight into the views
+    np.maximum(targets[:, :1] - state[3], -reach_v, out=v)
+    np.minimum(v, reach_v, out=v)
+    v += state[3]
+    np.maximum(targets[:, 1:] - state[4], -reach_w, out=yaw_rate)
+    np.minimum(yaw_rate, reach_w, out=yaw_rate)
+    yaw_rate += state[4]
+
+
+def unicycle(state: np.ndarray, v: np.ndarray, yaw_rate: np.ndarray, dt: float,
+             x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
+    """Integrate the unicycle (Euler) over each candidate's velocity sequence.
+
+    ``yaw[i] = yaw0 + Σ_{j<=i} ω_j dt``; ``x[i] = x0 + Σ_{j<=i} v_j cos(θ_j) dt`` (y with
+    sin), θ_j the yaw at the start of period j. The first period's cos / sin are those of
+    the current yaw in float64 (``math.cos``), the same numbers a one-period step (the
+    simulator) uses; the later periods' are float32 (~5x faster, a 20-period rollout moves
+    by < 1 µm).
+
+    Parameters
+    ----------
+    state : ndarray of shape (5,), [x0, y0, yaw0, ...]
+    v, yaw_rate : ndarray of shape (K, N), the velocity held in each period
+    x, y, yaw : ndarray of shape (K, N), written: the pose after each period
+    """
+    distance_x = np.multiply(v, math.cos(state[2]))  # (K, N), laid out like v
+    distance_y = np.multiply(v, math.sin(state[2]))
+    cumulative_sum(yaw_rate * dt, yaw)
+    yaw += state[2]
+    heading = yaw[:, :-1].astype(np.float32)  # the yaw at the start of periods 1..N-1
+    np.multiply(v[:, 1:], np.cos(heading), out=distance_x[:, 1:])
+    np.multiply(v[:, 1:], np.sin(heading), out=distance_y[:, 1:])
+    distance_x *= dt
+    distance_y *= dt
+    cumulative_sum(distance_x, x)
+    x += state[0]
+    cumulative_sum(distance_y, y)
+    y += state[1]
