@@ -158,17 +158,9 @@ def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 
 def project_onto_polyline(points: np.ndarray,
                           vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance of each point to a polyline and the arc length of its nearest point, m.
-
-    Parameters
-    ----------
-    points : ndarray of shape (..., 2)
-    vertices : ndarray of shape (S+1, 2), S >= 1
-
-    Returns
-    -------
-    distance, along : ndarrays of shape (...); the first of equal minima wins
-    """
+    """Distance of each point (..., 2) to the polyline through ``vertices`` (S+1, 2) and the
+    arc length of its nearest point, each of shape (...), m
+    (:func:`mcdwa.geometry.project_onto_polyline`); the first of equal minima wins."""
     px, py = points[..., 0, None], points[..., 1, None]  # (..., 1)
     ax, ay = vertices[:-1, 0], vertices[:-1, 1]  # (S,)
     ux, uy = vertices[1:, 0] - ax, vertices[1:, 1] - ay
