@@ -74,19 +74,16 @@ class World:
         points = np.asarray(points, dtype=float)
         if points.ndim == 1:  # one point
             return self.clearance(points[None], times=times, centres=centres)[0]
-        distance = self.grid.clearance_at(points)
         if len(self.discs) == 0:
-            return distance
+            return self.grid.clearance_at(points)
         if centres is None:
             centres = self.centres(times)
         columns = points.shape[-2]
         centres = np.broadcast_to(centres, (columns, len(self.discs), 2))
-        x = points[..., 0].reshape(-1, columns)  # (A, B): views for the usual layouts
-        y = points[..., 1].reshape(-1, columns)
-        out = distance.reshape(-1, columns)
-        backend.get().disc_clearance(x, y, centres[..., 0], centres[..., 1], self.discs[:, 4],
-                                     out)
-        return out.reshape(distance.shape)
+        flat = points.reshape(-1, columns, 2)  # (A, B, 2): a view for the usual layouts
+        distance = backend.get().clearance(flat, self.grid.clearance_table(), centres[..., 0],
+                                           centres[..., 1], self.discs[:, 4])
+        return distance.reshape(points.shape[:-1])
 
     def segment_bound(self, start: np.ndarray, ends: np.ndarray, duration: float) -> np.ndarray:
         """A lower bound of the clearance along each straight segment from ``start`` to an
@@ -106,26 +103,7 @@ class World:
         -------
         bound : ndarray of shape (K,)
         """
-        start = np.asarray(start, dtype=float)
-        x, y = ends[:, 0], ends[:, 1]
-        length = np.hypot(x - start[0], y - start[1])
-        bound = self.grid.clearance_at(ends)
-        bound += float(self.grid.clearance_at(start))
-        bound -= length
-        bound *= 0.5
-        for disc in self.discs:  # J is small; K is not
-            gap = _disc_distance(x[:, None], y[:, None], disc)[:, 0]
-            gap += float(_disc_distance(start[None, :1], start[None, 1:], disc)[0, 0])
-            gap -= length
-            gap *= 0.5
-            gap -= float(np.hypot(disc[2], disc[3])) * duration
-            np.minimum(bound, gap, out=bound)
-        return bound
-
-
-def _disc_distance(x: np.ndarray, y: np.ndarray, disc: np.ndarray) -> np.ndarray:
-    """Distance from points (A, B) to the edge of one disc [x, y, vx, vy, r] where it is now."""
-    centre_x = np.broadcast_to(disc[0], (x.shape[1], 1))
-    centre_y = np.broadcast_to(disc[1], (x.shape[1], 1))
-    return backend.get().disc_clearance(x, y, centre_x, centre_y, disc[4:5],
-                                        np.full(x.shape, np.inf))
+        return backend.get().segment_bound(np.asarray(start, dtype=float),
+                                           np.asarray(ends, dtype=float),
+                                           self.grid.clearance_table(), self.discs,
+                                           float(duration))

@@ -23,7 +23,8 @@ import numpy as np
 
 ENV_VAR = "MCDWA_BACKEND"
 NAMES = ("numba", "numpy")  # the preference order of the default
-PRIMITIVES = ("cumulative_sum", "static_clearance", "disc_clearance", "polyline_distance",
+PRIMITIVES = ("cumulative_sum", "static_clearance", "clearance", "segment_bound",
+              "polyline_distance",
               "project_onto_polyline", "curvature_ratio", "braking_slack_arc",
               "ramp_sequence", "unicycle")
 

@@ -18,7 +18,7 @@ import numpy as np
 from mcdwa.backend import ClearanceTable
 
 NAME = "numba"
-_compile = numba.njit(cache=True, nogil=True)
+_compile = numba.njit(cache=True, nogil=True, error_model="numpy")  # x / 0 as numpy: inf, nan
 
 
 def _inner_last(*arrays):
@@ -60,32 +60,64 @@ def _square_gap_sq(corner_x, corner_y, x, y, resolution):
 
 
 @_compile
-def _clearance(px, py, bounds, resolution, framed_cols, corner_x, corner_y, extra_count,
-               extra_start, extra_x, extra_y, out):  # px, py, out: (A, B), any layout
-    x_min, y_min, x_max, y_max = bounds
+def _static_point(table, x, y):  # the clearance of one point
+    x_min, y_min, x_max, y_max = table.bounds
+    resolution = table.resolution
+    x = min(max(x, x_min), x_max)
+    y = min(max(y, y_min), y_max)
     inverse = 1.0 / resolution
-    for a in range(px.shape[0]):
-        for b in range(px.shape[1]):
-            x = min(max(px[a, b], x_min), x_max)
-            y = min(max(py[a, b], y_min), y_max)
-            cell = (int((y - y_min) * inverse) * framed_cols + int((x - x_min) * inverse)
-                    + framed_cols + 1)
-            best = _square_gap_sq(corner_x[cell], corner_y[cell], x, y, resolution)
-            start = extra_start[cell]
-            for j in range(start, start + extra_count[cell]):
-                best = min(best, _square_gap_sq(extra_x[j], extra_y[j], x, y, resolution))
-            out[a, b] = math.sqrt(best)
+    cell = (int((y - y_min) * inverse) * table.framed_cols + int((x - x_min) * inverse)
+            + table.framed_cols + 1)
+    best = _square_gap_sq(table.corner_x[cell], table.corner_y[cell], x, y, resolution)
+    start = table.extra_start[cell]
+    for j in range(start, start + table.extra_count[cell]):
+        best = min(best, _square_gap_sq(table.extra_x[j], table.extra_y[j], x, y, resolution))
+    return math.sqrt(best)
 
 
 @_compile
-def _disc_clearance(x, y, centre_x, centre_y, radius, out):  # x, y, out: (A, B)
-    for j in range(radius.shape[0]):
-        for i in range(x.shape[1]):
-            cx, cy = centre_x[i, j], centre_y[i, j]
-            for k in range(x.shape[0]):
-                gap_x, gap_y = x[k, i] - cx, y[k, i] - cy
-                gap = math.sqrt(gap_x * gap_x + gap_y * gap_y) - radius[j]
-                out[k, i] = min(out[k, i], gap)
+def _clearance(px, py, table, out):  # px, py, out: (A, B), any layout
+    for a in range(px.shape[0]):
+        for b in range(px.shape[1]):
+            out[a, b] = _static_point(table, px[a, b], py[a, b])
+
+
+@_compile
+def _disc_gap(x, y, centre_x, centre_y, radius):  # the moving-disc distance, written once
+    gap_x, gap_y = x - centre_x, y - centre_y
+    return math.sqrt(gap_x * gap_x + gap_y * gap_y) - radius
+
+
+@_compile
+def _world_clearance(px, py, table, centre_x, centre_y, radius, out):  # (B, A) views
+    for i in range(px.shape[0]):  # column i sees the discs at their i-th centres
+        for k in range(px.shape[1]):  # contiguous for the time-major rollouts
+            x, y = px[i, k], py[i, k]
+            best = _static_point(table, x, y)
+            for j in range(radius.shape[0]):
+                cx, cy = centre_x[i, j], centre_y[i, j]
+                # max(|dx|, |dy|) - r <= the disc distance, in floating point too (sqrt of a
+                # rounded sum of squares is >= each |d|): a disc that cannot be nearer is
+                # skipped without changing a bit of the result
+                if max(abs(x - cx), abs(y - cy)) - radius[j] < best:
+                    best = min(best, _disc_gap(x, y, cx, cy, radius[j]))
+            out[i, k] = best
+
+
+@_compile
+def _segment_bound(start_x, start_y, end_x, end_y, table, discs, duration, out):  # (K,)
+    here = _static_point(table, start_x, start_y)
+    for k in range(end_x.shape[0]):
+        gap_x, gap_y = end_x[k] - start_x, end_y[k] - start_y
+        length = math.sqrt(gap_x * gap_x + gap_y * gap_y)
+        bound = (_static_point(table, end_x[k], end_y[k]) + here - length) * 0.5
+        for j in range(discs.shape[0]):
+            cx, cy, radius = discs[j, 0], discs[j, 1], discs[j, 4]
+            speed = math.sqrt(discs[j, 2] * discs[j, 2] + discs[j, 3] * discs[j, 3])
+            gap = (_disc_gap(end_x[k], end_y[k], cx, cy, radius)
+                   + _disc_gap(start_x, start_y, cx, cy, radius) - length) * 0.5
+            bound = min(bound, gap - speed * duration)
+        out[k] = bound
 
 
 @_compile
@@ -131,21 +163,21 @@ def _project_onto_polyline(px, py, vertices, distance, along):  # (P,) points; (
 
 
 @_compile
-def _curvature_ratio(x, y, y_only, eps, out):  # x, y: (K, N) views; out: (K, N-2), C order
-    for i in range(x.shape[1] - 2):  # time-major input: the inner loop runs along K
+def _curvature_ratio(x, y, y_only, eps, out):  # (N, K) time-major views; out (N-2, K)
+    for i in range(x.shape[0] - 2):  # the inner loop runs along K, contiguous in memory
         if y_only:
-            for k in range(x.shape[0]):
-                before_x, before_y = x[k, i + 1] - x[k, i], y[k, i + 1] - y[k, i]
-                after_y = y[k, i + 2] - y[k, i + 1]
+            for k in range(x.shape[1]):
+                before_x, before_y = x[i + 1, k] - x[i, k], y[i + 1, k] - y[i, k]
+                after_y = y[i + 2, k] - y[i + 1, k]
                 denominator = before_x * before_x + before_y * before_y + eps
-                out[k, i] = abs(after_y - before_y) / denominator
+                out[i, k] = abs(after_y - before_y) / denominator
         else:
-            for k in range(x.shape[0]):
-                before_x, before_y = x[k, i + 1] - x[k, i], y[k, i + 1] - y[k, i]
-                after_x, after_y = x[k, i + 2] - x[k, i + 1], y[k, i + 2] - y[k, i + 1]
+            for k in range(x.shape[1]):
+                before_x, before_y = x[i + 1, k] - x[i, k], y[i + 1, k] - y[i, k]
+                after_x, after_y = x[i + 2, k] - x[i + 1, k], y[i + 2, k] - y[i + 1, k]
                 denominator = before_x * before_x + before_y * before_y + eps
                 bend = abs(before_x * after_y - before_y * after_x) / math.sqrt(denominator)
-                out[k, i] = bend / denominator
+                out[i, k] = bend / denominator
 
 
 @_compile
@@ -191,16 +223,13 @@ def _yaw_sums(yaw0, yaw_rate, dt, yaw, heading):  # (N, K) views; heading (N-1, 
 def _positions(x0, y0, cos0, sin0, v, cos_heading, sin_heading, dt, x, y):  # (N, K) views
     count = v.shape[1]
     total_x, total_y = np.empty(count), np.empty(count)
-    for i in range(v.shape[0]):
+    for k in range(count):  # the first period: the current heading, in float64
+        total_x[k], total_y[k] = v[0, k] * cos0 * dt, v[0, k] * sin0 * dt
+        x[0, k], y[0, k] = total_x[k] + x0, total_y[k] + y0
+    for i in range(1, v.shape[0]):
         for k in range(count):
-            if i == 0:
-                step_x, step_y = v[i, k] * cos0 * dt, v[i, k] * sin0 * dt
-                total_x[k], total_y[k] = step_x, step_y
-            else:
-                step_x = v[i, k] * np.float64(cos_heading[i - 1, k]) * dt
-                step_y = v[i, k] * np.float64(sin_heading[i - 1, k]) * dt
-                total_x[k] += step_x
-                total_y[k] += step_y
+            total_x[k] += v[i, k] * np.float64(cos_heading[i - 1, k]) * dt
+            total_y[k] += v[i, k] * np.float64(sin_heading[i - 1, k]) * dt
             x[i, k], y[i, k] = total_x[k] + x0, total_y[k] + y0
 
 
@@ -217,20 +246,29 @@ def static_clearance(points: np.ndarray, table: ClearanceTable) -> np.ndarray:
     px, py = _as_2d(points[..., 0]), _as_2d(points[..., 1])
     out = np.empty_like(px)  # laid out like the points
     px, py, inner_out = _inner_last(px, py, out)  # one decision for all three
-    _clearance(px, py, table.bounds, table.resolution, table.framed_cols, table.corner_x,
-               table.corner_y, table.extra_count, table.extra_start, table.extra_x,
-               table.extra_y, inner_out)
+    _clearance(px, py, table, inner_out)
     return out.reshape(points.shape[:-1])
 
 
-def disc_clearance(x: np.ndarray, y: np.ndarray, centre_x: np.ndarray, centre_y: np.ndarray,
-                   radius: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """See :func:`mcdwa.backend.numpy_impl.disc_clearance`."""
-    if not x.shape == y.shape == out.shape or centre_x.shape != (x.shape[1], len(radius)) \
-            or centre_y.shape != centre_x.shape:
-        raise ValueError(f"disc_clearance shapes differ: points {x.shape}, {y.shape}, out "
-                         f"{out.shape}, centres {centre_x.shape}, radii {radius.shape}")
-    _disc_clearance(x, y, centre_x, centre_y, radius, out)
+def clearance(points: np.ndarray, table: ClearanceTable, centre_x: np.ndarray,
+              centre_y: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.clearance` (here laid out like the points)."""
+    px, py = points[..., 0], points[..., 1]
+    columns, count = px.shape[1], len(radius)
+    if px.ndim != 2 or centre_x.shape != (columns, count) or centre_y.shape != (columns, count):
+        raise ValueError(f"clearance shapes differ: points {points.shape}, centres "
+                         f"{centre_x.shape}, {centre_y.shape}, radii {radius.shape}")
+    out = np.empty_like(px)
+    _world_clearance(px.T, py.T, table, centre_x, centre_y, radius, out.T)
+    return out
+
+
+def segment_bound(start: np.ndarray, ends: np.ndarray, table: ClearanceTable,
+                  discs: np.ndarray, duration: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.segment_bound`."""
+    out = np.empty(len(ends))
+    _segment_bound(float(start[0]), float(start[1]), ends[:, 0], ends[:, 1], table,
+                   np.ascontiguousarray(discs, dtype=float), float(duration), out)
     return out
 
 
@@ -255,9 +293,9 @@ def project_onto_polyline(points: np.ndarray,
 
 def curvature_ratio(x: np.ndarray, y: np.ndarray, y_only: bool, eps: float) -> np.ndarray:
     """See :func:`mcdwa.backend.numpy_impl.curvature_ratio`."""
-    out = np.empty((x.shape[0], max(x.shape[1] - 2, 0)))
-    _curvature_ratio(x, y, bool(y_only), float(eps), out)
-    return out
+    out = np.empty((max(x.shape[1] - 2, 0), x.shape[0]))  # time-major, as the rollouts
+    _curvature_ratio(x.T, y.T, bool(y_only), float(eps), out)
+    return out.T
 
 
 def braking_slack_arc(v: np.ndarray, edge_clearance: np.ndarray, lengths: np.ndarray,

@@ -94,31 +94,62 @@ def _square_distance_sq(corner_x: np.ndarray, corner_y: np.ndarray, px: np.ndarr
     return gaps[0]
 
 
-def disc_clearance(x: np.ndarray, y: np.ndarray, centre_x: np.ndarray, centre_y: np.ndarray,
-                   radius: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Lower ``out`` to the distance from each point to the edge of the nearest disc, m.
-
-    The one place (with its numba twin) the moving-disc distance is written:
-    ``sqrt((x - cx)² + (y - cy)²) - r``, negative inside a disc.
+def clearance(points: np.ndarray, table: ClearanceTable, centre_x: np.ndarray,
+              centre_y: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Distance from each point to the nearest blocked square, the map edge or disc edge, m.
 
     Parameters
     ----------
-    x, y : ndarray of shape (A, B), points; column b is seen at the discs' b-th positions
+    points : ndarray of shape (A, B, 2); column b is seen at the discs' b-th positions
+    table : ClearanceTable
     centre_x, centre_y : ndarray of shape (B, J), the disc centres for each column, m
     radius : ndarray of shape (J,), m
-    out : ndarray of shape (A, B), overwritten with ``min(out, distance)``
 
     Returns
     -------
-    out
+    clearance : ndarray of shape (A, B), negative inside a disc
     """
+    distance = static_clearance(points, table)
+    x, y = points[..., 0], points[..., 1]
     for j in range(len(radius)):  # J is small; A x B is not
-        gap_sq = np.square(x - centre_x[:, j])  # (A, B), then the squared centre distance
-        gap_sq += np.square(y - centre_y[:, j])
-        gap = np.sqrt(gap_sq, out=gap_sq)
-        gap -= radius[j]
-        np.minimum(out, gap, out=out)
-    return out
+        np.minimum(distance, _disc_gap(x, y, centre_x[:, j], centre_y[:, j], radius[j]),
+                   out=distance)
+    return distance
+
+
+def _disc_gap(x: np.ndarray, y: np.ndarray, centre_x: np.ndarray | float,
+              centre_y: np.ndarray | float, radius: np.ndarray | float) -> np.ndarray:
+    """The moving-disc distance, written once (with its numba twin):
+    ``sqrt((x - cx)² + (y - cy)²) - r``, negative inside the disc; arrays broadcast."""
+    gap_sq = np.square(x - centre_x)  # then the squared centre distance
+    gap_sq += np.square(y - centre_y)
+    gap = np.sqrt(gap_sq, out=gap_sq)
+    gap -= radius
+    return gap
+
+
+def segment_bound(start: np.ndarray, ends: np.ndarray, table: ClearanceTable,
+                  discs: np.ndarray, duration: float) -> np.ndarray:
+    """A lower bound of the clearance along the straight segments from ``start`` (2,) to
+    each of ``ends`` (K, 2), driven within ``duration`` s, (K,), m: the smallest of
+    ``(s0 + s1 - L) / 2`` (static clearance, 1-Lipschitz) and, for each disc of ``discs``
+    (J, 5) [x, y, vx, vy, r], ``(f0 + f1 - L) / 2 - |v| duration`` (its edge distances now,
+    less the most it can move); see :meth:`mcdwa.world.World.segment_bound`."""
+    gap_x, gap_y = ends[:, 0] - start[0], ends[:, 1] - start[1]
+    length = np.sqrt(gap_x * gap_x + gap_y * gap_y)
+    bound = static_clearance(ends, table)
+    bound += static_clearance(start[None], table)[0]
+    bound -= length
+    bound *= 0.5
+    if len(discs):
+        centre_x, centre_y, radius = discs[:, 0], discs[:, 1], discs[:, 4]
+        gap = _disc_gap(ends[:, :1], ends[:, 1:], centre_x, centre_y, radius)  # (K, J)
+        gap += _disc_gap(start[0], start[1], centre_x, centre_y, radius)
+        gap -= length[:, None]
+        gap *= 0.5
+        gap -= np.sqrt(discs[:, 2] * discs[:, 2] + discs[:, 3] * discs[:, 3]) * duration
+        np.minimum(bound, gap.min(axis=1), out=bound)
+    return bound
 
 
 def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
