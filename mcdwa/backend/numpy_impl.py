@@ -135,20 +135,26 @@ def segment_bound(start: np.ndarray, ends: np.ndarray, table: ClearanceTable,
     ``(s0 + s1 - L) / 2`` (static clearance, 1-Lipschitz) and, for each disc of ``discs``
     (J, 5) [x, y, vx, vy, r], ``(f0 + f1 - L) / 2 - |v| duration`` (its edge distances now,
     less the most it can move); see :meth:`mcdwa.world.World.segment_bound`."""
-    gap_x, gap_y = ends[:, 0] - start[0], ends[:, 1] - start[1]
+    count = len(ends)
+    points = np.empty((count + 1, 2))  # the ends, then the start: one lookup for all
+    points[:count] = ends
+    points[count] = start
+    gap_x, gap_y = points[:count, 0] - start[0], points[:count, 1] - start[1]
     length = np.sqrt(gap_x * gap_x + gap_y * gap_y)
-    bound = static_clearance(ends, table)
-    bound += static_clearance(start[None], table)[0]
+    static = static_clearance(points, table)
+    bound = static[:count]
+    bound += static[count]
     bound -= length
     bound *= 0.5
     if len(discs):
-        centre_x, centre_y, radius = discs[:, 0], discs[:, 1], discs[:, 4]
-        gap = _disc_gap(ends[:, :1], ends[:, 1:], centre_x, centre_y, radius)  # (K, J)
-        gap += _disc_gap(start[0], start[1], centre_x, centre_y, radius)
-        gap -= length[:, None]
+        column = discs[:, :, None]  # (J, 5, 1): the rows below run along the points
+        gap = _disc_gap(points[:, 0], points[:, 1], column[:, 0], column[:, 1], column[:, 4])
+        gap, here = gap[:, :count], gap[:, count:]  # (J, K), (J, 1)
+        gap += here
+        gap -= length
         gap *= 0.5
-        gap -= np.sqrt(discs[:, 2] * discs[:, 2] + discs[:, 3] * discs[:, 3]) * duration
-        np.minimum(bound, gap.min(axis=1), out=bound)
+        gap -= np.sqrt(column[:, 2] * column[:, 2] + column[:, 3] * column[:, 3]) * duration
+        np.minimum(bound, gap.min(axis=0), out=bound)
     return bound
 
 
@@ -305,8 +311,9 @@ def unicycle(state: np.ndarray, v: np.ndarray, yaw_rate: np.ndarray, dt: float,
     v, yaw_rate : ndarray of shape (K, N), the velocity held in each period
     x, y, yaw : ndarray of shape (K, N), written: the pose after each period
     """
-    distance_x = np.multiply(v, math.cos(state[2]))  # (K, N), laid out like v
-    distance_y = np.multiply(v, math.sin(state[2]))
+    distance_x, distance_y = np.empty_like(v), np.empty_like(v)  # (K, N), laid out like v
+    np.multiply(v[:, :1], math.cos(state[2]), out=distance_x[:, :1])
+    np.multiply(v[:, :1], math.sin(state[2]), out=distance_y[:, :1])
     cumulative_sum(yaw_rate * dt, yaw)
     yaw += state[2]
     heading = yaw[:, :-1].astype(np.float32)  # the yaw at the start of periods 1..N-1
