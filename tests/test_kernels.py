@@ -84,6 +84,21 @@ def test_environment_variable_selects_numpy_even_where_numba_is_installed():
     assert int(out[1]) == expected
 
 
+def test_without_numba_the_numpy_backend_runs_alone():
+    """A plain ``pip install mcdwa``: numba cannot be imported, the selector offers numpy."""
+    code = ("import sys; sys.modules['numba'] = None\n"
+            "import numpy as np; from mcdwa import backend, make_planner, GridMap\n"
+            "g = GridMap.from_array(np.zeros((40, 40), bool), 0.1)\n"
+            "d = make_planner('dwa').step([2, 2, 0, 0.2, 0], g, None, (3.5, 2.5))\n"
+            "print(backend.available(), backend.name(), d.status)\n"
+            "try:\n    backend.use('numba')\nexcept ValueError as e:\n    print(e)")
+    env = {key: value for key, value in os.environ.items() if key != backend.ENV_VAR}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.splitlines()
+    assert out[0] == "('numpy',) numpy ok"
+    assert "backend = 'numba' is not installed here; available: numpy" in out[1]
+
+
 # --------------------------------------------------------- values, every backend
 @pytest.mark.parametrize("ramp", [None, (0.5, 1.2)])
 def test_rollout_follows_the_euler_recursion(each_backend, rng, ramp):
