@@ -79,11 +79,12 @@ class World:
         if centres is None:
             centres = self.centres(times)
         columns = points.shape[-2]
-        centres = np.broadcast_to(centres, (columns, len(self.discs), 2))
-        flat = points.reshape(-1, columns, 2)  # (A, B, 2): a view for the usual layouts
+        if centres.shape[0] != columns:  # the snapshot: the same centres for every column
+            centres = np.broadcast_to(centres, (columns, len(self.discs), 2))
+        flat = points if points.ndim == 3 else points.reshape(-1, columns, 2)  # (A, B, 2)
         distance = backend.get().clearance(flat, self.grid.clearance_table(), centres[..., 0],
                                            centres[..., 1], self.discs[:, 4])
-        return distance.reshape(points.shape[:-1])
+        return distance if points.ndim == 3 else distance.reshape(points.shape[:-1])
 
     def segment_bound(self, start: np.ndarray, ends: np.ndarray, duration: float) -> np.ndarray:
         """A lower bound of the clearance along each straight segment from ``start`` to an
