@@ -84,6 +84,16 @@ def test_environment_variable_selects_numpy_even_where_numba_is_installed():
     assert int(out[1]) == expected
 
 
+def test_a_bad_environment_variable_is_named_in_the_error():
+    code = "from mcdwa import backend; backend.get()"
+    env = {**os.environ, backend.ENV_VAR: "cuda"}
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                            text=True)
+    assert result.returncode != 0
+    assert "backend = 'cuda': use one of numba, numpy (also through the MCDWA_BACKEND" \
+        in result.stderr
+
+
 def test_without_numba_the_numpy_backend_runs_alone():
     """A plain ``pip install mcdwa``: numba cannot be imported, the selector offers numpy."""
     code = ("import sys; sys.modules['numba'] = None\n"
