@@ -25,13 +25,14 @@ from mcdwa.astar import (
     plan_path,
     resample_path,
 )
+from mcdwa.checks import StartGoalError, check_position
 from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.robots import ROBOTS
 from mcdwa.dwa.sensitivity import weight_sensitivity
 from mcdwa.dwa.space import PARAMETERS
-from mcdwa.experiments.sim import Simulation, StartGoalError, check_position
+from mcdwa.experiments.stepper import Simulation
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png

@@ -34,9 +34,6 @@ if TYPE_CHECKING:
     from mcdwa.dwa.evaluate import Cycle
 
 TOLERANCE = 1e-9  # limits are kept to within this (m/s, rad/s, m/s², m), as before
-# m: the first-period segment must be provably clear by this much more than 0, which
-# covers the float32 headings of the rollouts (see docs/DECISIONS.md)
-SEGMENT_SLACK = 1e-6
 
 
 def strictly_positive(value: np.ndarray) -> np.ndarray:
@@ -154,7 +151,8 @@ def collision_margin(cycle: Cycle) -> np.ndarray:
     first); with ``collision_horizon="full"`` (Nav2 DWB, ROS base_local_planner)
     anywhere on the rollout. The first period must also be clear along its whole segment:
     the lower bound ``cycle.first_period_clearance`` (static cells and moving obstacles
-    at their reported speed) must exceed :data:`SEGMENT_SLACK`.
+    at their reported speed) must be positive (rollout point 1 is the simulator's step bit
+    for bit, :mod:`mcdwa.motion`, so no slack is needed).
     """
     p, rollouts, clearance = cycle.params, cycle.rollouts, cycle.edge_clearance
     lengths, arc = cycle.step_lengths, cycle.arc_lengths  # (K, N)
@@ -167,7 +165,7 @@ def collision_margin(cycle: Cycle) -> np.ndarray:
         stopping = lengths[:, 0] + command_v**2 / (2.0 * p.accel_max)
         np.less(arc[:, :-1], stopping[:, None], out=counted[:, 1:])
     nearest = np.where(counted, clearance[:, 1:], np.inf).min(axis=1)
-    return strictly_positive(np.minimum(nearest, cycle.first_period_clearance - SEGMENT_SLACK))
+    return strictly_positive(np.minimum(nearest, cycle.first_period_clearance))
 
 
 def braking_margin(cycle: Cycle) -> np.ndarray:

@@ -1,0 +1,326 @@
+"""The primitives as compiled loops (numba, ``pip install 'mcdwa[fast]'``).
+
+Same functions and signatures as :mod:`mcdwa.backend.numpy_impl`. Each kernel does,
+element for element, the same IEEE operations in the same order as the numpy code
+(additions, products, square roots, minima; no trigonometry, which stays in numpy; no fused
+multiply-add: numba compiles without fastmath), so both give bit-identical values;
+``tests/test_kernels.py`` checks that. Importing this module fails without numba (the
+selector then offers numpy only). Kernels compile on first use and are cached on disk.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from mcdwa.backend import ClearanceTable
+
+NAME = "numba"
+_compile = numba.njit(cache=True, nogil=True, error_model="numpy")  # x / 0 as numpy: inf, nan
+
+
+def _inner_last(*arrays):
+    """The 2-D arrays of one shape, all transposed if the first one's last axis has the
+    larger stride (the kernels' inner loop then walks its memory in order). The kernels do
+    no bounds checks, so the shapes are checked here."""
+    if any(array.shape != arrays[0].shape for array in arrays):
+        raise ValueError(f"kernel arrays differ in shape: {[a.shape for a in arrays]}")
+    if abs(arrays[0].strides[0]) < abs(arrays[0].strides[1]):
+        return tuple(array.T for array in arrays)
+    return arrays
+
+
+def _as_2d(array: np.ndarray) -> np.ndarray:
+    """(A, B) view or copy of an array of any rank (the last axis kept)."""
+    if array.ndim == 2:
+        return array
+    return array.reshape(-1, array.shape[-1]) if array.ndim else array.reshape(1, 1)
+
+
+# ---------------------------------------------------------------------------- kernels
+@_compile
+def _cumulative_sum_time_major(steps, sums):  # (N, K) views
+    count = steps.shape[1]
+    for k in range(count):
+        sums[0, k] = steps[0, k]
+    for i in range(1, steps.shape[0]):
+        for k in range(count):
+            sums[i, k] = sums[i - 1, k] + steps[i, k]
+
+
+@_compile
+def _square_gap_sq(corner_x, corner_y, x, y, resolution):
+    gap_x = corner_x - x
+    gap_x = max(max(gap_x, -gap_x - resolution), 0.0)
+    gap_y = corner_y - y
+    gap_y = max(max(gap_y, -gap_y - resolution), 0.0)
+    return gap_x * gap_x + gap_y * gap_y
+
+
+@_compile
+def _static_point(table, x, y):  # the clearance of one point
+    x_min, y_min, x_max, y_max = table.bounds
+    resolution = table.resolution
+    x = min(max(x, x_min), x_max)
+    y = min(max(y, y_min), y_max)
+    inverse = 1.0 / resolution
+    cell = (int((y - y_min) * inverse) * table.framed_cols + int((x - x_min) * inverse)
+            + table.framed_cols + 1)
+    best = _square_gap_sq(table.corner_x[cell], table.corner_y[cell], x, y, resolution)
+    start = table.extra_start[cell]
+    for j in range(start, start + table.extra_count[cell]):
+        best = min(best, _square_gap_sq(table.extra_x[j], table.extra_y[j], x, y, resolution))
+    return math.sqrt(best)
+
+
+@_compile
+def _clearance(px, py, table, out):  # px, py, out: (A, B), any layout
+    for a in range(px.shape[0]):
+        for b in range(px.shape[1]):
+            out[a, b] = _static_point(table, px[a, b], py[a, b])
+
+
+@_compile
+def _disc_gap(x, y, centre_x, centre_y, radius):  # the moving-disc distance, written once
+    gap_x, gap_y = x - centre_x, y - centre_y
+    return math.sqrt(gap_x * gap_x + gap_y * gap_y) - radius
+
+
+@_compile
+def _world_clearance(px, py, table, centre_x, centre_y, radius, out):  # (B, A) views
+    for i in range(px.shape[0]):  # column i sees the discs at their i-th centres
+        for k in range(px.shape[1]):  # contiguous for the time-major rollouts
+            x, y = px[i, k], py[i, k]
+            best = _static_point(table, x, y)
+            for j in range(radius.shape[0]):
+                cx, cy = centre_x[i, j], centre_y[i, j]
+                # max(|dx|, |dy|) - r <= the disc distance, in floating point too (sqrt of a
+                # rounded sum of squares is >= each |d|): a disc that cannot be nearer is
+                # skipped without changing a bit of the result
+                if max(abs(x - cx), abs(y - cy)) - radius[j] < best:
+                    best = min(best, _disc_gap(x, y, cx, cy, radius[j]))
+            out[i, k] = best
+
+
+@_compile
+def _segment_bound(start_x, start_y, end_x, end_y, table, discs, duration, out):  # (K,)
+    here = _static_point(table, start_x, start_y)
+    for k in range(end_x.shape[0]):
+        gap_x, gap_y = end_x[k] - start_x, end_y[k] - start_y
+        length = math.sqrt(gap_x * gap_x + gap_y * gap_y)
+        bound = (_static_point(table, end_x[k], end_y[k]) + here - length) * 0.5
+        for j in range(discs.shape[0]):
+            cx, cy, radius = discs[j, 0], discs[j, 1], discs[j, 4]
+            speed = math.sqrt(discs[j, 2] * discs[j, 2] + discs[j, 3] * discs[j, 3])
+            gap = (_disc_gap(end_x[k], end_y[k], cx, cy, radius)
+                   + _disc_gap(start_x, start_y, cx, cy, radius) - length) * 0.5
+            bound = min(bound, gap - speed * duration)
+        out[k] = bound
+
+
+@_compile
+def _polyline_distance(px, py, vertices, out):  # px, py, out: (A, B), any layout
+    for s in range(vertices.shape[0] - 1):  # segment by segment, as the numpy code
+        ax, ay = vertices[s, 0], vertices[s, 1]
+        ux, uy = vertices[s + 1, 0] - ax, vertices[s + 1, 1] - ay
+        length_sq = max(ux * ux + uy * uy, 1e-18)
+        for a in range(px.shape[0]):
+            for b in range(px.shape[1]):
+                ex, ey = px[a, b] - ax, py[a, b] - ay
+                t = min(max((ex * ux + ey * uy) / length_sq, 0.0), 1.0)
+                ex, ey = ex - t * ux, ey - t * uy
+                distance_sq = ex * ex + ey * ey
+                out[a, b] = distance_sq if s == 0 else min(out[a, b], distance_sq)
+    for a in range(px.shape[0]):
+        for b in range(px.shape[1]):
+            out[a, b] = math.sqrt(out[a, b])
+
+
+@_compile
+def _project_onto_polyline(px, py, vertices, distance, along):  # (P,) points; (S+1, 2)
+    segments = vertices.shape[0] - 1
+    segment_length = np.empty(segments)
+    start_arc = np.empty(segments)
+    for s in range(segments):
+        ux, uy = vertices[s + 1, 0] - vertices[s, 0], vertices[s + 1, 1] - vertices[s, 1]
+        segment_length[s] = math.sqrt(max(ux * ux + uy * uy, 1e-18))
+        start_arc[s] = 0.0 if s == 0 else start_arc[s - 1] + segment_length[s - 1]
+    for p in range(px.shape[0]):
+        nearest, nearest_along = np.inf, 0.0
+        for s in range(segments):
+            ax, ay = vertices[s, 0], vertices[s, 1]
+            ux, uy = vertices[s + 1, 0] - ax, vertices[s + 1, 1] - ay
+            length_sq = max(ux * ux + uy * uy, 1e-18)
+            ex, ey = px[p] - ax, py[p] - ay
+            t = min(max((ex * ux + ey * uy) / length_sq, 0.0), 1.0)
+            ex, ey = ex - t * ux, ey - t * uy
+            distance_sq = ex * ex + ey * ey
+            if distance_sq < nearest:  # the first of equal minima, as np.argmin
+                nearest, nearest_along = distance_sq, start_arc[s] + t * segment_length[s]
+        distance[p], along[p] = math.sqrt(nearest), nearest_along
+
+
+@_compile
+def _curvature_ratio(x, y, y_only, eps, out):  # (N, K) time-major views; out (N-2, K)
+    for i in range(x.shape[0] - 2):  # the inner loop runs along K, contiguous in memory
+        if y_only:
+            for k in range(x.shape[1]):
+                before_x, before_y = x[i + 1, k] - x[i, k], y[i + 1, k] - y[i, k]
+                after_y = y[i + 2, k] - y[i + 1, k]
+                denominator = before_x * before_x + before_y * before_y + eps
+                out[i, k] = abs(after_y - before_y) / denominator
+        else:
+            for k in range(x.shape[1]):
+                before_x, before_y = x[i + 1, k] - x[i, k], y[i + 1, k] - y[i, k]
+                after_x, after_y = x[i + 2, k] - x[i + 1, k], y[i + 2, k] - y[i + 1, k]
+                denominator = before_x * before_x + before_y * before_y + eps
+                bend = abs(before_x * after_y - before_y * after_x) / math.sqrt(denominator)
+                out[i, k] = bend / denominator
+
+
+@_compile
+def _braking_slack_arc(v, edge_clearance, lengths, arc, threshold, dt, accel_max, out):
+    for k in range(v.shape[0]):
+        last = edge_clearance.shape[1] - 1
+        available = arc[k, last - 1] + max(edge_clearance[k, last] - threshold, 0.0)
+        for i in range(1, last + 1):
+            if edge_clearance[k, i] < threshold:  # the first conflict point
+                before, after = edge_clearance[k, i - 1], edge_clearance[k, i]
+                fraction = min(max((before - threshold) / max(before - after, 1e-12), 0.0),
+                               1.0)
+                previous = arc[k, i - 2] if i >= 2 else 0.0
+                available = previous + fraction * lengths[k, i - 1]
+                break
+        out[k] = available - (abs(v[k]) * dt + v[k] * v[k] / (2.0 * accel_max))
+
+
+@_compile
+def _ramp_sequence(state, targets, dt, reach_per_s_v, reach_per_s_w, v, yaw_rate):  # (N, K)
+    for i in range(v.shape[0]):
+        elapsed = dt * (i + 1.0)
+        reach_v, reach_w = reach_per_s_v * elapsed, reach_per_s_w * elapsed
+        for k in range(v.shape[1]):
+            v[i, k] = min(max(targets[k, 0] - state[3], -reach_v), reach_v) + state[3]
+            yaw_rate[i, k] = min(max(targets[k, 1] - state[4], -reach_w), reach_w) + state[4]
+
+
+@_compile
+def _yaw_sums(yaw0, yaw_rate, dt, yaw, heading):  # (N, K) views; heading (N-1, K) float32
+    count = yaw_rate.shape[1]
+    total = np.empty(count)  # the running sum of yaw_rate * dt
+    for i in range(yaw_rate.shape[0]):
+        for k in range(count):
+            step = yaw_rate[i, k] * dt
+            total[k] = step if i == 0 else total[k] + step
+            yaw[i, k] = total[k] + yaw0
+            if i + 1 < yaw_rate.shape[0]:
+                heading[i, k] = np.float32(yaw[i, k])
+
+
+@_compile
+def _positions(x0, y0, cos0, sin0, v, cos_heading, sin_heading, dt, x, y):  # (N, K) views
+    count = v.shape[1]
+    total_x, total_y = np.empty(count), np.empty(count)
+    for k in range(count):  # the first period: the current heading, in float64
+        total_x[k], total_y[k] = v[0, k] * cos0 * dt, v[0, k] * sin0 * dt
+        x[0, k], y[0, k] = total_x[k] + x0, total_y[k] + y0
+    for i in range(1, v.shape[0]):
+        for k in range(count):
+            total_x[k] += v[i, k] * np.float64(cos_heading[i - 1, k]) * dt
+            total_y[k] += v[i, k] * np.float64(sin_heading[i - 1, k]) * dt
+            x[i, k], y[i, k] = total_x[k] + x0, total_y[k] + y0
+
+
+# ------------------------------------------------------------------------- primitives
+def cumulative_sum(values: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.cumulative_sum`."""
+    _cumulative_sum_time_major(values.T, out.T)
+    return out
+
+
+def static_clearance(points: np.ndarray, table: ClearanceTable) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.static_clearance` (here laid out like the
+    points)."""
+    px, py = _as_2d(points[..., 0]), _as_2d(points[..., 1])
+    out = np.empty_like(px)  # laid out like the points
+    px, py, inner_out = _inner_last(px, py, out)  # one decision for all three
+    _clearance(px, py, table, inner_out)
+    return out.reshape(points.shape[:-1])
+
+
+def clearance(points: np.ndarray, table: ClearanceTable, centre_x: np.ndarray,
+              centre_y: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.clearance` (here laid out like the points)."""
+    px, py = points[..., 0], points[..., 1]
+    columns, count = px.shape[1], len(radius)
+    if px.ndim != 2 or centre_x.shape != (columns, count) or centre_y.shape != (columns, count):
+        raise ValueError(f"clearance shapes differ: points {points.shape}, centres "
+                         f"{centre_x.shape}, {centre_y.shape}, radii {radius.shape}")
+    out = np.empty_like(px)
+    _world_clearance(px.T, py.T, table, centre_x, centre_y, radius, out.T)
+    return out
+
+
+def segment_bound(start: np.ndarray, ends: np.ndarray, table: ClearanceTable,
+                  discs: np.ndarray, duration: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.segment_bound`."""
+    out = np.empty(len(ends))
+    _segment_bound(float(start[0]), float(start[1]), ends[:, 0], ends[:, 1], table,
+                   np.ascontiguousarray(discs, dtype=float), float(duration), out)
+    return out
+
+
+def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.polyline_distance`."""
+    px, py = _as_2d(points[..., 0]), _as_2d(points[..., 1])
+    out = np.empty_like(px)  # laid out like the points
+    px, py, inner_out = _inner_last(px, py, out)
+    _polyline_distance(px, py, np.ascontiguousarray(vertices, dtype=float), inner_out)
+    return out.reshape(points.shape[:-1])
+
+
+def project_onto_polyline(points: np.ndarray,
+                          vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """See :func:`mcdwa.backend.numpy_impl.project_onto_polyline`."""
+    flat = np.asarray(points, dtype=float).reshape(-1, 2)
+    distance, along = np.empty(len(flat)), np.empty(len(flat))
+    _project_onto_polyline(flat[:, 0], flat[:, 1], np.ascontiguousarray(vertices, dtype=float),
+                           distance, along)
+    return distance.reshape(points.shape[:-1]), along.reshape(points.shape[:-1])
+
+
+def curvature_ratio(x: np.ndarray, y: np.ndarray, y_only: bool, eps: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.curvature_ratio`."""
+    out = np.empty((max(x.shape[1] - 2, 0), x.shape[0]))  # time-major, as the rollouts
+    _curvature_ratio(x.T, y.T, bool(y_only), float(eps), out)
+    return out.T
+
+
+def braking_slack_arc(v: np.ndarray, edge_clearance: np.ndarray, lengths: np.ndarray,
+                      arc: np.ndarray, threshold: float, dt: float,
+                      accel_max: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.braking_slack_arc`."""
+    out = np.empty(len(v))
+    _braking_slack_arc(np.asarray(v, dtype=float), edge_clearance, lengths, arc,
+                       float(threshold), float(dt), float(accel_max), out)
+    return out
+
+
+def ramp_sequence(state: np.ndarray, targets: np.ndarray, dt: float,
+                  accel_limits: tuple[float, float], v: np.ndarray,
+                  yaw_rate: np.ndarray) -> None:
+    """See :func:`mcdwa.backend.numpy_impl.ramp_sequence`."""
+    _ramp_sequence(state, targets, float(dt), float(accel_limits[0]), float(accel_limits[1]),
+                   v.T, yaw_rate.T)
+
+
+def unicycle(state: np.ndarray, v: np.ndarray, yaw_rate: np.ndarray, dt: float,
+             x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
+    """See :func:`mcdwa.backend.numpy_impl.unicycle`."""
+    count, steps = v.shape
+    heading = np.empty((max(steps - 1, 0), count), dtype=np.float32)  # (N-1, K)
+    _yaw_sums(float(state[2]), yaw_rate.T, float(dt), yaw.T, heading)
+    _positions(float(state[0]), float(state[1]), math.cos(state[2]), math.sin(state[2]), v.T,
+               np.cos(heading), np.sin(heading), float(dt), x.T, y.T)
