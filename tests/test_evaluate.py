@@ -23,6 +23,8 @@ from mcdwa.dwa.window import CONSTRAINTS, Window
 from mcdwa.geometry import simplify_polyline
 from mcdwa.maps.grid import GridMap
 
+pytestmark = pytest.mark.usefixtures("each_backend")  # every installed compute backend
+
 P = Params()
 
 

@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 
 from mcdwa.maps.grid import GridMap, MapError
 
+pytestmark = pytest.mark.usefixtures("each_backend")  # every installed compute backend
+
 
 def hand_grid():
     """6 x 6 cells of 1 m with one blocked cell at row 2, col 3: the square [3, 4] x [2, 3]."""

@@ -14,6 +14,8 @@ from mcdwa.experiments.metrics import (
 )
 from mcdwa.geometry import path_length
 
+pytestmark = pytest.mark.usefixtures("each_backend")  # every installed compute backend
+
 
 def test_path_length():
     assert path_length(np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 6.0]])) == pytest.approx(7.0)

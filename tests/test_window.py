@@ -15,6 +15,8 @@ from mcdwa.dwa.window import (
     sample_controls,
 )
 
+pytestmark = pytest.mark.usefixtures("each_backend")  # every installed compute backend
+
 P = Params()  # Table I: dt 0.1, accel 0.4 -> dv = 0.04; yaw accel 0.78 -> dω = 0.078
 
 
