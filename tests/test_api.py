@@ -71,7 +71,8 @@ def corridor_map(width_cells: int = 30, height_cells: int = 10) -> dict:
 def test_health_counts_bundled_maps_and_planners(client):
     body = client.get("/health").json()
     assert body == {"status": "ok", "version": mcdwa.__version__, "maps": len(bundled_maps()),
-                    "planners": list(mcdwa.PLANNER_NAMES)}
+                    "planners": list(mcdwa.PLANNER_NAMES),
+                    "components": {"store": "ok", "parse": "ok"}, "store": "memory"}
 
 
 def test_limits_endpoint_reports_module_limits(client):

@@ -391,6 +391,10 @@ class GatedParse:
     def __init__(self, pool) -> None:
         self.pool, self.models, self.open = pool, [], None
 
+    @property
+    def status(self) -> str:
+        return self.pool.status
+
     async def run(self, fn, model, raw, build_map):
         self.models.append(model.__name__)
         if self.open is not None:

@@ -13,6 +13,7 @@ place, as FastAPI would. The pydantic model stays the route's documented request
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,16 +21,29 @@ from fastapi import Depends, Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ValidationError
 
+from mcdwa.maps.formats import load_nav2_upload
+from mcdwa.maps.grid import MapError
+
+from . import limits
 from .errors import ApiError
-from .models import InlineMap, PlanRequest, SessionCreate, SimulateRequest, StepRequest
-from .service import grid_from_inline
+from .models import (
+    InlineMap,
+    PlanRequest,
+    SessionCreate,
+    SessionGoal,
+    SessionStepRequest,
+    SimulateRequest,
+    StepRequest,
+)
+from .service import check_map_points, grid_from_inline
 from .store import encode_map
 
 # A body this large is parsed in the parse process (about 6 ms of validation on the loop).
 PARSE_IN_PROCESS_BYTES = 1 << 18
 
 # The request models read by json_body; main._openapi puts them in the schema's components.
-BODY_MODELS = (InlineMap, PlanRequest, StepRequest, SimulateRequest, SessionCreate)
+BODY_MODELS = (InlineMap, PlanRequest, StepRequest, SimulateRequest, SessionCreate,
+               SessionStepRequest, SessionGoal)
 
 
 @dataclass(frozen=True)
@@ -48,7 +62,7 @@ def parse_body(model: type[BaseModel], raw: bytes, build_map: bool) -> tuple:
     encoded here, and left out of the returned body."""
     try:
         body = model.model_validate_json(raw)
-        spec = body if isinstance(body, InlineMap) else body.map
+        spec = body if isinstance(body, InlineMap) else getattr(body, "map", None)
         if not build_map or spec is None:
             return ("ok", body, None)
         encoded = encode_map(grid_from_inline(spec))
@@ -62,19 +76,67 @@ def parse_body(model: type[BaseModel], raw: bytes, build_map: bool) -> tuple:
                 "map_error")
 
 
+def parse_upload(yaml_bytes: bytes, image: bytes, label: str) -> tuple:
+    """A Nav2 map upload (YAML text and image bytes) read by map_server's rules
+    (:func:`~mcdwa.maps.formats.load_nav2_upload`) -> ``("ok", None, encoded)`` or
+    ``("error", status, loc, msg, kind)``, like :func:`parse_body`: it runs in the parse
+    process, so a YAML that takes long to read holds neither the event loop nor a thread
+    of the server, and is stopped at the parse time limit."""
+    try:
+        text = yaml_bytes.decode("utf-8")
+    except UnicodeDecodeError:
+        return ("error", 422, ["body", "yaml"], "the map YAML is not UTF-8 text", "invalid_yaml")
+    try:
+        grid = load_nav2_upload(text, image, name=label, max_obstacles=limits.MAX_OBSTACLES)
+        check_map_points(grid, ["body", "yaml"])
+    except ApiError as exc:
+        return ("error", exc.status, exc.loc, exc.msg, exc.kind)
+    except MapError as exc:
+        where = "image" if "cannot load the image" in str(exc) else "yaml"
+        return ("error", 422, ["body", where], str(exc), "map_error")
+    return ("ok", None, encode_map(grid))
+
+
 def _errors(exc: ValidationError, raw: bytes) -> list[dict]:
     """FastAPI's error list: ``loc`` from ``body``; malformed JSON at its character offset."""
     errors = exc.errors(include_url=False)
     if errors and errors[0]["type"] == "json_invalid":
+        return [_json_invalid(raw, str(errors[0].get("ctx", {}).get("error", "")))]
+    return [{"loc": ["body", *(part if isinstance(part, int | str) else str(part)
+                               for part in e["loc"])],
+             "msg": e["msg"], "type": e["type"]} for e in errors]
+
+
+_AT = re.compile(r"at line (\d+) column (\d+)$")
+
+
+def _json_invalid(raw: bytes, reason: str) -> dict:
+    """The error item of malformed JSON, at its character offset.
+
+    Python's decoder gives the offset of the usual mistakes; nesting deeper than pydantic's
+    parser allows (about 200 levels; the schema's deepest field is 3) is reported at the
+    line and column pydantic names: ``json.loads`` would recurse on it (``RecursionError``
+    past about 1000 levels), and nothing this API takes nests that deep.
+    """
+    if "recursion limit" not in reason:
         try:
             json.loads(raw)
         except (ValueError, UnicodeDecodeError) as error:
             position = getattr(error, "pos", getattr(error, "start", 0))
-            return [{"loc": ["body", position], "msg": "JSON decode error",
-                     "type": "json_invalid", "ctx": {"error": getattr(error, "msg", str(error))}}]
-    return [{"loc": ["body", *(part if isinstance(part, int | str) else str(part)
-                               for part in e["loc"])],
-             "msg": e["msg"], "type": e["type"]} for e in errors]
+            return {"loc": ["body", position], "msg": "JSON decode error",
+                    "type": "json_invalid", "ctx": {"error": getattr(error, "msg", str(error))}}
+        except RecursionError:
+            pass
+    match = _AT.search(reason)
+    position = 0
+    if match:
+        line, column = int(match[1]), int(match[2])
+        lines = raw.split(b"\n", line - 1)
+        position = sum(len(part) + 1 for part in lines[:line - 1]) + max(column - 1, 0)
+    text = ("the JSON nests deeper than the parser's limit (about 200 levels of arrays and "
+            "objects)" if "recursion limit" in reason else reason or "malformed JSON")
+    return {"loc": ["body", position], "msg": "JSON decode error", "type": "json_invalid",
+            "ctx": {"error": text}}
 
 
 async def read_json_body(request: Request, model: type[BaseModel]) -> Parsed:

@@ -14,11 +14,13 @@ import multiprocessing
 import os
 import threading
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
 from .errors import ApiError
+from .limits import PARSE_TIME_LIMIT_S
 
 T = TypeVar("T")
 
@@ -60,28 +62,103 @@ class WorkPool:
             pool.shutdown(wait=False, cancel_futures=True)
 
 
+def _ready() -> int:
+    """The parse process's first task: it has started and imported this module."""
+    return os.getpid()
+
+
 class ParsePool:
-    """One spawned process that parses large request bodies.
+    """One spawned process that parses large request bodies and every uploaded map YAML.
 
     JSON decoding and validation hold the GIL for the whole body (about a second for a
     17 MiB map), which in a thread still stalls the event loop; in another process they
     stall only that process. Started on first use; ``shutdown`` ends it.
+
+    Each task has a time limit (``seconds``, default ``time_limit_s``): past it the child
+    is killed (parsing cannot be interrupted otherwise) and the answer is a 503 naming
+    ``parse_time_limit_s``. When the child dies (killed, out of memory), the pool is
+    replaced at once; until the new child has started, tasks are answered 503
+    ``parse_unavailable`` with ``Retry-After``, and :attr:`status` is ``"restarting"``.
+
+    Parameters
+    ----------
+    time_limit_s : float
+        Seconds one task may take.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, time_limit_s: float = PARSE_TIME_LIMIT_S) -> None:
+        self.time_limit_s = float(time_limit_s)
         self._pool: ProcessPoolExecutor | None = None
+        self._started: Future | None = None  # the new child's first task, after a restart
         self._lock = threading.Lock()
+        self.restarts = 0
 
-    async def run(self, fn: Callable[..., T], *args: Any) -> T:
+    @property
+    def status(self) -> str:
+        """``"ok"`` (running or not started yet) or ``"restarting"``."""
+        started = self._started
+        return "restarting" if started is not None and not started.done() else "ok"
+
+    def _replace(self, broken: ProcessPoolExecutor | None) -> None:
+        """A new pool in place of ``broken`` (unless another task has replaced it already)."""
         with self._lock:
-            if self._pool is None:
-                self._pool = ProcessPoolExecutor(max_workers=1,
-                                                 mp_context=multiprocessing.get_context("spawn"))
-            pool = self._pool
-        return await asyncio.get_running_loop().run_in_executor(pool, fn, *args)
+            if broken is not None and self._pool is not broken:
+                return
+            self._pool = ProcessPoolExecutor(max_workers=1,
+                                             mp_context=multiprocessing.get_context("spawn"))
+            self._started = self._pool.submit(_ready)
+            self.restarts += broken is not None
+        if broken is not None:
+            _kill(broken)
+            broken.shutdown(wait=False, cancel_futures=True)
+
+    def pid(self) -> int | None:
+        """The child's process id, None before the first task."""
+        pool = self._pool
+        processes = getattr(pool, "_processes", None) or {}
+        return next(iter(processes), None)
+
+    async def run(self, fn: Callable[..., T], *args: Any, seconds: float | None = None) -> T:
+        if self._pool is None:
+            self._replace(None)
+        with self._lock:
+            pool, started = self._pool, self._started
+        if self.restarts and started is not None and not started.done():
+            raise self._unavailable()
+        limit = self.time_limit_s if seconds is None else float(seconds)
+        try:
+            future = pool.submit(fn, *args)
+        except (BrokenProcessPool, RuntimeError):  # died, or shut down by a restart
+            self._replace(pool)
+            raise self._unavailable() from None
+        try:
+            return await asyncio.wait_for(asyncio.wrap_future(future), limit)
+        except BrokenProcessPool:  # the child died during this task or before it
+            self._replace(pool)
+            raise self._unavailable() from None
+        except TimeoutError:
+            self._replace(pool)  # kills the busy child
+            raise ApiError(503, ["body"], f"reading the request body took longer than the limit "
+                                          f"of {limit:g} s (parse_time_limit_s)",
+                           "time_limit", headers={"Retry-After": "5"}) from None
+
+    @staticmethod
+    def _unavailable() -> ApiError:
+        return ApiError(503, [], "the parse process that reads large bodies and map uploads "
+                                 "is restarting; retry in a moment", "parse_unavailable",
+                        headers={"Retry-After": "2"})
 
     def shutdown(self) -> None:
         with self._lock:
-            pool, self._pool = self._pool, None
+            pool, self._pool, self._started = self._pool, None, None
         if pool is not None:
+            _kill(pool)  # a task past its limit would hold shutdown(wait=True)
             pool.shutdown(wait=True, cancel_futures=True)  # else the child can outlive us
+
+
+def _kill(pool: ProcessPoolExecutor) -> None:
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            process.kill()
+        except (OSError, ValueError):  # already gone
+            pass

@@ -31,6 +31,7 @@ from mcdwa.experiments.sim import StartGoalError
 from mcdwa.maps.grid import MapError
 
 from .state import UnknownMapError
+from .store import StoreUnavailable
 
 PROBLEM_JSON = "application/problem+json"
 
@@ -154,6 +155,12 @@ async def _start_goal(request: Request, exc: StartGoalError) -> JSONResponse:
     return _response(422, ["body", exc.field], str(exc), exc.code)
 
 
+async def _store_unavailable(request: Request, exc: StoreUnavailable) -> JSONResponse:
+    response = _response(503, [exc.component], str(exc), "store_unavailable")
+    response.headers["Retry-After"] = "5"
+    return response
+
+
 async def _value_error(request: Request, exc: ValueError) -> JSONResponse:
     return _response(422, ["body"], str(exc) or type(exc).__name__, "value_error")
 
@@ -201,6 +208,7 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(NoPathError, _no_path)
     app.add_exception_handler(MapError, _map_error)
     app.add_exception_handler(StartGoalError, _start_goal)
+    app.add_exception_handler(StoreUnavailable, _store_unavailable)
     app.add_exception_handler(ValueError, _value_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(Exception, _server_error)

@@ -9,6 +9,7 @@ from mcdwa.maps.grid import MAX_CELLS as CORE_MAX_CELLS
 MAX_BODY_BYTES = 20 * 1024 * 1024  # request body, bytes (413 beyond)
 BODY_READ_TIMEOUT_S = 30.0  # s to receive a whole request body (408 beyond)
 SESSION_STEP_THREADS = 1  # session steps run at once (create_app's step_threads)
+MAX_YAML_BYTES = 1 << 20  # the YAML part of a Nav2 map upload (a map_server YAML is < 1 kB)
 MAX_MAP_CELLS = CORE_MAX_CELLS  # cells of one inline map (2000 x 2000)
 MAX_STORE_BYTES = 512 * 1024 * 1024  # bytes of posted maps kept (default; LRU dropped)
 MAX_CANDIDATES = 5_000  # K = v_samples * yaw_rate_samples per request
@@ -22,6 +23,7 @@ MAX_FOLLOWED_POINTS = 2_000_000  # points of a path once resampled every spacing
 MAX_SMOOTHING_SAMPLES = 30_000_000  # clearance samples of the shortcutting of one path
 PLAN_TIME_LIMIT_S = 5.0  # s of work of /plan, /step and the session routes (503 beyond)
 SIMULATE_TIME_LIMIT_S = 30.0  # s of work of /simulate (503 beyond)
+PARSE_TIME_LIMIT_S = 10.0  # s to read one large body or map upload in the parse process (503)
 MAX_HISTORY = 100  # rows of command history
 MAX_OBSTACLES = 100  # moving obstacles in one request
 MAX_COORDINATE = 1e6  # |x|, |y| of any position or map origin, m

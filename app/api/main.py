@@ -58,7 +58,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                session_capacity: int = DEFAULT_CAPACITY,
                allowed_hosts: Sequence[str] | None = None,
                body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S,
-               step_threads: int = limits.SESSION_STEP_THREADS) -> FastAPI:
+               step_threads: int = limits.SESSION_STEP_THREADS,
+               parse_time_limit_s: float = limits.PARSE_TIME_LIMIT_S) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -90,6 +91,9 @@ def create_app(*, maps_dir: str | Path | None = None,
         holds the GIL most of the time: on this 2-core machine 4 clients reach about 340
         steps/s with 1 thread and about 230 with one thread per client, which spend the
         difference contending for the GIL (``benchmarks/api_latency.py``).
+    parse_time_limit_s : float
+        Seconds the parse process may spend on one large body or map upload; past it the
+        child is killed and restarted, and the answer is a 503 (``app.api.budget.ParsePool``).
 
     Returns
     -------
@@ -103,7 +107,7 @@ def create_app(*, maps_dir: str | Path | None = None,
         from mcdwa.maps.bundled import bundled_maps_dir
 
         maps_dir = bundled_maps_dir()
-    work, parse = WorkPool(), ParsePool()
+    work, parse = WorkPool(), ParsePool(parse_time_limit_s)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:

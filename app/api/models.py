@@ -528,6 +528,11 @@ class Health(BaseModel):
     version: str = Field(description="the mcdwa version")
     maps: int = Field(description="maps registered: bundled, pinned and stored")
     planners: list[str] = Field(description="the shipped preset names")
+    components: dict[str, str] = Field(
+        description="each part the service depends on and its state: `store` (the map "
+                    "store: `ok`; when it is down the answer is a 503 naming it), `parse` "
+                    "(the parse process: `ok`, or `restarting` after its child ended)")
+    store: str = Field(description="the map store's kind: `memory`, `directory` or `redis`")
 
 
 class ParameterSpec(BaseModel):

@@ -111,6 +111,15 @@ class MapStore:
         raise NotImplementedError
 
 
+class StoreUnavailable(Exception):
+    """The shared store cannot be reached (Redis down, timing out): a 503, not a 500.
+
+    ``component`` names what is down (``"store"``), ``str()`` says which store and why.
+    """
+
+    component = "store"
+
+
 def _check_max_bytes(max_bytes: int) -> int:
     if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes < 1:
         raise ValueError(f"store max_bytes = {max_bytes!r} must be a positive integer of bytes")
@@ -294,9 +303,16 @@ class RedisStore(MapStore):
 
         self.max_bytes = _check_max_bytes(max_bytes)
         self.url = url
-        self._redis = redis.Redis.from_url(url)
+        # bounded waits: a Redis that hangs gives 503s, not requests that never answer
+        self._redis = redis.Redis.from_url(url, socket_timeout=5.0, socket_connect_timeout=2.0)
         self._prefix = prefix
         self._redis.ping()  # fail at start-up, naming the URL, not at the first request
+
+    def __getattribute__(self, name: str) -> Any:
+        attribute = object.__getattribute__(self, name)
+        if name.startswith("_") or name not in _REDIS_CALLS:
+            return attribute
+        return _guarded(attribute, object.__getattribute__(self, "url"))
 
     def _key(self, map_id: str) -> str:
         return f"{self._prefix}map:{map_id}"
@@ -355,6 +371,25 @@ class RedisStore(MapStore):
 
     def size_bytes(self) -> int:
         return int(self._redis.get(self._prefix + "bytes") or 0)
+
+
+_REDIS_CALLS = frozenset({"put", "get", "meta", "touch", "ids_after", "count", "size_bytes"})
+
+
+def _guarded(method: Any, url: str) -> Any:
+    """``method`` with redis-py's connection and timeout errors as :class:`StoreUnavailable`."""
+    import redis
+
+    def call(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return method(*args, **kwargs)
+        except (redis.exceptions.ConnectionError, redis.exceptions.TimeoutError,
+                redis.exceptions.BusyLoadingError) as exc:
+            shown = re.sub(r"//[^@/]*@", "//", url)  # no password in an answer
+            raise StoreUnavailable(f"the map store {shown} cannot be reached "
+                                   f"({type(exc).__name__})") from exc
+
+    return call
 
 
 def open_store(spec: str | None = None, *, data_dir: str | Path | None = None,

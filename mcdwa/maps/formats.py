@@ -41,6 +41,7 @@ import json
 import math
 import os
 import re
+import reprlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,7 +159,7 @@ def nav2_occupancy(image: np.ndarray, *, mode: str = "trinary", negate: bool = F
     if image.ndim != 3 or image.shape[2] not in (1, 2, 3, 4):
         raise ValueError(f"image must have shape (H, W) or (H, W, 1..4), got {image.shape}")
     if mode not in NAV2_MODES:
-        raise ValueError(f"mode must be one of {NAV2_MODES}, got {mode!r}")
+        raise ValueError(f"mode must be one of {NAV2_MODES}, got {_shown(mode)}")
     quantum = np.rint(np.clip(image, 0.0, 1.0) * QUANTUM_MAX)
     n_channels = image.shape[2]
     has_alpha = n_channels in (2, 4)
@@ -196,17 +197,18 @@ def _load_nav2_yaml(path: Path) -> GridMap:
 
     image = _required(doc, "image", src)
     if not isinstance(image, str) or not image:
-        raise MapError(f"{src}: field 'image' must be a non-empty file name, got {image!r}")
+        raise MapError(f"{src}: field 'image' must be a non-empty file name, got {_shown(image)}")
     image_path = Path(image) if Path(image).is_absolute() else path.parent / image
     settings = _nav2_settings(doc, src)
     try:
         pixels = read_image(image_path)
     except MapError as exc:
-        raise MapError(f"{src}: cannot load field 'image' = {image!r}: {exc}") from None
+        raise MapError(f"{src}: cannot load field 'image' = {_shown(image)}: {exc}") from None
     return _nav2_grid(doc, pixels, settings, path)
 
 
-def load_nav2_upload(yaml_text: str, image: bytes, *, name: str = "upload") -> GridMap:
+def load_nav2_upload(yaml_text: str, image: bytes, *, name: str = "upload",
+                     max_obstacles: int | None = None) -> GridMap:
     """A Nav2 map from its YAML text and image bytes (an upload), by map_server's rules.
 
     The image is ``image`` (PGM, PNG or BMP, recognised from its bytes); the YAML's
@@ -221,6 +223,9 @@ def load_nav2_upload(yaml_text: str, image: bytes, *, name: str = "upload") -> G
         The map image file's contents.
     name : str
         Names the map in error messages and is its default name.
+    max_obstacles : int, optional
+        Most ``moving_obstacles`` accepted (checked before any is built or the image is
+        decoded); None: no limit.
 
     Returns
     -------
@@ -233,6 +238,10 @@ def load_nav2_upload(yaml_text: str, image: bytes, *, name: str = "upload") -> G
         names ``name`` and the field).
     """
     doc = _load_yaml(yaml_text, name)
+    obstacles = doc.get("moving_obstacles")
+    if max_obstacles is not None and isinstance(obstacles, list) and len(obstacles) > max_obstacles:
+        raise MapError(f"{name}: field 'moving_obstacles' has {len(obstacles)} obstacles, more "
+                       f"than the limit of {max_obstacles}")
     settings = _nav2_settings(doc, name)
     try:
         pixels = decode_image(image, source=f"{name}: image")
@@ -245,21 +254,22 @@ def _nav2_settings(doc: dict, src: str) -> dict:
     """The map_server fields of a map YAML, checked (MapError naming ``src``)."""
     resolution = _number(_required(doc, "resolution", src), "resolution", src)
     if not resolution > 0:
-        raise MapError(f"{src}: field 'resolution' must be > 0 m/cell, got {resolution!r}")
+        raise MapError(f"{src}: field 'resolution' must be > 0 m/cell, got {_shown(resolution)}")
     origin = _vector(_required(doc, "origin", src), (2, 3), "origin", src,
                      "[x, y, yaw] (or [x, y])")
     free_thresh = _number(_required(doc, "free_thresh", src), "free_thresh", src)
     occupied_thresh = _number(_required(doc, "occupied_thresh", src), "occupied_thresh", src)
     if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
-        raise MapError(f"{src}: fields 'free_thresh' = {free_thresh!r} and 'occupied_thresh' "
-                       f"= {occupied_thresh!r} must satisfy 0 <= free_thresh < "
+        raise MapError(f"{src}: fields 'free_thresh' = {_shown(free_thresh)} and 'occupied_thresh' "
+                       f"= {_shown(occupied_thresh)} must satisfy 0 <= free_thresh < "
                        "occupied_thresh <= 1")
     mode = doc.get("mode", "trinary")  # map_io.cpp: absent -> MapMode::Trinary
     if not isinstance(mode, str) or mode.lower() not in NAV2_MODES:
-        raise MapError(f"{src}: field 'mode' must be one of trinary, scale, raw; got {mode!r}")
+        raise MapError(f"{src}: field 'mode' must be one of trinary, scale, raw; "
+                       f"got {_shown(mode)}")
     negate = _required(doc, "negate", src)
     if not isinstance(negate, int):  # bool is an int: both accepted, like map_io.cpp
-        raise MapError(f"{src}: field 'negate' must be 0/1 or true/false, got {negate!r}")
+        raise MapError(f"{src}: field 'negate' must be 0/1 or true/false, got {_shown(negate)}")
     return dict(resolution=resolution, origin=origin, free_thresh=free_thresh,
                 occupied_thresh=occupied_thresh, mode=mode.lower(), negate=bool(negate))
 
@@ -279,7 +289,8 @@ def _project_metadata(doc: dict, path: Path) -> dict:
     description = doc.get("description", "")
     for field, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
-            raise MapError(f"{src}: field '{field}' must be a string (quote it), got {value!r}")
+            raise MapError(f"{src}: field '{field}' must be a string (quote it), "
+                           f"got {_shown(value)}")
     start = doc.get("start")
     if start is not None:
         start = _vector(start, (2, 3), "start", src, "[x, y] or [x, y, yaw]")
@@ -295,15 +306,15 @@ def _moving_obstacles(value, src: str) -> tuple[MovingObstacle, ...]:
         return ()
     if not isinstance(value, list):
         raise MapError(f"{src}: field 'moving_obstacles' must be a list of "
-                       f"{{start: [x, y], end: [x, y], ...}} mappings, got {value!r}")
+                       f"{{start: [x, y], end: [x, y], ...}} mappings, got {_shown(value)}")
     obstacles = []
     for index, item in enumerate(value):
         field = f"moving_obstacles[{index}]"
         if not isinstance(item, dict):
-            raise MapError(f"{src}: field '{field}' must be a mapping, got {item!r}")
-        unknown = sorted(set(item) - set(_OBSTACLE_KEYS))
+            raise MapError(f"{src}: field '{field}' must be a mapping, got {_shown(item)}")
+        unknown = [key for key in item if key not in _OBSTACLE_KEYS]
         if unknown:
-            raise MapError(f"{src}: field '{field}' has unknown keys {unknown}; "
+            raise MapError(f"{src}: field '{field}' has unknown keys {_shown(unknown)}; "
                            f"allowed: {', '.join(_OBSTACLE_KEYS)}")
         kwargs = {}
         for key in ("start", "end"):
@@ -585,14 +596,34 @@ def _read_text(path: Path) -> str:
         raise MapError(f"{path}: not UTF-8 text (byte {exc.start})") from None
 
 
-class _MapYamlLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses duplicate keys and reads ``1e-3`` / ``-.5`` as floats.
+class _MapYamlLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml: ~5x faster
+    """``yaml.SafeLoader`` that refuses duplicate keys and aliased lists and mappings, and
+    reads ``1e-3`` / ``-.5`` as floats.
 
     PyYAML keeps the last of duplicated keys where map_server's yaml-cpp uses
     the first, so duplicates are an error. PyYAML's YAML 1.1 float pattern
     leaves ``1e-3`` (no dot), ``1.5e3`` (unsigned exponent) and ``-.5`` as
     strings where yaml-cpp reads numbers, so those are resolved as floats too.
+    An alias (``*name``) of a list or mapping and a merge key (``<<``) are refused: a map
+    file has no use for them, and nine of them a level expand a 600-byte file into
+    gigabytes. (An alias is the anchored node itself, so it is the second construction of
+    one node; scalars are immutable and bounded by the file's size, so they may repeat.)
     """
+
+    def construct_object(self, node, deep=False):
+        if node in self.constructed_objects and not isinstance(node, yaml.ScalarNode):
+            raise yaml.constructor.ConstructorError(
+                None, None, "an alias repeats a list or mapping: a map YAML may not use "
+                            "anchors and aliases of them", node.start_mark)
+        return super().construct_object(node, deep=deep)
+
+    def flatten_mapping(self, node):
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":  # copies pairs: 9^levels of them
+                raise yaml.constructor.ConstructorError(
+                    None, None, "a merge key (<<) is not allowed in a map YAML",
+                    key_node.start_mark)
+        super().flatten_mapping(node)
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -605,7 +636,7 @@ class _MapYamlLoader(yaml.SafeLoader):
                 if key in seen:
                     raise yaml.constructor.ConstructorError(
                         "while constructing a mapping", node.start_mark,
-                        f"found duplicate key {key!r}", key_node.start_mark)
+                        f"found duplicate key {_shown(key)}", key_node.start_mark)
                 seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -618,6 +649,8 @@ _MapYamlLoader.add_implicit_resolver(
 
 def _load_yaml(text: str, src: str) -> dict:
     """Parse a map file's YAML; syntax errors and non-mappings -> MapError naming the file."""
+    if "\x00" in text:  # libyaml reads a string up to its first NUL
+        raise MapError(f"{src}: invalid YAML: the text contains a NUL character")
     try:
         doc = yaml.load(text, Loader=_MapYamlLoader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as exc:
@@ -627,6 +660,10 @@ def _load_yaml(text: str, src: str) -> dict:
         context = getattr(exc, "context", None)
         detail = f"{problem} ({context})" if context else problem
         raise MapError(f"{where}: invalid YAML: {detail}") from None
+    except RecursionError:
+        raise MapError(f"{src}: invalid YAML: nested too deeply") from None
+    except ValueError as exc:  # int() of a scalar past sys.get_int_max_str_digits()
+        raise MapError(f"{src}: invalid YAML: {_shown(str(exc))}") from None
     if not isinstance(doc, dict):
         got = "an empty document" if doc is None else f"a {type(doc).__name__}"
         raise MapError(f"{src}: the YAML document must be a mapping of keys to values, "
@@ -643,17 +680,32 @@ def _required(doc: dict, key: str, src: str):
 def _number(value, field: str, src: str) -> float:
     """A finite int or float (not a bool)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise MapError(f"{src}: field '{field}' must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise MapError(f"{src}: field '{field}' must be finite, got {value!r}")
-    return float(value)
+        raise MapError(f"{src}: field '{field}' must be a number, got {_shown(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an int past the float range (about 1.8e308)
+        raise MapError(f"{src}: field '{field}' = {_shown(value)} is out of range") from None
+    if not math.isfinite(number):
+        raise MapError(f"{src}: field '{field}' must be finite, got {_shown(value)}")
+    return number
+
+
+_SHOWN = reprlib.Repr()  # (keyword arguments only from Python 3.12)
+_SHOWN.maxlevel, _SHOWN.maxdict, _SHOWN.maxlist, _SHOWN.maxtuple, _SHOWN.maxset = 2, 4, 6, 6, 4
+_SHOWN.maxstring, _SHOWN.maxlong, _SHOWN.maxother = 60, 40, 60
+
+
+def _shown(value) -> str:
+    """``repr(value)`` cut short (nesting, items, digits, characters), for messages: a
+    value from a file is never echoed in full."""
+    return _SHOWN.repr(value)
 
 
 def _vector(value, lengths: tuple[int, ...], field: str, src: str,
             shape: str) -> tuple[float, ...]:
     """A list of finite numbers; a missing third element (yaw) becomes 0."""
     if not isinstance(value, list) or len(value) not in lengths:
-        raise MapError(f"{src}: field '{field}' must be a list {shape}, got {value!r}")
+        raise MapError(f"{src}: field '{field}' must be a list {shape}, got {_shown(value)}")
     numbers = tuple(_number(v, field, src) for v in value)
     return numbers + (0.0,) if len(numbers) == 2 and 3 in lengths else numbers
 

@@ -11,14 +11,25 @@ from mcdwa import __version__
 from mcdwa.dwa.planners import PLANNER_NAMES
 
 from .. import limits
+from ..errors import _example
 from ..models import Health
 
 router = APIRouter(tags=["service"])
 
-@router.get("/health", response_model=Health, summary="Liveness and a short inventory")
+@router.get("/health", response_model=Health, summary="Liveness and a short inventory",
+            responses={503: {"description": "a part the service needs is down (the map "
+                                            "store): the problem's `loc` names it",
+                             "content": _example(503, ["store"], "the map store "
+                                                 "redis://127.0.0.1:6379/0 cannot be reached "
+                                                 "(ConnectionError)", "store_unavailable")}})
 def health(request: Request) -> Health:
-    return Health(status="ok", version=__version__, maps=request.app.state.maps.count(),
-                  planners=list(PLANNER_NAMES))
+    """200 while every part works; 503 with `Retry-After` naming the part that is down
+    (the map store, e.g. Redis)."""
+    state = request.app.state
+    maps = state.maps.count()  # StoreUnavailable: the 503 names the store
+    kind = type(state.maps.store).__name__.removesuffix("Store").lower()
+    return Health(status="ok", version=__version__, maps=maps, planners=list(PLANNER_NAMES),
+                  components={"store": "ok", "parse": state.parse.status}, store=kind)
 
 
 @router.get("/limits", summary="The request limits this server enforces",

@@ -9,13 +9,13 @@ from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from mcdwa.maps.formats import load_nav2_upload
-from mcdwa.maps.grid import GridMap, MapError
+from mcdwa.maps.grid import GridMap
 
-from ..body import Parsed, read_json_body
+from .. import limits
+from ..body import Parsed, parse_upload, read_json_body
 from ..errors import BODY_ERRORS, ApiError
 from ..models import InlineMap, MapInfo, MapList
-from ..service import built_grid, check_map_points, map_info
+from ..service import built_grid, map_info
 from ..state import UnknownMapError, content_id
 
 router = APIRouter(prefix="/maps", tags=["maps"])
@@ -121,16 +121,13 @@ async def _nav2_upload(request: Request) -> GridMap:
                                                     + ": send `yaml` (the map YAML) and "
                                                     "`image` (its PGM, PNG or BMP file)",
                                "missing")
-    try:
-        text = parts["yaml"][1].decode("utf-8")
-    except UnicodeDecodeError:
-        raise ApiError(422, ["body", "yaml"], "the map YAML is not UTF-8 text",
-                       "invalid_yaml") from None
+    if len(parts["yaml"][1]) > limits.MAX_YAML_BYTES:
+        raise ApiError(422, ["body", "yaml"], f"the map YAML has {len(parts['yaml'][1])} bytes, "
+                                              f"more than the limit of {limits.MAX_YAML_BYTES} "
+                                              "(max_yaml_bytes)", "limit_exceeded")
     label = PurePath(parts["yaml"][0] or "upload.yaml").stem[:100] or "upload"
-    try:
-        grid = await run_in_threadpool(load_nav2_upload, text, parts["image"][1], name=label)
-    except MapError as exc:
-        where = "image" if "cannot load the image" in str(exc) else "yaml"
-        raise ApiError(422, ["body", where], str(exc), "map_error") from None
-    check_map_points(grid, ["body", "yaml"])
-    return grid
+    parsed = await request.app.state.parse.run(parse_upload, parts["yaml"][1], parts["image"][1],
+                                               label)
+    if parsed[0] == "error":
+        raise ApiError(*parsed[1:])
+    return built_grid(parsed[2], None)

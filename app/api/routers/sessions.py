@@ -57,9 +57,10 @@ def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -
 
 
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
-             responses=_ERRORS,
+             responses=_ERRORS, openapi_extra=request_body(SessionStepRequest),
              summary="One planning cycle of a session")
-async def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> dict:
+async def step(request: Request, session_id: SessionId,
+               parsed: Annotated[Parsed, json_body(SessionStepRequest)]) -> dict:
     """The Decision for `state`, against the session's path, history and obstacles; the
     path is re-planned from the state only when the state is farther than `corridor` from
     it (`replanned`)."""
@@ -69,16 +70,17 @@ async def step(request: Request, session_id: SessionId, body: SessionStepRequest
     # for its time limit.
     state = request.app.state
     return await anyio.to_thread.run_sync(
-        partial(session_step, state.sessions, session_id, body,
+        partial(session_step, state.sessions, session_id, parsed.body,
                 bounded=lambda fn, *args: _bounded(request, fn, *args)),
         limiter=state.step_limiter)
 
 
 @router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
-             responses=_ERRORS,
+             responses=_ERRORS, openapi_extra=request_body(SessionGoal),
              summary="A new goal: re-plan from the last reported position")
-def goal(request: Request, session_id: SessionId, body: SessionGoal) -> dict:
-    return _bounded(request, session_goal, request.app.state.sessions, session_id, body)
+def goal(request: Request, session_id: SessionId,
+         parsed: Annotated[Parsed, json_body(SessionGoal)]) -> dict:
+    return _bounded(request, session_goal, request.app.state.sessions, session_id, parsed.body)
 
 
 @router.get("/{session_id}", response_model=SessionInfo, operation_id="session_info",
