@@ -191,3 +191,62 @@ def test_bodies_still_parse_in_place_when_small(client):
     occupancy = np.zeros((10, 10), dtype=int).tolist()
     got = client.post("/maps", json={"occupancy": occupancy, "resolution": 0.1})
     assert got.status_code in (200, 201)
+
+
+# ------------------------------------------------------------------ 12: Redis down
+def start_redis(port: int):
+    import shutil
+    import subprocess
+
+    import redis
+
+    binary = shutil.which("redis-server")
+    if binary is None:
+        pytest.skip("redis-server is not installed (apt-get install redis-server)")
+    process = subprocess.Popen([binary, "--port", str(port), "--bind", "127.0.0.1", "--save", "",
+                                "--appendonly", "no"], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    client = redis.Redis(port=port)
+    deadline = time.monotonic() + 10
+    while True:
+        try:
+            client.ping()
+            return process
+        except redis.ConnectionError:
+            assert process.poll() is None and time.monotonic() < deadline, "no redis-server"
+            time.sleep(0.05)
+
+
+def test_redis_down_is_a_503_with_retry_after_and_health_names_the_store():
+    from app.api.store import RedisStore
+    from tests.conftest import free_port
+
+    port = free_port()
+    process = start_redis(port)
+    try:
+        app = create_app(**TEST_TIME_LIMITS, store=RedisStore(f"redis://127.0.0.1:{port}/0"))
+        with TestClient(app, raise_server_exceptions=False) as test_client:
+            posted = test_client.post("/maps", json={"occupancy": np.zeros(
+                (40, 40), dtype=int).tolist(), "resolution": 0.05, "start": [0.5, 0.5, 0.0],
+                "goal": [1.5, 1.5]})
+            assert posted.status_code == 201, posted.text
+            map_id = posted.json()["id"]
+            assert test_client.get("/health").json()["components"]["store"] == "ok"
+            process.terminate()
+            process.wait(timeout=10)
+            for method, path, body in [("GET", "/health", None), ("GET", f"/maps/{map_id}", None),
+                                       ("POST", "/plan", {"map_id": map_id}),
+                                       ("GET", "/maps?cursor=s:", None)]:
+                got = test_client.request(method, path, json=body)
+                assert got.status_code == 503, (path, got.text)
+                assert int(got.headers["retry-after"]) > 0
+                item = got.json()["errors"][0]
+                assert item["type"] == "store_unavailable" and item["loc"] == ["store"]
+                assert f"127.0.0.1:{port}" in item["msg"]
+            # what needs no store still answers
+            assert test_client.post("/plan", json={"map_id": "moving_00"}).status_code == 200
+            process = start_redis(port)
+            assert test_client.get("/health").status_code == 200
+    finally:
+        process.terminate()
+        process.wait(timeout=10)
