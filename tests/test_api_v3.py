@@ -250,3 +250,234 @@ def test_redis_down_is_a_503_with_retry_after_and_health_names_the_store():
     finally:
         process.terminate()
         process.wait(timeout=10)
+
+
+# --------------------------------------------------------------- 14: the minor ones
+@pytest.mark.parametrize("path,allowed", [
+    ("/", "GET"), ("/docs", "GET"), ("/openapi.json", "GET, HEAD"), ("/limits", "GET"),
+    ("/static-offline-docs/swagger-ui.css", "GET, HEAD"), ("/sessions/abc/step", "POST")])
+def test_405_allow_lists_the_methods_also_off_the_schema(client, path, allowed):
+    got = client.put(path)
+    assert got.status_code == 405
+    assert got.headers["allow"] == allowed
+
+
+HOSTS = ["localhost", "*.example.org"]
+
+
+@pytest.mark.parametrize("host,served", [
+    ("LOCALHOST:8000", True), ("A.Example.ORG", True), ("localhost.", True),
+    ("[::1].evil.com", False), ("127.0.0.1:80@evil.com", False), ("localhost:80@evil.com", False),
+    ("localhost evil.com", False), ("localhost:", False), ("localhost:8000/x", False),
+    ("evil.com#.example.org", False), ("", False)])
+def test_the_host_check_is_case_insensitive_and_strict(host, served):
+    with TestClient(create_app(allowed_hosts=HOSTS)) as guarded:
+        got = guarded.get("/health", headers={"host": host})
+    assert (got.status_code == 200) is served, got.text
+    if not served:
+        assert got.status_code == 400 and got.json()["errors"][0]["loc"] == ["header", "host"]
+
+
+def test_two_host_headers_are_refused():
+    import httpx
+
+    app = create_app(allowed_hosts=HOSTS)
+    transport = httpx.ASGITransport(app=app)
+
+    async def ask():
+        async with httpx.AsyncClient(transport=transport, base_url="http://localhost") as api:
+            request = api.build_request("GET", "/health")
+            request.headers = httpx.Headers([("host", "localhost"), ("host", "evil.com")])
+            return await api.send(request)
+
+    import asyncio
+
+    got = asyncio.run(ask())
+    assert got.status_code == 400 and "2 Host headers" in got.json()["detail"]
+
+
+@pytest.fixture(scope="module")
+def uvicorn_url():
+    """The app on real uvicorn with the protocol ``app.api.serve`` uses."""
+    import threading
+
+    import uvicorn
+
+    from app.api import http_protocol
+    from tests.conftest import free_port
+
+    port = free_port()
+    config = uvicorn.Config(create_app(**TEST_TIME_LIMITS, allowed_hosts=["localhost"]),
+                            host="127.0.0.1", port=port, log_level="warning",
+                            http=http_protocol())
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not server.started:
+        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
+        time.sleep(0.02)
+    yield port
+    server.should_exit = True
+    thread.join(timeout=10)
+
+
+def raw_request(port: int, text: str) -> bytes:
+    import socket
+
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+        sock.sendall(text.encode("latin-1"))
+        answer = b""
+        while b"\r\n\r\n" not in answer:
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            answer += chunk
+        return answer
+
+
+@pytest.mark.parametrize("target,status", [
+    ("http://evil.example/health", b" 400 "), ("http://localhost:8000/health", b" 200 "),
+    ("/health", b" 200 ")])
+def test_an_absolute_form_target_is_checked_like_a_host_header(uvicorn_url, target, status):
+    answer = raw_request(uvicorn_url, f"GET {target} HTTP/1.1\r\nHost: localhost\r\n"
+                                      "Connection: close\r\n\r\n")
+    assert answer.split(b"\r\n")[0].endswith(status.strip()) or status in answer[:20], answer
+
+
+@pytest.mark.parametrize("cursor", ["b:no_such_map", "p:sha256-0000000000000000", "s:../x",
+                                    "b:"])
+def test_an_unknown_cursor_is_a_422_not_the_first_page(client, cursor):
+    got = client.get("/maps", params={"cursor": cursor})
+    assert got.status_code == 422, got.text[:300]
+    assert got.json()["errors"][0]["loc"] == ["query", "cursor"]
+
+
+@pytest.mark.parametrize("charset,status", [("latin-1", 415), ("utf-16", 415), ("UTF-8", 200),
+                                            ('"utf-8"', 200)])
+def test_a_json_body_in_another_charset_is_a_415(client, charset, status):
+    got = client.post("/plan", content=b'{"map_id": "moving_00"}',
+                      headers={"content-type": f"application/json; charset={charset}"})
+    assert got.status_code == status, got.text[:300]
+    if status == 415:
+        assert got.json()["errors"][0]["loc"] == ["header", "content-type"]
+
+
+@pytest.mark.parametrize("value,kind", [("NaN", "finite_number"), ("-Infinity", "finite_number"),
+                                        ("[1]", "param_value"), ("null", "param_value")])
+def test_a_bad_parameter_value_is_one_error_of_its_kind(client, value, kind):
+    body = '{"map_id": "moving_00", "state": [5.37, 7.41, 0.5, 0, 0], "params": {"v_max": %s}}'
+    got = client.post("/step", content=(body % value).encode(),
+                      headers={"content-type": "application/json"})
+    assert got.status_code == 422
+    assert [(e["loc"], e["type"]) for e in got.json()["errors"]] == [
+        (["body", "params", "v_max"], kind)]
+
+
+def test_an_inline_map_sent_again_is_the_same_decoded_map_and_stays_out_of_the_store():
+    app = create_app(**TEST_TIME_LIMITS)
+    spec = {"occupancy": np.zeros((100, 100), dtype=int).tolist(), "resolution": 0.05,
+            "start": [1.0, 1.0, 0.0], "goal": [4.0, 4.0]}
+    with TestClient(app) as test_client:
+        first = test_client.post("/plan", json={"map": spec})
+        assert first.status_code == 200, first.text
+        map_id = first.json()["map_id"]
+        decoded = app.state.maps.get(map_id)
+        assert test_client.post("/plan", json={"map": spec}).json()["map_id"] == map_id
+        assert app.state.maps.get(map_id) is decoded  # its clearance tables are kept
+        assert app.state.maps.store.count() == 0  # planning requests do not fill the store
+        assert test_client.post("/plan", json={"map_id": map_id}).status_code == 200
+
+
+def test_redoc_fetches_nothing_from_outside(client):
+    import re
+
+    page = client.get("/redoc")
+    assert page.status_code == 200
+    scripts = re.findall(r'<script src="([^"]+)"', page.text)
+    assert scripts and all(src.startswith("/") for src in scripts)
+    for src in scripts:
+        code = client.get(src)
+        assert code.status_code == 200 and len(code.content) > 100_000
+        assert re.findall(rb"https://[\w./-]+\.(?:svg|png|gif|jpg|css|woff2?|ttf)\b",
+                          code.content) == []
+
+
+# ------------------------------------------------------------- 9: the folder store
+def tiny_maps(count: int):
+    from mcdwa.maps.grid import GridMap
+
+    return [GridMap.from_array(np.zeros((3, 3), bool), 0.01 * (i + 1)) for i in range(count)]
+
+
+def test_the_folder_store_counts_disk_use(tmp_path):
+    from app.api.state import content_id
+    from app.api.store import DirectoryStore, encode_map
+
+    store = DirectoryStore(tmp_path / "maps")
+    for grid in tiny_maps(50):
+        store.put(content_id(grid), *encode_map(grid))
+    files = [p for p in (tmp_path / "maps").iterdir() if p.name.startswith("sha256-")]
+    assert len(files) == 100
+    on_disk = sum(p.stat().st_blocks * 512 for p in files)
+    assert on_disk > 0
+    assert 0.9 * on_disk <= store.size_bytes() <= 1.1 * on_disk + 100 * 4096
+
+
+def test_the_folder_store_never_lists_its_folder_after_opening(tmp_path, monkeypatch):
+    import pathlib
+
+    from app.api.state import content_id
+    from app.api.store import DirectoryStore, encode_map
+
+    grids = tiny_maps(20)
+    store = DirectoryStore(tmp_path / "maps", max_bytes=10 * store_cost(grids[0]))
+
+    real = {"scandir": os.scandir, "listdir": os.listdir, "iterdir": pathlib.Path.iterdir,
+            "glob": pathlib.Path.glob}
+
+    def guard(name):
+        def listing(*args, **kwargs):
+            if any(str(tmp_path) in str(arg) for arg in args):
+                raise AssertionError("the store's folder was listed")
+            return real[name](*args, **kwargs)
+        return listing
+
+    monkeypatch.setattr(os, "scandir", guard("scandir"))
+    monkeypatch.setattr(os, "listdir", guard("listdir"))
+    monkeypatch.setattr(pathlib.Path, "iterdir", guard("iterdir"))
+    monkeypatch.setattr(pathlib.Path, "glob", guard("glob"))
+    for grid in grids:
+        store.put(content_id(grid), *encode_map(grid))
+    assert store.count() == 10  # the ten most recent, the others evicted
+    assert store.ids_after("", 100) == sorted(content_id(g) for g in grids[10:])
+    assert store.get(content_id(grids[0])) is None
+    assert store.size_bytes() <= store.max_bytes
+    with TestClient(create_app(store=store)) as test_client:
+        assert test_client.get("/health").json()["maps"] > 10
+    monkeypatch.undo()
+    left = {p.name.split(".")[0] for p in (tmp_path / "maps").iterdir()
+            if p.name.startswith("sha256-")}
+    assert left == {content_id(g) for g in grids[10:]}  # evicted files are deleted
+
+
+def store_cost(grid) -> int:
+    import tempfile
+
+    from app.api.store import DirectoryStore, encode_map
+
+    return DirectoryStore(tempfile.mkdtemp()).cost(*encode_map(grid))
+
+
+def test_a_folder_index_is_rebuilt_from_the_files(tmp_path):
+    from app.api.state import content_id
+    from app.api.store import DirectoryStore, encode_map
+
+    store = DirectoryStore(tmp_path)
+    ids = sorted(content_id(g) for g in tiny_maps(3))
+    for grid in tiny_maps(3):
+        store.put(content_id(grid), *encode_map(grid))
+    for name in ("index.sqlite3", "index.sqlite3-wal", "index.sqlite3-shm"):
+        (tmp_path / name).unlink(missing_ok=True)
+    again = DirectoryStore(tmp_path)
+    assert again.ids_after("", 10) == ids and again.get(ids[0]) is not None

@@ -96,7 +96,7 @@ def test_a_stored_map_decodes_to_the_same_map(make_store):
 def test_the_store_is_bounded_by_bytes_least_recently_used_first(make_store):
     grids = small_maps(3)
     ids = [content_id(g) for g in grids]
-    sizes = [sum(len(part) for part in encode_map(g)) for g in grids]
+    sizes = [make_store(1).cost(*encode_map(g)) for g in grids]  # the folder's: disk use
     store = make_store(sizes[0] + sizes[2])  # room for two of the three
     store.put(ids[0], *encode_map(grids[0]))
     time.sleep(0.01)  # the folder store orders by modification time

@@ -61,9 +61,17 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
                            "MCDWA_STORE_BYTES": str(store_bytes),
                            "MCDWA_ALLOWED_HOSTS": ",".join(hosts)})
         uvicorn.run("app.api.main:create_app_from_env", factory=True, host=host, port=port,
-                    workers=workers, log_level="warning")
+                    workers=workers, log_level="warning", http=http_protocol())
         return
     if app is None:
         app = create_app(store=open_store(store, data_dir=data_dir, max_bytes=store_bytes),
                          allowed_hosts=hosts)
-    uvicorn.run(app, host=host, port=port, log_level="warning")
+    uvicorn.run(app, host=host, port=port, log_level="warning", http=http_protocol())
+
+
+def http_protocol() -> str:
+    """uvicorn's ``http=``: httptools keeping the absolute-form target for the Host check
+    (:class:`~app.api.middleware.StrictHttpTools`), or h11 without httptools."""
+    from .middleware import HttpToolsProtocol
+
+    return "app.api.middleware:StrictHttpTools" if HttpToolsProtocol is not None else "h11"

@@ -16,7 +16,6 @@ give 422. Anything else is a 500 whose body names no file, line or value.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from http import HTTPStatus
 
@@ -183,13 +182,22 @@ async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResp
 
 
 def _allowed_methods(request: Request) -> list[str]:
-    """Every method the schema documents for this path (Starlette names only the first
-    matching route's)."""
-    methods: set[str] = set()
-    for template, operations in request.app.openapi()["paths"].items():
-        pattern = "^" + re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(template)) + "$"
-        if re.match(pattern, request.url.path):
-            methods.update(method.upper() for method in operations)
+    """Every method some route serves at this path (Starlette names only the first matching
+    route's), from the app's routes: also the pages outside the schema (``/``, ``/docs``,
+    the static files)."""
+    from starlette.routing import Match, Mount
+
+    # the app's own scope (a mounted app's 405 comes with the mount's root_path)
+    base = {**request.scope, "root_path": request.scope.get("app_root_path", "")}
+    routes = request.app.router.routes
+    methods = set()
+    if any(isinstance(r, Mount) and r.matches(base)[0] is Match.FULL for r in routes):
+        methods.update(("GET", "HEAD"))  # the docs' static files (StaticFiles)
+    for method in ("DELETE", "GET", "HEAD", "OPTIONS", "PATCH", "POST", "PUT"):
+        scope = {**base, "method": method}
+        if any(not isinstance(route, Mount) and route.matches(scope)[0] is Match.FULL
+               for route in routes):
+            methods.add(method)
     return sorted(methods)
 
 

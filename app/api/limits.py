@@ -12,6 +12,7 @@ SESSION_STEP_THREADS = 1  # session steps run at once (create_app's step_threads
 MAX_YAML_BYTES = 1 << 20  # the YAML part of a Nav2 map upload (a map_server YAML is < 1 kB)
 MAX_MAP_CELLS = CORE_MAX_CELLS  # cells of one inline map (2000 x 2000)
 MAX_STORE_BYTES = 512 * 1024 * 1024  # bytes of posted maps kept (default; LRU dropped)
+MAX_MAP_CACHE_BYTES = 2 * 1024 ** 3  # est. memory of decoded maps (+ tables) kept per worker
 MAX_CANDIDATES = 5_000  # K = v_samples * yaw_rate_samples per request
 MAX_ROLLOUT_STEPS = 100  # N = horizon / dt per request
 MAX_ROLLOUT_POINTS = 200_000  # K * (N + 1) per planning cycle

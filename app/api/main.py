@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
 
 import anyio
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
+from fastapi.responses import HTMLResponse
 from fastapi_offline import FastAPIOffline
 from pydantic.json_schema import models_json_schema
 
@@ -117,7 +119,8 @@ def create_app(*, maps_dir: str | Path | None = None,
 
     # Swagger UI and ReDoc from the fastapi-offline package's files, not a CDN.
     app = FastAPIOffline(title="mcdwa planning service", version=__version__,
-                         description=DESCRIPTION, lifespan=lifespan)
+                         description=DESCRIPTION, lifespan=lifespan, redoc_url=None)
+    _install_redoc(app)
     app.state.work, app.state.parse = work, parse
     app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
     app.state.step_limiter = anyio.CapacityLimiter(int(step_threads))
@@ -136,6 +139,41 @@ def create_app(*, maps_dir: str | Path | None = None,
                    sessions.router):
         app.include_router(router)
     return app
+
+
+REDOC_JS = "/docs-assets/redoc.standalone.js"
+# The one remote resource of fastapi-offline's ReDoc bundle: the sidebar's "Redocly" logo.
+_REDOC_LOGO = b"https://cdn.redoc.ly/redoc/logo-mini.svg"
+
+
+@functools.cache
+def _redoc_bundle() -> bytes:
+    """fastapi-offline's ReDoc bundle with the logo's remote URL blanked (the image's own
+    error handler then hides it), so the page fetches nothing from outside."""
+    import fastapi_offline
+
+    bundle = Path(fastapi_offline.__file__).with_name("static") / "redoc.standalone.js"
+    return bundle.read_bytes().replace(_REDOC_LOGO, b"")
+
+
+def _install_redoc(app: FastAPI) -> None:
+    """``/redoc`` with the bundle of :func:`_redoc_bundle` (fastapi-offline's own page
+    loads the logo from cdn.redoc.ly)."""
+    from fastapi.openapi.docs import get_redoc_html
+    from fastapi.responses import Response
+
+    @app.get("/redoc", include_in_schema=False)
+    def redoc(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_redoc_html(openapi_url=f"{root}{app.openapi_url}",
+                              title=f"{app.title} - ReDoc", redoc_js_url=f"{root}{REDOC_JS}",
+                              with_google_fonts=False,
+                              redoc_favicon_url=f"{root}/static-offline-docs/favicon.png")
+
+    @app.get(REDOC_JS, include_in_schema=False)
+    def redoc_js() -> Response:
+        return Response(_redoc_bundle(), media_type="text/javascript",
+                        headers={"Cache-Control": "public, max-age=86400"})
 
 
 def _openapi(app: FastAPI) -> dict:

@@ -8,6 +8,8 @@ are counted too (chunked uploads, lying headers). A non-empty body must be
 from __future__ import annotations
 
 import json
+import re
+from urllib.parse import urlsplit
 
 import anyio
 from starlette.datastructures import Headers
@@ -25,6 +27,16 @@ async def _send_error(send: Send, status: int, msg: str, kind: str, *,
                             (b"content-length", str(len(body)).encode()),
                             (b"connection", b"close")]})
     await send({"type": "http.response.body", "body": body})
+
+
+def _charset(content_type: str) -> str | None:
+    """The ``charset`` parameter of a Content-Type value, lower case and unquoted; None if
+    there is none."""
+    for parameter in content_type.split(";")[1:]:
+        name, _, value = parameter.partition("=")
+        if name.strip().lower() == "charset":
+            return value.strip().strip('"').lower()
+    return None
 
 
 class BodySizeLimit:
@@ -88,9 +100,16 @@ class BodySizeLimit:
             if scope["path"] == "/maps":
                 accepted.append("multipart/form-data")
             if media not in accepted:
-                await _send_error(send, 415, f"content-type {media or '(none)'!r} is not "
+                await _send_error(send, 415, f"content-type {media[:100] or '(none)'!r} is not "
                                              f"accepted here; send {' or '.join(accepted)}",
                                   "unsupported_media_type", loc=["header", "content-type"])
+                return
+            charset = _charset(headers.get("content-type", ""))
+            if media == "application/json" and charset not in (None, "utf-8", "utf8"):
+                await _send_error(send, 415, f"charset {charset[:40]!r} is not accepted: a JSON "
+                                             "body is UTF-8 (RFC 8259); send charset=utf-8 "
+                                             "or none", "unsupported_media_type",
+                                  loc=["header", "content-type"])
                 return
         replayed = False
 
@@ -104,12 +123,28 @@ class BodySizeLimit:
         await self.app(scope, replay, send)
 
 
+# A Host header (RFC 9110 section 7.2 / RFC 3986 authority without userinfo): a bracketed
+# IPv6 address or a DNS name / IPv4 address, then an optional port; nothing else.
+_HOST = re.compile(r"(\[[0-9a-f:.]+\]|[a-z0-9](?:[a-z0-9.-]*[a-z0-9])?\.?)(?::[0-9]{1,5})?")
+
+
+def host_name(value: str) -> str | None:
+    """The name of a Host header value, lower case, without port or trailing dot; None if
+    the value is not a plain ``host[:port]`` (``127.0.0.1:80@evil.com``, ``[::1].evil.com``,
+    a path, spaces)."""
+    match = _HOST.fullmatch(value.strip().lower())
+    return None if match is None else match[1].removesuffix(".")
+
+
 class TrustedHosts:
     """Serve only requests whose Host header is allowed (400 problem otherwise).
 
     The matching of Starlette's ``TrustedHostMiddleware`` (port ignored, ``*`` for any,
-    ``*.example.org`` for subdomains), with this API's error body: a DNS-rebinding page
-    (``http://evil.example`` resolving to 127.0.0.1) cannot drive a local server.
+    ``*.example.org`` for subdomains), case-insensitive, with this API's error body: a
+    DNS-rebinding page (``http://evil.example`` resolving to 127.0.0.1) cannot drive a local
+    server. A value that is not a plain ``host[:port]``, a request with two Host headers,
+    and an absolute-form request line (``GET http://evil.example/health``, whose authority
+    replaces the Host header) naming a host not allowed are refused too.
 
     Parameters
     ----------
@@ -124,22 +159,64 @@ class TrustedHosts:
                                  "a leading '*.'")
         self.app = app
         self.allowed_hosts = list(allowed_hosts)
+        self._patterns = [pattern.lower().removesuffix(".") for pattern in allowed_hosts]
 
     def allowed(self, host: str) -> bool:
-        host = host.split(":")[0] if not host.startswith("[") else host.split("]")[0] + "]"
-        return any(pattern == "*" or host == pattern
-                   or (pattern.startswith("*.") and host.endswith(pattern[1:]))
-                   for pattern in self.allowed_hosts)
+        name = host_name(host)
+        if name is None:
+            return False
+        return any(pattern == "*" or name == pattern
+                   or (pattern.startswith("*.") and name.endswith(pattern[1:]))
+                   for pattern in self._patterns)
+
+    def _refusal(self, scope: Scope) -> tuple[str, list[str]] | None:
+        """(message, loc) of why the request's host is refused, None if it is allowed."""
+        values = [v.decode("latin-1") for k, v in scope.get("headers", ()) if k == b"host"]
+        if len(values) > 1:
+            return f"{len(values)} Host headers were sent; send one", ["header", "host"]
+        target = scope.get("mcdwa.request_target")  # absolute form, from StrictHttpTools
+        if target is None and scope["type"] == "http" and not scope["path"].startswith("/"):
+            target = scope["path"].encode("latin-1")  # h11 keeps the whole target as the path
+        if target is not None:
+            authority = urlsplit(target.decode("latin-1")).netloc
+            if not self.allowed(authority):
+                return (f"the request line's target names the host {authority[:100]!r}, which "
+                        f"is not served here; allowed: {', '.join(self.allowed_hosts)} "
+                        "(--allowed-hosts)", ["request_target"])
+            return None
+        host = values[0] if values else ""
+        if not self.allowed(host):
+            return (f"Host {host[:100]!r} is not served here; allowed: "
+                    f"{', '.join(self.allowed_hosts)} (--allowed-hosts)", ["header", "host"])
+        return None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] in ("http", "websocket"):
-            host = Headers(scope=scope).get("host", "")
-            if not self.allowed(host):
-                await _send_error(send, 400, f"Host {host!r} is not served here; allowed: "
-                                             f"{', '.join(self.allowed_hosts)} (--allowed-hosts)",
-                                  "invalid_host", loc=["header", "host"])
+            refusal = self._refusal(scope)
+            if refusal is not None:
+                await _send_error(send, 400, refusal[0], "invalid_host", loc=refusal[1])
                 return
         await self.app(scope, receive, send)
+
+
+try:
+    from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+except ImportError:  # no httptools: uvicorn's h11 keeps an absolute target in the path
+    HttpToolsProtocol = None
+
+
+class StrictHttpTools(HttpToolsProtocol or object):
+    """uvicorn's httptools protocol that keeps an absolute-form request target
+    (``GET http://host/path HTTP/1.1``) in ``scope["mcdwa.request_target"]``: uvicorn keeps
+    only its path, so :class:`TrustedHosts` could not see the host it names. ``serve``
+    passes it to uvicorn (``http=``)."""
+
+    def on_headers_complete(self) -> None:
+        target = bytes(self.url)
+        super().on_headers_complete()
+        # The request's task starts on the loop's next turn, with this same scope dict.
+        if not target.startswith(b"/"):
+            self.scope["mcdwa.request_target"] = target
 
 
 LOOPBACK_HOSTS = ["localhost", "127.0.0.1", "[::1]"]

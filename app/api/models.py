@@ -8,6 +8,7 @@ a silently ignored one.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 from pydantic import (
@@ -16,7 +17,9 @@ from pydantic import (
     Field,
     GetJsonSchemaHandler,
     StrictBool,
+    ValidationError,
     WithJsonSchema,
+    WrapValidator,
     field_validator,
     model_validator,
 )
@@ -76,7 +79,21 @@ MapId = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9
                              description="a registered map id: a bundled map name such as "
                                          "`moving_00` or an id returned by `POST /maps`",
                              examples=["moving_00"])]
-ParamValue = bool | int | FiniteFloat | Annotated[str, Field(max_length=100)]
+def _param_value(value: Any, handler: Any) -> Any:
+    """One error for a bad parameter value, not one per member of the union (a NaN's
+    first message was the boolean's)."""
+    try:
+        return handler(value)
+    except ValidationError:
+        if isinstance(value, float) and not math.isfinite(value):
+            raise PydanticCustomError("finite_number", "Input should be a finite number: NaN "
+                                      "and infinity are not JSON numbers") from None
+        raise PydanticCustomError("param_value", "Input should be a boolean, a number or a "
+                                  "string of at most 100 characters") from None
+
+
+ParamValue = Annotated[bool | int | FiniteFloat | Annotated[str, Field(max_length=100)],
+                       WrapValidator(_param_value)]
 ParamOverrides = Annotated[
     dict[Annotated[str, Field(max_length=100)], ParamValue],
     Field(max_length=100, description="parameter overrides by field name (`v_max`, "

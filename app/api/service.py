@@ -105,11 +105,11 @@ def _png_occupancy(text: str) -> np.ndarray:
 
 def resolve_map(registry: MapRegistry, parsed: Parsed) -> tuple[str, GridMap]:
     """(id, grid) of the request's map; an inline map (built already when ``parsed.encoded``)
-    is registered (evictable)."""
+    is kept in this process (``MapRegistry.intern``: the same content again is the same
+    decoded map, tables included), not in the shared store."""
     request: MapRequest = parsed.body
     if parsed.encoded is not None or request.map is not None:
-        grid = built_grid(parsed.encoded, request.map)
-        return registry.add(grid, evictable=True), grid
+        return registry.intern(built_grid(parsed.encoded, request.map))
     return request.map_id, registry.get(request.map_id)
 
 

@@ -18,6 +18,7 @@ from mcdwa.maps.bundled import maps_in
 from mcdwa.maps.formats import load_map
 from mcdwa.maps.grid import GridMap
 
+from .limits import MAX_MAP_CACHE_BYTES
 from .store import MapStore, MemoryStore, decode_map, encode_map, is_store_id, map_meta
 
 
@@ -53,6 +54,14 @@ def content_id(grid: GridMap) -> str:
     return "sha256-" + digest.hexdigest()[:16]
 
 
+def grid_bytes(grid: GridMap) -> int:
+    """Memory one decoded map holds, estimated: its occupancy and blocked arrays and the
+    clearance tables it builds on first use (about 40 bytes a cell of float64 corners and
+    counts), so a cache counts a map the same before and after its tables exist."""
+    rows, cols = grid.shape
+    return rows * cols * 2 + (rows + 2) * (cols + 2) * 40 + 4096
+
+
 class MapRegistry:
     """Thread-safe map id -> GridMap over three sources.
 
@@ -61,9 +70,12 @@ class MapRegistry:
     * posted maps (``add(grid, evictable=True)``, ``POST /maps``), in the shared
       :class:`~app.api.store.MapStore` every worker reads, bounded by bytes.
 
-    Decoded posted maps are also kept in this process (``cache_maps`` of them, least
-    recently used dropped) with the clearance tables they have computed; a map the
-    store has dropped is unknown here too.
+    Decoded maps are kept in this process, least recently used dropped past
+    ``cache_bytes`` (:func:`grid_bytes` each), with the clearance tables they have
+    computed: posted maps read from the store (one the store has dropped is unknown
+    here too), and inline maps of planning requests (:meth:`intern`), which stay out of
+    the shared store: they are known by id in this process while they stay cached.
+    Requests naming the same content share one decoded map.
 
     Parameters
     ----------
@@ -71,20 +83,22 @@ class MapRegistry:
         Folder of Nav2 map YAML files; None registers no bundled maps.
     store : MapStore, optional
         Where posted maps go; default a :class:`~app.api.store.MemoryStore`.
-    cache_maps : int
-        Decoded posted maps kept in this process.
+    cache_bytes : int
+        Estimated memory of the decoded maps kept in this process.
     """
 
     def __init__(self, maps_dir: str | Path | None = None, *, store: MapStore | None = None,
-                 cache_maps: int = 32) -> None:
+                 cache_bytes: int = MAX_MAP_CACHE_BYTES) -> None:
         self._lock = threading.RLock()
         self._files: dict[str, Path] = {}
         if maps_dir is not None and Path(maps_dir).is_dir():
             self._files = maps_in(maps_dir)
         self._bundled: dict[str, GridMap] = {}
         self._pinned: dict[str, GridMap] = {}
-        self._cache: OrderedDict[str, GridMap] = OrderedDict()
-        self._cache_maps = int(cache_maps)
+        # id -> (grid, in the store): inline maps are not
+        self._cache: OrderedDict[str, tuple[GridMap, bool]] = OrderedDict()
+        self._cached_bytes = 0
+        self.cache_bytes = int(cache_bytes)
         self.store = store if store is not None else MemoryStore()
 
     def ids(self) -> list[str]:
@@ -99,8 +113,14 @@ class MapRegistry:
         (None after the last). Cursors are ``b:<name>`` (bundled), ``p:<id>`` (pinned)
         and ``s:<id>`` (store); ValueError for any other."""
         group, _, after = cursor.partition(":")
-        if cursor and group not in ("b", "p", "s"):
-            raise ValueError(f"cursor {cursor!r} is not one this server gave")
+        known = {"b": self._files, "p": self._pinned}
+        if cursor and (group not in ("b", "p", "s")
+                       or (group in known and after not in known[group])
+                       or (group == "s" and after and not is_store_id(after))):
+            # a stored id need not exist any more: ids are listed in order, so the next
+            # page starts after it all the same
+            raise ValueError(f"cursor {cursor[:100]!r} is not one this server gave; start "
+                             "again without a cursor")
         order = "bps"
         out: list[tuple[str, str]] = []
         for source in order[order.index(group) if cursor else 0:]:
@@ -112,7 +132,7 @@ class MapRegistry:
                 ids = self.store.ids_after(skip or "", wanted)
             else:
                 keys = list(self._files if source == "b" else self._pinned)
-                begin = keys.index(skip) + 1 if skip in keys else 0
+                begin = keys.index(skip) + 1 if skip is not None else 0
                 ids = keys[begin:begin + wanted]
             out += [(source, k) for k in ids]
         if len(out) < limit or not out:
@@ -147,24 +167,53 @@ class MapRegistry:
                     self._bundled[map_id] = load_map(self._files[map_id])
                 return self._bundled[map_id]
             cached = self._cache.get(map_id)
-        if cached is not None and self.store.touch(map_id):
-            self._remember(map_id, cached)
-            return cached
+        if cached is not None and (not cached[1] or self.store.touch(map_id)):
+            self._remember(map_id, *cached)
+            return cached[0]
         stored = self.store.get(map_id) if is_store_id(map_id) else None
         if stored is None:
-            with self._lock:
-                self._cache.pop(map_id, None)
+            self._forget(map_id)
             raise UnknownMapError(map_id, [*self._files, *self._pinned])
         grid = decode_map(*stored)
-        self._remember(map_id, grid)
+        self._remember(map_id, grid, True)
         return grid
 
-    def _remember(self, map_id: str, grid: GridMap) -> None:
+    def _remember(self, map_id: str, grid: GridMap, stored: bool) -> None:
         with self._lock:
-            self._cache[map_id] = grid
-            self._cache.move_to_end(map_id)
-            while len(self._cache) > self._cache_maps:
-                self._cache.popitem(last=False)
+            old = self._cache.pop(map_id, None)
+            if old is not None:
+                self._cached_bytes -= grid_bytes(old[0])
+            self._cache[map_id] = (grid, stored)
+            self._cached_bytes += grid_bytes(grid)
+            while self._cached_bytes > self.cache_bytes and len(self._cache) > 1:
+                _, (dropped, _) = self._cache.popitem(last=False)
+                self._cached_bytes -= grid_bytes(dropped)
+
+    def _forget(self, map_id: str) -> None:
+        with self._lock:
+            old = self._cache.pop(map_id, None)
+            if old is not None:
+                self._cached_bytes -= grid_bytes(old[0])
+
+    def cached(self) -> tuple[int, int]:
+        """(maps, estimated bytes) decoded in this process's cache."""
+        with self._lock:
+            return len(self._cache), self._cached_bytes
+
+    def intern(self, grid: GridMap) -> tuple[str, GridMap]:
+        """(id, map) of an inline map: the decoded map already kept for this content (with
+        its clearance tables), else ``grid``, now kept in this process's cache (not the
+        shared store)."""
+        map_id = content_id(grid)
+        with self._lock:
+            if map_id in self._pinned:
+                return map_id, self._pinned[map_id]
+            cached = self._cache.get(map_id)
+            if cached is not None:
+                self._cache.move_to_end(map_id)
+                return map_id, cached[0]
+        self._remember(map_id, grid, False)
+        return map_id, grid
 
     def add(self, grid: GridMap, *, evictable: bool = False) -> str:
         """Register ``grid`` under its content id and return the id (idempotent).
@@ -182,5 +231,7 @@ class MapRegistry:
         if map_id in self._pinned:
             return map_id
         self.store.put(map_id, *encode_map(grid))
-        self._remember(map_id, grid)
+        with self._lock:
+            cached = self._cache.get(map_id)
+        self._remember(map_id, cached[0] if cached is not None else grid, True)
         return map_id

@@ -15,12 +15,14 @@ Backends, one interface (:class:`MapStore`):
 * :class:`RedisStore`: a Redis server (``mcdwa api --store redis://host:6379/0``),
   shared by several machines; redis-py.
 
-Each is bounded by ``max_bytes`` (``len(meta) + len(cells)`` summed); beyond it the
-least recently used maps are dropped (at least one map is always kept).
+Each is bounded by ``max_bytes`` (``cost(meta, cells)`` summed: the bytes, or for the
+folder their disk use); beyond it the least recently used maps are dropped (at least one
+map is always kept).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -107,6 +109,10 @@ class MapStore:
     def count(self) -> int:
         raise NotImplementedError
 
+    def cost(self, meta: bytes, cells: bytes) -> int:
+        """What one map counts toward ``max_bytes``."""
+        return len(meta) + len(cells)
+
     def size_bytes(self) -> int:
         raise NotImplementedError
 
@@ -176,23 +182,86 @@ class MemoryStore(MapStore):
 class DirectoryStore(MapStore):
     """Files in one folder, shared by every process that opens the same folder.
 
-    Recency is the files' modification time (set on every read); eviction scans the
-    folder after each new map.
+    ``<id>.meta.json`` and ``<id>.cells`` per map, and an index, ``index.sqlite3`` (SQLite,
+    WAL), of every map's disk use and last use. Disk use is each file's size rounded up to
+    the file system's block size, which is what a file takes (a 300-byte file takes a
+    4 KiB block: counting bytes under-counted 8,000 tiny maps 47-fold). Putting, counting,
+    listing and evicting read the index, never the folder; SQLite's locking keeps the
+    index consistent between processes. An index missing at start is rebuilt from the
+    files once. Recency is written at most once a second per map and process.
 
     Parameters
     ----------
     root : path
         Created if missing.
     max_bytes : int
+        Disk use kept (files' allocated size).
     """
 
-    _META, _CELLS = ".meta.json", ".cells"
+    _META, _CELLS, _INDEX = ".meta.json", ".cells", "index.sqlite3"
+    TOUCH_INTERVAL_S = 1.0
 
     def __init__(self, root: str | Path, *, max_bytes: int = DEFAULT_MAX_BYTES) -> None:
         self.max_bytes = _check_max_bytes(max_bytes)
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        self._lock = threading.Lock()
+        try:
+            self._block = max(int(os.statvfs(self.root).f_frsize), 1)
+        except (AttributeError, OSError):  # no statvfs (Windows)
+            self._block = 4096
+        self._local = threading.local()
+        self._touched: dict[str, float] = {}
+        new = not (self.root / self._INDEX).exists()
+        with self._transaction() as db:
+            db.execute("CREATE TABLE IF NOT EXISTS maps (id TEXT PRIMARY KEY, "
+                       "bytes INTEGER NOT NULL, used REAL NOT NULL)")
+            db.execute("CREATE INDEX IF NOT EXISTS maps_by_use ON maps (used)")
+            if new:
+                db.executemany("INSERT OR IGNORE INTO maps VALUES (?, ?, ?)", self._scan())
+
+    # ------------------------------------------------------------ the index
+    def _db(self) -> Any:
+        db = getattr(self._local, "db", None)
+        if db is None:
+            import sqlite3
+
+            db = sqlite3.connect(self.root / self._INDEX, timeout=30.0, isolation_level=None,
+                                 check_same_thread=False)
+            db.execute("PRAGMA journal_mode=WAL")
+            db.execute("PRAGMA synchronous=NORMAL")
+            self._local.db = db
+        return db
+
+    @contextlib.contextmanager
+    def _transaction(self) -> Any:
+        db = self._db()
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            yield db
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+        db.execute("COMMIT")
+
+    def _scan(self) -> list[tuple[str, int, float]]:
+        """(id, disk bytes, mtime) of the maps in the folder (a missing index, once)."""
+        rows = []
+        for meta in self.root.glob("sha256-*" + self._META):
+            map_id = meta.name[:-len(self._META)]
+            try:
+                stat, cells = meta.stat(), self._path(map_id, self._CELLS).stat()
+            except (FileNotFoundError, ValueError):
+                continue
+            rows.append((map_id, self._on_disk(stat.st_size) + self._on_disk(cells.st_size),
+                         stat.st_mtime))
+        return rows
+
+    def _on_disk(self, size: int) -> int:
+        return -(-size // self._block) * self._block
+
+    def cost(self, meta: bytes, cells: bytes) -> int:
+        """Disk bytes a map with these two files takes (what ``max_bytes`` counts)."""
+        return self._on_disk(len(meta)) + self._on_disk(len(cells))
 
     def _path(self, map_id: str, suffix: str) -> Path:
         if not is_store_id(map_id):  # never a path a client chose
@@ -209,21 +278,55 @@ class DirectoryStore(MapStore):
             Path(temporary).unlink(missing_ok=True)
             raise
 
+    # ------------------------------------------------------------ the interface
     def put(self, map_id: str, meta: bytes, cells: bytes) -> bool:
-        if self.touch(map_id):
+        if not is_store_id(map_id):
+            raise ValueError(f"{map_id!r} is not a content id")
+        if self._mark_used(map_id):
             return False
         self._write(self._path(map_id, self._CELLS), cells)
-        self._write(self._path(map_id, self._META), meta)  # last: the map exists from now on
-        self._evict(keep=map_id)
-        return True
+        self._write(self._path(map_id, self._META), meta)
+        victims = []
+        with self._transaction() as db:
+            added = db.execute("INSERT OR IGNORE INTO maps VALUES (?, ?, ?)",
+                               (map_id, self.cost(meta, cells), time.time())).rowcount
+            total = db.execute("SELECT COALESCE(SUM(bytes), 0) FROM maps").fetchone()[0]
+            while total > self.max_bytes:
+                oldest = db.execute("SELECT id, bytes FROM maps WHERE id != ? ORDER BY used "
+                                    "LIMIT 64", (map_id,)).fetchall()
+                if not oldest:
+                    break
+                for victim, size in oldest:
+                    if total <= self.max_bytes:
+                        break
+                    db.execute("DELETE FROM maps WHERE id = ?", (victim,))
+                    victims.append(victim)
+                    total -= size
+        for victim in victims:  # after the commit: no process finds them in the index now
+            self._touched.pop(victim, None)
+            self._path(victim, self._META).unlink(missing_ok=True)
+            self._path(victim, self._CELLS).unlink(missing_ok=True)
+        return bool(added)
+
+    def _mark_used(self, map_id: str) -> bool:
+        """Set the map's last use to now; False if the index does not hold it."""
+        with self._transaction() as db:
+            found = db.execute("UPDATE maps SET used = ? WHERE id = ?",
+                               (time.time(), map_id)).rowcount > 0
+        if found:
+            self._touched[map_id] = time.monotonic()
+        return found
 
     def get(self, map_id: str) -> tuple[bytes, bytes] | None:
+        if not is_store_id(map_id) or not self._mark_used(map_id):
+            return None
         try:
             meta = self._path(map_id, self._META).read_bytes()
             cells = self._path(map_id, self._CELLS).read_bytes()
-        except FileNotFoundError:  # absent, or evicted meanwhile by another process
+        except FileNotFoundError:  # deleted behind the index's back
+            with self._transaction() as db:
+                db.execute("DELETE FROM maps WHERE id = ?", (map_id,))
             return None
-        self.touch(map_id)
         return meta, cells
 
     def meta(self, map_id: str) -> bytes | None:
@@ -233,54 +336,21 @@ class DirectoryStore(MapStore):
             return None
 
     def touch(self, map_id: str) -> bool:
-        try:
-            os.utime(self._path(map_id, self._META))
-            return True
-        except FileNotFoundError:
-            return False
-
-    def _entries(self) -> list[tuple[float, str, int]]:
-        """(mtime, id, bytes) of every stored map."""
-        sizes: dict[str, int] = {}
-        times: dict[str, float] = {}
-        with os.scandir(self.root) as entries:
-            for entry in entries:
-                for suffix in (self._META, self._CELLS):
-                    if entry.name.endswith(suffix) and not entry.name.startswith("."):
-                        map_id = entry.name[:-len(suffix)]
-                        try:
-                            stat = entry.stat()
-                        except FileNotFoundError:
-                            continue
-                        sizes[map_id] = sizes.get(map_id, 0) + stat.st_size
-                        if suffix == self._META:
-                            times[map_id] = stat.st_mtime
-        return [(times[k], k, sizes[k]) for k in times]
-
-    def _evict(self, *, keep: str) -> None:
-        with self._lock:
-            entries = sorted(self._entries())
-            total = sum(size for _, _, size in entries)
-            for _, map_id, size in entries:
-                if total <= self.max_bytes:
-                    break
-                if map_id == keep:
-                    continue
-                self._path(map_id, self._META).unlink(missing_ok=True)
-                self._path(map_id, self._CELLS).unlink(missing_ok=True)
-                total -= size
+        last = self._touched.get(map_id)
+        if last is not None and time.monotonic() - last < self.TOUCH_INTERVAL_S:
+            return self._path(map_id, self._META).exists()
+        return is_store_id(map_id) and self._mark_used(map_id)
 
     def ids_after(self, cursor: str, limit: int) -> list[str]:
-        names = (n[:-len(self._META)] for n in os.listdir(self.root)
-                 if n.endswith(self._META) and not n.startswith("."))
-        return sorted(n for n in names if n > cursor)[:limit]
+        rows = self._db().execute("SELECT id FROM maps WHERE id > ? ORDER BY id LIMIT ?",
+                                  (cursor, int(limit))).fetchall()
+        return [row[0] for row in rows]
 
     def count(self) -> int:
-        return sum(1 for n in os.listdir(self.root)
-                   if n.endswith(self._META) and not n.startswith("."))
+        return int(self._db().execute("SELECT COUNT(*) FROM maps").fetchone()[0])
 
     def size_bytes(self) -> int:
-        return sum(size for _, _, size in self._entries())
+        return int(self._db().execute("SELECT COALESCE(SUM(bytes), 0) FROM maps").fetchone()[0])
 
 
 class RedisStore(MapStore):
