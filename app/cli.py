@@ -16,9 +16,15 @@ def cmd_api(args: argparse.Namespace) -> int:
     from app.api import limits, serve
     from app.api.middleware import parse_allowed_hosts
 
+    given = {"session_capacity": args.session_capacity, "session_idle_s": args.session_idle,
+             "session_bytes": None if args.session_memory is None
+             else int(args.session_memory * 2 ** 20),
+             "sessions_per_client": args.sessions_per_client}
+    options = {name: value for name, value in given.items() if value is not None}
     serve(host=args.host, port=args.port, workers=args.workers, store=args.store,
           data_dir=args.data_dir, store_bytes=args.store_bytes or limits.MAX_STORE_BYTES,
-          allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host))
+          allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host),
+          app_options=options)
     return 0
 
 
@@ -36,6 +42,22 @@ def cmd_serve(args: argparse.Namespace) -> int:
 HOSTS_HELP = ("Host header values the API serves, comma-separated (a DNS-rebinding guard; "
               "*.example.org for subdomains, * for any); default the loopback names "
               "(localhost, 127.0.0.1, [::1]) plus a non-loopback --host, any for 0.0.0.0")
+
+
+def positive(kind: type) -> object:
+    """An argparse type: a number of ``kind`` > 0."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,6 +81,18 @@ def build_parser() -> argparse.ArgumentParser:
     api.add_argument("--store-bytes", type=int, default=None, metavar="BYTES",
                      help="bytes of posted maps kept (default 512 MiB)")
     api.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
+    sessions = api.add_argument_group("controller sessions (per worker process)")
+    sessions.add_argument("--session-capacity", type=positive(int), default=None,
+                          metavar="N", help="most open sessions (default 256)")
+    sessions.add_argument("--session-idle", type=positive(float), default=None,
+                          metavar="SECONDS", help="a session without a step or goal this long "
+                          "is dropped (default 600)")
+    sessions.add_argument("--session-memory", type=positive(float), default=None,
+                          metavar="MIB", help="most estimated memory of the sessions and "
+                          "their shared maps, MiB; 503 beyond (default 1024)")
+    sessions.add_argument("--sessions-per-client", type=positive(int), default=None,
+                          metavar="N", help="most sessions one client address holds; 429 "
+                          "beyond (default 16)")
     api.set_defaults(handler=cmd_api)
 
     serve = sub.add_parser("serve", help="start the 3D playground and the REST API")

@@ -34,6 +34,8 @@ WHY = {
                        "cross-field rules (v_min <= v_max, ...) by the core; `params` is an "
                        "open map in the schema",
     "unknown_planner": "a preset name not in the registry (`GET /planners`)",
+    "invalid_cursor": "a `GET /maps` cursor names the map a page ended with (`b:<name>`, "
+                      "`p:<id>`, `s:<id>`): which names exist is data, not schema",
 }
 _MAP = ("invalid_image", "out_of_map", "in_obstacle", "ragged_occupancy", "limit_exceeded")
 _ROUTE = (*_MAP, "no_path", "missing", "parameter_error", "unknown_planner")
@@ -48,6 +50,7 @@ SEMANTIC_KINDS = {
     "POST /sessions/{session_id}/step": ("out_of_map", "in_obstacle", "no_path",
                                          "limit_exceeded"),
     "POST /sessions/{session_id}/goal": ("out_of_map", "in_obstacle", "no_path"),
+    "GET /maps": ("invalid_cursor",),
 }
 
 

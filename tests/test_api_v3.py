@@ -481,3 +481,71 @@ def test_a_folder_index_is_rebuilt_from_the_files(tmp_path):
         (tmp_path / name).unlink(missing_ok=True)
     again = DirectoryStore(tmp_path)
     assert again.ids_after("", 10) == ids and again.get(ids[0]) is not None
+
+
+# --------------------------------------------------- 7: sessions bounded by memory
+def square_map(side: int, offset: float = 0.0) -> dict:
+    """A free square ``side`` cells wide at 0.05 m; ``offset`` makes another content."""
+    return {"occupancy": np.zeros((side, side), dtype=int).tolist(), "resolution": 0.05,
+            "origin": [offset, 0.0, 0.0], "start": [offset + 1.0, 1.0, 0.0],
+            "goal": [offset + 2.0, 2.0]}
+
+
+def test_one_client_cannot_take_every_session():
+    app = create_app(**TEST_TIME_LIMITS, sessions_per_client=2)
+    with TestClient(app, client=("10.0.0.1", 5000)) as first, \
+            TestClient(app, client=("10.0.0.2", 5000)) as second:
+        for _ in range(2):
+            assert first.post("/sessions", json={"map_id": "moving_00"}).status_code == 201
+        refused = first.post("/sessions", json={"map_id": "moving_00"})
+        assert refused.status_code == 429, refused.text
+        assert refused.headers["retry-after"] and "per client" in refused.json()["detail"]
+        assert second.post("/sessions", json={"map_id": "moving_00"}).status_code == 201
+
+
+def test_the_session_cap_counts_memory_and_sessions_share_a_map():
+    from app.api.state import grid_bytes
+    from mcdwa.maps.grid import GridMap
+
+    one_map = grid_bytes(GridMap.from_array(np.zeros((200, 200), bool), 0.05))
+    app = create_app(**TEST_TIME_LIMITS, session_bytes=int(2.5 * one_map))
+    with TestClient(app) as test_client:
+        for _ in range(5):  # one map, five sessions: the map is held once
+            got = test_client.post("/sessions", json={"map": square_map(200)})
+            assert got.status_code == 201, got.text
+        assert app.state.sessions.memory() < 2 * one_map
+        assert test_client.post("/sessions", json={"map": square_map(200, 20.0)}).status_code \
+            == 201
+        refused = test_client.post("/sessions", json={"map": square_map(200, 40.0)})
+        assert refused.status_code == 503, refused.text
+        assert refused.headers["retry-after"] and "MiB" in refused.json()["detail"]
+        # the same map as an open session costs only the session itself
+        assert test_client.post("/sessions", json={"map": square_map(200)}).status_code == 201
+
+
+def test_reading_a_session_does_not_keep_it_alive():
+    app = create_app(**TEST_TIME_LIMITS, session_idle_s=1.0)
+    with TestClient(app) as test_client:
+        session = test_client.post("/sessions", json={"map_id": "moving_00"}).json()["id"]
+        time.sleep(0.6)
+        assert test_client.get(f"/sessions/{session}").status_code == 200
+        time.sleep(0.6)
+        assert test_client.get(f"/sessions/{session}").status_code == 404
+
+
+def test_mcdwa_api_takes_the_session_options(monkeypatch):
+    import app.api
+    from app.cli import main
+
+    seen = {}
+    monkeypatch.setattr(app.api, "serve", lambda **kwargs: seen.update(kwargs))
+    assert main(["api", "--session-capacity", "3", "--session-idle", "30",
+                 "--session-memory", "64", "--sessions-per-client", "2"]) == 0
+    assert seen["app_options"] == {"session_capacity": 3, "session_idle_s": 30.0,
+                                   "session_bytes": 64 * 2 ** 20, "sessions_per_client": 2}
+    with pytest.raises(SystemExit):
+        main(["api", "--session-capacity", "0"])
+    built = create_app(**seen["app_options"])
+    assert (built.state.sessions.capacity, built.state.sessions.idle_s,
+            built.state.sessions.max_bytes, built.state.sessions.per_client) == (
+        3, 30.0, 64 * 2 ** 20, 2)

@@ -19,7 +19,8 @@ __all__ = ["MapRegistry", "UnknownMapError", "content_id", "create_app", "serve"
 
 def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
           workers: int = 1, store: str | None = None, data_dir: str | None = None,
-          store_bytes: int = MAX_STORE_BYTES, allowed_hosts: list[str] | None = None) -> None:
+          store_bytes: int = MAX_STORE_BYTES, allowed_hosts: list[str] | None = None,
+          app_options: dict[str, Any] | None = None) -> None:
     """Run the API on uvicorn until interrupted (blocks).
 
     Parameters
@@ -42,7 +43,12 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
     allowed_hosts : list of str, optional
         Host headers served; None: ``default_allowed_hosts(host)`` (the loopback names
         for a loopback bind, any for 0.0.0.0).
+    app_options : dict, optional
+        More :func:`create_app` keyword arguments (JSON values: ``session_capacity``,
+        ``session_idle_s``, ``session_bytes``, ``sessions_per_client``, ...), given to every
+        worker's app.
     """
+    import json
     import os
 
     import uvicorn
@@ -50,6 +56,7 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
     if workers < 1:
         raise ValueError(f"workers = {workers} must be >= 1")
     hosts = allowed_hosts if allowed_hosts is not None else default_allowed_hosts(host)
+    options = dict(app_options or {})
     if workers > 1:
         if app is not None:
             raise ValueError("workers > 1 builds the app in each worker process; pass app=None")
@@ -59,13 +66,14 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
         open_store(store, data_dir=data_dir, max_bytes=store_bytes)  # fail here, not per worker
         os.environ.update({"MCDWA_STORE": store or "", "MCDWA_DATA_DIR": data_dir or "",
                            "MCDWA_STORE_BYTES": str(store_bytes),
-                           "MCDWA_ALLOWED_HOSTS": ",".join(hosts)})
+                           "MCDWA_ALLOWED_HOSTS": ",".join(hosts),
+                           "MCDWA_APP_OPTIONS": json.dumps(options)})
         uvicorn.run("app.api.main:create_app_from_env", factory=True, host=host, port=port,
                     workers=workers, log_level="warning", http=http_protocol())
         return
     if app is None:
         app = create_app(store=open_store(store, data_dir=data_dir, max_bytes=store_bytes),
-                         allowed_hosts=hosts)
+                         allowed_hosts=hosts, **options)
     uvicorn.run(app, host=host, port=port, log_level="warning", http=http_protocol())
 
 

@@ -23,7 +23,13 @@ from .errors import BODY_ERRORS, install_error_handlers
 from .middleware import BodySizeLimit, TrustedHosts
 from .models import Problem
 from .routers import health, maps, planners, planning, scene, sessions
-from .sessions import DEFAULT_CAPACITY, DEFAULT_IDLE_S, SessionStore
+from .sessions import (
+    DEFAULT_CAPACITY,
+    DEFAULT_IDLE_S,
+    DEFAULT_MAX_BYTES,
+    DEFAULT_PER_CLIENT,
+    SessionStore,
+)
 from .state import MapRegistry
 from .store import MapStore, open_store
 
@@ -58,6 +64,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                simulate_time_limit_s: float = limits.SIMULATE_TIME_LIMIT_S,
                session_idle_s: float = DEFAULT_IDLE_S,
                session_capacity: int = DEFAULT_CAPACITY,
+               session_bytes: int = DEFAULT_MAX_BYTES,
+               sessions_per_client: int = DEFAULT_PER_CLIENT,
                allowed_hosts: Sequence[str] | None = None,
                body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S,
                step_threads: int = limits.SESSION_STEP_THREADS,
@@ -80,7 +88,11 @@ def create_app(*, maps_dir: str | Path | None = None,
         Seconds of work allowed to ``/plan``, ``/step`` and the session routes, and to
         ``/simulate``; 503 beyond (``app.api.budget``).
     session_idle_s, session_capacity : float, int
-        Controller sessions expire after this many idle seconds; at most this many exist.
+        Controller sessions expire after this many seconds without a step or goal; at most
+        this many exist.
+    session_bytes, sessions_per_client : int
+        Most estimated memory of the sessions and their (shared) maps, 503 beyond; most
+        sessions one client address holds, 429 beyond (:class:`~app.api.sessions.SessionStore`).
     allowed_hosts : sequence of str, optional
         Host header values served (``*.example.org`` wildcards, ``[::1]`` for IPv6;
         :class:`~app.api.middleware.TrustedHosts`); others get 400, so a DNS-rebinding
@@ -122,7 +134,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                          description=DESCRIPTION, lifespan=lifespan, redoc_url=None)
     _install_redoc(app)
     app.state.work, app.state.parse = work, parse
-    app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity)
+    app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity,
+                                      max_bytes=session_bytes, per_client=sessions_per_client)
     app.state.step_limiter = anyio.CapacityLimiter(int(step_threads))
     app.state.time_limits = {"plan": float(plan_time_limit_s),
                              "simulate": float(simulate_time_limit_s)}
@@ -205,7 +218,9 @@ def create_app_from_env() -> FastAPI:
     processes (``uvicorn app.api.main:create_app_from_env --factory --workers N``):
     ``MCDWA_STORE`` (``redis://...`` or ``memory``; unset: a folder), ``MCDWA_DATA_DIR``
     (the folder's parent; unset: the user's cache folder), ``MCDWA_STORE_BYTES``,
-    ``MCDWA_ALLOWED_HOSTS`` (comma-separated; unset: no Host check)."""
+    ``MCDWA_ALLOWED_HOSTS`` (comma-separated; unset: no Host check), ``MCDWA_APP_OPTIONS``
+    (JSON of more ``create_app`` keyword arguments)."""
+    import json
     import os
 
     store = open_store(os.environ.get("MCDWA_STORE") or None,
@@ -213,4 +228,5 @@ def create_app_from_env() -> FastAPI:
                        max_bytes=int(os.environ.get("MCDWA_STORE_BYTES",
                                                     limits.MAX_STORE_BYTES)))
     hosts = os.environ.get("MCDWA_ALLOWED_HOSTS")
-    return create_app(store=store, allowed_hosts=hosts.split(",") if hosts else None)
+    options = json.loads(os.environ.get("MCDWA_APP_OPTIONS") or "{}")
+    return create_app(store=store, allowed_hosts=hosts.split(",") if hosts else None, **options)

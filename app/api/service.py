@@ -323,8 +323,8 @@ def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.nd
 
 
 # -------------------------------------------------------------- sessions
-def create_session(registry: MapRegistry, sessions: SessionStore,
-                   parsed: Parsed) -> dict[str, Any]:
+def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed, *,
+                   client: str = "") -> dict[str, Any]:
     request: SessionCreate = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params)
@@ -335,7 +335,7 @@ def create_session(registry: MapRegistry, sessions: SessionStore,
     check_position(grid, goal, "goal", 0.0)
     planned = planner_path(planner, grid, start, goal, field="start")
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
-    session = sessions.add(map_id=map_id, grid=grid, planner=planner, goal=goal,
+    session = sessions.add(client=client, map_id=map_id, grid=grid, planner=planner, goal=goal,
                            vertices=planned.vertices, path=planned.points, corridor=corridor,
                            last_position=start)
     return session.info()

@@ -25,8 +25,10 @@ from mcdwa.maps.grid import GridMap
 from . import limits
 from .errors import ApiError
 
-DEFAULT_IDLE_S = 600.0  # s without a request before a session is dropped
+DEFAULT_IDLE_S = 600.0  # s without a step or goal before a session is dropped
 DEFAULT_CAPACITY = 256  # sessions per worker process
+DEFAULT_MAX_BYTES = 1 << 30  # estimated memory of the sessions and their maps, per worker
+DEFAULT_PER_CLIENT = 16  # sessions one client address may hold
 
 
 @dataclass
@@ -49,6 +51,7 @@ class Session:
     fallbacks: int = 0
     distance: float = 0.0  # m travelled between reported states
     step_seconds: float = 0.0  # s of planning over all steps
+    client: str = ""  # the address that created it (the per-client quota)
     created: float = field(default_factory=time.monotonic)
     touched: float = field(default_factory=time.monotonic)
     lock: threading.Lock = field(default_factory=threading.Lock)
@@ -68,6 +71,10 @@ class Session:
             self.obstacles = obstacles
         return self.obstacles
 
+    def own_bytes(self) -> int:
+        """Memory of the session's own arrays (its map is counted once per map)."""
+        return int(self.path.nbytes + self.vertices.nbytes) + 16 * 1024  # + history, tracks
+
     def info(self) -> dict[str, Any]:
         now = time.monotonic()
         return {"id": self.id, "map_id": self.map_id, "planner": self.planner.name,
@@ -82,23 +89,38 @@ class Session:
 
 
 class SessionStore:
-    """Thread-safe id -> Session with idle expiry and a cap.
+    """Thread-safe id -> Session with idle expiry, a cap in sessions and in bytes, and a
+    per-client quota.
+
+    Memory is estimated as each session's own arrays plus, once per map, the decoded map
+    the sessions share (:func:`~app.api.state.grid_bytes`: sessions on one map content
+    hold one copy of it and its clearance tables).
 
     Parameters
     ----------
     idle_s : float
-        Seconds without a request after which a session is dropped, > 0.
+        Seconds without a step or goal after which a session is dropped, > 0 (reading a
+        session's state does not keep it alive).
     capacity : int
         Most sessions at once, >= 1; creating one more is a 503.
+    max_bytes : int
+        Most estimated memory of the sessions and their maps; a session that would pass it
+        is a 503.
+    per_client : int
+        Most sessions one client address holds; one more is a 429.
     """
 
-    def __init__(self, *, idle_s: float = DEFAULT_IDLE_S,
-                 capacity: int = DEFAULT_CAPACITY) -> None:
+    def __init__(self, *, idle_s: float = DEFAULT_IDLE_S, capacity: int = DEFAULT_CAPACITY,
+                 max_bytes: int = DEFAULT_MAX_BYTES, per_client: int = DEFAULT_PER_CLIENT) -> None:
         if not idle_s > 0:
             raise ValueError(f"session idle_s = {idle_s!r} must be > 0 seconds")
         if capacity < 1:
             raise ValueError(f"session capacity = {capacity!r} must be >= 1")
+        if max_bytes < 1 or per_client < 1:
+            raise ValueError(f"session max_bytes = {max_bytes!r} and per_client = "
+                             f"{per_client!r} must be >= 1")
         self.idle_s, self.capacity = float(idle_s), int(capacity)
+        self.max_bytes, self.per_client = int(max_bytes), int(per_client)
         self._sessions: dict[str, Session] = {}
         self._lock = threading.Lock()
 
@@ -111,20 +133,44 @@ class SessionStore:
             self._expire(time.monotonic())
             return len(self._sessions)
 
-    def add(self, **fields: Any) -> Session:
+    def _bytes(self, sessions: list[Session]) -> int:
+        from .state import grid_bytes
+
+        maps = {id(s.grid): s.grid for s in sessions}
+        return sum(s.own_bytes() for s in sessions) + sum(map(grid_bytes, maps.values()))
+
+    def memory(self) -> int:
+        """Estimated bytes of the open sessions and their maps."""
+        with self._lock:
+            return self._bytes(list(self._sessions.values()))
+
+    def add(self, *, client: str = "", **fields: Any) -> Session:
         with self._lock:
             self._expire(time.monotonic())
+            expiry = f"end one with DELETE /sessions/{{id}} or wait for idle ones to expire " \
+                     f"({self.idle_s:g} s)"
             if len(self._sessions) >= self.capacity:
                 raise ApiError(503, [], f"{len(self._sessions)} sessions are open, the limit "
-                                        f"is {self.capacity} (session capacity); end one with "
-                                        "DELETE /sessions/{id} or wait for idle ones to expire "
-                                        f"({self.idle_s:g} s)", "session_limit",
+                                        f"is {self.capacity} (session capacity); {expiry}",
+                               "session_limit", headers={"Retry-After": "10"})
+            mine = sum(1 for s in self._sessions.values() if s.client == client)
+            if mine >= self.per_client:
+                raise ApiError(429, [], f"this client holds {mine} sessions, the limit per "
+                                        f"client is {self.per_client} (sessions per client); "
+                                        f"{expiry}", "session_quota",
                                headers={"Retry-After": "10"})
-            session = Session(id=secrets.token_urlsafe(16), **fields)
+            session = Session(id=secrets.token_urlsafe(16), client=client, **fields)
+            total = self._bytes([*self._sessions.values(), session])
+            if total > self.max_bytes:
+                raise ApiError(503, [], f"the sessions would hold about {total / 2 ** 20:.0f} "
+                                        f"MiB with this one, the limit is "
+                                        f"{self.max_bytes / 2 ** 20:.0f} MiB (session memory; "
+                                        f"a session on a map others use costs least); {expiry}",
+                               "session_limit", headers={"Retry-After": "10"})
             self._sessions[session.id] = session
             return session
 
-    def get(self, session_id: str) -> Session:
+    def get(self, session_id: str, *, touch: bool = True) -> Session:
         with self._lock:
             now = time.monotonic()
             self._expire(now)
@@ -134,10 +180,11 @@ class SessionStore:
                                f"no session {session_id!r} in this worker: it never existed, "
                                f"was deleted or expired after {self.idle_s:g} s idle",
                                "not_found")
-            session.touched = now
+            if touch:
+                session.touched = now
             return session
 
     def delete(self, session_id: str) -> None:
-        self.get(session_id)
+        self.get(session_id, touch=False)
         with self._lock:
             self._sessions.pop(session_id, None)

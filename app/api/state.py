@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import threading
+import weakref
 from collections import OrderedDict
 from pathlib import Path
 
@@ -98,6 +99,9 @@ class MapRegistry:
         # id -> (grid, in the store): inline maps are not
         self._cache: OrderedDict[str, tuple[GridMap, bool]] = OrderedDict()
         self._cached_bytes = 0
+        # every decoded map still in use (a session's, one past the cache): the same content
+        # is never decoded twice while one copy lives
+        self._live: weakref.WeakValueDictionary[str, GridMap] = weakref.WeakValueDictionary()
         self.cache_bytes = int(cache_bytes)
         self.store = store if store is not None else MemoryStore()
 
@@ -167,6 +171,7 @@ class MapRegistry:
                     self._bundled[map_id] = load_map(self._files[map_id])
                 return self._bundled[map_id]
             cached = self._cache.get(map_id)
+            live = self._live.get(map_id)
         if cached is not None and (not cached[1] or self.store.touch(map_id)):
             self._remember(map_id, *cached)
             return cached[0]
@@ -174,7 +179,7 @@ class MapRegistry:
         if stored is None:
             self._forget(map_id)
             raise UnknownMapError(map_id, [*self._files, *self._pinned])
-        grid = decode_map(*stored)
+        grid = live if live is not None else decode_map(*stored)
         self._remember(map_id, grid, True)
         return grid
 
@@ -184,6 +189,7 @@ class MapRegistry:
             if old is not None:
                 self._cached_bytes -= grid_bytes(old[0])
             self._cache[map_id] = (grid, stored)
+            self._live[map_id] = grid
             self._cached_bytes += grid_bytes(grid)
             while self._cached_bytes > self.cache_bytes and len(self._cache) > 1:
                 _, (dropped, _) = self._cache.popitem(last=False)
@@ -212,6 +218,7 @@ class MapRegistry:
             if cached is not None:
                 self._cache.move_to_end(map_id)
                 return map_id, cached[0]
+            grid = self._live.get(map_id, grid)
         self._remember(map_id, grid, False)
         return map_id, grid
 
@@ -233,5 +240,6 @@ class MapRegistry:
         self.store.put(map_id, *encode_map(grid))
         with self._lock:
             cached = self._cache.get(map_id)
-        self._remember(map_id, cached[0] if cached is not None else grid, True)
+            kept = cached[0] if cached is not None else self._live.get(map_id, grid)
+        self._remember(map_id, kept, True)
         return map_id

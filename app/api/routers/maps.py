@@ -20,11 +20,14 @@ from ..state import UnknownMapError, content_id
 
 router = APIRouter(prefix="/maps", tags=["maps"])
 
+_UNAVAILABLE = {503: {"description": "the map store cannot be reached (`store_unavailable`), "
+                                     "or the parse process is restarting or took longer than "
+                                     "`parse_time_limit_s`; with `Retry-After`"}}
 _NOT_FOUND = {404: {**BODY_ERRORS[404], "description": "unknown map id"},
-              422: BODY_ERRORS[422]}
+              422: BODY_ERRORS[422], **_UNAVAILABLE}
 
 
-@router.get("", response_model=MapList, responses={422: BODY_ERRORS[422]},
+@router.get("", response_model=MapList, responses={422: BODY_ERRORS[422], **_UNAVAILABLE},
             summary="Registered maps (metadata), a page at a time: bundled maps first")
 def list_maps(request: Request,
               limit: Annotated[int, Query(ge=1, le=1000, description="maps per page")] = 100,
@@ -77,7 +80,7 @@ _UPLOAD = {"required": True, "content": {
 
 @router.post("", response_model=MapInfo, status_code=201, responses={
     200: {"description": "already registered (same content, same id)", "model": MapInfo},
-    **{k: v for k, v in BODY_ERRORS.items() if k != 404}},
+    **{k: v for k, v in BODY_ERRORS.items() if k != 404}, **_UNAVAILABLE},
     openapi_extra={"requestBody": _UPLOAD},
     summary="Register a map (inline JSON, or a Nav2 YAML + image upload); its content id")
 async def register_map(request: Request, response: Response) -> MapInfo:

@@ -22,8 +22,11 @@ from ..service import create_session, session_goal, session_step
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 
 SessionId = Annotated[str, Path(min_length=1, max_length=100, description="from POST /sessions")]
-_ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or the work took longer "
-                                               "than `plan_time_limit_s`"}}
+_ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or too much session memory, "
+                                               "or the work took longer than "
+                                               "`plan_time_limit_s`"}}
+_CREATE_ERRORS = {**_ERRORS, 429: {"description": "this client address holds its quota of "
+                                                  "sessions (`sessions_per_client`)"}}
 
 
 def _bounded(request: Request, fn, *args):
@@ -46,14 +49,16 @@ _LINKS = {
 
 
 @router.post("", response_model=SessionInfo, status_code=201,
-             responses={**_ERRORS, 201: {"description": "the session", "links": _LINKS}},
+             responses={**_CREATE_ERRORS, 201: {"description": "the session", "links": _LINKS}},
              openapi_extra=request_body(SessionCreate),
              summary="Start a session: plan the global path once")
 def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -> dict:
     """Answers with the session id and the planned path (polyline vertices). The server
     keeps the path, the command history and the obstacle tracks."""
     state = request.app.state
-    return _bounded(request, create_session, state.maps, state.sessions, body)
+    client = request.client.host if request.client is not None else ""
+    return _bounded(request, partial(create_session, client=client), state.maps,
+                    state.sessions, body)
 
 
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
@@ -87,7 +92,7 @@ def goal(request: Request, session_id: SessionId,
             responses={404: BODY_ERRORS[404]},
             summary="A session's path, history, obstacle tracks and metrics")
 def get(request: Request, session_id: SessionId) -> dict:
-    return request.app.state.sessions.get(session_id).info()
+    return request.app.state.sessions.get(session_id, touch=False).info()
 
 
 @router.delete("/{session_id}", status_code=204, operation_id="session_end",
