@@ -24,7 +24,12 @@ then ``POST /sessions/{id}/step`` with only the state): the median latency of on
 client and the steps/s of ``--clients`` clients, each with its own session.
 Target (issue 12): session step median <= 5 ms and >= 300 steps/s with 4 clients.
 
+With ``--replan-side 2000``, instead: one client's session steps while another client's
+session re-plans on a 2000 x 2000 map at every step (issue 22): median, p90 and max.
+Target: p90 <= 20 ms, no step over 100 ms.
+
 Run:  python benchmarks/api_latency.py [--requests 500] [--clients 4] [--workers 1]
+      python benchmarks/api_latency.py --replan-side 2000 [--seconds 30]
       python benchmarks/api_latency.py --url http://127.0.0.1:8000
 """
 
@@ -57,15 +62,20 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def start_server(workers: int) -> tuple[subprocess.Popen, str]:
-    """uvicorn in a child process; returns (process, base URL) once /health answers."""
+def start_server(workers: int, options: dict | None = None) -> tuple[subprocess.Popen, str]:
+    """uvicorn in a child process; returns (process, base URL) once /health answers.
+    ``options``: create_app keyword arguments (then with an in-memory map store)."""
     port = free_port()
     repo = Path(__file__).resolve().parents[1]
-    command = [sys.executable, "-m", "uvicorn", "app.api:create_app", "--factory",
+    factory = "app.api.main:create_app_from_env" if options else "app.api:create_app"
+    command = [sys.executable, "-m", "uvicorn", factory, "--factory",
                "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning",
                "--workers", str(workers)]
     pythonpath = os.pathsep.join(filter(None, [str(repo), os.environ.get("PYTHONPATH")]))
-    process = subprocess.Popen(command, cwd=repo, env={**os.environ, "PYTHONPATH": pythonpath})
+    env = {**os.environ, "PYTHONPATH": pythonpath}
+    if options:
+        env.update(MCDWA_APP_OPTIONS=json.dumps(options), MCDWA_STORE="memory")
+    process = subprocess.Popen(command, cwd=repo, env=env)
     url = f"http://127.0.0.1:{port}"
     deadline = time.perf_counter() + 30
     while time.perf_counter() < deadline:
@@ -159,13 +169,101 @@ def in_process_step_ms(body: dict, repeats: int = 200) -> float:
     return statistics.median(times) * 1e3
 
 
+def replan_isolation(url: str, side: int, seconds: float) -> dict:
+    """Session-step latency of one client while another client's session re-plans on a
+    ``side`` x ``side`` map (0.05 m cells, free): its states alternate between the two
+    ends of a corridor, each far from the path planned for the previous one, so every
+    one of its steps re-plans (a search over the whole map)."""
+    width = side * 0.05
+    ends = [[1.0, 2.5, 0.0, 0.0, 0.0], [width - 1.0, 2.5, 0.0, 0.0, 0.0]]
+    occupancy = np.zeros((side, side), dtype=np.int8).tolist()
+    with httpx.Client(base_url=url, timeout=600) as client:
+        posted = client.post("/maps", json={"occupancy": occupancy, "resolution": 0.05})
+        if posted.status_code not in (200, 201):
+            raise SystemExit(f"/maps: HTTP {posted.status_code}: {posted.text[:300]}")
+        # The first search on the map builds its clearance tables (several seconds at
+        # 2000 x 2000, past the 5 s limit on a busy machine): retry until they exist.
+        for _ in range(20):
+            created = client.post("/sessions", json={
+                "map_id": posted.json()["id"], "start": ends[0][:2], "goal": [width / 2, 2.5],
+                "planner": "mc-dwa", "params": PARAMS})
+            if created.status_code != 503:
+                break
+            time.sleep(5)
+        if created.status_code != 201:
+            raise SystemExit(f"/sessions: HTTP {created.status_code}: {created.text[:300]}")
+        big = created.json()["id"]
+        for _ in range(20):  # the path process builds its own tables the first time
+            if client.post(f"/sessions/{big}/step", json={"state": ends[1]}).status_code == 200:
+                break
+            time.sleep(5)
+    stop = threading.Event()
+    replans: list[float] = []
+
+    def replanner() -> None:
+        with httpx.Client(base_url=url, timeout=600) as client:
+            turn = 0
+            while not stop.is_set():
+                began = time.perf_counter()
+                answer = client.post(f"/sessions/{big}/step", json={"state": ends[turn % 2]})
+                if answer.status_code == 200 and answer.json()["replanned"]:
+                    replans.append(time.perf_counter() - began)
+                turn += 1
+
+    with httpx.Client(base_url=url, timeout=30) as client:
+        info = client.get(f"/maps/{MAP_ID}").json()
+        path = f"/sessions/{open_session(client)}/step"
+        body = {"state": [*info["start"], 0.0, 0.0]}
+        timed_posts(client, path, body, 20)
+        idle = np.array(timed_posts(client, path, body, 200)) * 1e3
+        thread = threading.Thread(target=replanner, daemon=True)
+        thread.start()
+        time.sleep(0.5)
+        times: list[float] = []
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            times += timed_posts(client, path, body, 10)
+        stop.set()
+        thread.join(timeout=600)
+    busy = np.array(times) * 1e3
+    return {"side": side, "idle_median": float(np.median(idle)), "median": float(np.median(busy)),
+            "p90": float(np.percentile(busy, 90)), "max": float(busy.max()),
+            "steps": len(busy), "replans": len(replans),
+            "replan_s": float(np.median(replans)) if replans else float("nan")}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--url", help="use a running server instead of starting one")
     parser.add_argument("--requests", type=int, default=500)
     parser.add_argument("--clients", type=int, default=4)
     parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    parser.add_argument("--replan-side", type=int, default=0, metavar="CELLS",
+                        help="only measure session steps while another session re-plans on a "
+                        "CELLS x CELLS map (1600 or 2000; issue 22)")
+    parser.add_argument("--seconds", type=float, default=30.0,
+                        help="how long --replan-side measures")
     args = parser.parse_args()
+    if args.replan_side:
+        # a time limit a busy machine cannot break: the figure is the other client's steps
+        process, url = ((None, args.url.rstrip("/")) if args.url else
+                        start_server(args.workers, {"plan_time_limit_s": 300.0}))
+        load_before = os.getloadavg()[0]
+        try:
+            got = replan_isolation(url, args.replan_side, args.seconds)
+        finally:
+            if process is not None:
+                process.terminate()
+                process.wait(timeout=10)
+        print(f"session steps on {MAP_ID} while another session re-plans on a "
+              f"{got['side']} x {got['side']} map ({got['replans']} re-plans, median "
+              f"{got['replan_s']:.2f} s each): {got['steps']} steps, median "
+              f"{got['median']:.2f} ms (idle {got['idle_median']:.2f} ms), p90 "
+              f"{got['p90']:.2f} ms (target <= 20 ms), max {got['max']:.1f} ms "
+              f"(target <= 100 ms)")
+        print(f"  load average (1 min) before / after: {load_before:.2f} / "
+              f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+        return
 
     process = None
     if args.url:

@@ -549,3 +549,89 @@ def test_mcdwa_api_takes_the_session_options(monkeypatch):
     assert (built.state.sessions.capacity, built.state.sessions.idle_s,
             built.state.sessions.max_bytes, built.state.sessions.per_client) == (
         3, 30.0, 64 * 2 ** 20, 2)
+
+
+# ------------------------------------------- 5: no step waits behind another's re-plan
+def off_path_state(path: list) -> list:
+    """A free state on moving_00 more than 3 m from ``path`` (a re-plan is due there)."""
+    import mcdwa
+    from mcdwa.geometry import project_onto_polyline
+    from mcdwa.maps.bundled import bundled_maps
+
+    grid = mcdwa.load_map(bundled_maps()["moving_00"])
+    vertices = np.asarray(path)
+    for x in np.arange(2.0, 38.0, 0.5):
+        for y in np.arange(2.0, 38.0, 0.5):
+            point = np.array([x, y])
+            if (grid.clearance_at(point[None])[0] > 1.0
+                    and project_onto_polyline(point, vertices)[0] > 3.0):
+                return [float(x), float(y), 0.0, 0.0, 0.0]
+    raise AssertionError("no free point off the path")
+
+
+def test_a_session_step_never_waits_behind_another_sessions_replan(monkeypatch):
+    import asyncio
+    import threading
+
+    import httpx
+
+    import app.api.service as service
+
+    app = create_app(**TEST_TIME_LIMITS)
+    app.state.paths = None  # re-plans in this process's threads, where the gate can hold one
+    entered, gate = threading.Event(), threading.Event()
+    real = service.global_path
+
+    def gated(grid, start, goal, **options):
+        if options.get("field") == "state":  # a re-plan from a step's state
+            entered.set()
+            gate.wait(60)
+        return real(grid, start, goal, **options)
+
+    monkeypatch.setattr(service, "global_path", gated)
+
+    async def scenario():
+        transport = httpx.ASGITransport(app=app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://test") as api:
+            first = (await api.post("/sessions", json={"map_id": "moving_00"})).json()
+            second = (await api.post("/sessions", json={"map_id": "moving_00"})).json()
+            far = off_path_state(first["path"])
+            replanning = asyncio.create_task(api.post(f"/sessions/{first['id']}/step",
+                                                      json={"state": far}, timeout=120))
+            while not entered.is_set():
+                await asyncio.sleep(0.01)
+            start = [*second["path"][0], 0.0, 0.0, 0.0]
+            answers = []
+            for _ in range(5):  # the other session steps while the re-plan is held
+                answers.append(await asyncio.wait_for(
+                    api.post(f"/sessions/{second['id']}/step", json={"state": start}), 20))
+            still_held = not replanning.done()
+            gate.set()
+            return answers, still_held, await replanning
+
+    try:
+        answers, still_held, replanned = asyncio.run(scenario())
+    finally:
+        gate.set()
+    assert [a.status_code for a in answers] == [200] * 5
+    assert still_held
+    assert replanned.status_code == 200 and replanned.json()["replanned"] is True
+
+
+def test_path_searches_run_in_the_path_process_which_restarts():
+    app = create_app(**TEST_TIME_LIMITS)
+    with TestClient(app, raise_server_exceptions=False) as test_client:
+        assert app.state.paths.pid() is None
+        assert test_client.post("/plan", json={"map_id": "moving_00"}).status_code == 200
+        child = app.state.paths.pid()
+        assert child is not None and child != os.getpid()
+        step = test_client.post("/step", json={"map_id": "moving_00",
+                                               "state": [5.37, 7.41, 0.545, 0.0, 0.0]})
+        assert step.status_code == 200 and step.json()["planned_path"]
+        assert app.state.paths.pid() == child  # the same child, the map kept there
+        os.kill(child, signal.SIGKILL)
+        time.sleep(0.5)
+        got = test_client.post("/plan", json={"map_id": "moving_00"})
+        assert got.status_code == 503 and got.json()["type"].endswith("planner_unavailable")
+        assert wait_for(lambda: test_client.post(
+            "/plan", json={"map_id": "moving_00"}).status_code == 200)

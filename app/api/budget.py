@@ -86,6 +86,11 @@ class ParsePool:
         Seconds one task may take.
     """
 
+    limit_name = "parse_time_limit_s"
+    task = "reading the request body"
+    purpose = "the parse process that reads large bodies and map uploads"
+    unavailable_kind = "parse_unavailable"
+
     def __init__(self, time_limit_s: float = PARSE_TIME_LIMIT_S) -> None:
         self.time_limit_s = float(time_limit_s)
         self._pool: ProcessPoolExecutor | None = None
@@ -118,35 +123,57 @@ class ParsePool:
         processes = getattr(pool, "_processes", None) or {}
         return next(iter(processes), None)
 
-    async def run(self, fn: Callable[..., T], *args: Any, seconds: float | None = None) -> T:
+    def _submit(self, fn: Callable[..., T], args: tuple) -> tuple[ProcessPoolExecutor, Future]:
         if self._pool is None:
             self._replace(None)
         with self._lock:
             pool, started = self._pool, self._started
         if self.restarts and started is not None and not started.done():
             raise self._unavailable()
-        limit = self.time_limit_s if seconds is None else float(seconds)
         try:
-            future = pool.submit(fn, *args)
+            return pool, pool.submit(fn, *args)
         except (BrokenProcessPool, RuntimeError):  # died, or shut down by a restart
             self._replace(pool)
             raise self._unavailable() from None
+
+    kill_on_timeout = True
+
+    def _timed_out(self, pool: ProcessPoolExecutor, limit: float) -> ApiError:
+        if self.kill_on_timeout:
+            self._replace(pool)  # kills the busy child
+        return ApiError(503, self.loc, f"{self.task} took longer than the limit of {limit:g} s "
+                                       f"({self.limit_name})", "time_limit",
+                        headers={"Retry-After": "5"})
+
+    loc: list = ["body"]
+
+    async def run(self, fn: Callable[..., T], *args: Any, seconds: float | None = None) -> T:
+        """``fn(*args)`` in the child, awaited (the event loop stays free)."""
+        limit = self.time_limit_s if seconds is None else float(seconds)
+        pool, future = self._submit(fn, args)
         try:
             return await asyncio.wait_for(asyncio.wrap_future(future), limit)
         except BrokenProcessPool:  # the child died during this task or before it
             self._replace(pool)
             raise self._unavailable() from None
         except TimeoutError:
-            self._replace(pool)  # kills the busy child
-            raise ApiError(503, ["body"], f"reading the request body took longer than the limit "
-                                          f"of {limit:g} s (parse_time_limit_s)",
-                           "time_limit", headers={"Retry-After": "5"}) from None
+            raise self._timed_out(pool, limit) from None
 
-    @staticmethod
-    def _unavailable() -> ApiError:
-        return ApiError(503, [], "the parse process that reads large bodies and map uploads "
-                                 "is restarting; retry in a moment", "parse_unavailable",
-                        headers={"Retry-After": "2"})
+    def call(self, fn: Callable[..., T], *args: Any, seconds: float | None = None) -> T:
+        """``fn(*args)`` in the child, waited for in this thread."""
+        limit = self.time_limit_s if seconds is None else float(seconds)
+        pool, future = self._submit(fn, args)
+        try:
+            return future.result(timeout=limit)
+        except BrokenProcessPool:
+            self._replace(pool)
+            raise self._unavailable() from None
+        except FutureTimeout:
+            raise self._timed_out(pool, limit) from None
+
+    def _unavailable(self) -> ApiError:
+        return ApiError(503, [], f"{self.purpose} is restarting; retry in a moment",
+                        self.unavailable_kind, headers={"Retry-After": "2"})
 
     def shutdown(self) -> None:
         with self._lock:
@@ -162,3 +189,28 @@ def _kill(pool: ProcessPoolExecutor) -> None:
             process.kill()
         except (OSError, ValueError):  # already gone
             pass
+
+
+class PathPool(ParsePool):
+    """The process that plans global paths (A*, shortcutting) for /plan, /step without a
+    path and the sessions' re-plans and new goals.
+
+    A path search on a large map holds the GIL for seconds (scipy's Dijkstra, the
+    shortcut's numpy loops); in a thread of the server it stalls every other client's
+    planning cycle, so it runs here. The child keeps the maps it has been sent, with their
+    clearance tables, by content id (:mod:`app.api.paths`). Past ``time_limit_s``
+    (``plan_time_limit_s``) the answer is a 503 while the search finishes in the child
+    (its tables stay there: the first search on a 2000 x 2000 map builds them for
+    seconds); the tasks after it wait in its queue within their own limit.
+    """
+
+    kill_on_timeout = False
+
+    limit_name = "plan_time_limit_s"
+    task = "the path search"
+    purpose = "the path-planning process"
+    unavailable_kind = "planner_unavailable"
+    loc: list = []
+
+    def __init__(self, time_limit_s: float = 5.0) -> None:
+        super().__init__(time_limit_s)

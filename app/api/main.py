@@ -18,7 +18,7 @@ from mcdwa import __version__
 
 from . import limits
 from .body import BODY_MODELS
-from .budget import ParsePool, WorkPool
+from .budget import ParsePool, PathPool, WorkPool
 from .errors import BODY_ERRORS, install_error_handlers
 from .middleware import BodySizeLimit, TrustedHosts
 from .models import Problem
@@ -69,7 +69,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                allowed_hosts: Sequence[str] | None = None,
                body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S,
                step_threads: int = limits.SESSION_STEP_THREADS,
-               parse_time_limit_s: float = limits.PARSE_TIME_LIMIT_S) -> FastAPI:
+               parse_time_limit_s: float = limits.PARSE_TIME_LIMIT_S,
+               path_process: bool = True) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -108,6 +109,10 @@ def create_app(*, maps_dir: str | Path | None = None,
     parse_time_limit_s : float
         Seconds the parse process may spend on one large body or map upload; past it the
         child is killed and restarted, and the answer is a 503 (``app.api.budget.ParsePool``).
+    path_process : bool
+        Plan global paths (``/plan``, ``/step`` without a path, the sessions' paths) in a
+        process of their own (:class:`~app.api.budget.PathPool`), so that a long search
+        does not hold the GIL other clients' cycles need; False: in the work pool's threads.
 
     Returns
     -------
@@ -122,18 +127,21 @@ def create_app(*, maps_dir: str | Path | None = None,
 
         maps_dir = bundled_maps_dir()
     work, parse = WorkPool(), ParsePool(parse_time_limit_s)
+    paths = PathPool(plan_time_limit_s) if path_process else None
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
         work.shutdown()
         parse.shutdown()
+        if paths is not None:
+            paths.shutdown()
 
     # Swagger UI and ReDoc from the fastapi-offline package's files, not a CDN.
     app = FastAPIOffline(title="mcdwa planning service", version=__version__,
                          description=DESCRIPTION, lifespan=lifespan, redoc_url=None)
     _install_redoc(app)
-    app.state.work, app.state.parse = work, parse
+    app.state.work, app.state.parse, app.state.paths = work, parse, paths
     app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity,
                                       max_bytes=session_bytes, per_client=sessions_per_client)
     app.state.step_limiter = anyio.CapacityLimiter(int(step_threads))

@@ -266,7 +266,7 @@ def followed_path(grid: GridMap, path: list | None, clearance: float) -> np.ndar
     return resample_path(grid, points, clearance=clearance, spacing=spacing)
 
 
-def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+def run_plan(registry: MapRegistry, parsed: Parsed, *, paths: Any = None) -> dict[str, Any]:
     request: PlanRequest = parsed.body
     map_id, grid = resolve_map(registry, parsed)
     start = _default_point(request.start, grid.start, "start")[:2]
@@ -274,8 +274,8 @@ def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     check_position(grid, start, "start", 0.0)
     check_position(grid, goal, "goal", 0.0)
     clearance = request.robot_radius + request.safety_margin
-    result = global_path(grid, start, goal, clearance=clearance, smooth=request.smooth,
-                         preferred_clearance=request.path_clearance)
+    result = plan_global(paths, map_id, grid, start, goal, clearance=clearance,
+                         smooth=request.smooth, preferred_clearance=request.path_clearance)
     return {"map_id": map_id, "start": start.tolist(), "goal": goal.tolist(),
             "clearance": clearance, "path": result.vertices.tolist(),
             "length": result.length_m, "grid_cost": result.cost_m,
@@ -283,8 +283,14 @@ def run_plan(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
             "spacing": max(grid.resolution, MIN_SPACING)}
 
 
-def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
+def run_step(registry: MapRegistry, parsed: Parsed, *, paths: Any = None) -> dict[str, Any]:
     """One Planner.step; returns Decision.to_dict plus map_id, fallback, planned_path."""
+    return step_cycle(prepare_step(registry, parsed, paths=paths))
+
+
+def prepare_step(registry: MapRegistry, parsed: Parsed, *, paths: Any = None) -> dict[str, Any]:
+    """Everything of a ``/step`` but the cycle: planner, map, checks, path (planned in the
+    path process ``paths`` when given), as the arguments of :func:`step_cycle`."""
     request: StepRequest = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params, dumped=request.include_candidates and request.include_rollouts)
@@ -296,15 +302,25 @@ def run_step(registry: MapRegistry, parsed: Parsed) -> dict[str, Any]:
     obstacles = np.asarray(request.obstacles, dtype=float).reshape(-1, 5)
     planned = None
     if request.path is None:
-        planned = planner_path(planner, grid, state[:2], goal)
+        planned = planner_path(planner, grid, state[:2], goal, paths=paths, map_id=map_id)
         path = planned.points
     else:
         path = followed_path(grid, request.path, _inflation(planner.params))
     history = np.asarray(request.history, dtype=float).reshape(-1, 2) if request.history else None
-    decision = planner.step(state, grid, path, goal, obstacles=obstacles, history=history)
+    return {"request": request, "planner": planner, "map_id": map_id, "grid": grid,
+            "state": state, "goal": goal, "path": path, "obstacles": obstacles,
+            "history": history, "planned": planned}
+
+
+def step_cycle(prepared: dict[str, Any]) -> dict[str, Any]:
+    """The planning cycle of a prepared ``/step`` (:func:`prepare_step`) and its answer."""
+    request, planner, planned = prepared["request"], prepared["planner"], prepared["planned"]
+    decision = planner.step(prepared["state"], prepared["grid"], prepared["path"],
+                            prepared["goal"], obstacles=prepared["obstacles"],
+                            history=prepared["history"])
     out = decision.to_dict(include_candidates=request.include_candidates,
                            include_rollouts=request.include_rollouts)
-    out.update(map_id=map_id, fallback=decision.status != "ok",
+    out.update(map_id=prepared["map_id"], fallback=decision.status != "ok",
                planned_path=planned.vertices.tolist() if planned is not None else None)
     if request.include_sensitivity:
         out["sensitivity"] = weight_sensitivity(decision)
@@ -316,15 +332,28 @@ def _inflation(params: Params) -> float:
 
 
 def planner_path(planner: Planner, grid: GridMap, start: np.ndarray, goal: np.ndarray, *,
-                 field: str = "state") -> GlobalPath:
-    """``planner.plan_path``'s path (same clearance and preferred clearance) with its vertices."""
-    return global_path(grid, start, goal, clearance=_inflation(planner.params),
+                 field: str = "state", paths: Any = None, map_id: str = "") -> GlobalPath:
+    """``planner.plan_path``'s path (same clearance and preferred clearance) with its
+    vertices; in the path process ``paths`` (:class:`~app.api.budget.PathPool`, the map
+    known there as ``map_id``) when given."""
+    return plan_global(paths, map_id, grid, start, goal, clearance=_inflation(planner.params),
                        preferred_clearance=planner.params.path_clearance, field=field)
+
+
+def plan_global(paths: Any, map_id: str, grid: GridMap, start: np.ndarray, goal: np.ndarray,
+                **options: Any) -> GlobalPath:
+    """:func:`global_path` here (``paths`` None) or in the path process."""
+    if paths is None:
+        return global_path(grid, start, goal, **options)
+    from .paths import remote_path
+
+    return remote_path(paths, map_id, grid, np.asarray(start, dtype=float),
+                       np.asarray(goal, dtype=float), **options)
 
 
 # -------------------------------------------------------------- sessions
 def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed, *,
-                   client: str = "") -> dict[str, Any]:
+                   client: str = "", paths: Any = None) -> dict[str, Any]:
     request: SessionCreate = parsed.body
     planner = build_planner(request.planner, request.params)
     check_work(planner.params)
@@ -333,7 +362,8 @@ def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed
     goal = _default_point(request.goal, grid.goal, "goal")[:2]
     check_position(grid, start, "start", planner.params.robot_radius)
     check_position(grid, goal, "goal", 0.0)
-    planned = planner_path(planner, grid, start, goal, field="start")
+    planned = planner_path(planner, grid, start, goal, field="start", paths=paths,
+                           map_id=map_id)
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
     session = sessions.add(client=client, map_id=map_id, grid=grid, planner=planner, goal=goal,
                            vertices=planned.vertices, path=planned.points, corridor=corridor,
@@ -341,12 +371,19 @@ def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed
     return session.info()
 
 
+REPLAN = object()  # session_step's answer when the state has left the corridor
+
+
 def session_step(sessions: SessionStore, session_id: str, request: SessionStepRequest, *,
-                 bounded: Callable[..., Any] | None = None) -> dict[str, Any]:
+                 bounded: Callable[..., Any] | None = None,
+                 planned: GlobalPath | None = None, replan_later: bool = False) -> Any:
     """One cycle of a session; re-plans first when the state is off the corridor.
 
-    ``bounded(fn, *args)`` runs the re-plan (the one unbounded part: a path search on the
-    map) within a time limit; the cycle itself is bounded by :func:`check_work`'s limits.
+    With ``replan_later`` an off-corridor state changes nothing and returns :data:`REPLAN`:
+    the caller plans the path (:func:`session_replan`, outside the thread that runs cycles)
+    and calls again with it as ``planned``. Otherwise ``bounded(fn, *args)`` runs the
+    re-plan (the one unbounded part: a path search on the map) within a time limit; the
+    cycle itself is bounded by :func:`check_work`'s limits.
     """
     session = sessions.get(session_id)
     params = session.planner.params
@@ -354,10 +391,13 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
     state = np.asarray(request.state, dtype=float)
     with session.lock:
         check_position(session.grid, state[:2], "state", params.robot_radius)
-        replanned = session.off_corridor(state)
-        if replanned:
+        replanned = planned is not None or session.off_corridor(state)
+        if replanned and planned is None:
+            if replan_later:
+                return REPLAN
             planned = (bounded or _call)(planner_path, session.planner, session.grid,
                                          state[:2], session.goal)
+        if replanned:
             session.vertices, session.path = planned.vertices, planned.points
             session.replans += 1
         obstacles = session.track_obstacles(
@@ -383,18 +423,29 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
     return out
 
 
+def session_replan(sessions: SessionStore, session_id: str, request: SessionStepRequest, *,
+                   paths: Any = None) -> GlobalPath:
+    """The path from the step's state to the session's goal (in the path process ``paths``
+    when given), for :func:`session_step`'s ``planned``."""
+    session = sessions.get(session_id)
+    state = np.asarray(request.state, dtype=float)
+    return planner_path(session.planner, session.grid, state[:2], session.goal, paths=paths,
+                        map_id=session.map_id)
+
+
 def _call(fn: Callable[..., Any], *args: Any) -> Any:
     return fn(*args)
 
 
-def session_goal(sessions: SessionStore, session_id: str,
-                 request: SessionGoal) -> dict[str, Any]:
+def session_goal(sessions: SessionStore, session_id: str, request: SessionGoal, *,
+                 paths: Any = None) -> dict[str, Any]:
     """A new goal: the path is re-planned from the last reported position."""
     session = sessions.get(session_id)
     goal = np.asarray(request.goal, dtype=float)
     with session.lock:
         check_position(session.grid, goal, "goal", 0.0)
-        planned = planner_path(session.planner, session.grid, session.last_position, goal)
+        planned = planner_path(session.planner, session.grid, session.last_position, goal,
+                               paths=paths, map_id=session.map_id)
         session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
         session.replans += 1
         return session.info()

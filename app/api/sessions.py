@@ -9,6 +9,7 @@ expire after ``idle_s`` seconds without a request, and at most ``capacity`` exis
 
 from __future__ import annotations
 
+import asyncio
 import secrets
 import threading
 import time
@@ -55,6 +56,7 @@ class Session:
     created: float = field(default_factory=time.monotonic)
     touched: float = field(default_factory=time.monotonic)
     lock: threading.Lock = field(default_factory=threading.Lock)
+    steps_in_order: asyncio.Lock = field(default_factory=asyncio.Lock)  # one step at a time
 
     def off_corridor(self, position: np.ndarray) -> bool:
         # one point: project_onto_polyline's segment-vectorised form (polyline_distance

@@ -1,9 +1,12 @@
-"""``POST /plan``, ``POST /step``, ``POST /simulate`` (plain ``def``: run in the threadpool)."""
+"""``POST /plan``, ``POST /step``, ``POST /simulate``: their work in the work pool (time
+limits), path searches in the path process, planning cycles on the cycle thread."""
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated
 
+import anyio
 from fastapi import APIRouter, Request
 
 from ..body import Parsed, json_body, request_body
@@ -16,7 +19,7 @@ from ..models import (
     StepRequest,
     StepResponse,
 )
-from ..service import run_plan, run_simulate, run_step
+from ..service import prepare_step, run_plan, run_simulate, step_cycle
 
 router = APIRouter(tags=["planning"])
 
@@ -38,18 +41,24 @@ def plan(request: Request, body: Annotated[Parsed, json_body(PlanRequest)]) -> d
     the map inflated by `robot_radius + safety_margin`, line-of-sight shortcut, resampled.
     422 with the reason when there is none (endpoint outside the map, in an obstacle, in
     the inflated zone, or not connected)."""
-    return bounded(request, "plan", run_plan, body)
+    return bounded(request, "plan", partial(run_plan, paths=request.app.state.paths), body)
 
 
 @router.post("/step", response_model=StepResponse, response_model_exclude_none=False,
              responses=_ERRORS, openapi_extra=request_body(StepRequest),
              summary="One planning cycle: the command and why")
-def step(request: Request, body: Annotated[Parsed, json_body(StepRequest)]) -> dict:
+async def step(request: Request, body: Annotated[Parsed, json_body(StepRequest)]) -> dict:
     """Exactly `mcdwa.make_planner(planner, **params).step(state, grid, path, goal,
     obstacles=obstacles, history=history).to_dict(...)`. With `include_candidates`,
     every candidate's control, total, admissibility, rejecting constraint and each term's
     raw / normalised / weighted value (and rollouts with `include_rollouts`)."""
-    return bounded(request, "plan", run_step, body)
+    # The map, the checks and the path (A* in the path process) within the time limit in
+    # the work pool; the cycle on the app's cycle thread (`step_threads`), as a session
+    # step's: cycles of concurrent clients in more threads only contend for the GIL.
+    state = request.app.state
+    prepared = await anyio.to_thread.run_sync(
+        bounded, request, "plan", partial(prepare_step, paths=state.paths), body)
+    return await anyio.to_thread.run_sync(step_cycle, prepared, limiter=state.step_limiter)
 
 
 @router.post("/simulate", response_model=SimulateResponse, responses=_ERRORS,

@@ -17,7 +17,7 @@ from ..models import (
     SessionStepRequest,
     SessionStepResponse,
 )
-from ..service import create_session, session_goal, session_step
+from ..service import REPLAN, create_session, session_goal, session_replan, session_step
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 
@@ -57,8 +57,8 @@ def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -
     keeps the path, the command history and the obstacle tracks."""
     state = request.app.state
     client = request.client.host if request.client is not None else ""
-    return _bounded(request, partial(create_session, client=client), state.maps,
-                    state.sessions, body)
+    return _bounded(request, partial(create_session, client=client, paths=state.paths),
+                    state.maps, state.sessions, body)
 
 
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
@@ -71,13 +71,23 @@ async def step(request: Request, session_id: SessionId,
     it (`replanned`)."""
     # The cycle runs in a worker thread, as a plain `def` route's would, but on the
     # app's own limiter (`step_threads`, default 1): concurrent CPU-bound cycles in more
-    # threads only contend for the GIL. Only a re-plan takes the hop to the work pool,
-    # for its time limit.
+    # threads only contend for the GIL. A re-plan never holds that thread: the cycle
+    # answers REPLAN, the path is planned in the path process (its time limit) from
+    # another thread, and the cycle then runs with it. One step of a session at a time.
     state = request.app.state
-    return await anyio.to_thread.run_sync(
-        partial(session_step, state.sessions, session_id, parsed.body,
-                bounded=lambda fn, *args: _bounded(request, fn, *args)),
-        limiter=state.step_limiter)
+    body = parsed.body
+    session = state.sessions.get(session_id, touch=False)
+    async with session.steps_in_order:
+        out = await anyio.to_thread.run_sync(
+            partial(session_step, state.sessions, session_id, body, replan_later=True),
+            limiter=state.step_limiter)
+        if out is REPLAN:
+            planned = await anyio.to_thread.run_sync(
+                partial(session_replan, state.sessions, session_id, body, paths=state.paths))
+            out = await anyio.to_thread.run_sync(
+                partial(session_step, state.sessions, session_id, body, planned=planned),
+                limiter=state.step_limiter)
+    return out
 
 
 @router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
@@ -85,7 +95,9 @@ async def step(request: Request, session_id: SessionId,
              summary="A new goal: re-plan from the last reported position")
 def goal(request: Request, session_id: SessionId,
          parsed: Annotated[Parsed, json_body(SessionGoal)]) -> dict:
-    return _bounded(request, session_goal, request.app.state.sessions, session_id, parsed.body)
+    state = request.app.state
+    return _bounded(request, partial(session_goal, paths=state.paths), state.sessions,
+                    session_id, parsed.body)
 
 
 @router.get("/{session_id}", response_model=SessionInfo, operation_id="session_info",
