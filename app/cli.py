@@ -24,7 +24,8 @@ def cmd_api(args: argparse.Namespace) -> int:
     serve(host=args.host, port=args.port, workers=args.workers, store=args.store,
           data_dir=args.data_dir, store_bytes=args.store_bytes or limits.MAX_STORE_BYTES,
           allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host),
-          app_options=options)
+          app_options=options, header_timeout_s=args.header_timeout,
+          max_connections=args.max_connections)
     return 0
 
 
@@ -81,6 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
     api.add_argument("--store-bytes", type=int, default=None, metavar="BYTES",
                      help="bytes of posted maps kept (default 512 MiB)")
     api.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
+    api.add_argument("--header-timeout", type=positive(float), default=10.0,
+                     metavar="SECONDS", help="a request's headers must arrive within this "
+                     "time, else the connection is closed (slow clients; default 10)")
+    api.add_argument("--max-connections", type=positive(int), default=1000, metavar="N",
+                     help="most open connections per worker; one more gets 503 (default 1000)")
     sessions = api.add_argument_group("controller sessions (per worker process)")
     sessions.add_argument("--session-capacity", type=positive(int), default=None,
                           metavar="N", help="most open sessions (default 256)")

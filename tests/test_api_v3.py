@@ -635,3 +635,58 @@ def test_path_searches_run_in_the_path_process_which_restarts():
         assert got.status_code == 503 and got.json()["type"].endswith("planner_unavailable")
         assert wait_for(lambda: test_client.post(
             "/plan", json={"map_id": "moving_00"}).status_code == 200)
+
+
+# ------------------------------------------------------------------- 8: slowloris
+def test_slow_headers_are_cut_off_and_connections_are_capped(monkeypatch):
+    import socket
+    import threading
+
+    import uvicorn
+
+    from app.api import http_protocol
+    from app.api.middleware import StrictHttpTools
+    from tests.conftest import free_port
+
+    monkeypatch.setattr(StrictHttpTools, "header_timeout_s", 1.0)
+    monkeypatch.setattr(StrictHttpTools, "max_connections", 30)
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(create_app(), host="127.0.0.1", port=port,
+                                           log_level="warning", http=http_protocol()))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not server.started:
+        assert thread.is_alive() and time.monotonic() < deadline
+        time.sleep(0.02)
+    sockets = []
+    try:
+        for _ in range(25):  # headers begun, never finished
+            sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+            sock.sendall(b"GET /health HTTP/1.1\r\nHost: localhost\r\nX-Slow: ")
+            sockets.append(sock)
+        extra = [socket.create_connection(("127.0.0.1", port), timeout=10) for _ in range(10)]
+        sockets += extra
+        refused = [s.recv(200) for s in extra[-5:]]  # the 31st and later: 503 and closed
+        assert all(answer.startswith(b"HTTP/1.1 503") for answer in refused), refused
+        began = time.monotonic()
+        for sock in sockets[:25]:
+            assert sock.recv(100) == b""  # closed by the server, nothing answered
+        assert time.monotonic() - began < 8
+        assert raw_request(port, "GET /health HTTP/1.1\r\nHost: localhost\r\n"
+                                 "Connection: close\r\n\r\n").startswith(b"HTTP/1.1 200")
+    finally:
+        for sock in sockets:
+            sock.close()
+        server.should_exit = True
+        thread.join(timeout=10)
+
+
+def test_mcdwa_api_takes_the_connection_limits(monkeypatch):
+    import app.api
+    from app.cli import main
+
+    seen = {}
+    monkeypatch.setattr(app.api, "serve", lambda **kwargs: seen.update(kwargs))
+    assert main(["api", "--header-timeout", "3", "--max-connections", "50"]) == 0
+    assert (seen["header_timeout_s"], seen["max_connections"]) == (3.0, 50)

@@ -20,7 +20,8 @@ __all__ = ["MapRegistry", "UnknownMapError", "content_id", "create_app", "serve"
 def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
           workers: int = 1, store: str | None = None, data_dir: str | None = None,
           store_bytes: int = MAX_STORE_BYTES, allowed_hosts: list[str] | None = None,
-          app_options: dict[str, Any] | None = None) -> None:
+          app_options: dict[str, Any] | None = None, header_timeout_s: float = 10.0,
+          max_connections: int = 1000) -> None:
     """Run the API on uvicorn until interrupted (blocks).
 
     Parameters
@@ -47,6 +48,11 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
         More :func:`create_app` keyword arguments (JSON values: ``session_capacity``,
         ``session_idle_s``, ``session_bytes``, ``sessions_per_client``, ...), given to every
         worker's app.
+    header_timeout_s, max_connections : float, int
+        A request's headers must arrive within this many seconds (the connection is closed
+        beyond); most open connections per worker (503 and closed beyond):
+        :class:`~app.api.middleware.StrictHttpTools`. Idle keep-alive connections close
+        after 5 s (uvicorn's ``timeout_keep_alive``).
     """
     import json
     import os
@@ -57,6 +63,16 @@ def serve(*, host: str = "127.0.0.1", port: int = 8000, app: Any = None,
         raise ValueError(f"workers = {workers} must be >= 1")
     hosts = allowed_hosts if allowed_hosts is not None else default_allowed_hosts(host)
     options = dict(app_options or {})
+    if not header_timeout_s > 0 or max_connections < 1:
+        raise ValueError(f"header_timeout_s = {header_timeout_s!r} must be > 0 and "
+                         f"max_connections = {max_connections!r} >= 1")
+    from .middleware import StrictHttpTools
+
+    # this process's class, and the environment each worker process reads it from
+    StrictHttpTools.header_timeout_s = float(header_timeout_s)
+    StrictHttpTools.max_connections = int(max_connections)
+    os.environ.update({"MCDWA_HEADER_TIMEOUT_S": str(float(header_timeout_s)),
+                       "MCDWA_MAX_CONNECTIONS": str(int(max_connections))})
     if workers > 1:
         if app is not None:
             raise ValueError("workers > 1 builds the app in each worker process; pass app=None")

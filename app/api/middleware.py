@@ -8,6 +8,7 @@ are counted too (chunked uploads, lying headers). A non-empty body must be
 from __future__ import annotations
 
 import json
+import os
 import re
 from urllib.parse import urlsplit
 
@@ -206,12 +207,63 @@ except ImportError:  # no httptools: uvicorn's h11 keeps an absolute target in t
 
 
 class StrictHttpTools(HttpToolsProtocol or object):
-    """uvicorn's httptools protocol that keeps an absolute-form request target
-    (``GET http://host/path HTTP/1.1``) in ``scope["mcdwa.request_target"]``: uvicorn keeps
-    only its path, so :class:`TrustedHosts` could not see the host it names. ``serve``
-    passes it to uvicorn (``http=``)."""
+    """uvicorn's httptools protocol with what it lacks against slow and many clients.
+
+    * A request's headers must arrive within :attr:`header_timeout_s` of the connection
+      being opened or of the request's first byte (uvicorn itself has no such timer: a
+      connection that sends nothing, or a header line every few seconds, stays open
+      forever); past it the connection is closed. Idle keep-alive connections are closed
+      by uvicorn's ``timeout_keep_alive``.
+    * At most :attr:`max_connections` connections are open per worker; one more is
+      answered ``503`` and closed at once (file descriptors are never exhausted).
+    * An absolute-form request target (``GET http://host/path HTTP/1.1``) is kept in
+      ``scope["mcdwa.request_target"]``: uvicorn keeps only its path, so
+      :class:`TrustedHosts` could not see the host it names.
+
+    ``serve`` passes it to uvicorn (``http=``); the two limits are read from
+    ``MCDWA_HEADER_TIMEOUT_S`` and ``MCDWA_MAX_CONNECTIONS`` (defaults 10 s, 1000), so
+    that every worker process gets them.
+    """
+
+    header_timeout_s = float(os.environ.get("MCDWA_HEADER_TIMEOUT_S", "10"))
+    max_connections = int(os.environ.get("MCDWA_MAX_CONNECTIONS", "1000"))
+
+    def connection_made(self, transport) -> None:
+        super().connection_made(transport)
+        self._header_timer = None
+        if len(self.connections) > self.max_connections:
+            transport.write(b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: text/plain\r\n"
+                            b"retry-after: 5\r\nconnection: close\r\ncontent-length: 33\r\n"
+                            b"\r\ntoo many connections; retry later")
+            transport.close()
+            return
+        self._start_header_timer()
+
+    def _start_header_timer(self) -> None:
+        self._stop_header_timer()
+        self._header_timer = self.loop.call_later(self.header_timeout_s, self._headers_too_slow)
+
+    def _stop_header_timer(self) -> None:
+        timer, self._header_timer = getattr(self, "_header_timer", None), None
+        if timer is not None:
+            timer.cancel()
+
+    def _headers_too_slow(self) -> None:
+        self._header_timer = None
+        if not self.transport.is_closing():
+            self.transport.close()
+
+    def on_message_begin(self) -> None:
+        super().on_message_begin()
+        if getattr(self, "_header_timer", None) is None:
+            self._start_header_timer()
+
+    def connection_lost(self, exc) -> None:
+        self._stop_header_timer()
+        super().connection_lost(exc)
 
     def on_headers_complete(self) -> None:
+        self._stop_header_timer()
         target = bytes(self.url)
         super().on_headers_complete()
         # The request's task starts on the loop's next turn, with this same scope dict.
