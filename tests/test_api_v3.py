@@ -690,3 +690,65 @@ def test_mcdwa_api_takes_the_connection_limits(monkeypatch):
     monkeypatch.setattr(app.api, "serve", lambda **kwargs: seen.update(kwargs))
     assert main(["api", "--header-timeout", "3", "--max-connections", "50"]) == 0
     assert (seen["header_timeout_s"], seen["max_connections"]) == (3.0, 50)
+
+
+def test_the_shipped_nginx_config_bounds_slow_clients(tmp_path):
+    import shutil
+    import socket
+    import subprocess
+    import threading
+    from pathlib import Path
+
+    import uvicorn
+
+    from tests.conftest import free_port
+
+    binary = shutil.which("nginx") or ("/usr/sbin/nginx" if os.path.exists("/usr/sbin/nginx")
+                                       else None)
+    if binary is None:
+        pytest.skip("nginx is not installed (apt-get install nginx-light)")
+    shipped = (Path(__file__).resolve().parents[1] / "deploy" / "nginx.conf").read_text()
+    api_port, proxy_port = free_port(), free_port()
+    assert "client_header_timeout 10s;" in shipped and "server 127.0.0.1:8000;" in shipped
+    config = (shipped.replace("server 127.0.0.1:8000;", f"server 127.0.0.1:{api_port};")
+              .replace("listen 127.0.0.1:8080;", f"listen 127.0.0.1:{proxy_port};")
+              .replace("client_header_timeout 10s;", "client_header_timeout 2s;"))
+    (tmp_path / "temp").mkdir()
+    (tmp_path / "nginx.conf").write_text(config)
+    server = uvicorn.Server(uvicorn.Config(create_app(allowed_hosts=["localhost"]),
+                                           host="127.0.0.1", port=api_port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    proxy = subprocess.Popen([binary, "-p", str(tmp_path), "-c", str(tmp_path / "nginx.conf"),
+                              "-g", "daemon off;"], stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                answer = raw_request(proxy_port, "GET /health HTTP/1.1\r\nHost: localhost\r\n"
+                                                 "Connection: close\r\n\r\n")
+                if answer.startswith(b"HTTP/1.1 200"):
+                    break
+            except OSError:
+                pass
+            assert proxy.poll() is None, proxy.stderr.read().decode()
+            assert time.monotonic() < deadline, "nginx or the API did not answer"
+            time.sleep(0.1)
+        refused = raw_request(proxy_port, "GET /health HTTP/1.1\r\nHost: evil.example\r\n"
+                                          "Connection: close\r\n\r\n")
+        assert refused.startswith(b"HTTP/1.1 400")  # the Host reaches the API's check
+        slow = socket.create_connection(("127.0.0.1", proxy_port), timeout=15)
+        slow.sendall(b"GET /health HTTP/1.1\r\nHost: localhost\r\nX-Slow: ")
+        began = time.monotonic()
+        try:
+            answer = slow.recv(100)
+        except ConnectionResetError:  # reset_timedout_connection on
+            answer = b""
+        slow.close()
+        assert answer == b"" or answer.startswith(b"HTTP/1.1 408"), answer
+        assert 1.0 < time.monotonic() - began < 10
+    finally:
+        proxy.terminate()
+        proxy.wait(timeout=10)
+        server.should_exit = True
+        thread.join(timeout=10)
