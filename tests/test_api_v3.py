@@ -752,3 +752,119 @@ def test_the_shipped_nginx_config_bounds_slow_clients(tmp_path):
         proxy.wait(timeout=10)
         server.should_exit = True
         thread.join(timeout=10)
+
+
+# --------------------------------------------- 6: sessions across worker processes
+def stepped(clients: list, states: list, body: dict) -> list[dict]:
+    """Create a session on ``clients[0]``, then step it through ``states``, the k-th step
+    on ``clients[k % len(clients)]``; the answers (planning times left out)."""
+    created = clients[0].post("/sessions", json=body)
+    assert created.status_code == 201, created.text
+    session = created.json()["id"]
+    answers = []
+    for index, state in enumerate(states):
+        got = clients[index % len(clients)].post(f"/sessions/{session}/step",
+                                                 json={"state": state})
+        assert got.status_code == 200, got.text
+        answers.append(got.json())
+    info = clients[-1].get(f"/sessions/{session}").json()
+    info["metrics"] = {k: v for k, v in info["metrics"].items()
+                       if k not in ("mean_step_ms", "age_s", "idle_s")}
+    return [*answers, info]
+
+
+@pytest.mark.parametrize("backend", ["folder", "redis"])
+def test_a_session_is_served_by_every_worker_the_same(backend, tmp_path):
+    from app.api.store import DirectoryStore, RedisStore
+    from tests.conftest import free_port
+
+    process = None
+    if backend == "redis":
+        port = free_port()
+        process = start_redis(port)
+
+        def store():
+            return RedisStore(f"redis://127.0.0.1:{port}/0")
+    else:
+        def store():
+            return DirectoryStore(tmp_path / "maps")
+    try:
+        first = TestClient(create_app(**TEST_TIME_LIMITS, store=store()))
+        second = TestClient(create_app(**TEST_TIME_LIMITS, store=store()))
+        alone = TestClient(create_app(**TEST_TIME_LIMITS))
+        assert first.app.state.sessions.shared and not alone.app.state.sessions.shared
+        info = alone.get("/maps/moving_00").json()
+        start = [*info["start"], 0.0, 0.0]
+        plan = alone.post("/plan", json={"map_id": "moving_00"}).json()["path"]
+        far = off_path_state(plan)
+        states = [start, [start[0] + 0.05, start[1] + 0.03, start[2], 0.2, 0.1], far, far, start]
+        body = {"map": square_map(100) | {"occupancy": alone.get(
+            "/maps/moving_00", params={"include_grid": "true"}).json()["occupancy"],
+            "resolution": 0.1, "origin": [0.0, 0.0, 0.0], "start": info["start"],
+            "goal": info["goal"]}, "planner": "mc-dwa", "params": {"v_max": 1.2}}
+        shared = stepped([first, second], states, body)
+        single = stepped([alone], states, body)
+        assert [a["replanned"] for a in shared[:-1]] == [False, False, True, False, True]
+        for got, expected in zip(shared, single, strict=True):
+            got.pop("id", None), expected.pop("id", None)
+            assert got == expected
+        session = first.post("/sessions", json={"map_id": "moving_00"}).json()["id"]
+        assert second.delete(f"/sessions/{session}").status_code == 204
+        assert first.get(f"/sessions/{session}").status_code == 404
+    finally:
+        if process is not None:
+            process.terminate()
+            process.wait(timeout=10)
+
+
+@pytest.mark.parametrize("backend", ["folder", "redis"])
+def test_with_two_workers_every_connection_reaches_the_session(backend, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import httpx
+
+    from tests.conftest import free_port
+
+    repo = Path(__file__).resolve().parents[1]
+    redis_process, store = None, []
+    if backend == "redis":
+        redis_port = free_port()
+        redis_process = start_redis(redis_port)
+        store = ["--store", f"redis://127.0.0.1:{redis_port}/0"]
+    port = free_port()
+    process = subprocess.Popen([sys.executable, "-m", "app.cli", "api", "--port", str(port),
+                                "--workers", "2", "--data-dir", str(tmp_path), *store],
+                               cwd=repo, env={**os.environ, "PYTHONPATH": str(repo)})
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{url}/health", timeout=1).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert process.poll() is None and time.monotonic() < deadline, "no server"
+            time.sleep(0.1)
+        for _ in range(30):  # the first path search starts the path process: retry a 503
+            created = httpx.post(f"{url}/sessions", json={"map_id": "moving_00"}, timeout=60)
+            if created.status_code != 503:
+                break
+            time.sleep(2)
+        assert created.status_code == 201, created.text
+        session, start = created.json()["id"], created.json()["path"][0]
+        statuses = []
+        for _ in range(12):  # a new connection each time: both workers are reached
+            with httpx.Client(base_url=url, timeout=60) as client:
+                statuses.append(client.post(f"/sessions/{session}/step", json={
+                    "state": [*start, 0.0, 0.0, 0.0]}).status_code)
+        assert statuses == [200] * 12
+        assert httpx.get(f"{url}/sessions/{session}").json()["metrics"]["steps"] == 12
+    finally:
+        process.terminate()
+        process.wait(timeout=20)
+        if redis_process is not None:
+            redis_process.terminate()
+            redis_process.wait(timeout=10)

@@ -19,6 +19,8 @@ from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
+from starlette.requests import Request
+
 from .errors import ApiError
 from .limits import PARSE_TIME_LIMIT_S
 
@@ -123,13 +125,21 @@ class ParsePool:
         processes = getattr(pool, "_processes", None) or {}
         return next(iter(processes), None)
 
+    START_S = 120.0  # the first start (spawn, imports) is waited for, outside the limit
+
     def _submit(self, fn: Callable[..., T], args: tuple) -> tuple[ProcessPoolExecutor, Future]:
         if self._pool is None:
             self._replace(None)
         with self._lock:
             pool, started = self._pool, self._started
-        if self.restarts and started is not None and not started.done():
-            raise self._unavailable()
+        if started is not None and not started.done():
+            if self.restarts:
+                raise self._unavailable()
+            try:  # the limit bounds the task, not the process's start
+                started.result(timeout=self.START_S)
+            except (BrokenProcessPool, FutureTimeout):
+                self._replace(pool)
+                raise self._unavailable() from None
         try:
             return pool, pool.submit(fn, *args)
         except (BrokenProcessPool, RuntimeError):  # died, or shut down by a restart
@@ -137,6 +147,18 @@ class ParsePool:
             raise self._unavailable() from None
 
     kill_on_timeout = True
+
+    async def ready(self) -> None:
+        """Start the child if needed and await its first start (a route's dependency: the
+        spawn and imports, seconds on a busy machine, are not part of any time limit)."""
+        if self._pool is None:
+            self._replace(None)
+        started = self._started
+        if started is not None and not started.done() and not self.restarts:
+            try:
+                await asyncio.wait_for(asyncio.wrap_future(started), self.START_S)
+            except (BrokenProcessPool, TimeoutError):
+                pass  # the task's own submit answers the 503
 
     def _timed_out(self, pool: ProcessPoolExecutor, limit: float) -> ApiError:
         if self.kill_on_timeout:
@@ -150,6 +172,7 @@ class ParsePool:
     async def run(self, fn: Callable[..., T], *args: Any, seconds: float | None = None) -> T:
         """``fn(*args)`` in the child, awaited (the event loop stays free)."""
         limit = self.time_limit_s if seconds is None else float(seconds)
+        await self.ready()
         pool, future = self._submit(fn, args)
         try:
             return await asyncio.wait_for(asyncio.wrap_future(future), limit)
@@ -214,3 +237,10 @@ class PathPool(ParsePool):
 
     def __init__(self, time_limit_s: float = 5.0) -> None:
         super().__init__(time_limit_s)
+
+
+async def path_process_ready(request: Request) -> None:
+    """A route dependency: the app's path process has started (:meth:`ParsePool.ready`)."""
+    paths = request.app.state.paths
+    if paths is not None:
+        await paths.ready()

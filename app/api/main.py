@@ -31,7 +31,7 @@ from .sessions import (
     SessionStore,
 )
 from .state import MapRegistry
-from .store import MapStore, open_store
+from .store import DirectoryStore, MapStore, RedisStore, open_store
 
 
 def _static_dir() -> Path:
@@ -70,7 +70,8 @@ def create_app(*, maps_dir: str | Path | None = None,
                body_read_timeout_s: float = limits.BODY_READ_TIMEOUT_S,
                step_threads: int = limits.SESSION_STEP_THREADS,
                parse_time_limit_s: float = limits.PARSE_TIME_LIMIT_S,
-               path_process: bool = True) -> FastAPI:
+               path_process: bool = True,
+               shared_sessions: bool | None = None) -> FastAPI:
     """Build the REST app.
 
     Parameters
@@ -113,6 +114,10 @@ def create_app(*, maps_dir: str | Path | None = None,
         Plan global paths (``/plan``, ``/step`` without a path, the sessions' paths) in a
         process of their own (:class:`~app.api.budget.PathPool`), so that a long search
         does not hold the GIL other clients' cycles need; False: in the work pool's threads.
+    shared_sessions : bool, optional
+        Keep controller sessions in the shared store (:mod:`app.api.shared_sessions`), so
+        that every worker process serves every session; None: when ``store`` is a
+        DirectoryStore or a RedisStore (not the default in-process MemoryStore).
 
     Returns
     -------
@@ -142,12 +147,26 @@ def create_app(*, maps_dir: str | Path | None = None,
                          description=DESCRIPTION, lifespan=lifespan, redoc_url=None)
     _install_redoc(app)
     app.state.work, app.state.parse, app.state.paths = work, parse, paths
-    app.state.sessions = SessionStore(idle_s=session_idle_s, capacity=session_capacity,
-                                      max_bytes=session_bytes, per_client=sessions_per_client)
+    session_options = dict(idle_s=session_idle_s, capacity=session_capacity,
+                           max_bytes=session_bytes, per_client=sessions_per_client)
+    app.state.maps = MapRegistry(maps_dir, store=store)
+    if shared_sessions is None:  # shared when the maps are: a folder or Redis
+        shared_sessions = isinstance(store, DirectoryStore | RedisStore)
+    if shared_sessions:
+        from .shared_sessions import FolderSessions, RedisSessions, SharedSessionStore
+
+        if isinstance(store, RedisStore):
+            backend = RedisSessions(store)
+        elif isinstance(store, DirectoryStore):
+            backend = FolderSessions(store.root / "sessions")
+        else:
+            raise ValueError("shared_sessions needs a DirectoryStore or a RedisStore")
+        app.state.sessions = SharedSessionStore(backend, app.state.maps, **session_options)
+    else:
+        app.state.sessions = SessionStore(**session_options)
     app.state.step_limiter = anyio.CapacityLimiter(int(step_threads))
     app.state.time_limits = {"plan": float(plan_time_limit_s),
                              "simulate": float(simulate_time_limit_s)}
-    app.state.maps = MapRegistry(maps_dir, store=store)
     app.state.scene_provider = scene_provider
     app.state.viewer_url = viewer_url
     app.state.static_dir = STATIC_DIR

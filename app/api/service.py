@@ -365,7 +365,11 @@ def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed
     planned = planner_path(planner, grid, start, goal, field="start", paths=paths,
                            map_id=map_id)
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
-    session = sessions.add(client=client, map_id=map_id, grid=grid, planner=planner, goal=goal,
+    if sessions.shared and parsed.body.map_id is None:  # other workers read it from the store
+        registry.add(grid, evictable=True)
+    spec = request.planner if isinstance(request.planner, str) else request.planner.model_dump()
+    session = sessions.add(client=client, planner_spec=spec, params=dict(request.params),
+                           map_id=map_id, grid=grid, planner=planner, goal=goal,
                            vertices=planned.vertices, path=planned.points, corridor=corridor,
                            last_position=start)
     return session.info()
@@ -420,6 +424,7 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
                    planned_path=session.vertices.tolist() if replanned else None)
         if request.include_sensitivity:
             out["sensitivity"] = weight_sensitivity(decision)
+        sessions.commit(session, path_changed=replanned)
     return out
 
 
@@ -448,6 +453,7 @@ def session_goal(sessions: SessionStore, session_id: str, request: SessionGoal, 
                                paths=paths, map_id=session.map_id)
         session.goal, session.vertices, session.path = goal, planned.vertices, planned.points
         session.replans += 1
+        sessions.commit(session, path_changed=True)
         return session.info()
 
 

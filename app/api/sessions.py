@@ -13,6 +13,7 @@ import asyncio
 import secrets
 import threading
 import time
+import weakref
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -53,10 +54,13 @@ class Session:
     distance: float = 0.0  # m travelled between reported states
     step_seconds: float = 0.0  # s of planning over all steps
     client: str = ""  # the address that created it (the per-client quota)
-    created: float = field(default_factory=time.monotonic)
-    touched: float = field(default_factory=time.monotonic)
+    planner_spec: Any = None  # the request's planner (a name or a preset dict) and params:
+    params: dict = field(default_factory=dict)  # what rebuilds the planner in another worker
+    version: int = 0  # commits so far (a shared store refuses a stale one)
+    path_version: int = 1
+    created: float = field(default_factory=time.time)  # wall clock: shared between workers
+    touched: float = field(default_factory=time.time)
     lock: threading.Lock = field(default_factory=threading.Lock)
-    steps_in_order: asyncio.Lock = field(default_factory=asyncio.Lock)  # one step at a time
 
     def off_corridor(self, position: np.ndarray) -> bool:
         # one point: project_onto_polyline's segment-vectorised form (polyline_distance
@@ -78,7 +82,7 @@ class Session:
         return int(self.path.nbytes + self.vertices.nbytes) + 16 * 1024  # + history, tracks
 
     def info(self) -> dict[str, Any]:
-        now = time.monotonic()
+        now = time.time()
         return {"id": self.id, "map_id": self.map_id, "planner": self.planner.name,
                 "goal": self.goal.tolist(), "path": self.vertices.tolist(),
                 "corridor": self.corridor, "history": [list(row) for row in self.history],
@@ -125,6 +129,10 @@ class SessionStore:
         self.max_bytes, self.per_client = int(max_bytes), int(per_client)
         self._sessions: dict[str, Session] = {}
         self._lock = threading.Lock()
+        self._step_locks: weakref.WeakValueDictionary[str, asyncio.Lock] = \
+            weakref.WeakValueDictionary()
+
+    shared = False  # sessions live in this process
 
     def _expire(self, now: float) -> None:
         for key in [k for k, s in self._sessions.items() if now - s.touched > self.idle_s]:
@@ -132,8 +140,21 @@ class SessionStore:
 
     def __len__(self) -> int:
         with self._lock:
-            self._expire(time.monotonic())
+            self._expire(time.time())
             return len(self._sessions)
+
+    def step_lock(self, session_id: str) -> asyncio.Lock:
+        """The lock one session's steps take in turn (in this process)."""
+        with self._lock:
+            lock = self._step_locks.get(session_id)
+            if lock is None:
+                lock = self._step_locks[session_id] = asyncio.Lock()
+            return lock
+
+    def commit(self, session: Session, *, path_changed: bool = False) -> None:
+        """Keep what a step or goal changed (in this process: the object itself)."""
+        session.version += 1
+        session.path_version += path_changed
 
     def _bytes(self, sessions: list[Session]) -> int:
         from .state import grid_bytes
@@ -148,7 +169,7 @@ class SessionStore:
 
     def add(self, *, client: str = "", **fields: Any) -> Session:
         with self._lock:
-            self._expire(time.monotonic())
+            self._expire(time.time())
             expiry = f"end one with DELETE /sessions/{{id}} or wait for idle ones to expire " \
                      f"({self.idle_s:g} s)"
             if len(self._sessions) >= self.capacity:
@@ -174,7 +195,7 @@ class SessionStore:
 
     def get(self, session_id: str, *, touch: bool = True) -> Session:
         with self._lock:
-            now = time.monotonic()
+            now = time.time()
             self._expire(now)
             session = self._sessions.get(session_id)
             if session is None:

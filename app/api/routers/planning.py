@@ -7,9 +7,10 @@ from functools import partial
 from typing import Annotated
 
 import anyio
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Depends, Request
 
 from ..body import Parsed, json_body, request_body
+from ..budget import path_process_ready
 from ..errors import BODY_ERRORS
 from ..models import (
     PlanRequest,
@@ -22,6 +23,8 @@ from ..models import (
 from ..service import prepare_step, run_plan, run_simulate, step_cycle
 
 router = APIRouter(tags=["planning"])
+# the path process's first start is awaited before a route's time limit begins
+_PATHS_READY = [Depends(path_process_ready)]
 
 _ERRORS = {**BODY_ERRORS, 503: {"description": "the work took longer than its time limit "
                                                 "(`plan_time_limit_s`, `simulate_time_limit_s`)"}}
@@ -33,7 +36,7 @@ def bounded(request: Request, kind: str, fn, body):
     return state.work.run(state.time_limits[kind], f"{kind}_time_limit_s", fn, state.maps, body)
 
 
-@router.post("/plan", response_model=PlanResponse, responses=_ERRORS,
+@router.post("/plan", response_model=PlanResponse, responses=_ERRORS, dependencies=_PATHS_READY,
              openapi_extra=request_body(PlanRequest),
              summary="Global path (A* / Dijkstra on the inflated grid, smoothed)")
 def plan(request: Request, body: Annotated[Parsed, json_body(PlanRequest)]) -> dict:
@@ -45,6 +48,7 @@ def plan(request: Request, body: Annotated[Parsed, json_body(PlanRequest)]) -> d
 
 
 @router.post("/step", response_model=StepResponse, response_model_exclude_none=False,
+             dependencies=_PATHS_READY,
              responses=_ERRORS, openapi_extra=request_body(StepRequest),
              summary="One planning cycle: the command and why")
 async def step(request: Request, body: Annotated[Parsed, json_body(StepRequest)]) -> dict:

@@ -6,9 +6,10 @@ from functools import partial
 from typing import Annotated
 
 import anyio
-from fastapi import APIRouter, Path, Request, Response
+from fastapi import APIRouter, Depends, Path, Request, Response
 
 from ..body import Parsed, json_body, request_body
+from ..budget import path_process_ready
 from ..errors import BODY_ERRORS
 from ..models import (
     SessionCreate,
@@ -19,7 +20,9 @@ from ..models import (
 )
 from ..service import REPLAN, create_session, session_goal, session_replan, session_step
 
-router = APIRouter(prefix="/sessions", tags=["sessions"])
+# the path process's first start is awaited before a route's time limit begins
+router = APIRouter(prefix="/sessions", tags=["sessions"],
+                   dependencies=[Depends(path_process_ready)])
 
 SessionId = Annotated[str, Path(min_length=1, max_length=100, description="from POST /sessions")]
 _ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or too much session memory, "
@@ -76,8 +79,8 @@ async def step(request: Request, session_id: SessionId,
     # another thread, and the cycle then runs with it. One step of a session at a time.
     state = request.app.state
     body = parsed.body
-    session = state.sessions.get(session_id, touch=False)
-    async with session.steps_in_order:
+    state.sessions.get(session_id, touch=False)  # 404 before anything else
+    async with state.sessions.step_lock(session_id):
         out = await anyio.to_thread.run_sync(
             partial(session_step, state.sessions, session_id, body, replan_later=True),
             limiter=state.step_limiter)
