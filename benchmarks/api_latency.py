@@ -62,19 +62,28 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def start_server(workers: int, options: dict | None = None) -> tuple[subprocess.Popen, str]:
+def start_server(workers: int, options: dict | None = None,
+                 store: str | None = None) -> tuple[subprocess.Popen, str]:
     """uvicorn in a child process; returns (process, base URL) once /health answers.
-    ``options``: create_app keyword arguments (then with an in-memory map store)."""
+    ``options``: create_app keyword arguments; ``store``: ``folder`` (a new temporary
+    folder) or ``redis://...``, the shared map and session store (else in-memory)."""
     port = free_port()
     repo = Path(__file__).resolve().parents[1]
-    factory = "app.api.main:create_app_from_env" if options else "app.api:create_app"
+    factory = ("app.api.main:create_app_from_env" if options or store
+               else "app.api:create_app")
     command = [sys.executable, "-m", "uvicorn", factory, "--factory",
                "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning",
                "--workers", str(workers)]
     pythonpath = os.pathsep.join(filter(None, [str(repo), os.environ.get("PYTHONPATH")]))
     env = {**os.environ, "PYTHONPATH": pythonpath}
-    if options:
-        env.update(MCDWA_APP_OPTIONS=json.dumps(options), MCDWA_STORE="memory")
+    if options or store:
+        env.update(MCDWA_APP_OPTIONS=json.dumps(options or {}), MCDWA_STORE="memory")
+    if store == "folder":
+        import tempfile
+
+        env.update(MCDWA_STORE="", MCDWA_DATA_DIR=tempfile.mkdtemp(prefix="mcdwa-bench-"))
+    elif store:
+        env.update(MCDWA_STORE=store)
     process = subprocess.Popen(command, cwd=repo, env=env)
     url = f"http://127.0.0.1:{port}"
     deadline = time.perf_counter() + 30
@@ -238,6 +247,9 @@ def main() -> None:
     parser.add_argument("--requests", type=int, default=500)
     parser.add_argument("--clients", type=int, default=4)
     parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    parser.add_argument("--store", default=None, metavar="folder|redis://...",
+                        help="the shared map and session store of the started server (with "
+                        "--workers 2 every connection reaches every session)")
     parser.add_argument("--replan-side", type=int, default=0, metavar="CELLS",
                         help="only measure session steps while another session re-plans on a "
                         "CELLS x CELLS map (1600 or 2000; issue 22)")
@@ -247,7 +259,8 @@ def main() -> None:
     if args.replan_side:
         # a time limit a busy machine cannot break: the figure is the other client's steps
         process, url = ((None, args.url.rstrip("/")) if args.url else
-                        start_server(args.workers, {"plan_time_limit_s": 300.0}))
+                        start_server(args.workers, {"plan_time_limit_s": 300.0},
+                                     store=args.store))
         load_before = os.getloadavg()[0]
         try:
             got = replan_isolation(url, args.replan_side, args.seconds)
@@ -269,7 +282,7 @@ def main() -> None:
     if args.url:
         url = args.url.rstrip("/")
     else:
-        process, url = start_server(args.workers)
+        process, url = start_server(args.workers, store=args.store)
     try:
         with httpx.Client(base_url=url, timeout=30) as client:
             info = client.get(f"/maps/{MAP_ID}").json()
@@ -306,7 +319,7 @@ def main() -> None:
 
     print(f"POST /step  map {MAP_ID}, mc-dwa, K = {decision['candidate_count']}, N = 20, "
           f"path polyline of {len(body['path'])} points sent, no candidate dump; server {url}, "
-          f"{args.workers if not args.url else '?'} worker(s)")
+          f"{args.workers if not args.url else '?'} worker(s), store {args.store or 'memory'}")
     print(f"  sequential, 1 keep-alive client, {args.requests} requests: "
           f"median {np.median(latencies):.2f} ms, p99 {np.percentile(latencies, 99):.2f} ms "
           f"(target median <= 10 ms)")

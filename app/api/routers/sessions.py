@@ -28,6 +28,9 @@ SessionId = Annotated[str, Path(min_length=1, max_length=100, description="from 
 _ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or too much session memory, "
                                                "or the work took longer than "
                                                "`plan_time_limit_s`"}}
+_STEP_ERRORS = {**_ERRORS, 409: {"description": "the session changed while this request ran "
+                                                "(another step or goal of it at the same "
+                                                "time, on another connection)"}}
 _CREATE_ERRORS = {**_ERRORS, 429: {"description": "this client address holds its quota of "
                                                   "sessions (`sessions_per_client`)"}}
 
@@ -65,7 +68,7 @@ def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -
 
 
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
-             responses=_ERRORS, openapi_extra=request_body(SessionStepRequest),
+             responses=_STEP_ERRORS, openapi_extra=request_body(SessionStepRequest),
              summary="One planning cycle of a session")
 async def step(request: Request, session_id: SessionId,
                parsed: Annotated[Parsed, json_body(SessionStepRequest)]) -> dict:
@@ -94,7 +97,7 @@ async def step(request: Request, session_id: SessionId,
 
 
 @router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
-             responses=_ERRORS, openapi_extra=request_body(SessionGoal),
+             responses=_STEP_ERRORS, openapi_extra=request_body(SessionGoal),
              summary="A new goal: re-plan from the last reported position")
 def goal(request: Request, session_id: SessionId,
          parsed: Annotated[Parsed, json_body(SessionGoal)]) -> dict:
@@ -104,14 +107,16 @@ def goal(request: Request, session_id: SessionId,
 
 
 @router.get("/{session_id}", response_model=SessionInfo, operation_id="session_info",
-            responses={404: BODY_ERRORS[404]},
+            responses={404: BODY_ERRORS[404], 503: {"description": "the shared store cannot be "
+                                                              "reached"}},
             summary="A session's path, history, obstacle tracks and metrics")
 def get(request: Request, session_id: SessionId) -> dict:
     return request.app.state.sessions.get(session_id, touch=False).info()
 
 
 @router.delete("/{session_id}", status_code=204, operation_id="session_end",
-               responses={404: BODY_ERRORS[404]},
+               responses={404: BODY_ERRORS[404], 503: {"description": "the shared store cannot "
+                                                                 "be reached"}},
                summary="End a session")
 def end(request: Request, session_id: SessionId) -> Response:
     request.app.state.sessions.delete(session_id)
