@@ -7,7 +7,8 @@ routing). :class:`SharedSessionStore` keeps each session in the map store's back
   and a sorted set of ids by last use; a step's write is a compare-and-set on the version
   (a Lua script), so two workers never both apply a step to one version;
 * a folder (:class:`FolderSessions`, in the map folder): ``<id>.json`` and
-  ``<id>.path`` per session, read-check-written under an exclusive ``flock``.
+  ``<id>.path`` per session, the record read under a shared ``flock`` and
+  compare-and-set in place under an exclusive one.
 
 A session's record (planner name or preset and parameters, map id, goal, corridor,
 history, obstacle tracks, counters) is a few kB, written on every step; its path
@@ -277,27 +278,28 @@ class RedisSessions:
 
 
 class FolderSessions:
-    """Sessions as files in a folder (``<data dir>/maps/sessions``), for every process on the
-    machine; each read-check-write holds an exclusive ``flock`` on ``.lock``."""
+    """Sessions as files in a folder (``<data dir>/maps/sessions``), for every process on
+    the machine: ``<id>.json`` is read under a shared ``flock`` of itself and
+    compare-and-set in place under an exclusive one (no temporary file per step);
+    ``<id>.path`` is replaced atomically when the path changes."""
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        self._thread_lock = threading.Lock()
 
+    @staticmethod
     @contextlib.contextmanager
-    def _locked(self) -> Any:
-        with self._thread_lock, open(self.root / ".lock", "a+b") as handle:
-            try:
-                import fcntl
-            except ImportError:  # no flock (Windows): this process's lock only
-                yield
-                return
-            fcntl.flock(handle, fcntl.LOCK_EX)
-            try:
-                yield
-            finally:
-                fcntl.flock(handle, fcntl.LOCK_UN)
+    def _flocked(handle: Any, exclusive: bool) -> Any:
+        try:
+            import fcntl
+        except ImportError:  # no flock (Windows): unguarded between processes
+            yield
+            return
+        fcntl.flock(handle, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
     def _file(self, session_id: str, suffix: str) -> Path:
         if _SESSION_ID.fullmatch(session_id) is None:
@@ -316,15 +318,17 @@ class FolderSessions:
 
     def _read(self, session_id: str) -> dict | None:
         try:
-            return json.loads(self._file(session_id, ".json").read_bytes())
+            with open(self._file(session_id, ".json"), "rb") as handle, \
+                    self._flocked(handle, False):
+                data = handle.read()
         except FileNotFoundError:
             return None
+        return json.loads(data) if data else None
 
     def create(self, session_id: str, rec: bytes, path: bytes, client: str, now: float) -> None:
-        with self._locked():
-            self._write(self._file(session_id, ".path"), path)
-            self._write(self._file(session_id, ".json"), json.dumps(
-                {"v": 0, "client": client, "touched": now, "rec": rec.decode()}).encode())
+        self._write(self._file(session_id, ".path"), path)
+        self._write(self._file(session_id, ".json"), json.dumps(
+            {"v": 0, "client": client, "touched": now, "rec": rec.decode()}).encode())
 
     def load(self, session_id: str) -> tuple[int, bytes] | None:
         entry = self._read(session_id)
@@ -338,20 +342,26 @@ class FolderSessions:
 
     def save(self, session_id: str, version: int, rec: bytes, path: bytes | None,
              now: float) -> bool:
-        with self._locked():
-            entry = self._read(session_id)
+        try:
+            handle = open(self._file(session_id, ".json"), "r+b")
+        except FileNotFoundError:
+            return False
+        with handle, self._flocked(handle, True):
+            data = handle.read()
+            entry = json.loads(data) if data else None
             if entry is None or entry["v"] != version:
                 return False
             if path is not None:
                 self._write(self._file(session_id, ".path"), path)
             entry.update(v=version + 1, touched=now, rec=rec.decode())
-            self._write(self._file(session_id, ".json"), json.dumps(entry).encode())
+            handle.seek(0)
+            handle.write(json.dumps(entry).encode())
+            handle.truncate()
             return True
 
     def delete(self, session_id: str) -> None:
-        with self._locked():
-            for suffix in (".json", ".path"):
-                self._file(session_id, suffix).unlink(missing_ok=True)
+        for suffix in (".json", ".path"):
+            self._file(session_id, suffix).unlink(missing_ok=True)
 
     def _entries(self) -> list[tuple[str, dict]]:
         out = []
