@@ -868,3 +868,25 @@ def test_with_two_workers_every_connection_reaches_the_session(backend, tmp_path
         if redis_process is not None:
             redis_process.terminate()
             redis_process.wait(timeout=10)
+
+
+def test_a_parse_task_is_timed_from_its_start_not_from_its_queue():
+    """Two bodies of 1 s each under a 1.6 s limit: the second waits for the first in this
+    process (not in the child's queue), so neither is cut off and the child is not killed
+    (which would also have cancelled the first)."""
+    import asyncio
+
+    from app.api.budget import ParsePool
+
+    pool = ParsePool(time_limit_s=1.6)
+
+    async def both():
+        await pool.ready()
+        return await asyncio.gather(pool.run(time.sleep, 1.0), pool.run(time.sleep, 1.0),
+                                    return_exceptions=True)
+
+    try:
+        assert asyncio.run(both()) == [None, None]
+        assert pool.restarts == 0
+    finally:
+        pool.shutdown()

@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import threading
 from collections.abc import Callable
+from concurrent.futures import CancelledError as FutureCancelled
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
@@ -98,6 +99,7 @@ class ParsePool:
         self._pool: ProcessPoolExecutor | None = None
         self._started: Future | None = None  # the new child's first task, after a restart
         self._lock = threading.Lock()
+        self._async_slot: tuple[Any, asyncio.Semaphore] | None = None
         self.restarts = 0
 
     @property
@@ -173,14 +175,31 @@ class ParsePool:
         """``fn(*args)`` in the child, awaited (the event loop stays free)."""
         limit = self.time_limit_s if seconds is None else float(seconds)
         await self.ready()
-        pool, future = self._submit(fn, args)
-        try:
-            return await asyncio.wait_for(asyncio.wrap_future(future), limit)
-        except BrokenProcessPool:  # the child died during this task or before it
-            self._replace(pool)
-            raise self._unavailable() from None
+        loop = asyncio.get_running_loop()
+        if self._async_slot is None or self._async_slot[0] is not loop:
+            self._async_slot = (loop, asyncio.Semaphore(1))
+        slot = self._async_slot[1]
+        try:  # one task in the child at a time: the limit times the task, not its queue
+            await asyncio.wait_for(slot.acquire(), limit)
         except TimeoutError:
-            raise self._timed_out(pool, limit) from None
+            raise self._busy(limit) from None
+        try:
+            pool, future = self._submit(fn, args)
+            try:
+                return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(future)),
+                                              limit)
+            except asyncio.CancelledError:
+                if not future.cancelled():
+                    raise  # this request was cancelled (the client went away)
+                self._replace(pool)  # a restart cancelled the task
+                raise self._unavailable() from None
+            except BrokenProcessPool:  # the child died during this task or before it
+                self._replace(pool)
+                raise self._unavailable() from None
+            except TimeoutError:
+                raise self._timed_out(pool, limit) from None
+        finally:
+            slot.release()
 
     def call(self, fn: Callable[..., T], *args: Any, seconds: float | None = None) -> T:
         """``fn(*args)`` in the child, waited for in this thread."""
@@ -188,11 +207,16 @@ class ParsePool:
         pool, future = self._submit(fn, args)
         try:
             return future.result(timeout=limit)
-        except BrokenProcessPool:
+        except (BrokenProcessPool, FutureCancelled):  # died, or cancelled by a restart
             self._replace(pool)
             raise self._unavailable() from None
         except FutureTimeout:
             raise self._timed_out(pool, limit) from None
+
+    def _busy(self, limit: float) -> ApiError:
+        return ApiError(503, self.loc, f"{self.purpose} was busy with other requests for the "
+                                       f"whole limit of {limit:g} s ({self.limit_name})",
+                        "time_limit", headers={"Retry-After": "5"})
 
     def _unavailable(self) -> ApiError:
         return ApiError(503, [], f"{self.purpose} is restarting; retry in a moment",
