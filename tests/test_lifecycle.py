@@ -208,3 +208,23 @@ def test_dwb_preset_has_oscillation_and_its_rejections_are_named(open_grid):
     assert np.all(decision.rejected_by[left] == "oscillation")
     assert decision.command[1] <= 0
     assert decision.to_dict()["rejected_counts"]["oscillation"] == int(left.sum())
+
+
+def test_term_memory_round_trips_through_json(open_grid):
+    """A REST session in a shared store carries its terms' memory between workers."""
+    import json
+
+    planner = make_planner("dwb")
+    first = planner.controller()
+    osc = first.terms["oscillation"]
+    prepare_at(osc, yaw=0.05)
+    osc.debrief(executed(0.0, 0.5))
+    osc.debrief(executed(0.0, -0.5))
+    saved = json.loads(json.dumps(first.state()))
+    assert set(saved) == {"oscillation"}  # stateless terms keep nothing
+    second = planner.controller()
+    second.restore(saved)
+    probe = candidates((0.0, 0.3), (0.0, -0.3))
+    np.testing.assert_array_equal(second.terms["oscillation"].margin(probe, None),
+                                  osc.margin(probe, None))
+    assert second.terms["oscillation"].margin(probe, None)[0] < 0

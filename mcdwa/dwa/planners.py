@@ -245,6 +245,16 @@ class Controller:
         for term in self.terms.values():
             term.reset()
 
+    def state(self) -> dict[str, dict[str, Any]]:
+        """Every term's memory as JSON-able data, term key -> state (empty ones left out)."""
+        return {key: state for key, term in self.terms.items() if (state := term.state())}
+
+    def restore(self, states: Mapping[str, Mapping[str, Any]]) -> None:
+        """Take back :meth:`state` (keys of terms this planner does not use are ignored)."""
+        for key, state in states.items():
+            if key in self.terms:
+                self.terms[key].restore(state)
+
     def debrief(self, decision: Decision) -> None:
         """Tell every term the decision that was executed (DWB's debrief)."""
         for term in self.terms.values():

@@ -129,6 +129,14 @@ class BaseTerm:
     def reset(self) -> None:
         """Forget what earlier cycles taught (default: nothing)."""
 
+    def state(self) -> dict[str, Any]:
+        """What earlier cycles taught, as JSON-able data (a REST session kept in a shared
+        store carries it between worker processes; default: nothing)."""
+        return {}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Take back what :meth:`state` gave (default: nothing to take)."""
+
 
 class FunctionTerm(BaseTerm):
     """A one-function term ``(rollouts, ctx) -> (K,)``: stateless, ``ctx.options`` its own."""

@@ -287,6 +287,16 @@ class _Trend:
     def flipped(self) -> bool:
         return self.positive_only or self.negative_only
 
+    def to_list(self) -> list:
+        return [self.sign, self.positive_only, self.negative_only]
+
+    @classmethod
+    def from_list(cls, values: list) -> _Trend:
+        trend = cls()
+        trend.sign, trend.positive_only, trend.negative_only = int(values[0]), \
+            bool(values[1]), bool(values[2])
+        return trend
+
     def margin(self, velocity: np.ndarray) -> np.ndarray:
         """>= 0 where ``velocity`` (K,) keeps the allowed sign (0 is always allowed)."""
         if self.positive_only:
@@ -319,6 +329,17 @@ class Oscillation(BaseTerm):
 
     def reset(self) -> None:
         self._v, self._yaw_rate = _Trend(), _Trend()
+
+    def state(self) -> dict:
+        return {"v": self._v.to_list(), "yaw_rate": self._yaw_rate.to_list(),
+                "anchor": self._anchor.tolist(), "since_anchor": self._since_anchor}
+
+    def restore(self, state) -> None:
+        if state:
+            self._v, self._yaw_rate = (_Trend.from_list(state["v"]),
+                                       _Trend.from_list(state["yaw_rate"]))
+            self._anchor = np.asarray(state["anchor"], dtype=float)
+            self._since_anchor = float(state["since_anchor"])
 
     def prepare(self, cycle: Cycle) -> None:
         self._pose, self._dt = np.array(cycle.state[:3], dtype=float), cycle.params.dt

@@ -9,22 +9,25 @@ from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from mcdwa.maps.formats import load_nav2_upload
-from mcdwa.maps.grid import GridMap, MapError
+from mcdwa.maps.grid import GridMap
 
-from ..body import Parsed, read_json_body
+from .. import limits
+from ..body import Parsed, parse_upload, read_json_body
 from ..errors import BODY_ERRORS, ApiError
 from ..models import InlineMap, MapInfo, MapList
-from ..service import built_grid, check_map_points, map_info
+from ..service import built_grid, map_info
 from ..state import UnknownMapError, content_id
 
 router = APIRouter(prefix="/maps", tags=["maps"])
 
+_UNAVAILABLE = {503: {"description": "the map store cannot be reached (`store_unavailable`), "
+                                     "or the parse process is restarting or took longer than "
+                                     "`parse_time_limit_s`; with `Retry-After`"}}
 _NOT_FOUND = {404: {**BODY_ERRORS[404], "description": "unknown map id"},
-              422: BODY_ERRORS[422]}
+              422: BODY_ERRORS[422], **_UNAVAILABLE}
 
 
-@router.get("", response_model=MapList, responses={422: BODY_ERRORS[422]},
+@router.get("", response_model=MapList, responses={422: BODY_ERRORS[422], **_UNAVAILABLE},
             summary="Registered maps (metadata), a page at a time: bundled maps first")
 def list_maps(request: Request,
               limit: Annotated[int, Query(ge=1, le=1000, description="maps per page")] = 100,
@@ -77,7 +80,7 @@ _UPLOAD = {"required": True, "content": {
 
 @router.post("", response_model=MapInfo, status_code=201, responses={
     200: {"description": "already registered (same content, same id)", "model": MapInfo},
-    **{k: v for k, v in BODY_ERRORS.items() if k != 404}},
+    **{k: v for k, v in BODY_ERRORS.items() if k != 404}, **_UNAVAILABLE},
     openapi_extra={"requestBody": _UPLOAD},
     summary="Register a map (inline JSON, or a Nav2 YAML + image upload); its content id")
 async def register_map(request: Request, response: Response) -> MapInfo:
@@ -121,16 +124,13 @@ async def _nav2_upload(request: Request) -> GridMap:
                                                     + ": send `yaml` (the map YAML) and "
                                                     "`image` (its PGM, PNG or BMP file)",
                                "missing")
-    try:
-        text = parts["yaml"][1].decode("utf-8")
-    except UnicodeDecodeError:
-        raise ApiError(422, ["body", "yaml"], "the map YAML is not UTF-8 text",
-                       "invalid_yaml") from None
+    if len(parts["yaml"][1]) > limits.MAX_YAML_BYTES:
+        raise ApiError(422, ["body", "yaml"], f"the map YAML has {len(parts['yaml'][1])} bytes, "
+                                              f"more than the limit of {limits.MAX_YAML_BYTES} "
+                                              "(max_yaml_bytes)", "limit_exceeded")
     label = PurePath(parts["yaml"][0] or "upload.yaml").stem[:100] or "upload"
-    try:
-        grid = await run_in_threadpool(load_nav2_upload, text, parts["image"][1], name=label)
-    except MapError as exc:
-        where = "image" if "cannot load the image" in str(exc) else "yaml"
-        raise ApiError(422, ["body", where], str(exc), "map_error") from None
-    check_map_points(grid, ["body", "yaml"])
-    return grid
+    parsed = await request.app.state.parse.run(parse_upload, parts["yaml"][1], parts["image"][1],
+                                               label)
+    if parsed[0] == "error":
+        raise ApiError(*parsed[1:])
+    return built_grid(parsed[2], None)

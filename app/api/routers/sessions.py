@@ -6,9 +6,10 @@ from functools import partial
 from typing import Annotated
 
 import anyio
-from fastapi import APIRouter, Path, Request, Response
+from fastapi import APIRouter, Depends, Path, Request, Response
 
 from ..body import Parsed, json_body, request_body
+from ..budget import path_process_ready
 from ..errors import BODY_ERRORS
 from ..models import (
     SessionCreate,
@@ -17,14 +18,21 @@ from ..models import (
     SessionStepRequest,
     SessionStepResponse,
 )
-from ..service import create_session, session_goal, session_step
-from .planning import with_robot
+from ..service import REPLAN, create_session, session_goal, session_replan, session_step
 
-router = APIRouter(prefix="/sessions", tags=["sessions"])
+# the path process's first start is awaited before a route's time limit begins
+router = APIRouter(prefix="/sessions", tags=["sessions"],
+                   dependencies=[Depends(path_process_ready)])
 
 SessionId = Annotated[str, Path(min_length=1, max_length=100, description="from POST /sessions")]
-_ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or the work took longer "
-                                               "than `plan_time_limit_s`"}}
+_ERRORS = {**BODY_ERRORS, 503: {"description": "too many sessions, or too much session memory, "
+                                               "or the work took longer than "
+                                               "`plan_time_limit_s`"}}
+_STEP_ERRORS = {**_ERRORS, 409: {"description": "the session changed while this request ran "
+                                                "(another step or goal of it at the same "
+                                                "time, on another connection)"}}
+_CREATE_ERRORS = {**_ERRORS, 429: {"description": "this client address holds its quota of "
+                                                  "sessions (`sessions_per_client`)"}}
 
 
 def _bounded(request: Request, fn, *args):
@@ -47,51 +55,69 @@ _LINKS = {
 
 
 @router.post("", response_model=SessionInfo, status_code=201,
-             responses={**_ERRORS, 201: {"description": "the session", "links": _LINKS}},
+             responses={**_CREATE_ERRORS, 201: {"description": "the session", "links": _LINKS}},
              openapi_extra=request_body(SessionCreate),
              summary="Start a session: plan the global path once")
 def start(request: Request, body: Annotated[Parsed, json_body(SessionCreate)]) -> dict:
     """Answers with the session id and the planned path (polyline vertices). The server
     keeps the path, the command history and the obstacle tracks."""
     state = request.app.state
-    return _bounded(request, with_robot(request, create_session), state.maps, state.sessions,
-                    body)
+    client = request.client.host if request.client is not None else ""
+    return _bounded(request, partial(create_session, client=client, paths=state.paths,
+                                     default_robot=state.default_robot),
+                    state.maps, state.sessions, body)
 
 
 @router.post("/{session_id}/step", response_model=SessionStepResponse, operation_id="session_step",
-             responses=_ERRORS,
+             responses=_STEP_ERRORS, openapi_extra=request_body(SessionStepRequest),
              summary="One planning cycle of a session")
-async def step(request: Request, session_id: SessionId, body: SessionStepRequest) -> dict:
+async def step(request: Request, session_id: SessionId,
+               parsed: Annotated[Parsed, json_body(SessionStepRequest)]) -> dict:
     """The Decision for `state`, against the session's path, history and obstacles; the
     path is re-planned from the state only when the state is farther than `corridor` from
     it (`replanned`)."""
     # The cycle runs in a worker thread, as a plain `def` route's would, but on the
     # app's own limiter (`step_threads`, default 1): concurrent CPU-bound cycles in more
-    # threads only contend for the GIL. Only a re-plan takes the hop to the work pool,
-    # for its time limit.
+    # threads only contend for the GIL. A re-plan never holds that thread: the cycle
+    # answers REPLAN, the path is planned in the path process (its time limit) from
+    # another thread, and the cycle then runs with it. One step of a session at a time.
     state = request.app.state
-    return await anyio.to_thread.run_sync(
-        partial(session_step, state.sessions, session_id, body,
-                bounded=lambda fn, *args: _bounded(request, fn, *args)),
-        limiter=state.step_limiter)
+    body = parsed.body
+    state.sessions.get(session_id, touch=False)  # 404 before anything else
+    async with state.sessions.step_lock(session_id):
+        out = await anyio.to_thread.run_sync(
+            partial(session_step, state.sessions, session_id, body, replan_later=True),
+            limiter=state.step_limiter)
+        if out is REPLAN:
+            planned = await anyio.to_thread.run_sync(
+                partial(session_replan, state.sessions, session_id, body, paths=state.paths))
+            out = await anyio.to_thread.run_sync(
+                partial(session_step, state.sessions, session_id, body, planned=planned),
+                limiter=state.step_limiter)
+    return out
 
 
 @router.post("/{session_id}/goal", response_model=SessionInfo, operation_id="session_goal",
-             responses=_ERRORS,
+             responses=_STEP_ERRORS, openapi_extra=request_body(SessionGoal),
              summary="A new goal: re-plan from the last reported position")
-def goal(request: Request, session_id: SessionId, body: SessionGoal) -> dict:
-    return _bounded(request, session_goal, request.app.state.sessions, session_id, body)
+def goal(request: Request, session_id: SessionId,
+         parsed: Annotated[Parsed, json_body(SessionGoal)]) -> dict:
+    state = request.app.state
+    return _bounded(request, partial(session_goal, paths=state.paths), state.sessions,
+                    session_id, parsed.body)
 
 
 @router.get("/{session_id}", response_model=SessionInfo, operation_id="session_info",
-            responses={404: BODY_ERRORS[404]},
+            responses={404: BODY_ERRORS[404], 503: {"description": "the shared store cannot be "
+                                                              "reached"}},
             summary="A session's path, history, obstacle tracks and metrics")
 def get(request: Request, session_id: SessionId) -> dict:
-    return request.app.state.sessions.get(session_id).info()
+    return request.app.state.sessions.get(session_id, touch=False).info()
 
 
 @router.delete("/{session_id}", status_code=204, operation_id="session_end",
-               responses={404: BODY_ERRORS[404]},
+               responses={404: BODY_ERRORS[404], 503: {"description": "the shared store cannot "
+                                                                 "be reached"}},
                summary="End a session")
 def end(request: Request, session_id: SessionId) -> Response:
     request.app.state.sessions.delete(session_id)
