@@ -29,7 +29,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     serve_all(allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host),
               host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
               map_name=args.map, planner_name=args.planner,
-              overrides=core_cli.parse_overrides(args.set))
+              overrides=core_cli.parse_overrides(args.set), scenario=args.scenario,
+              presenter_token=args.presenter_token, grace_s=args.grace,
+              max_sandboxes=args.max_sandboxes)
     return 0
 
 
@@ -71,6 +73,16 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="start-up parameter or term-weight override, repeatable")
     serve.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
+    serve.add_argument("--scenario", default=None, metavar="FILE",
+                       help="scenario file (saved from the playground) to open the shared "
+                       "simulation on")
+    serve.add_argument("--presenter-token", default=None, metavar="TOKEN",
+                       help="token that unlocks the shared simulation (default: a new "
+                       "random one, printed)")
+    serve.add_argument("--grace", type=float, default=None, metavar="S",
+                       help="seconds a sandbox outlives its closed tab (default 30)")
+    serve.add_argument("--max-sandboxes", type=int, default=None, metavar="N",
+                       help="sandboxes open at once (default 40)")
     serve.set_defaults(handler=cmd_serve)
     return parser
 

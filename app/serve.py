@@ -18,7 +18,9 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
               map_name: str = "moving_00", planner_name: str = "mc-dwa",
               overrides: dict[str, Any] | None = None,
               stop_event: threading.Event | None = None,
-              allowed_hosts: list[str] | None = None) -> None:
+              allowed_hosts: list[str] | None = None, scenario: str | None = None,
+              presenter_token: str | None = None, grace_s: float | None = None,
+              max_sandboxes: int | None = None) -> None:
     """Start the viewer and the API, print both URLs, block until Ctrl-C (or ``stop_event``).
 
     Parameters
@@ -38,6 +40,12 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
         Set it to shut both servers down (tests).
     allowed_hosts : list of str, optional
         Host headers the API serves (``create_app(allowed_hosts=...)``); None: no check.
+    scenario : str, optional
+        A scenario file (``mcdwa-scenario.json``) the shared simulation opens on.
+    presenter_token : str, optional
+        The token that unlocks the shared simulation (default: a new random one, printed).
+    grace_s, max_sandboxes : optional
+        How long a sandbox outlives its browser (s), and how many may be open.
     """
     import uvicorn
 
@@ -46,7 +54,8 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
 
     from app.api import create_app
     from app.viewer import Playground
-    from app.viewer.viewer import Viewer
+    from app.viewer.classroom import GRACE_S, MAX_SANDBOXES, Classroom
+    from app.viewer.scenario import apply_scenario, parse_scenario
 
     display_host = "localhost" if host in ("0.0.0.0", "127.0.0.1") else host
     viewer_url = f"http://{display_host}:{viewer_port}"
@@ -56,13 +65,24 @@ def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int
     playground = Playground(map_name, planner_name, overrides=overrides,
                             map_registrar=app.state.maps.add)
     holder["playground"] = playground
-    viewer = Viewer(playground, host=host, port=viewer_port)
+    if scenario is not None:
+        from pathlib import Path
+
+        try:
+            text = Path(scenario).read_bytes()
+        except OSError as error:
+            raise ValueError(f"--scenario {scenario}: {error.strerror}") from None
+        apply_scenario(playground, parse_scenario(text, f"--scenario {scenario}"))
+    viewer = Classroom(playground, host=host, port=viewer_port, presenter_token=presenter_token,
+                       grace_s=GRACE_S if grace_s is None else grace_s,
+                       max_sandboxes=MAX_SANDBOXES if max_sandboxes is None else max_sandboxes)
     server = uvicorn.Server(uvicorn.Config(app, host=host, port=api_port, log_level="warning"))
     api_thread = threading.Thread(target=server.run, name="mcdwa-api", daemon=True)
     api_thread.start()
     api_url = f"http://{display_host}:{api_port}"
-    print(f"mcdwa playground: {viewer.url}\nmcdwa REST API:   {api_url}  (docs: {api_url}/docs)",
-          flush=True)
+    print(f"mcdwa playground: {viewer.url}\nmcdwa REST API:   {api_url}  (docs: {api_url}/docs)\n"
+          f"presenter token:  {viewer.presenter_token}  (Run → Class → Presenter, to drive "
+          "the shared simulation)", flush=True)
     stop_event = stop_event or threading.Event()
     try:
         while not stop_event.is_set() and api_thread.is_alive():

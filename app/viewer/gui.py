@@ -96,7 +96,7 @@ class Gui:
         self.viewer = viewer
         self.pg = viewer.playground
         self.settings = viewer.settings
-        gui = viewer.server.gui
+        gui = viewer.gui_api
         self.gui = gui
         self._syncing = False
         self._drawing: set[int] = set()  # ids of controls the draw thread is setting
@@ -107,11 +107,14 @@ class Gui:
         self.weight_folders: list[Any] = []
         self.plots: dict[str, Any] = {}
         self._plotted: tuple = ()
+        self._followed_pg: tuple | None = None
         self.message = gui.add_markdown("", order=0)
         self.tab_group = gui.add_tab_group(order=1)
         self.tabs = {name: self.tab_group.add_tab(name) for name in TABS}
 
         with self.tabs["Run"]:
+            if viewer.classroom is not None:
+                self._build_class()
             with gui.add_folder("Simulation"):
                 self.play = gui.add_button("Play", hint="run / pause the shared simulation")
                 self.cycle_buttons = gui.add_button_group(
@@ -131,10 +134,6 @@ class Gui:
                 self.camera = gui.add_dropdown(
                     "camera", CAMERA_VIEWS, initial_value=self.settings.camera_view,
                     hint="robot / follow robot / top-down follow the robot and keep your zoom")
-                self.sandbox_button = gui.add_button(
-                    "open my own sandbox", visible=viewer.allows_sandboxes,
-                    hint="a private simulation, panel and camera for you alone, on its own "
-                         "port (the shared one goes on for everyone else)")
             with gui.add_folder("Planner"):
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
@@ -286,14 +285,13 @@ class Gui:
 
     def _bind(self) -> None:
         viewer = self.viewer
-        self.play.on_click(lambda _: viewer.set_playing(not viewer.playing))
+        self.play.on_click(lambda _: self._guard(lambda: viewer.set_playing(not viewer.playing)))
         self.cycle_buttons.on_click(lambda e: self._guard(
             viewer.single_step if e.target.value == "Step" else self._on_reset))
-        self.speed.on_update(lambda e: setattr(self.settings, "speed", float(e.target.value)))
+        self.speed.on_update(lambda e: self._user(e, viewer.set_speed, float(e.target.value)))
         self.click_sets.on_update(lambda e: setattr(self.settings, "click_target",
                                                     e.target.value))
-        self.max_steps.on_update(lambda e: self._guard(setattr, self.pg, "max_steps",
-                                                       e.target.value, near="max_steps"))
+        self.max_steps.on_update(lambda e: self._user(e, self._on_max_steps, e.target.value))
         self.planner.on_update(lambda e: self._not_syncing(self._on_planner, e.target.value))
         self.map.on_update(lambda e: self._not_syncing(self._on_map, e.target.value))
         for name, box in self.compare.items():
@@ -316,7 +314,6 @@ class Gui:
         self.explain_buttons.on_click(lambda e: self._guard(
             self._explain, EXPLAIN_ACTIONS[e.target.value]))
         self.plot_quantity.on_update(lambda e: self._guard(self._forget_plots))
-        self.sandbox_button.on_click(lambda e: self._guard(self._on_sandbox, e.client))
         self.vspace_zoom.on_update(lambda e: self._guard(
             setattr, self.settings, "window_zoom", bool(e.target.value)))
         self.vspace_in_scene.on_update(lambda e: self._guard(
@@ -376,8 +373,24 @@ class Gui:
             slot.content = f"<span style='color:#c00'>⚠ {text}</span>" if text else ""
             slot.visible = bool(text)
 
+    def _on_max_steps(self, value: Any) -> None:
+        try:
+            self.viewer.check_drive("change the shared simulation's max_steps")
+            self.pg.max_steps = value
+        except ValueError as error:
+            self._set(self.max_steps, self.pg.max_steps)
+            self.show_error(str(error), near="max_steps")
+        else:
+            self.show_error("", near="max_steps")
+
     def _on_param(self, key: str, value: Any) -> None:
         if self._syncing:
+            return
+        try:
+            self.viewer.check_drive(f"change {key} of the shared simulation")
+        except ValueError as error:
+            self.sync_params()
+            self.show_error(str(error), near=key)
             return
         try:
             self.pg.set_param(key, value)
@@ -389,13 +402,18 @@ class Gui:
         self.viewer.request_redraw()
 
     def _on_reset(self) -> None:
+        self.viewer.check_drive("reset the shared simulation")
         self.settings.frozen_step = None
         self.pg.reset()
+        self.viewer.frame_robot()
 
     def _on_planner(self, name: str) -> None:
-        self.pg.set_planner(name)
-        self.build_weights()
-        self.sync()
+        try:
+            self.viewer.check_drive("change the shared simulation's planner")
+            self.pg.set_planner(name)
+            self.build_weights()
+        finally:
+            self.sync()
 
     def _on_map(self, name: str) -> None:
         try:
@@ -404,11 +422,24 @@ class Gui:
             self.sync()
 
     def _on_compare(self) -> None:
-        self.pg.set_compare([n for n, box in self.compare.items()
-                             if box.value and n != self.pg.planner_name])
+        try:
+            self.viewer.check_drive("change the shared simulation's ghosts")
+            self.pg.set_compare([n for n, box in self.compare.items()
+                                 if box.value and n != self.pg.planner_name])
+        finally:
+            self.sync()
 
     def _on_lesson(self, title: str) -> None:
         viewer, pg = self.viewer, self.pg
+        try:
+            viewer.check_drive("start a lesson on the shared simulation")
+        except ValueError:
+            self._syncing = True
+            try:
+                self.lesson.value = NO_LESSON
+            finally:
+                self._syncing = False
+            raise
         if title == NO_LESSON:
             self.lesson_note.content = "Pick a prepared failure case."
             pg.set_compare(())
@@ -440,6 +471,7 @@ class Gui:
         settings.hide_rejected = bool(self.hide_rejected.value)
 
     def _on_reset_params(self) -> None:
+        self.viewer.check_drive("reset the shared simulation's parameters")
         self.pg.reset_params()
         self.sync_params()
 
@@ -450,6 +482,7 @@ class Gui:
         self.params_note.content = f"Saved `{filename}`."
 
     def _on_load_params(self, upload: Any) -> None:
+        self.viewer.check_drive("load parameters into the shared simulation")
         try:
             name = self.pg.load_preset_yaml(upload.content.decode("utf-8"), upload.name)
         except (ValueError, UnicodeDecodeError) as error:  # PresetError is a ValueError
@@ -465,13 +498,111 @@ class Gui:
         stage = self.settings.explain_stage
         self.settings.explain_stage = 0 if step is None else max(0, min(9, stage + step))
 
-    def _on_sandbox(self, client: Any) -> None:
-        sandbox = self.viewer.open_sandbox()
-        text = f"Open {sandbox.url} in a new tab: your own simulation and camera."
-        if client is not None:  # only the student who asked is told
-            client.add_notification("Your sandbox", text, with_close_button=True)
-        else:
-            self.message.content = text
+    # ---------------------------------------------------------- the class
+    def _build_class(self) -> None:
+        """Run → Class: sandbox, presenter token, scenarios (a classroom's views only)."""
+        gui, classroom = self.gui, self.viewer.classroom
+        sandbox = classroom.in_sandbox(self.viewer)
+        with gui.add_folder("Class"):
+            self.class_note = gui.add_markdown("")
+            self.sandbox_button = gui.add_button(
+                "open my own sandbox", visible=not sandbox,
+                hint="a private simulation, panel and camera for you alone (the shared one "
+                     "goes on for everyone else); one per student")
+            self.close_sandbox_button = gui.add_button(
+                "close my sandbox", visible=sandbox,
+                hint="free your sandbox now and watch the shared screen")
+            with gui.add_folder("Presenter", expand_by_default=False, visible=not sandbox):
+                self.presenter_token = gui.add_text("presenter token", "",
+                                                    hint="the token mcdwa serve printed")
+                self.presenter_button = gui.add_button("unlock the shared simulation")
+                self.push_button = gui.add_button(
+                    "push this scenario to every sandbox", visible=False,
+                    hint="everyone start from here: map, start, goal, planner, parameters")
+            with gui.add_folder("Scenario: share / open", expand_by_default=False):
+                self.share_button = gui.add_button(
+                    "share as a code", hint="a short code others type to open this scenario")
+                self.code_input = gui.add_text("scenario code", "",
+                                               hint="the code someone shared, e.g. K7Q2X")
+                self.code_button = gui.add_button("open the code")
+                self.save_scenario = gui.add_button(
+                    "save scenario file", hint="download map, start, goal, planner and "
+                    "parameters as JSON (mcdwa serve --scenario FILE opens it)")
+                self.load_scenario = gui.add_upload_button("load scenario file",
+                                                           mime_type=".json")
+                self.scenario_note = gui.add_markdown("")
+        self.sandbox_button.on_click(lambda _: self._class_action(
+            classroom.open_sandbox, self.viewer))
+        self.close_sandbox_button.on_click(lambda _: self._class_action(
+            classroom.close_sandbox, self.viewer))
+        self.presenter_button.on_click(lambda _: self._guard(self._on_presenter))
+        self.push_button.on_click(lambda _: self._guard(self._on_push))
+        self.share_button.on_click(lambda _: self._guard(self._on_share))
+        self.code_button.on_click(lambda _: self._guard(self._on_code))
+        self.save_scenario.on_click(lambda e: self._guard(self._on_save_scenario, e.client))
+        self.load_scenario.on_upload(lambda e: self._guard(self._on_load_scenario,
+                                                           e.target.value))
+
+    def _class_action(self, action: Any, *args: Any) -> None:
+        """Open / close a sandbox: this panel is replaced on success, so it is not touched
+        after; a refusal shows here."""
+        try:
+            action(*args)
+        except (ParameterError, ValueError) as error:
+            self.show_error(str(error))
+
+    def sync_class(self) -> None:
+        """The Class folder for who this browser is: watching, presenter or in a sandbox."""
+        classroom = self.viewer.classroom
+        if classroom is None:
+            return
+        sandbox = classroom.in_sandbox(self.viewer)
+        presenter = classroom.is_presenter(self.viewer)
+        self.sandbox_button.visible = not sandbox
+        self.close_sandbox_button.visible = sandbox
+        self.presenter_token.visible = self.presenter_button.visible = not (sandbox
+                                                                            or presenter)
+        self.push_button.visible = presenter
+        self.class_note.content = (
+            "**Your sandbox**: only you see and drive it." if sandbox else
+            "**Presenter**: you drive the shared simulation." if presenter else
+            "**Shared screen, read-only**: the presenter drives it. Open your own sandbox "
+            "to drive a copy.")
+
+    def _on_presenter(self) -> None:
+        self.viewer.classroom.claim_presenter(self.viewer, self.presenter_token.value)
+        self._set(self.presenter_token, "")
+        self.sync_class()
+
+    def _on_push(self) -> None:
+        count = self.viewer.classroom.push_scenario(self.viewer)
+        self.scenario_note.content = f"Pushed to {count} sandbox(es)."
+
+    def _on_share(self) -> None:
+        code = self.viewer.classroom.share_code(self.viewer)
+        self.scenario_note.content = (f"Scenario code **{code}**: others type it in "
+                                      "*scenario code* and press *open the code*.")
+
+    def _on_code(self) -> None:
+        classroom = self.viewer.classroom
+        scenario = classroom.scenario_of_code(self.code_input.value)
+        classroom.load_scenario(self.viewer, scenario)
+        self.scenario_note.content = f"Opened scenario **{self.code_input.value.strip().upper()}**."
+
+    def _on_save_scenario(self, client: Any) -> None:
+        from .scenario import scenario_json, scenario_of
+
+        text = scenario_json(scenario_of(self.pg))
+        if client is not None:
+            client.send_file_download("mcdwa-scenario.json", text.encode("utf-8"))
+        self.scenario_note.content = "Saved `mcdwa-scenario.json`."
+
+    def _on_load_scenario(self, upload: Any) -> None:
+        from .scenario import parse_scenario
+
+        scenario = parse_scenario(upload.content, upload.name)
+        self.viewer.classroom.load_scenario(self.viewer, scenario)
+        self.scenario_note.content = f"Opened `{upload.name}`."
 
     def _forget_plots(self) -> None:
         self._plotted = ()
@@ -507,8 +638,23 @@ class Gui:
             self._syncing = False
         self.sync_params()
 
+    def follow_playground(self) -> None:
+        """Another browser (the presenter) changed the planner, a parameter or the map of
+        the simulation this panel shows: the controls follow."""
+        signature = (self.pg.planner_name, id(self.pg.planner), self.pg.map_name,
+                     self.pg.compare, self.pg.max_steps)
+        if signature == self._followed_pg:
+            return
+        if self._followed_pg is not None and self._followed_pg[0] != signature[0]:
+            self.build_weights()
+        self._followed_pg = signature
+        self.sync()
+        self._set(self.max_steps, self.pg.max_steps)
+        self._set(self.speed, self.viewer.driver.speed)
+
     def update_panels(self, frame: Frame) -> None:
         """Per-frame panel contents: status, history, tables, figure, legend, plots."""
+        self.follow_playground()
         decision, settings = frame.decision, self.settings
         self.status.content = frame.status
         self.play.label = "Pause" if self.viewer.playing else "Play"

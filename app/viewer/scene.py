@@ -133,10 +133,11 @@ def drawn_candidates(count: int, steps: int) -> np.ndarray:
 class SceneLayers:
     """Handles of the scene nodes; each ``draw_*`` replaces or moves one layer."""
 
-    def __init__(self, server: viser.ViserServer, *,
+    def __init__(self, scene: Any, *,
                  on_card_click: Callable[[Any], None] | None = None) -> None:
-        self.server = server
-        self.scene = server.scene
+        """``scene``: the viser scene API drawn into (``server.scene``, or a browser's own
+        ``client.scene``)."""
+        self.scene = scene
         self.on_card_click = on_card_click
         self.card_handle: Any = None
         self.obstacle_handles: list[Any] = []

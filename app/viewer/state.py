@@ -308,6 +308,8 @@ class Playground:
         map id is the map's name.
     max_steps : int
         An episode ends after this many cycles (Table I: 500).
+    history_cycles : int
+        Executed cycles kept whole for the scrub bar (each is a whole Decision).
 
     Attributes
     ----------
@@ -323,8 +325,10 @@ class Playground:
     def __init__(self, map_source: str | Path | GridMap = "moving_00",
                  planner_name: str = "mc-dwa", *, overrides: dict[str, Any] | None = None,
                  map_registrar: Callable[[GridMap], str] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS) -> None:
+                 max_steps: int = DEFAULT_MAX_STEPS,
+                 history_cycles: int = HISTORY_CYCLES) -> None:
         self.lock = threading.RLock()
+        self.history_cycles = int(history_cycles)  # a classroom's sandboxes keep fewer
         self.map_registrar = map_registrar
         self._max_steps = check_max_steps(max_steps)
         self.planner_name = planner_name
@@ -600,7 +604,7 @@ class Playground:
                     obstacles=simulation.obstacle_array(), decision=simulation.decision(),
                     params=simulation.planner.params, goal=simulation.goal,
                     path=simulation.path)
-                self.records.setdefault(key, deque(maxlen=HISTORY_CYCLES)).append(record)
+                self.records.setdefault(key, deque(maxlen=self.history_cycles)).append(record)
                 self.series.setdefault(key, []).append(cycle_series(record, self.grid))
                 simulation.step()
         self.steps += 1

@@ -1,13 +1,12 @@
-"""The viser server of the playground: one shared simulation, drawn for every client.
+"""One view of a playground: its scene layers, panel and camera, drawn for one browser
+(``client``, in a :class:`~app.viewer.classroom.Classroom`) or for every browser (the
+server-wide view, no classroom).
 
-"Open my own sandbox" starts a private :class:`Viewer` (own simulation, panel and
-camera) on the next free port and tells the student who asked where it is.
-
-Two background threads: the *simulation* thread steps the playground at the
-chosen speed (cycles per second = speed / Δt) and never waits for a browser;
-the *draw* thread redraws, at most ``display_hz`` times a second, only the
-latest state. viser culls queued messages for the same scene node, so a slow
-browser receives fewer frames instead of stalling anything.
+Two background threads: the *simulation* thread (:class:`Driver`, one per simulation
+however many views show it) steps the playground at the chosen speed (cycles per second
+= speed / Δt) and never waits for a browser; each view's *draw* thread redraws, at most
+``display_hz`` times a second, only the latest state. viser culls queued messages for
+the same scene node, so a slow browser receives fewer frames instead of stalling anything.
 """
 
 from __future__ import annotations
@@ -50,7 +49,61 @@ from .state import (
 )
 
 DISPLAY_HZ = 20.0
-MAX_SANDBOXES = 8
+
+
+class Driver:
+    """Steps one :class:`Playground` at the chosen speed on its own thread and tells every
+    view of it to redraw: one driver per simulation, however many browsers watch it.
+
+    Attributes
+    ----------
+    playing : bool
+    speed : float, × real time (cycles per second = speed / Δt)
+    views : set of Viewer, the views redrawn after each cycle
+    cycles : int, cycles stepped by this driver (the load benchmark reads it)
+    """
+
+    def __init__(self, playground: Playground, *, threads: bool = True) -> None:
+        self.playground = playground
+        self.playing = False
+        self.speed = 1.0
+        self.views: set[Viewer] = set()
+        self.cycles = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="mcdwa-sim", daemon=True)
+        if threads:
+            self._thread.start()
+
+    def redraw(self) -> None:
+        for view in list(self.views):
+            view.request_redraw()
+
+    def error(self, text: str) -> None:
+        for view in list(self.views):
+            view.gui.show_error(text)
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            if not self.playing:
+                self._stop.wait(0.01)
+                continue
+            began = time.perf_counter()
+            try:
+                moved = self.playground.step()
+            except (ParameterError, ValueError) as error:  # keep the thread alive
+                self.error(str(error))
+                moved = False
+            self.cycles += bool(moved)
+            if not moved or self.playground.finished:
+                self.playing = False
+            self.redraw()
+            period = self.playground.planner.params.dt / max(self.speed, 1e-3)
+            self._stop.wait(max(0.0, period - (time.perf_counter() - began)))  # Ctrl-C: no wait
 
 
 class Viewer:
@@ -67,8 +120,15 @@ class Viewer:
         Start the simulation and draw threads (False: the caller steps and draws,
         as the update benchmark does).
     sandboxes : bool
-        Offer "open my own sandbox": a private simulation on its own viser server
-        (port + 1, + 2, ...), at most :data:`MAX_SANDBOXES`.
+        Offer "open my own sandbox" (in a classroom only).
+    server : viser.ViserServer, optional
+        Draw on this server (a classroom's); None: start one on ``host:port``.
+    client : viser.ClientHandle, optional
+        Draw for this browser only (its ``client.scene``, ``client.gui``, camera).
+    driver : Driver, optional
+        The simulation's driver, shared with the other views of the same playground.
+    classroom : Classroom, optional
+        Who may drive what (the presenter lock), sandboxes, scenario codes.
 
     Attributes
     ----------
@@ -80,22 +140,34 @@ class Viewer:
 
     def __init__(self, playground: Playground, *, host: str = "127.0.0.1", port: int = 8080,
                  display_hz: float = DISPLAY_HZ, threads: bool = True,
-                 sandboxes: bool = True) -> None:
+                 sandboxes: bool = True, server: viser.ViserServer | None = None,
+                 client: Any = None, driver: Driver | None = None,
+                 classroom: Any = None) -> None:
         self.playground = playground
-        self.allows_sandboxes = sandboxes
-        self.sandboxes: list[Viewer] = []
+        self.allows_sandboxes = sandboxes and classroom is not None
         self._threaded = threads
-        with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own URL table
-            self.server = viser.ViserServer(host=host, port=port, label="mcdwa playground",
-                                            verbose=False)
-        self.server.gui.configure_theme(control_width="large", show_share_button=False)
-        self.host, self.port = host, self.server.get_port()
+        self._own_server = server is None
+        if server is None:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own URL table
+                server = viser.ViserServer(host=host, port=port, label="mcdwa playground",
+                                           verbose=False)
+            server.gui.configure_theme(control_width="large", show_share_button=False)
+        self.server = server
+        #: the browser this view draws for (its own scene, panel and camera), or None: the
+        #: server-wide view every browser sees (one simulation for all, no classroom)
+        self.client = client
+        self.classroom = classroom
+        self.scene_api = server.scene if client is None else client.scene
+        self.gui_api = server.gui if client is None else client.gui
+        self._own_driver = driver is None
+        self.driver = driver if driver is not None else Driver(playground, threads=threads)
+        self.host, self.port = host, server.get_port()
         self.display_hz = float(display_hz)
-        self.playing = False
         self.settings = ViewSettings()
+        self.settings.speed = self.driver.speed
         self._camera_view = self.settings.camera_view  # the view the cameras were last moved to
         self._followed: np.ndarray | None = None  # robot (x, y) the cameras last followed
-        self.layers = SceneLayers(self.server, on_card_click=self._on_card_click)
+        self.layers = SceneLayers(self.scene_api, on_card_click=self._on_card_click)
         self._view = np.array([0.0, 1.0, -1.0])  # look-at - position the cameras last had
         #: (card, decision, params, figure axes) of the (v, ω) card last drawn, for its clicks
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
@@ -108,12 +180,36 @@ class Viewer:
         self.frames_drawn = 0
         self.gui = Gui(self)
         self._register_clicks()
-        self._threads = [threading.Thread(target=self._sim_loop, name="mcdwa-sim", daemon=True),
-                         threading.Thread(target=self._draw_loop, name="mcdwa-draw",
+        self._threads = [threading.Thread(target=self._draw_loop, name="mcdwa-draw",
                                           daemon=True)]
         self.draw()
+        self.driver.views.add(self)
         for thread in self._threads if threads else ():
             thread.start()
+
+    @property
+    def playing(self) -> bool:
+        """The simulation this view shows is being stepped (by its :class:`Driver`)."""
+        return self.driver.playing
+
+    @playing.setter
+    def playing(self, value: bool) -> None:
+        self.driver.playing = bool(value)
+
+    def check_drive(self, what: str = "drive the simulation") -> None:
+        """Raise ValueError, saying why, if this browser may not drive what it shows (a
+        classroom's shared simulation, without the presenter token)."""
+        if self.classroom is not None:
+            self.classroom.check_drive(self, what)
+
+    def atomic(self) -> Any:
+        return self.server.atomic() if self.client is None else self.client.atomic()
+
+    def clients(self) -> list[Any]:
+        """The browsers whose cameras this view moves: its own, or every one (server view)."""
+        if self.client is not None:
+            return [self.client]
+        return list(self.server.get_clients().values())
 
     @property
     def url(self) -> str:
@@ -122,13 +218,19 @@ class Viewer:
 
     # ------------------------------------------------------------- control
     def set_playing(self, playing: bool) -> None:
+        self.check_drive("play or pause the shared simulation")
         self.playing = bool(playing) and not self.playground.finished
         if self.playing:
             self.settings.frozen_step = None
             self.settings.explain_stage = 0
         self.request_redraw()
 
+    def set_speed(self, speed: float) -> None:
+        self.check_drive("change the shared simulation's speed")
+        self.settings.speed = self.driver.speed = float(speed)
+
     def single_step(self) -> None:
+        self.check_drive("step the shared simulation")
         self.playing = False
         self.settings.frozen_step = None
         self.playground.step()
@@ -151,11 +253,13 @@ class Viewer:
         step = self.settings.frozen_step
         if step is None:
             raise ValueError("freeze a past cycle first (history slider), then resume from it")
+        self.check_drive("resume the shared simulation from a past cycle")
         self.playground.resume_from(step)
         self.settings.frozen_step = None
         self.request_redraw()
 
     def load_map(self, name: str) -> None:
+        self.check_drive("change the shared simulation's map")
         self.playing = False
         self.playground.load_map(name)
         self._set_camera()
@@ -170,62 +274,26 @@ class Viewer:
     def request_redraw(self) -> None:
         self._redraw.set()
 
-    def open_sandbox(self) -> Viewer:
-        """A private copy for one student: same map (its own start and goal), planner and
-        parameters, its own simulation, panel and camera, on its own port.
-
-        Raises
-        ------
-        ValueError
-            Sandboxes are off here (a sandbox opens none) or :data:`MAX_SANDBOXES` are open.
-        """
-        if not self.allows_sandboxes:
-            raise ValueError("this is already a sandbox; open another from the shared page")
-        if len(self.sandboxes) >= MAX_SANDBOXES:
-            raise ValueError(f"{MAX_SANDBOXES} sandboxes are open already (the limit)")
-        pg = self.playground
-        with pg.lock:
-            own = Playground(pg.grid, pg.planner_name, overrides=dict(pg.overrides),
-                             max_steps=pg.max_steps)
-        sandbox = Viewer(own, host=self.host, port=self.port + 1 + len(self.sandboxes),
-                         display_hz=self.display_hz, threads=self._threaded, sandboxes=False)
-        sandbox.gui.message.content = "*Your sandbox: only you see and drive this simulation.*"
-        self.sandboxes.append(sandbox)
-        return sandbox
-
     def stop(self) -> None:
-        """Stop both threads, every sandbox and the viser server."""
-        for sandbox in self.sandboxes:
-            sandbox.stop()
+        """Stop the draw thread, the simulation's driver if this view owns it and the viser
+        server if this view started it."""
+        self.driver.views.discard(self)
         self._stop.set()
         self._redraw.set()
         for thread in self._threads:
             if thread.is_alive():
                 thread.join(timeout=2.0)
-        with contextlib.redirect_stdout(io.StringIO()):  # viser announces the stop
-            self.server.stop()
+        if self._own_driver:
+            self.driver.stop()
+        if self._own_server:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser announces the stop
+                self.server.stop()
 
     # ------------------------------------------------------------ threads
-    def _sim_loop(self) -> None:
-        while not self._stop.is_set():
-            if not self.playing:
-                self._stop.wait(0.01)
-                continue
-            began = time.perf_counter()
-            try:
-                moved = self.playground.step()
-            except (ParameterError, ValueError) as error:  # keep the thread alive
-                self.gui.show_error(str(error))
-                moved = False
-            if not moved or self.playground.finished:
-                self.playing = False
-            self._redraw.set()
-            period = self.playground.planner.params.dt / max(self.settings.speed, 1e-3)
-            self._stop.wait(max(0.0, period - (time.perf_counter() - began)))  # Ctrl-C: no wait
-
     def _draw_loop(self) -> None:
-        interval = 1.0 / self.display_hz
         while not self._stop.is_set():
+            interval = (1.0 / self.display_hz if self.classroom is None
+                        else self.classroom.draw_interval(self.display_hz))
             requested = self._redraw.wait(timeout=0.25)
             self._redraw.clear()
             if self._stop.is_set():
@@ -299,7 +367,7 @@ class Viewer:
         frame = self.frame()
         settings = self.settings
         decision, grid = frame.decision, frame.grid
-        with self.server.atomic():
+        with self.atomic():
             if self._drawn_map is not grid:
                 self.layers.draw_map(grid)
                 self._drawn_map = grid
@@ -321,7 +389,7 @@ class Viewer:
                                             color=color if key else None)
             self.layers.remove_robots({key or "main" for key in frame.robots})
             for stale in set(self._drawn_paths) - set(frame.robots):
-                self.server.scene.remove_by_name(f"/path/{stale}")
+                self.scene_api.remove_by_name(f"/path/{stale}")
                 self._drawn_paths.pop(stale)
             self.layers.draw_obstacles(frame.obstacles)
             uses_path = decision is not None and decision.weights.get("path_adherence", 0) > 0
@@ -361,7 +429,7 @@ class Viewer:
         elif view in FOLLOWING_VIEWS and self._followed is not None:
             delta = np.array([*(robot_state[:2] - self._followed), 0.0])
             if np.any(delta != 0.0):
-                for client in self.server.get_clients().values():
+                for client in self.clients():
                     follow(client.camera, delta)
         self._followed = np.array(robot_state[:2], dtype=float)
 
@@ -376,16 +444,17 @@ class Viewer:
             position = look_at + offset * closer
         self._camera_view = self.settings.camera_view
         self._view = np.asarray(look_at, float) - position
-        self.server.initial_camera.position = tuple(position)
-        self.server.initial_camera.look_at = tuple(look_at)
-        for client in self.server.get_clients().values():
+        if self.client is None:
+            self.server.initial_camera.position = tuple(position)
+            self.server.initial_camera.look_at = tuple(look_at)
+        for client in self.clients():
             with client.atomic():
                 client.camera.position = tuple(position)
                 client.camera.look_at = tuple(look_at)
 
     # --------------------------------------------------------------- clicks
     def _register_clicks(self) -> None:
-        scene = self.server.scene
+        scene = self.scene_api
 
         @scene.on_click()
         def _(event: viser.SceneClickEvent) -> None:
@@ -439,6 +508,7 @@ class Viewer:
             self.last_click = (target, point)
             return
         try:
+            self.check_drive(f"set the shared simulation's {target}")
             if target == "start":
                 self.playground.set_start(*point)
             else:
