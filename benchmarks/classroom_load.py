@@ -167,7 +167,10 @@ class ViserClient:
         self.send(_messages.GuiUpdateMessage(uuid=uuid, updates={"value": value}))
 
     def close(self) -> None:
-        if self._socket is not None:
+        """Close the tab (again: nothing)."""
+        if not self._thread.is_alive():
+            return
+        if self._socket is not None and not self._closed.is_set():
             asyncio.run_coroutine_threadsafe(self._socket.close(), self._loop).result(5)
             self._closed.wait(5)
         self._loop.call_soon_threadsafe(self._loop.stop)

@@ -693,26 +693,6 @@ def test_draw_thread_updates_are_not_user_edits(viewer):
     assert viewer.settings.frozen_step == 2
 
 
-def test_a_sandbox_is_a_private_simulation(viewer):
-    shared = viewer.playground
-    sandbox = viewer.open_sandbox()
-    try:
-        assert sandbox.port != viewer.port and sandbox.url.endswith(str(sandbox.port))
-        assert sandbox.playground is not shared
-        assert sandbox.playground.planner_name == shared.planner_name
-        assert sandbox.playground.overrides == shared.overrides
-        sandbox.playground.step()
-        sandbox.playground.set_param("path_adherence", 4.0)
-        assert (sandbox.playground.steps, shared.steps) == (1, 0)
-        assert shared.planner.weights["path_adherence"] == 1.0
-        assert not sandbox.gui.sandbox_button.visible  # no sandbox of a sandbox
-        with pytest.raises(ValueError, match="already a sandbox"):
-            sandbox.open_sandbox()
-    finally:
-        viewer.stop()  # stops the sandbox too
-    assert sandbox._stop.is_set()
-
-
 def test_stop_does_not_wait_out_a_slow_simulation_period():
     """Defect 10: at a slow speed a period waits seconds; stopping interrupts the wait."""
     import time
@@ -720,13 +700,15 @@ def test_stop_does_not_wait_out_a_slow_simulation_period():
     from app.viewer.viewer import Viewer
 
     instance = Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port())
-    instance.settings.speed = 0.02  # Δt / speed = 5 s between cycles
+    instance.set_speed(0.02)  # Δt / speed = 5 s between cycles
     instance.set_playing(True)
     time.sleep(0.3)  # the simulation thread is inside its 5 s wait
+    assert instance.driver.cycles == 1
     began = time.monotonic()
     instance.stop()
     assert time.monotonic() - began < 1.0  # the old sleep: 2 s (the join timeout)
-    assert not any(thread.is_alive() for thread in instance._threads)
+    assert not any(thread.is_alive() for thread in (*instance._threads,
+                                                    instance.driver._thread))
 
 
 # ------------------------------------------- issue 11: save / load parameters

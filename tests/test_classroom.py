@@ -1,0 +1,183 @@
+"""The classroom on one port (issue 23): a view per browser, a sandbox per browser, the
+presenter lock, scenarios. Browsers are viser websocket clients
+(:class:`benchmarks.classroom_load.ViserClient`: the page's protocol, every message
+received, localStorage answered), so these run without Chromium; test_browser.py does
+the same in real Chromium."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from app.viewer.classroom import Classroom
+from app.viewer.scenario import (
+    ScenarioError,
+    apply_scenario,
+    parse_scenario,
+    scenario_json,
+    scenario_of,
+)
+from app.viewer.state import Playground
+from benchmarks.classroom_load import ViserClient
+from tests.conftest import free_port
+
+SMALL = {"v_samples": 5, "yaw_rate_samples": 9}
+TOKEN = "s3cret"
+
+
+@pytest.fixture
+def room():
+    classroom = Classroom(Playground("moving_00", "mc-dwa", overrides=SMALL),
+                          port=free_port(), presenter_token=TOKEN, grace_s=0.6)
+    clients: list[ViserClient] = []
+
+    def connect(storage=None) -> ViserClient:
+        before = len(classroom.views)
+        client = ViserClient(f"ws://127.0.0.1:{classroom.port}", storage).start()
+        clients.append(client)
+        client.wait_for(lambda: client.find("open my own sandbox")
+                        or client.find("close my sandbox"))
+        client.wait_for(lambda: len(classroom.views) > before)
+        return client
+
+    classroom.connect = connect
+    yield classroom
+    for client in clients:
+        client.close()
+    classroom.stop()
+
+
+def wait(predicate, timeout: float = 10.0, what: str = "condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    pytest.fail(f"timed out waiting for {what}")
+
+
+def open_sandbox(room: Classroom, client: ViserClient):
+    before = set(room.sandboxes)
+    client.click("open my own sandbox")
+    client.wait_for(lambda: client.find("close my sandbox"))
+    key = wait(lambda: set(room.sandboxes) - before, what="the new sandbox").pop()
+    return room.sandboxes[key]
+
+
+def test_two_students_get_their_own_sandboxes_on_one_port(room):
+    anna, ben = room.connect(), room.connect()
+    assert len(room.views) == 2 and not room.sandboxes
+    box_a = open_sandbox(room, anna)
+    box_b = open_sandbox(room, ben)
+    assert box_a.playground is not box_b.playground is not room.playground
+    assert anna.storage["mcdwa-sandbox"] == box_a.key != ben.storage["mcdwa-sandbox"]
+    assert box_a.playground.planner.params.v_samples == 5  # a copy of the shared scenario
+    anna.click("Play")
+    wait(lambda: box_a.playground.steps >= 5, what="Anna's sandbox to play")
+    assert box_b.playground.steps == 0 and room.playground.steps == 0
+    # a bad value in Anna's panel is refused there only, naming the field
+    anna.set_value("v_max", -3.0)
+    wait(lambda: "v_max" in anna.text() and "⚠" in anna.text(), what="Anna's error")
+    assert "⚠" not in ben.text()
+    assert box_b.playground.planner.params.v_max == room.playground.planner.params.v_max
+    # a second sandbox for the same browser is refused (here: it is in one already)
+    assert anna.find("open my own sandbox") is None
+
+
+def test_the_presenter_lock_refuses_a_students_reset(room):
+    student, presenter = room.connect(), room.connect()
+    room.playground.step()
+    student.set_value("episode", "Reset")
+    wait(lambda: "only the presenter can reset" in student.text(), what="the refusal")
+    assert room.playground.steps == 1
+    assert "only the presenter" not in presenter.text()  # refusals go to that panel only
+    presenter.set_value("presenter token", "wrong")
+    presenter.click("unlock the shared simulation")
+    wait(lambda: "wrong token" in presenter.text(), what="the wrong token's refusal")
+    presenter.set_value("presenter token", TOKEN)
+    presenter.click("unlock the shared simulation")
+    presenter.wait_for(lambda: presenter.find("push this scenario to every sandbox"))
+    presenter.set_value("episode", "Reset")
+    wait(lambda: room.playground.steps == 0, what="the presenter's reset")
+    # the student watches it read-only: its panel follows the presenter's planner change
+    presenter.set_value("planner", "dwa")
+    wait(lambda: room.playground.planner_name == "dwa", what="the presenter's planner")
+    wait(lambda: any(e["props"].get("label") == "planner" and e.get("value") == "dwa"
+                     for e in list(student.gui.values())), what="the student's dropdown")
+
+
+def test_a_closed_tab_frees_its_sandbox_after_the_grace_period(room):
+    anna = room.connect()
+    box = open_sandbox(room, anna)
+    storage = anna.storage
+    anna.close()
+    wait(lambda: box.client_id is None, what="the disconnect")
+    # a reload within the grace period gets the same sandbox back
+    again = room.connect(storage)
+    again.wait_for(lambda: again.find("close my sandbox"))
+    assert room.sandboxes[box.key] is box and box.client_id is not None
+    # a second tab of the same browser gets none while the first is open
+    tab = room.connect(storage)
+    tab.click("open my own sandbox")
+    wait(lambda: "another tab" in tab.text(), what="the second tab's refusal")
+    again.close()
+    tab.close()
+    wait(lambda: box.key not in room.sandboxes, timeout=5, what="the sandbox to be freed")
+    assert not box.driver._thread.is_alive()
+
+
+def test_a_scenario_shared_by_code_and_pushed_to_every_sandbox(room):
+    anna, ben, presenter = room.connect(), room.connect(), room.connect()
+    box_a, box_b = open_sandbox(room, anna), open_sandbox(room, ben)
+    anna.set_value("path_adherence", 4.5)
+    wait(lambda: box_a.playground.param_value("path_adherence") == 4.5, what="the weight")
+    anna.click("share as a code")
+    code = wait(lambda: next((w for w in anna.text().replace("*", " ").split()
+                              if len(w) == 5 and w in room.codes), None), what="the code")
+    ben.set_value("scenario code", code.lower())  # typed in lower case
+    ben.click("open the code")
+    wait(lambda: box_b.playground.param_value("path_adherence") == 4.5, what="Ben's scenario")
+    wait(lambda: f"Opened scenario **{code}**" in ben.text(), what="Ben's note")
+    ben.set_value("scenario code", "ZZZZZ")
+    ben.click("open the code")
+    wait(lambda: "no scenario has the code" in ben.text(), what="an unknown code's refusal")
+    # the presenter pushes the shared scenario to every sandbox
+    presenter.set_value("presenter token", TOKEN)
+    presenter.click("unlock the shared simulation")
+    presenter.click("push this scenario to every sandbox")
+    wait(lambda: box_a.playground.param_value("path_adherence")
+         == room.playground.param_value("path_adherence") != 4.5, what="the push")
+    wait(lambda: "pushed a scenario" in anna.text(), what="Anna told of the push")
+    assert box_b.playground.param_value("path_adherence") != 4.5
+
+
+def test_scenario_round_trip_and_errors_name_the_field():
+    pg = Playground("door_00", "dwa", overrides=SMALL)
+    pg.set_param("v_max", 0.7)
+    pg.set_compare(["mc-dwa"])
+    scenario = scenario_of(pg, cycle=12)
+    other = Playground("moving_00", "mc-dwa")
+    apply_scenario(other, parse_scenario(scenario_json(scenario)))
+    assert (other.map_name, other.planner_name, other.compare) == ("door_00", "dwa",
+                                                                   ("mc-dwa",))
+    assert other.planner.params.v_max == 0.7 and other.steps == 12
+    np.testing.assert_allclose(other.goal, pg.goal)
+    # the same cycle as the original played to 12
+    for _ in range(12):
+        pg.step()
+    np.testing.assert_allclose(other.main.state, pg.main.state)
+    bad = dict(scenario, goal=[1.0, "x"])
+    with pytest.raises(ScenarioError, match="goal: a list of 2"):
+        parse_scenario(json.dumps(bad))
+    with pytest.raises(ScenarioError, match="unknown field.*colour"):
+        parse_scenario(json.dumps(dict(scenario, colour=1)))
+    with pytest.raises(ScenarioError, match="not JSON"):
+        parse_scenario(b"{nope")
+    with pytest.raises(ScenarioError, match="params.v_max"):
+        apply_scenario(other, parse_scenario(json.dumps(dict(scenario, params={"v_max": -1}))))
+    with pytest.raises(ScenarioError, match="start:"):
+        apply_scenario(other, parse_scenario(json.dumps(dict(scenario, start=[0.0, 0.0]))))
