@@ -67,7 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     serve.add_argument("--viewer-port", type=int, default=8080)
     serve.add_argument("--api-port", type=int, default=8000)
-    serve.add_argument("--map", default="moving_00", help="bundled map name or map file path")
+    serve.add_argument("--map", default="moving_04",
+                       help="bundled map name or map file path (default moving_04: mc-dwa "
+                       "reaches its goal there on the first Play)")
     serve.add_argument("--planner", default="mc-dwa", metavar="NAME_OR_YAML",
                        help="preset name or preset YAML file (default mc-dwa)")
     serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -15,7 +15,7 @@ from typing import Any
 
 
 def serve_all(*, host: str = "127.0.0.1", viewer_port: int = 8080, api_port: int = 8000,
-              map_name: str = "moving_00", planner_name: str = "mc-dwa",
+              map_name: str = "moving_04", planner_name: str = "mc-dwa",
               overrides: dict[str, Any] | None = None,
               stop_event: threading.Event | None = None,
               allowed_hosts: list[str] | None = None, scenario: str | None = None,

@@ -163,13 +163,13 @@ def test_speed_colours_follow_v_over_v_max():
 
 def figure_pixel(params, v, w, size=(380, 300), limits=None):
     """Where (v, ω) lands in the figure: the plot area is the size minus margins
-    (52 left, 12 right, 10 top, 38 bottom), spanning the limits (default V_s) padded by 4 %."""
+    (52 left, 12 right, 18 top, 38 bottom), spanning the limits (default V_s) padded by 4 %."""
     width, height = size
     w_lo, w_hi, v_lo, v_hi = limits or (params.yaw_rate_min, params.yaw_rate_max,
                                         params.v_min, params.v_max)
     pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * (v_hi - v_lo)
     x = 52 + (w - w_lo + pad_w) / (w_hi - w_lo + 2 * pad_w) * (width - 64)
-    y = 10 + (v_hi + pad_v - v) / (v_hi - v_lo + 2 * pad_v) * (height - 48)
+    y = 18 + (v_hi + pad_v - v) / (v_hi - v_lo + 2 * pad_v) * (height - 56)
     return int(round(y)), int(round(x))
 
 
@@ -203,10 +203,11 @@ def test_zoomed_figure_frames_the_window():
     state = playground.main.state
     window = decision.window
     limits = zoom_limits(decision, params, state)
-    # 15 % beyond the sampled and one-period windows, inside V_s
-    low = min(window.v_lo, state[3] - params.accel_max * params.dt)
-    high = max(window.v_hi, state[3] + params.accel_max * params.dt)
-    assert limits[2] == pytest.approx(max(low - 0.15 * (high - low), params.v_min))
+    # 60 % beyond the one-period window V_d (issue 23: not the horizon box), inside V_s
+    low = max(state[3] - params.accel_max * params.dt, params.v_min)
+    high = min(state[3] + params.accel_max * params.dt, params.v_max)
+    assert limits[2] == pytest.approx(max(low - 0.6 * (high - low), params.v_min))
+    assert limits[3] == pytest.approx(min(high + 0.6 * (high - low), params.v_max))
     image = velocity_space_figure(decision, params, state, zoom=True)
     v, w = decision.controls[decision.best]
     row, col = figure_pixel(params, v, w, limits=limits)
@@ -385,8 +386,9 @@ def test_camera_views():
     _, look_at = camera_pose(grid, (1.0, 1.0, np.pi / 2), (30.0, 1.0), "follow robot")
     np.testing.assert_allclose(look_at, [1.0, 4.0, 0.0], atol=1e-12)  # along the heading
     position, look_at = camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "map overview")
-    np.testing.assert_allclose(look_at, [20.0, 20.0, 0.0])
-    np.testing.assert_allclose(position, [20.0, 20.0 - 22.0, 34.0])
+    # looking right of the map centre, so the map sits left of the panel (issue 23, 12)
+    np.testing.assert_allclose(look_at, [20.0 + 8.0, 20.0 + 2.0, 0.0])
+    np.testing.assert_allclose(position, [28.0, 22.0 - 24.0, 42.0])
     with pytest.raises(ValueError, match="known: robot"):
         camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "side")
 
@@ -570,7 +572,10 @@ def test_small_defects(viewer):
     viewer.draw()
     assert viewer.playground.planner_name == "dwa-fox"  # the lesson's planner stays
     assert "path_adherence" not in viewer.playground.decision.weights
-    assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5"
+    assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5000"
+    # issue 23, 6: two candidates whose exponents differ in the 3rd decimal read apart
+    assert raw_text("goal_attraction", -np.exp(10.6123)) != raw_text("goal_attraction",
+                                                                      -np.exp(10.6089))
     assert raw_text("energy", -2.2e9) == "-2.20e+09"
     assert raw_text("heading", 1.25) == "1.25"
 
@@ -640,7 +645,11 @@ def test_explain_stages_show_one_stage_each(viewer):
     assert f"K = {len(decision.controls)} candidates" in texts[2]
     assert "No cells until stage 4" in captions[2] and "one colour" in captions[3]
     assert "by the constraint that rejected them" in captions[4]
-    assert "coloured by total" in captions[8]
+    assert "coloured like the rollouts, by total" in captions[8]
+    # issue 23, 5: no stage-5 rejection counts before stage 5; the figure beside the text
+    assert all("rejected:" not in c for c in captions[:4]) and "rejected:" in captions[4]
+    assert gui.explain_figure.visible
+    np.testing.assert_array_equal(gui.explain_figure.image, gui.vspace.image)
 
 
 def test_plots_fill_per_robot(viewer):

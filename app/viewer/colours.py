@@ -211,11 +211,12 @@ def speed_colors(states: np.ndarray, v_max: float) -> np.ndarray:
 
 
 def raw_text(key: str, value: float) -> str:
-    """A raw term value people can read: G_att = -exp(α·d) as "−e^x" (x = α·d, the exponent),
+    """A raw term value people can read: G_att = -exp(α·d) as "−e^x" (x = α·d, the exponent,
+    to 4 decimals so two candidates' values can be told apart),
     very large or very small magnitudes in scientific notation, else 4 significant digits."""
     value = float(value)
-    if key == "goal_attraction" and value < 0:
-        return f"−e^{np.log(-value):.3g}"
+    if key == "goal_attraction" and value < 0:  # exponents differ in the 3rd decimal
+        return f"−e^{np.log(-value):.4f}"
     if value != 0 and not 1e-3 <= abs(value) < 1e5:
         return f"{value:.2e}"
     return _number(value)
@@ -302,22 +303,26 @@ def sensitivity_table(table: dict[str, Any]) -> str:
             f'{"".join(rows)}</table>')
 
 
-def vspace_caption(decision: Any, stage: int = 0) -> str:
+def vspace_caption(decision: Any, stage: int = 0, label: str = "total") -> str:
     """HTML legend of the (v, ω) image at explain ``stage`` (0 = off): axes, what the
-    cells' colours mean, counts per constraint."""
+    cells' colours mean (``label``: what the rollouts are coloured by), counts per
+    constraint (from stage 5 on, when the constraints are applied)."""
     window = decision.window
     admissible = swatch(CONSTRAINT_COLORS["admissible"])
     cells = ("no cells until stage 4" if 1 <= stage <= 3 else
              "cells in one colour (the rollouts stage)" if stage == 4 else
              f"cells by the constraint that rejected them, {admissible} admissible"
-             if stage == 5 else "admissible cells coloured by total (viridis, low → high)")
+             if stage == 5 or label == "rejected_by" else
+             f"admissible cells coloured like the rollouts, by {label} (low → high)")
     counts = decision.to_dict()["rejected_counts"]
     marks = " ".join(f"{swatch(CONSTRAINT_COLORS[name])} {name} {counts[name]}"
                      for name in CONSTRAINTS)
+    rejected = f"; rejected: {marks}" if stage == 0 or stage >= 5 else ""
     return ('<div style="font-size:0.8em;line-height:1.5">'
             f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
-            f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right).<br/>"
-            f"{cells[0].upper() + cells[1:]}; rejected: {marks}<br/>"
+            f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right; "
+            "ω > 0 turns left).<br/>"
+            f"{cells[0].upper() + cells[1:]}{rejected}<br/>"
             f"{swatch(CHOSEN_COLOR)} chosen (white, black outline) {swatch(RUNNER_UP_COLOR)} "
             f"runner-up {swatch(PINNED_COLOR)} pinned</div>")
 

@@ -22,6 +22,8 @@ from mcdwa import CONSTRAINTS, Decision
 from .colours import CHOSEN_COLOR, CONSTRAINT_COLORS, RUNNER_UP_COLOR, candidate_colors
 
 PIN_RGB = (230, 0, 200)
+VA_RGB = (0, 140, 60)  # the outline of V_a (the braking-safe cells)
+VD_RGB = (0, 90, 200)
 BACKGROUND = (250, 250, 250)
 VS_FILL = (232, 236, 242)
 #: stages of the explain mode that draw the figure (1 V_s, 2 + V_d, 3 + samples, 5+ colours)
@@ -39,7 +41,7 @@ def nice_ticks(low: float, high: float, count: int = 5) -> np.ndarray:
     return np.arange(first, high + 1e-9 * span, step)
 
 
-MARGINS = (52, 12, 10, 38)  # left, right, top, bottom, pixels
+MARGINS = (52, 12, 18, 38)  # left, right, top (the outlines' key), bottom, pixels
 FIGURE_SIZE = (380, 300)  # width, height, pixels
 
 
@@ -130,7 +132,7 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                           pinned: int | None = None, stage: int = FULL,
                           v_samples: int | None = None, yaw_rate_samples: int | None = None,
                           size: tuple[int, int] = FIGURE_SIZE,
-                          zoom: bool = False) -> np.ndarray:
+                          zoom: bool = False, coloring: Any = None) -> np.ndarray:
     """Fox's figure of one cycle as an RGB image.
 
     Parameters
@@ -150,6 +152,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     zoom : bool
         Axes on the dynamic window (:func:`zoom_limits`) instead of all of V_s: a
         one-period window of classic DWA is a few pixels wide otherwise.
+    coloring : Coloring, optional
+        The rollouts' colouring (Window → colour by): the cells get the same colours
+        from stage 6 on (default: by total, rejected cells by their constraint).
 
     Returns
     -------
@@ -176,7 +181,7 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
     controls = decision.controls
     grid_ok = len(controls) == n_v * n_w and n_v >= 1 and n_w >= 1
     if stage >= 4 and grid_ok:  # cells, vectorised over pixels: pixel -> nearest sample
-        colors = _cell_colors(decision, stage)
+        colors = _cell_colors(decision, stage, coloring)
         window = decision.window
         w_of, v_of = axes.velocity(np.arange(width), np.arange(height))
         j, inside_w = _sample_index(w_of, window.yaw_rate_lo, window.yaw_rate_hi, n_w,
@@ -185,7 +190,16 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
         rows, cols = np.flatnonzero(inside_v), np.flatnonzero(inside_w)
         if len(rows) and len(cols):  # the cells cover one rectangle: two gathers fill it
             grid = colors.reshape(n_v, n_w, 3)
-            image[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1] = grid[i[rows]][:, j[cols]]
+            block = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+            image[block] = grid[i[rows]][:, j[cols]]
+            if stage >= 5:  # V_a: the cells braking does not reject, outlined in green
+                safe = (decision.rejected_by != "braking").reshape(n_v, n_w)[i[rows]][:, j[cols]]
+                edge = safe & ~(np.pad(safe, 1, constant_values=False)[:-2, 1:-1]
+                                & np.pad(safe, 1, constant_values=False)[2:, 1:-1]
+                                & np.pad(safe, 1, constant_values=False)[1:-1, :-2]
+                                & np.pad(safe, 1, constant_values=False)[1:-1, 2:])
+                if (~safe).any():
+                    image[block][edge] = VA_RGB
     if stage == 3:  # one 2x2 dot per sample
         xs = np.clip(np.rint(px(controls[:, 1])).astype(int), 0, width - 2)
         ys = np.clip(np.rint(py(controls[:, 0])).astype(int), 0, height - 2)
@@ -204,7 +218,7 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                min(v0 + params.accel_max * params.dt, v_hi),
                max(w0 - params.yaw_accel_max * params.dt, w_lo),
                min(w0 + params.yaw_accel_max * params.dt, w_hi))
-        _dashed_box(draw, px(one[2]), py(one[1]), px(one[3]), py(one[0]), (0, 90, 200))
+        _dashed_box(draw, px(one[2]), py(one[1]), px(one[3]), py(one[0]), VD_RGB)
         window = decision.window
         if params.rollout_model == "ramp":  # around the sampled cells, not through them
             half_w = (window.yaw_rate_hi - window.yaw_rate_lo) / max(n_w - 1, 1) / 2
@@ -213,10 +227,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                    float(py(min(window.v_hi + half_v, v_hi))) - 2,
                    float(px(min(window.yaw_rate_hi + half_w, w_hi))) + 2,
                    float(py(max(window.v_lo - half_v, v_lo))) + 2]
-            draw.rectangle(box, outline=(0, 90, 200), width=2)
-            _label(draw, (box[0] + 3, box[1] - 14 if box[1] - 14 >= MARGINS[2] else box[1] + 2),
-                   "Vd over T", (0, 90, 200), font)  # above the box where there is room
-        _label(draw, (px(one[3]) + 4, py(one[1]) - 12), "Vd (Δt)", (0, 90, 200), font)
+            draw.rectangle(box, outline=VD_RGB, width=2)
+        _legend(draw, font, ramp=params.rollout_model == "ramp",
+                va=stage >= 5 and grid_ok and bool((decision.rejected_by == "braking").any()))
     if grid_ok and stage >= 4:
         for index, color in ((decision.best if stage >= 9 else -1, (0, 0, 0)),
                              (pinned if pinned is not None else -1, PIN_RGB)):
@@ -230,14 +243,15 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
 
 def zoom_limits(decision: Decision, params: Any,
                 state: np.ndarray) -> tuple[float, float, float, float]:
-    """(ω_lo, ω_hi, v_lo, v_hi) around the sampled window, the one-period window and the
-    current velocity, 15 % wider each way, inside V_s."""
-    window, v0, w0 = decision.window, float(state[3]), float(state[4])
-    w_a = min(window.yaw_rate_lo, w0 - params.yaw_accel_max * params.dt)
-    w_b = max(window.yaw_rate_hi, w0 + params.yaw_accel_max * params.dt)
-    v_a = min(window.v_lo, v0 - params.accel_max * params.dt)
-    v_b = max(window.v_hi, v0 + params.accel_max * params.dt)
-    pad_w, pad_v = 0.15 * max(w_b - w_a, 1e-3), 0.15 * max(v_b - v_a, 1e-3)
+    """(ω_lo, ω_hi, v_lo, v_hi) around the one-period window V_d (Δt) and the current
+    velocity, 60 % wider each way, inside V_s: V_d fills the figure's middle, and the
+    horizon-wide box of ramped rollouts runs off the axes."""
+    v0, w0 = float(state[3]), float(state[4])
+    w_a, w_b = w0 - params.yaw_accel_max * params.dt, w0 + params.yaw_accel_max * params.dt
+    v_a, v_b = v0 - params.accel_max * params.dt, v0 + params.accel_max * params.dt
+    w_a, w_b = max(w_a, params.yaw_rate_min), min(w_b, params.yaw_rate_max)
+    v_a, v_b = max(v_a, params.v_min), min(v_b, params.v_max)
+    pad_w, pad_v = 0.6 * max(w_b - w_a, 1e-3), 0.6 * max(v_b - v_a, 1e-3)
     return (max(w_a - pad_w, params.yaw_rate_min), min(w_b + pad_w, params.yaw_rate_max),
             max(v_a - pad_v, params.v_min), min(v_b + pad_v, params.v_max))
 
@@ -276,9 +290,9 @@ def _axes(w_lo: float, w_hi: float, v_lo: float, v_hi: float, width: int,
         draw.line([left - 4, y, left, y], fill=(0, 0, 0))
         label = f"{v + 0.0:g}"
         draw.text((left - 8 - 6 * len(label), y - 6), label, fill=(0, 0, 0), font=font)
-    draw.text((left + plot_w / 2 - 40, height - 16), f"{omega}  [rad/s]", fill=(0, 0, 0),
-              font=font)
-    draw.text((2, 0), "v [m/s]", fill=(0, 0, 0), font=font)
+    draw.text((left + plot_w / 2 - 90, height - 16), f"{omega} [rad/s]   (+ turns left, − right)",
+              fill=(0, 0, 0), font=font)
+    draw.text((2, 2), "v [m/s]", fill=(0, 0, 0), font=font)
     return np.asarray(picture)
 
 
@@ -293,14 +307,19 @@ def _font() -> tuple[Any, str]:
         return ImageFont.load_default(size=11), "omega"
 
 
-def _cell_colors(decision: Decision, stage: int) -> np.ndarray:
-    """(K, 3) uint8: stage 4 uniform, 5 by constraint, else by total with rejected cells
-    in their constraint's colour; the runner-up cyan and the chosen white at stage 9."""
+def _cell_colors(decision: Decision, stage: int, coloring: Any = None) -> np.ndarray:
+    """(K, 3) uint8: stage 4 uniform, 5 by constraint, else the rollouts' ``coloring``
+    (default by total) with rejected cells in their constraint's colour; the runner-up
+    cyan and the chosen white at stage 9."""
     count = len(decision.controls)
     if stage == 4:
         return np.tile(np.array([120, 140, 170], np.uint8), (count, 1))
-    colors = (np.tile(np.array(CONSTRAINT_COLORS["admissible"], np.uint8), (count, 1))
-              if stage == 5 else candidate_colors(decision, "total").colors.copy())
+    if stage == 5:
+        colors = np.tile(np.array(CONSTRAINT_COLORS["admissible"], np.uint8), (count, 1))
+    elif coloring is not None and len(coloring.colors) == count:
+        colors = np.array(coloring.colors, np.uint8)
+    else:
+        colors = candidate_colors(decision, "total").colors.copy()
     for name in CONSTRAINTS:
         colors[decision.rejected_by == name] = CONSTRAINT_COLORS[name]
     if stage >= 9:
@@ -323,6 +342,16 @@ def _outline_cell(draw: ImageDraw.ImageDraw, decision: Decision, params: Any, in
            float(px(min(w + half_w, params.yaw_rate_max))) + 1,
            float(py(max(v - half_v, params.v_min))) + 1]
     draw.rectangle(box, outline=color, width=2)
+
+
+def _legend(draw: ImageDraw.ImageDraw, font: Any, *, ramp: bool, va: bool) -> None:
+    """The key of the window outlines, in the figure's top margin (never over a cell)."""
+    x, y = MARGINS[0], 2
+    items = [("- - Vd (one Δt)", VD_RGB)] + ([("▭ Vd over T", VD_RGB)] if ramp else [])
+    items += [("▭ Va (braking-safe)", VA_RGB)] if va else []
+    for text, color in items:
+        draw.text((x, y), text, fill=color, font=font)
+        x += int(draw.textlength(text, font=font)) + 12
 
 
 def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str,

@@ -24,7 +24,7 @@ from .state import RUNNING, Playground, outcome_of
 #: (title, what the stage shows): the explain-this-cycle step-through, stages 1..9
 EXPLAIN_STAGES = (
     ("velocity space", "V_s: every (v, ω) the robot may command, v in [{v_min:g}, {v_max:g}] "
-     "m/s and ω in [{w_min:g}, {w_max:g}] rad/s (the grey box of the figure)."),
+     "m/s and ω in [{w_min:g}, {w_max:g}] rad/s (the grey box of the figure below)."),
     ("dynamic window", "V_d: what is reachable from the current (v, ω) = ({v0:.2f}, {w0:+.2f}) "
      "(red cross): dashed, within one period Δt = {dt:g} s{ramp}."),
     ("samples", "The window is sampled on a {n_v} × {n_w} grid: K = {k} candidates (dots in "
@@ -71,6 +71,7 @@ class Frame:
     margins: dict[str, dict] | None = None
     sensitivity: dict[str, Any] | None = None
     figure: np.ndarray | None = None  # the (v, ω) figure, (H, W, 3) uint8
+    pin_note: str = ""  # why a pin moved to another index, or was dropped
     figure_axes: FigureAxes | None = None
 
 
@@ -138,14 +139,15 @@ def explain_text(stage: int, decision: Decision, params: Params, state: np.ndarr
     return f"**{stage}/9 — {title}.** " + template.format(**values)
 
 
-def status_text(pg: Playground, frozen: int | None) -> str:
-    """Markdown status line: time, step, each robot's outcome (ghosts still running say so)."""
+def status_text(pg: Playground, frozen: int | None, playing: bool = True) -> str:
+    """Markdown status line: time, step, each robot's outcome (ghosts still running say so);
+    an episode not over is **playing** or **paused** (``playing``)."""
     head = (f"cycle **{frozen}** of {pg.steps} (frozen; weights re-score it)"
             if frozen is not None else f"t = {pg.sim_time:.1f} s, step {pg.steps}")
     main = outcome_of(pg.main)
     running_ghosts = [name for name, ghost in pg.ghosts.items() if not ghost.done]
     if main == RUNNING:
-        return f"{head}, **running**"
+        return f"{head}, **{'playing' if playing else 'paused'}**"
     if running_ghosts:
         return (f"{head}, main robot: **{main}**; ghosts still running: "
                 f"{', '.join(running_ghosts)}")

@@ -123,6 +123,7 @@ class Gui:
                 self.speed = gui.add_slider("speed", 0.1, 5.0, 0.1, self.settings.speed,
                                             hint="simulation speed, × real time")
                 self.status = gui.add_markdown("")
+                self.key_line = gui.add_html(scene_key_line())
             with gui.add_folder("Options", expand_by_default=False):
                 self.click_sets = gui.add_dropdown(
                     "click sets", CLICK_TARGETS, initial_value=self.settings.click_target,
@@ -169,6 +170,9 @@ class Gui:
                 self.explain_buttons = gui.add_button_group(
                     "explain", tuple(EXPLAIN_ACTIONS), hint="step through this cycle in 9 stages")
                 self.explain_note = gui.add_markdown("")
+                self.explain_figure = gui.add_image(
+                    np.zeros((8, 8, 3), np.uint8), label="this stage in (v, ω)",
+                    format="jpeg", jpeg_quality=92, visible=False)
             with gui.add_folder("Why this one"):
                 self.breakdown = gui.add_html("")
         with self.tabs["Window"]:
@@ -668,14 +672,22 @@ class Gui:
             self._set(self.color_by, wanted)
             self.breakdown.content = breakdown_table(decision, pinned=frame.pinned,
                                                      margins=frame.margins)
+            if frame.pin_note:
+                self.breakdown.content = (f"<div style='font-size:0.8em'>{frame.pin_note}"
+                                          "</div>" + self.breakdown.content)
+                self.sync_pin()
             self.vspace.image = frame.figure
             self.vspace.visible = True
-            self.vspace_caption.content = vspace_caption(decision, frame.stage)
+            label = frame.coloring.label if frame.coloring is not None else "total"
+            self.vspace_caption.content = vspace_caption(decision, frame.stage, label)
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
                                                       frame.state, settings, frame.coloring)
                                          if frame.stage else
                                          f"Explain this cycle in {len(EXPLAIN_STAGES)} stages: "
                                          "press *next ▶*.")
+            if frame.stage:  # the stage's figure here, beside its sentence (defect 5)
+                self.explain_figure.image = frame.figure
+            self.explain_figure.visible = bool(frame.stage)
         else:
             self.breakdown.content = ("Main robot's episode over: reset, or click a new goal "
                                       "to continue.")
@@ -765,6 +777,17 @@ class Gui:
                                         order=10 if name == "robots" else 11)
         handle._labels = labels
         self.plots[name] = handle
+def scene_key_line() -> str:
+    """The scene's colours in two short lines, on the first screen (Run tab)."""
+    items = ((PATH_RGB, "A* path"), (LOCAL_PATH_RGB, "P_local"), (CHOSEN_COLOR, "chosen"),
+             (RUNNER_UP_COLOR, "runner-up"), (PINNED_COLOR, "pinned"),
+             (OBSTACLE_RGB, "moving obstacles"), (ROBOT_RGB, "robot"), (GOAL_RGB, "goal"))
+    return ('<div style="font-size:0.78em;line-height:1.4">'
+            + " ".join(f"<span style='white-space:nowrap'>{swatch(color)} {text}</span>"
+                       for color, text in items)
+            + " · red ring: collision · full key: Window tab</div>")
+
+
 def scene_key() -> str:
     """HTML key of the scene layers (their colours come from app.viewer.scene)."""
     items = ((ROBOT_RGB, "robot (flat disc of its radius, white bar = heading)"),

@@ -41,6 +41,8 @@ ROBOT_RGB = (0, 150, 255)
 GOAL_RGB = (46, 204, 113)
 START_RGB = (180, 180, 180)
 OBSTACLE_RGB = (220, 60, 60)
+COLLISION_RGB = (255, 0, 0)
+COLLISION_Z = 0.6  # m: above the blocks and the obstacles, seen from every camera
 PATH_RGB = (25, 25, 25)
 LOCAL_PATH_RGB = (255, 140, 0)
 GHOST_RGBS = ((255, 99, 132), (255, 206, 86), (153, 102, 255), (75, 192, 192), (201, 203, 207))
@@ -293,6 +295,26 @@ class SceneLayers:
         self.candidate_handles["/candidates/chosen"] = self.scene.add_line_segments(
             "/candidates/chosen", segments(rollouts, lift=lift[index], height=PICKED_Z),
             colors=segment_colors(colors, steps), thickness=4.5, thickness_units="screen")
+
+    def draw_collisions(self, points: tuple[tuple[float, float, float], ...]) -> None:
+        """A red ring and cross where each robot (x, y, radius) collided; none: hidden."""
+        if not points:
+            self.scene.add_line_segments("/collisions", np.zeros((1, 2, 3)), colors=(0, 0, 0),
+                                         visible=False)
+            return
+        lines = []
+        angles = np.linspace(0.0, 2 * np.pi, 25)
+        for x, y, radius in points:
+            r = 1.6 * radius + 0.15
+            ring = np.column_stack([x + r * np.cos(angles), y + r * np.sin(angles),
+                                    np.full(len(angles), COLLISION_Z)])
+            lines.extend(np.stack([ring[:-1], ring[1:]], axis=1))
+            for sign in (1.0, -1.0):
+                lines.append([[x - r, y - sign * r, COLLISION_Z], [x + r, y + sign * r,
+                                                                   COLLISION_Z]])
+        self.scene.add_line_segments("/collisions", np.asarray(lines, np.float32),
+                                     colors=COLLISION_RGB, thickness=6.0,
+                                     thickness_units="screen")
 
     def draw_samples(self, decision: Decision | None, visible: bool) -> None:
         """Explain mode, stage "samples": where each candidate is after one period."""

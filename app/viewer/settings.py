@@ -39,6 +39,9 @@ class ViewSettings:
         A past cycle shown as it was (the history slider); None = the live cycle.
     pinned : int or None
         Candidate index whose per-term table and margins are shown, highlighted magenta.
+    pinned_control : (v, ω) or None
+        The command of the pinned candidate when it was pinned: a later cycle pins the
+        candidate with the same (v, ω), or drops the pin when none has it.
     explain_stage : int
         0 = off, else stage 1..9 of explain-this-cycle.
     window_zoom : bool
@@ -58,6 +61,7 @@ class ViewSettings:
     hide_rejected: bool = False
     frozen_step: int | None = None
     pinned: int | None = None
+    pinned_control: tuple[float, float] | None = None
     explain_stage: int = 0
     window_zoom: bool = False
     window_in_scene: bool = False

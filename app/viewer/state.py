@@ -272,11 +272,11 @@ def camera_pose(grid: GridMap, start: Any, goal: Any,
     """
     pose = np.asarray(start, float).ravel()
     start, goal = pose[:2], np.asarray(goal, float)[:2]
-    if view == "map overview":
+    if view == "map overview":  # the map left of the panel (the right third of the screen)
         x0, y0, x1, y1 = grid.bounds
-        look_at = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
         size = max(grid.width, grid.height)
-        return look_at + np.array([0.0, -0.55 * size, 0.85 * size]), look_at
+        look_at = np.array([(x0 + x1) / 2 + 0.2 * size, (y0 + y1) / 2 + 0.05 * size, 0.0])
+        return look_at + np.array([0.0, -0.6 * size, 1.05 * size]), look_at
     if view not in CAMERA_VIEWS:
         raise ValueError(f"camera view {view!r}; known: {', '.join(CAMERA_VIEWS)}")
     if view == "top-down":

@@ -49,6 +49,35 @@ from .state import (
 )
 
 DISPLAY_HZ = 20.0
+#: m the robot may move between two frames and still be followed by displacement; a longer
+#: jump (Reset, a new start, resume from a past cycle) frames it anew at the view's preset
+JUMP_M = 1.5
+
+
+def follow_pin(settings: ViewSettings, decision: Any) -> str:
+    """Keep the pin on the candidate with the pinned (v, ω) in ``decision`` (a later cycle
+    samples another window, so the same index is another command); drop it when no
+    candidate is within half a sampling step. Returns a note ("" when nothing moved)."""
+    control = settings.pinned_control
+    if settings.pinned is None or control is None:
+        return ""
+    controls = decision.controls
+    index = settings.pinned
+    if index < len(controls) and np.allclose(controls[index], control, atol=1e-9):
+        return ""
+    window = decision.window
+    scale = np.array([max(window.v_hi - window.v_lo, 1e-9),
+                      max(window.yaw_rate_hi - window.yaw_rate_lo, 1e-9)])
+    distance = np.abs((controls - np.asarray(control)) / scale)
+    steps = np.array([1.0 / max(len(np.unique(controls[:, axis])) - 1, 1) for axis in (0, 1)])
+    nearest = int(np.argmin((distance / steps).max(axis=1)))
+    if np.all(distance[nearest] <= 0.5 * steps + 1e-9):
+        settings.pinned = nearest
+        return (f"Pin follows (v, ω) = ({control[0]:.3f}, {control[1]:+.3f}): now "
+                f"#{nearest}.")
+    settings.pinned = settings.pinned_control = None
+    return (f"Pin dropped: (v, ω) = ({control[0]:.3f}, {control[1]:+.3f}) is outside this "
+            "cycle's window.")
 
 
 class Driver:
@@ -88,11 +117,16 @@ class Driver:
             self._thread.join(timeout=2.0)
 
     def _loop(self) -> None:
+        due: float | None = None  # when the next cycle is due, perf_counter s
         while not self._stop.is_set():
             if not self.playing:
+                due = None
                 self._stop.wait(0.01)
                 continue
-            began = time.perf_counter()
+            now = time.perf_counter()
+            period = self.playground.planner.params.dt / max(self.speed, 1e-3)
+            if due is None or now - due > period:  # (re)started, or more than a cycle late
+                due = now
             try:
                 moved = self.playground.step()
             except (ParameterError, ValueError) as error:  # keep the thread alive
@@ -102,8 +136,8 @@ class Driver:
             if not moved or self.playground.finished:
                 self.playing = False
             self.redraw()
-            period = self.playground.planner.params.dt / max(self.speed, 1e-3)
-            self._stop.wait(max(0.0, period - (time.perf_counter() - began)))  # Ctrl-C: no wait
+            due += period  # on a fixed schedule: a late cycle is caught up, not lost
+            self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
 
 
 class Viewer:
@@ -171,6 +205,8 @@ class Viewer:
         self._view = np.array([0.0, 1.0, -1.0])  # look-at - position the cameras last had
         #: (card, decision, params, figure axes) of the (v, ω) card last drawn, for its clicks
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
+        self._shown_decision: Any = None  # the decision last drawn (what a pin refers to)
+        self._drawn_collisions: tuple = ()
         self._drawn_version = -1
         self._drawn_map: Any = None
         self._drawn_paths: dict[str, np.ndarray] = {}
@@ -236,8 +272,14 @@ class Viewer:
         self.playground.step()
 
     def pin(self, index: int | None) -> None:
-        """Pin candidate ``index`` of the shown cycle (None: unpin)."""
+        """Pin candidate ``index`` of the shown cycle (None: unpin); later cycles keep the
+        pin on the candidate with the same (v, ω)."""
         self.settings.pinned = None if index is None or index < 0 else int(index)
+        shown = self._shown_decision
+        self.settings.pinned_control = (
+            tuple(float(c) for c in shown.controls[self.settings.pinned])
+            if self.settings.pinned is not None and shown is not None
+            and self.settings.pinned < len(shown.controls) else None)
         self.gui.sync_pin()
         self.request_redraw()
 
@@ -339,7 +381,7 @@ class Viewer:
             frame = Frame(
                 decision=decision, state=robots[""][4], params=robots[""][3], robots=robots,
                 obstacles=obstacles, grid=pg.grid, goal=pg.goal.copy(), start=pg.start.copy(),
-                metrics=metrics, status=status_text(pg, frozen), series=series,
+                metrics=metrics, status=status_text(pg, frozen, self.playing), series=series,
                 frozen_step=frozen, steps=pg.steps, first_kept=pg.first_kept_step,
                 rescore_note=note, version=pg.version)
         stage = settings.explain_stage if decision is not None else 0
@@ -347,6 +389,7 @@ class Viewer:
         if decision is not None:
             quantity, kind = explain_colouring(stage, decision, settings)
             frame.coloring = candidate_colors(decision, quantity, kind)
+            frame.pin_note = follow_pin(settings, decision)
             pinned = settings.pinned
             if pinned is not None and 0 <= pinned < len(decision.controls):
                 frame.pinned = pinned
@@ -359,7 +402,7 @@ class Viewer:
             frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
             frame.figure = velocity_space_figure(decision, frame.params, frame.state,
                                                  pinned=frame.pinned, stage=stage or 9,
-                                                 zoom=zoom)
+                                                 zoom=zoom, coloring=frame.coloring)
         return frame
 
     def draw(self) -> None:
@@ -403,10 +446,18 @@ class Viewer:
                 hide_rejected=settings.hide_rejected, picked=stage in (0, 9),
                 pinned=frame.pinned if stage in (0, 9) else None)
             self.layers.draw_samples(decision, stage == 3)
+            collisions = tuple((float(state[0]), float(state[1]), run_params.robot_radius)
+                               for (_, (_, _, _, run_params, state)), m in zip(
+                                   frame.robots.items(), frame.metrics.values(), strict=True)
+                               if m["outcome"] == "collision")
+            if collisions != self._drawn_collisions:
+                self.layers.draw_collisions(collisions)
+                self._drawn_collisions = collisions
             self._draw_window_card(frame)
             self.gui.update_panels(frame)
             self._follow_cameras(frame.state)
         self._drawn_version = frame.version
+        self._shown_decision = decision
         self.frames_drawn += 1
 
     def _draw_window_card(self, frame: Frame) -> None:
@@ -428,7 +479,9 @@ class Viewer:
             self._set_camera(robot_state[:3] if view in FOLLOWING_VIEWS else None)
         elif view in FOLLOWING_VIEWS and self._followed is not None:
             delta = np.array([*(robot_state[:2] - self._followed), 0.0])
-            if np.any(delta != 0.0):
+            if np.hypot(delta[0], delta[1]) > JUMP_M:  # a reset, a new start, a resume:
+                self._set_camera(robot_state[:3])   # the preset pose around the robot again
+            elif np.any(delta != 0.0):
                 for client in self.clients():
                     follow(client.camera, delta)
         self._followed = np.array(robot_state[:2], dtype=float)
