@@ -875,3 +875,96 @@ def test_a_click_on_a_cell_of_the_card_pins_its_candidate(viewer):
     settings.window_in_scene = False
     viewer.draw()
     assert not card_handle.visible and viewer._card_shown is None
+
+
+# ------------------------------------------------------- issue 23: the defects
+class ViserLikeCamera:
+    """viser's CameraHandle semantics: setting ``position`` moves ``look_at`` along."""
+
+    def __init__(self, position, look_at):
+        self._position, self._look_at = np.asarray(position, float), np.asarray(look_at, float)
+
+    @property
+    def position(self):
+        return self._position
+
+    @position.setter
+    def position(self, value):
+        value = np.asarray(value, float)
+        self._look_at = self._look_at + (value - self._position)
+        self._position = value
+
+    @property
+    def look_at(self):
+        return self._look_at
+
+    @look_at.setter
+    def look_at(self, value):
+        self._look_at = np.asarray(value, float)
+
+
+def test_following_a_viser_camera_moves_it_once_and_reset_reframes(viewer, monkeypatch):
+    """Defect 1: the look-at moved twice the robot's displacement (viser's position setter
+    already moves it), so the robot slid off screen; after Reset the camera sat far away."""
+    from types import SimpleNamespace
+
+    from app.viewer.state import camera_pose, follow
+
+    camera = ViserLikeCamera((0.0, -9.0, 9.0), (0.0, 0.0, 0.0))
+    follow(camera, np.array([1.0, 2.0, 0.0]))
+    np.testing.assert_allclose(camera.look_at, (1.0, 2.0, 0.0))
+    np.testing.assert_allclose(camera.position, (1.0, -7.0, 9.0))
+    client = SimpleNamespace(camera=camera, client_id=7,
+                             atomic=lambda: __import__("contextlib").nullcontext())
+    monkeypatch.setattr(viewer.server, "get_clients", lambda: {7: client})
+    pg = viewer.playground
+    viewer.frame_robot()
+    start_offset = camera.look_at[:2] - pg.main.state[:2]
+    for _ in range(30):
+        pg.step()
+        viewer.draw()
+    # the robot stays where it was on screen: the look-at keeps its offset from the robot
+    np.testing.assert_allclose(camera.look_at[:2] - pg.main.state[:2], start_offset,
+                               atol=1e-9)
+    # a stale echo of an older pose (the browser reports late) is not followed from
+    old = (camera.position.copy() - [0.5, 0.0, 0.0], camera.look_at.copy() - [0.5, 0.0, 0.0])
+    viewer._sent[7].appendleft(old)
+    camera._position, camera._look_at = old
+    pg.step()
+    viewer.draw()
+    np.testing.assert_allclose(camera.look_at[:2] - pg.main.state[:2], start_offset,
+                               atol=1e-9)
+    viewer.gui._on_reset()  # Reset: the view's preset pose around the start again
+    viewer.draw()
+    position, look_at = camera_pose(pg.grid, pg.start, pg.goal, "robot")
+    np.testing.assert_allclose(camera.look_at, look_at)
+    np.testing.assert_allclose(camera.position, position)
+
+
+def test_paused_status_pin_follows_and_collision_ring(viewer):
+    """Defects 7, 8, 10: "paused" while paused; a pin keeps its (v, ω) over cycles, or is
+    dropped with a note; a collision gets a red ring in the scene."""
+    pg = viewer.playground
+    for _ in range(3):
+        pg.step()
+    viewer.draw()
+    assert "**paused**" in viewer.gui.status.content
+    viewer.pin(7)
+    control = tuple(viewer._shown_decision.controls[7])
+    for _ in range(4):
+        pg.step()
+        viewer.draw()
+        pinned = viewer.settings.pinned
+        if pinned is None:  # dropped: said so, and no candidate had that (v, ω)
+            assert "Pin dropped" in viewer.gui.breakdown.content
+            break
+        np.testing.assert_allclose(pg.decision.controls[pinned], control, atol=0.2)
+        assert viewer.gui.pin_number.value == pinned
+    collided = Playground("moving_00", "mc-dwa", overrides=SMALL)
+    while collided.step():
+        pass
+    assert collided.outcome == "collision"
+    viewer.playground = viewer.gui.pg = collided
+    viewer.draw()
+    assert viewer._drawn_collisions and viewer._drawn_collisions[0][:2] == tuple(
+        collided.main.state[:2])

@@ -138,7 +138,8 @@ class Gui:
             with gui.add_folder("Planner"):
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
-                self.planner_note = gui.add_markdown("")
+                with gui.add_folder("about this planner", expand_by_default=False):
+                    self.planner_note = gui.add_markdown("")
                 self.map = gui.add_dropdown("map", self.pg.map_names,
                                             initial_value=self.pg.map_name)
                 with gui.add_folder("ghosts (compare mode)", expand_by_default=False):
@@ -460,7 +461,7 @@ class Gui:
         for _ in range(lesson.key_step):  # play to the moment that matters
             if not pg.step():
                 break
-        viewer.frame_robot(closer=0.45)
+        viewer.frame_lesson()
         self.lesson_note.content = (f"*Paused at cycle {pg.steps}: open the "
                                     f"**{lesson.tab}** tab.*\n\n{lesson.note}")
         self.build_weights()
@@ -620,6 +621,9 @@ class Gui:
                 control.value = self.pg.param_value(name)
         finally:
             self._syncing = False
+
+    def sync_camera(self) -> None:
+        self._set(self.camera, self.settings.camera_view)
 
     def sync_pin(self) -> None:
         pinned = self.settings.pinned

@@ -251,8 +251,9 @@ def follow(camera: Any, delta: Any) -> None:
     """Shift a camera (anything with ``position`` and ``look_at``) by ``delta`` (3,), m:
     the view keeps its distance, angle and zoom, and the robot stays where it was on screen."""
     delta = np.asarray(delta, float)
-    camera.position = tuple(np.asarray(camera.position, float) + delta)
-    camera.look_at = tuple(np.asarray(camera.look_at, float) + delta)
+    look_at = np.asarray(camera.look_at, float) + delta  # read first: viser's position
+    camera.position = tuple(np.asarray(camera.position, float) + delta)  # setter moves
+    camera.look_at = tuple(look_at)  # look_at along, so adding delta again doubled it
 
 
 def camera_pose(grid: GridMap, start: Any, goal: Any,

@@ -15,6 +15,7 @@ import contextlib
 import io
 import threading
 import time
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,6 @@ from .state import (
     Playground,
     WindowCard,
     camera_pose,
-    follow,
     ground_point,
     window_card,
 )
@@ -52,6 +52,22 @@ DISPLAY_HZ = 20.0
 #: m the robot may move between two frames and still be followed by displacement; a longer
 #: jump (Reset, a new start, resume from a past cycle) frames it anew at the view's preset
 JUMP_M = 1.5
+SENT_POSES = 40  # camera poses remembered per browser (2 s of frames at 20 Hz)
+
+
+def framing_pose(points: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    """(position, look_at), m: a camera behind ``heading`` (rad) and 45° up that shows every
+    ground point (P, 2), the points left of the screen's centre (the panel covers the right
+    third of it)."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = (low + high) / 2
+    extent = max(float(np.hypot(*(high - low))), 3.0)
+    forward = np.array([np.cos(heading), np.sin(heading)])
+    right = np.array([forward[1], -forward[0]])
+    distance = 1.15 * extent
+    look_at = np.array([*(centre + 0.22 * distance * right), 0.0])
+    position = look_at + np.array([*(-0.75 * distance * forward), 0.75 * distance])
+    return position, look_at
 
 
 def follow_pin(settings: ViewSettings, decision: Any) -> str:
@@ -207,6 +223,7 @@ class Viewer:
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
         self._shown_decision: Any = None  # the decision last drawn (what a pin refers to)
         self._drawn_collisions: tuple = ()
+        self._sent: dict[int, deque] = {}  # client id -> camera poses recently sent to it
         self._drawn_version = -1
         self._drawn_map: Any = None
         self._drawn_paths: dict[str, np.ndarray] = {}
@@ -311,6 +328,26 @@ class Viewer:
         times nearer (a lesson frames its key cycle at 0.45: the fan fills the view)."""
         self._set_camera(self.playground.main.state[:3], closer=closer)
         self._followed = self.playground.main.state[:2].copy()
+        self.request_redraw()
+
+    def frame_lesson(self) -> None:
+        """Every camera on what a lesson's key cycle is about: the main robot, its fan of
+        rollouts and every ghost robot, seen from behind the robot (along its heading),
+        left of the panel (issue 23, 13: the fan and the ghost were off screen)."""
+        pg = self.playground
+        with pg.lock:
+            state = pg.main.state
+            points = [state[:2], *(ghost.state[:2] for ghost in pg.ghosts.values())]
+            decision = pg.decision
+            if decision is not None:
+                points.extend(decision.rollouts[:, -1, :2])
+        position, look_at = framing_pose(np.asarray(points, float), float(state[2]))
+        self.settings.camera_view = self._camera_view = "follow robot"
+        self.gui.sync_camera()
+        self._view = look_at - position
+        for client in self.clients():
+            self._move_camera(client, position, look_at)
+        self._followed = state[:2].copy()
         self.request_redraw()
 
     def request_redraw(self) -> None:
@@ -483,7 +520,7 @@ class Viewer:
                 self._set_camera(robot_state[:3])   # the preset pose around the robot again
             elif np.any(delta != 0.0):
                 for client in self.clients():
-                    follow(client.camera, delta)
+                    self._follow_camera(client, delta)
         self._followed = np.array(robot_state[:2], dtype=float)
 
     def _set_camera(self, robot_pose: np.ndarray | None = None, *, closer: float = 1.0) -> None:
@@ -501,9 +538,31 @@ class Viewer:
             self.server.initial_camera.position = tuple(position)
             self.server.initial_camera.look_at = tuple(look_at)
         for client in self.clients():
-            with client.atomic():
-                client.camera.position = tuple(position)
-                client.camera.look_at = tuple(look_at)
+            self._move_camera(client, position, look_at)
+
+    def _move_camera(self, client: Any, position: Any, look_at: Any) -> None:
+        """Send a camera pose, remembering it: the browser echoes poses back late, and a
+        follow step must start from the newest pose sent, not from a stale echo."""
+        position, look_at = np.asarray(position, float), np.asarray(look_at, float)
+        with client.atomic():
+            client.camera.position = tuple(position)
+            client.camera.look_at = tuple(look_at)
+        sent = self._sent.setdefault(getattr(client, "client_id", id(client)),
+                                     deque(maxlen=SENT_POSES))
+        sent.append((position, look_at))
+
+    def _follow_camera(self, client: Any, delta: np.ndarray) -> None:
+        """Shift a browser's camera by the robot's displacement ``delta`` (3,): from the
+        newest pose sent to it, unless the pose it reports is none of the recent ones sent
+        (the user orbited, zoomed or panned: then from the user's pose)."""
+        camera = client.camera
+        reported = (np.asarray(camera.position, float), np.asarray(camera.look_at, float))
+        sent = self._sent.get(getattr(client, "client_id", id(client)))
+        ours = sent is not None and any(
+            np.allclose(reported[0], p, atol=1e-4) and np.allclose(reported[1], q, atol=1e-4)
+            for p, q in sent)
+        base = sent[-1] if ours else reported
+        self._move_camera(client, base[0] + delta, base[1] + delta)
 
     # --------------------------------------------------------------- clicks
     def _register_clicks(self) -> None:
