@@ -781,7 +781,9 @@ def test_a_figure_pixel_names_the_cell_painted_there(playground):
             col, row = axes.pixel(w, v)
             assert (int(round(row)), int(round(col))) == figure_pixel(params, v, w,
                                                                       limits=limits)
-            assert cell_at(decision, params, axes, col, row) == k
+            on_plot = 52 <= col <= 380 - 12 and 18 <= row <= 300 - 38
+            # zoomed on V_d, the horizon box's outer samples are off the axes: no cell there
+            assert cell_at(decision, params, axes, col, row) == (k if on_plot else None)
             np.testing.assert_allclose(axes.velocity(col, row), (w, v))
     axes = figure_axes(decision, params, state)
     # ω samples lo + j * step, j = 0..8; cells change half-way between two samples

@@ -236,7 +236,7 @@ def breakdown_table(decision: Decision, *, pinned: int | None = None,
         reasons = ", ".join(f"{k} {v}" for k, v in rejected.items() if v)
         return _html(f"<b>No admissible candidate</b> ({reasons}). Fallback command "
                      f"v = {decision.command[0]:.3f} m/s, ω = {decision.command[1]:.3f} rad/s.")
-    cell = 'style="padding:1px 5px;text-align:right"'
+    cell = 'style="padding:0 4px;text-align:right;line-height:1.25"'  # Inspect fits a screen
 
     def table(index: int, title: str, reference: int | None) -> str:
         v, w = decision.controls[index]
@@ -254,8 +254,8 @@ def breakdown_table(decision: Decision, *, pinned: int | None = None,
             if other is not None:
                 values.append(f"{row['weighted'] - other[key]['weighted'] + 0.0:+.3f}")
             rows.append("<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>")
-        return (_html(head) + '<table style="border-collapse:collapse;font-size:0.8em;'
-                f'margin-bottom:6px">{"".join(rows)}</table>')
+        return (_html(head) + '<table style="border-collapse:collapse;font-size:0.75em;'
+                f'margin-bottom:3px">{"".join(rows)}</table>')
 
     out = table(decision.best, "chosen", None) if decision.best >= 0 else _html(
         "<b>No admissible candidate</b>: no chosen one to compare with.")
@@ -319,9 +319,9 @@ def vspace_caption(decision: Any, stage: int = 0, label: str = "total") -> str:
                      for name in CONSTRAINTS)
     rejected = f"; rejected: {marks}" if stage == 0 or stage >= 5 else ""
     return ('<div style="font-size:0.8em;line-height:1.5">'
-            f"v {window.v_lo:.2f} → {window.v_hi:.2f} m/s (bottom → top), "
-            f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (left → right; "
-            "ω > 0 turns left).<br/>"
+            f"Window: v {window.v_lo:.2f} → {window.v_hi:.2f} m/s, "
+            f"ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (ω > 0 turns "
+            "left). "
             f"{cells[0].upper() + cells[1:]}{rejected}<br/>"
             f"{swatch(CHOSEN_COLOR)} chosen (white, black outline) {swatch(RUNNER_UP_COLOR)} "
             f"runner-up {swatch(PINNED_COLOR)} pinned</div>")

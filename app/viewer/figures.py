@@ -125,7 +125,10 @@ def cell_at(decision: Decision, params: Any, axes: FigureAxes, column: float, ro
     j, inside_w = _sample_index(yaw_rate, window.yaw_rate_lo, window.yaw_rate_hi, n_w,
                                 params.yaw_rate_min, params.yaw_rate_max)
     i, inside_v = _sample_index(v, window.v_lo, window.v_hi, n_v, params.v_min, params.v_max)
-    return int(i * n_w + j) if inside_w and inside_v else None
+    left, right, top, bottom = MARGINS
+    width, height = axes.size
+    on_plot = left <= column <= width - right and top <= row <= height - bottom
+    return int(i * n_w + j) if inside_w and inside_v and on_plot else None
 
 
 def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
@@ -187,6 +190,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
         j, inside_w = _sample_index(w_of, window.yaw_rate_lo, window.yaw_rate_hi, n_w,
                                     w_lo, w_hi)
         i, inside_v = _sample_index(v_of, window.v_lo, window.v_hi, n_v, v_lo, v_hi)
+        left, right, top, bottom = MARGINS  # cells inside the plot area only (zoomed axes)
+        inside_w &= (np.arange(width) >= left) & (np.arange(width) <= width - right)
+        inside_v &= (np.arange(height) >= top) & (np.arange(height) <= height - bottom)
         rows, cols = np.flatnonzero(inside_v), np.flatnonzero(inside_w)
         if len(rows) and len(cols):  # the cells cover one rectangle: two gathers fill it
             grid = colors.reshape(n_v, n_w, 3)
