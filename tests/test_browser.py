@@ -38,9 +38,11 @@ from mcdwa.maps.bundled import resolve_map
 from tests.conftest import free_port
 
 CHROMIUM = "/usr/bin/chromium"
+TOKEN = "lecturer-7"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                  "--use-angle=swiftshader", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+                 "--disable-component-update", "--disable-sync", "--no-first-run",
+                 "--disable-quic"]
 REPO = Path(__file__).resolve().parents[1]
 
 if not Path(CHROMIUM).exists():
@@ -78,12 +80,14 @@ def wait_for(predicate, timeout: float, what: str):
 
 
 @contextlib.contextmanager
-def serving(*settings: str):
-    """`mcdwa serve` on free ports (moving_00, mc-dwa, ``--set`` each of ``settings``);
-    yields (viewer URL, API URL, process) once GET /scene answers; SIGINT at the end."""
+def serving(*settings: str, extra: tuple[str, ...] = ()):
+    """`mcdwa serve` on free ports (moving_00, mc-dwa, ``--set`` each of ``settings``,
+    presenter token :data:`TOKEN`, then ``extra`` options); yields (viewer URL, API URL,
+    process) once GET /scene answers; SIGINT at the end."""
     viewer_port, api_port = free_port(), free_port()
     command = [sys.executable, "-m", "app.cli", "serve", "--viewer-port", str(viewer_port),
-               "--api-port", str(api_port), "--map", "moving_00", "--planner", "mc-dwa"]
+               "--api-port", str(api_port), "--map", "moving_00", "--planner", "mc-dwa",
+               "--presenter-token", TOKEN, *extra]
     for setting in settings:
         command += ["--set", setting]
     process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE,
@@ -201,6 +205,27 @@ def close_notices(page) -> None:
         notice.get_by_role("button").click()
 
 
+def unlock(page) -> None:
+    """Enter the presenter token (Run → Class → Presenter): this page drives the shared
+    simulation."""
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_text("Presenter", exact=True).click()
+    fill_text(page, "presenter token", TOKEN)
+    page.get_by_role("button", name="unlock the shared simulation").click()
+    wait_text(page, "you drive the shared simulation", "the presenter unlock")
+
+
+FIND_INPUT = FIND_NUMBER_BOX.replace("data-test-box", "data-test-input")
+
+
+def fill_text(page, label: str, value: str) -> None:
+    """Type into the text input of the control labelled ``label`` and press Enter."""
+    wait_for(lambda: page.evaluate(FIND_INPUT, label), 15, f"the {label} input")
+    box = page.locator(f"[data-test-input='{label}']")
+    box.fill(value)
+    box.press("Enter")
+
+
 def type_into(page, label: str, value: str) -> None:
     """Type into the number box of the control labelled ``label`` and press Enter."""
     wait_for(lambda: page.evaluate(FIND_NUMBER_BOX, label), 15, f"the {label} control")
@@ -248,6 +273,7 @@ def test_playground_in_chromium(served, tmp_path):
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 900})
             open_viewer(page, viewer_url)
+            unlock(page)
 
             # Defect 11: each tab fits one screen at 1280 x 800 (no scrolling).
             page.set_viewport_size({"width": 1280, "height": 800})
@@ -393,6 +419,7 @@ def test_a_lesson_at_full_size_with_the_window_card(tmp_path):
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             open_viewer(page, viewer_url)
+            unlock(page)
             page.get_by_role("tab", name="Lesson").click()
             page.locator("input.mantine-Select-input:visible").first.click()
             page.get_by_role("option", name="Moving obstacle").click()
@@ -425,5 +452,96 @@ def test_a_lesson_at_full_size_with_the_window_card(tmp_path):
                 time.sleep(0.3)
             wait_text(page, "5/9 — constraints", "explain stage 5")
             save_shots(page, tmp_path, "explain", tabs=("Inspect", "Window"))
+        finally:
+            browser.close()
+
+
+#: where the main robot is on the page: (x, y) in CSS pixels of the canvas point it is at
+ROBOT_ON_SCREEN = """() => {
+    const m = window.__viserMutable;
+    const robot = m.nodeRefFromName['/robots/main'];
+    robot.updateWorldMatrix(true, false);
+    const p = new robot.position.constructor().setFromMatrixPosition(robot.matrixWorld)
+        .project(m.camera);
+    const box = m.canvas.getBoundingClientRect();
+    return [box.left + (p.x + 1) / 2 * box.width, box.top + (1 - p.y) / 2 * box.height, p.z];
+}"""
+
+
+def test_a_class_on_one_port(tmp_path):
+    """Issue 23: two students get their own sandboxes on the one port; a student cannot
+    Reset the shared simulation (the presenter lock), the refusal on that page only; a
+    scenario is shared by a code; Reset in a sandbox keeps the robot framed; a closed tab
+    frees its sandbox after the grace period (at most 2 sandboxes here, so a third
+    student gets one only then)."""
+    with serving("v_samples=5", "yaw_rate_samples=9",
+                 extra=("--grace", "1", "--max-sandboxes", "2")) as (viewer_url, api, _), \
+            sync_api.sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            anna = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+            ben = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+            for page in (anna, ben):
+                open_viewer(page, viewer_url)
+            assert "read-only" in panel_text(anna)
+
+            # the presenter lock: Ben's Reset of the shared simulation is refused, to him
+            before = get_json(f"{api}/scene")
+            ben.get_by_role("button", name="Reset").click()
+            wait_text(ben, "only the presenter can reset", "the refusal on Ben's page")
+            assert "only the presenter" not in panel_text(anna)
+            assert get_json(f"{api}/scene") == before
+
+            # own sandboxes: Anna plays hers, Ben's and the shared one stay at step 0
+            for page in (anna, ben):
+                page.get_by_role("button", name="open my own sandbox").click()
+                wait_text(page, "Your sandbox", "a sandbox")
+            anna.get_by_role("button", name="Play").click()
+            wait_for(lambda: int(re.search(r"step (\d+),", panel_text(anna)).group(1)) >= 15,
+                     20, "Anna's sandbox to play")
+            assert re.search(r"step 0,", panel_text(ben))
+            assert get_json(f"{api}/scene")["history"] == before["history"]
+
+            # Reset keeps the robot framed: on the canvas, left of the panel
+            anna.get_by_role("button", name="Pause").click()
+            anna.get_by_role("button", name="Reset").click()
+            wait_text(anna, "step 0,", "Anna's reset")
+            time.sleep(1.0)
+            x, y, depth = anna.evaluate(ROBOT_ON_SCREEN)
+            assert 100 < x < 860 and 100 < y < 760 and -1 < depth < 1, (x, y, depth)
+            anna.get_by_role("button", name="Play").click()
+            time.sleep(3.0)
+            x, y, depth = anna.evaluate(ROBOT_ON_SCREEN)
+            assert 100 < x < 860 and 100 < y < 760 and -1 < depth < 1, (x, y, depth)
+            anna.get_by_role("button", name="Pause").click()
+            anna.screenshot(path=str(tmp_path / "class-anna-after-reset.png"))
+
+            # a scenario shared by a code: Anna's weight reaches Ben's sandbox
+            anna.get_by_role("tab", name="Params").click()
+            type_into(anna, "path_adherence", "4.5")
+            anna.get_by_role("tab", name="Run").click()
+            anna.get_by_text("Scenario: share / open", exact=True).click()
+            anna.get_by_role("button", name="share as a code").click()
+            code = wait_for(lambda: re.search(r"Scenario code ([A-Z2-9]{5})",
+                                              panel_text(anna)), 10, "the code").group(1)
+            ben.get_by_text("Scenario: share / open", exact=True).click()
+            fill_text(ben, "scenario code", code)
+            ben.get_by_role("button", name="open the code").click()
+            wait_text(ben, f"Opened scenario {code}", "Ben's scenario")
+            ben.get_by_role("tab", name="Params").click()
+            wait_for(lambda: ben.evaluate(FIND_NUMBER_BOX, "path_adherence") and ben.locator(
+                "[data-test-box='path_adherence']").input_value() == "4.5", 10,
+                "Ben's path_adherence slider at 4.5")
+
+            # a closed tab frees its sandbox after the grace period: Carl gets one then
+            carl = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+            open_viewer(carl, viewer_url)
+            carl.get_by_role("button", name="open my own sandbox").click()
+            wait_text(carl, "2 sandboxes are open (the limit)", "Carl refused (2 open)")
+            ben.context.close()
+            time.sleep(2.5)  # the grace period (1 s) and the reaper's round (0.5 s)
+            carl.screenshot(path=str(tmp_path / "class-carl-refused.png"))
+            carl.get_by_role("button", name="open my own sandbox").click(force=True)
+            wait_text(carl, "Your sandbox", "Carl's sandbox once Ben's tab is gone")
         finally:
             browser.close()
