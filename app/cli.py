@@ -7,6 +7,7 @@ this module adds ``mcdwa api`` (REST service alone) and ``mcdwa serve`` (viewer 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from mcdwa import cli as core_cli
@@ -32,7 +33,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
               overrides=core_cli.parse_overrides(args.set), scenario=args.scenario,
               presenter_token=args.presenter_token, grace_s=args.grace,
               max_sandboxes=args.max_sandboxes)
-    return 0
+    # Both servers and every thread are stopped; tearing the interpreter down (freeing
+    # every sandbox's simulations) can take seconds, so Ctrl-C leaves at once instead.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 HOSTS_HELP = ("Host header values the API serves, comma-separated (a DNS-rebinding guard; "

@@ -164,15 +164,21 @@ class Classroom:
         return gone
 
     def stop(self) -> None:
+        """Stop every thread (all told first, then joined: Ctrl-C is prompt) and the server."""
         self._stop.set()
         with self.lock:
             views, boxes = list(self.views.values()), list(self.sandboxes.values())
             self.views, self.sandboxes = {}, {}
+        drivers = [self.driver, *(box.driver for box in boxes)]
+        for view in views:
+            view._stop.set()
+            view._redraw.set()
+        for driver in drivers:
+            driver._stop.set()
         for view in views:
             view.stop()
-        for box in boxes:
-            box.driver.stop()
-        self.driver.stop()
+        for driver in drivers:
+            driver.stop()
         with contextlib.redirect_stdout(io.StringIO()):
             self.server.stop()
 

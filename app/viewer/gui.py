@@ -462,8 +462,10 @@ class Gui:
             if not pg.step():
                 break
         viewer.frame_lesson()
+        self.settings.window_zoom = lesson.window_zoom
+        self._set(self.vspace_zoom, lesson.window_zoom)
         self.lesson_note.content = (f"*Paused at cycle {pg.steps}: open the "
-                                    f"**{lesson.tab}** tab.*\n\n{lesson.note}")
+                                    f"**{lesson.tab}** tab.*\n\n{lesson.full_note}")
         self.build_weights()
         self.sync()
 

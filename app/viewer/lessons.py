@@ -13,10 +13,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+#: how a robot's episode ends, as the lesson says it
+OUTCOME_WORDS = {"goal": "reaches the **goal**", "stuck": "ends **stuck**",
+                 "collision": "is **hit** (collision)", "timeout": "runs out of cycles"}
+
 
 @dataclass(frozen=True)
 class Lesson:
-    """One prepared case.
+    """One prepared case; its claims are data, shown in the note and checked by a test
+    (tests/test_lessons.py) against what the simulation really does.
 
     Attributes
     ----------
@@ -25,10 +30,14 @@ class Lesson:
     planner : str, the main planner
     compare : tuple of str, ghost planners
     color_by : str, candidate colouring ("total", "rejected_by" or a term key)
-    note : str, markdown: what to look for
-    key_step : int, the cycle the lesson plays to and pauses at (the moment that matters,
-        measured with the paper defaults: see tests/test_viewer.py)
+    note : str, markdown: what to look for (no numbers: those come from the claims)
+    key_step : int, the cycle the lesson plays to and pauses at
     tab : str, the panel tab that shows the point
+    outcomes : tuple of (robot, outcome, cycle): robot "" = the main one, else a ghost's
+        planner; each episode's end with the paper defaults
+    experiments : tuple of (label, overrides, outcome, cycle): a suggested change of the
+        main planner's parameters and what it really does
+    window_zoom : bool, tick "zoom on V_d" (the window is a speck on V_s otherwise)
     """
 
     title: str
@@ -39,37 +48,61 @@ class Lesson:
     note: str
     key_step: int = 0
     tab: str = "Inspect"
+    outcomes: tuple[tuple[str, str, int], ...] = ()
+    experiments: tuple[tuple[str, dict, str, int], ...] = ()
+    window_zoom: bool = False
+
+    def claims(self) -> str:
+        """Markdown: every claim of the lesson, from the data the test checks."""
+        ends = [f"{'the ' + robot + ' ghost' if robot else '`' + self.planner + '`'} "
+                f"{OUTCOME_WORDS[outcome]} at cycle {cycle}"
+                for robot, outcome, cycle in self.outcomes]
+        text = "With the paper defaults " + "; ".join(ends) + "." if ends else ""
+        for label, _, outcome, cycle in self.experiments:
+            text += f" Try {label}: `{self.planner}` {OUTCOME_WORDS[outcome]} at cycle {cycle}."
+        return text
+
+    @property
+    def full_note(self) -> str:
+        return f"{self.note}\n\n{self.claims()}"
 
 
 LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
     Lesson(
         "Local minimum (trap)", "trap_02", "dwa-fox", ("mc-dwa",), "heading",
-        "**Local minimum.** Clutter leaves a pocket on the straight line to the goal. Classic"
-        " DWA aiming at the final goal (`dwa-fox`, no global plan): its `heading` term pulls "
-        "toward the goal direction every cycle, so watch whether the blue robot drives into "
-        "the pocket and circles there until the episode ends as *stuck*. Colour by `heading`:"
-        " the brightest rollouts point into the pocket. The MC-DWA ghost also scores "
-        "`path_adherence` to the A* path, which leads around it. Single-step the cycles where"
-        " the two robots diverge and compare their *Why this one* tables; try raising "
-        "`clearance` for the blue robot.",
-        key_step=100),
+        "**Local minimum.** Clutter lies on the straight line to the goal. Classic DWA "
+        "aiming at the final goal (`dwa-fox`, no global plan) lets its `heading` term pull "
+        "it straight at the goal every cycle: the blue robot creeps to a halt in front of "
+        "a block (paused here, crawling) and never finds a way round. Every admissible "
+        "candidate has the same `clearance` here (its cap), so that term cannot choose. "
+        "The MC-DWA ghost also scores `path_adherence` to the A* path, which leads around "
+        "the clutter.",
+        key_step=100,
+        outcomes=(("", "stuck", 186), ("mc-dwa", "goal", 290)),
+        experiments=(("`clearance` weight 10 (it cannot help: every candidate scores the "
+                      "same)", {"clearance": 10.0}, "stuck", 186),)),
     Lesson(
         "Distant blocking obstacle", "blocking_00", "dwa-fox", ("mc-dwa",), "total",
-        "**Distant blocking obstacle.** A long wall crosses the direct line far ahead. "
-        "The rollouts only look `horizon` seconds ahead, so classic DWA sees nothing "
-        "wrong with heading straight at the wall until it enters the horizon. "
-        "MC-DWA's `path_adherence` and `dual_heading` (θ_final from the A* path) can bend "
-        "the course early. Compare the two trajectories and the *PL* column in Metrics; "
-        "then lengthen `horizon` and see when classic DWA starts to turn.",
-        key_step=110, tab="Run"),
+        "**Distant blocking obstacle.** A long wall crosses the direct line ahead. Classic "
+        "DWA aiming at the final goal heads straight at it and stops in front of it; a "
+        "longer look ahead does not show it a way round, because its `heading` still "
+        "points at the goal through the wall. MC-DWA's `path_adherence` and "
+        "`dual_heading` (θ_final from the A* path) bend the course early: compare the two "
+        "trajectories and the *PL* column in Metrics.",
+        key_step=110, tab="Run",
+        outcomes=(("", "stuck", 197), ("mc-dwa", "goal", 274)),
+        experiments=(("`horizon` 4 s", {"horizon": 4.0}, "stuck", 197),
+                     ("`horizon` 6 s", {"horizon": 6.0}, "stuck", 197))),
     Lesson(
         "Narrow door", "door_00", "dwa-fox", ("mc-dwa",), "rejected_by",
         "**Narrow door.** The door is only a little wider than the robot. Colour by "
         "`rejected_by`: near the walls most candidates are removed by `braking` (V_safe) "
-        "or `collision`, and the (v, ω) figure (Window tab) shows how few admissible "
-        "cells remain. Lower `safety_margin` or `v_max`, or raise `path_adherence` on the "
-        "MC-DWA ghost, and see which robot finds the gap.",
-        key_step=70, tab="Window"),
+        "or `collision`, and the (v, ω) figure (Window tab, zoomed on V_d) shows how few "
+        "admissible cells remain. Classic DWA, aiming at the goal beyond the wall, stops "
+        "at the wall before the door; the MC-DWA ghost follows the A* path through it.",
+        key_step=70, tab="Window", window_zoom=True,
+        outcomes=(("", "stuck", 151), ("mc-dwa", "goal", 292)),
+        experiments=(("`v_max` 0.5 m/s", {"v_max": 0.5}, "stuck", 185),)),
     Lesson(
         "Moving obstacle", "moving_00", "dwa", ("pred-dwa", "mc-dwa"), "clearance",
         "**Moving obstacles.** Red discs patrol across the route. Classic DWA (blue) "
@@ -82,5 +115,7 @@ LESSONS: dict[str, Lesson] = {lesson.title: lesson for lesson in (
         "its cell, with Window → show in the scene). Here every one of DWA's candidates is "
         "admissible (explain stage 5 shows it): DWA checks the disc where it is now, not "
         "where it will be. Single-step and watch the disc close in.",
-        key_step=146),
+        key_step=146,
+        outcomes=(("", "collision", 156), ("pred-dwa", "goal", 285),
+                  ("mc-dwa", "collision", 156))),
 )}
