@@ -7,6 +7,7 @@ this module adds ``mcdwa api`` (REST service alone) and ``mcdwa serve`` (viewer 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from mcdwa import cli as core_cli
@@ -36,8 +37,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
     serve_all(allowed_hosts=parse_allowed_hosts(args.allowed_hosts, args.host),
               host=args.host, viewer_port=args.viewer_port, api_port=args.api_port,
               map_name=args.map, planner_name=args.planner,
-              overrides=core_cli.parse_overrides(args.set), robot=args.robot)
-    return 0
+              overrides=core_cli.parse_overrides(args.set), robot=args.robot,
+              scenario=args.scenario,
+              presenter_token=args.presenter_token, grace_s=args.grace,
+              max_sandboxes=args.max_sandboxes)
+    # Both servers and every thread are stopped; tearing the interpreter down (freeing
+    # every sandbox's simulations) can take seconds, so Ctrl-C leaves at once instead.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 HOSTS_HELP = ("Host header values the API serves, comma-separated (a DNS-rebinding guard; "
@@ -107,7 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     serve.add_argument("--viewer-port", type=int, default=8080)
     serve.add_argument("--api-port", type=int, default=8000)
-    serve.add_argument("--map", default="moving_00", help="bundled map name or map file path")
+    serve.add_argument("--map", default="moving_04",
+                       help="bundled map name or map file path (default moving_04: mc-dwa "
+                       "reaches its goal there on the first Play)")
     serve.add_argument("--planner", default="mc-dwa", metavar="NAME_OR_YAML",
                        help="preset name or preset YAML file (default mc-dwa)")
     serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -115,6 +125,16 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--allowed-hosts", default=None, metavar="HOSTS", help=HOSTS_HELP)
     core_cli.add_robot_argument(serve, "robot profile of the playground and of API requests "
                                 "that name none (default: the preset's, else table-i)")
+    serve.add_argument("--scenario", default=None, metavar="FILE",
+                       help="scenario file (saved from the playground) to open the shared "
+                       "simulation on")
+    serve.add_argument("--presenter-token", default=None, metavar="TOKEN",
+                       help="token that unlocks the shared simulation (default: a new "
+                       "random one, printed)")
+    serve.add_argument("--grace", type=float, default=None, metavar="S",
+                       help="seconds a sandbox outlives its closed tab (default 30)")
+    serve.add_argument("--max-sandboxes", type=int, default=None, metavar="N",
+                       help="sandboxes open at once (default 40)")
     serve.set_defaults(handler=cmd_serve)
     return parser
 

@@ -163,13 +163,13 @@ def test_speed_colours_follow_v_over_v_max():
 
 def figure_pixel(params, v, w, size=(380, 300), limits=None):
     """Where (v, ω) lands in the figure: the plot area is the size minus margins
-    (52 left, 12 right, 10 top, 38 bottom), spanning the limits (default V_s) padded by 4 %."""
+    (52 left, 12 right, 18 top, 38 bottom), spanning the limits (default V_s) padded by 4 %."""
     width, height = size
     w_lo, w_hi, v_lo, v_hi = limits or (params.yaw_rate_min, params.yaw_rate_max,
                                         params.v_min, params.v_max)
     pad_w, pad_v = 0.04 * (w_hi - w_lo), 0.04 * (v_hi - v_lo)
     x = 52 + (w - w_lo + pad_w) / (w_hi - w_lo + 2 * pad_w) * (width - 64)
-    y = 10 + (v_hi + pad_v - v) / (v_hi - v_lo + 2 * pad_v) * (height - 48)
+    y = 18 + (v_hi + pad_v - v) / (v_hi - v_lo + 2 * pad_v) * (height - 56)
     return int(round(y)), int(round(x))
 
 
@@ -203,10 +203,11 @@ def test_zoomed_figure_frames_the_window():
     state = playground.main.state
     window = decision.window
     limits = zoom_limits(decision, params, state)
-    # 15 % beyond the sampled and one-period windows, inside V_s
-    low = min(window.v_lo, state[3] - params.accel_max * params.dt)
-    high = max(window.v_hi, state[3] + params.accel_max * params.dt)
-    assert limits[2] == pytest.approx(max(low - 0.15 * (high - low), params.v_min))
+    # 60 % beyond the one-period window V_d (issue 23: not the horizon box), inside V_s
+    low = max(state[3] - params.accel_max * params.dt, params.v_min)
+    high = min(state[3] + params.accel_max * params.dt, params.v_max)
+    assert limits[2] == pytest.approx(max(low - 0.6 * (high - low), params.v_min))
+    assert limits[3] == pytest.approx(min(high + 0.6 * (high - low), params.v_max))
     image = velocity_space_figure(decision, params, state, zoom=True)
     v, w = decision.controls[decision.best]
     row, col = figure_pixel(params, v, w, limits=limits)
@@ -385,8 +386,9 @@ def test_camera_views():
     _, look_at = camera_pose(grid, (1.0, 1.0, np.pi / 2), (30.0, 1.0), "follow robot")
     np.testing.assert_allclose(look_at, [1.0, 4.0, 0.0], atol=1e-12)  # along the heading
     position, look_at = camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "map overview")
-    np.testing.assert_allclose(look_at, [20.0, 20.0, 0.0])
-    np.testing.assert_allclose(position, [20.0, 20.0 - 22.0, 34.0])
+    # looking right of the map centre, so the map sits left of the panel (issue 23, 12)
+    np.testing.assert_allclose(look_at, [20.0 + 8.0, 20.0 + 2.0, 0.0])
+    np.testing.assert_allclose(position, [28.0, 22.0 - 24.0, 42.0])
     with pytest.raises(ValueError, match="known: robot"):
         camera_pose(grid, (0.0, 0.0), (3.0, 4.0), "side")
 
@@ -570,7 +572,10 @@ def test_small_defects(viewer):
     viewer.draw()
     assert viewer.playground.planner_name == "dwa-fox"  # the lesson's planner stays
     assert "path_adherence" not in viewer.playground.decision.weights
-    assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5"
+    assert raw_text("goal_attraction", -np.exp(21.5)) == "−e^21.5000"
+    # issue 23, 6: two candidates whose exponents differ in the 3rd decimal read apart
+    assert raw_text("goal_attraction", -np.exp(10.6123)) != raw_text("goal_attraction",
+                                                                      -np.exp(10.6089))
     assert raw_text("energy", -2.2e9) == "-2.20e+09"
     assert raw_text("heading", 1.25) == "1.25"
 
@@ -640,7 +645,11 @@ def test_explain_stages_show_one_stage_each(viewer):
     assert f"K = {len(decision.controls)} candidates" in texts[2]
     assert "No cells until stage 4" in captions[2] and "one colour" in captions[3]
     assert "by the constraint that rejected them" in captions[4]
-    assert "coloured by total" in captions[8]
+    assert "coloured like the rollouts, by total" in captions[8]
+    # issue 23, 5: no stage-5 rejection counts before stage 5; the figure beside the text
+    assert all("rejected:" not in c for c in captions[:4]) and "rejected:" in captions[4]
+    assert gui.explain_figure.visible
+    np.testing.assert_array_equal(gui.explain_figure.image, gui.vspace.image)
 
 
 def test_plots_fill_per_robot(viewer):
@@ -693,26 +702,6 @@ def test_draw_thread_updates_are_not_user_edits(viewer):
     assert viewer.settings.frozen_step == 2
 
 
-def test_a_sandbox_is_a_private_simulation(viewer):
-    shared = viewer.playground
-    sandbox = viewer.open_sandbox()
-    try:
-        assert sandbox.port != viewer.port and sandbox.url.endswith(str(sandbox.port))
-        assert sandbox.playground is not shared
-        assert sandbox.playground.planner_name == shared.planner_name
-        assert sandbox.playground.overrides == shared.overrides
-        sandbox.playground.step()
-        sandbox.playground.set_param("path_adherence", 4.0)
-        assert (sandbox.playground.steps, shared.steps) == (1, 0)
-        assert shared.planner.weights["path_adherence"] == 1.0
-        assert not sandbox.gui.sandbox_button.visible  # no sandbox of a sandbox
-        with pytest.raises(ValueError, match="already a sandbox"):
-            sandbox.open_sandbox()
-    finally:
-        viewer.stop()  # stops the sandbox too
-    assert sandbox._stop.is_set()
-
-
 def test_stop_does_not_wait_out_a_slow_simulation_period():
     """Defect 10: at a slow speed a period waits seconds; stopping interrupts the wait."""
     import time
@@ -720,13 +709,15 @@ def test_stop_does_not_wait_out_a_slow_simulation_period():
     from app.viewer.viewer import Viewer
 
     instance = Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port())
-    instance.settings.speed = 0.02  # Δt / speed = 5 s between cycles
+    instance.set_speed(0.02)  # Δt / speed = 5 s between cycles
     instance.set_playing(True)
     time.sleep(0.3)  # the simulation thread is inside its 5 s wait
+    assert instance.driver.cycles == 1
     began = time.monotonic()
     instance.stop()
     assert time.monotonic() - began < 1.0  # the old sleep: 2 s (the join timeout)
-    assert not any(thread.is_alive() for thread in instance._threads)
+    assert not any(thread.is_alive() for thread in (*instance._threads,
+                                                    instance.driver._thread))
 
 
 # ------------------------------------------- issue 11: save / load parameters
@@ -790,7 +781,9 @@ def test_a_figure_pixel_names_the_cell_painted_there(playground):
             col, row = axes.pixel(w, v)
             assert (int(round(row)), int(round(col))) == figure_pixel(params, v, w,
                                                                       limits=limits)
-            assert cell_at(decision, params, axes, col, row) == k
+            on_plot = 52 <= col <= 380 - 12 and 18 <= row <= 300 - 38
+            # zoomed on V_d, the horizon box's outer samples are off the axes: no cell there
+            assert cell_at(decision, params, axes, col, row) == (k if on_plot else None)
             np.testing.assert_allclose(axes.velocity(col, row), (w, v))
     axes = figure_axes(decision, params, state)
     # ω samples lo + j * step, j = 0..8; cells change half-way between two samples
@@ -884,3 +877,96 @@ def test_a_click_on_a_cell_of_the_card_pins_its_candidate(viewer):
     settings.window_in_scene = False
     viewer.draw()
     assert not card_handle.visible and viewer._card_shown is None
+
+
+# ------------------------------------------------------- issue 23: the defects
+class ViserLikeCamera:
+    """viser's CameraHandle semantics: setting ``position`` moves ``look_at`` along."""
+
+    def __init__(self, position, look_at):
+        self._position, self._look_at = np.asarray(position, float), np.asarray(look_at, float)
+
+    @property
+    def position(self):
+        return self._position
+
+    @position.setter
+    def position(self, value):
+        value = np.asarray(value, float)
+        self._look_at = self._look_at + (value - self._position)
+        self._position = value
+
+    @property
+    def look_at(self):
+        return self._look_at
+
+    @look_at.setter
+    def look_at(self, value):
+        self._look_at = np.asarray(value, float)
+
+
+def test_following_a_viser_camera_moves_it_once_and_reset_reframes(viewer, monkeypatch):
+    """Defect 1: the look-at moved twice the robot's displacement (viser's position setter
+    already moves it), so the robot slid off screen; after Reset the camera sat far away."""
+    from types import SimpleNamespace
+
+    from app.viewer.state import camera_pose, follow
+
+    camera = ViserLikeCamera((0.0, -9.0, 9.0), (0.0, 0.0, 0.0))
+    follow(camera, np.array([1.0, 2.0, 0.0]))
+    np.testing.assert_allclose(camera.look_at, (1.0, 2.0, 0.0))
+    np.testing.assert_allclose(camera.position, (1.0, -7.0, 9.0))
+    client = SimpleNamespace(camera=camera, client_id=7,
+                             atomic=lambda: __import__("contextlib").nullcontext())
+    monkeypatch.setattr(viewer.server, "get_clients", lambda: {7: client})
+    pg = viewer.playground
+    viewer.frame_robot()
+    start_offset = camera.look_at[:2] - pg.main.state[:2]
+    for _ in range(30):
+        pg.step()
+        viewer.draw()
+    # the robot stays where it was on screen: the look-at keeps its offset from the robot
+    np.testing.assert_allclose(camera.look_at[:2] - pg.main.state[:2], start_offset,
+                               atol=1e-9)
+    # a stale echo of an older pose (the browser reports late) is not followed from
+    old = (camera.position.copy() - [0.5, 0.0, 0.0], camera.look_at.copy() - [0.5, 0.0, 0.0])
+    viewer._sent[7].appendleft(old)
+    camera._position, camera._look_at = old
+    pg.step()
+    viewer.draw()
+    np.testing.assert_allclose(camera.look_at[:2] - pg.main.state[:2], start_offset,
+                               atol=1e-9)
+    viewer.gui._on_reset()  # Reset: the view's preset pose around the start again
+    viewer.draw()
+    position, look_at = camera_pose(pg.grid, pg.start, pg.goal, "robot")
+    np.testing.assert_allclose(camera.look_at, look_at)
+    np.testing.assert_allclose(camera.position, position)
+
+
+def test_paused_status_pin_follows_and_collision_ring(viewer):
+    """Defects 7, 8, 10: "paused" while paused; a pin keeps its (v, ω) over cycles, or is
+    dropped with a note; a collision gets a red ring in the scene."""
+    pg = viewer.playground
+    for _ in range(3):
+        pg.step()
+    viewer.draw()
+    assert "**paused**" in viewer.gui.status.content
+    viewer.pin(7)
+    control = tuple(viewer._shown_decision.controls[7])
+    for _ in range(4):
+        pg.step()
+        viewer.draw()
+        pinned = viewer.settings.pinned
+        if pinned is None:  # dropped: said so, and no candidate had that (v, ω)
+            assert "Pin dropped" in viewer.gui.breakdown.content
+            break
+        np.testing.assert_allclose(pg.decision.controls[pinned], control, atol=0.2)
+        assert viewer.gui.pin_number.value == pinned
+    collided = Playground("moving_00", "mc-dwa", overrides=SMALL)
+    while collided.step():
+        pass
+    assert collided.outcome == "collision"
+    viewer.playground = viewer.gui.pg = collided
+    viewer.draw()
+    assert viewer._drawn_collisions and viewer._drawn_collisions[0][:2] == tuple(
+        collided.main.state[:2])

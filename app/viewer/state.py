@@ -251,8 +251,9 @@ def follow(camera: Any, delta: Any) -> None:
     """Shift a camera (anything with ``position`` and ``look_at``) by ``delta`` (3,), m:
     the view keeps its distance, angle and zoom, and the robot stays where it was on screen."""
     delta = np.asarray(delta, float)
-    camera.position = tuple(np.asarray(camera.position, float) + delta)
-    camera.look_at = tuple(np.asarray(camera.look_at, float) + delta)
+    look_at = np.asarray(camera.look_at, float) + delta  # read first: viser's position
+    camera.position = tuple(np.asarray(camera.position, float) + delta)  # setter moves
+    camera.look_at = tuple(look_at)  # look_at along, so adding delta again doubled it
 
 
 def camera_pose(grid: GridMap, start: Any, goal: Any,
@@ -272,11 +273,11 @@ def camera_pose(grid: GridMap, start: Any, goal: Any,
     """
     pose = np.asarray(start, float).ravel()
     start, goal = pose[:2], np.asarray(goal, float)[:2]
-    if view == "map overview":
+    if view == "map overview":  # the map left of the panel (the right third of the screen)
         x0, y0, x1, y1 = grid.bounds
-        look_at = np.array([(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
         size = max(grid.width, grid.height)
-        return look_at + np.array([0.0, -0.55 * size, 0.85 * size]), look_at
+        look_at = np.array([(x0 + x1) / 2 + 0.2 * size, (y0 + y1) / 2 + 0.05 * size, 0.0])
+        return look_at + np.array([0.0, -0.6 * size, 1.05 * size]), look_at
     if view not in CAMERA_VIEWS:
         raise ValueError(f"camera view {view!r}; known: {', '.join(CAMERA_VIEWS)}")
     if view == "top-down":
@@ -312,6 +313,8 @@ class Playground:
         map id is the map's name.
     max_steps : int
         An episode ends after this many cycles (Table I: 500).
+    history_cycles : int
+        Executed cycles kept whole for the scrub bar (each is a whole Decision).
 
     Attributes
     ----------
@@ -328,8 +331,10 @@ class Playground:
                  planner_name: str = "mc-dwa", *, overrides: dict[str, Any] | None = None,
                  robot: str | Path | RobotProfile | None = None,
                  map_registrar: Callable[[GridMap], str] | None = None,
-                 max_steps: int = DEFAULT_MAX_STEPS) -> None:
+                 max_steps: int = DEFAULT_MAX_STEPS,
+                 history_cycles: int = HISTORY_CYCLES) -> None:
         self.lock = threading.RLock()
+        self.history_cycles = int(history_cycles)  # a classroom's sandboxes keep fewer
         self.map_registrar = map_registrar
         self._max_steps = check_max_steps(max_steps)
         self.planner_name = planner_name
@@ -628,7 +633,7 @@ class Playground:
                     obstacles=simulation.obstacle_array(), decision=simulation.decision(),
                     params=simulation.planner.params, goal=simulation.goal,
                     path=simulation.path)
-                self.records.setdefault(key, deque(maxlen=HISTORY_CYCLES)).append(record)
+                self.records.setdefault(key, deque(maxlen=self.history_cycles)).append(record)
                 self.series.setdefault(key, []).append(cycle_series(record, self.grid))
                 simulation.step()
         self.steps += 1

@@ -1,13 +1,12 @@
-"""The viser server of the playground: one shared simulation, drawn for every client.
+"""One view of a playground: its scene layers, panel and camera, drawn for one browser
+(``client``, in a :class:`~app.viewer.classroom.Classroom`) or for every browser (the
+server-wide view, no classroom).
 
-"Open my own sandbox" starts a private :class:`Viewer` (own simulation, panel and
-camera) on the next free port and tells the student who asked where it is.
-
-Two background threads: the *simulation* thread steps the playground at the
-chosen speed (cycles per second = speed / Δt) and never waits for a browser;
-the *draw* thread redraws, at most ``display_hz`` times a second, only the
-latest state. viser culls queued messages for the same scene node, so a slow
-browser receives fewer frames instead of stalling anything.
+Two background threads: the *simulation* thread (:class:`Driver`, one per simulation
+however many views show it) steps the playground at the chosen speed (cycles per second
+= speed / Δt) and never waits for a browser; each view's *draw* thread redraws, at most
+``display_hz`` times a second, only the latest state. viser culls queued messages for
+the same scene node, so a slow browser receives fewer frames instead of stalling anything.
 """
 
 from __future__ import annotations
@@ -16,6 +15,7 @@ import contextlib
 import io
 import threading
 import time
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -44,13 +44,116 @@ from .state import (
     Playground,
     WindowCard,
     camera_pose,
-    follow,
     ground_point,
     window_card,
 )
 
 DISPLAY_HZ = 20.0
-MAX_SANDBOXES = 8
+#: m the robot may move between two frames and still be followed by displacement; a longer
+#: jump (Reset, a new start, resume from a past cycle) frames it anew at the view's preset
+JUMP_M = 1.5
+SENT_POSES = 40  # camera poses remembered per browser (2 s of frames at 20 Hz)
+
+
+def framing_pose(points: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    """(position, look_at), m: a camera behind ``heading`` (rad) and 45° up that shows every
+    ground point (P, 2), the points left of the screen's centre (the panel covers the right
+    third of it)."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = (low + high) / 2
+    extent = max(float(np.hypot(*(high - low))), 3.0)
+    forward = np.array([np.cos(heading), np.sin(heading)])
+    right = np.array([forward[1], -forward[0]])
+    distance = 1.15 * extent
+    look_at = np.array([*(centre + 0.22 * distance * right), 0.0])
+    position = look_at + np.array([*(-0.75 * distance * forward), 0.75 * distance])
+    return position, look_at
+
+
+def follow_pin(settings: ViewSettings, decision: Any) -> str:
+    """Keep the pin on the candidate with the pinned (v, ω) in ``decision`` (a later cycle
+    samples another window, so the same index is another command); drop it when no
+    candidate is within half a sampling step. Returns a note ("" when nothing moved)."""
+    control = settings.pinned_control
+    if settings.pinned is None or control is None:
+        return ""
+    controls = decision.controls
+    index = settings.pinned
+    if index < len(controls) and np.allclose(controls[index], control, atol=1e-9):
+        return ""
+    window = decision.window
+    scale = np.array([max(window.v_hi - window.v_lo, 1e-9),
+                      max(window.yaw_rate_hi - window.yaw_rate_lo, 1e-9)])
+    distance = np.abs((controls - np.asarray(control)) / scale)
+    steps = np.array([1.0 / max(len(np.unique(controls[:, axis])) - 1, 1) for axis in (0, 1)])
+    nearest = int(np.argmin((distance / steps).max(axis=1)))
+    if np.all(distance[nearest] <= 0.5 * steps + 1e-9):
+        settings.pinned = nearest
+        return (f"Pin follows (v, ω) = ({control[0]:.3f}, {control[1]:+.3f}): now "
+                f"#{nearest}.")
+    settings.pinned = settings.pinned_control = None
+    return (f"Pin dropped: (v, ω) = ({control[0]:.3f}, {control[1]:+.3f}) is outside this "
+            "cycle's window.")
+
+
+class Driver:
+    """Steps one :class:`Playground` at the chosen speed on its own thread and tells every
+    view of it to redraw: one driver per simulation, however many browsers watch it.
+
+    Attributes
+    ----------
+    playing : bool
+    speed : float, × real time (cycles per second = speed / Δt)
+    views : set of Viewer, the views redrawn after each cycle
+    cycles : int, cycles stepped by this driver (the load benchmark reads it)
+    """
+
+    def __init__(self, playground: Playground, *, threads: bool = True) -> None:
+        self.playground = playground
+        self.playing = False
+        self.speed = 1.0
+        self.views: set[Viewer] = set()
+        self.cycles = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="mcdwa-sim", daemon=True)
+        if threads:
+            self._thread.start()
+
+    def redraw(self) -> None:
+        for view in list(self.views):
+            view.request_redraw()
+
+    def error(self, text: str) -> None:
+        for view in list(self.views):
+            view.gui.show_error(text)
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def _loop(self) -> None:
+        due: float | None = None  # when the next cycle is due, perf_counter s
+        while not self._stop.is_set():
+            if not self.playing:
+                due = None
+                self._stop.wait(0.01)
+                continue
+            now = time.perf_counter()
+            period = self.playground.planner.params.dt / max(self.speed, 1e-3)
+            if due is None or now - due > period:  # (re)started, or more than a cycle late
+                due = now
+            try:
+                moved = self.playground.step()
+            except (ParameterError, ValueError) as error:  # keep the thread alive
+                self.error(str(error))
+                moved = False
+            self.cycles += bool(moved)
+            if not moved or self.playground.finished:
+                self.playing = False
+            self.redraw()
+            due += period  # on a fixed schedule: a late cycle is caught up, not lost
+            self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
 
 
 class Viewer:
@@ -67,8 +170,15 @@ class Viewer:
         Start the simulation and draw threads (False: the caller steps and draws,
         as the update benchmark does).
     sandboxes : bool
-        Offer "open my own sandbox": a private simulation on its own viser server
-        (port + 1, + 2, ...), at most :data:`MAX_SANDBOXES`.
+        Offer "open my own sandbox" (in a classroom only).
+    server : viser.ViserServer, optional
+        Draw on this server (a classroom's); None: start one on ``host:port``.
+    client : viser.ClientHandle, optional
+        Draw for this browser only (its ``client.scene``, ``client.gui``, camera).
+    driver : Driver, optional
+        The simulation's driver, shared with the other views of the same playground.
+    classroom : Classroom, optional
+        Who may drive what (the presenter lock), sandboxes, scenario codes.
 
     Attributes
     ----------
@@ -80,25 +190,40 @@ class Viewer:
 
     def __init__(self, playground: Playground, *, host: str = "127.0.0.1", port: int = 8080,
                  display_hz: float = DISPLAY_HZ, threads: bool = True,
-                 sandboxes: bool = True) -> None:
+                 sandboxes: bool = True, server: viser.ViserServer | None = None,
+                 client: Any = None, driver: Driver | None = None,
+                 classroom: Any = None) -> None:
         self.playground = playground
-        self.allows_sandboxes = sandboxes
-        self.sandboxes: list[Viewer] = []
+        self.allows_sandboxes = sandboxes and classroom is not None
         self._threaded = threads
-        with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own URL table
-            self.server = viser.ViserServer(host=host, port=port, label="mcdwa playground",
-                                            verbose=False)
-        self.server.gui.configure_theme(control_width="large", show_share_button=False)
-        self.host, self.port = host, self.server.get_port()
+        self._own_server = server is None
+        if server is None:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own URL table
+                server = viser.ViserServer(host=host, port=port, label="mcdwa playground",
+                                           verbose=False)
+            server.gui.configure_theme(control_width="large", show_share_button=False)
+        self.server = server
+        #: the browser this view draws for (its own scene, panel and camera), or None: the
+        #: server-wide view every browser sees (one simulation for all, no classroom)
+        self.client = client
+        self.classroom = classroom
+        self.scene_api = server.scene if client is None else client.scene
+        self.gui_api = server.gui if client is None else client.gui
+        self._own_driver = driver is None
+        self.driver = driver if driver is not None else Driver(playground, threads=threads)
+        self.host, self.port = host, server.get_port()
         self.display_hz = float(display_hz)
-        self.playing = False
         self.settings = ViewSettings()
+        self.settings.speed = self.driver.speed
         self._camera_view = self.settings.camera_view  # the view the cameras were last moved to
         self._followed: np.ndarray | None = None  # robot (x, y) the cameras last followed
-        self.layers = SceneLayers(self.server, on_card_click=self._on_card_click)
+        self.layers = SceneLayers(self.scene_api, on_card_click=self._on_card_click)
         self._view = np.array([0.0, 1.0, -1.0])  # look-at - position the cameras last had
         #: (card, decision, params, figure axes) of the (v, ω) card last drawn, for its clicks
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
+        self._shown_decision: Any = None  # the decision last drawn (what a pin refers to)
+        self._drawn_collisions: tuple = ()
+        self._sent: dict[int, deque] = {}  # client id -> camera poses recently sent to it
         self._drawn_version = -1
         self._drawn_map: Any = None
         self._drawn_paths: dict[str, np.ndarray] = {}
@@ -108,12 +233,36 @@ class Viewer:
         self.frames_drawn = 0
         self.gui = Gui(self)
         self._register_clicks()
-        self._threads = [threading.Thread(target=self._sim_loop, name="mcdwa-sim", daemon=True),
-                         threading.Thread(target=self._draw_loop, name="mcdwa-draw",
+        self._threads = [threading.Thread(target=self._draw_loop, name="mcdwa-draw",
                                           daemon=True)]
         self.draw()
+        self.driver.views.add(self)
         for thread in self._threads if threads else ():
             thread.start()
+
+    @property
+    def playing(self) -> bool:
+        """The simulation this view shows is being stepped (by its :class:`Driver`)."""
+        return self.driver.playing
+
+    @playing.setter
+    def playing(self, value: bool) -> None:
+        self.driver.playing = bool(value)
+
+    def check_drive(self, what: str = "drive the simulation") -> None:
+        """Raise ValueError, saying why, if this browser may not drive what it shows (a
+        classroom's shared simulation, without the presenter token)."""
+        if self.classroom is not None:
+            self.classroom.check_drive(self, what)
+
+    def atomic(self) -> Any:
+        return self.server.atomic() if self.client is None else self.client.atomic()
+
+    def clients(self) -> list[Any]:
+        """The browsers whose cameras this view moves: its own, or every one (server view)."""
+        if self.client is not None:
+            return [self.client]
+        return list(self.server.get_clients().values())
 
     @property
     def url(self) -> str:
@@ -122,20 +271,32 @@ class Viewer:
 
     # ------------------------------------------------------------- control
     def set_playing(self, playing: bool) -> None:
+        self.check_drive("play or pause the shared simulation")
         self.playing = bool(playing) and not self.playground.finished
         if self.playing:
             self.settings.frozen_step = None
             self.settings.explain_stage = 0
         self.request_redraw()
 
+    def set_speed(self, speed: float) -> None:
+        self.check_drive("change the shared simulation's speed")
+        self.settings.speed = self.driver.speed = float(speed)
+
     def single_step(self) -> None:
+        self.check_drive("step the shared simulation")
         self.playing = False
         self.settings.frozen_step = None
         self.playground.step()
 
     def pin(self, index: int | None) -> None:
-        """Pin candidate ``index`` of the shown cycle (None: unpin)."""
+        """Pin candidate ``index`` of the shown cycle (None: unpin); later cycles keep the
+        pin on the candidate with the same (v, ω)."""
         self.settings.pinned = None if index is None or index < 0 else int(index)
+        shown = self._shown_decision
+        self.settings.pinned_control = (
+            tuple(float(c) for c in shown.controls[self.settings.pinned])
+            if self.settings.pinned is not None and shown is not None
+            and self.settings.pinned < len(shown.controls) else None)
         self.gui.sync_pin()
         self.request_redraw()
 
@@ -151,11 +312,13 @@ class Viewer:
         step = self.settings.frozen_step
         if step is None:
             raise ValueError("freeze a past cycle first (history slider), then resume from it")
+        self.check_drive("resume the shared simulation from a past cycle")
         self.playground.resume_from(step)
         self.settings.frozen_step = None
         self.request_redraw()
 
     def load_map(self, name: str) -> None:
+        self.check_drive("change the shared simulation's map")
         self.playing = False
         self.playground.load_map(name)
         self._set_camera()
@@ -167,65 +330,49 @@ class Viewer:
         self._followed = self.playground.main.state[:2].copy()
         self.request_redraw()
 
+    def frame_lesson(self) -> None:
+        """Every camera on what a lesson's key cycle is about: the main robot, its fan of
+        rollouts and every ghost robot, seen from behind the robot (along its heading),
+        left of the panel (issue 23, 13: the fan and the ghost were off screen)."""
+        pg = self.playground
+        with pg.lock:
+            state = pg.main.state
+            points = [state[:2], *(ghost.state[:2] for ghost in pg.ghosts.values())]
+            decision = pg.decision
+            if decision is not None:
+                points.extend(decision.rollouts[:, -1, :2])
+        position, look_at = framing_pose(np.asarray(points, float), float(state[2]))
+        self.settings.camera_view = self._camera_view = "follow robot"
+        self.gui.sync_camera()
+        self._view = look_at - position
+        for client in self.clients():
+            self._move_camera(client, position, look_at)
+        self._followed = state[:2].copy()
+        self.request_redraw()
+
     def request_redraw(self) -> None:
         self._redraw.set()
 
-    def open_sandbox(self) -> Viewer:
-        """A private copy for one student: same map (its own start and goal), planner and
-        parameters, its own simulation, panel and camera, on its own port.
-
-        Raises
-        ------
-        ValueError
-            Sandboxes are off here (a sandbox opens none) or :data:`MAX_SANDBOXES` are open.
-        """
-        if not self.allows_sandboxes:
-            raise ValueError("this is already a sandbox; open another from the shared page")
-        if len(self.sandboxes) >= MAX_SANDBOXES:
-            raise ValueError(f"{MAX_SANDBOXES} sandboxes are open already (the limit)")
-        pg = self.playground
-        with pg.lock:
-            own = Playground(pg.grid, pg.planner_name, overrides=dict(pg.overrides),
-                             robot=pg.robot_name, max_steps=pg.max_steps)
-        sandbox = Viewer(own, host=self.host, port=self.port + 1 + len(self.sandboxes),
-                         display_hz=self.display_hz, threads=self._threaded, sandboxes=False)
-        sandbox.gui.message.content = "*Your sandbox: only you see and drive this simulation.*"
-        self.sandboxes.append(sandbox)
-        return sandbox
-
     def stop(self) -> None:
-        """Stop both threads, every sandbox and the viser server."""
-        for sandbox in self.sandboxes:
-            sandbox.stop()
+        """Stop the draw thread, the simulation's driver if this view owns it and the viser
+        server if this view started it."""
+        self.driver.views.discard(self)
         self._stop.set()
         self._redraw.set()
         for thread in self._threads:
             if thread.is_alive():
                 thread.join(timeout=2.0)
-        with contextlib.redirect_stdout(io.StringIO()):  # viser announces the stop
-            self.server.stop()
+        if self._own_driver:
+            self.driver.stop()
+        if self._own_server:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser announces the stop
+                self.server.stop()
 
     # ------------------------------------------------------------ threads
-    def _sim_loop(self) -> None:
-        while not self._stop.is_set():
-            if not self.playing:
-                self._stop.wait(0.01)
-                continue
-            began = time.perf_counter()
-            try:
-                moved = self.playground.step()
-            except (ParameterError, ValueError) as error:  # keep the thread alive
-                self.gui.show_error(str(error))
-                moved = False
-            if not moved or self.playground.finished:
-                self.playing = False
-            self._redraw.set()
-            period = self.playground.planner.params.dt / max(self.settings.speed, 1e-3)
-            self._stop.wait(max(0.0, period - (time.perf_counter() - began)))  # Ctrl-C: no wait
-
     def _draw_loop(self) -> None:
-        interval = 1.0 / self.display_hz
         while not self._stop.is_set():
+            interval = (1.0 / self.display_hz if self.classroom is None
+                        else self.classroom.draw_interval(self.display_hz))
             requested = self._redraw.wait(timeout=0.25)
             self._redraw.clear()
             if self._stop.is_set():
@@ -271,7 +418,7 @@ class Viewer:
             frame = Frame(
                 decision=decision, state=robots[""][4], params=robots[""][3], robots=robots,
                 obstacles=obstacles, grid=pg.grid, goal=pg.goal.copy(), start=pg.start.copy(),
-                metrics=metrics, status=status_text(pg, frozen), series=series,
+                metrics=metrics, status=status_text(pg, frozen, self.playing), series=series,
                 frozen_step=frozen, steps=pg.steps, first_kept=pg.first_kept_step,
                 rescore_note=note, version=pg.version)
         stage = settings.explain_stage if decision is not None else 0
@@ -279,6 +426,7 @@ class Viewer:
         if decision is not None:
             quantity, kind = explain_colouring(stage, decision, settings)
             frame.coloring = candidate_colors(decision, quantity, kind)
+            frame.pin_note = follow_pin(settings, decision)
             pinned = settings.pinned
             if pinned is not None and 0 <= pinned < len(decision.controls):
                 frame.pinned = pinned
@@ -289,7 +437,7 @@ class Viewer:
             frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
             frame.figure = velocity_space_figure(decision, frame.params, frame.state,
                                                  pinned=frame.pinned, stage=stage or 9,
-                                                 zoom=zoom)
+                                                 zoom=zoom, coloring=frame.coloring)
         return frame
 
     def draw(self) -> None:
@@ -297,7 +445,7 @@ class Viewer:
         frame = self.frame()
         settings = self.settings
         decision, grid = frame.decision, frame.grid
-        with self.server.atomic():
+        with self.atomic():
             if self._drawn_map is not grid:
                 self.layers.draw_map(grid)
                 self._drawn_map = grid
@@ -319,7 +467,7 @@ class Viewer:
                                             color=color if key else None)
             self.layers.remove_robots({key or "main" for key in frame.robots})
             for stale in set(self._drawn_paths) - set(frame.robots):
-                self.server.scene.remove_by_name(f"/path/{stale}")
+                self.scene_api.remove_by_name(f"/path/{stale}")
                 self._drawn_paths.pop(stale)
             self.layers.draw_obstacles(frame.obstacles)
             uses_path = decision is not None and decision.weights.get("path_adherence", 0) > 0
@@ -333,10 +481,18 @@ class Viewer:
                 hide_rejected=settings.hide_rejected, picked=stage in (0, 9),
                 pinned=frame.pinned if stage in (0, 9) else None)
             self.layers.draw_samples(decision, stage == 3)
+            collisions = tuple((float(state[0]), float(state[1]), run_params.robot_radius)
+                               for (_, (_, _, _, run_params, state)), m in zip(
+                                   frame.robots.items(), frame.metrics.values(), strict=True)
+                               if m["outcome"] == "collision")
+            if collisions != self._drawn_collisions:
+                self.layers.draw_collisions(collisions)
+                self._drawn_collisions = collisions
             self._draw_window_card(frame)
             self.gui.update_panels(frame)
             self._follow_cameras(frame.state)
         self._drawn_version = frame.version
+        self._shown_decision = decision
         self.frames_drawn += 1
 
     def _draw_window_card(self, frame: Frame) -> None:
@@ -358,9 +514,11 @@ class Viewer:
             self._set_camera(robot_state[:3] if view in FOLLOWING_VIEWS else None)
         elif view in FOLLOWING_VIEWS and self._followed is not None:
             delta = np.array([*(robot_state[:2] - self._followed), 0.0])
-            if np.any(delta != 0.0):
-                for client in self.server.get_clients().values():
-                    follow(client.camera, delta)
+            if np.hypot(delta[0], delta[1]) > JUMP_M:  # a reset, a new start, a resume:
+                self._set_camera(robot_state[:3])   # the preset pose around the robot again
+            elif np.any(delta != 0.0):
+                for client in self.clients():
+                    self._follow_camera(client, delta)
         self._followed = np.array(robot_state[:2], dtype=float)
 
     def _set_camera(self, robot_pose: np.ndarray | None = None, *, closer: float = 1.0) -> None:
@@ -374,16 +532,39 @@ class Viewer:
             position = look_at + offset * closer
         self._camera_view = self.settings.camera_view
         self._view = np.asarray(look_at, float) - position
-        self.server.initial_camera.position = tuple(position)
-        self.server.initial_camera.look_at = tuple(look_at)
-        for client in self.server.get_clients().values():
-            with client.atomic():
-                client.camera.position = tuple(position)
-                client.camera.look_at = tuple(look_at)
+        if self.client is None:
+            self.server.initial_camera.position = tuple(position)
+            self.server.initial_camera.look_at = tuple(look_at)
+        for client in self.clients():
+            self._move_camera(client, position, look_at)
+
+    def _move_camera(self, client: Any, position: Any, look_at: Any) -> None:
+        """Send a camera pose, remembering it: the browser echoes poses back late, and a
+        follow step must start from the newest pose sent, not from a stale echo."""
+        position, look_at = np.asarray(position, float), np.asarray(look_at, float)
+        with client.atomic():
+            client.camera.position = tuple(position)
+            client.camera.look_at = tuple(look_at)
+        sent = self._sent.setdefault(getattr(client, "client_id", id(client)),
+                                     deque(maxlen=SENT_POSES))
+        sent.append((position, look_at))
+
+    def _follow_camera(self, client: Any, delta: np.ndarray) -> None:
+        """Shift a browser's camera by the robot's displacement ``delta`` (3,): from the
+        newest pose sent to it, unless the pose it reports is none of the recent ones sent
+        (the user orbited, zoomed or panned: then from the user's pose)."""
+        camera = client.camera
+        reported = (np.asarray(camera.position, float), np.asarray(camera.look_at, float))
+        sent = self._sent.get(getattr(client, "client_id", id(client)))
+        ours = sent is not None and any(
+            np.allclose(reported[0], p, atol=1e-4) and np.allclose(reported[1], q, atol=1e-4)
+            for p, q in sent)
+        base = sent[-1] if ours else reported
+        self._move_camera(client, base[0] + delta, base[1] + delta)
 
     # --------------------------------------------------------------- clicks
     def _register_clicks(self) -> None:
-        scene = self.server.scene
+        scene = self.scene_api
 
         @scene.on_click()
         def _(event: viser.SceneClickEvent) -> None:
@@ -437,6 +618,7 @@ class Viewer:
             self.last_click = (target, point)
             return
         try:
+            self.check_drive(f"set the shared simulation's {target}")
             if target == "start":
                 self.playground.set_start(*point)
             else:
