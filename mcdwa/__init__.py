@@ -63,4 +63,6 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
+import mcdwa.mppi  # noqa: E402,F401  (registers Nav2 MPPI's critics as mppi_* terms)
+
 load_plugins()  # terms of installed packages (entry point group "mcdwa.terms")

@@ -363,6 +363,10 @@ def make_planner(planner: str | os.PathLike | Preset | Mapping[str, Any] = "mc-d
     sets that weight) or ``"<term>.<option>"`` names (passed as ``**{"goal_attraction.alpha":
     0.8}``); unknown names and out-of-range values raise :class:`ParameterError`.
     """
+    from mcdwa.mppi.planner import is_mppi_preset, make_mppi_planner  # the MPPI family
+
+    if is_mppi_preset(planner):
+        return make_mppi_planner(planner, **overrides)
     preset = resolve_preset(planner)
     params = Params().replace(**preset.params)
     built = Planner(preset.name, params, preset.terms, preset.weight_rule, preset.description)

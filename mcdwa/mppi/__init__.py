@@ -1,0 +1,10 @@
+"""MPPI (Nav2's nav2_mppi_controller) as a second planner family on the same core.
+
+:mod:`mcdwa.mppi.critics` registers Nav2's critics as terms (``mppi_*``),
+:mod:`mcdwa.mppi.optimizer` holds the optimizer's pieces and settings,
+:mod:`mcdwa.mppi.motion` the one motion-model function, :mod:`mcdwa.mppi.kernels` the
+compiled loops, and :mod:`mcdwa.mppi.planner` the planner, controller and decision.
+``make_planner("mppi")`` / ``make_planner("mppi-table-i")`` build one.
+"""
+
+from mcdwa.mppi import critics  # noqa: F401  (registers the critics)

@@ -1,0 +1,23 @@
+name: mppi-table-i
+description: >-
+  The mppi preset (Nav2's bringup MPPI: batch 2000, 56 steps of 0.05 s, temperature 0.3,
+  gamma 0.015, the bringup critics) on the paper's Table I robot (v 0..2 m/s, ω ±1.57
+  rad/s, a 0.4 m/s², α 0.78 rad/s², radius 0.4 m), for Table II.
+family: mppi
+params: {dt: 0.05, horizon: 2.8}
+mppi: {batch_size: 2000, time_steps: 56, model_dt: 0.05, iteration_count: 1,
+       temperature: 0.3, gamma: 0.015, vx_std: 0.2, wz_std: 0.4, prune_distance: 2.0}
+terms:
+  - {term: mppi_constraint, weight: 4.0, options: {cost_power: 1}}
+  - {term: mppi_cost, weight: 3.81, options: {cost_power: 1, near_collision_cost: 253,
+     critical_cost: 300.0, collision_cost: 1000000.0, near_goal_distance: 1.0,
+     trajectory_point_step: 2, inflation_radius: 0.70, cost_scaling_factor: 3.0}}
+  - {term: mppi_goal, weight: 5.0, options: {cost_power: 1, threshold_to_consider: 1.4}}
+  - {term: mppi_goal_angle, weight: 3.0, options: {cost_power: 1, threshold_to_consider: 0.5}}
+  - {term: mppi_path_align, weight: 14.0, options: {cost_power: 1, max_path_occupancy_ratio: 0.05,
+     trajectory_point_step: 4, threshold_to_consider: 0.5, offset_from_furthest: 20}}
+  - {term: mppi_path_follow, weight: 5.0, options: {cost_power: 1, offset_from_furthest: 5,
+     threshold_to_consider: 1.4}}
+  - {term: mppi_path_angle, weight: 2.0, options: {cost_power: 1, offset_from_furthest: 4,
+     threshold_to_consider: 0.5, max_angle_to_furthest: 1.0, mode: 0}}
+  - {term: mppi_prefer_forward, weight: 5.0, options: {cost_power: 1, threshold_to_consider: 0.5}}
