@@ -138,7 +138,9 @@ def parse_planners(text: str | Sequence[str] | None) -> tuple[str, ...]:
         return BENCH_PLANNERS
     names = [n.strip() for n in (text.split(",") if isinstance(text, str) else text)]
     names = [n for n in names if n]
-    known = planner_names()
+    from mcdwa.mppi.planner import MPPI_PRESETS  # the MPPI family (bench / run only, so far)
+
+    known = planner_names() + tuple(MPPI_PRESETS)
     unknown = [n for n in names if n not in known and not is_preset_file(n)]
     if unknown or not names:
         raise ValueError(f"--planners: unknown planner {', '.join(map(repr, unknown)) or '(none)'}"

@@ -44,7 +44,7 @@ from mcdwa.experiments.aggregate import METRIC_KEYS
 from mcdwa.experiments.executors import run_on
 from mcdwa.experiments.output import weight_columns
 from mcdwa.experiments.pairs import START_GOAL_SOURCES, Pair, perturbed_start, start_goal_pairs
-from mcdwa.experiments.sim import simulate
+from mcdwa.experiments.sim import STUCK_STEPS, simulate
 from mcdwa.geometry import path_length
 from mcdwa.maps.formats import load_map
 from mcdwa.maps.grid import MapError
@@ -323,8 +323,12 @@ def run_map_task(task: MapTask) -> MapResult:
                     continue
                 length = path_length(route)
                 try:
+                    # a planner at another control period (MPPI: 0.05 s) gets the same
+                    # simulated time: step limits scaled by its cycles per 0.1 s
+                    scale = getattr(planner, "episode_step_scale", 1)
                     episode = simulate(grid, start, pair.goal, planner,
-                                       max_steps=task.max_steps, seed=seed, path=route)
+                                       max_steps=task.max_steps * scale, seed=seed, path=route,
+                                       stuck_steps=STUCK_STEPS * scale)
                 except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
                     # e.g. ValueError: the start disc overlaps an obstacle
                     result.rows.append(_row(task, name, pair_index, pair, planner, seed,

@@ -41,6 +41,35 @@ def clamp_velocities(v0, w0, targets, dv, dw, out):
             v_last, w_last = v, w
 
 
+def propagate(state, controls, dt, dv, dw, clamp, rollouts):
+    """The whole rollout of :func:`mcdwa.mppi.motion.propagate` in one pass: velocities
+    (acceleration-clamped if ``clamp``), yaw, then x, y with the yaw before each step.
+    controls: (K, T, 2); rollouts: (K, T+1, 5), written."""
+    x0, y0, yaw0, v0, w0 = state[0], state[1], state[2], state[3], state[4]
+    for k in range(controls.shape[0]):
+        x, y, yaw, v_last, w_last = x0, y0, yaw0, v0, w0
+        rollouts[k, 0, 0] = x0
+        rollouts[k, 0, 1] = y0
+        rollouts[k, 0, 2] = yaw0
+        rollouts[k, 0, 3] = v0
+        rollouts[k, 0, 4] = w0
+        for t in range(controls.shape[1]):
+            v, w = controls[k, t, 0], controls[k, t, 1]
+            if clamp:
+                v = min(max(v, v_last + dv[0]), v_last + dv[1])
+                w = min(max(w, w_last + dw[0]), w_last + dw[1])
+            distance = v * dt
+            x += distance * math.cos(yaw)
+            y += distance * math.sin(yaw)
+            yaw += w * dt
+            rollouts[k, t + 1, 0] = x
+            rollouts[k, t + 1, 1] = y
+            rollouts[k, t + 1, 2] = yaw
+            rollouts[k, t + 1, 3] = v
+            rollouts[k, t + 1, 4] = w
+            v_last, w_last = v, w
+
+
 def clamp_velocities_numpy(v0, w0, targets, dv, dw, out):
     v_last = np.full(targets.shape[0], v0)
     w_last = np.full(targets.shape[0], w0)
@@ -237,6 +266,7 @@ def path_align_numpy(px, py, path_x, path_y, distances, valid, out):
 if AVAILABLE:  # compiled in place, callees first
     _compile = numba.njit(cache=True, nogil=True)
     clamp_velocities = _compile(clamp_velocities)
+    propagate = _compile(propagate)
     inflation_cost = _compile(inflation_cost)
     cost_critic = _compile(cost_critic)
     obstacles_critic = _compile(obstacles_critic)
@@ -245,9 +275,25 @@ if AVAILABLE:  # compiled in place, callees first
 
 
 #: The functions the MPPI code calls: the compiled kernels with numba, else the numpy twins.
-if AVAILABLE:
-    CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN = (
-        clamp_velocities, cost_critic, obstacles_critic, path_align)
-else:
-    CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN = (
-        clamp_velocities_numpy, cost_critic_numpy, obstacles_critic_numpy, path_align_numpy)
+CLAMP_VELOCITIES = COST_CRITIC = OBSTACLES_CRITIC = PATH_ALIGN = PROPAGATE = None
+
+
+def use_backend(name: str) -> None:
+    """Route the MPPI calls to ``"numba"`` (the compiled kernels; needs numba) or
+    ``"numpy"`` (the twins). :mod:`mcdwa.kernels` (the grid's clearance lookup) has its own
+    switch, ``mcdwa.kernels.AVAILABLE``."""
+    global CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN, PROPAGATE
+    PROPAGATE = propagate if name == "numba" and AVAILABLE else None  # numpy: motion.py's code
+    if name == "numba" and AVAILABLE:
+        CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN = (
+            clamp_velocities, cost_critic, obstacles_critic, path_align)
+    elif name == "numpy":
+        CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN = (
+            clamp_velocities_numpy, cost_critic_numpy, obstacles_critic_numpy,
+            path_align_numpy)
+    else:
+        raise ValueError(f"backend must be 'numba' (installed: {AVAILABLE}) or 'numpy', "
+                         f"got {name!r}")
+
+
+use_backend("numba" if AVAILABLE else "numpy")

@@ -51,6 +51,13 @@ def propagate(state: np.ndarray, controls: np.ndarray, dt: float, steps: int, *,
     if controls.shape[1:] != (periods, 2):
         raise ValueError(f"controls must have shape (K, {periods}, 2), got {controls.shape}")
     rollouts = np.empty((count, periods + 1, 5))
+    if kernels.PROPAGATE is not None:  # numba: one pass (libm trigonometry, else the same)
+        a_min, a_max, alpha_min, alpha_max = accel_limits or (0.0, 0.0, 0.0, 0.0)
+        kernels.PROPAGATE(np.asarray(state, float), np.ascontiguousarray(controls), float(dt),
+                          np.array([a_min * dt, a_max * dt]),
+                          np.array([alpha_min * dt, alpha_max * dt]), accel_limits is not None,
+                          rollouts)
+        return rollouts
     rollouts[:, 0] = state
     velocity = rollouts[:, 1:, 3:5]
     if accel_limits is None:

@@ -171,12 +171,12 @@ def control_cost(candidates: np.ndarray, sequence: np.ndarray, settings: MPPISet
     """γ/σ_v² Σ_t (cv_v − u_v)·u_v + γ/σ_ω² Σ_t (cv_ω − u_ω)·u_ω, (K,).
 
     candidates : (K, T, 2) the (clamped) sampled controls; sequence : (T, 2) the mean u.
+    Computed as cv · (c u) − Σ c u² with c = γ/σ² per axis (one matrix-vector product).
     """
-    gamma = settings.gamma
-    noise = candidates - sequence[None]
-    cost = (gamma / settings.vx_std ** 2) * (noise[:, :, 0] @ sequence[:, 0])
-    cost += (gamma / settings.wz_std ** 2) * (noise[:, :, 1] @ sequence[:, 1])
-    return cost
+    scale = settings.gamma / np.array([settings.vx_std, settings.wz_std]) ** 2
+    weighted = sequence * scale  # (T, 2)
+    flat = candidates.reshape(len(candidates), -1)
+    return flat @ weighted.ravel() - float((weighted * sequence).sum())
 
 
 def softmax_weights(costs: np.ndarray, temperature: float) -> np.ndarray:
@@ -188,8 +188,7 @@ def softmax_weights(costs: np.ndarray, temperature: float) -> np.ndarray:
 def noise(rng: np.random.Generator, settings: MPPISettings) -> np.ndarray:
     """ε of shape (batch, time_steps, 2): N(0, vx_std) and N(0, wz_std)."""
     out = rng.standard_normal((settings.batch_size, settings.time_steps, 2))
-    out[:, :, 0] *= settings.vx_std
-    out[:, :, 1] *= settings.wz_std
+    out *= np.array([settings.vx_std, settings.wz_std])
     return out
 
 

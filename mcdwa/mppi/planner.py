@@ -24,6 +24,7 @@ resets (the command then brakes at the acceleration limits).
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -350,6 +351,41 @@ class MPPIPlanner:
 
 
 # --------------------------------------------------------------------- the controller
+def score_critics(uses: tuple[TermUse, ...], instances: Mapping[str, Any], rollouts: np.ndarray,
+                  cycle: Cycle, clock: Any = None
+                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], bool]:
+    """Every critic's term and cost (weight · term) ** cost_power (CriticManager), (K,)
+    each, and whether a critic found every sample in collision (Nav2's fail_flag)."""
+    raw, weighted, fail = {}, {}, False
+    for use in uses:
+        critic = instances[use.term]
+        critic.prepare(cycle)
+        term = get_term(use.term).checked(critic.term(rollouts, cycle), len(rollouts))
+        raw[use.term] = term
+        weighted[use.term] = (use.weight * term) ** critic.power
+        fail = fail or critic.fail
+        if clock is not None:
+            clock.lap(use.term)
+    return raw, weighted, fail
+
+
+class _Stopwatch:
+    """Accumulates perf_counter laps into a dict (does nothing without one)."""
+
+    def __init__(self, timings: dict[str, float] | None) -> None:
+        self.timings, self.last = timings, 0.0
+
+    def start(self) -> None:
+        if self.timings is not None:
+            self.last = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        if self.timings is not None:
+            now = time.perf_counter()
+            self.timings[stage] = self.timings.get(stage, 0.0) + now - self.last
+            self.last = now
+
+
 class MPPIController:
     """One robot's run of an MPPI planner (see the module docstring).
 
@@ -409,8 +445,15 @@ class MPPIController:
         return self._dense_path
 
     def plan(self, state: Any, grid: GridMap, path: Any, goal: Any, *, obstacles: Any = None,
-             history: Any = None, warm_start: Any = None) -> MPPIDecision:
-        """One MPPI cycle (Optimizer::evalControl); changes no state of the controller."""
+             history: Any = None, warm_start: Any = None,
+             timings: dict[str, float] | None = None) -> MPPIDecision:
+        """One MPPI cycle (Optimizer::evalControl); changes no state of the controller.
+
+        ``warm_start`` (shape (time_steps, 2)) replaces the controller's own; ``timings``,
+        if given, accumulates the seconds spent per stage (sampling, integration, each
+        critic, control_cost, softmax, smoothing) for the speed benchmark.
+        """
+        clock = _Stopwatch(timings)
         planner, params, settings = self.planner, self.planner.params, self.planner.settings
         state = as_state(state)
         goal = as_point(goal, "goal")
@@ -429,38 +472,38 @@ class MPPIController:
         limits = (params.v_min, params.v_max, params.yaw_rate_min, params.yaw_rate_max)
         accel = (-params.accel_max, params.accel_max, -params.yaw_accel_max,
                  params.yaw_accel_max)
+        low, high = np.array(limits[0::2]), np.array(limits[1::2])
         start = sequence.copy()
         status, attempts = "ok", 0
         while True:
             for _ in range(settings.iteration_count):
+                clock.start()
                 base = sequence.copy()
-                candidates = base[None] + noise(rng, settings)
+                candidates = noise(rng, settings)
+                candidates += base[None]
                 if settings.clamp_raw_controls:
-                    np.clip(candidates[:, :, 0], limits[0], limits[1], out=candidates[:, :, 0])
-                    np.clip(candidates[:, :, 1], limits[2], limits[3], out=candidates[:, :, 1])
+                    np.clip(candidates, low, high, out=candidates)
+                clock.lap("sampling")
                 rollouts = propagate(state, candidates, dt, steps, accel_limits=accel)
-                clamped = rollouts[:, 1:, 3:5]
+                clock.lap("integration")
+                clamped = np.ascontiguousarray(rollouts[:, 1:, 3:5])  # the clamped cv
                 cycle = Cycle(state=state, goal=goal, params=params, rollouts=rollouts,
                               controls=clamped[:, 0], grid=grid, path=path,
                               obstacles=obstacles, velocity_history=history)
                 cycle.shared("mppi_plan", lambda: plan)
-                raw, weighted, fail = {}, {}, False
-                for use in planner.terms:
-                    critic = self.terms[use.term]
-                    critic.prepare(cycle)
-                    term = get_term(use.term).checked(critic.term(rollouts, cycle),
-                                                      len(rollouts))
-                    raw[use.term] = term
-                    weighted[use.term] = (use.weight * term) ** critic.power
-                    fail = fail or critic.fail
+                raw, weighted, fail = score_critics(planner.terms, self.terms, rollouts, cycle,
+                                                    clock)
                 controls_cost = control_cost(clamped, base, settings)
                 total = np.sum(list(weighted.values()), axis=0) + controls_cost
+                clock.lap("control_cost")
                 weights = softmax_weights(total, settings.temperature)
-                sequence = np.einsum("k,ktc->tc", weights, clamped)
+                sequence = (weights @ clamped.reshape(len(clamped), -1)).reshape(steps, 2)
+                clock.lap("softmax")
                 for axis in range(2):
                     savitzky_golay(sequence[:, axis], control_history[:, axis])
                 control_history = np.vstack([control_history[1:], sequence[0]])
                 apply_constraints(sequence, state[3:5], limits, dt, accel)
+                clock.lap("smoothing")
             if not fail:
                 break
             attempts += 1  # Optimizer::fallback: a soft reset, then retry
