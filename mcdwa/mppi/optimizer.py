@@ -92,7 +92,12 @@ class MPPISettings:
 
 def check_field(name: str, value: Any, meta) -> Any:
     """``coerce`` plus an open lower bound: ParameterError naming the field and range."""
-    checked = coerce(name, value, meta)
+    try:
+        checked = coerce(name, value, meta)
+    except ParameterError as exc:  # the open bound as "(min, max]"
+        if not meta.get("open_low"):
+            raise
+        raise ParameterError(str(exc).replace(f"[{meta['min']},", f"({meta['min']},")) from None
     if meta.get("open_low") and not checked > meta["min"]:
         raise ParameterError(f"{name} = {value!r} {meta['unit']} is outside "
                              f"({meta['min']}, {meta['max']}]".replace("  ", " "))
@@ -162,7 +167,7 @@ def shift(sequence: np.ndarray) -> np.ndarray:
     """shiftControlSequence: one step earlier, the last control repeated, (T, 2)."""
     out = np.empty_like(sequence)
     out[:-1] = sequence[1:]
-    out[-1] = sequence[-2] if len(sequence) >= 2 else sequence[-1]
+    out[-1] = sequence[-1]  # Nav2: vx(size - 1) = vx(size - 2) after the shift
     return out
 
 
