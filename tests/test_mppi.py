@@ -326,7 +326,7 @@ def test_presets_are_nav2_bringup():
     assert planner.weights["mppi_path_align"] == 14.0
     assert planner.params.v_max == 0.5 and planner.params.robot_radius == 0.22
     table_i = make_planner("mppi-table-i")
-    assert table_i.settings == s and table_i.terms == planner.terms
+    assert table_i.settings == s.replace(prune_distance=6.0) and table_i.terms == planner.terms
     assert (table_i.params.v_max, table_i.params.robot_radius, table_i.params.accel_max) == (
         Params().v_max, Params().robot_radius, Params().accel_max)
 
