@@ -136,10 +136,15 @@ def centre_clearance(cycle: Cycle, points: np.ndarray) -> np.ndarray:
     return distance
 
 
-def rollout_clearance(cycle: Cycle, rollouts: np.ndarray) -> np.ndarray:
-    """:func:`centre_clearance` of the trajectory points 1..T, (K, T), once per cycle."""
-    return cycle.shared("mppi_clearance",
-                        lambda: centre_clearance(cycle, rollouts[:, 1:, :2]))
+def rollout_clearance(cycle: Cycle, rollouts: np.ndarray, step: int = 1) -> np.ndarray:
+    """:func:`centre_clearance` of every ``step``-th trajectory point of 1..T, (K, S), once
+    per cycle (a strided request reads the full one if some critic asked for it)."""
+    if step == 1 or "mppi_clearance" in cycle._shared:
+        full = cycle.shared("mppi_clearance",
+                            lambda: centre_clearance(cycle, rollouts[:, 1:, :2]))
+        return full[:, ::step]
+    return cycle.shared(f"mppi_clearance_{step}", lambda: centre_clearance(
+        cycle, rollouts[:, 1::step, :2]))
 
 
 def path_valid(cycle: Cycle, plan: LocalPlan) -> np.ndarray:
@@ -190,8 +195,10 @@ class ConstraintCritic(MPPICritic):
 
     def term(self, rollouts, cycle):
         v, p = rollouts[:, 1:, 3], cycle.params
-        excess = np.maximum(v - p.v_max, 0.0) + np.maximum(p.v_min - v, 0.0)
-        return (excess * p.dt).sum(axis=1)
+        excess = v - np.clip(v, p.v_min, p.v_max)  # max(v - v_max, 0) + max(v_min - v, 0)
+        np.abs(excess, out=excess)
+        excess *= p.dt
+        return excess.sum(axis=1)
 
 
 class CostCritic(MPPICritic):
@@ -201,7 +208,7 @@ class CostCritic(MPPICritic):
 
     def term(self, rollouts, cycle):
         o, p = self.options, cycle.params
-        clearance = rollout_clearance(cycle, rollouts)[:, ::o["trajectory_point_step"]]
+        clearance = rollout_clearance(cycle, rollouts, o["trajectory_point_step"])
         near_goal = within(cycle.state, cycle.final_goal, o["near_goal_distance"])
         out = np.empty(len(rollouts))
         self.fail = bool(kernels.COST_CRITIC(

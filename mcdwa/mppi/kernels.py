@@ -80,6 +80,29 @@ def clamp_velocities_numpy(v0, w0, targets, dv, dw, out):
         out[:, t, 1] = w_last
 
 
+# --------------------------------------------------------------------- smoothing
+def savitzky_golay(sequence, history, coefficients):
+    """utils::savitskyGolayFilter of one axis, in place, in Nav2's order: each filtered
+    value feeds the next window; the left end is padded with ``history`` (4,), the right
+    end repeats the control before the last; the last control is not filtered; a sequence
+    with fewer than 21 controls is left alone. sequence: (T,)."""
+    last = sequence.shape[0] - 1
+    if last < 20:
+        return
+    window = np.empty(9)
+    for index in range(last):
+        for offset in range(-4, 5):
+            j = index + offset
+            if j < 0:
+                window[offset + 4] = history[4 + j]
+            else:
+                window[offset + 4] = sequence[min(j, last - 1)]
+        total = 0.0
+        for i in range(9):
+            total += window[i] * coefficients[i]
+        sequence[index] = total
+
+
 # --------------------------------------------------------------------- critics
 def inflation_cost(distance, radius, inflation_radius, scaling):
     """Nav2 InflationLayer::computeCost of a centre distance to the nearest obstacle, m:
@@ -267,6 +290,7 @@ if AVAILABLE:  # compiled in place, callees first
     _compile = numba.njit(cache=True, nogil=True)
     clamp_velocities = _compile(clamp_velocities)
     propagate = _compile(propagate)
+    savitzky_golay = _compile(savitzky_golay)
     inflation_cost = _compile(inflation_cost)
     cost_critic = _compile(cost_critic)
     obstacles_critic = _compile(obstacles_critic)

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from mcdwa.dwa.params import ParameterError, coerce
+from mcdwa.mppi import kernels
 
 MAX_BATCH = 100_000
 MAX_TIME_STEPS = 2_000
@@ -122,20 +123,8 @@ def savitzky_golay(sequence: np.ndarray, history: np.ndarray) -> np.ndarray:
     history : ndarray of shape (4,)
         The previous commands, oldest first (pad the window's left end).
     """
-    last = len(sequence) - 1  # Nav2's num_sequences
-    if last < 20:
-        return sequence
-    c = SG_COEFFICIENTS
-    for index in range(last):
-        window = np.empty(9)
-        for offset in range(-4, 5):
-            j = index + offset
-            if j < 0:
-                window[offset + 4] = history[4 + j]
-            else:
-                # the right end repeats the last in-range control (Nav2's padding)
-                window[offset + 4] = sequence[min(j, last - 1)] if j >= last else sequence[j]
-        sequence[index] = float(np.dot(window, c))
+    kernels.savitzky_golay(sequence, np.ascontiguousarray(history, dtype=float),
+                           SG_COEFFICIENTS)
     return sequence
 
 
