@@ -39,8 +39,8 @@ def build_map(seed: int = 0) -> GridMap:
 
 
 def measure(batch: int, backend: str, repeats: int, grid, path, goal
-            ) -> tuple[float, float, dict[str, float]]:
-    """Median and minimum ms of one cycle, and the median ms of each stage."""
+            ) -> tuple[float, float, dict[str, tuple[float, float]]]:
+    """Median and minimum ms of one cycle, and the median and minimum ms of each stage."""
     mppi_kernels.use_backend(backend)
     kernels.AVAILABLE = compiled and backend == "numba"
     planner = make_planner("mppi", batch_size=batch)
@@ -60,7 +60,7 @@ def measure(batch: int, backend: str, repeats: int, grid, path, goal
         for stage, seconds in laps.items():
             stages.setdefault(stage, []).append(seconds)
     return (float(np.median(times)) * 1e3, float(np.min(times)) * 1e3,
-            {k: float(np.median(v)) * 1e3 for k, v in stages.items()})
+            {k: (float(np.median(v)) * 1e3, float(np.min(v)) * 1e3) for k, v in stages.items()})
 
 
 compiled = kernels.AVAILABLE
@@ -79,7 +79,7 @@ if __name__ == "__main__":
     for backend in backends:
         for batch in (2000, 1000):
             median, fastest, stages = measure(batch, backend, args.repeats, grid, path, goal)
-            parts = ", ".join(f"{k} {v:.2f}" for k, v in stages.items())
+            parts = ", ".join(f"{k} {a:.2f}/{b:.2f}" for k, (a, b) in stages.items())
             print(f"{backend:5s} batch {batch:4d} x 56: median {median:6.2f} ms, min "
-                  f"{fastest:6.2f} ms; stage medians (ms): {parts}")
+                  f"{fastest:6.2f} ms; stages, median/min ms: {parts}")
     kernels.AVAILABLE = compiled

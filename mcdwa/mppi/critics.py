@@ -194,11 +194,9 @@ class ConstraintCritic(MPPICritic):
     """Σ_t (max(v - v_max, 0) + max(v_min - v, 0)) · model_dt (constraint_critic.cpp)."""
 
     def term(self, rollouts, cycle):
-        v, p = rollouts[:, 1:, 3], cycle.params
-        excess = v - np.clip(v, p.v_min, p.v_max)  # max(v - v_max, 0) + max(v_min - v, 0)
-        np.abs(excess, out=excess)
-        excess *= p.dt
-        return excess.sum(axis=1)
+        p, out = cycle.params, np.empty(len(rollouts))
+        kernels.VELOCITY_EXCESS(rollouts, p.v_min, p.v_max, p.dt, out)
+        return out
 
 
 class CostCritic(MPPICritic):
@@ -370,7 +368,9 @@ class PreferForwardCritic(MPPICritic):
         plan = cycle_plan(cycle)
         if plan is None or plan.length < self.options["threshold_to_consider"]:
             return np.zeros(len(rollouts))
-        return (np.maximum(-rollouts[:, 1:, 3], 0.0) * cycle.params.dt).sum(axis=1)
+        out = np.empty(len(rollouts))  # Σ_t max(-v, 0) · dt
+        kernels.VELOCITY_EXCESS(rollouts, 0.0, np.inf, cycle.params.dt, out)
+        return out
 
 
 class TwirlingCritic(MPPICritic):

@@ -41,10 +41,11 @@ def clamp_velocities(v0, w0, targets, dv, dw, out):
             v_last, w_last = v, w
 
 
-def propagate(state, controls, dt, dv, dw, clamp, rollouts):
+def propagate(state, controls, dt, dv, dw, clamp, rollouts, driven):
     """The whole rollout of :func:`mcdwa.mppi.motion.propagate` in one pass: velocities
     (acceleration-clamped if ``clamp``), yaw, then x, y with the yaw before each step.
-    controls: (K, T, 2); rollouts: (K, T+1, 5), written."""
+    controls: (K, T, 2); rollouts: (K, T+1, 5) and driven: (K, T, 2) (the velocities,
+    contiguous), written."""
     x0, y0, yaw0, v0, w0 = state[0], state[1], state[2], state[3], state[4]
     for k in range(controls.shape[0]):
         x, y, yaw, v_last, w_last = x0, y0, yaw0, v0, w0
@@ -67,6 +68,8 @@ def propagate(state, controls, dt, dv, dw, clamp, rollouts):
             rollouts[k, t + 1, 2] = yaw
             rollouts[k, t + 1, 3] = v
             rollouts[k, t + 1, 4] = w
+            driven[k, t, 0] = v
+            driven[k, t, 1] = w
             v_last, w_last = v, w
 
 
@@ -104,6 +107,26 @@ def savitzky_golay(sequence, history, coefficients):
 
 
 # --------------------------------------------------------------------- critics
+def velocity_excess(rollouts, low, high, dt, out):
+    """Σ_t (max(v - high, 0) + max(low - v, 0)) · dt over points 1..T of each rollout
+    (ConstraintCritic; PreferForwardCritic with low 0, high +inf). rollouts (K, T+1, 5)."""
+    for k in range(rollouts.shape[0]):
+        total = 0.0
+        for t in range(1, rollouts.shape[1]):
+            v = rollouts[k, t, 3]
+            total += (max(v - high, 0.0) + max(low - v, 0.0)) * dt
+        out[k] = total
+
+
+def velocity_excess_numpy(rollouts, low, high, dt, out):
+    v = rollouts[:, 1:, 3]
+    excess = (np.maximum(v - high, 0.0) + np.maximum(low - v, 0.0)) * dt
+    total = np.zeros(len(rollouts))
+    for t in range(excess.shape[1]):  # the kernel's order of additions
+        total += excess[:, t]
+    out[:] = total
+
+
 def inflation_cost(distance, radius, inflation_radius, scaling):
     """Nav2 InflationLayer::computeCost of a centre distance to the nearest obstacle, m:
     254 inside an obstacle, 253 within the inscribed radius, floor(252 exp(-s (d - r)))
@@ -290,6 +313,7 @@ if AVAILABLE:  # compiled in place, callees first
     _compile = numba.njit(cache=True, nogil=True)
     clamp_velocities = _compile(clamp_velocities)
     propagate = _compile(propagate)
+    velocity_excess = _compile(velocity_excess)
     savitzky_golay = _compile(savitzky_golay)
     inflation_cost = _compile(inflation_cost)
     cost_critic = _compile(cost_critic)
@@ -300,6 +324,7 @@ if AVAILABLE:  # compiled in place, callees first
 
 #: The functions the MPPI code calls: the compiled kernels with numba, else the numpy twins.
 CLAMP_VELOCITIES = COST_CRITIC = OBSTACLES_CRITIC = PATH_ALIGN = PROPAGATE = None
+VELOCITY_EXCESS = None
 
 
 def use_backend(name: str) -> None:
@@ -307,6 +332,9 @@ def use_backend(name: str) -> None:
     ``"numpy"`` (the twins). :mod:`mcdwa.kernels` (the grid's clearance lookup) has its own
     switch, ``mcdwa.kernels.AVAILABLE``."""
     global CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN, PROPAGATE
+    global VELOCITY_EXCESS
+    VELOCITY_EXCESS = (velocity_excess if name == "numba" and AVAILABLE
+                       else velocity_excess_numpy)
     PROPAGATE = propagate if name == "numba" and AVAILABLE else None  # numpy: motion.py's code
     if name == "numba" and AVAILABLE:
         CLAMP_VELOCITIES, COST_CRITIC, OBSTACLES_CRITIC, PATH_ALIGN = (

@@ -22,7 +22,8 @@ from mcdwa.mppi import kernels
 
 
 def propagate(state: np.ndarray, controls: np.ndarray, dt: float, steps: int, *,
-              accel_limits: tuple[float, float, float, float] | None = None) -> np.ndarray:
+              accel_limits: tuple[float, float, float, float] | None = None,
+              driven: np.ndarray | None = None) -> np.ndarray:
     """Roll out K control sequences from ``state``.
 
     Parameters
@@ -39,6 +40,8 @@ def propagate(state: np.ndarray, controls: np.ndarray, dt: float, steps: int, *,
         Linear (m/s²) and angular (rad/s²) acceleration bounds, a_min, α_min <= 0; each
         period's velocity is the control clamped to one period of acceleration from the
         previous period's velocity (the state's for the first). None: the controls as given.
+    driven : ndarray of shape (K, N, 2), optional
+        Filled with the velocities driven (``rollouts[:, 1:, 3:5]``, contiguous).
 
     Returns
     -------
@@ -56,7 +59,7 @@ def propagate(state: np.ndarray, controls: np.ndarray, dt: float, steps: int, *,
         kernels.PROPAGATE(np.asarray(state, float), np.ascontiguousarray(controls), float(dt),
                           np.array([a_min * dt, a_max * dt]),
                           np.array([alpha_min * dt, alpha_max * dt]), accel_limits is not None,
-                          rollouts)
+                          rollouts, np.empty((count, periods, 2)) if driven is None else driven)
         return rollouts
     rollouts[:, 0] = state
     velocity = rollouts[:, 1:, 3:5]
@@ -80,6 +83,8 @@ def propagate(state: np.ndarray, controls: np.ndarray, dt: float, steps: int, *,
     np.cumsum(distance * np.sin(heading), axis=1, out=rollouts[:, 1:, 1])
     rollouts[:, 1:, 0] += state[0]
     rollouts[:, 1:, 1] += state[1]
+    if driven is not None:
+        driven[...] = velocity
     return rollouts
 
 

@@ -179,9 +179,13 @@ def softmax_weights(costs: np.ndarray, temperature: float) -> np.ndarray:
     return exponent / exponent.sum()
 
 
-def noise(rng: np.random.Generator, settings: MPPISettings) -> np.ndarray:
-    """ε of shape (batch, time_steps, 2): N(0, vx_std) and N(0, wz_std)."""
-    out = rng.standard_normal((settings.batch_size, settings.time_steps, 2))
+def noise(rng: np.random.Generator, settings: MPPISettings, *,
+          out: np.ndarray | None = None) -> np.ndarray:
+    """ε of shape (batch, time_steps, 2): N(0, vx_std) and N(0, wz_std) (into ``out``)."""
+    shape = (settings.batch_size, settings.time_steps, 2)
+    if out is None or out.shape != shape:
+        out = np.empty(shape)
+    rng.standard_normal(out=out)
     out *= np.array([settings.vx_std, settings.wz_std])
     return out
 

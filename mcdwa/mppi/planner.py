@@ -405,6 +405,7 @@ class MPPIController:
         self.cycle_index = 0
         self._path_key: tuple | None = None
         self._dense_path: np.ndarray | None = None
+        self._scratch: np.ndarray | None = None  # the noise buffer, reused (not state)
         self.reset()
 
     def reset(self) -> None:
@@ -479,14 +480,15 @@ class MPPIController:
             for _ in range(settings.iteration_count):
                 clock.start()
                 base = sequence.copy()
-                candidates = noise(rng, settings)
+                self._scratch = candidates = noise(rng, settings, out=self._scratch)
                 candidates += base[None]
                 if settings.clamp_raw_controls:
                     np.clip(candidates, low, high, out=candidates)
                 clock.lap("sampling")
-                rollouts = propagate(state, candidates, dt, steps, accel_limits=accel)
+                clamped = np.empty_like(candidates)  # the clamped cv, as driven
+                rollouts = propagate(state, candidates, dt, steps, accel_limits=accel,
+                                     driven=clamped)
                 clock.lap("integration")
-                clamped = np.ascontiguousarray(rollouts[:, 1:, 3:5])  # the clamped cv
                 cycle = Cycle(state=state, goal=goal, params=params, rollouts=rollouts,
                               controls=clamped[:, 0], grid=grid, path=path,
                               obstacles=obstacles, velocity_history=history)
