@@ -438,3 +438,16 @@ def test_bad_warm_start_and_state():
         planner.step([0, np.inf, 0], OPEN, LINE, [4, 0])
     with pytest.raises(ParameterError, match="model_dt"):
         make_planner("mppi", dt=0.1)
+
+
+def test_bench_runs_mppi_beside_mc_dwa_with_the_same_simulated_time():
+    from pathlib import Path
+
+    from mcdwa.experiments.bench import make_tasks, run_map_task
+
+    map_path = Path(__file__).resolve().parents[1] / "maps" / "train" / "dense_00.yaml"
+    tasks = make_tasks([map_path], ["mppi-table-i", "mc-dwa"], [0], max_steps=4)
+    rows = {row["planner"]: row for row in run_map_task(tasks[0]).rows}
+    assert rows["mppi-table-i"]["reason"] == "max_steps" and rows["mc-dwa"]["reason"] == "max_steps"
+    assert rows["mppi-table-i"]["TS"] == 8 and rows["mc-dwa"]["TS"] == 4  # 0.05 s vs 0.1 s
+    assert rows["mppi-table-i"]["w_mppi_path_align"] == 14.0
