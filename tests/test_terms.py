@@ -26,7 +26,9 @@ from mcdwa.geometry import wrap_angle
 P = Params()
 PI = math.pi
 # every built-in term's default options (their names do not collide)
-DEFAULT_OPTIONS = {name: value for term in TERMS.values()
+# the DWA terms' options flattened (MPPI's critics left out: PathAngle's own "mode" would
+# shadow curvature_variation's)
+DEFAULT_OPTIONS = {name: value for term in TERMS.values() if not term.key.startswith("mppi_")
                    for name, value in term.default_options().items()}
 
 
@@ -65,7 +67,11 @@ def test_registry_keys():
     assert set(TERMS) == {"heading", "clearance", "velocity", "dual_heading", "goal_attraction",
                           "path_adherence", "curvature_variation", "jerk_linear",
                           "jerk_angular", "energy", "obstacle_cost", "path_distance",
-                          "goal_distance", "path_align", "goal_align", "oscillation"}
+                          "goal_distance", "path_align", "goal_align", "oscillation",
+                          # Nav2 MPPI's critics (mcdwa.mppi.critics)
+                          "mppi_constraint", "mppi_cost", "mppi_obstacles", "mppi_goal",
+                          "mppi_goal_angle", "mppi_path_align", "mppi_path_follow",
+                          "mppi_path_angle", "mppi_prefer_forward", "mppi_twirling"}
 
 
 def test_wrap_angle():
