@@ -88,12 +88,23 @@ class use:  # noqa: N801 - used like a function
     def __init__(self, name: str) -> None:
         self._previous = get()
         _Selection.module = _module(name)
+        _follow()
 
     def __enter__(self) -> ModuleType:
         return get()
 
     def __exit__(self, *exc) -> None:
         _Selection.module = self._previous
+        _follow()
+
+
+def _follow() -> None:
+    """Switch the modules with their own dispatch (MPPI's kernels) to the backend in use."""
+    import sys
+
+    mppi = sys.modules.get("mcdwa.backend.mppi")
+    if mppi is not None:
+        mppi.use_backend(get().NAME)
 
 
 def name() -> str:

@@ -360,6 +360,10 @@ def make_planner(planner: str | os.PathLike | Preset | Mapping[str, Any] = "mc-d
     0.8}``); unknown names and out-of-range values raise :class:`ParameterError`
     (:data:`mcdwa.dwa.space.PARAMETERS` routes them).
     """
+    from mcdwa.mppi.planner import is_mppi_preset, make_mppi_planner  # the MPPI family
+
+    if is_mppi_preset(planner):
+        return make_mppi_planner(planner, **overrides)
     preset = resolve_preset(planner)
     if robot is None and preset.robot is not None:
         robot = preset.robot
