@@ -171,12 +171,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.map}: the map defines no start/goal; pass --start and --goal")
     if len(start) == 2:
         start = [*start, 0.0]
-    episode = simulate(grid, start, goal, planner, max_steps=args.max_steps, seed=args.seed)
+    from mcdwa.nav import get_navigator
+
+    navigator = get_navigator(args.navigator, planner=args.planner)
+    episode = simulate(grid, start, goal, planner, max_steps=args.max_steps, seed=args.seed,
+                       navigator=navigator)
+    nav = episode.navigation
     if args.json:
         print(json.dumps({"map": grid.name, "planner": planner.name, "seed": args.seed,
-                          "start": list(start), "goal": list(goal), **episode.metrics}))
+                          "start": list(start), "goal": list(goal), **episode.metrics,
+                          "navigator": navigator.name, "navigation": nav}))
     else:
         print(f"{planner.name} on {grid.name or args.map}: {_summary(episode.metrics)}")
+        if nav is not None:
+            kinds = ", ".join(f"{k} x{n}" for k, n in nav["recovery_kinds"].items()) or "none"
+            print(f"navigator {navigator.name}: {nav['replans']} re-plans, "
+                  f"{nav['recoveries']} recoveries ({kinds}), "
+                  f"{nav['recovery_time']:.1f} s in recoveries")
     return 0
 
 
@@ -244,7 +255,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         map_paths, planners, seeds, overrides=overrides, variants=variants,
         max_steps=args.max_steps, resolution=args.resolution, start_goal=args.start_goal,
         scen_path=args.scen, pairs=args.episodes_per_map, sample_seed=args.sample_seed,
-        min_distance=args.min_distance, keep_trajectories=bool(args.report))
+        min_distance=args.min_distance, keep_trajectories=bool(args.report),
+        navigator=args.navigator)
     if args.report:  # fail before the run if matplotlib is missing
         from mcdwa.experiments import report
         report.require_matplotlib()
@@ -256,7 +268,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 "overrides": overrides, "max_steps": args.max_steps,
                 "reference": reference, "ablate": args.ablate,
                 "start_goal": args.start_goal, "episodes_per_map": args.episodes_per_map,
-                "sample_seed": args.sample_seed, "executor": args.executor}
+                "sample_seed": args.sample_seed, "executor": args.executor,
+                "navigator": args.navigator}
     descriptions = {v.label: v.description for v in variants}
     table = aggregate(result.rows, planners, reference=reference)
     files = write_outputs(result, args.out, planners, settings=settings, reference=reference,
@@ -315,7 +328,8 @@ def _bench_barn(args: argparse.Namespace) -> int:
     user = parse_overrides(args.set)
     tasks = barn.make_barn_tasks(worlds, planners, runs, overrides=user,
                                  resolution=args.resolution,
-                                 keep_trajectories=bool(args.report))
+                                 keep_trajectories=bool(args.report),
+                                 navigator=args.navigator)
     if args.report:
         from mcdwa.experiments import report
         report.require_matplotlib()
@@ -327,7 +341,7 @@ def _bench_barn(args: argparse.Namespace) -> int:
                 "split": args.split, "planners": list(planners), "runs": runs,
                 "overrides": barn.barn_overrides(user), "user_overrides": user,
                 "reference": reference, "resolution": args.resolution,
-                "executor": args.executor}
+                "executor": args.executor, "navigator": args.navigator}
     table = aggregate(result.rows, planners, reference=reference)
     summary = barn.barn_summary(result.rows, planners)
     preface = barn.barn_markdown(summary)
@@ -365,7 +379,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         tuned = make_planner(args.evaluate)  # a preset file (or name)
         baseline = args.baseline or tuned.name.removesuffix("-tuned")
         planners = parse_planners([baseline, args.evaluate])
-        tasks = make_tasks(maps, planners, seeds, max_steps=args.max_steps)
+        tasks = make_tasks(maps, planners, seeds, max_steps=args.max_steps,
+                           navigator=args.navigator)
         result = run_tasks(tasks, executor=args.executor, workers=args.workers,
                            address=args.address, progress=_bench_progress(args.quiet))
         print(summary_markdown(aggregate(result.rows, planners), paper=False), end="")
@@ -380,7 +395,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         objective=tune.Objective.parse(args.objective), space=space,
         out=Path(args.out or f"tune-{planner.name}"), seed=args.sampler_seed,
         max_steps=args.max_steps, executor=args.executor, workers=args.workers,
-        address=args.address, resume=args.resume, halving=args.halving)
+        address=args.address, resume=args.resume, halving=args.halving,
+        navigator=args.navigator)
     tune.check_request(request)
     began = time.perf_counter()
     finished: list[int] = []  # finished-trial counts seen by the progress callback
@@ -430,6 +446,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+NAVIGATOR_HELP = ("navigator around the planner (mcdwa.nav): none, move-base, nav2 or a YAML "
+                  "file (default: the planner's own, move-base for move-base-dwa, else none)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mcdwa", description=__doc__)
     add_core_commands(parser.add_subparsers(dest="command", required=True))
@@ -449,6 +469,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                      help="parameter, term weight (KEY is a term key) or term option "
                      "(KEY is <term>.<option>) override, repeatable")
     run.add_argument("--max-steps", type=int, default=500)
+    run.add_argument("--navigator", metavar="NAME_OR_YAML", help=NAVIGATOR_HELP)
     run.add_argument("--seed", type=int, default=None)
     run.add_argument("--resolution", type=float, help="cell size for MovingAI .map files, m")
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
@@ -491,6 +512,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
                        help="planner the others are paired with on success (default mc-dwa "
                        "if in the run, else the first)")
     bench.add_argument("--max-steps", type=int, default=500, help="step limit (Table I: 500)")
+    bench.add_argument("--navigator", metavar="NAME_OR_YAML", help=NAVIGATOR_HELP)
     bench.add_argument("--workers", type=int, default=None,
                        help="local processes (default: CPU count; 1 = no pool)")
     bench.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -546,6 +568,7 @@ def add_core_commands(sub: argparse._SubParsersAction) -> None:
     tune.add_argument("--resume", action="store_true", help="continue the study in --out")
     tune.add_argument("--sampler-seed", type=int, default=0, help="TPE sampler seed")
     tune.add_argument("--max-steps", type=int, default=500)
+    tune.add_argument("--navigator", metavar="NAME_OR_YAML", help=NAVIGATOR_HELP)
     tune.add_argument("--workers", type=int, default=None)
     tune.add_argument("--executor", choices=("local", "ray"), default="local")
     tune.add_argument("--address", help="Ray cluster address (with --executor ray)")

@@ -274,7 +274,7 @@ def register_preset(preset: Preset) -> Preset:
 
 def _load_shipped() -> None:
     folder = resources.files("mcdwa") / "presets"
-    for name in SHIPPED_PRESETS:
+    for name in (*SHIPPED_PRESETS, *ANCHOR_PRESETS):
         entry = folder / f"{name}.yaml"
         register_preset(preset_from_yaml(entry.read_text(encoding="utf-8"),
                                          source=f"mcdwa/presets/{name}.yaml"))
@@ -285,6 +285,9 @@ def _load_shipped() -> None:
 # classic DWA aiming at the final goal (the lessons' failure cases).
 SHIPPED_PRESETS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal", "dwb",
                    "ros-dwa", "dwa-fox")
+# Shipped too, on another robot than Table I's: "move-base-dwa" is the BARN anchor (ros-dwa
+# on BARN's Jackal; its navigator is mcdwa.nav's move-base).
+ANCHOR_PRESETS = ("move-base-dwa",)
 PAPER_PLANNERS = SHIPPED_PRESETS[:5]
 BENCH_PLANNERS = SHIPPED_PRESETS[:8]  # what `mcdwa bench` runs by default
 _load_shipped()

@@ -222,6 +222,9 @@ def aggregate(rows: Sequence[dict], planners: Sequence[str] | None = None, *,
         table[name] = {
             **entry,
             "planning_ms": _mean(simulated, "planning_ms"),
+            "recoveries": _mean(simulated, "recoveries"),  # per simulated episode
+            "recovery_time": _mean(simulated, "recovery_time"),  # s per simulated episode
+            "replans": _mean(simulated, "replans"),
             "successful": _means([r for r in own if r["reason"] == "goal"]),
             "common_successes": _means([r for r in own if r["reason"] == "goal"
                                         and case_key(r) in common]),

@@ -40,7 +40,14 @@ import numpy as np
 
 from mcdwa.astar import NoPathError
 from mcdwa.experiments.aggregate import bootstrap_mean_interval, wilson_interval
-from mcdwa.experiments.bench import MapResult, MapTask, Trajectory, _row, build_planner
+from mcdwa.experiments.bench import (
+    MapResult,
+    MapTask,
+    Trajectory,
+    _row,
+    build_planner,
+    planner_navigator,
+)
 from mcdwa.experiments.pairs import Pair, perturbed_start
 from mcdwa.experiments.sim import simulate
 from mcdwa.geometry import path_length
@@ -211,23 +218,30 @@ class BarnTask:
 def make_barn_tasks(world_paths: Sequence[str | os.PathLike], planners: Sequence[str],
                     runs: int, *, overrides: dict[str, Any] | None = None,
                     resolution: float | None = None,
-                    keep_trajectories: bool = False) -> list[BarnTask]:
+                    keep_trajectories: bool = False,
+                    navigator: str | None = None) -> list[BarnTask]:
     """One :class:`BarnTask` per world (runs 0..runs-1), planners and overrides checked once.
 
     Raises
     ------
     ValueError
-        ``runs`` outside 1..1000; :class:`mcdwa.ParameterError` for a bad override.
+        ``runs`` outside 1..1000; :class:`mcdwa.ParameterError` for a bad override or
+        navigator.
+
+    ``navigator``: a navigator preset or file for every planner (None: each planner's own,
+    ``move-base`` for ``move-base-dwa``, else ``none``).
     """
     if isinstance(runs, bool) or not 1 <= int(runs) <= 1000:
         raise ValueError(f"--runs must be in 1..1000, got {runs!r}")
     merged = barn_overrides(overrides)
     for name in planners:
         build_planner(name, merged)  # raises ParameterError naming a bad key or value
+        planner_navigator(navigator, name)  # NavigatorError naming a bad navigator
     frozen = tuple((str(k), str(v)) for k, v in merged.items())
     return [BarnTask(MapTask(index=i, map_path=str(path), planners=tuple(planners),
                              seeds=tuple(range(int(runs))), overrides=frozen,
-                             start_goal="map", keep_trajectories=keep_trajectories),
+                             start_goal="map", keep_trajectories=keep_trajectories,
+                             navigator=navigator),
                      resolution=resolution)
             for i, path in enumerate(world_paths)]
 
@@ -242,6 +256,16 @@ def _barn_columns(reason: str, time: float | None, length: float | None) -> dict
         metric = None
     return {"barn_status": status, "barn_time": time, "barn_path_length": length,
             "barn_optimal_time": optimal, "barn_metric": metric}
+
+
+def barn_navigator(navigator: str | None, planner: str):
+    """The planner's navigator under the protocol: run.py, not the navigator, decides when the
+    goal is reached (within SUCCESS_RADIUS), so the navigator's own goal tolerances are
+    dropped; its re-planning, progress checks and recoveries stay."""
+    config = planner_navigator(navigator, planner)
+    if config.is_none:
+        return config
+    return config.replace(goal_xy_tolerance=None, goal_yaw_tolerance=None)
 
 
 def run_barn_task(barn: BarnTask) -> MapResult:
@@ -290,11 +314,12 @@ def run_barn_task(barn: BarnTask) -> MapResult:
                 result.rows.append({**row, **_barn_columns("no_path", None, length)})
                 continue
             steps = math.ceil(round(TIMEOUT / params.dt, 6))
+            navigator = barn_navigator(task.navigator, planner.name)
             try:
                 episode = simulate(grid, start, BARN_GOAL, planner, max_steps=steps, seed=seed,
                                    path=route, goal_tolerance=SUCCESS_RADIUS,
                                    stuck_steps=math.ceil(round(STUCK_TIME / params.dt, 6)),
-                                   stuck_distance=STUCK_DISTANCE)
+                                   stuck_distance=STUCK_DISTANCE, navigator=navigator)
             except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
                 row = _row(task, name, 0, pair, planner, seed, "error",
                            f"{type(error).__name__}: {error}", astar_length=path_length(route),
@@ -304,7 +329,8 @@ def run_barn_task(barn: BarnTask) -> MapResult:
             positions = episode.states[:, :2]
             elapsed = len(episode.commands) * params.dt - moving_time(positions, params.dt)
             row = _row(task, name, 0, pair, planner, seed, episode.reason,
-                       metrics=episode.metrics, astar_length=path_length(route), start=start)
+                       metrics=episode.metrics, astar_length=path_length(route), start=start,
+                       navigation=episode.navigation)
             result.rows.append({**row, **_barn_columns(episode.reason, elapsed, length)})
             if task.keep_trajectories:
                 result.trajectories.append(Trajectory(
@@ -349,6 +375,10 @@ def barn_summary(rows: Sequence[dict], planners: Sequence[str]) -> dict[str, dic
             entry[f"{key}_ci"] = wilson_interval(count, n)
         times = [float(r["barn_time"]) for r in own if r["barn_status"] == "succeeded"]
         entry["time"] = float(np.mean(times)) if times else None
+        ran = [r for r in own if r["reason"] not in ("no_path", "error")]
+        entry["navigator"] = own[0].get("navigator") if own else None
+        for key in ("recoveries", "recovery_time", "replans"):  # per episode that ran
+            entry[key] = float(np.mean([r[key] or 0 for r in ran])) if ran else None
         summary[name] = entry
     return summary
 
@@ -364,22 +394,27 @@ def barn_markdown(summary: dict[str, dict]) -> str:
 
     lines = ["### BARN protocol (metric: success · OT / clip(AT, 2 OT, 8 OT); rates over "
              "all episodes, %; [95 % interval]; stuck is part of timeout)", "",
-             "| planner | episodes | BARN metric | success | collision | timeout | stuck "
-             "| no path | error | time (s) |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             "| planner | navigator | episodes | BARN metric | success | collision | timeout "
+             "| stuck | no path | error | time (s) | recoveries / ep. | re-plans / ep. |",
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
+             "| ---: |"]
     for name, e in summary.items():
         metric = "—" if e["metric"] is None else f"{e['metric']:.4f}" + (
             f" [{e['metric_ci'][0]:.4f}, {e['metric_ci'][1]:.4f}]" if e["metric_ci"] else "")
         rates = " | ".join(pct(e[k], e[f"{k}_ci"]) for k in
                            ("success", "collision", "timeout", "stuck", "no_path", "error"))
         time = "—" if e["time"] is None else f"{e['time']:.2f}"
-        lines.append(f"| {name} | {e['n']} | {metric} | {rates} | {time} |")
+        nav = " | ".join("—" if e.get(k) is None else f"{e[k]:.2f}"
+                         for k in ("recoveries", "replans"))
+        lines.append(f"| {name} | {e.get('navigator') or 'none'} | {e['n']} | {metric} | "
+                     f"{rates} | {time} | {nav} |")
     return "\n".join(lines) + "\n"
 
 
 BARN_CSV_COLUMNS = ("world", "index", "planner", "run", "start_x", "start_y", "start_yaw",
                     "reason", "barn_status", "barn_time", "barn_path_length",
-                    "barn_optimal_time", "barn_metric", "message")
+                    "barn_optimal_time", "barn_metric", "navigator", "recoveries",
+                    "recovery_time", "replans", "message")
 
 
 def write_barn_csv(rows: Sequence[dict], path: str | os.PathLike) -> Path:

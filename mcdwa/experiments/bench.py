@@ -48,6 +48,7 @@ from mcdwa.experiments.sim import simulate
 from mcdwa.geometry import path_length
 from mcdwa.maps.formats import load_map
 from mcdwa.maps.grid import MapError
+from mcdwa.nav.config import NavigatorConfig, get_navigator
 
 
 @dataclass(frozen=True)
@@ -109,6 +110,9 @@ class MapTask:
         Return each episode's executed positions (for the report).
     variants : tuple of PlannerVariant
         How the labels in ``planners`` that are not presets are built.
+    navigator : str or None
+        Navigator preset name or YAML file run around every planner (:mod:`mcdwa.nav`);
+        None: each planner's own (``move-base`` for ``move-base-dwa``), else ``none``.
     """
 
     index: int
@@ -125,6 +129,7 @@ class MapTask:
     min_distance: float | None = None
     keep_trajectories: bool = False
     variants: tuple[PlannerVariant, ...] = ()
+    navigator: str | None = None
 
 
 @dataclass
@@ -192,6 +197,23 @@ def build_planner(label: str, overrides: dict[str, Any],
                    name=label)
 
 
+def planner_navigator(navigator: str | None, label: str,
+                      variants: Sequence[PlannerVariant] = ()) -> NavigatorConfig:
+    """The navigator a row runs: the run's, else the planner preset's own, else ``none``."""
+    base = next((v.base for v in variants if v.label == label), label)
+    return get_navigator(navigator, planner=base)
+
+
+NO_NAVIGATION = {"recoveries": 0, "recovery_time": 0.0, "replans": 0, "recovery_kinds": {}}
+
+
+def navigation_columns(navigator: NavigatorConfig, navigation: dict | None) -> dict[str, Any]:
+    """The row's navigator columns: its name, recoveries, s in recoveries, re-plans, kinds."""
+    summary = NO_NAVIGATION if navigation is None else {
+        key: navigation[key] for key in NO_NAVIGATION}
+    return {"navigator": navigator.name, **summary}
+
+
 def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
                seeds: Sequence[int], *, overrides: dict[str, Any] | None = None,
                variants: Sequence[PlannerVariant] = (), **options: Any) -> list[MapTask]:
@@ -219,6 +241,7 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
     overrides = dict(overrides or {})
     for name in planners:
         build_planner(name, overrides, variants)  # raises ParameterError on a bad override
+        planner_navigator(options.get("navigator"), name, variants)  # NavigatorError
     if options.get("start_goal", "auto") not in START_GOAL_SOURCES:
         raise ValueError(f"start_goal must be one of {', '.join(START_GOAL_SOURCES)}, "
                          f"got {options['start_goal']!r}")
@@ -234,7 +257,8 @@ def make_tasks(map_paths: Sequence[str | os.PathLike], planners: Sequence[str],
 def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: Planner | str,
          seed: int, reason: str, message: str = "", metrics: dict | None = None,
          astar_length: float | None = None,
-         start: tuple[float, float, float] | None = None) -> dict[str, Any]:
+         start: tuple[float, float, float] | None = None,
+         navigation: dict | None = None) -> dict[str, Any]:
     """One episode row (``start``: the episode's, default the pair's); a built planner also
     fills the ``w_<term>`` weight columns."""
     start = start or (pair.start if pair is not None and pair.start is not None
@@ -255,6 +279,8 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
     for key in (*METRIC_KEYS, "final_goal_distance", "no_admissible_steps"):
         row[key] = metrics.get(key)
     row["astar_length"] = astar_length
+    row.update(navigation_columns(planner_navigator(task.navigator, label, task.variants),
+                                  navigation))
     row["message"] = message
     if not isinstance(planner, str):
         row.update(weight_columns(planner.weights))
@@ -324,7 +350,9 @@ def run_map_task(task: MapTask) -> MapResult:
                 length = path_length(route)
                 try:
                     episode = simulate(grid, start, pair.goal, planner,
-                                       max_steps=task.max_steps, seed=seed, path=route)
+                                       max_steps=task.max_steps, seed=seed, path=route,
+                                       navigator=planner_navigator(task.navigator, planner.name,
+                                                                   task.variants))
                 except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
                     # e.g. ValueError: the start disc overlaps an obstacle
                     result.rows.append(_row(task, name, pair_index, pair, planner, seed,
@@ -333,7 +361,8 @@ def run_map_task(task: MapTask) -> MapResult:
                     continue
                 result.rows.append(_row(task, name, pair_index, pair, planner, seed,
                                         episode.reason, metrics=episode.metrics,
-                                        astar_length=length, start=start))
+                                        astar_length=length, start=start,
+                                        navigation=episode.navigation))
                 if task.keep_trajectories:
                     result.trajectories.append(Trajectory(
                         map=name, planner=planner.name, seed=seed, pair=pair_index,

@@ -29,7 +29,8 @@ ROW_SCHEMA: MappingProxyType[str, str] = MappingProxyType({
     "MSD": "float", "PL": "float", "PC": "float", "PC_eq12": "float", "TS": "int",
     "jerk_linear": "float", "jerk_angular": "float", "planning_ms": "float",
     "final_goal_distance": "float", "no_admissible_steps": "int", "astar_length": "float",
-    "message": "str",
+    "navigator": "str", "recoveries": "int", "recovery_time": "float", "replans": "int",
+    "recovery_kinds": "json", "message": "str",
 })
 ROW_COLUMNS = tuple(ROW_SCHEMA)
 WEIGHT_PREFIX = "w_"  # then one float column per registered term: its weight in the row's planner

@@ -56,6 +56,9 @@ class Episode:
     planning_times : ndarray of shape (T,), seconds per cycle
     no_admissible_steps : int, cycles where no candidate was admissible
     metrics : dict, see :mod:`mcdwa.experiments.metrics`
+    navigation : dict or None
+        :meth:`mcdwa.nav.NavigationRecord.to_dict` of the episode's navigator; None
+        without one (navigator ``none``).
     """
 
     map_name: str
@@ -71,6 +74,7 @@ class Episode:
     planning_times: np.ndarray
     no_admissible_steps: int
     metrics: dict[str, Any] = field(default_factory=dict)
+    navigation: dict[str, Any] | None = None  # the navigator's record (mcdwa.nav), if one ran
 
     @property
     def success(self) -> bool:
@@ -338,6 +342,10 @@ class Simulation:
         End conditions, see :func:`episode_end` (m, cycles, m).
     start_time : float
         The moving obstacles' clock at the start, s.
+    navigator : str, NavigatorConfig or mapping, optional
+        A navigator around the planner (:mod:`mcdwa.nav`): re-planning, recoveries, and its
+        goal / progress checks replace the stuck check. None or ``"none"``: today's
+        episode, unchanged.
 
     Raises
     ------
@@ -366,7 +374,8 @@ class Simulation:
                  max_steps: int = 500, obstacles: tuple[MovingObstacle, ...] | None = None,
                  seed: int | None = None, path: np.ndarray | None = None,
                  goal_tolerance: float = GOAL_TOLERANCE, stuck_steps: int = STUCK_STEPS,
-                 stuck_distance: float = STUCK_DISTANCE, start_time: float = 0.0) -> None:
+                 stuck_distance: float = STUCK_DISTANCE, start_time: float = 0.0,
+                 navigator: Any = None) -> None:
         self.max_steps = max_steps
         if not (math.isfinite(goal_tolerance) and 0.0 < goal_tolerance <= 100.0):
             raise ValueError(f"goal_tolerance = {goal_tolerance!r} m is outside (0, 100]")
@@ -395,6 +404,7 @@ class Simulation:
         self._times = [float(start_time)]  # per state, s
         self._goals = [(0, self.goal, self.path)]  # (steps when set, goal, path), for rewind
         self._preview: tuple[Decision, float] | None = None  # (decision, planning time s)
+        self.navigator = _make_navigator(navigator, self.path, goal_tolerance)
 
     # ------------------------------------------------------------ settings
     @property
@@ -435,6 +445,9 @@ class Simulation:
         self.goal, self.path = goal, np.asarray(path, dtype=float)
         self._goals.append((self.steps, self.goal, self.path))
         self._controller.reset()  # a new plan resets the terms' memory, as DWB's setPlan
+        if self.navigator is not None:
+            self.navigator.path = self.path
+            self.navigator.reset()
         self._preview = None
 
     # --------------------------------------------------------------- state
@@ -492,9 +505,15 @@ class Simulation:
             return None
         if self._preview is None:
             began = time.perf_counter()
-            decision = self._controller.plan(self.state, self.grid, self.path, self.goal,
-                                             obstacles=self.obstacle_array(),
-                                             history=self.planner_history)
+            if self.navigator is not None:  # re-planning and recoveries (mcdwa.nav)
+                decision = self.navigator.plan(self._controller, self.state, self.grid,
+                                               self.goal, obstacles=self.obstacle_array(),
+                                               history=self.planner_history, time=self.time)
+                self.path = self.navigator.path
+            else:
+                decision = self._controller.plan(self.state, self.grid, self.path, self.goal,
+                                                 obstacles=self.obstacle_array(),
+                                                 history=self.planner_history)
             self._preview = (decision, time.perf_counter() - began)
         return self._preview[0]
 
@@ -518,7 +537,7 @@ class Simulation:
         self.planning_times.append(self._preview[1])
         self._preview = None
         self._controller.debrief(decision)
-        self._no_admissible.append(decision.status != "ok")
+        self._no_admissible.append(decision.status == "no_admissible")
         params = self.planner.params
         now = self.time
         positions, _, radii = obstacle_states(self.obstacles, now)
@@ -529,9 +548,14 @@ class Simulation:
         self._states.append(state)
         self._obstacle_track.append(next_positions)
         self._times.append(self.time)
-        self.reason = "collision" if collided else episode_end(
-            self._states, swept, self.goal, goal_tolerance=self.goal_tolerance,
-            stuck_steps=self.stuck_steps, stuck_distance=self.stuck_distance)
+        if collided:
+            self.reason = "collision"
+        elif self.navigator is not None:
+            self.reason = self.navigator.end_reason(self._states, swept, self.goal, self.time)
+        else:
+            self.reason = episode_end(
+                self._states, swept, self.goal, goal_tolerance=self.goal_tolerance,
+                stuck_steps=self.stuck_steps, stuck_distance=self.stuck_distance)
         if self.reason is None and self.steps >= self.max_steps:
             self.reason = "max_steps"
         return decision
@@ -567,6 +591,9 @@ class Simulation:
             self._clock = (self._times[steps], steps)
         self.reason = None
         self._controller.reset()  # the terms' memory of the cut cycles is forgotten
+        if self.navigator is not None:
+            self.navigator.path = self.path
+            self.navigator.reset()
         self._preview = None
 
     def _check_running(self) -> None:
@@ -584,7 +611,8 @@ class Simulation:
             obstacle_positions=history.obstacle_positions, obstacle_radii=self.obstacle_radii,
             path=self.path, reason=self.reason or RUNNING,
             planning_times=np.array(self.planning_times),
-            no_admissible_steps=self.no_admissible_steps)
+            no_admissible_steps=self.no_admissible_steps,
+            navigation=None if self.navigator is None else self.navigator.record.to_dict())
         params = self.planner.params
         episode.metrics = episode_metrics(episode, self.grid, params.robot_radius, params.dt)
         return episode
@@ -598,7 +626,8 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
              obstacles: tuple[MovingObstacle, ...] | None = None, seed: int | None = None,
              path: np.ndarray | None = None, goal_tolerance: float = GOAL_TOLERANCE,
              stuck_steps: int = STUCK_STEPS, stuck_distance: float = STUCK_DISTANCE,
-             on_step: Callable[[int, np.ndarray, Decision], None] | None = None) -> Episode:
+             on_step: Callable[[int, np.ndarray, Decision], None] | None = None,
+             navigator: Any = None) -> Episode:
     """Run one episode: a :class:`Simulation` stepped until it ends.
 
     Parameters
@@ -617,6 +646,8 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
         Global path; planned with A* (inflated by radius + margin, smoothed) if absent.
     on_step : callable(step, state, decision), optional
         Called after each planning cycle (for viewers and debugging).
+    navigator : str, NavigatorConfig or mapping, optional
+        See :class:`Simulation`; None or ``"none"``: no navigator.
 
     Returns
     -------
@@ -625,9 +656,22 @@ def simulate(grid: GridMap, start: Any, goal: Any, planner: Planner, *, max_step
     """
     simulation = Simulation(grid, start, goal, planner, max_steps=max_steps, obstacles=obstacles,
                             seed=seed, path=path, goal_tolerance=goal_tolerance,
-                            stuck_steps=stuck_steps, stuck_distance=stuck_distance)
+                            stuck_steps=stuck_steps, stuck_distance=stuck_distance,
+                            navigator=navigator)
     while not simulation.done:
         if on_step is not None:
             on_step(simulation.steps, simulation.state, simulation.decision())
         simulation.step()
     return simulation.episode()
+
+
+def _make_navigator(navigator: Any, path: np.ndarray, goal_tolerance: float) -> Any:
+    """The episode's :class:`mcdwa.nav.Navigator`, or None for no navigator / ``none``."""
+    if navigator is None:
+        return None
+    from mcdwa.nav import Navigator, get_navigator  # the navigator layer sits above sim
+
+    config = get_navigator(navigator)
+    if config.is_none:
+        return None
+    return Navigator(config, path, goal_tolerance=goal_tolerance)

@@ -278,6 +278,7 @@ class TuneRequest:
     address: str | None = None
     resume: bool = False
     halving: int = 0  # successive halving: maps in the first rung (0: off)
+    navigator: str | None = None  # mcdwa.nav preset or file around the planner (None: its own)
 
     def identity(self) -> dict[str, Any]:
         """What a resumed study must share with the stored one."""
@@ -370,7 +371,8 @@ def evaluate_planner(planner: str, overrides: dict[str, Any], request: TuneReque
             raise Interrupted("stop requested")
 
     tasks = make_tasks(request.maps if maps is None else maps, (planner,), request.seeds,
-                       overrides=overrides, max_steps=request.max_steps)
+                       overrides=overrides, max_steps=request.max_steps,
+                       navigator=request.navigator)
     return run_tasks(tasks, executor=request.executor, workers=request.workers,
                      address=request.address, progress=check_stop).rows
 

@@ -1,0 +1,119 @@
+"""Re-planning the global path fast: one search from the goal, a path from any start.
+
+move_base's navfn propagates its potential from the goal; on a map that does not
+change, that potential is the same at every re-plan, and the path from wherever the
+robot is follows it down. :class:`GoalTree` does the same with the planner's own
+search (:func:`mcdwa.astar.plan_path`: 8-connected Dijkstra on the inflated grid,
+the preferred-clearance cost, then the same shortcutting and resampling): the
+search runs once from the goal (the grid graph is symmetric), and each re-plan walks
+the predecessor tree from the start cell and smooths. The path has the same optimal
+cost as ``plan_path`` from that start (ties between equal-cost cell paths may be
+broken differently). A start inside the inflated zone needs ``plan_path``'s escape
+zone, so it falls back to ``plan_path``; so does a changed map (another grid object).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from mcdwa.astar import NoPathError
+from mcdwa.maps.grid import GridMap
+
+_astar = importlib.import_module("mcdwa.astar")  # the module (mcdwa.astar is also a function)
+
+
+class GoalTree:
+    """The search from one goal on one grid, for one clearance.
+
+    Parameters
+    ----------
+    grid : GridMap
+    goal : ndarray of shape (2,), m
+    clearance : float, m (robot radius + safety margin)
+    preferred_clearance : float or None, m (the planner's ``path_clearance``)
+    """
+
+    def __init__(self, grid: GridMap, goal: np.ndarray, clearance: float,
+                 preferred_clearance: float | None) -> None:
+        self.grid, self.goal = grid, np.asarray(goal, dtype=float)[:2]
+        self.clearance, self.preferred_clearance = float(clearance), preferred_clearance
+        inflated = _astar.inflate(grid, self.clearance)
+        self.passable = ~inflated
+        goal_rc = _astar._endpoint_cell(grid, self.goal, "goal")
+        if inflated[goal_rc]:
+            raise NoPathError(_astar._inflated_message(grid, self.goal, goal_rc, "goal",
+                                                       self.clearance))
+        self.width = grid.shape[1]
+        self.target = goal_rc[0] * self.width + goal_rc[1]
+        self.preferred = _astar._preferred(preferred_clearance, self.clearance)
+        cell_cost = (None if self.preferred is None
+                     else _astar._cell_cost(grid, self.clearance, self.preferred))
+        self.distances, self.predecessors = dijkstra(
+            _astar._grid_graph(self.passable, cell_cost), directed=True, indices=self.target,
+            return_predecessors=True)
+
+    def matches(self, grid: GridMap, goal: np.ndarray, clearance: float,
+                preferred_clearance: float | None) -> bool:
+        return (grid is self.grid and np.array_equal(np.asarray(goal, float)[:2], self.goal)
+                and clearance == self.clearance
+                and preferred_clearance == self.preferred_clearance)
+
+    def path(self, start: np.ndarray) -> np.ndarray | None:
+        """The smoothed path from ``start`` (ndarray of shape (M, 2)), None when the start
+        cell is not passable (inflated: use ``plan_path``'s escape zone).
+
+        Raises
+        ------
+        NoPathError
+            The start is not connected to the goal.
+        """
+        grid = self.grid
+        start = np.asarray(start, dtype=float)[:2]
+        start_rc = _astar._endpoint_cell(grid, start, "start")
+        if not self.passable[start_rc]:
+            return None
+        source = start_rc[0] * self.width + start_rc[1]
+        if not np.isfinite(self.distances[source]):
+            raise NoPathError(f"no collision-free path from start ({start[0]:.6g}, "
+                              f"{start[1]:.6g}) to the goal with clearance "
+                              f"{self.clearance:.6g} m")
+        flat = [source]
+        while flat[-1] != self.target:
+            flat.append(int(self.predecessors[flat[-1]]))
+        if len(flat) == 1:
+            flat = [flat[0], flat[0]]
+        cells = np.stack(np.divmod(np.asarray(flat, dtype=np.intp), self.width), axis=1)
+        raw = grid.cell_to_world(cells[:, 0], cells[:, 1])
+        raw[0], raw[-1] = start, self.goal
+        step = grid.resolution
+        wanted = np.full(len(raw), self.clearance)
+        if self.preferred is not None:
+            wanted = np.clip(grid.clearance_at(raw), self.clearance, self.preferred)
+        if len(raw) > _astar._GALLOP_ABOVE:
+            vertices = _astar._shortcut_gallop(grid, raw, wanted, step)
+        else:
+            vertices = _astar._shortcut(grid, raw, wanted, step)
+        spacing = max(grid.resolution, _astar.MIN_SPACING)
+        return _astar._resample(grid, vertices, spacing, self.clearance, step)
+
+
+class Replanner:
+    """A planner's global re-planning for one episode, with a :class:`GoalTree` cache.
+
+    ``plan(planner, grid, start, goal)`` returns what ``planner.plan_path`` would (same
+    optimal cost), reusing the search while the grid, goal and clearances stay the same.
+    """
+
+    def __init__(self) -> None:
+        self.tree: GoalTree | None = None
+
+    def plan(self, planner, grid: GridMap, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        p = planner.params
+        clearance, preferred = p.robot_radius + p.safety_margin, p.path_clearance
+        if self.tree is None or not self.tree.matches(grid, goal, clearance, preferred):
+            self.tree = GoalTree(grid, goal, clearance, preferred)
+        path = self.tree.path(start)
+        return planner.plan_path(grid, start, goal) if path is None else path
