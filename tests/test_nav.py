@@ -296,3 +296,35 @@ def test_bench_rows_carry_the_navigator_columns(tmp_path):
     assert [r["replans"] for r in back] == [0, move_base["replans"]]
     with pytest.raises(NavigatorError, match="unknown navigator"):
         make_tasks([map_path], ["ros-dwa"], [0], navigator="nope")
+
+
+def test_rest_session_runs_a_navigator():
+    fastapi = pytest.importorskip("fastapi")  # noqa: F841
+    from fastapi.testclient import TestClient
+
+    from app.api import create_app
+    from tests.conftest import TEST_TIME_LIMITS
+
+    body = {"map": {"occupancy": np.zeros((20, 60), dtype=int).tolist(), "resolution": 0.1},
+            "start": [0.5, 1.0], "goal": [5.5, 1.0], "navigator": "nav2",
+            "params": {"robot_radius": 0.1, "safety_margin": 0.0, "path_clearance": 0.0}}
+    with TestClient(create_app(**TEST_TIME_LIMITS)) as client:
+        created = client.post("/sessions", json=body)
+        assert created.status_code == 201, created.text
+        info = created.json()
+        assert info["navigator"] == "nav2" and info["navigation"]["recoveries"] == 0
+        url = f"/sessions/{info['id']}/step"
+        state = [0.5, 1.0, 0.0, 0.0, 0.0]
+        # a robot that never moves fails Nav2's progress check (0.5 m in 10 s) at 10.1 s,
+        # 20.2 s, 30.3 s, 40.4 s: context clear, ClearingActions, context clear (all take no
+        # time), then the round robin's Spin, reported from cycle 404 (t = 40.4 s)
+        steps = [client.post(url, json={"state": state}).json() for _ in range(410)]
+        first = next(i for i, s in enumerate(steps) if s["recovery"] is not None)
+        assert first == 404 and steps[first]["recovery"] == "spin"
+        assert steps[first]["command"]["yaw_rate"] == pytest.approx(1.0)  # max_rotational_vel
+        assert steps[first]["navigation"].startswith("Recovery Spin (spin) is running")
+        assert client.get(f"/sessions/{info['id']}").json()["navigation"]["recoveries"] >= 1
+        bad = client.post("/sessions", json={**body, "navigator": "teleport"})
+        assert bad.status_code == 422
+        plain = client.post("/sessions", json={**body, "navigator": None}).json()
+        assert plain["navigator"] == "none" and plain["navigation"] is None

@@ -8,7 +8,7 @@ a silently ignored one.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -596,6 +596,10 @@ class SessionCreate(MapRequest):
         None, description="m; a step whose state is farther than this from the path re-plans "
                           "from the state (default max(1 m, 2 * (robot_radius + "
                           "safety_margin)))")
+    navigator: Literal["none", "move-base", "nav2"] | None = Field(
+        None, description="navigator around the planner (re-planning, progress checking, "
+                          "recoveries; mcdwa.nav): default the preset's own (move-base for "
+                          "move-base-dwa), else none")
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"map_id": "moving_00", "planner": "mc-dwa", "params": {"v_max": 1.5}}]})
@@ -643,11 +647,19 @@ class SessionInfo(BaseModel):
     history: list[list[float]] = Field(description="commands [v, yaw_rate] sent, oldest first")
     obstacles: list[list[float]] = Field(description="obstacle tracks [x, y, vx, vy, radius]")
     metrics: SessionMetrics = Field(description="counts and times so far")
+    navigator: str = Field("none", description="the navigator around the planner")
+    navigation: dict[str, Any] | None = Field(
+        None, description="the navigator's record: re-plans, recoveries (kind, trigger, "
+                          "start time, s spent, outcome); null without a navigator")
 
 
 class SessionStepResponse(StepResponse):
     replanned: bool = Field(description="the state had left the corridor: the path was "
                                         "re-planned from it (returned as `planned_path`)")
+    recovery: str | None = Field(None, description="the recovery behaviour whose command "
+                                                   "this is (spin, backup, ...), else null")
+    navigation: str | None = Field(None, description="one sentence on what the navigator "
+                                                     "is doing; null without a navigator")
 
 
 class ProblemItem(BaseModel):

@@ -30,11 +30,12 @@ from mcdwa.dwa.planners import Planner, make_planner
 from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.registry import TERMS, parameter_specs
 from mcdwa.dwa.sensitivity import weight_sensitivity
-from mcdwa.experiments.sim import Simulation, StartGoalError, check_position
+from mcdwa.experiments.sim import GOAL_TOLERANCE, Simulation, StartGoalError, check_position
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png
 from mcdwa.maps.obstacles import MovingObstacle
+from mcdwa.nav import Navigator, get_navigator
 
 from . import limits
 from .errors import ApiError
@@ -335,9 +336,13 @@ def create_session(registry: MapRegistry, sessions: SessionStore,
     check_position(grid, goal, "goal", 0.0)
     planned = planner_path(planner, grid, start, goal, field="start")
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
+    config = get_navigator(request.navigator,
+                           planner=request.planner if isinstance(request.planner, str) else None)
+    navigator = None if config.is_none else Navigator(config, planned.points,
+                                                      goal_tolerance=GOAL_TOLERANCE)
     session = sessions.add(map_id=map_id, grid=grid, planner=planner, goal=goal,
                            vertices=planned.vertices, path=planned.points, corridor=corridor,
-                           last_position=start)
+                           last_position=start, navigator=navigator)
     return session.info()
 
 
@@ -360,13 +365,23 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
                                          state[:2], session.goal)
             session.vertices, session.path = planned.vertices, planned.points
             session.replans += 1
+            if session.navigator is not None:
+                session.navigator.path = session.path
         obstacles = session.track_obstacles(
             None if request.obstacles is None
             else np.asarray(request.obstacles, dtype=float).reshape(-1, 5))
         history = np.asarray(session.history, dtype=float).reshape(-1, 2)
         began = time.perf_counter()
-        decision = session.controller.plan(state, session.grid, session.path, session.goal,
-                                           obstacles=obstacles, history=history)
+        navigator = session.navigator
+        if navigator is None:
+            decision = session.controller.plan(state, session.grid, session.path, session.goal,
+                                               obstacles=obstacles, history=history)
+        else:  # re-planning and recoveries around the controller (mcdwa.nav)
+            decision = navigator.plan(session.controller, state, session.grid, session.goal,
+                                      obstacles=obstacles, history=history,
+                                      time=session.steps * params.dt)
+            if navigator.path is not session.path:
+                session.path = session.vertices = navigator.path
         session.controller.debrief(decision)
         session.step_seconds += time.perf_counter() - began
         session.history.append([float(decision.command[0]), float(decision.command[1])])
@@ -377,6 +392,9 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
         session.fallbacks += decision.status != "ok"
         out = decision.to_dict(include_candidates=request.include_candidates,
                                include_rollouts=request.include_rollouts)
+        if navigator is not None:
+            out.update(recovery=None if navigator.active is None else navigator.active.kind,
+                       navigation=navigator.status())
         out.update(map_id=session.map_id, fallback=decision.status != "ok", replanned=replanned,
                    planned_path=session.vertices.tolist() if replanned else None)
         if request.include_sensitivity:

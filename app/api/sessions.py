@@ -53,6 +53,7 @@ class Session:
     touched: float = field(default_factory=time.monotonic)
     lock: threading.Lock = field(default_factory=threading.Lock)
     controller: Controller | None = None  # the planner's term instances (state across steps)
+    navigator: Any = None  # a mcdwa.nav.Navigator around the controller, or None
 
     def __post_init__(self) -> None:
         if self.controller is None:
@@ -83,7 +84,10 @@ class Session:
                             "fallbacks": self.fallbacks, "distance": self.distance,
                             "mean_step_ms": 1e3 * self.step_seconds / self.steps
                             if self.steps else None,
-                            "age_s": now - self.created, "idle_s": now - self.touched}}
+                            "age_s": now - self.created, "idle_s": now - self.touched},
+                "navigator": "none" if self.navigator is None else self.navigator.config.name,
+                "navigation": None if self.navigator is None
+                else self.navigator.record.to_dict()}
 
 
 class SessionStore:
