@@ -328,3 +328,32 @@ def test_rest_session_runs_a_navigator():
         assert bad.status_code == 422
         plain = client.post("/sessions", json={**body, "navigator": None}).json()
         assert plain["navigator"] == "none" and plain["navigation"] is None
+
+
+def test_viewer_status_says_which_recovery_runs():
+    pytest.importorskip("viser")
+    from app.viewer.frame import explain_text, status_text
+    from app.viewer.settings import ViewSettings
+    from app.viewer.state import Playground
+
+    base = stalled_map()
+    grid = GridMap(base.occupancy, base.resolution, name="pocket", start=(3.2, 3.0, 0.0),
+                   goal=(7.0, 3.0))
+    pg = Playground(grid, "dwa")
+    pg.set_navigator("nav2")
+    assert pg.main.navigator.config.name == "nav2"
+    seen = None
+    for _ in range(600):
+        pg.step()
+        navigator = pg.main.navigator
+        if navigator.active is not None:
+            seen = status_text(pg, None)
+            break
+    assert seen is not None and "Recovery Spin (spin) is running, triggered by progress" in seen
+    decision = pg.main.decision()
+    assert decision.status == "recovery"
+    text = explain_text(9, decision, pg.planner.params, pg.main.state, ViewSettings(), None)
+    assert "A recovery behaviour of the navigator drives the robot" in text
+    with pytest.raises(NavigatorError):
+        pg.set_navigator("teleport")
+    assert pg.navigator == "nav2"

@@ -132,6 +132,10 @@ def explain_text(stage: int, decision: Decision, params: Params, state: np.ndarr
         margin=_number(decision.total[best] - decision.total[second])
         if best >= 0 and second >= 0 else "—",
         v=float(decision.command[0]), w=float(decision.command[1]))
+    if stage == 9 and decision.status == "recovery":
+        return (f"**{stage}/9 — {title}.** A recovery behaviour of the navigator drives the "
+                f"robot this cycle, not the planner's best candidate: v = {values['v']:.3f} "
+                f"m/s, ω = {values['w']:+.3f} rad/s (the status line says which one and why).")
     if stage == 9 and best < 0:
         return (f"**{stage}/9 — {title}.** No candidate is admissible: the robot brakes "
                 f"with the fallback v = {values['v']:.3f} m/s, ω = {values['w']:+.3f} rad/s.")
@@ -144,6 +148,9 @@ def status_text(pg: Playground, frozen: int | None) -> str:
             if frozen is not None else f"t = {pg.sim_time:.1f} s, step {pg.steps}")
     main = outcome_of(pg.main)
     running_ghosts = [name for name, ghost in pg.ghosts.items() if not ghost.done]
+    navigator = getattr(pg.main, "navigator", None)
+    if navigator is not None and (navigator.active is not None or navigator.failed):
+        head += f" — {navigator.status()}"  # which recovery runs, and why
     if main == RUNNING:
         return f"{head}, **running**"
     if running_ghosts:

@@ -24,6 +24,7 @@ import numpy as np
 from mcdwa import PLANNER_NAMES, PRESETS, TERMS, ParameterError, parameter_specs
 from mcdwa.dwa.params import WEIGHT_RANGE, WEIGHT_SLIDER_MAX
 from mcdwa.experiments.sim import MAX_EPISODE_STEPS
+from mcdwa.nav import NAVIGATORS
 
 from .colours import (
     CHOSEN_COLOR,
@@ -139,6 +140,10 @@ class Gui:
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
                 self.planner_note = gui.add_markdown("")
+                self.navigator = gui.add_dropdown(
+                    "navigator", tuple(NAVIGATORS), initial_value=self.pg.navigator,
+                    hint="re-planning and recoveries around the planner, as move_base / Nav2 "
+                         "run one (none: the planner alone)")
                 self.map = gui.add_dropdown("map", self.pg.map_names,
                                             initial_value=self.pg.map_name)
                 with gui.add_folder("ghosts (compare mode)", expand_by_default=False):
@@ -295,6 +300,8 @@ class Gui:
         self.max_steps.on_update(lambda e: self._guard(setattr, self.pg, "max_steps",
                                                        e.target.value, near="max_steps"))
         self.planner.on_update(lambda e: self._not_syncing(self._on_planner, e.target.value))
+        self.navigator.on_update(lambda e: self._not_syncing(self.pg.set_navigator,
+                                                             e.target.value))
         self.map.on_update(lambda e: self._not_syncing(self._on_map, e.target.value))
         for name, box in self.compare.items():
             box.on_update(lambda e, n=name: self._not_syncing(self._on_compare))

@@ -329,6 +329,7 @@ class Playground:
         self._max_steps = check_max_steps(max_steps)
         self.planner_name = planner_name
         self.planner = make_planner(planner_name, **(overrides or {}))
+        self.navigator = "none"  # mcdwa.nav preset around the main robot's planner
         # typed values (a command line gives strings), so /scene carries numbers
         self.base_overrides: dict[str, Any] = {k: self.param_value(k) for k in overrides or {}}
         self.overrides: dict[str, Any] = dict(self.base_overrides)
@@ -458,6 +459,22 @@ class Playground:
         self.planner_name, self.planner, self.overrides = name, planner, kept
         self._replan_preview()
 
+    @_locked
+    def set_navigator(self, name: str) -> None:
+        """Run every robot with the navigator ``name`` (a :data:`mcdwa.nav.NAVIGATORS` key):
+        re-planning and recoveries around its planner; the episode starts over.
+
+        Raises
+        ------
+        mcdwa.nav.NavigatorError
+            An unknown name; nothing changes.
+        """
+        from mcdwa.nav import get_navigator
+
+        self.navigator = get_navigator(name).name
+        self._reset()
+        self.version += 1
+
     def _rebuild_ghosts(self) -> None:
         """Every ghost's planner anew with the shared overrides only."""
         for name, ghost in self.ghosts.items():
@@ -509,7 +526,8 @@ class Playground:
                         path: np.ndarray | None = None, start_time: float = 0.0) -> Simulation:
         with _no_path_is_a_value_error():
             return Simulation(self.grid, start, goal, planner, max_steps=self.max_steps,
-                              obstacles=self.obstacles, path=path, start_time=start_time)
+                              obstacles=self.obstacles, path=path, start_time=start_time,
+                              navigator=self.navigator)
 
     # ------------------------------------------------------------- episode
     @_locked
