@@ -285,7 +285,8 @@ class TuneRequest:
         return {"planner": self.planner, "objective": str(self.objective),
                 "space": {d.key: d.to_dict() for d in self.space},
                 "maps": [p.name for p in self.maps], "seeds": list(self.seeds),
-                "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving}
+                "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving,
+                **({"navigator": self.navigator} if self.navigator is not None else {})}
 
 
 def check_request(request: TuneRequest) -> None:
