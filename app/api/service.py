@@ -32,11 +32,12 @@ from mcdwa.dwa.presets import PRESETS, Preset
 from mcdwa.dwa.robots import ROBOTS
 from mcdwa.dwa.sensitivity import weight_sensitivity
 from mcdwa.dwa.space import PARAMETERS
-from mcdwa.experiments.stepper import Simulation
+from mcdwa.experiments.stepper import GOAL_TOLERANCE, Simulation
 from mcdwa.maps.formats import nav2_occupancy
 from mcdwa.maps.grid import GridMap, MapError
 from mcdwa.maps.images import PNG_SIGNATURE, decode_png
 from mcdwa.maps.obstacles import MovingObstacle
+from mcdwa.nav import Navigator, get_navigator
 
 from . import limits
 from .errors import ApiError
@@ -383,6 +384,15 @@ def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed
     planned = planner_path(planner, grid, start, goal, field="start", paths=paths,
                            map_id=map_id)
     corridor = request.corridor or max(1.0, 2.0 * _inflation(planner.params))
+    config = get_navigator(request.navigator,
+                           planner=request.planner if isinstance(request.planner, str) else None)
+    if sessions.shared and not config.is_none:
+        raise ApiError(422, ["body", "navigator"], f"navigator {config.name!r}: a session with a "
+                       "navigator keeps its recovery state in one process, and this API shares "
+                       "sessions between workers; run `mcdwa api --store memory` (one worker) "
+                       "for navigator sessions, or navigator 'none'", "navigator_unshared")
+    navigator = None if config.is_none else Navigator(config, planned.points,
+                                                      goal_tolerance=GOAL_TOLERANCE)
     if sessions.shared and parsed.body.map_id is None:  # other workers read it from the store
         registry.add(grid, evictable=True)
     spec = request.planner if isinstance(request.planner, str) else request.planner.model_dump()
@@ -390,7 +400,7 @@ def create_session(registry: MapRegistry, sessions: SessionStore, parsed: Parsed
                            robot=request.robot or default_robot,
                            map_id=map_id, grid=grid, planner=planner, goal=goal,
                            vertices=planned.vertices, path=planned.points, corridor=corridor,
-                           last_position=start)
+                           last_position=start, navigator=navigator)
     return session.info()
 
 
@@ -423,13 +433,24 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
         if replanned:
             session.vertices, session.path = planned.vertices, planned.points
             session.replans += 1
+            if session.navigator is not None:
+                session.navigator.path = session.path
         obstacles = session.track_obstacles(
             None if request.obstacles is None
             else np.asarray(request.obstacles, dtype=float).reshape(-1, 5))
         history = np.asarray(session.history, dtype=float).reshape(-1, 2)
         began = time.perf_counter()
-        decision = session.controller.plan(state, session.grid, session.path, session.goal,
-                                           obstacles=obstacles, history=history)
+        navigator = session.navigator
+        if navigator is None:
+            decision = session.controller.plan(state, session.grid, session.path, session.goal,
+                                               obstacles=obstacles, history=history)
+        else:  # re-planning and recoveries around the controller (mcdwa.nav)
+            decision = navigator.plan(session.controller, state, session.grid, session.goal,
+                                      obstacles=obstacles, history=history,
+                                      time=session.steps * params.dt)
+            if navigator.path is not session.path:  # the navigator re-planned
+                session.path = session.vertices = navigator.path
+                replanned = True
         session.controller.debrief(decision)
         session.step_seconds += time.perf_counter() - began
         session.history.append([float(decision.command[0]), float(decision.command[1])])
@@ -440,6 +461,9 @@ def session_step(sessions: SessionStore, session_id: str, request: SessionStepRe
         session.fallbacks += decision.status != "ok"
         out = decision.to_dict(include_candidates=request.include_candidates,
                                include_rollouts=request.include_rollouts)
+        if navigator is not None:
+            out.update(recovery=None if navigator.active is None else navigator.active.kind,
+                       navigation=navigator.status())
         out.update(map_id=session.map_id, fallback=decision.status != "ok", replanned=replanned,
                    planned_path=session.vertices.tolist() if replanned else None)
         if request.include_sensitivity:

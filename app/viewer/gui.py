@@ -25,6 +25,7 @@ from mcdwa import PLANNER_NAMES, PRESETS, TERMS, ParameterError, parameter_specs
 from mcdwa.dwa.params import WEIGHT_RANGE, WEIGHT_SLIDER_MAX
 from mcdwa.dwa.robots import DEFAULT_ROBOT, robot_names
 from mcdwa.experiments.sim import MAX_EPISODE_STEPS
+from mcdwa.nav import NAVIGATORS
 
 from .colours import (
     CHOSEN_COLOR,
@@ -133,15 +134,19 @@ class Gui:
                 self.camera = gui.add_dropdown(
                     "camera", CAMERA_VIEWS, initial_value=self.settings.camera_view,
                     hint="robot / follow robot / top-down follow the robot and keep your zoom")
+                self.robot = gui.add_dropdown(
+                    "robot", robot_names(), initial_value=self.pg_robot(),
+                    hint="robot profile: limits, accelerations, radius and control period "
+                         "(mcdwa/robots/*.yaml); the preset's weights run on it")
+                self.navigator = gui.add_dropdown(
+                    "navigator", tuple(NAVIGATORS), initial_value=self.pg.navigator,
+                    hint="re-planning and recoveries around the planner, as move_base / Nav2 "
+                         "run one (none: the planner alone)")
             with gui.add_folder("Planner"):
                 self.planner = gui.add_dropdown("planner", PLANNER_NAMES,
                                                 initial_value=self.pg.planner_name)
                 with gui.add_folder("about this planner", expand_by_default=False):
                     self.planner_note = gui.add_markdown("")
-                self.robot = gui.add_dropdown(
-                    "robot", robot_names(), initial_value=self.pg_robot(),
-                    hint="robot profile: limits, accelerations, radius and control period "
-                         "(mcdwa/robots/*.yaml); the preset's weights run on it")
                 self.map = gui.add_dropdown("map", self.pg.map_names,
                                             initial_value=self.pg.map_name)
                 with gui.add_folder("ghosts (compare mode)", expand_by_default=False):
@@ -301,6 +306,8 @@ class Gui:
         self.max_steps.on_update(lambda e: self._user(e, self._on_max_steps, e.target.value))
         self.planner.on_update(lambda e: self._not_syncing(self._on_planner, e.target.value))
         self.robot.on_update(lambda e: self._not_syncing(self._on_robot, e.target.value))
+        self.navigator.on_update(lambda e: self._not_syncing(self.pg.set_navigator,
+                                                             e.target.value))
         self.map.on_update(lambda e: self._not_syncing(self._on_map, e.target.value))
         for name, box in self.compare.items():
             box.on_update(lambda e, n=name: self._not_syncing(self._on_compare))

@@ -298,7 +298,7 @@ def register_preset(preset: Preset) -> Preset:
 
 
 def _load_shipped() -> None:
-    for text, source in shipped_files("presets", SHIPPED_PRESETS):
+    for text, source in shipped_files("presets", (*SHIPPED_PRESETS, *ANCHOR_PRESETS)):
         register_preset(preset_from_yaml(text, source=source))
 
 
@@ -307,6 +307,9 @@ def _load_shipped() -> None:
 # classic DWA aiming at the final goal (the lessons' failure cases).
 SHIPPED_PRESETS = ("dwa", "e-dwa", "fuzzy-dwa", "pred-dwa", "mc-dwa", "mc-dwa-literal", "dwb",
                    "ros-dwa", "dwa-fox")
+# Shipped too, on another robot than Table I's: "move-base-dwa" is the BARN anchor (ros-dwa
+# on BARN's Jackal; its navigator is mcdwa.nav's move-base).
+ANCHOR_PRESETS = ("move-base-dwa",)
 PAPER_PLANNERS = SHIPPED_PRESETS[:5]
 BENCH_PLANNERS = SHIPPED_PRESETS[:8]  # what `mcdwa bench` runs by default
 _load_shipped()

@@ -38,6 +38,9 @@ class Episode:
         Share of the evaluated candidates (over all executed cycles) that this constraint
         rejected first, in [0, 1].
     metrics : dict, see :mod:`mcdwa.experiments.metrics`
+    navigation : dict or None
+        :meth:`mcdwa.nav.NavigationRecord.to_dict` of the episode's navigator; None
+        without one (navigator ``none``).
     """
 
     map_name: str
@@ -54,6 +57,7 @@ class Episode:
     no_admissible_steps: int
     rejections: dict[str, float] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
+    navigation: dict[str, Any] | None = None  # the navigator's record (mcdwa.nav), if one ran
 
     @property
     def success(self) -> bool:

@@ -283,6 +283,7 @@ class TuneRequest:
     robot: str | None = None  # robot profile name or file (None: the preset's, else Table I)
     parallel_trials: int = 1  # trials asked at once and run in one batch of episodes
     storage: str | None = None  # Optuna storage URL or journal file (None: <out>/study.db)
+    navigator: str | None = None  # mcdwa.nav preset or file around the planner (None: its own)
 
     def identity(self) -> dict[str, Any]:
         """What a resumed study must share with the stored one."""
@@ -290,7 +291,8 @@ class TuneRequest:
                 "space": {d.key: d.to_dict() for d in self.space},
                 "maps": [p.name for p in self.maps], "seeds": list(self.seeds),
                 "max_steps": self.max_steps, "seed": self.seed, "halving": self.halving,
-                "parallel_trials": self.parallel_trials}
+                "parallel_trials": self.parallel_trials,
+                **({"navigator": self.navigator} if self.navigator is not None else {})}
 
 
 MAX_PARALLEL_TRIALS = 1024
@@ -419,7 +421,8 @@ def evaluate_planner(planner: str, overrides: dict[str, Any], request: TuneReque
             raise Interrupted("stop requested")
 
     tasks = make_tasks(request.maps if maps is None else maps, (planner,), request.seeds,
-                       overrides=overrides, max_steps=request.max_steps, robot=request.robot)
+                       overrides=overrides, max_steps=request.max_steps, robot=request.robot,
+                       navigator=request.navigator)
     return run_tasks(tasks, executor=request.executor, workers=request.workers,
                      address=request.address, progress=check_stop).rows
 
@@ -496,7 +499,7 @@ def run_batch(trials: Sequence, request: TuneRequest, *,
         for slot in live:
             for task in make_tasks(maps[done:stop_at], (request.planner,), request.seeds,
                                    overrides=overrides[slot], max_steps=request.max_steps,
-                                   robot=request.robot):
+                                   robot=request.robot, navigator=request.navigator):
                 tasks.append(replace(task, index=slot * len(maps) + task.index))
         results.clear()
         run_on(request.executor, run_map_task, tasks, collect, workers=request.workers,
