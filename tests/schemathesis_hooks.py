@@ -34,11 +34,15 @@ WHY = {
                        "cross-field rules (v_min <= v_max, ...) by the core; `params` is an "
                        "open map in the schema",
     "unknown_planner": "a preset name not in the registry (`GET /planners`)",
+    "unknown_robot": "a robot profile name not in the registry (`GET /planners` lists "
+                     "`robots`; profiles can be registered at run time)",
+    "navigator_unshared": "a navigator on a session of an API that shares its sessions "
+                          "between workers (a deployment setting, not the body's shape)",
     "invalid_cursor": "a `GET /maps` cursor names the map a page ended with (`b:<name>`, "
                       "`p:<id>`, `s:<id>`): which names exist is data, not schema",
 }
 _MAP = ("invalid_image", "out_of_map", "in_obstacle", "ragged_occupancy", "limit_exceeded")
-_ROUTE = (*_MAP, "no_path", "missing", "parameter_error", "unknown_planner")
+_ROUTE = (*_MAP, "no_path", "missing", "parameter_error", "unknown_planner", "unknown_robot")
 # operation -> the kinds its schema-valid requests may be refused with (schemathesis.toml
 # allows 422 on exactly these operations)
 SEMANTIC_KINDS = {
@@ -46,7 +50,7 @@ SEMANTIC_KINDS = {
     "POST /plan": _ROUTE,
     "POST /step": _ROUTE,
     "POST /simulate": _ROUTE,
-    "POST /sessions": _ROUTE,
+    "POST /sessions": (*_ROUTE, "navigator_unshared"),
     "POST /sessions/{session_id}/step": ("out_of_map", "in_obstacle", "no_path",
                                          "limit_exceeded"),
     "POST /sessions/{session_id}/goal": ("out_of_map", "in_obstacle", "no_path"),

@@ -48,7 +48,10 @@ def test_client_covers_every_endpoint(server_url):
     url, _ = server_url
     grid = mcdwa.load_map(bundled_maps()["moving_00"])
     with Client(url) as api:
-        assert [p["name"] for p in api.planners()["planners"]] == list(mcdwa.PLANNER_NAMES)
+        # every registered preset: the shipped ones, then the BARN anchor (move-base-dwa)
+        assert [p["name"] for p in api.planners()["planners"]] == list(mcdwa.planner_names())
+        assert list(mcdwa.PLANNER_NAMES) == list(mcdwa.planner_names())[:len(
+            mcdwa.PLANNER_NAMES)]
         assert api.limits()["max_candidates"] > 0
         assert "moving_00" in [m["id"] for m in api.maps()]
         assert api.map("moving_00")["shape"] == [400, 400]
