@@ -113,8 +113,11 @@ RobotName = Annotated[str, Field(description="a registered robot profile name (s
                                  "under `robots`); the profile's limits, accelerations, "
                                  "radius and control period are the base the preset's "
                                  "parameters and `params` apply to; default: the preset's "
-                                 "robot, else Table I", max_length=100,
-                                 examples=["jackal-barn"])]
+                                 "robot, else Table I. The schema enumerates the shipped "
+                                 "profiles; a profile registered in the server process is "
+                                 "accepted too", max_length=100,
+                                 examples=["jackal-barn"],
+                                 json_schema_extra={"enum": list(SHIPPED_ROBOTS)})]
 PlannerName = Annotated[str, Field(description="a registered preset name (shipped: "
                                    + ", ".join(PLANNER_NAMES) + "; `GET /planners` lists all)",
                                    max_length=100, examples=["mc-dwa"])]
