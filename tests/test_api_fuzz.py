@@ -162,14 +162,15 @@ def test_schemathesis_cli_all_checks_and_the_stateful_phase_find_nothing():
     command = [str(Path(sys.executable).with_name("schemathesis")), "run",
                f"http://127.0.0.1:{port}/openapi.json", "--checks", "all",
                "--phases", "examples,coverage,fuzzing,stateful", "--max-examples", "30",
-               "--seed", "1", "--workers", "1", "--no-color"]
+               "--seed", "1", "--workers", "1", "--no-color",
+               # Speed is the benchmarks' (benchmarks/api_latency.py), not this test's: the
+               # server's own time limits bound a request, not schemathesis's 10 s defaults
+               # (a 500-step /simulate on a busy machine took 24 s: a network error, or with
+               # a longer timeout the response-time check that `--checks all` includes).
+               "--request-timeout", str(TEST_TIME_LIMITS["simulate_time_limit_s"] + 60),
+               "--max-response-time", str(TEST_TIME_LIMITS["simulate_time_limit_s"] + 60)]
     try:
         run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=900)
-        # Known flake (session 7 note): once in three runs schemathesis' "mostly rejected"
-        # / "repeatedly 404" heuristics warned on POST /step and GET /scene with no failed
-        # check. One more run, and that one must be clean: a real mismatch warns both times.
-        if run.returncode != 0 and "Failures:" not in run.stdout and "Warnings fail" in run.stdout:
-            run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=900)
     finally:
         server.should_exit = True
         thread.join(timeout=10)

@@ -219,62 +219,37 @@ def check_work(params: Params, *, dumped: bool = False, sim_steps: int = 0,
     the rollout points count every iteration of a cycle (a soft reset after every sample
     collided, at most ``retry_attempt_limit`` times, repeats them: Nav2's bringup 1).
     """
-    if mppi is not None:
-        _check_mppi_work(mppi, dumped=dumped, sim_steps=sim_steps)
-        return
-    k, n = params.candidates, params.steps
+    if mppi is None:
+        k, n, iterations = params.candidates, params.steps, 1
+        k_field, n_field, hint = "v_samples", "horizon", "v_samples, yaw_rate_samples or horizon"
+        k_says = f"v_samples * yaw_rate_samples = {k} candidates"
+        n_says = f"horizon / dt = {n} rollout steps"
+        points_says = "K * (N + 1)"
+    else:
+        k, n, iterations = mppi.batch_size, mppi.time_steps, mppi.iteration_count
+        k_field, n_field, hint = "batch_size", "time_steps", "batch_size (params)"
+        k_says, n_says = f"batch_size = {k} samples", f"time_steps = {n}"
+        points_says = "batch_size * (time_steps + 1) * iteration_count"  # Nav2's 2000 x 57 x 1
     loc = ["body", "params"]
     if k > limits.MAX_CANDIDATES:
-        raise ApiError(422, [*loc, "v_samples"],
-                       f"v_samples * yaw_rate_samples = {k} candidates exceeds the API limit "
-                       f"of {limits.MAX_CANDIDATES}", "limit_exceeded")
+        raise ApiError(422, [*loc, k_field], f"{k_says} exceeds the API limit of "
+                                             f"{limits.MAX_CANDIDATES}", "limit_exceeded")
     if n > limits.MAX_ROLLOUT_STEPS:
-        raise ApiError(422, [*loc, "horizon"],
-                       f"horizon / dt = {n} rollout steps exceeds the API limit of "
-                       f"{limits.MAX_ROLLOUT_STEPS}", "limit_exceeded")
-    points = k * (n + 1)
+        raise ApiError(422, [*loc, n_field], f"{n_says} exceeds the API limit of "
+                                             f"{limits.MAX_ROLLOUT_STEPS}", "limit_exceeded")
+    points = k * (n + 1) * iterations
     if points > limits.MAX_ROLLOUT_POINTS:
-        raise ApiError(422, loc, f"K * (N + 1) = {k} * {n + 1} = {points} rollout points "
-                                 f"exceeds the API limit of {limits.MAX_ROLLOUT_POINTS}",
-                       "limit_exceeded")
-    if dumped and points > limits.MAX_DUMPED_POINTS:
-        raise ApiError(422, ["body", "include_rollouts"],
-                       f"include_rollouts with K * (N + 1) = {points} rollout points exceeds "
-                       f"the limit of {limits.MAX_DUMPED_POINTS}; lower v_samples, "
-                       "yaw_rate_samples or horizon, or leave include_rollouts false",
-                       "limit_exceeded")
-    if sim_steps and points * sim_steps > limits.MAX_SIM_WORK:
-        raise ApiError(422, ["body", "max_steps"],
-                       f"max_steps * K * (N + 1) = {sim_steps} * {points} exceeds the limit of "
-                       f"{limits.MAX_SIM_WORK}; lower max_steps or the sample counts",
-                       "limit_exceeded")
-
-
-def _check_mppi_work(settings: Any, *, dumped: bool, sim_steps: int) -> None:
-    k, n = settings.batch_size, settings.time_steps
-    loc = ["body", "params"]
-    if k > limits.MAX_CANDIDATES:
-        raise ApiError(422, [*loc, "batch_size"], f"batch_size = {k} samples exceeds the API "
-                       f"limit of {limits.MAX_CANDIDATES}", "limit_exceeded")
-    if n > limits.MAX_ROLLOUT_STEPS:
-        raise ApiError(422, [*loc, "time_steps"], f"time_steps = {n} exceeds the API limit of "
-                       f"{limits.MAX_ROLLOUT_STEPS}", "limit_exceeded")
-    points = k * (n + 1) * settings.iteration_count  # Nav2's 2000 x 57 x 1 = 114 000
-    if points > limits.MAX_ROLLOUT_POINTS:
-        raise ApiError(422, loc, f"batch_size * (time_steps + 1) * iteration_count = {points} "
-                       f"rollout points exceeds the API limit of {limits.MAX_ROLLOUT_POINTS}",
-                       "limit_exceeded")
+        raise ApiError(422, loc, f"{points_says} = {points} rollout points exceeds the API "
+                                 f"limit of {limits.MAX_ROLLOUT_POINTS}", "limit_exceeded")
     if dumped and k * (n + 1) > limits.MAX_DUMPED_POINTS:
         raise ApiError(422, ["body", "include_rollouts"],
-                       f"include_rollouts with batch_size * (time_steps + 1) = {k * (n + 1)} "
-                       f"rollout points exceeds the limit of {limits.MAX_DUMPED_POINTS}; "
-                       "lower batch_size (params) or leave include_rollouts false",
-                       "limit_exceeded")
+                       f"include_rollouts with {k * (n + 1)} rollout points (K * (N + 1)) "
+                       f"exceeds the limit of {limits.MAX_DUMPED_POINTS}; lower {hint}, or "
+                       "leave include_rollouts false", "limit_exceeded")
     if sim_steps and points * sim_steps > limits.MAX_SIM_WORK:
         raise ApiError(422, ["body", "max_steps"],
                        f"max_steps * rollout points = {sim_steps} * {points} exceeds the limit "
-                       f"of {limits.MAX_SIM_WORK}; lower max_steps or batch_size",
-                       "limit_exceeded")
+                       f"of {limits.MAX_SIM_WORK}; lower max_steps or {hint}", "limit_exceeded")
 
 
 def _is_mppi(planner: Any) -> bool:
