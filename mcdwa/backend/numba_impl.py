@@ -619,3 +619,195 @@ def savitzky_golay(sequence: np.ndarray, history: np.ndarray,
         raise ValueError(f"savitzky_golay needs 4 history values and 9 taps, got "
                          f"{history.shape}, {coefficients.shape}")
     _savitzky_golay(sequence, history, coefficients)
+
+
+# ------------------------------------------------------- the cycle's per-candidate reductions
+PAIRWISE_BLOCK = 128  # numpy's PW_BLOCKSIZE
+
+
+@_compile
+def _pairwise_sum(values, row, count):  # numpy's pairwise_sum of values[row, :count <= 128]
+    if count < 8:
+        total = 0.0
+        for i in range(count):
+            total += values[row, i]
+        return total
+    # eight running sums, then the rest in turn (numpy splits longer runs in halves first)
+    r0, r1, r2, r3 = values[row, 0], values[row, 1], values[row, 2], values[row, 3]
+    r4, r5, r6, r7 = values[row, 4], values[row, 5], values[row, 6], values[row, 7]
+    end = count - count % 8
+    for i in range(8, end, 8):
+        r0 += values[row, i]
+        r1 += values[row, i + 1]
+        r2 += values[row, i + 2]
+        r3 += values[row, i + 3]
+        r4 += values[row, i + 4]
+        r5 += values[row, i + 5]
+        r6 += values[row, i + 6]
+        r7 += values[row, i + 7]
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(end, count):
+        total += values[row, i]
+    return total
+
+
+@_compile
+def _row_mean(values, out):  # (K, M), any layout
+    count = values.shape[1]
+    for k in range(values.shape[0]):
+        out[k] = (0.0 + _pairwise_sum(values, k, count)) / count
+
+
+@_compile
+def _peak_abs_product(a, b, out):  # (M, K) time-major views
+    for k in range(a.shape[1]):
+        out[k] = -np.inf
+    for i in range(a.shape[0]):
+        for k in range(a.shape[1]):
+            out[k] = max(out[k], abs(a[i, k] * b[i, k]))
+
+
+@_compile
+def _polyline_distance_max(px, py, vertices, out):  # px, py: (K, M); out (K,)
+    for k in range(px.shape[0]):
+        peak = -np.inf
+        for m in range(px.shape[1]):
+            nearest = np.inf
+            for s in range(vertices.shape[0] - 1):
+                ax, ay = vertices[s, 0], vertices[s, 1]
+                ux, uy = vertices[s + 1, 0] - ax, vertices[s + 1, 1] - ay
+                length_sq = max(ux * ux + uy * uy, 1e-18)
+                ex, ey = px[k, m] - ax, py[k, m] - ay
+                t = min(max((ex * ux + ey * uy) / length_sq, 0.0), 1.0)
+                ex, ey = ex - t * ux, ey - t * uy
+                nearest = min(nearest, ex * ex + ey * ey)
+            peak = max(peak, nearest)
+        out[k] = math.sqrt(peak)  # sqrt is monotone and correctly rounded: max of the roots
+
+
+@_compile
+def _collision_nearest(clearance, lengths, arc, command_v, accel_max, full, bound,
+                       out):  # clearance (N+1, K), lengths / arc (N, K) views; (K,)
+    count = out.shape[0]
+    steps = lengths.shape[0]
+    for k in range(count):
+        out[k] = min(clearance[1, k], np.inf)
+    for i in range(1, steps):
+        for k in range(count):
+            v = command_v[k]
+            if full or arc[i - 1, k] < lengths[0, k] + v * v / (2.0 * accel_max):
+                out[k] = min(out[k], clearance[i + 1, k])
+    for k in range(count):
+        out[k] = min(out[k], bound[k])
+
+
+@_compile
+def _minmax_weigh(raw, reference, floors, weights, normalised, weighted, total):  # (T, K)
+    rows, count = raw.shape
+    for t in range(rows):
+        low, high = np.inf, -np.inf
+        for k in range(count):
+            if reference[k]:
+                low = min(low, raw[t, k])
+                high = max(high, raw[t, k])
+        if high - low > 1e-12 * max(1.0, abs(high)):
+            span = max(high - low, floors[t])
+            for k in range(count):
+                normalised[t, k] = 1.0 - (high - raw[t, k]) / span
+        else:
+            for k in range(count):
+                normalised[t, k] = 0.0
+        for k in range(count):
+            weighted[t, k] = normalised[t, k] * weights[t]
+    for k in range(count):
+        total[k] = weighted[0, k] if rows else 0.0
+    for t in range(1, rows):
+        for k in range(count):
+            total[k] += weighted[t, k]
+
+
+@_compile
+def _first_negative(margins, out):  # (C, K)
+    for k in range(margins.shape[1]):
+        out[k] = 0
+        for c in range(margins.shape[0]):
+            if margins[c, k] < 0:
+                out[k] = c + 1
+                break
+
+
+@_compile
+def _best_two(total, admissible):
+    best, second = -1, -1
+    for k in range(total.shape[0]):
+        if admissible[k] and (best < 0 or total[k] > total[best]):
+            best = k
+    for k in range(total.shape[0]):
+        if admissible[k] and k != best and (second < 0 or total[k] > total[second]):
+            second = k
+    return best, second
+
+
+def row_mean(values: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.row_mean` (numpy's pairwise order, here
+    without the copy; rows longer than numpy's block, which it sums in halves: numpy)."""
+    if values.ndim != 2 or values.shape[1] > PAIRWISE_BLOCK:
+        return np.ascontiguousarray(values).mean(axis=1)
+    out = np.empty(values.shape[0])
+    _row_mean(values, out)
+    return out
+
+
+def peak_abs_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.peak_abs_product`."""
+    if a.shape != b.shape or a.ndim != 2:
+        raise ValueError(f"peak_abs_product shapes differ: {a.shape}, {b.shape}")
+    out = np.empty(a.shape[0])
+    _peak_abs_product(a.T, b.T, out)  # (M, K): contiguous for the time-major rollouts
+    return out
+
+
+def polyline_distance_max(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.polyline_distance_max`."""
+    out = np.empty(points.shape[0])
+    _polyline_distance_max(points[..., 0], points[..., 1],
+                           np.ascontiguousarray(vertices, dtype=float), out)
+    return out
+
+
+def collision_nearest(clearance: np.ndarray, lengths: np.ndarray, arc: np.ndarray,
+                      command_v: np.ndarray, accel_max: float, full: bool,
+                      bound: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.collision_nearest`."""
+    count, steps = lengths.shape
+    if clearance.shape != (count, steps + 1) or arc.shape != lengths.shape or \
+            command_v.shape != (count,) or bound.shape != (count,):
+        raise ValueError(f"collision_nearest shapes differ: {clearance.shape}, "
+                         f"{lengths.shape}, {arc.shape}, {command_v.shape}, {bound.shape}")
+    out = np.empty(count)
+    _collision_nearest(clearance.T, lengths.T, arc.T, np.asarray(command_v, dtype=float),
+                       float(accel_max), bool(full), np.asarray(bound, dtype=float), out)
+    return out
+
+
+def minmax_weigh(raw: np.ndarray, reference: np.ndarray, floors: np.ndarray,
+                 weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """See :func:`mcdwa.backend.numpy_impl.minmax_weigh`."""
+    normalised, weighted = np.empty_like(raw), np.empty_like(raw)
+    total = np.empty(raw.shape[1])
+    _minmax_weigh(raw, reference, np.asarray(floors, dtype=float),
+                  np.asarray(weights, dtype=float), normalised, weighted, total)
+    return normalised, weighted, total
+
+
+def first_negative(margins: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.first_negative`."""
+    out = np.empty(margins.shape[1], dtype=np.intp)
+    _first_negative(margins, out)
+    return out
+
+
+def best_two(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
+    """See :func:`mcdwa.backend.numpy_impl.best_two`."""
+    best, second = _best_two(total, admissible)
+    return int(best), int(second)

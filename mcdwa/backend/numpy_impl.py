@@ -695,3 +695,111 @@ def savitzky_golay(sequence: np.ndarray, history: np.ndarray,
             total += (past[4 + j] if j < 0 else values[min(j, last - 1)]) * taps[offset]
         values[index] = total
     sequence[:] = values
+
+
+# ------------------------------------------------------- the cycle's per-candidate reductions
+def row_mean(values: np.ndarray) -> np.ndarray:
+    """Mean over axis 1 in numpy's pairwise order whatever the memory layout, (K, M) -> (K,).
+
+    numpy sums a strided axis sequentially but a contiguous one pairwise; the copy to C
+    order keeps the pairwise order, so a score never depends on its input's layout.
+    """
+    return np.ascontiguousarray(values).mean(axis=1)
+
+
+def peak_abs_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``max |a·b|`` over axis 1, (K, M) -> (K,) (V_lat's largest |v·ω|)."""
+    return np.abs(a * b).max(axis=1)
+
+
+def polyline_distance_max(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """The largest :func:`polyline_distance` of each row of points, (K, M, 2) -> (K,), m."""
+    return polyline_distance(points, vertices).max(axis=1)
+
+
+def collision_nearest(clearance: np.ndarray, lengths: np.ndarray, arc: np.ndarray,
+                      command_v: np.ndarray, accel_max: float, full: bool,
+                      bound: np.ndarray) -> np.ndarray:
+    """The smallest edge clearance where a contact counts, and the first-period bound, m.
+
+    Point i >= 1 counts when i = 1, when ``full``, or when the distance to point i-1 is
+    below the stopping distance ``lengths[:, 0] + v² / (2 a_max)``.
+
+    Parameters
+    ----------
+    clearance : ndarray of shape (K, N+1), the edge clearance of every rollout point, m
+    lengths, arc : ndarray of shape (K, N), m
+    command_v : ndarray of shape (K,), m/s
+    bound : ndarray of shape (K,), the first period's clearance bound, m
+
+    Returns
+    -------
+    nearest : ndarray of shape (K,), ``min(bound, min over counted points)``
+    """
+    counted = np.empty_like(arc, dtype=bool)  # (K, N): a contact at point i counts
+    counted[:, 0] = True
+    if full:
+        counted[:, 1:] = True
+    else:
+        stopping = lengths[:, 0] + command_v**2 / (2.0 * accel_max)
+        np.less(arc[:, :-1], stopping[:, None], out=counted[:, 1:])
+    # (N, K) views: the reduction then runs along contiguous K (min is exact in any order)
+    nearest = np.where(counted.T, clearance[:, 1:].T, np.inf).min(axis=0)
+    return np.minimum(nearest, bound)
+
+
+def minmax_weigh(raw: np.ndarray, reference: np.ndarray, floors: np.ndarray,
+                 weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Min-max normalisation of every term over the reference candidates, weights, total.
+
+    Row t: ``1 - (high - raw) / max(high - low, floors[t])`` with low / high its minimum /
+    maximum over ``reference``; a row whose spread there is below
+    ``1e-12 max(1, |high|)`` normalises to 0. ``weighted = weights[t] * normalised``;
+    ``total`` the sum of the weighted rows, added in row order.
+
+    Parameters
+    ----------
+    raw : ndarray of shape (T, K), finite
+    reference : ndarray of shape (K,), bool, not all False
+    floors, weights : ndarray of shape (T,)
+
+    Returns
+    -------
+    normalised, weighted : ndarray of shape (T, K)
+    total : ndarray of shape (K,)
+    """
+    normalised = np.zeros_like(raw)
+    for values, out, floor in zip(raw, normalised, floors.tolist(), strict=True):
+        low = values.min(where=reference, initial=np.inf)
+        high = values.max(where=reference, initial=-np.inf)
+        if high - low > 1e-12 * max(1.0, abs(high)):
+            np.subtract(high, values, out=out)
+            out /= max(high - low, floor)
+            np.subtract(1.0, out, out=out)
+    weighted = normalised * weights[:, None]
+    total = weighted[0].copy() if len(weighted) else np.zeros(raw.shape[1])
+    for row in weighted[1:]:
+        total += row
+    return normalised, weighted, total
+
+
+def first_negative(margins: np.ndarray) -> np.ndarray:
+    """1 + the index of the first row with a negative value in each column, 0 if none,
+    (C, K) -> (K,) intp."""
+    first = np.zeros(margins.shape[1], dtype=np.intp)
+    for index in range(len(margins), 0, -1):  # earlier rows overwrite later ones
+        first[margins[index - 1] < 0] = index
+    return first
+
+
+def best_two(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
+    """Indices of the largest and second-largest admissible totals (-1 where missing);
+    ties go to the lowest index."""
+    if not admissible.any():
+        return -1, -1
+    masked = np.where(admissible, total, -np.inf)
+    best = int(np.argmax(masked))  # the first of equal maxima
+    if np.count_nonzero(admissible) < 2:
+        return best, -1
+    masked[best] = -np.inf
+    return best, int(np.argmax(masked))

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mcdwa import backend
 from mcdwa.dwa.params import ParameterError
 from mcdwa.dwa.registry import KEY_PATTERN, TERMS, checked_batch
 from mcdwa.dwa.window import braking_slack, cumulative_sum, reach_time, step_lengths
@@ -128,7 +129,7 @@ def lateral_margin(cycle: Cycle) -> np.ndarray:
     p, rollouts = cycle.params, cycle.rollouts
     if not p.use_lateral_limit:
         return np.full(len(rollouts), np.inf)
-    centripetal = np.abs(rollouts[:, 1:, 3] * rollouts[:, 1:, 4]).max(axis=1)
+    centripetal = backend.get().peak_abs_product(rollouts[:, 1:, 3], rollouts[:, 1:, 4])
     return p.lateral_accel_max + TOLERANCE - centripetal
 
 
@@ -145,19 +146,11 @@ def collision_margin(cycle: Cycle) -> np.ndarray:
     at their reported speed) must be positive (rollout point 1 is the simulator's step bit
     for bit, :mod:`mcdwa.motion`, so no slack is needed).
     """
-    p, rollouts, clearance = cycle.params, cycle.rollouts, cycle.edge_clearance
-    lengths, arc = cycle.step_lengths, cycle.arc_lengths  # (K, N)
-    command_v = rollouts[:, 1, 3]
-    counted = np.empty_like(arc, dtype=bool)  # (K, N): a contact at point i counts
-    counted[:, 0] = True
-    if p.collision_horizon == "full":
-        counted[:, 1:] = True
-    else:
-        stopping = lengths[:, 0] + command_v**2 / (2.0 * p.accel_max)
-        np.less(arc[:, :-1], stopping[:, None], out=counted[:, 1:])
-    # (N, K) views: the reduction then runs along contiguous K (min is exact in any order)
-    nearest = np.where(counted.T, clearance[:, 1:].T, np.inf).min(axis=0)
-    return strictly_positive(np.minimum(nearest, cycle.first_period_clearance))
+    p = cycle.params
+    nearest = backend.get().collision_nearest(
+        cycle.edge_clearance, cycle.step_lengths, cycle.arc_lengths, cycle.rollouts[:, 1, 3],
+        p.accel_max, p.collision_horizon == "full", cycle.first_period_clearance)
+    return strictly_positive(nearest)
 
 
 def braking_margin(cycle: Cycle) -> np.ndarray:
@@ -218,10 +211,10 @@ def admissibility(margins: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.nda
     ``rejected_by`` names the first constraint with a negative margin ("" if none).
     """
     keys = list(margins)
-    count = len(next(iter(margins.values()))) if keys else 0
-    first = np.zeros(count, dtype=np.intp)  # 1 + index of the first broken one, 0 if none
-    for index in range(len(keys), 0, -1):  # earlier constraints overwrite later ones
-        first[margins[keys[index - 1]] < 0] = index
+    if keys:  # 1 + index of the first broken one, 0 if none
+        first = backend.get().first_negative(np.stack(list(margins.values())))
+    else:
+        first = np.zeros(0, dtype=np.intp)
     width = max((len(key) for key in keys), default=1)
     return first == 0, np.array(["", *keys], dtype=f"<U{width}")[first]
 

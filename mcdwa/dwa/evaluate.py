@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from mcdwa import backend
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.window import Window, cumulative_sum, step_lengths
 from mcdwa.geometry import path_length, simplify_polyline
@@ -356,6 +357,43 @@ def normalise(raw: np.ndarray, admissible: np.ndarray, method: str, *,
     return 1.0 - (high - raw) / max(high - low, span_floor)
 
 
+def weigh(raw: Mapping[str, np.ndarray], admissible: np.ndarray, method: str,
+          floors: Mapping[str, float], weights: Mapping[str, float]
+          ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+    """Every term normalised (:func:`normalise`), weighted, and the total of one cycle.
+
+    The same values as :func:`normalise` per term, ``weight * normalised`` and their sum in
+    term order; ``minmax`` runs as one backend call over all terms (``minmax_weigh``).
+
+    Parameters
+    ----------
+    raw : mapping of term key -> ndarray of shape (K,), finite
+    admissible : ndarray of shape (K,), bool
+    method : str, ``params.normalization``
+    floors, weights : mapping of term key -> float, the span floor and weight of each term
+
+    Returns
+    -------
+    normalised, weighted : dict of term key -> ndarray of shape (K,)
+    total : ndarray of shape (K,)
+    """
+    keys = list(raw)
+    if not keys:
+        return {}, {}, np.zeros(len(admissible))
+    if method == "minmax":
+        reference = admissible if admissible.any() else np.ones(len(admissible), dtype=bool)
+        normalised, weighted, total = backend.get().minmax_weigh(
+            np.stack([raw[key] for key in keys]), reference,
+            np.array([floors[key] for key in keys], dtype=float),
+            np.array([weights[key] for key in keys], dtype=float))
+        return dict(zip(keys, normalised, strict=True)), \
+            dict(zip(keys, weighted, strict=True)), total
+    normalised = {key: normalise(raw[key], admissible, method, span_floor=floors[key])
+                  for key in keys}
+    weighted = {key: weights[key] * normalised[key] for key in keys}
+    return normalised, weighted, np.sum(list(weighted.values()), axis=0)
+
+
 @dataclass
 class Decision:
     """Everything about one planning cycle, for every candidate.
@@ -465,11 +503,5 @@ def choose(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
 
     Ties go to the lowest index, so the choice is deterministic.
     """
-    if not admissible.any():
-        return -1, -1
-    masked = np.where(admissible, total, -np.inf)
-    best = int(np.argmax(masked))  # the first of equal maxima
-    if np.count_nonzero(admissible) < 2:
-        return best, -1
-    masked[best] = -np.inf
-    return best, int(np.argmax(masked))
+    return backend.get().best_two(np.asarray(total, dtype=float),
+                                  np.asarray(admissible, dtype=bool))

@@ -27,7 +27,7 @@ import numpy as np
 
 from mcdwa.astar import astar
 from mcdwa.dwa.constraints import CONSTRAINTS, admissibility, checked_margin, fallback_command
-from mcdwa.dwa.evaluate import Cycle, Decision, as_obstacle_array, choose, normalise
+from mcdwa.dwa.evaluate import Cycle, Decision, as_obstacle_array, choose, weigh
 from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.presets import (
     BENCH_PLANNERS,
@@ -121,6 +121,24 @@ class Planner:
     def _term(key: str) -> Term:
         term = TERMS.get(key)
         return term if term is not None else get_term(key)
+
+    def _term_specs(self) -> tuple[tuple[TermUse, Term, Mapping[str, Any], float], ...]:
+        """(use, registered Term, checked options, span floor) of every term use, worked
+        out once per planner (and again if a term was registered anew since): a fresh
+        :class:`Controller` per :meth:`step` then checks no options."""
+        specs = self.__dict__.get("_specs")
+        if specs is None or any(TERMS.get(use.term) is not term for use, term, _, _ in specs):
+            specs = tuple(
+                (use, term, MappingProxyType(term.check_options(use.options)),
+                 term.floor(self.params, use.options))
+                for use in self.terms for term in (Planner._term(use.term),))
+            object.__setattr__(self, "_specs", specs)  # a cache, not a field (frozen)
+        return specs
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop("_specs", None)  # rebuilt on first use (a plugin's term may not pickle)
+        return state
 
     def with_params(self, **overrides: Any) -> Planner:
         """A copy with parameters, term weights or term options changed and validated.
@@ -245,7 +263,8 @@ class Controller:
         self.planner = planner
         self._footprint = planner.footprint
         self.terms: dict[str, TermProtocol] = {
-            use.term: Planner._term(use.term).create(use.options) for use in planner.terms}
+            use.term: term.create(options, checked=True)
+            for use, term, options, _ in planner._term_specs()}
 
     def with_planner(self, planner: Planner) -> Controller:
         """A controller of ``planner`` that keeps this one's instances of the terms both
@@ -315,15 +334,12 @@ class Controller:
         weights = planner.weights
         if planner.weight_rule is not None:
             weights = WEIGHT_RULES[planner.weight_rule](cycle, weights)
-        raw, normalised = {}, {}
-        for use in planner.terms:
-            spec = Planner._term(use.term)
-            raw[use.term] = values = spec.checked(
-                self.terms[use.term].score(rollouts, cycle), count)
-            normalised[use.term] = normalise(values, admissible, params.normalization,
-                                             span_floor=spec.floor(params, use.options))
-        weighted = {k: weights[k] * normalised[k] for k in raw}
-        total = np.sum(list(weighted.values()), axis=0) if weighted else np.zeros(count)
+        raw, floors = {}, {}
+        for use, spec, _, floor in planner._term_specs():
+            raw[use.term] = spec.checked(self.terms[use.term].score(rollouts, cycle), count)
+            floors[use.term] = floor
+        normalised, weighted, total = weigh(raw, admissible, params.normalization, floors,
+                                            weights)
         best, runner_up = choose(total, admissible)
         if best >= 0:
             command, status = rollouts[best, 1, 3:5].copy(), "ok"

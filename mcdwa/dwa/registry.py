@@ -38,6 +38,7 @@ wherever a parameter name is taken.
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from collections.abc import Callable, Mapping
@@ -230,11 +231,17 @@ class Term:
     def floor(self, params: Params, options: Mapping[str, Any]) -> float:
         return float(self.span_floor(params, options)) if self.span_floor is not None else 0.0
 
-    def create(self, options: Mapping[str, Any] | None = None) -> TermProtocol:
-        """A new configured instance: the class's, or the function's adapter."""
+    def create(self, options: Mapping[str, Any] | None = None, *,
+               checked: bool = False) -> TermProtocol:
+        """A new configured instance: the class's, or the function's adapter.
+
+        ``checked=True``: ``options`` is already a read-only mapping that
+        :meth:`check_options` returned, passed on as it is.
+        """
         instance = (self.function() if isinstance(self.function, type)
                     else FunctionTerm(self.function))
-        instance.configure(MappingProxyType(self.check_options(options)))
+        instance.configure(options if checked
+                           else MappingProxyType(self.check_options(options)))
         return instance
 
     def checked(self, values: Any, count: int) -> np.ndarray:
@@ -275,6 +282,11 @@ def checked_batch(values: Any, count: int, *, what: str, error: type[ValueError]
     if array.shape != (count,):
         raise error(f"{what} returned shape {array.shape}; expected ({count},), one "
                     "value per candidate")
+    # one reduction decides for the common case: a NaN makes the sum NaN, an inf makes it
+    # inf or NaN; only a sum that is not clean (an overflow too) needs the element check
+    total = float(np.add.reduce(array))
+    if total == total and (allow_inf or math.isfinite(total)):
+        return array
     bad = np.isnan(array) if allow_inf else ~np.isfinite(array)
     if bad.any():
         kind = "NaN" if allow_inf else "NaN or inf"

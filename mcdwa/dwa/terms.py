@@ -25,7 +25,7 @@ from mcdwa.dwa.evaluate import GOAL_SOURCES, PATH_HEADINGS
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import BaseTerm, Option, Term, register_term
 from mcdwa.dwa.window import cumulative_sum
-from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
+from mcdwa.geometry import project_onto_polyline, wrap_angle
 from mcdwa.world import World
 
 if TYPE_CHECKING:
@@ -45,7 +45,7 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     strided axis sequentially but a contiguous one pairwise; copying to C order first keeps
     the pairwise order, so a score never depends on how its input happens to be laid out.
     """
-    return np.ascontiguousarray(values).mean(axis=1)
+    return backend.get().row_mean(values)
 
 
 def _goal_direction_error(rollouts: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -138,9 +138,8 @@ def path_adherence(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     points = rollouts[:, 1:, :2]
     if len(vertices) == 1:
         distance = np.hypot(points[..., 0] - vertices[0, 0], points[..., 1] - vertices[0, 1])
-    else:
-        distance = polyline_distance(points, vertices)
-    return -distance.max(axis=1)
+        return -distance.max(axis=1)
+    return -backend.get().polyline_distance_max(points, vertices)
 
 
 def curvature_variation(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:

@@ -74,7 +74,21 @@ def sample_controls(window: Window, params: Params) -> np.ndarray:
     """
 
     def axis(lo: float, hi: float, count: int) -> np.ndarray:
-        return np.array([(lo + hi) / 2]) if count == 1 else np.linspace(lo, hi, count)
+        if count == 1:
+            return np.array([(lo + hi) / 2])
+        # np.linspace(lo, hi, count) step for step (the same values), without its
+        # dispatch overhead: arange * step + lo, the end point set exactly
+        delta = float(hi) - float(lo)
+        step = delta / (count - 1)
+        values = np.arange(count, dtype=float)
+        if step == 0:  # linspace's special case (a denormal step)
+            values /= count - 1
+            values *= delta
+        else:
+            values *= step
+        values += lo
+        values[-1] = hi
+        return values
 
     v = axis(window.v_lo, window.v_hi, params.v_samples)
     yaw_rate = axis(window.yaw_rate_lo, window.yaw_rate_hi, params.yaw_rate_samples)
