@@ -78,8 +78,12 @@ def _static_point(table, x, y):  # the clearance of one point
 @_compile
 def _clearance(px, py, table, out):  # px, py, out: (A, B), any layout
     for a in range(px.shape[0]):
+        last_x, last_y, last = np.nan, np.nan, 0.0
         for b in range(px.shape[1]):
-            out[a, b] = _static_point(table, px[a, b], py[a, b])
+            x, y = px[a, b], py[a, b]
+            if x != last_x or y != last_y:  # the point before's value is this one's too
+                last_x, last_y, last = x, y, _static_point(table, x, y)
+            out[a, b] = last
 
 
 @_compile
@@ -91,8 +95,14 @@ def _disc_gap(x, y, centre_x, centre_y, radius):  # the moving-disc distance, wr
 @_compile
 def _world_clearance(px, py, table, centre_x, centre_y, radius, out):  # (B, A) views
     for i in range(px.shape[0]):  # column i sees the discs at their i-th centres
+        last_x, last_y, last = np.nan, np.nan, 0.0
         for k in range(px.shape[1]):  # contiguous for the time-major rollouts
             x, y = px[i, k], py[i, k]
+            # a candidate's point equal to the one before (every point 0; the ramped
+            # rollouts' early points, clipped alike) has its value: computed once
+            if x == last_x and y == last_y:
+                out[i, k] = last
+                continue
             best = _static_point(table, x, y)
             for j in range(radius.shape[0]):
                 cx, cy = centre_x[i, j], centre_y[i, j]
@@ -102,6 +112,7 @@ def _world_clearance(px, py, table, centre_x, centre_y, radius, out):  # (B, A) 
                 if max(abs(x - cx), abs(y - cy)) - radius[j] < best:
                     best = min(best, _disc_gap(x, y, cx, cy, radius[j]))
             out[i, k] = best
+            last_x, last_y, last = x, y, best
 
 
 @_compile
@@ -668,21 +679,24 @@ def _peak_abs_product(a, b, out):  # (M, K) time-major views
 
 
 @_compile
-def _polyline_distance_max(px, py, vertices, out):  # px, py: (K, M); out (K,)
-    for k in range(px.shape[0]):
-        peak = -np.inf
-        for m in range(px.shape[1]):
-            nearest = np.inf
-            for s in range(vertices.shape[0] - 1):
-                ax, ay = vertices[s, 0], vertices[s, 1]
-                ux, uy = vertices[s + 1, 0] - ax, vertices[s + 1, 1] - ay
-                length_sq = max(ux * ux + uy * uy, 1e-18)
-                ex, ey = px[k, m] - ax, py[k, m] - ay
+def _polyline_distance_max(px, py, vertices, nearest, out):  # (M, K) views; (K,), (K,)
+    for k in range(out.shape[0]):
+        out[k] = -np.inf
+    for m in range(px.shape[0]):  # the inner loops run along K, contiguous in memory
+        for s in range(vertices.shape[0] - 1):
+            ax, ay = vertices[s, 0], vertices[s, 1]
+            ux, uy = vertices[s + 1, 0] - ax, vertices[s + 1, 1] - ay
+            length_sq = max(ux * ux + uy * uy, 1e-18)
+            for k in range(px.shape[1]):
+                ex, ey = px[m, k] - ax, py[m, k] - ay
                 t = min(max((ex * ux + ey * uy) / length_sq, 0.0), 1.0)
                 ex, ey = ex - t * ux, ey - t * uy
-                nearest = min(nearest, ex * ex + ey * ey)
-            peak = max(peak, nearest)
-        out[k] = math.sqrt(peak)  # sqrt is monotone and correctly rounded: max of the roots
+                distance_sq = ex * ex + ey * ey
+                nearest[k] = distance_sq if s == 0 else min(nearest[k], distance_sq)
+        for k in range(px.shape[1]):
+            out[k] = max(out[k], nearest[k])
+    for k in range(out.shape[0]):
+        out[k] = math.sqrt(out[k])  # sqrt is monotone and correctly rounded: max of the roots
 
 
 @_compile
@@ -769,9 +783,12 @@ def peak_abs_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def polyline_distance_max(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """See :func:`mcdwa.backend.numpy_impl.polyline_distance_max`."""
-    out = np.empty(points.shape[0])
-    _polyline_distance_max(points[..., 0], points[..., 1],
-                           np.ascontiguousarray(vertices, dtype=float), out)
+    if points.ndim != 3 or len(vertices) < 2:
+        raise ValueError(f"polyline_distance_max takes (K, M, 2) points and >= 2 vertices, "
+                         f"got {points.shape}, {np.shape(vertices)}")
+    out, nearest = np.empty(points.shape[0]), np.empty(points.shape[0])
+    _polyline_distance_max(points[..., 0].T, points[..., 1].T,
+                           np.ascontiguousarray(vertices, dtype=float), nearest, out)
     return out
 
 

@@ -212,7 +212,10 @@ def admissibility(margins: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.nda
     """
     keys = list(margins)
     if keys:  # 1 + index of the first broken one, 0 if none
-        first = backend.get().first_negative(np.stack(list(margins.values())))
+        stacked = np.empty((len(keys), len(margins[keys[0]])))  # np.stack, without its checks
+        for row, key in zip(stacked, keys, strict=True):
+            row[...] = margins[key]
+        first = backend.get().first_negative(stacked)
     else:
         first = np.zeros(0, dtype=np.intp)
     width = max((len(key) for key in keys), default=1)

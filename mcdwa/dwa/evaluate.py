@@ -382,8 +382,11 @@ def weigh(raw: Mapping[str, np.ndarray], admissible: np.ndarray, method: str,
         return {}, {}, np.zeros(len(admissible))
     if method == "minmax":
         reference = admissible if admissible.any() else np.ones(len(admissible), dtype=bool)
+        stacked = np.empty((len(keys), len(admissible)))  # np.stack, without its checks
+        for row, key in zip(stacked, keys, strict=True):
+            row[...] = raw[key]
         normalised, weighted, total = backend.get().minmax_weigh(
-            np.stack([raw[key] for key in keys]), reference,
+            stacked, reference,
             np.array([floors[key] for key in keys], dtype=float),
             np.array([weights[key] for key in keys], dtype=float))
         return dict(zip(keys, normalised, strict=True)), \
