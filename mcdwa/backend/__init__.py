@@ -29,7 +29,8 @@ PRIMITIVES = ("cumulative_sum", "static_clearance", "clearance", "segment_bound"
               "ramp_sequence", "unicycle", "footprint_margin", "footprint_disc_gap",
               "raycast", "clamp_accelerations", "sum_before_first", "path_align",
               "savitzky_golay", "row_mean", "peak_abs_product", "polyline_distance_max",
-              "collision_nearest", "minmax_weigh", "first_negative", "best_two")
+              "collision_nearest", "minmax_weigh", "first_negative", "best_two",
+              "wrapped_abs")
 
 
 def _load(name: str) -> ModuleType | None:

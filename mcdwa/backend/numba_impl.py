@@ -670,6 +670,41 @@ def _row_mean(values, out):  # (K, M), any layout
 
 
 @_compile
+def _row_mean_time_major(values, out):  # (M, K) view, M <= 128: _pairwise_sum along K
+    count, width = values.shape
+    if count < 8:
+        for k in range(width):
+            out[k] = 0.0
+        for i in range(count):
+            for k in range(width):
+                out[k] += values[i, k]
+    else:
+        sums = np.empty((8, width))  # numpy's eight running sums, one row per candidate
+        for j in range(8):
+            for k in range(width):
+                sums[j, k] = values[j, k]
+        end = count - count % 8
+        for i in range(8, end, 8):
+            for j in range(8):
+                for k in range(width):
+                    sums[j, k] += values[i + j, k]
+        for k in range(width):
+            out[k] = (((sums[0, k] + sums[1, k]) + (sums[2, k] + sums[3, k]))
+                      + ((sums[4, k] + sums[5, k]) + (sums[6, k] + sums[7, k])))
+        for i in range(end, count):
+            for k in range(width):
+                out[k] += values[i, k]
+    for k in range(width):
+        out[k] = (0.0 + out[k]) / count
+
+
+@_compile
+def _wrapped_abs(angle, out):  # (K,): |wrap_angle|, Python's float % = numpy's remainder
+    for k in range(angle.shape[0]):
+        out[k] = abs((angle[k] + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+@_compile
 def _peak_abs_product(a, b, out):  # (M, K) time-major views
     for k in range(a.shape[1]):
         out[k] = -np.inf
@@ -768,7 +803,18 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     if values.ndim != 2 or values.shape[1] > PAIRWISE_BLOCK:
         return np.ascontiguousarray(values).mean(axis=1)
     out = np.empty(values.shape[0])
-    _row_mean(values, out)
+    if values.strides[0] < values.strides[1]:  # time-major: the same sums, along K
+        _row_mean_time_major(values.T, out)
+    else:
+        _row_mean(values, out)
+    return out
+
+
+def wrapped_abs(angle: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.wrapped_abs`."""
+    angle = np.asarray(angle, dtype=float)
+    out = np.empty(angle.shape)
+    _wrapped_abs(angle.reshape(-1), out.reshape(-1))
     return out
 
 

@@ -707,6 +707,14 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values).mean(axis=1)
 
 
+def wrapped_abs(angle: np.ndarray) -> np.ndarray:
+    """``|wrap_angle(angle)|``: the size of each angle wrapped to [-π, π), rad in [0, π]."""
+    wrapped = np.add(angle, np.pi)
+    wrapped %= 2.0 * np.pi
+    wrapped -= np.pi
+    return np.abs(wrapped, out=wrapped)
+
+
 def peak_abs_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``max |a·b|`` over axis 1, (K, M) -> (K,) (V_lat's largest |v·ω|)."""
     return np.abs(a * b).max(axis=1)

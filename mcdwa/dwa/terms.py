@@ -52,7 +52,7 @@ def _goal_direction_error(rollouts: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """|θ_pred - θ_goal| at each end point, rad in [0, π], shape (K,)."""
     end = rollouts[:, -1]
     theta_goal = np.arctan2(goal[1] - end[:, 1], goal[0] - end[:, 0])
-    return np.abs(wrap_angle(end[:, 2] - theta_goal))
+    return backend.get().wrapped_abs(end[:, 2] - theta_goal)
 
 
 # ----------------------------------------------------------------- classic DWA
@@ -103,7 +103,7 @@ def dual_heading(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     if ctx.path_heading is None:
         path_error = goal_error
     else:
-        path_error = np.abs(wrap_angle(rollouts[:, -1, 2] - ctx.path_heading))
+        path_error = backend.get().wrapped_abs(rollouts[:, -1, 2] - ctx.path_heading)
     lambda_goal, lambda_path = ctx.options["lambda_goal"], ctx.options["lambda_path"]
     return (lambda_goal * (np.pi - goal_error) + lambda_path * (np.pi - path_error)) / np.pi
 

@@ -207,9 +207,8 @@ def braking_slack(v: np.ndarray, edge_clearance: np.ndarray, params: Params, *,
     -------
     slack : ndarray of shape (K,), >= 0 where the candidate can stop in time
     """
-    stopping = v**2 / (2.0 * params.accel_max)
     if params.braking_check == "min_clearance":
-        return edge_clearance[:, 1:].min(axis=1) - stopping
+        return edge_clearance[:, 1:].min(axis=1) - v**2 / (2.0 * params.accel_max)
     steps = edge_clearance.shape[1] - 1
     if lengths is None:
         lengths = np.repeat((np.abs(v) * params.dt)[:, None], steps, axis=1)
