@@ -30,7 +30,7 @@ PRIMITIVES = ("cumulative_sum", "static_clearance", "clearance", "segment_bound"
               "raycast", "clamp_accelerations", "sum_before_first", "path_align",
               "savitzky_golay", "row_mean", "peak_abs_product", "polyline_distance_max",
               "collision_nearest", "minmax_weigh", "first_negative", "best_two",
-              "wrapped_abs")
+              "wrapped_abs", "nearest_point")
 
 
 def _load(name: str) -> ModuleType | None:

@@ -699,6 +699,17 @@ def _row_mean_time_major(values, out):  # (M, K) view, M <= 128: _pairwise_sum a
 
 
 @_compile
+def _nearest_point(points, x, y):  # (M, 2); einsum's dx*dx + dy*dy, the first minimum
+    best, index = np.inf, 0
+    for m in range(points.shape[0]):
+        dx, dy = points[m, 0] - x, points[m, 1] - y
+        distance_sq = dx * dx + dy * dy
+        if distance_sq < best:
+            best, index = distance_sq, m
+    return index
+
+
+@_compile
 def _wrapped_abs(angle, out):  # (K,): |wrap_angle|, Python's float % = numpy's remainder
     for k in range(angle.shape[0]):
         out[k] = abs((angle[k] + math.pi) % (2.0 * math.pi) - math.pi)
@@ -808,6 +819,13 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     else:
         _row_mean(values, out)
     return out
+
+
+def nearest_point(points: np.ndarray, x: float, y: float) -> int:
+    """See :func:`mcdwa.backend.numpy_impl.nearest_point`."""
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) == 0:
+        raise ValueError(f"nearest_point takes points of shape (M >= 1, 2), got {points.shape}")
+    return int(_nearest_point(points, float(x), float(y)))
 
 
 def wrapped_abs(angle: np.ndarray) -> np.ndarray:

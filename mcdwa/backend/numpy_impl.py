@@ -707,6 +707,13 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values).mean(axis=1)
 
 
+def nearest_point(points: np.ndarray, x: float, y: float) -> int:
+    """Index of the point (M, 2), M >= 1, nearest to (x, y): the first of equal squared
+    distances ``dx² + dy²``."""
+    offsets = points - np.array([x, y])
+    return int(np.argmin(np.einsum("md,md->m", offsets, offsets)))
+
+
 def wrapped_abs(angle: np.ndarray) -> np.ndarray:
     """``|wrap_angle(angle)|``: the size of each angle wrapped to [-π, π), rad in [0, π]."""
     wrapped = np.add(angle, np.pi)

@@ -33,7 +33,7 @@ def as_obstacle_array(obstacles: Any) -> np.ndarray:
     if array.ndim != 2 or array.shape[1] != 5:
         raise ValueError(f"obstacles must have shape (J, 5) [x, y, vx, vy, radius], "
                          f"got {array.shape}")
-    if not np.all(np.isfinite(array)) or np.any(array[:, 4] <= 0):
+    if not np.isfinite(array).all() or (array[:, 4] <= 0).any():
         raise ValueError("obstacles must be finite with radius > 0")
     return array
 
@@ -89,8 +89,8 @@ def local_path_segment(path: np.ndarray | None, position: np.ndarray,
     """
     if path is None or len(path) == 0:
         return np.zeros((0, 2)), -1
-    offsets = path - position[None, :2]
-    nearest = int(np.argmin(np.einsum("md,md->m", offsets, offsets)))
+    nearest = backend.get().nearest_point(np.asarray(path, dtype=float), float(position[0]),
+                                          float(position[1]))
     return path[nearest:nearest + params.path_points], nearest
 
 

@@ -57,14 +57,14 @@ def as_state(state: Any) -> np.ndarray:
     array = np.asarray(state, dtype=float).ravel()
     if array.size == 3:
         array = np.concatenate([array, [0.0, 0.0]])
-    if array.size != 5 or not np.all(np.isfinite(array)):
+    if array.size != 5 or not np.isfinite(array).all():
         raise ValueError(f"state must be 5 finite numbers [x, y, yaw, v, yaw_rate], got {state!r}")
     return array
 
 
 def as_point(point: Any, name: str) -> np.ndarray:
     array = np.asarray(point, dtype=float).ravel()
-    if array.size < 2 or array.size > 3 or not np.all(np.isfinite(array)):
+    if array.size < 2 or array.size > 3 or not np.isfinite(array).all():
         raise ValueError(f"{name} must be finite (x, y), got {point!r}")
     return array[:2]
 
@@ -75,7 +75,7 @@ def as_path(path: Any) -> np.ndarray | None:
     array = np.asarray(path, dtype=float)
     if array.size == 0:
         return None
-    if array.ndim != 2 or array.shape[1] != 2 or not np.all(np.isfinite(array)):
+    if array.ndim != 2 or array.shape[1] != 2 or not np.isfinite(array).all():
         raise ValueError(f"path must be finite points of shape (M, 2), got shape {array.shape}")
     return array
 
