@@ -16,6 +16,7 @@ from mcdwa.dwa.evaluate import (
     local_path_segment,
     normalise,
     path_heading,
+    weigh,
 )
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.planners import make_planner
@@ -100,6 +101,35 @@ def test_normalise_constant_term_is_zero():
     # "constant" is relative: a 1e-7 spread is below 1e-12 * |max| = 1e-6 near 1e6
     tiny = normalise(np.array([1e6, 1e6 + 1e-7]), np.ones(2, bool), "minmax")
     assert tiny.tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize("method", ["minmax", "sum", "none"])
+@pytest.mark.parametrize("some_admissible", [True, False])
+def test_weigh_is_normalise_times_weight_summed_in_term_order(each_backend, method,
+                                                              some_admissible):
+    """The one-call weighing gives, byte for byte, what the per-term formula gives:
+    normalise each term, multiply by its weight, add the terms in order."""
+    rng = np.random.default_rng(11)
+    keys = ["a", "b", "c", "d"]
+    scales = [1.0, 1e3, 1e-4, 2.0]
+    raw = {key: rng.normal(size=50) * scale for key, scale in zip(keys, scales, strict=True)}
+    raw["d"] = np.full(50, 4.0)  # constant: normalises to 0
+    admissible = rng.random(50) < 0.4 if some_admissible else np.zeros(50, dtype=bool)
+    floors = {"a": 0.0, "b": 5e3, "c": 0.0, "d": 1.0}
+    weights = {"a": 1.0, "b": 0.5, "c": 2.0, "d": 3.0}
+    normalised, weighted, total = weigh(raw, admissible, method, floors, weights)
+    expected_total = None
+    for key in keys:
+        expected = normalise(raw[key], admissible, method, span_floor=floors[key])
+        assert normalised[key].tobytes() == expected.tobytes()
+        assert weighted[key].tobytes() == (weights[key] * expected).tobytes()
+        expected_total = (weights[key] * expected if expected_total is None
+                          else expected_total + weights[key] * expected)
+    assert total.tobytes() == expected_total.tobytes()
+    if method == "minmax":  # the best reference candidate of a term normalises to 1
+        reference = admissible if some_admissible else np.ones(50, dtype=bool)
+        assert normalised["a"][reference].max() == 1.0
+    assert weigh({}, admissible, method, {}, {})[2].tolist() == [0.0] * 50
 
 
 def test_normalise_no_admissible_uses_all():

@@ -225,6 +225,58 @@ def test_mppi_primitives_by_hand(each_backend):
     assert line[20] == 20.0
 
 
+def test_cycle_reductions_by_hand(each_backend):
+    """The per-cycle reductions (issue 18, speed) against values worked out by hand."""
+    b = backend.get()
+    # row_mean: 1..n averages to (n + 1) / 2, for runs below and above numpy's 8-wide block
+    for n in (3, 8, 18, 21):
+        values = np.tile(np.arange(1.0, n + 1), (4, 1))
+        for layout in (values, np.asfortranarray(values)):
+            np.testing.assert_allclose(b.row_mean(layout), np.full(4, (n + 1) / 2))
+    # peak |v w|: rows (0.5, -2), (1, 1), (0.1, 3) -> 1.0 at index 0
+    v = np.array([[0.5, 1.0, 0.1], [0.2, 0.2, 0.2]])
+    w = np.array([[-2.0, 1.0, 3.0], [1.0, -1.0, 0.5]])
+    np.testing.assert_allclose(b.peak_abs_product(v, w), [1.0, 0.2])
+    # polyline max: the L from (0,0) to (2,0) to (2,2); points (1,1) -> 1, (3,1) -> 1,
+    # (-1,0) -> 1, (2.5,3) -> hypot(0.5, 1)
+    vertices = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    points = np.array([[[1.0, 1.0], [3.0, 1.0]], [[-1.0, 0.0], [2.5, 3.0]]])
+    np.testing.assert_allclose(b.polyline_distance_max(points, vertices),
+                               [1.0, np.hypot(0.5, 1.0)])
+    # collision: point 1 always counts; point i >= 2 while arc to i-1 < l0 + v^2 / (2 a)
+    clearance = np.array([[1.0, 0.5, -0.1, -0.3], [1.0, 0.5, -0.1, -0.3]])
+    lengths = np.full((2, 3), 0.1)
+    arc = np.cumsum(lengths, axis=1)  # 0.1, 0.2, 0.3
+    v = np.array([0.0, 1.0])  # stopping 0.1 (point 2 does not count) and 0.1 + 1/0.8
+    bound = np.array([0.4, 0.4])
+    np.testing.assert_allclose(b.collision_nearest(clearance, lengths, arc, v, 0.4, False,
+                                                   bound), [0.4, -0.3])
+    np.testing.assert_allclose(b.collision_nearest(clearance, lengths, arc, v, 0.4, True,
+                                                   bound), [-0.3, -0.3])
+    # min-max over the reference candidates 0 and 1, floor 4 on the second row
+    raw = np.array([[1.0, 3.0, 5.0], [1.0, 3.0, 5.0], [2.0, 2.0, 9.0]])
+    reference = np.array([True, True, False])
+    normalised, weighted, total = b.minmax_weigh(raw, reference, np.array([0.0, 4.0, 0.0]),
+                                                 np.array([1.0, 2.0, 3.0]))
+    np.testing.assert_allclose(normalised, [[0.0, 1.0, 2.0], [0.5, 1.0, 1.5], [0.0] * 3])
+    np.testing.assert_allclose(weighted, [[0.0, 1.0, 2.0], [1.0, 2.0, 3.0], [0.0] * 3])
+    np.testing.assert_allclose(total, [1.0, 3.0, 5.0])
+    # first broken constraint (1-based, 0: none), best two admissible (ties: lower index)
+    margins = np.array([[1.0, -1.0, 1.0, 0.0], [-1.0, -1.0, 1.0, -0.5]])
+    np.testing.assert_array_equal(b.first_negative(margins), [2, 1, 0, 2])
+    admissible = np.array([True, False, True, True])
+    assert b.best_two(np.array([1.0, 9.0, 2.0, 2.0]), admissible) == (2, 3)
+    assert b.best_two(np.array([1.0, 9.0, 2.0, 2.0]), np.array([0, 1, 0, 0], bool)) == (1, -1)
+    assert b.best_two(np.zeros(4), np.zeros(4, bool)) == (-1, -1)
+    # |wrap_angle|: 3π/2 -> π/2, -π -> π, 2π -> 0
+    np.testing.assert_allclose(b.wrapped_abs(np.array([1.5 * np.pi, -np.pi, 2 * np.pi])),
+                               [0.5 * np.pi, np.pi, 0.0], atol=1e-12)
+    # nearest point: the first of two equally near
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [3.0, 0.0]])
+    assert b.nearest_point(path, 1.2, 0.5) == 1
+    assert b.nearest_point(path, 2.9, -1.0) == 3
+
+
 # ----------------------------------------------- numba and numpy: the same bytes
 @compiled
 @pytest.mark.parametrize("ramp", [None, (0.5, 1.2)])
@@ -329,6 +381,51 @@ def test_mppi_primitives_are_bit_identical(rng):
         return sequence
 
     assert_same(*both(smoothed))
+
+
+@compiled
+def test_cycle_reductions_are_bit_identical(rng):
+    """The fused per-cycle primitives give numpy's bytes: numpy's pairwise mean (blocks of
+    8, runs up to and past 128), every layout, ties and constant rows."""
+    for width in (*range(1, 30), 127, 128, 129, 300):
+        values = np.abs(rng.normal(size=(60, width))) * 10.0 ** rng.integers(-4, 4, (60, 1))
+        time_major = np.ascontiguousarray(values.T).T
+        for layout in (values, time_major):
+            assert_same(*both(lambda a=layout: backend.get().row_mean(a)))
+    a, b = rng.normal(size=(2, 300, 20))
+    time_major = [np.ascontiguousarray(x.T).T for x in (a, b)]
+    for pair in ((a, b), time_major):
+        assert_same(*both(lambda p=pair: backend.get().peak_abs_product(*p)))
+    vertices = np.cumsum(rng.normal(size=(7, 2)), axis=0)
+    vertices[3] = vertices[2]
+    points = rng.normal(scale=3.0, size=(300, 20, 2))
+    for batch in (points, np.ascontiguousarray(points.transpose(2, 1, 0)).transpose(2, 1, 0)):
+        assert_same(*both(lambda p=batch: backend.get().polyline_distance_max(p, vertices)))
+    clearance = rng.uniform(-0.2, 1.0, (300, 21))
+    lengths = rng.uniform(0.0, 0.1, (300, 20))
+    arc, v, bound = np.cumsum(lengths, axis=1), rng.uniform(-0.5, 1.2, 300), \
+        rng.uniform(-0.1, 1.0, 300)
+    for full in (False, True):
+        assert_same(*both(lambda f=full: backend.get().collision_nearest(
+            clearance, lengths, arc, v, 0.5, f, bound)))
+    raw = rng.normal(size=(6, 800)) * 10.0 ** rng.integers(-3, 4, (6, 1))
+    raw[1], raw[2] = 3.0, 1.0 + 1e-14 * raw[2]  # a constant row, a negligible spread
+    floors, weights = rng.uniform(0, 2, 6) * (rng.random(6) < 0.5), rng.uniform(0, 2, 6)
+    for reference in (rng.random(800) < 0.3, np.ones(800, dtype=bool)):
+        assert_same(*both(lambda r=reference: backend.get().minmax_weigh(raw, r, floors,
+                                                                         weights)))
+    margins = rng.normal(size=(6, 800)) + 1.5
+    assert_same(*both(lambda: backend.get().first_negative(margins)))
+    total = np.round(rng.normal(size=800), 1)  # many ties
+    for admissible in (rng.random(800) < 0.3, np.zeros(800, bool), np.eye(1, 800, 5, bool)[0]):
+        assert_same(*both(lambda m=admissible: backend.get().best_two(total, m)))
+    angles = np.concatenate([rng.normal(size=2000) * 10.0 ** rng.integers(-3, 9, 2000),
+                             [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, 1e300, 5e-324]])
+    assert_same(*both(lambda: backend.get().wrapped_abs(angles)))
+    path = rng.normal(size=(361, 2))
+    path[7] = path[6]
+    for x, y in (*rng.normal(size=(20, 2)), path[6]):
+        assert_same(*both(lambda p=(x, y): backend.get().nearest_point(path, *p)))
 
 
 @compiled
