@@ -89,8 +89,5 @@ def simplify_polyline(points: np.ndarray, *, tolerance: float = 1e-6) -> np.ndar
         return points
     step = np.diff(points, axis=0)
     direction = np.arctan2(step[:, 1], step[:, 0])
-    turn = np.abs((np.diff(direction) + np.pi) % (2.0 * np.pi) - np.pi)
     moving = np.hypot(step[:, 0], step[:, 1]) > 1e-12
-    keep_inner = (turn > tolerance) | ~moving[:-1] | ~moving[1:]
-    keep = np.concatenate([[True], keep_inner, [True]])
-    return points[keep]
+    return points[backend.get().polyline_turns(direction, moving, float(tolerance))]

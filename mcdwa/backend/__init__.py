@@ -30,7 +30,8 @@ PRIMITIVES = ("cumulative_sum", "static_clearance", "clearance", "segment_bound"
               "raycast", "clamp_accelerations", "sum_before_first", "path_align",
               "savitzky_golay", "row_mean", "peak_abs_product", "polyline_distance_max",
               "collision_nearest", "minmax_weigh", "first_negative", "best_two",
-              "wrapped_abs", "nearest_point")
+              "wrapped_abs", "nearest_point", "polyline_turns",
+              "limit_margin", "change_margin")
 
 
 def _load(name: str) -> ModuleType | None:

@@ -699,6 +699,37 @@ def _row_mean_time_major(values, out):  # (M, K) view, M <= 128: _pairwise_sum a
 
 
 @_compile
+def _polyline_turns(direction, moving, tolerance, keep):  # (S,), (S,), (S+1,)
+    last = direction.shape[0]
+    keep[0] = keep[last] = True
+    for i in range(1, last):
+        turn = abs((direction[i] - direction[i - 1] + math.pi) % (2.0 * math.pi) - math.pi)
+        keep[i] = turn > tolerance or not moving[i - 1] or not moving[i]
+
+
+@_compile
+def _minimum(a, b):  # np.minimum(a, b) of two numbers: b when equal (+0.0 / -0.0 too)
+    return a if a < b else b
+
+
+@_compile
+def _limit_margin(v, yaw_rate, v_lo, v_hi, v_span, w_lo, w_hi, w_span, tolerance, out):
+    v_top, w_top = v_hi + tolerance, w_hi + tolerance
+    for k in range(v.shape[0]):
+        speed = _minimum(v[k] - v_lo + tolerance, v_top - v[k]) / v_span
+        turn = _minimum(yaw_rate[k] - w_lo + tolerance, w_top - yaw_rate[k]) / w_span
+        out[k] = _minimum(speed, turn)
+
+
+@_compile
+def _change_margin(v, yaw_rate, v0, w0, budget_v, budget_w, accel_v, accel_w, out):
+    for k in range(v.shape[0]):
+        speed = (budget_v - abs(v[k] - v0)) / accel_v
+        turn = (budget_w - abs(yaw_rate[k] - w0)) / accel_w
+        out[k] = _minimum(speed, turn)
+
+
+@_compile
 def _nearest_point(points, x, y):  # (M, 2); einsum's dx*dx + dy*dy, the first minimum
     best, index = np.inf, 0
     for m in range(points.shape[0]):
@@ -758,7 +789,7 @@ def _collision_nearest(clearance, lengths, arc, command_v, accel_max, full, boun
             if full or arc[i - 1, k] < lengths[0, k] + v * v / (2.0 * accel_max):
                 out[k] = min(out[k], clearance[i + 1, k])
     for k in range(count):
-        out[k] = min(out[k], bound[k])
+        out[k] = _minimum(out[k], bound[k])
 
 
 @_compile
@@ -818,6 +849,35 @@ def row_mean(values: np.ndarray) -> np.ndarray:
         _row_mean_time_major(values.T, out)
     else:
         _row_mean(values, out)
+    return out
+
+
+def polyline_turns(direction: np.ndarray, moving: np.ndarray, tolerance: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.polyline_turns`."""
+    if direction.ndim != 1 or moving.shape != direction.shape or len(direction) == 0:
+        raise ValueError(f"polyline_turns takes (S >= 1,) directions and flags, got "
+                         f"{direction.shape}, {moving.shape}")
+    keep = np.empty(len(direction) + 1, dtype=np.bool_)
+    _polyline_turns(np.asarray(direction, dtype=float), np.asarray(moving, dtype=np.bool_),
+                    float(tolerance), keep)
+    return keep
+
+
+def limit_margin(v: np.ndarray, yaw_rate: np.ndarray, limits: tuple[float, ...],
+                 tolerance: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.limit_margin`."""
+    out = np.empty(v.shape)
+    _limit_margin(v, yaw_rate, *(float(x) for x in limits), float(tolerance), out)
+    return out
+
+
+def change_margin(v: np.ndarray, yaw_rate: np.ndarray, current: tuple[float, float],
+                  budgets: tuple[float, float], accelerations: tuple[float, float]
+                  ) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.change_margin`."""
+    out = np.empty(v.shape)
+    _change_margin(v, yaw_rate, float(current[0]), float(current[1]), float(budgets[0]),
+                   float(budgets[1]), float(accelerations[0]), float(accelerations[1]), out)
     return out
 
 

@@ -707,6 +707,46 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values).mean(axis=1)
 
 
+def polyline_turns(direction: np.ndarray, moving: np.ndarray, tolerance: float) -> np.ndarray:
+    """Which vertices of a polyline to keep: its ends, and every interior one where the
+    direction turns by more than ``tolerance`` or a segment beside it has no length.
+
+    Parameters
+    ----------
+    direction : ndarray of shape (S,), each segment's direction, rad
+    moving : ndarray of shape (S,), bool, the segment has a length
+    tolerance : float, rad
+
+    Returns
+    -------
+    keep : ndarray of shape (S+1,), bool
+    """
+    turn = np.abs((np.diff(direction) + np.pi) % (2.0 * np.pi) - np.pi)
+    keep_inner = (turn > tolerance) | ~moving[:-1] | ~moving[1:]
+    return np.concatenate([[True], keep_inner, [True]])
+
+
+def limit_margin(v: np.ndarray, yaw_rate: np.ndarray, limits: tuple[float, ...],
+                 tolerance: float) -> np.ndarray:
+    """V_kin's margin: ``min((v - v_lo + tol), (v_hi + tol) - v) / v_span``, the same for
+    the yaw rate, the smaller of the two (``limits``: v_lo, v_hi, v_span, w_lo, w_hi,
+    w_span), (K,)."""
+    v_lo, v_hi, v_span, w_lo, w_hi, w_span = limits
+    speed = np.minimum(v - v_lo + tolerance, v_hi + tolerance - v) / v_span
+    turn = np.minimum(yaw_rate - w_lo + tolerance, w_hi + tolerance - yaw_rate) / w_span
+    return np.minimum(speed, turn)
+
+
+def change_margin(v: np.ndarray, yaw_rate: np.ndarray, current: tuple[float, float],
+                  budgets: tuple[float, float], accelerations: tuple[float, float]
+                  ) -> np.ndarray:
+    """V_dyn's margin: ``(budget - |v - v0|) / a``, the same for the yaw rate, the smaller,
+    (K,)."""
+    speed = (budgets[0] - np.abs(v - current[0])) / accelerations[0]
+    turn = (budgets[1] - np.abs(yaw_rate - current[1])) / accelerations[1]
+    return np.minimum(speed, turn)
+
+
 def nearest_point(points: np.ndarray, x: float, y: float) -> int:
     """Index of the point (M, 2), M >= 1, nearest to (x, y): the first of equal squared
     distances ``dx² + dy²``."""

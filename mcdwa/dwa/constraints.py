@@ -105,10 +105,8 @@ def kinematic_margin(cycle: Cycle) -> np.ndarray:
     p, v, yaw_rate = cycle.params, cycle.controls[:, 0], cycle.controls[:, 1]
     v_span = max(p.v_max - p.v_min, TOLERANCE)
     w_span = max(p.yaw_rate_max - p.yaw_rate_min, TOLERANCE)
-    speed = np.minimum(v - p.v_min + TOLERANCE, p.v_max + TOLERANCE - v) / v_span
-    turn = np.minimum(yaw_rate - p.yaw_rate_min + TOLERANCE,
-                      p.yaw_rate_max + TOLERANCE - yaw_rate) / w_span
-    return np.minimum(speed, turn)
+    return backend.get().limit_margin(v, yaw_rate, (p.v_min, p.v_max, v_span, p.yaw_rate_min,
+                                                    p.yaw_rate_max, w_span), TOLERANCE)
 
 
 def dynamic_margin(cycle: Cycle) -> np.ndarray:
@@ -116,11 +114,10 @@ def dynamic_margin(cycle: Cycle) -> np.ndarray:
     the acceleration limits, s."""
     p, state = cycle.params, cycle.state
     reach = reach_time(p)
-    speed = (p.accel_max * reach + TOLERANCE - np.abs(cycle.controls[:, 0] - state[3])) \
-        / p.accel_max
-    turn = (p.yaw_accel_max * reach + TOLERANCE - np.abs(cycle.controls[:, 1] - state[4])) \
-        / p.yaw_accel_max
-    return np.minimum(speed, turn)
+    return backend.get().change_margin(
+        cycle.controls[:, 0], cycle.controls[:, 1], (float(state[3]), float(state[4])),
+        (p.accel_max * reach + TOLERANCE, p.yaw_accel_max * reach + TOLERANCE),
+        (p.accel_max, p.yaw_accel_max))
 
 
 def lateral_margin(cycle: Cycle) -> np.ndarray:
