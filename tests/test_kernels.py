@@ -275,6 +275,19 @@ def test_cycle_reductions_by_hand(each_backend):
     path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [3.0, 0.0]])
     assert b.nearest_point(path, 1.2, 0.5) == 1
     assert b.nearest_point(path, 2.9, -1.0) == 3
+    # V_kin on v in [0, 2] (span 2), w in [-1, 1] (span 2): v 0.5 -> 0.25, w 0.8 -> 0.1
+    np.testing.assert_allclose(b.limit_margin(np.array([0.5, 2.5]), np.array([0.8, 0.0]),
+                                              (0.0, 2.0, 2.0, -1.0, 1.0, 2.0), 0.0),
+                               [0.1, -0.25])
+    # V_dyn: budgets 0.05 m/s, 0.2 rad/s at 0.5 m/s², 2 rad/s²; from (1, 0): v 1.02 leaves
+    # 0.03 / 0.5 = 0.06 s, w 0.1 leaves 0.1 / 2 = 0.05 s
+    np.testing.assert_allclose(b.change_margin(np.array([1.02]), np.array([0.1]), (1.0, 0.0),
+                                               (0.05, 0.2), (0.5, 2.0)), [0.05])
+    # a polyline's turns: straight, straight, a right angle, a zero-length segment
+    direction = np.array([0.0, 0.0, np.pi / 2, 0.0])
+    moving = np.array([True, True, True, False])
+    np.testing.assert_array_equal(b.polyline_turns(direction, moving, 1e-6),
+                                  [True, False, True, True, True])
 
 
 # ----------------------------------------------- numba and numpy: the same bytes
@@ -422,6 +435,18 @@ def test_cycle_reductions_are_bit_identical(rng):
     angles = np.concatenate([rng.normal(size=2000) * 10.0 ** rng.integers(-3, 9, 2000),
                              [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, 1e300, 5e-324]])
     assert_same(*both(lambda: backend.get().wrapped_abs(angles)))
+    v, w = rng.uniform(-0.5, 2.5, 800), rng.uniform(-2.0, 2.0, 800)
+    v[:3] = [0.0, 2.0, -0.0]
+    assert_same(*both(lambda: backend.get().limit_margin(v, w, (0.0, 2.0, 2.0, -1.5, 1.5, 3.0),
+                                                         1e-9)))
+    assert_same(*both(lambda: backend.get().change_margin(v, w, (1.0, 0.1), (0.05, 0.08),
+                                                          (0.5, 0.8))))
+    step = rng.normal(size=(60, 2))
+    step[::4] = step[1::4]  # straight runs
+    step[5] = 0.0
+    direction = np.arctan2(step[:, 1], step[:, 0])
+    moving = np.hypot(step[:, 0], step[:, 1]) > 1e-12
+    assert_same(*both(lambda: backend.get().polyline_turns(direction, moving, 1e-6)))
     path = rng.normal(size=(361, 2))
     path[7] = path[6]
     for x, y in (*rng.normal(size=(20, 2)), path[6]):
