@@ -125,6 +125,32 @@ def path_heading(path: np.ndarray | None, local_path: np.ndarray,
     return float(np.arctan2(delta[1], delta[0]))
 
 
+class PathMemo:
+    """Path-derived values carried from cycle to cycle while they cannot change.
+
+    P_local's polyline, the remaining path length and the θ_final readings depend only on
+    the path, i* and M (``params.path_points``). A memo keeps the last such key (the path
+    compared byte for byte) and the values computed under it; a cycle under another key
+    starts an empty one. The same inputs give the same bits, so a carried value is the
+    value the cycle would compute. One memo per :class:`mcdwa.dwa.planners.Planner`.
+    """
+
+    __slots__ = ("_entry",)
+
+    def __init__(self) -> None:
+        self._entry: tuple[Any, dict[str, Any]] = (None, {})
+
+    def values_for(self, path: np.ndarray, nearest_index: int, path_points: int
+                   ) -> dict[str, Any]:
+        """The values kept under this key (a new, empty dict when the key changed)."""
+        key = (path.dtype.str, path.shape, path.tobytes(), nearest_index, path_points)
+        entry = self._entry  # read once: another thread may replace it meanwhile
+        if entry[0] != key:
+            entry = (key, {})
+            self._entry = entry
+        return entry[1]
+
+
 class Cycle:
     """One planning cycle's inputs and the values terms and constraints share.
 
@@ -191,7 +217,8 @@ class Cycle:
                  grid: GridMap | None = None, path: np.ndarray | None = None,
                  obstacles: np.ndarray | None = None,
                  velocity_history: np.ndarray | None = None,
-                 footprint: Footprint | None = None, **given: Any) -> None:
+                 footprint: Footprint | None = None, memo: PathMemo | None = None,
+                 **given: Any) -> None:
         unknown = set(given) - set(self._SHARED)
         if unknown:
             raise TypeError(f"Cycle got unknown values {sorted(unknown)}; "
@@ -207,6 +234,7 @@ class Cycle:
         self.velocity_history = (np.zeros((0, 2)) if velocity_history is None
                                  else velocity_history)
         self._shared: dict[str, Any] = {}
+        self._memo, self._carried = memo, None
         self.__dict__.update({"options": MappingProxyType({}), **given})
 
     # ------------------------------------------------------------ shared values
@@ -242,23 +270,39 @@ class Cycle:
 
     @cached_property
     def local_polyline(self) -> np.ndarray:
-        return simplify_polyline(self.local_path)
+        return self._carry("local_polyline", lambda: simplify_polyline(self.local_path))
 
     @cached_property
     def path_heading(self) -> float | None:
-        return path_heading(self.path, self.local_path)
+        return self._carry("path_heading", lambda: path_heading(self.path, self.local_path))
 
     @cached_property
     def path_remaining(self) -> float | None:
         if self.path is None or not len(self.local_path):
             return None
-        return path_length(self.path[self.nearest_index:])
+        return self._carry("path_remaining",
+                           lambda: path_length(self.path[self.nearest_index:]))
+
+    def _carry(self, key: str, compute: Callable[[], Any]) -> Any:
+        """A path-derived value, computed once: from the :class:`PathMemo` when it holds
+        one for this path, i* and M, else ``compute()`` (kept there, an array read-only)."""
+        carried = self._carried
+        if carried is None:  # without a memo (or a path): kept for this cycle only
+            carried = self._carried = (
+                {} if self._memo is None or self.path is None else
+                self._memo.values_for(self.path, self.nearest_index, self.params.path_points))
+        if key not in carried:
+            value = compute()
+            if self._memo is not None and isinstance(value, np.ndarray) and value.base is None:
+                value.setflags(write=False)  # shared by later cycles: no one may write it
+            carried[key] = value
+        return carried[key]
 
     def path_heading_for(self, mode: str) -> float | None:
         """θ_final read as ``mode`` (one of :data:`PATH_HEADINGS`), rad; None without a path."""
         if mode == "global_final":
             return self.path_heading
-        return self.shared(f"path_heading:{mode}",
+        return self._carry(f"path_heading:{mode}",
                            lambda: path_heading(self.path, self.local_path, mode))
 
     def goal_for(self, source: str) -> np.ndarray:

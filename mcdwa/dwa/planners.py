@@ -27,7 +27,7 @@ import numpy as np
 
 from mcdwa.astar import astar
 from mcdwa.dwa.constraints import CONSTRAINTS, admissibility, checked_margin, fallback_command
-from mcdwa.dwa.evaluate import Cycle, Decision, as_obstacle_array, choose, weigh
+from mcdwa.dwa.evaluate import Cycle, Decision, PathMemo, as_obstacle_array, choose, weigh
 from mcdwa.dwa.params import ParameterError, Params
 from mcdwa.dwa.presets import (
     BENCH_PLANNERS,
@@ -135,9 +135,18 @@ class Planner:
             object.__setattr__(self, "_specs", specs)  # a cache, not a field (frozen)
         return specs
 
+    def _path_memo(self) -> PathMemo:
+        """The :class:`mcdwa.dwa.evaluate.PathMemo` this planner's cycles share."""
+        memo = self.__dict__.get("_memo")
+        if memo is None:
+            memo = PathMemo()
+            object.__setattr__(self, "_memo", memo)  # a cache, not a field (frozen)
+        return memo
+
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
         state.pop("_specs", None)  # rebuilt on first use (a plugin's term may not pickle)
+        state.pop("_memo", None)  # a cache too
         return state
 
     def with_params(self, **overrides: Any) -> Planner:
@@ -322,7 +331,8 @@ class Controller:
         count = len(controls)
         cycle = Cycle(state=state, goal=goal, params=params, rollouts=rollouts,
                       controls=controls, grid=grid, path=path, obstacles=obstacles,
-                      velocity_history=history, footprint=self._footprint)
+                      velocity_history=history, footprint=self._footprint,
+                      memo=planner._path_memo())
         for term in self.terms.values():
             term.prepare(cycle)
         margins = {key: constraint.evaluate(cycle) for key, constraint in CONSTRAINTS.items()}
