@@ -31,8 +31,8 @@ class MotionModel:
 
     def propagate(self, state: np.ndarray, controls: np.ndarray, dt: float,
                   steps: int, *,
-                  accel_limits: tuple[float, float, float, float] | None = None
-                  ) -> np.ndarray:
+                  accel_limits: tuple[float, float, float, float] | None = None,
+                  out: np.ndarray | None = None) -> np.ndarray:
         """Poses after each period of every control sequence.
 
         Parameters
@@ -45,6 +45,9 @@ class MotionModel:
             clamped to one period of acceleration from the previous period's (the
             state's for the first), in order (Nav2 MPPI's ``predict``). None: the
             commands are held as given.
+        out : ndarray of shape (K, N+1, 5), optional
+            Where to write the rollouts (returned). ``controls`` may be its own
+            ``out[:, 1:, 3:5]`` (the sequence written in place): then it is not copied.
 
         Returns
         -------
@@ -68,8 +71,8 @@ class Unicycle(MotionModel):
 
     def propagate(self, state: np.ndarray, controls: np.ndarray, dt: float,
                   steps: int, *,
-                  accel_limits: tuple[float, float, float, float] | None = None
-                  ) -> np.ndarray:
+                  accel_limits: tuple[float, float, float, float] | None = None,
+                  out: np.ndarray | None = None) -> np.ndarray:
         """See :meth:`MotionModel.propagate`.
 
         The result is a view of a time-major (5, N+1, K) array (not C-contiguous; same
@@ -87,11 +90,18 @@ class Unicycle(MotionModel):
             raise ValueError(f"controls must have shape (K, steps={steps}, 2) with steps >= 1, "
                              f"got {controls.shape}")
         count = controls.shape[0]
-        out = np.empty((5, steps + 1, count)).transpose(2, 1, 0)
+        if out is None:
+            out = np.empty((5, steps + 1, count)).transpose(2, 1, 0)
+        elif out.shape != (count, steps + 1, 5) or out.dtype != np.float64:
+            raise ValueError(f"out must be a float array of shape ({count}, {steps + 1}, 5), "
+                             f"got {out.dtype} {out.shape}")
         out[:, 0] = state
         x, y, yaw, v, yaw_rate = (out[:, 1:, column] for column in range(5))  # (K, N) views
-        v[...] = controls[:, :, 0]
-        yaw_rate[...] = controls[:, :, 1]
+        held = out[:, 1:, 3:5]
+        if (controls.strides != held.strides or controls.__array_interface__["data"][0]
+                != held.__array_interface__["data"][0]):  # else: already in place
+            v[...] = controls[:, :, 0]
+            yaw_rate[...] = controls[:, :, 1]
         if accel_limits is not None:
             backend.get().clamp_accelerations(state, v, yaw_rate, float(dt),
                                               tuple(map(float, accel_limits)))

@@ -66,3 +66,36 @@ def test_control_sequences_of_the_two_rollout_models():
 def test_propagate_refuses_controls_of_the_wrong_shape(shape, steps):
     with pytest.raises(ValueError, match=r"controls must have shape \(K, steps="):
         UNICYCLE.propagate(np.zeros(5), np.zeros(shape), 0.1, steps)
+
+
+def test_a_ramp_written_in_place_gives_the_copied_rollouts(each_backend):
+    """``rollout`` writes the ramp where the rollouts hold their velocities and propagates
+    in place; the bytes equal those of a separate sequence propagated into a new array."""
+    rng = np.random.default_rng(11)
+    state = np.array([1.0, 2.0, 0.3, 0.4, -0.2])
+    controls = np.column_stack([rng.uniform(0.0, 1.0, 60), rng.uniform(-1.5, 1.5, 60)])
+    sequence = control_sequence(state, controls, dt=0.1, steps=7, accel_limits=(0.5, 2.0))
+    copied = UNICYCLE.propagate(state, sequence, 0.1, 7)
+    in_place = rollout(state, controls, dt=0.1, steps=7, accel_limits=(0.5, 2.0))
+    assert in_place.tobytes() == copied.tobytes() and in_place.shape == (60, 8, 5)
+    # controls that are not out's own columns are copied into it
+    out = np.full((5, 8, 60), np.nan).transpose(2, 1, 0)
+    assert UNICYCLE.propagate(state, sequence, 0.1, 7, out=out) is out
+    assert out.tobytes() == copied.tobytes()
+    # written in place by hand: v0 + clip(target - v0, ±a (i+1) dt) in period i
+    own = np.empty((5, 8, 60)).transpose(2, 1, 0)
+    control_sequence(state, controls, dt=0.1, steps=7, accel_limits=(0.5, 2.0),
+                     out=own[:, 1:, 3:5])
+    np.testing.assert_allclose(own[:, 1:, 3], 0.4 + np.clip(
+        controls[:, :1] - 0.4, -0.05 * np.arange(1, 8), 0.05 * np.arange(1, 8)))
+    assert UNICYCLE.propagate(state, own[:, 1:, 3:5], 0.1, 7, out=own).tobytes() == \
+        copied.tobytes()
+
+
+def test_an_out_of_the_wrong_shape_is_refused():
+    state, controls = np.zeros(5), np.zeros((4, 2))
+    with pytest.raises(ValueError, match=r"out must be a float array of shape \(4, 3, 2\)"):
+        control_sequence(state, controls, dt=0.1, steps=3, accel_limits=(1.0, 1.0),
+                         out=np.zeros((4, 2, 2)))
+    with pytest.raises(ValueError, match=r"out must be a float array of shape \(4, 4, 5\)"):
+        UNICYCLE.propagate(state, np.zeros((4, 3, 2)), 0.1, 3, out=np.zeros((4, 3, 5)))

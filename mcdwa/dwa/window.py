@@ -119,12 +119,19 @@ def rollout(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
         a time-major (5, N+1, K) array (not C-contiguous; same values either way).
     """
     state = np.asarray(state, dtype=float)
-    sequence = control_sequence(state, controls, dt=dt, steps=steps, accel_limits=accel_limits)
-    return UNICYCLE.propagate(state, sequence, dt, steps)
+    if accel_limits is None:
+        sequence = control_sequence(state, controls, dt=dt, steps=steps)
+        return UNICYCLE.propagate(state, sequence, dt, steps)
+    out = np.empty((5, steps + 1, len(controls))).transpose(2, 1, 0)
+    # the ramp is written where the rollouts hold their velocities: no copy
+    sequence = control_sequence(state, controls, dt=dt, steps=steps,
+                                accel_limits=accel_limits, out=out[:, 1:, 3:5])
+    return UNICYCLE.propagate(state, sequence, dt, steps, out=out)
 
 
 def control_sequence(state: np.ndarray, controls: np.ndarray, *, dt: float, steps: int,
-                     accel_limits: tuple[float, float] | None = None) -> np.ndarray:
+                     accel_limits: tuple[float, float] | None = None,
+                     out: np.ndarray | None = None) -> np.ndarray:
     """Each candidate's control as the sequence of velocities held in each period.
 
     Parameters
@@ -134,6 +141,9 @@ def control_sequence(state: np.ndarray, controls: np.ndarray, *, dt: float, step
     accel_limits : (a_max, yaw_accel_max), optional
         None: the control in every period (a read-only broadcast view); else the velocity
         ramping from ``state[3:5]`` toward the control at these limits.
+    out : ndarray of shape (K, N, 2), optional
+        Where to write the ramp (returned; its (K,) steps contiguous, as the rollouts');
+        default a new time-major array. Not used without ``accel_limits``.
 
     Returns
     -------
@@ -143,7 +153,13 @@ def control_sequence(state: np.ndarray, controls: np.ndarray, *, dt: float, step
     count = controls.shape[0]
     if accel_limits is None:
         return np.broadcast_to(controls[:, None, :], (count, steps, 2))
-    sequence = np.empty((2, steps, count)).transpose(2, 1, 0)  # time-major, as the rollouts
+    if out is None:
+        sequence = np.empty((2, steps, count)).transpose(2, 1, 0)  # time-major, as the rollouts
+    elif out.shape != (count, steps, 2) or out.dtype != np.float64:
+        raise ValueError(f"out must be a float array of shape ({count}, {steps}, 2), "
+                         f"got {out.dtype} {out.shape}")
+    else:
+        sequence = out
     limits = (float(accel_limits[0]), float(accel_limits[1]))
     backend.get().ramp_sequence(np.asarray(state, dtype=float), controls, dt, limits,
                                 sequence[:, :, 0], sequence[:, :, 1])
