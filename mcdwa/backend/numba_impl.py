@@ -78,8 +78,12 @@ def _static_point(table, x, y):  # the clearance of one point
 @_compile
 def _clearance(px, py, table, out):  # px, py, out: (A, B), any layout
     for a in range(px.shape[0]):
+        last_x, last_y, last = np.nan, np.nan, 0.0
         for b in range(px.shape[1]):
-            out[a, b] = _static_point(table, px[a, b], py[a, b])
+            x, y = px[a, b], py[a, b]
+            if x != last_x or y != last_y:  # the point before's value is this one's too
+                last_x, last_y, last = x, y, _static_point(table, x, y)
+            out[a, b] = last
 
 
 @_compile
@@ -91,8 +95,14 @@ def _disc_gap(x, y, centre_x, centre_y, radius):  # the moving-disc distance, wr
 @_compile
 def _world_clearance(px, py, table, centre_x, centre_y, radius, out):  # (B, A) views
     for i in range(px.shape[0]):  # column i sees the discs at their i-th centres
+        last_x, last_y, last = np.nan, np.nan, 0.0
         for k in range(px.shape[1]):  # contiguous for the time-major rollouts
             x, y = px[i, k], py[i, k]
+            # a candidate's point equal to the one before (every point 0; the ramped
+            # rollouts' early points, clipped alike) has its value: computed once
+            if x == last_x and y == last_y:
+                out[i, k] = last
+                continue
             best = _static_point(table, x, y)
             for j in range(radius.shape[0]):
                 cx, cy = centre_x[i, j], centre_y[i, j]
@@ -102,6 +112,7 @@ def _world_clearance(px, py, table, centre_x, centre_y, radius, out):  # (B, A) 
                 if max(abs(x - cx), abs(y - cy)) - radius[j] < best:
                     best = min(best, _disc_gap(x, y, cx, cy, radius[j]))
             out[i, k] = best
+            last_x, last_y, last = x, y, best
 
 
 @_compile
@@ -619,3 +630,325 @@ def savitzky_golay(sequence: np.ndarray, history: np.ndarray,
         raise ValueError(f"savitzky_golay needs 4 history values and 9 taps, got "
                          f"{history.shape}, {coefficients.shape}")
     _savitzky_golay(sequence, history, coefficients)
+
+
+# ------------------------------------------------------- the cycle's per-candidate reductions
+PAIRWISE_BLOCK = 128  # numpy's PW_BLOCKSIZE
+
+
+@_compile
+def _pairwise_sum(values, row, count):  # numpy's pairwise_sum of values[row, :count <= 128]
+    if count < 8:
+        total = 0.0
+        for i in range(count):
+            total += values[row, i]
+        return total
+    # eight running sums, then the rest in turn (numpy splits longer runs in halves first)
+    r0, r1, r2, r3 = values[row, 0], values[row, 1], values[row, 2], values[row, 3]
+    r4, r5, r6, r7 = values[row, 4], values[row, 5], values[row, 6], values[row, 7]
+    end = count - count % 8
+    for i in range(8, end, 8):
+        r0 += values[row, i]
+        r1 += values[row, i + 1]
+        r2 += values[row, i + 2]
+        r3 += values[row, i + 3]
+        r4 += values[row, i + 4]
+        r5 += values[row, i + 5]
+        r6 += values[row, i + 6]
+        r7 += values[row, i + 7]
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(end, count):
+        total += values[row, i]
+    return total
+
+
+@_compile
+def _row_mean(values, out):  # (K, M), any layout
+    count = values.shape[1]
+    for k in range(values.shape[0]):
+        out[k] = (0.0 + _pairwise_sum(values, k, count)) / count
+
+
+@_compile
+def _row_mean_time_major(values, out):  # (M, K) view, M <= 128: _pairwise_sum along K
+    count, width = values.shape
+    if count < 8:
+        for k in range(width):
+            out[k] = 0.0
+        for i in range(count):
+            for k in range(width):
+                out[k] += values[i, k]
+    else:
+        sums = np.empty((8, width))  # numpy's eight running sums, one row per candidate
+        for j in range(8):
+            for k in range(width):
+                sums[j, k] = values[j, k]
+        end = count - count % 8
+        for i in range(8, end, 8):
+            for j in range(8):
+                for k in range(width):
+                    sums[j, k] += values[i + j, k]
+        for k in range(width):
+            out[k] = (((sums[0, k] + sums[1, k]) + (sums[2, k] + sums[3, k]))
+                      + ((sums[4, k] + sums[5, k]) + (sums[6, k] + sums[7, k])))
+        for i in range(end, count):
+            for k in range(width):
+                out[k] += values[i, k]
+    for k in range(width):
+        out[k] = (0.0 + out[k]) / count
+
+
+@_compile
+def _polyline_turns(direction, moving, tolerance, keep):  # (S,), (S,), (S+1,)
+    last = direction.shape[0]
+    keep[0] = keep[last] = True
+    for i in range(1, last):
+        turn = abs((direction[i] - direction[i - 1] + math.pi) % (2.0 * math.pi) - math.pi)
+        keep[i] = turn > tolerance or not moving[i - 1] or not moving[i]
+
+
+@_compile
+def _minimum(a, b):  # np.minimum(a, b) of two numbers: b when equal (+0.0 / -0.0 too)
+    return a if a < b else b
+
+
+@_compile
+def _limit_margin(v, yaw_rate, v_lo, v_hi, v_span, w_lo, w_hi, w_span, tolerance, out):
+    v_top, w_top = v_hi + tolerance, w_hi + tolerance
+    for k in range(v.shape[0]):
+        speed = _minimum(v[k] - v_lo + tolerance, v_top - v[k]) / v_span
+        turn = _minimum(yaw_rate[k] - w_lo + tolerance, w_top - yaw_rate[k]) / w_span
+        out[k] = _minimum(speed, turn)
+
+
+@_compile
+def _change_margin(v, yaw_rate, v0, w0, budget_v, budget_w, accel_v, accel_w, out):
+    for k in range(v.shape[0]):
+        speed = (budget_v - abs(v[k] - v0)) / accel_v
+        turn = (budget_w - abs(yaw_rate[k] - w0)) / accel_w
+        out[k] = _minimum(speed, turn)
+
+
+@_compile
+def _nearest_point(points, x, y):  # (M, 2); einsum's dx*dx + dy*dy, the first minimum
+    best, index = np.inf, 0
+    for m in range(points.shape[0]):
+        dx, dy = points[m, 0] - x, points[m, 1] - y
+        distance_sq = dx * dx + dy * dy
+        if distance_sq < best:
+            best, index = distance_sq, m
+    return index
+
+
+@_compile
+def _wrapped_abs(angle, out):  # (K,): |wrap_angle|, Python's float % = numpy's remainder
+    for k in range(angle.shape[0]):
+        out[k] = abs((angle[k] + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+@_compile
+def _peak_abs_product(a, b, out):  # (M, K) time-major views
+    for k in range(a.shape[1]):
+        out[k] = -np.inf
+    for i in range(a.shape[0]):
+        for k in range(a.shape[1]):
+            out[k] = max(out[k], abs(a[i, k] * b[i, k]))
+
+
+@_compile
+def _polyline_distance_max(px, py, vertices, nearest, out):  # (M, K) views; (K,), (K,)
+    for k in range(out.shape[0]):
+        out[k] = -np.inf
+    for m in range(px.shape[0]):  # the inner loops run along K, contiguous in memory
+        for s in range(vertices.shape[0] - 1):
+            ax, ay = vertices[s, 0], vertices[s, 1]
+            ux, uy = vertices[s + 1, 0] - ax, vertices[s + 1, 1] - ay
+            length_sq = max(ux * ux + uy * uy, 1e-18)
+            for k in range(px.shape[1]):
+                ex, ey = px[m, k] - ax, py[m, k] - ay
+                t = min(max((ex * ux + ey * uy) / length_sq, 0.0), 1.0)
+                ex, ey = ex - t * ux, ey - t * uy
+                distance_sq = ex * ex + ey * ey
+                nearest[k] = distance_sq if s == 0 else min(nearest[k], distance_sq)
+        for k in range(px.shape[1]):
+            out[k] = max(out[k], nearest[k])
+    for k in range(out.shape[0]):
+        out[k] = math.sqrt(out[k])  # sqrt is monotone and correctly rounded: max of the roots
+
+
+@_compile
+def _collision_nearest(clearance, lengths, arc, command_v, accel_max, full, bound,
+                       out):  # clearance (N+1, K), lengths / arc (N, K) views; (K,)
+    count = out.shape[0]
+    steps = lengths.shape[0]
+    for k in range(count):
+        out[k] = min(clearance[1, k], np.inf)
+    for i in range(1, steps):
+        for k in range(count):
+            v = command_v[k]
+            if full or arc[i - 1, k] < lengths[0, k] + v * v / (2.0 * accel_max):
+                out[k] = min(out[k], clearance[i + 1, k])
+    for k in range(count):
+        out[k] = _minimum(out[k], bound[k])
+
+
+@_compile
+def _minmax_weigh(raw, reference, floors, weights, normalised, weighted, total):  # (T, K)
+    rows, count = raw.shape
+    for t in range(rows):
+        low, high = np.inf, -np.inf
+        for k in range(count):
+            if reference[k]:
+                low = min(low, raw[t, k])
+                high = max(high, raw[t, k])
+        if high - low > 1e-12 * max(1.0, abs(high)):
+            span = max(high - low, floors[t])
+            for k in range(count):
+                normalised[t, k] = 1.0 - (high - raw[t, k]) / span
+        else:
+            for k in range(count):
+                normalised[t, k] = 0.0
+        for k in range(count):
+            weighted[t, k] = normalised[t, k] * weights[t]
+    for k in range(count):
+        total[k] = weighted[0, k] if rows else 0.0
+    for t in range(1, rows):
+        for k in range(count):
+            total[k] += weighted[t, k]
+
+
+@_compile
+def _first_negative(margins, out):  # (C, K)
+    for k in range(margins.shape[1]):
+        out[k] = 0
+        for c in range(margins.shape[0]):
+            if margins[c, k] < 0:
+                out[k] = c + 1
+                break
+
+
+@_compile
+def _best_two(total, admissible):
+    best, second = -1, -1
+    for k in range(total.shape[0]):
+        if admissible[k] and (best < 0 or total[k] > total[best]):
+            best = k
+    for k in range(total.shape[0]):
+        if admissible[k] and k != best and (second < 0 or total[k] > total[second]):
+            second = k
+    return best, second
+
+
+def row_mean(values: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.row_mean` (numpy's pairwise order, here
+    without the copy; rows longer than numpy's block, which it sums in halves: numpy)."""
+    if values.ndim != 2 or values.shape[1] > PAIRWISE_BLOCK:
+        return np.ascontiguousarray(values).mean(axis=1)
+    out = np.empty(values.shape[0])
+    if values.strides[0] < values.strides[1]:  # time-major: the same sums, along K
+        _row_mean_time_major(values.T, out)
+    else:
+        _row_mean(values, out)
+    return out
+
+
+def polyline_turns(direction: np.ndarray, moving: np.ndarray, tolerance: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.polyline_turns`."""
+    if direction.ndim != 1 or moving.shape != direction.shape or len(direction) == 0:
+        raise ValueError(f"polyline_turns takes (S >= 1,) directions and flags, got "
+                         f"{direction.shape}, {moving.shape}")
+    keep = np.empty(len(direction) + 1, dtype=np.bool_)
+    _polyline_turns(np.asarray(direction, dtype=float), np.asarray(moving, dtype=np.bool_),
+                    float(tolerance), keep)
+    return keep
+
+
+def limit_margin(v: np.ndarray, yaw_rate: np.ndarray, limits: tuple[float, ...],
+                 tolerance: float) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.limit_margin`."""
+    out = np.empty(v.shape)
+    _limit_margin(v, yaw_rate, *(float(x) for x in limits), float(tolerance), out)
+    return out
+
+
+def change_margin(v: np.ndarray, yaw_rate: np.ndarray, current: tuple[float, float],
+                  budgets: tuple[float, float], accelerations: tuple[float, float]
+                  ) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.change_margin`."""
+    out = np.empty(v.shape)
+    _change_margin(v, yaw_rate, float(current[0]), float(current[1]), float(budgets[0]),
+                   float(budgets[1]), float(accelerations[0]), float(accelerations[1]), out)
+    return out
+
+
+def nearest_point(points: np.ndarray, x: float, y: float) -> int:
+    """See :func:`mcdwa.backend.numpy_impl.nearest_point`."""
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) == 0:
+        raise ValueError(f"nearest_point takes points of shape (M >= 1, 2), got {points.shape}")
+    return int(_nearest_point(points, float(x), float(y)))
+
+
+def wrapped_abs(angle: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.wrapped_abs`."""
+    angle = np.asarray(angle, dtype=float)
+    out = np.empty(angle.shape)
+    _wrapped_abs(angle.reshape(-1), out.reshape(-1))
+    return out
+
+
+def peak_abs_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.peak_abs_product`."""
+    if a.shape != b.shape or a.ndim != 2:
+        raise ValueError(f"peak_abs_product shapes differ: {a.shape}, {b.shape}")
+    out = np.empty(a.shape[0])
+    _peak_abs_product(a.T, b.T, out)  # (M, K): contiguous for the time-major rollouts
+    return out
+
+
+def polyline_distance_max(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.polyline_distance_max`."""
+    if points.ndim != 3 or len(vertices) < 2:
+        raise ValueError(f"polyline_distance_max takes (K, M, 2) points and >= 2 vertices, "
+                         f"got {points.shape}, {np.shape(vertices)}")
+    out, nearest = np.empty(points.shape[0]), np.empty(points.shape[0])
+    _polyline_distance_max(points[..., 0].T, points[..., 1].T,
+                           np.ascontiguousarray(vertices, dtype=float), nearest, out)
+    return out
+
+
+def collision_nearest(clearance: np.ndarray, lengths: np.ndarray, arc: np.ndarray,
+                      command_v: np.ndarray, accel_max: float, full: bool,
+                      bound: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.collision_nearest`."""
+    count, steps = lengths.shape
+    if clearance.shape != (count, steps + 1) or arc.shape != lengths.shape or \
+            command_v.shape != (count,) or bound.shape != (count,):
+        raise ValueError(f"collision_nearest shapes differ: {clearance.shape}, "
+                         f"{lengths.shape}, {arc.shape}, {command_v.shape}, {bound.shape}")
+    out = np.empty(count)
+    _collision_nearest(clearance.T, lengths.T, arc.T, np.asarray(command_v, dtype=float),
+                       float(accel_max), bool(full), np.asarray(bound, dtype=float), out)
+    return out
+
+
+def minmax_weigh(raw: np.ndarray, reference: np.ndarray, floors: np.ndarray,
+                 weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """See :func:`mcdwa.backend.numpy_impl.minmax_weigh`."""
+    normalised, weighted = np.empty_like(raw), np.empty_like(raw)
+    total = np.empty(raw.shape[1])
+    _minmax_weigh(raw, reference, np.asarray(floors, dtype=float),
+                  np.asarray(weights, dtype=float), normalised, weighted, total)
+    return normalised, weighted, total
+
+
+def first_negative(margins: np.ndarray) -> np.ndarray:
+    """See :func:`mcdwa.backend.numpy_impl.first_negative`."""
+    out = np.empty(margins.shape[1], dtype=np.intp)
+    _first_negative(margins, out)
+    return out
+
+
+def best_two(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
+    """See :func:`mcdwa.backend.numpy_impl.best_two`."""
+    best, second = _best_two(total, admissible)
+    return int(best), int(second)

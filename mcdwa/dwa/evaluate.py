@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from mcdwa import backend
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.window import Window, cumulative_sum, step_lengths
 from mcdwa.geometry import path_length, simplify_polyline
@@ -32,7 +33,7 @@ def as_obstacle_array(obstacles: Any) -> np.ndarray:
     if array.ndim != 2 or array.shape[1] != 5:
         raise ValueError(f"obstacles must have shape (J, 5) [x, y, vx, vy, radius], "
                          f"got {array.shape}")
-    if not np.all(np.isfinite(array)) or np.any(array[:, 4] <= 0):
+    if not np.isfinite(array).all() or (array[:, 4] <= 0).any():
         raise ValueError("obstacles must be finite with radius > 0")
     return array
 
@@ -88,8 +89,8 @@ def local_path_segment(path: np.ndarray | None, position: np.ndarray,
     """
     if path is None or len(path) == 0:
         return np.zeros((0, 2)), -1
-    offsets = path - position[None, :2]
-    nearest = int(np.argmin(np.einsum("md,md->m", offsets, offsets)))
+    nearest = backend.get().nearest_point(np.asarray(path, dtype=float), float(position[0]),
+                                          float(position[1]))
     return path[nearest:nearest + params.path_points], nearest
 
 
@@ -122,6 +123,32 @@ def path_heading(path: np.ndarray | None, local_path: np.ndarray,
         return None
     delta = steps[moving[-1]]  # the last segment of non-zero length
     return float(np.arctan2(delta[1], delta[0]))
+
+
+class PathMemo:
+    """Path-derived values carried from cycle to cycle while they cannot change.
+
+    P_local's polyline, the remaining path length and the θ_final readings depend only on
+    the path, i* and M (``params.path_points``). A memo keeps the last such key (the path
+    compared byte for byte) and the values computed under it; a cycle under another key
+    starts an empty one. The same inputs give the same bits, so a carried value is the
+    value the cycle would compute. One memo per :class:`mcdwa.dwa.planners.Planner`.
+    """
+
+    __slots__ = ("_entry",)
+
+    def __init__(self) -> None:
+        self._entry: tuple[Any, dict[str, Any]] = (None, {})
+
+    def values_for(self, path: np.ndarray, nearest_index: int, path_points: int
+                   ) -> dict[str, Any]:
+        """The values kept under this key (a new, empty dict when the key changed)."""
+        key = (path.dtype.str, path.shape, path.tobytes(), nearest_index, path_points)
+        entry = self._entry  # read once: another thread may replace it meanwhile
+        if entry[0] != key:
+            entry = (key, {})
+            self._entry = entry
+        return entry[1]
 
 
 class Cycle:
@@ -190,7 +217,8 @@ class Cycle:
                  grid: GridMap | None = None, path: np.ndarray | None = None,
                  obstacles: np.ndarray | None = None,
                  velocity_history: np.ndarray | None = None,
-                 footprint: Footprint | None = None, **given: Any) -> None:
+                 footprint: Footprint | None = None, memo: PathMemo | None = None,
+                 **given: Any) -> None:
         unknown = set(given) - set(self._SHARED)
         if unknown:
             raise TypeError(f"Cycle got unknown values {sorted(unknown)}; "
@@ -206,6 +234,7 @@ class Cycle:
         self.velocity_history = (np.zeros((0, 2)) if velocity_history is None
                                  else velocity_history)
         self._shared: dict[str, Any] = {}
+        self._memo, self._carried = memo, None
         self.__dict__.update({"options": MappingProxyType({}), **given})
 
     # ------------------------------------------------------------ shared values
@@ -241,23 +270,39 @@ class Cycle:
 
     @cached_property
     def local_polyline(self) -> np.ndarray:
-        return simplify_polyline(self.local_path)
+        return self._carry("local_polyline", lambda: simplify_polyline(self.local_path))
 
     @cached_property
     def path_heading(self) -> float | None:
-        return path_heading(self.path, self.local_path)
+        return self._carry("path_heading", lambda: path_heading(self.path, self.local_path))
 
     @cached_property
     def path_remaining(self) -> float | None:
         if self.path is None or not len(self.local_path):
             return None
-        return path_length(self.path[self.nearest_index:])
+        return self._carry("path_remaining",
+                           lambda: path_length(self.path[self.nearest_index:]))
+
+    def _carry(self, key: str, compute: Callable[[], Any]) -> Any:
+        """A path-derived value, computed once: from the :class:`PathMemo` when it holds
+        one for this path, i* and M, else ``compute()`` (kept there, an array read-only)."""
+        carried = self._carried
+        if carried is None:  # without a memo (or a path): kept for this cycle only
+            carried = self._carried = (
+                {} if self._memo is None or self.path is None else
+                self._memo.values_for(self.path, self.nearest_index, self.params.path_points))
+        if key not in carried:
+            value = compute()
+            if self._memo is not None and isinstance(value, np.ndarray) and value.base is None:
+                value.setflags(write=False)  # shared by later cycles: no one may write it
+            carried[key] = value
+        return carried[key]
 
     def path_heading_for(self, mode: str) -> float | None:
         """θ_final read as ``mode`` (one of :data:`PATH_HEADINGS`), rad; None without a path."""
         if mode == "global_final":
             return self.path_heading
-        return self.shared(f"path_heading:{mode}",
+        return self._carry(f"path_heading:{mode}",
                            lambda: path_heading(self.path, self.local_path, mode))
 
     def goal_for(self, source: str) -> np.ndarray:
@@ -354,6 +399,46 @@ def normalise(raw: np.ndarray, admissible: np.ndarray, method: str, *,
     if not high - low > 1e-12 * max(1.0, abs(high)):
         return np.zeros_like(raw)
     return 1.0 - (high - raw) / max(high - low, span_floor)
+
+
+def weigh(raw: Mapping[str, np.ndarray], admissible: np.ndarray, method: str,
+          floors: Mapping[str, float], weights: Mapping[str, float]
+          ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+    """Every term normalised (:func:`normalise`), weighted, and the total of one cycle.
+
+    The same values as :func:`normalise` per term, ``weight * normalised`` and their sum in
+    term order; ``minmax`` runs as one backend call over all terms (``minmax_weigh``).
+
+    Parameters
+    ----------
+    raw : mapping of term key -> ndarray of shape (K,), finite
+    admissible : ndarray of shape (K,), bool
+    method : str, ``params.normalization``
+    floors, weights : mapping of term key -> float, the span floor and weight of each term
+
+    Returns
+    -------
+    normalised, weighted : dict of term key -> ndarray of shape (K,)
+    total : ndarray of shape (K,)
+    """
+    keys = list(raw)
+    if not keys:
+        return {}, {}, np.zeros(len(admissible))
+    if method == "minmax":
+        reference = admissible if admissible.any() else np.ones(len(admissible), dtype=bool)
+        stacked = np.empty((len(keys), len(admissible)))  # np.stack, without its checks
+        for row, key in zip(stacked, keys, strict=True):
+            row[...] = raw[key]
+        normalised, weighted, total = backend.get().minmax_weigh(
+            stacked, reference,
+            np.array([floors[key] for key in keys], dtype=float),
+            np.array([weights[key] for key in keys], dtype=float))
+        return dict(zip(keys, normalised, strict=True)), \
+            dict(zip(keys, weighted, strict=True)), total
+    normalised = {key: normalise(raw[key], admissible, method, span_floor=floors[key])
+                  for key in keys}
+    weighted = {key: weights[key] * normalised[key] for key in keys}
+    return normalised, weighted, np.sum(list(weighted.values()), axis=0)
 
 
 @dataclass
@@ -465,11 +550,5 @@ def choose(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
 
     Ties go to the lowest index, so the choice is deterministic.
     """
-    if not admissible.any():
-        return -1, -1
-    masked = np.where(admissible, total, -np.inf)
-    best = int(np.argmax(masked))  # the first of equal maxima
-    if np.count_nonzero(admissible) < 2:
-        return best, -1
-    masked[best] = -np.inf
-    return best, int(np.argmax(masked))
+    return backend.get().best_two(np.asarray(total, dtype=float),
+                                  np.asarray(admissible, dtype=bool))

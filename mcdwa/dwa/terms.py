@@ -25,7 +25,7 @@ from mcdwa.dwa.evaluate import GOAL_SOURCES, PATH_HEADINGS
 from mcdwa.dwa.params import Params
 from mcdwa.dwa.registry import BaseTerm, Option, Term, register_term
 from mcdwa.dwa.window import cumulative_sum
-from mcdwa.geometry import polyline_distance, project_onto_polyline, wrap_angle
+from mcdwa.geometry import project_onto_polyline, wrap_angle
 from mcdwa.world import World
 
 if TYPE_CHECKING:
@@ -45,14 +45,14 @@ def row_mean(values: np.ndarray) -> np.ndarray:
     strided axis sequentially but a contiguous one pairwise; copying to C order first keeps
     the pairwise order, so a score never depends on how its input happens to be laid out.
     """
-    return np.ascontiguousarray(values).mean(axis=1)
+    return backend.get().row_mean(values)
 
 
 def _goal_direction_error(rollouts: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """|θ_pred - θ_goal| at each end point, rad in [0, π], shape (K,)."""
     end = rollouts[:, -1]
     theta_goal = np.arctan2(goal[1] - end[:, 1], goal[0] - end[:, 0])
-    return np.abs(wrap_angle(end[:, 2] - theta_goal))
+    return backend.get().wrapped_abs(end[:, 2] - theta_goal)
 
 
 # ----------------------------------------------------------------- classic DWA
@@ -103,7 +103,7 @@ def dual_heading(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     if ctx.path_heading is None:
         path_error = goal_error
     else:
-        path_error = np.abs(wrap_angle(rollouts[:, -1, 2] - ctx.path_heading))
+        path_error = backend.get().wrapped_abs(rollouts[:, -1, 2] - ctx.path_heading)
     lambda_goal, lambda_path = ctx.options["lambda_goal"], ctx.options["lambda_path"]
     return (lambda_goal * (np.pi - goal_error) + lambda_path * (np.pi - path_error)) / np.pi
 
@@ -138,9 +138,8 @@ def path_adherence(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
     points = rollouts[:, 1:, :2]
     if len(vertices) == 1:
         distance = np.hypot(points[..., 0] - vertices[0, 0], points[..., 1] - vertices[0, 1])
-    else:
-        distance = polyline_distance(points, vertices)
-    return -distance.max(axis=1)
+        return -distance.max(axis=1)
+    return -backend.get().polyline_distance_max(points, vertices)
 
 
 def curvature_variation(rollouts: np.ndarray, ctx: Cycle) -> np.ndarray:
