@@ -461,3 +461,96 @@ def test_bench_runs_mppi_beside_mc_dwa_with_the_same_simulated_time():
     assert rows["mppi-table-i"]["reason"] == "max_steps" and rows["mc-dwa"]["reason"] == "max_steps"
     assert rows["mppi-table-i"]["TS"] == 8 and rows["mc-dwa"]["TS"] == 4  # 0.05 s vs 0.1 s
     assert rows["mppi-table-i"]["w_mppi_path_align"] == 14.0
+
+
+# ------------------------------------------------------------------ robot profiles (issue 20)
+JACKAL_HALF = (0.21 + 0.1, 0.165 + 0.1)  # BARN's footprint + footprint_padding 0.1, m
+
+
+def test_a_robot_profile_replaces_the_presets_robot():
+    planner = make_planner("mppi", robot="jackal-barn")
+    p = planner.params
+    # jackal-barn.yaml: BARN's TrajectoryPlannerROS limits, v_min 0, safety margin 0
+    assert (p.v_min, p.v_max, p.yaw_rate_min, p.yaw_rate_max, p.accel_max,
+            p.yaw_accel_max, p.safety_margin) == (0.0, 0.5, -1.57, 1.57, 10.0, 20.0, 0.0)
+    assert p.robot_radius == pytest.approx(math.hypot(*JACKAL_HALF))
+    # the controller's own: the period stays model_dt, the horizon and settings the preset's
+    assert (p.dt, p.horizon) == (0.05, 2.8)
+    assert planner.settings == make_planner("mppi").settings
+    assert planner.robot.name == "jackal-barn"
+    footprint = planner.footprint
+    assert not footprint.is_disc
+    np.testing.assert_allclose(np.abs(footprint.vertices), [JACKAL_HALF] * 4)
+    assert footprint.inscribed == pytest.approx(JACKAL_HALF[1])
+    # A* keeps the inscribed radius + margin, as for the DWA presets
+    assert planner.path_clearance_radius() == pytest.approx(JACKAL_HALF[1])
+    # overrides still win, and keep the profile
+    tuned = planner.with_params(v_max=0.4, temperature=0.5)
+    assert tuned.params.v_max == 0.4 and tuned.robot == planner.robot
+    assert make_planner("mppi", robot="jackal-barn", v_max=0.4).params == tuned.params
+    # to_preset names the profile and keeps only what differs from it
+    preset = tuned.to_preset()
+    assert preset.robot == "jackal-barn" and preset.params["v_max"] == 0.4
+    assert "accel_max" not in preset.params
+    rebuilt = make_planner(preset.to_dict())
+    assert rebuilt.params == tuned.params and rebuilt.footprint.vertices is not None
+    # a disc profile: the preset's period, the profile's limits and radius
+    turtle = make_planner("mppi-table-i", robot="turtlebot3")
+    assert (turtle.params.v_max, turtle.params.robot_radius, turtle.params.dt) == (
+        0.26, 0.22, 0.05)
+    assert turtle.footprint.is_disc
+    assert make_planner("mppi").robot is None
+
+
+def jackal_cycle(rollouts, footprint):
+    """An open map with one blocked cell x in [1.0, 1.05], y in [0.30, 0.35]."""
+    blocked = np.zeros((400, 400), bool)
+    blocked[206, 220] = True  # row 206: y in [0.30, 0.35]; column 220: x in [1.0, 1.05]
+    grid = GridMap.from_array(blocked, 0.05, origin=(-10.0, -10.0, 0.0))
+    params = make_planner("mppi", robot="jackal-barn").params
+    c = Cycle(state=np.zeros(5), goal=np.array([9.0, 0.0]), params=params, rollouts=rollouts,
+              grid=grid, path=None, footprint=footprint)
+    return c
+
+
+def test_the_cost_critic_checks_a_polygon_robots_footprint():
+    # two straight samples along +x, 20 points 0.1 m apart: y = 0 and y = 0.1
+    rollouts = np.zeros((2, 21, 5))
+    rollouts[:, :, 0] = np.arange(21) * 0.1
+    rollouts[1, :, 1] = 0.1
+    planner = make_planner("mppi", robot="jackal-barn")
+    options = {"trajectory_point_step": 1, "near_goal_distance": 0.5}
+    # the polygon (half-width 0.265 m): 0.035 m from the cell on y = 0, overlapping it at
+    # y = 0.1 (its side at 0.365 m > 0.30 m); the circumscribed disc (0.408 m) hits both
+    c = jackal_cycle(rollouts, planner.footprint)
+    critic = get_term("mppi_cost").create(options)
+    values = critic.term(rollouts, c)
+    # sample 0 by hand: centre distance to the cell d = 0.30 m for x in [1.0, 1.05], else
+    # hypot(dx, 0.30); cost floor(252 exp(-3 (d - 0.265))) for d <= 0.70 (the inscribed
+    # radius is the polygon's), none reaching 253; sum / (254 * 20)
+    xs = np.arange(1, 21) * 0.1
+    dx = np.maximum(np.maximum(1.0 - xs, xs - 1.05), 0.0)
+    d = np.hypot(dx, 0.30)
+    cost = np.where(d > 0.70, 0.0, np.floor(252 * np.exp(-3.0 * (d - 0.265))))
+    assert values[0] == pytest.approx(cost.sum() / (254 * 20))
+    assert values[1] == pytest.approx(1e6 / (254 * 20))
+    assert not critic.fail
+    # the same planner's disc of the circumscribed radius: both collide (Nav2's
+    # consider_footprint: false, a centre cost >= 253)
+    disc = jackal_cycle(rollouts, None)
+    critic = get_term("mppi_cost").create(options)
+    np.testing.assert_allclose(critic.term(rollouts, disc), [1e6 / (254 * 20)] * 2)
+    assert critic.fail
+    # Obstacles: the same collision test
+    obstacles = get_term("mppi_obstacles").create({"collision_cost": 1e5})
+    values = obstacles.term(rollouts, jackal_cycle(rollouts, planner.footprint))
+    assert values[0] < 20.0 * 1e5 <= values[1]
+
+
+def test_an_mppi_cycle_on_jackal_samples_within_its_limits():
+    planner = make_planner("mppi", robot="jackal-barn", batch_size=300)
+    decision = planner.step([0.0, 0.0, 0.0, 0.0, 0.0], OPEN, LINE, [6.0, 0.0])
+    v, w = decision.sequences[..., 0], decision.sequences[..., 1]
+    # the bringup robot would reverse to -0.35 m/s and turn at 1.9 rad/s; Jackal's v_min is 0
+    assert v.min() >= 0.0 and v.max() <= 0.5 and np.abs(w).max() <= 1.57
+    assert v.min() == 0.0 and v.max() == 0.5  # sigma 0.2 reaches both bounds in 300 x 56

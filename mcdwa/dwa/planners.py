@@ -392,7 +392,7 @@ def make_planner(planner: str | os.PathLike | Preset | Mapping[str, Any] = "mc-d
     from mcdwa.mppi.planner import is_mppi_preset, make_mppi_planner  # the MPPI family
 
     if is_mppi_preset(planner):  # a name, preset, mapping or file (mcdwa import, tune)
-        return make_mppi_planner(planner, **overrides)
+        return make_mppi_planner(planner, robot=robot, **overrides)
     preset = resolve_preset(planner)
     if robot is None and preset.robot is not None:
         robot = preset.robot

@@ -36,6 +36,7 @@ from mcdwa import backend
 from mcdwa.dwa.evaluate import Cycle
 from mcdwa.dwa.registry import TERMS, BaseTerm, Option, Term, register_term
 from mcdwa.geometry import wrap_angle
+from mcdwa.world import World
 
 # the local plan: Nav2's PathHandler prunes the global plan to a window ahead of the robot
 PRUNE_DISTANCE = 2.0  # m, controller_server PathHandler.prune_distance (bringup)
@@ -151,7 +152,32 @@ def path_valid(cycle: Cycle, plan: LocalPlan) -> np.ndarray:
     """utils::findPathCosts: plan points 0..P-2 that are neither lethal nor inscribed
     (centre clearance above the robot radius), (P-1,) bool."""
     return cycle.shared("mppi_path_valid", lambda: centre_clearance(
-        cycle, plan.points[:-1]) > cycle.params.robot_radius)
+        cycle, plan.points[:-1]) > cycle.footprint.inscribed)
+
+
+def collisions(cycle: Cycle, rollouts: np.ndarray, step: int, cost: np.ndarray,
+               inflation_radius: float, scaling: float) -> np.ndarray:
+    """Which strided trajectory points collide, (K, S) bool (CostCritic::inCollision).
+
+    A disc robot (Nav2's ``consider_footprint: false``): a centre cost >= 253 (LETHAL,
+    INSCRIBED; off the map too). A polygon robot (``consider_footprint: true``): a point
+    whose centre cost reaches the cost at the circumscribed radius
+    (``findCircumscribedCost``) is checked with the footprint itself (its margin to the
+    nearest blocked cell or moving disc where it is now < 0: Nav2's ``footprintCostAtPose``
+    is LETHAL); a lower centre cost cannot collide.
+    """
+    footprint = cycle.footprint
+    if footprint.is_disc:
+        return cost >= 253.0
+    possible = float(inflation_cost(np.array(footprint.radius), footprint.inscribed,
+                                    inflation_radius, scaling))
+    hit = cost >= 254.0
+    check = (cost >= max(possible, 1.0)) & ~hit
+    if check.any():
+        poses = rollouts[:, 1::step, :3][check]  # (N, 3)
+        world = World(cycle.grid, cycle.obstacles[:, :5] * np.array([1, 1, 0, 0, 1]))
+        hit[check] = world.footprint_clearance(poses, footprint) < 0.0
+    return hit
 
 
 def within(position: np.ndarray, point: np.ndarray, tolerance: float) -> bool:
@@ -225,18 +251,21 @@ class CostCritic(MPPICritic):
     (cost_critic.cpp: the weight is divided by 254 and by the strided point count)."""
 
     def term(self, rollouts, cycle):
-        o, p = self.options, cycle.params
+        o = self.options
         clearance = rollout_clearance(cycle, rollouts, o["trajectory_point_step"])
         near_goal = within(cycle.state, cycle.goal, o["near_goal_distance"])
-        cost = inflation_cost(clearance, p.robot_radius, o["inflation_radius"],
+        cost = inflation_cost(clearance, cycle.footprint.inscribed, o["inflation_radius"],
                               o["cost_scaling_factor"])
-        # a point >= 253 collides (LETHAL, INSCRIBED for a circular robot; off-map too);
-        # near-collision points cost critical_cost; near the goal only collisions count
+        # a point collides as `collisions` says (a disc: >= 253, off-map too; a polygon:
+        # its footprint); near-collision points cost critical_cost; near the goal only
+        # collisions count
         point = np.where(cost >= o["near_collision_cost"], o["critical_cost"],
                          0.0 if near_goal else cost)
         out = np.empty(len(rollouts))
+        stop = collisions(cycle, rollouts, o["trajectory_point_step"], cost,
+                          o["inflation_radius"], o["cost_scaling_factor"])
         collides = backend.get().sum_before_first(np.ascontiguousarray(point),
-                                                  np.ascontiguousarray(cost >= 253.0), out)
+                                                  np.ascontiguousarray(stop), out)
         self.fail = bool(collides.all())
         out[collides] = o["collision_cost"]
         return out / (254.0 * clearance.shape[1])
@@ -248,10 +277,10 @@ class ObstaclesCritic(MPPICritic):
     (obstacles_critic.cpp; Nav2 has no cost_weight here: the term weight multiplies it all)."""
 
     def term(self, rollouts, cycle):
-        o, p = self.options, cycle.params
+        o = self.options
         clearance = rollout_clearance(cycle, rollouts)
         near_goal = within(cycle.state, cycle.goal, o["near_goal_distance"])
-        cost = inflation_cost(clearance, p.robot_radius, o["inflation_radius"],
+        cost = inflation_cost(clearance, cycle.footprint.inscribed, o["inflation_radius"],
                               o["cost_scaling_factor"])
         counted = cost >= 1.0
         with np.errstate(divide="ignore"):  # the distance Nav2 reads back from the cost
@@ -259,7 +288,8 @@ class ObstaclesCritic(MPPICritic):
         margin = o["collision_margin_distance"]
         critical_point = np.where(counted & (gap < margin), margin - gap, 0.0)
         repulsion_point = np.where(counted & (not near_goal), o["inflation_radius"] - gap, 0.0)
-        stop = np.ascontiguousarray(cost >= 253.0)
+        stop = np.ascontiguousarray(collisions(cycle, rollouts, 1, cost, o["inflation_radius"],
+                                               o["cost_scaling_factor"]))
         raw, repulsive = np.empty(len(rollouts)), np.empty(len(rollouts))
         sums = backend.get().sum_before_first
         collides = sums(np.ascontiguousarray(critical_point), stop, raw)

@@ -41,6 +41,7 @@ from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.planners import as_path, as_point, as_state
 from mcdwa.dwa.presets import PresetError, TermUse
 from mcdwa.dwa.registry import TERMS, get_term, split_option_key
+from mcdwa.dwa.robots import OPTIONAL_FIELDS, ROBOT_FIELDS, ROBOTS, RobotProfile, load_robot
 from mcdwa.dwa.window import Window
 from mcdwa.maps.grid import GridMap
 from mcdwa.motion import UNICYCLE
@@ -60,7 +61,7 @@ from mcdwa.world import Footprint
 __all__ = ["MPPI_PRESETS", "MPPIController", "MPPIDecision", "MPPIPlanner", "MPPIPreset",
            "make_mppi_planner"]
 
-PRESET_KEYS = ("name", "description", "family", "params", "mppi", "terms")
+PRESET_KEYS = ("name", "description", "family", "params", "mppi", "terms", "robot")
 OPTIMIZER_STATE = "optimizer"  # the key of the warm start in MPPIController.state()
 
 
@@ -129,15 +130,19 @@ class MPPIPreset:
     mppi: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     source: str = ""
     family: str = "mppi"
+    robot: str | None = None  # a profile name or file; None: ``params`` hold the robot
 
     @property
     def weights(self) -> dict[str, float]:
         return {use.term: use.weight for use in self.terms}
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "description": self.description, "family": "mppi",
-                "params": dict(self.params), "mppi": dict(self.mppi),
-                "terms": [use.to_dict() for use in self.terms]}
+        out = {"name": self.name, "description": self.description, "family": "mppi",
+               "params": dict(self.params), "mppi": dict(self.mppi),
+               "terms": [use.to_dict() for use in self.terms]}
+        if self.robot is not None:
+            out["robot"] = self.robot
+        return out
 
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "") -> MPPIPreset:
@@ -151,6 +156,10 @@ class MPPIPreset:
                               f"{', '.join(PRESET_KEYS)}")
         if data.get("family", "mppi") != "mppi":
             raise PresetError(f"{where}family must be 'mppi'")
+        robot = data.get("robot")
+        if robot is not None and (not isinstance(robot, str) or not robot):
+            raise PresetError(f"{where}robot must be a robot profile name or file, got "
+                              f"{robot!r}")
         name = data.get("name") or (Path(source).stem if source else "")
         if not isinstance(name, str) or not name:
             raise PresetError(f"{where}name is required")
@@ -175,7 +184,7 @@ class MPPIPreset:
                 raise PresetError(f"{where}terms[{index}]: {exc}") from None
             terms.append(TermUse(term.key, weight, MappingProxyType(options)))
         return cls(name, str(data.get("description") or "").strip(), tuple(terms),
-                   MappingProxyType(params), MappingProxyType(mppi), source)
+                   MappingProxyType(params), MappingProxyType(mppi), source, robot=robot)
 
 
 def _load_presets() -> dict[str, MPPIPreset]:
@@ -215,10 +224,31 @@ def is_mppi_preset(planner: Any) -> bool:
     return isinstance(planner, Mapping) and planner.get("family") == "mppi"
 
 
-def make_mppi_planner(planner: str | MPPIPreset | Mapping[str, Any] = "mppi",
+#: A preset's Params keys that describe its robot: a robot profile replaces them.
+ROBOT_KEYS = tuple(key for key in (*ROBOT_FIELDS, *OPTIONAL_FIELDS, "robot_radius")
+                   if key != "dt")
+
+
+def make_mppi_planner(planner: str | MPPIPreset | Mapping[str, Any] = "mppi", *,
+                      robot: str | os.PathLike | RobotProfile | Mapping[str, Any] | None = None,
                       **overrides: Any) -> MPPIPlanner:
     """An :class:`MPPIPlanner` from an MPPI preset name, preset or mapping, with overrides
-    (Params fields, MPPI settings, critic weights, ``<critic>.<option>``)."""
+    (Params fields, MPPI settings, critic weights, ``<critic>.<option>``).
+
+    ``robot`` (a profile name, file, :class:`RobotProfile` or mapping; None: the
+    preset's ``robot``, if any) is the robot the planner runs on. A preset that names no
+    robot (the shipped ``mppi``, ``mppi-table-i``, ``mcdwa import nav2``'s) carries its
+    robot in ``params``: an explicit profile *replaces* those keys (:data:`ROBOT_KEYS`:
+    limits, accelerations, radius, margin), so the layers are ``Params()``, the profile,
+    the preset's other ``params``, ``overrides``. A preset that names a robot (what
+    :meth:`MPPIPlanner.to_preset` writes for a planner built on one) holds deviations from
+    it, layered as the DWA presets: the profile, all the preset's ``params``,
+    ``overrides``. The control period stays the preset's (MPPI's period is model_dt,
+    Nav2's ``setOffset``), not the profile's ``dt``. A polygon profile gives the planner its
+    padded footprint, which the simulator and the Cost / Obstacles critics check (Nav2's
+    ``consider_footprint: true``). Without a profile the robot is a disc of the preset's
+    ``robot_radius``.
+    """
     if isinstance(planner, MPPIPreset):
         preset = planner
     elif isinstance(planner, Mapping):
@@ -229,8 +259,17 @@ def make_mppi_planner(planner: str | MPPIPreset | Mapping[str, Any] = "mppi",
         preset = MPPIPreset.from_dict(data, source=str(planner))
     else:
         raise PresetError(f"unknown MPPI planner {planner!r}; known: {', '.join(MPPI_PRESETS)}")
-    built = MPPIPlanner(preset.name, Params().replace(**preset.params), preset.terms,
-                        MPPISettings().replace(**preset.mppi), preset.description)
+    settings = MPPISettings().replace(**preset.mppi)
+    if robot is None and preset.robot is None:
+        profile, params = None, Params().replace(**preset.params)
+    else:
+        profile = load_robot(preset.robot if robot is None else robot)
+        own = {k: v for k, v in preset.params.items()
+               if preset.robot is not None or k not in ROBOT_KEYS}
+        own.setdefault("dt", settings.model_dt)
+        params = profile.base_params().replace(**own)
+    built = MPPIPlanner(preset.name, params, preset.terms, settings, preset.description,
+                        robot=profile)
     check_period(built)
     return built.with_params(**overrides) if overrides else built
 
@@ -266,7 +305,7 @@ class MPPIPlanner:
     description: str = ""
     weight_rule: None = None
     family: str = "mppi"
-    robot: None = None  # the robot is the preset's params (no profile yet)
+    robot: RobotProfile | None = None  # the profile the limits came from (None: the preset's)
 
     @property
     def weights(self) -> dict[str, float]:
@@ -330,7 +369,7 @@ class MPPIPlanner:
                 raise ParameterError(f"MPPI planner {self.name}: {key!r} is not an MPPI "
                                      "critic (the mppi_* terms)")
         built = MPPIPlanner(self.name, params, tuple(uses.values()), settings,
-                            self.description)
+                            self.description, robot=self.robot)
         check_period(built)
         return built
 
@@ -351,35 +390,52 @@ class MPPIPlanner:
 
     def to_preset(self, *, name: str | None = None,
                   description: str | None = None) -> MPPIPreset:
+        """This planner as a preset: on a registered (or file) robot profile it names the
+        profile and keeps the parameters that differ from it; else every parameter that
+        differs from Table I's (the robot in ``params``)."""
         defaults, mppi_defaults = Params(), MPPISettings()
+        robot = None
+        if self.robot is not None:
+            registered = ROBOTS.get(self.robot.name) == self.robot
+            robot = self.robot.name if registered else (self.robot.source or None)
+            if robot is not None:
+                defaults = self.robot.base_params()
         params = {k: v for k, v in self.params.to_dict().items() if v != getattr(defaults, k)}
         mppi = {k: v for k, v in self.settings.to_dict().items()
                 if v != getattr(mppi_defaults, k)}
         return MPPIPreset(name or self.name,
                           self.description if description is None else description,
-                          self.terms, MappingProxyType(params), MappingProxyType(mppi))
+                          self.terms, MappingProxyType(params), MappingProxyType(mppi),
+                          robot=robot)
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "description": self.description, "family": "mppi",
                 "params": self.params.to_dict(), "mppi": self.settings.to_dict(),
                 "terms": [{"term": u.term, "weight": u.weight, "options": dict(u.options)}
                           for u in self.terms],
-                "weight_rule": None}
+                "weight_rule": None,
+                "robot": None if self.robot is None else self.robot.name}
 
     @property
     def footprint(self) -> Footprint:
-        """A disc of ``params.robot_radius`` (MPPI's critics check the disc only)."""
-        return Footprint.disc(self.params.robot_radius)
+        """The robot's body: its profile's padded polygon, else the disc of
+        ``params.robot_radius`` (as :attr:`mcdwa.dwa.planners.Planner.footprint`)."""
+        padded = None if self.robot is None else self.robot.padded_footprint
+        if padded is None:
+            return Footprint.disc(self.params.robot_radius)
+        return Footprint.polygon(padded)
 
     def path_clearance_radius(self) -> float:
-        """The clearance A* keeps: radius + margin, m."""
-        return self.params.robot_radius + self.params.safety_margin
+        """The clearance A* keeps: radius + margin, m (a polygon: its inscribed radius +
+        margin, as the DWA planners)."""
+        footprint = self.footprint
+        radius = self.params.robot_radius if footprint.is_disc else footprint.inscribed
+        return radius + self.params.safety_margin
 
     def plan_path(self, grid: GridMap, start: Any, goal: Any) -> np.ndarray:
         """The global path: the same A* as the DWA planners (radius + margin inflation)."""
-        p = self.params
-        return astar(grid, start, goal, clearance=p.robot_radius + p.safety_margin,
-                     preferred_clearance=p.path_clearance)
+        return astar(grid, start, goal, clearance=self.path_clearance_radius(),
+                     preferred_clearance=self.params.path_clearance)
 
     def controller(self) -> MPPIController:
         return MPPIController(self)
@@ -542,6 +598,7 @@ class MPPIController:
         accel = (-params.accel_max, params.accel_max, -params.yaw_accel_max,
                  params.yaw_accel_max)
         low, high = np.array(limits[0::2]), np.array(limits[1::2])
+        footprint = planner.footprint
         start = sequence.copy()
         status, attempts = "ok", 0
         while True:
@@ -559,7 +616,8 @@ class MPPIController:
                 clock.lap("integration")
                 cycle = Cycle(state=state, goal=goal, params=params, rollouts=rollouts,
                               controls=clamped[:, 0], grid=grid, path=path,
-                              obstacles=obstacles, velocity_history=history)
+                              obstacles=obstacles, velocity_history=history,
+                              footprint=footprint)
                 cycle.shared("mppi_plan", lambda: plan)
                 raw, weighted, fail = score_critics(planner.terms, self.terms, rollouts, cycle,
                                                     clock)
