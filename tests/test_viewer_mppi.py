@@ -90,3 +90,139 @@ def test_the_viewer_selects_mppi_draws_it_and_switches_back(viewer):
     playground.step()
     viewer.draw()
     assert playground.decision.planner == "mc-dwa" and not layers["/candidates/optimal"].visible
+
+
+# ------------------------------------------------------------ Window, Explain, ghosts (issue 20)
+def mppi_cycle(batch=60):
+    playground = Playground("dense_00", "mppi-table-i", overrides={"batch_size": batch})
+    for _ in range(3):  # a warm start that is not zero, a robot that moves
+        playground.step()
+    return playground, playground.decision
+
+
+def test_the_window_figure_of_mppi_is_its_sample_cloud():
+    from app.viewer.figures import (
+        NOISE_RGB,
+        figure_axes,
+        mppi_figure,
+        velocity_space_figure,
+    )
+
+    playground, decision = mppi_cycle()
+    params, state = playground.planner.params, decision.state
+    coloring = candidate_colors(decision, "softmax")
+    figure = velocity_space_figure(decision, params, state, stage=8, coloring=coloring)
+    np.testing.assert_array_equal(figure, mppi_figure(decision, params, state, stage=8,
+                                                      coloring=coloring))
+    axes = figure_axes(decision, params, state)
+    assert axes.limits == (params.yaw_rate_min, params.yaw_rate_max, params.v_min,
+                           params.v_max)
+    # zoomed: on the acceleration box, where every first control lies
+    zoomed = figure_axes(decision, params, state, zoom=True)
+    w_lo, w_hi, v_lo, v_hi = zoomed.limits
+    window = decision.window
+    assert w_lo <= window.yaw_rate_lo and window.yaw_rate_hi <= w_hi
+    assert v_lo <= window.v_lo and window.v_hi <= v_hi
+    assert velocity_space_figure(decision, params, state, stage=8, coloring=coloring,
+                                 zoom=True).shape == figure.shape
+    # the heaviest sample is drawn last: its dot has its colour at its first control
+    heaviest = int(np.argmax(coloring.score))
+    column, row = axes.pixel(decision.controls[heaviest, 1], decision.controls[heaviest, 0])
+    x, y = int(np.rint(column)), int(np.rint(row))
+    np.testing.assert_array_equal(figure[y, x], coloring.colors[heaviest])
+    # stage 2, before the dots: the warm start's first control (the noise's centre) is a
+    # filled diamond, and the 2-sigma ellipse passes through (w + 2 sigma_w, v)
+    early = mppi_figure(decision, params, state, stage=2, coloring=coloring)
+    warm = decision.warm_start[0]
+    column, row = axes.pixel(warm[1], warm[0])
+    x, y = int(np.rint(column)), int(np.rint(row))  # off the diagonals: the red cross of the
+    diagonal = [early[y + d, x + e] for d in (-2, 2) for e in (-2, 2)]  # current (v, ω)
+    assert any(np.array_equal(pixel, NOISE_RGB) for pixel in diagonal)
+    sigma_v, sigma_w = decision.noise_std
+    assert (sigma_v, sigma_w) == (playground.planner.settings.vx_std,
+                                  playground.planner.settings.wz_std)
+    column, row = axes.pixel(warm[1] + 2 * sigma_w, warm[0])
+    patch = early[int(row) - 2:int(row) + 3, int(column) - 2:int(column) + 3]
+    assert (patch == NOISE_RGB).all(axis=-1).any()
+    # stage 2 draws no dots: fewer pixels differ from the empty axes than at stage 8
+    empty = mppi_figure(decision, params, state, stage=1)
+    assert (early != empty).any(axis=-1).sum() < (figure != empty).any(axis=-1).sum()
+
+
+def test_the_window_caption_of_mppi_says_what_it_sampled():
+    from app.viewer.colours import vspace_caption
+
+    playground, decision = mppi_cycle()
+    caption = vspace_caption(decision, 9, "softmax")
+    s = playground.planner.settings
+    assert "not a grid" in caption and f"σ_v {s.vx_std:.3g} m/s" in caption
+    assert f"σ_ω {s.wz_std:.3g} rad/s" in caption
+    window = decision.window
+    assert f"v {window.v_lo:.2f} → {window.v_hi:.2f}" in caption
+    assert f"{len(decision.controls)} sequences of {s.time_steps} controls" in caption
+
+
+def test_effective_sample_size_by_hand():
+    from app.viewer.frame import effective_sample_size
+
+    assert effective_sample_size(np.array([0.5, 0.5])) == 2.0
+    assert effective_sample_size(np.array([1.0, 0.0, 0.0])) == 1.0
+    assert effective_sample_size(np.full(4, 0.25)) == 4.0
+    assert effective_sample_size(np.array([0.8, 0.2])) == pytest.approx(1 / 0.68)
+
+
+def test_explain_says_what_this_mppi_cycle_did():
+    from app.viewer.frame import MPPI_EXPLAIN_STAGES, explain_colouring, explain_text
+    from app.viewer.settings import ViewSettings
+
+    playground, decision = mppi_cycle()
+    params, settings = playground.planner.params, ViewSettings()
+    texts = []
+    for stage in range(1, 10):
+        quantity, kind = explain_colouring(stage, decision, settings)
+        coloring = candidate_colors(decision, quantity, kind)
+        text = explain_text(stage, decision, params, decision.state, settings, coloring)
+        assert text.startswith(f"**{stage}/9 — {MPPI_EXPLAIN_STAGES[stage - 1]}.**")
+        assert "admissible" not in text and "normalised" not in text  # DWA's words
+        texts.append(text)
+    assert explain_colouring(5, decision, settings) == ("mppi_cost", "weighted")
+    assert explain_colouring(8, decision, settings) == ("softmax", "weighted")
+    s = playground.planner.settings
+    assert f"σ_v = {s.vx_std:.3g} m/s" in texts[1]
+    # stage 6: the critic of largest mean cost, found here from the costs themselves
+    means = {key: float(np.mean(value)) for key, value in decision.weighted.items()}
+    spreads = {key: float(np.std(value)) for key, value in decision.weighted.items()}
+    assert f"Largest mean cost: `{max(means, key=means.get)}`" in texts[5]
+    assert f"which is what moves the weights: `{max(spreads, key=spreads.get)}`" in texts[5]
+    # stage 7: the cheapest sample
+    assert f"#{int(np.argmin(decision.total))} with" in texts[6]
+    # stage 8: the effective sample size 1 / sum w^2 and the temperature
+    ess = 1.0 / float(np.sum(decision.softmax ** 2))
+    assert f"is {ess:.1f} of {len(decision.controls)}" in texts[7]
+    assert f"λ = {s.temperature:.3g}" in texts[7]
+    assert int(np.argmax(decision.softmax)) == decision.best == int(np.argmin(decision.total))
+    # stage 9: the command is the new sequence's first control
+    assert f"v = {decision.sequence[0, 0]:.3f} m/s, ω = {decision.sequence[0, 1]:+.3f}" \
+        in texts[8]
+
+
+def test_ghosts_are_labelled_dwa_only(viewer):
+    from app.viewer.gui import GHOSTS_LABEL
+    from mcdwa.mppi.planner import MPPI_PRESETS
+
+    gui = viewer.gui
+    assert gui.ghosts_folder.label == GHOSTS_LABEL and "DWA presets only" in GHOSTS_LABEL
+    assert not set(MPPI_PRESETS) & set(gui.compare)
+
+
+def test_the_viewer_draws_mppis_window_and_explain(viewer):
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    playground.step()
+    viewer.draw()
+    assert "not a grid" in gui.vspace_caption.content
+    viewer.settings.explain_stage = 8
+    viewer.draw()
+    assert gui.explain_note.content.startswith("**8/9 — softmax.**")
+    assert "effective sample size" in gui.explain_note.content

@@ -369,6 +369,8 @@ def vspace_caption(decision: Any, stage: int = 0, label: str = "total") -> str:
     """HTML legend of the (v, ω) image at explain ``stage`` (0 = off): axes, what the
     cells' colours mean (``label``: what the rollouts are coloured by), counts per
     constraint (from stage 5 on, when the constraints are applied)."""
+    if getattr(decision, "objective", "") == "cost":
+        return mppi_vspace_caption(decision, stage, label)
     window = decision.window
     admissible = swatch(CONSTRAINT_COLORS["admissible"])
     cells = ("no cells until stage 4" if 1 <= stage <= 3 else
@@ -401,3 +403,32 @@ def metrics_table(metrics: dict[str, dict]) -> str:
         rows.append("<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>")
     return ('<table style="border-collapse:collapse;font-size:0.85em">'
             f"{''.join(rows)}</table>")
+
+
+def mppi_vspace_caption(decision: Any, stage: int = 0, label: str = "softmax") -> str:
+    """HTML legend of an MPPI cycle's (v, ω) figure (:func:`app.viewer.figures.mppi_figure`):
+    how it sampled (warm start, σ, the acceleration box) and what the dots are."""
+    window = decision.window
+    controls = np.asarray(decision.controls, float)
+    count = len(controls)
+    steps = decision.sequences.shape[1] if decision.sequences.ndim == 3 else 0
+    warm = np.asarray(decision.warm_start, float)
+    centre = f"({warm[0, 0]:.2f} m/s, {warm[0, 1]:+.2f} rad/s)" if len(warm) else "(0, 0)"
+    sigma_v, sigma_w = (float(x) for x in decision.noise_std)
+    on_edge = int((np.isclose(controls[:, 0], window.v_lo) | np.isclose(controls[:, 0], window.v_hi)
+                   | np.isclose(controls[:, 1], window.yaw_rate_lo)
+                   | np.isclose(controls[:, 1], window.yaw_rate_hi)).sum()) if count else 0
+    dots = ("no dots until stage 3" if 1 <= stage <= 2 else
+            "dots in grey (the samples stage)" if stage in (3, 4) else
+            f"dots coloured like the rollouts, by {label} (bright: more weight or less cost)")
+    return ('<div style="font-size:0.8em;line-height:1.5">'
+            f"MPPI samples, not a grid: {count} sequences of {steps} controls = the warm "
+            f"start (last cycle's sequence shifted) + noise N(0, σ), σ_v {sigma_v:.3g} m/s, "
+            f"σ_ω {sigma_w:.3g} rad/s, around its first control {centre} (◇, ellipses 1σ, "
+            "2σ), clipped to the limits (grey box), then each step to one model_dt of "
+            f"acceleration: the first controls to v {window.v_lo:.2f} → {window.v_hi:.2f} "
+            f"m/s, ω {window.yaw_rate_lo:.2f} → {window.yaw_rate_hi:.2f} rad/s (dashed; "
+            f"{on_edge} of {count} first controls on its edge). Each dot is a sample's first "
+            f"control: {dots}. No mask: limits and obstacles are costs.<br/>"
+            f"{swatch(CHOSEN_COLOR)} largest weight ○ the command (weighted mean, smoothed) "
+            f"{swatch(PINNED_COLOR)} pinned</div>")

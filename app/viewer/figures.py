@@ -165,6 +165,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
         Pixel (column, row) of (ω, v) as :func:`figure_axes` says; :func:`cell_at`
         names the candidate painted at a pixel.
     """
+    if is_mppi(decision):  # no grid and no mask: the sample cloud (mppi_figure)
+        return mppi_figure(decision, params, state, pinned=pinned, stage=stage, size=size,
+                           zoom=zoom, coloring=coloring)
     width, height = size
     w_lo, w_hi = params.yaw_rate_min, params.yaw_rate_max  # V_s
     v_lo, v_hi = params.v_min, params.v_max
@@ -376,3 +379,107 @@ def _dashed_box(draw: ImageDraw.ImageDraw, x0: float, y0: float, x1: float, y1: 
             s, e = (2 * k) / (2 * pieces), (2 * k + 1) / (2 * pieces)
             draw.line([a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s,
                        a[0] + (b[0] - a[0]) * e, a[1] + (b[1] - a[1]) * e], fill=color, width=2)
+
+
+# ------------------------------------------------------------------ MPPI (issue 20)
+NOISE_RGB = (150, 60, 190)  # the warm start's first control and its noise ellipses
+COMMAND_RGB = (0, 0, 0)
+
+
+def is_mppi(decision: Any) -> bool:
+    """Whether a decision is an MPPI cycle (costs, lower is better; a sample cloud)."""
+    return getattr(decision, "objective", "") == "cost"
+
+
+def mppi_figure(decision: Any, params: Any, state: np.ndarray, *, pinned: int | None = None,
+                stage: int = 9, size: tuple[int, int] = FIGURE_SIZE, zoom: bool = False,
+                coloring: Any = None) -> np.ndarray:
+    """The (v, ω) figure of an MPPI cycle: what it sampled, not a grid.
+
+    V_s (the limits, grey); from stage 2 the box one model_dt of acceleration allows from
+    the current (v, ω) (dashed: every sample's first control is clamped into it) and the
+    sampling distribution's centre, the warm start's first control, with its 1σ and 2σ
+    ellipses (σ = vx_std, wz_std); from stage 3 every sample's first control as a dot
+    (grey; coloured like the rollouts from stage 5, the heaviest drawn last); at stage 9
+    the sample of largest weight (white, black outline) and the command, the first
+    control of the new sequence (black ring); a pinned sample in magenta; the current
+    (v, ω) as a red cross. Axes: all of V_s, or with ``zoom`` the acceleration box
+    (:func:`figure_axes`: where every first control lies; the ellipses are cut at the
+    plot's edge).
+
+    Returns
+    -------
+    ndarray of shape (height, width, 3), uint8
+    """
+    width, height = size
+    axes = figure_axes(decision, params, state, zoom=zoom, size=size)
+    base = _axes(*axes.limits, width, height)
+    picture = Image.fromarray(base.copy())
+    draw = ImageDraw.Draw(picture)
+    font, _ = _font()
+
+    def point(w: float, v: float) -> tuple[float, float]:
+        column, row = axes.pixel(w, v)
+        return float(column), float(row)
+
+    if not zoom:
+        x0, y0 = point(params.yaw_rate_min, params.v_max)
+        x1, y1 = point(params.yaw_rate_max, params.v_min)
+        draw.rectangle([x0, y0, x1, y1], outline=(30, 30, 30), width=1)
+        draw.text((x0 + 3, y0 + 2), "Vs", fill=(30, 30, 30), font=font)
+    if stage >= 2:  # the sampling distribution, under the dots
+        window = decision.window
+        a, b = point(window.yaw_rate_lo, window.v_hi), point(window.yaw_rate_hi, window.v_lo)
+        _dashed_box(draw, a[0], a[1], b[0], b[1], VD_RGB)
+        warm = np.asarray(decision.warm_start, float)
+        if len(warm):
+            v_c, w_c = float(warm[0, 0]), float(warm[0, 1])
+            sigma_v, sigma_w = (float(x) for x in decision.noise_std)
+            for k in (1.0, 2.0):
+                a = point(w_c - k * sigma_w, v_c + k * sigma_v)
+                b = point(w_c + k * sigma_w, v_c - k * sigma_v)
+                draw.ellipse([a[0], a[1], b[0], b[1]], outline=NOISE_RGB, width=1)
+            cx, cy = point(w_c, v_c)
+            draw.polygon([(cx, cy - 5), (cx + 5, cy), (cx, cy + 5), (cx - 5, cy)],
+                         outline=NOISE_RGB, fill=NOISE_RGB)
+        image = np.array(picture)  # the ellipses cut at the plot's edge: margins as drawn
+        left, right, top, bottom = MARGINS
+        plot = np.zeros((height, width), bool)
+        plot[top:height - bottom + 1, left + 1:width - right + 1] = True
+        image[~plot] = base[~plot]
+        picture = Image.fromarray(image)
+        draw = ImageDraw.Draw(picture)
+        x, y = MARGINS[0], 2
+        for text, color in (("- - one Δt of accel.", VD_RGB),
+                            ("◇ warm start ± σ, 2σ", NOISE_RGB), ("○ command", COMMAND_RGB)):
+            draw.text((x, y), text, fill=color, font=font)
+            x += int(draw.textlength(text, font=font)) + 10
+    controls = np.asarray(decision.controls, float)
+    if stage >= 3 and len(controls):  # one 2x2 dot per sample's first control
+        image = np.array(picture)
+        if stage >= 5 and coloring is not None and len(coloring.colors) == len(controls):
+            colors = np.asarray(coloring.colors, np.uint8)
+            order = np.argsort(coloring.score, kind="stable")  # the best on top
+        else:
+            colors = np.tile(np.array([90, 90, 90], np.uint8), (len(controls), 1))
+            order = np.arange(len(controls))
+        column, row = axes.pixel(controls[order, 1], controls[order, 0])
+        xs = np.clip(np.rint(column).astype(int), 0, width - 2)
+        ys = np.clip(np.rint(row).astype(int), 0, height - 2)
+        for dy in (0, 1):
+            for dx in (0, 1):
+                image[ys + dy, xs + dx] = colors[order]
+        picture = Image.fromarray(image)
+        draw = ImageDraw.Draw(picture)
+    for index, color in ((decision.best if stage >= 9 else -1, CHOSEN_COLOR),
+                         (pinned if pinned is not None else -1, PIN_RGB)):
+        if index is not None and 0 <= index < len(controls):
+            cx, cy = point(controls[index, 1], controls[index, 0])
+            draw.ellipse([cx - 4, cy - 4, cx + 4, cy + 4], fill=color, outline=(0, 0, 0))
+    if stage >= 9:
+        cx, cy = point(float(decision.command[1]), float(decision.command[0]))
+        draw.ellipse([cx - 6, cy - 6, cx + 6, cy + 6], outline=COMMAND_RGB, width=2)
+    cx, cy = point(float(state[4]), float(state[3]))
+    draw.line([cx - 6, cy, cx + 6, cy], fill=(200, 0, 0), width=2)
+    draw.line([cx, cy - 6, cx, cy + 6], fill=(200, 0, 0), width=2)
+    return np.asarray(picture)

@@ -94,6 +94,8 @@ def rescored(decision: Decision, planner: Planner) -> tuple[Decision, str]:
 
 def explain_colouring(stage: int, decision: Decision, settings: ViewSettings) -> tuple[str, str]:
     """(quantity, value kind) the candidates are coloured by at an explain stage (0 = off)."""
+    if stage and getattr(decision, "objective", "") == "cost":
+        return mppi_explain_colouring(stage, decision, settings)
     options = quantities(decision)
     if stage == 0:
         quantity = settings.color_by if settings.color_by in options else "total"
@@ -113,6 +115,8 @@ def explain_term(decision: Decision, settings: ViewSettings) -> str:
 def explain_text(stage: int, decision: Decision, params: Params, state: np.ndarray,
                  settings: ViewSettings, coloring: Any) -> str:
     """Markdown: "stage i/9 — title" and the sentence for this cycle's numbers."""
+    if getattr(decision, "objective", "") == "cost":
+        return mppi_explain_text(stage, decision, params, state, settings, coloring)
     title, template = EXPLAIN_STAGES[stage - 1]
     counts = {name: int((decision.rejected_by == name).sum()) for name in decision.constraints}
     term = explain_term(decision, settings)
@@ -161,3 +165,153 @@ def status_text(pg: Playground, frozen: int | None, playing: bool = True) -> str
         return (f"{head}, main robot: **{main}**; ghosts still running: "
                 f"{', '.join(running_ghosts)}")
     return f"{head}, **{main}** — episode over"
+
+
+# ------------------------------------------------------------------ MPPI (issue 20)
+#: MPPI's stages of "explain this cycle", as many as DWA's (the same buttons): sample,
+#: integrate, score, softmax, average + smooth + shift.
+MPPI_EXPLAIN_STAGES = ("control space", "sampling distribution", "samples", "integrate",
+                       "constraints are costs", "critic costs", "total cost", "softmax",
+                       "average, smooth, shift")
+
+
+def mppi_explain_colouring(stage: int, decision: Decision,
+                           settings: ViewSettings) -> tuple[str, str]:
+    """(quantity, value kind) an MPPI cycle's samples are coloured by at an explain stage:
+    5 the collision critic's cost, 6 the explained critic's cost, 7 the total, 8-9 the
+    softmax weight (1-4: the total; stages 1-3 draw no rollouts)."""
+    if stage == 5:
+        for key in ("mppi_cost", "mppi_obstacles", "mppi_constraint"):
+            if key in decision.weighted:
+                return key, "weighted"
+    if stage == 6:
+        return mppi_explain_term(decision, settings), "weighted"
+    if stage >= 8:
+        return "softmax", "weighted"
+    return "total", "weighted"
+
+
+def mppi_explain_term(decision: Decision, settings: ViewSettings) -> str:
+    """The critic the critic-costs stage shows: the coloured one, else the one of largest
+    spread between samples (:func:`critic_dominance`)."""
+    if settings.color_by in decision.weighted:
+        return settings.color_by
+    return critic_dominance(decision)["widest"] or decision.term_keys[0]
+
+
+def critic_dominance(decision: Decision) -> dict[str, Any]:
+    """Which critic dominated an MPPI cycle, two ways over the K samples: the largest mean
+    cost (its share of the mean total) and the largest spread (standard deviation: the
+    differences between samples are what the softmax weighs)."""
+    costs = {key: np.asarray(value, float) for key, value in decision.weighted.items()}
+    means = {key: float(value.mean()) for key, value in costs.items()}
+    spreads = {key: float(value.std()) for key, value in costs.items()}
+    total = float(np.mean(decision.total)) if len(decision.total) else 0.0
+    largest = max(means, key=means.get) if means else ""
+    widest = max(spreads, key=spreads.get) if spreads else ""
+    return {"largest": largest, "mean": means.get(largest, 0.0), "total": total,
+            "widest": widest, "spread": spreads.get(widest, 0.0)}
+
+
+def effective_sample_size(weights: np.ndarray) -> float:
+    """1 / Σ w² of softmax weights (sum 1): K for equal weights, 1 when one sample has all."""
+    weights = np.asarray(weights, float)
+    return float(1.0 / np.sum(weights * weights)) if len(weights) else 0.0
+
+
+def mppi_explain_text(stage: int, decision: Decision, params: Params, state: np.ndarray,
+                      settings: ViewSettings, coloring: Any) -> str:
+    """Markdown: "stage i/9 — title" and what this MPPI cycle did, in its own numbers."""
+    title = MPPI_EXPLAIN_STAGES[stage - 1]
+    count = len(decision.controls)
+    steps = decision.sequences.shape[1] if decision.sequences.ndim == 3 else 0
+    window = decision.window
+    warm = np.asarray(decision.warm_start, float)
+    v_c, w_c = (float(warm[0, 0]), float(warm[0, 1])) if len(warm) else (0.0, 0.0)
+    sigma_v, sigma_w = (float(x) for x in decision.noise_std)
+    total = np.asarray(decision.total, float)
+    cheapest = int(np.argmin(total)) if count else -1
+    weights = np.asarray(decision.softmax, float)
+    low = _number(coloring.low) if coloring else ""
+    high = _number(coloring.high) if coloring else ""
+    head = f"**{stage}/9 — {title}.** "
+    if stage == 1:
+        return head + (f"MPPI commands (v, ω) within the limits: v in [{params.v_min:g}, "
+                       f"{params.v_max:g}] m/s, ω in [{params.yaw_rate_min:g}, "
+                       f"{params.yaw_rate_max:g}] rad/s (the grey box). It has no grid of "
+                       "candidates: it perturbs a whole control sequence.")
+    if stage == 2:
+        return head + (f"The cycle starts from the warm start: last cycle's optimal sequence "
+                       f"shifted by one step, {steps} controls of model_dt = {params.dt:g} s; "
+                       f"its first control is v = {v_c:.2f} m/s, ω = {w_c:+.2f} rad/s (◇). "
+                       f"Every control of every sample gets noise N(0, σ), σ_v = {sigma_v:.3g} "
+                       f"m/s, σ_ω = {sigma_w:.3g} rad/s (ellipses: 1σ, 2σ), is clipped to the "
+                       "limits, and each step is clamped to one model_dt of acceleration: "
+                       f"from the current ({float(state[3]):.2f}, {float(state[4]):+.2f}) "
+                       f"(red cross) the first control can reach v {window.v_lo:.2f} → "
+                       f"{window.v_hi:.2f} m/s, ω {window.yaw_rate_lo:.2f} → "
+                       f"{window.yaw_rate_hi:.2f} rad/s (dashed box).")
+    if stage == 3:
+        controls = np.asarray(decision.controls, float)
+        edge = int((np.isclose(controls[:, 0], window.v_lo)
+                    | np.isclose(controls[:, 0], window.v_hi)
+                    | np.isclose(controls[:, 1], window.yaw_rate_lo)
+                    | np.isclose(controls[:, 1], window.yaw_rate_hi)).sum())
+        return head + (f"K = {count} samples of {steps} controls each ({count * steps} noise "
+                       f"draws per axis). The dots are their first controls: {edge} of "
+                       f"{count} lie on the box's edge (clamped by the limits or the "
+                       "acceleration).")
+    if stage == 4:
+        return head + (f"Each sample's controls are integrated with the unicycle model for "
+                       f"{steps} × {params.dt:g} s = {steps * params.dt:g} s: the fan of "
+                       f"{count} trajectories.")
+    if stage == 5:
+        collided = int(np.asarray(decision.collided, bool).sum())
+        over = (int((np.asarray(decision.raw["mppi_constraint"]) > 0).sum())
+                if "mppi_constraint" in decision.raw else None)
+        limits = (f"the Constraint critic charges {over} of them for leaving the velocity "
+                  "limits; " if over is not None else "")
+        return head + (f"MPPI removes no sample: limits and obstacles are costs. Here "
+                       f"{limits}the collision critic finds {collided} of {count} in "
+                       "collision and charges each its collision_cost (colours: its cost"
+                       f", {low} to {high}).")
+    if stage == 6:
+        term = mppi_explain_term(decision, settings)
+        dominant = critic_dominance(decision)
+        return head + (f"Each critic gives every sample a cost (weight · term)^power; here "
+                       f"`{term}` from {low} to {high}. Largest mean cost: "
+                       f"`{dominant['largest']}` ({_number(dominant['mean'])}; the mean "
+                       f"total is {_number(dominant['total'])}); largest spread between "
+                       f"samples, which is what moves the weights: `{dominant['widest']}` "
+                       f"(standard deviation {_number(dominant['spread'])}).")
+    if stage == 7:
+        control = np.asarray(decision.control_costs, float)
+        return head + (f"total = Σ critic costs + the control cost γ/σ² Σ u·(cv − u) "
+                       f"({_number(control.min())} to {_number(control.max())}). The "
+                       f"cheapest sample is #{cheapest} with {_number(total[cheapest])}; "
+                       f"median {_number(np.median(total))}, dearest "
+                       f"{_number(total.max())}.")
+    if stage == 8:
+        ess = effective_sample_size(weights)
+        order = np.sort(weights)[::-1]
+        carry = int(np.searchsorted(np.cumsum(order), 0.9) + 1) if count else 0
+        return head + (f"weights = softmax(−(c − min c) / λ), λ = {decision.temperature:.3g}: "
+                       f"the cheapest sample #{decision.best} gets {_number(weights.max())}; "
+                       f"the effective sample size 1/Σw² is {ess:.1f} of {count}, and "
+                       f"{min(carry, count)} samples carry 90 % of the weight (colours: the "
+                       "weight, log scale).")
+    v, w = float(decision.command[0]), float(decision.command[1])
+    if decision.status == "recovery":
+        return head + (f"A recovery behaviour of the navigator drives the robot this cycle, "
+                       f"not MPPI's sequence: v = {v:.3f} m/s, ω = {w:+.3f} rad/s.")
+    if decision.status != "ok":
+        return head + (f"Every sample collided, also after the soft resets: no valid control "
+                       f"({decision.status}); the robot brakes with v = {v:.3f} m/s, "
+                       f"ω = {w:+.3f} rad/s.")
+    best = decision.controls[decision.best]
+    return head + (f"The new sequence is the weighted mean of the samples' controls, "
+                   "Savitzky–Golay smoothed and clamped to the limits. The robot executes "
+                   f"its first control, v = {v:.3f} m/s, ω = {w:+.3f} rad/s (black ring), "
+                   f"for {params.dt:g} s; the heaviest sample's own first control was "
+                   f"({float(best[0]):.3f}, {float(best[1]):+.3f}) (white). The sequence "
+                   "shifted by one step is the next cycle's warm start.")

@@ -58,6 +58,9 @@ from .settings import CLICK_TARGETS
 from .state import CAMERA_VIEWS, SERIES
 
 TABS = ("Run", "Lesson", "Inspect", "Window", "Plots", "Params")
+#: The compare-mode folder: ghosts are DWA presets (MPPI's own period and settings are not
+#: shared with a DWA main robot; docs/DECISIONS.md, MPPI in the playground)
+GHOSTS_LABEL = "ghosts (compare mode; DWA presets only)"
 #: the Params tab's export targets: Nav2 per distribution, or move_base
 EXPORT_TARGETS = ("Nav2 humble", "Nav2 jazzy", "Nav2 kilted", "Nav2 rolling", "move_base")
 
@@ -180,9 +183,10 @@ class Gui:
                     self.planner_note = gui.add_markdown("")
                 self.map = gui.add_dropdown("map", self.pg.map_names,
                                             initial_value=self.pg.map_name)
-                with gui.add_folder("ghosts (compare mode)", expand_by_default=False):
+                with gui.add_folder(GHOSTS_LABEL, expand_by_default=False) as self.ghosts_folder:
                     self.compare = {name: gui.add_checkbox(
-                        f"ghost {name}", False, hint="run this planner as a ghost robot")
+                        f"ghost {name}", False, hint="run this planner as a ghost robot "
+                        "(DWA presets only: an MPPI ghost would run at its own 20 Hz)")
                         for name in PLANNER_NAMES}
             with gui.add_folder("Metrics", expand_by_default=False):
                 self.metrics = gui.add_html("")

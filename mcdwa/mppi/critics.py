@@ -225,6 +225,7 @@ class MPPICritic(BaseTerm):
     """
 
     fail = False
+    collides: np.ndarray | None = None  # (K,) bool after term(): the Cost/Obstacles critics
 
     def term(self, rollouts: np.ndarray, cycle: Cycle) -> np.ndarray:
         raise NotImplementedError(f"{type(self).__name__}.term")
@@ -266,7 +267,7 @@ class CostCritic(MPPICritic):
                           o["inflation_radius"], o["cost_scaling_factor"])
         collides = backend.get().sum_before_first(np.ascontiguousarray(point),
                                                   np.ascontiguousarray(stop), out)
-        self.fail = bool(collides.all())
+        self.fail, self.collides = bool(collides.all()), collides
         out[collides] = o["collision_cost"]
         return out / (254.0 * clearance.shape[1])
 
@@ -294,7 +295,7 @@ class ObstaclesCritic(MPPICritic):
         sums = backend.get().sum_before_first
         collides = sums(np.ascontiguousarray(critical_point), stop, raw)
         sums(np.ascontiguousarray(repulsion_point), stop, repulsive)
-        self.fail = bool(collides.all())
+        self.fail, self.collides = bool(collides.all()), collides
         raw[collides] = o["collision_cost"]
         normalised = (repulsive - repulsive.min()) / clearance.shape[1]
         return o["critical_weight"] * raw + o["repulsion_weight"] * normalised

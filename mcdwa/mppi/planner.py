@@ -80,6 +80,10 @@ class MPPIDecision(Decision):
     next_warm_start : ndarray of shape (T, 2), ``sequence`` shifted, for the next cycle
     control_history : ndarray of shape (4, 2), the SG history after this cycle
     objective : "cost": ``weighted`` and ``total`` are costs, lower is better
+    noise_std : ndarray of shape (2,), the sampling noise's σ [vx_std, wz_std]
+    collided : ndarray of shape (K,), bool: a Cost or Obstacles critic found the sample in
+        collision (charged its collision_cost); all False without those critics
+    temperature : float, the softmax temperature λ
     """
 
     sequences: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))
@@ -92,6 +96,9 @@ class MPPIDecision(Decision):
     control_history: np.ndarray = field(default_factory=lambda: np.zeros((4, 2)))
     objective: str = "cost"
     cycle_index: int = 0
+    noise_std: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    temperature: float = 0.0
+    collided: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     def to_dict(self, *, include_candidates: bool = False,
                 include_rollouts: bool = True) -> dict[str, Any]:
@@ -639,6 +646,11 @@ class MPPIController:
             if attempts > settings.retry_attempt_limit:
                 status = "no_valid_control"
                 break
+        collided = np.zeros(len(rollouts), bool)
+        for term in self.terms.values():
+            if getattr(term, "collides", None) is not None and len(term.collides) == len(
+                    collided):
+                collided |= term.collides
         command = sequence[0].copy()
         if status != "ok":  # Nav2 throws NoValidControl; the simulator gets a braking command
             command = np.array([
@@ -664,4 +676,6 @@ class MPPIController:
             else None, margins={}, state=state,
             sequences=clamped, softmax=weights, control_costs=controls_cost, sequence=sequence,
             optimal_trajectory=optimal, warm_start=start, next_warm_start=shift(sequence),
-            control_history=control_history, cycle_index=self.cycle_index)
+            control_history=control_history, cycle_index=self.cycle_index,
+            noise_std=np.array([settings.vx_std, settings.wz_std]),
+            temperature=settings.temperature, collided=collided)
