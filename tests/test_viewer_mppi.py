@@ -103,6 +103,7 @@ def mppi_cycle(batch=60):
 def test_the_window_figure_of_mppi_is_its_sample_cloud():
     from app.viewer.figures import (
         NOISE_RGB,
+        cell_at,
         figure_axes,
         mppi_figure,
         velocity_space_figure,
@@ -125,6 +126,11 @@ def test_the_window_figure_of_mppi_is_its_sample_cloud():
     assert v_lo <= window.v_lo and window.v_hi <= v_hi
     assert velocity_space_figure(decision, params, state, stage=8, coloring=coloring,
                                  zoom=True).shape == figure.shape
+    # a click on a dot names its sample (pin it); a click on empty space names none
+    column, row = axes.pixel(decision.controls[7, 1], decision.controls[7, 0])
+    picked = cell_at(decision, params, axes, float(column), float(row))
+    np.testing.assert_array_equal(decision.controls[picked], decision.controls[7])
+    assert cell_at(decision, params, axes, 1.0, 1.0) is None
     # the heaviest sample is drawn last: its dot has its colour at its first control
     heaviest = int(np.argmax(coloring.score))
     column, row = axes.pixel(decision.controls[heaviest, 1], decision.controls[heaviest, 0])

@@ -115,7 +115,13 @@ def cell_at(decision: Decision, params: Any, axes: FigureAxes, column: float, ro
             v_samples: int | None = None, yaw_rate_samples: int | None = None) -> int | None:
     """The candidate whose cell :func:`velocity_space_figure` paints at pixel (column, row)
     of a figure with these ``axes``, or None (no cell there, or the candidates are not one
-    ``v_samples`` x ``yaw_rate_samples`` grid). Sampling defaults: ``params``' own."""
+    ``v_samples`` x ``yaw_rate_samples`` grid). Sampling defaults: ``params``' own. An MPPI
+    cycle: the sample whose first-control dot is nearest, within 3 pixels."""
+    if is_mppi(decision):  # no cells: the sample whose dot is within 3 pixels, nearest
+        x, y = axes.pixel(decision.controls[:, 1], decision.controls[:, 0])
+        gap = np.hypot(x - column, y - row)
+        nearest = int(np.argmin(gap)) if len(gap) else -1
+        return nearest if nearest >= 0 and gap[nearest] <= 3.0 else None
     n_v = v_samples or params.v_samples
     n_w = yaw_rate_samples or params.yaw_rate_samples
     if len(decision.controls) != n_v * n_w or n_v < 1 or n_w < 1:
