@@ -295,10 +295,13 @@ def test_import_move_base_barn(tmp_path):
     assert terms["obstacle_cost"]["options"] == {"inflation_radius": 0.3,
                                                  "cost_scaling_factor": 10.0,
                                                  "aggregation": "max"}
-    # sim_time 2, 6 x 20 samples, dwa: true; a 10 m local costmap: the local goal 5 m ahead
+    # sim_time 2, 6 x 20 samples, dwa: true; a 10 m local costmap at 0.05 m: the local goal
+    # 5 m ahead = 5 / 0.05 = 100 plan points (base_local_planner re-samples the plan at the
+    # local costmap's resolution); navfn pays the global costmap's inflation out to 0.30 m
     assert result.preset["params"] == {"horizon": 2.0, "v_samples": 6, "yaw_rate_samples": 20,
                                        "normalization": "none", "collision_horizon": "full",
-                                       "rollout_model": "constant", "path_points": 50}
+                                       "rollout_model": "constant", "path_points": 100,
+                                       "path_clearance": 0.3}
     assert any("min_in_place_vel_theta" in line for line in result.unmapped)
     planner = planner_of(result, tmp_path)
     jackal = load_robot("jackal-barn")
@@ -306,6 +309,36 @@ def test_import_move_base_barn(tmp_path):
                 "yaw_accel_max", "robot_radius", "safety_margin"):
         assert getattr(planner.params, key) == pytest.approx(jackal.params[key]), key
     assert planner.robot.footprint == jackal.footprint
+
+
+@needs_barn
+def test_the_imported_barn_configuration_is_the_move_base_dwa_preset(tmp_path):
+    imported = planner_of(import_move_base(BARN_CONFIGS), tmp_path)
+    preset = make_planner("move-base-dwa")
+    for key, value in preset.params.to_dict().items():  # every Params field
+        assert getattr(imported.params, key) == pytest.approx(value), key
+    assert imported.terms == preset.terms  # term keys, weights and every option
+    assert imported.weight_rule == preset.weight_rule
+    assert imported.robot.footprint == preset.robot.footprint
+    assert imported.robot.footprint_padding == preset.robot.footprint_padding
+
+
+def test_move_base_path_points_follow_the_local_costmap_resolution(tmp_path):
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    (folder / "base_local_planner_params.yaml").write_text(
+        "TrajectoryPlannerROS: {max_vel_x: 0.5}\n")
+    (folder / "costmap_common_params.yaml").write_text("robot_radius: 0.2\n")
+    for resolution, window, points in ((0.1, 8.0, 40), (0.025, 6.0, 120), (None, 4.0, 40)):
+        extra = "" if resolution is None else f", resolution: {resolution}"
+        (folder / "local_costmap_params.yaml").write_text(
+            f"local_costmap: {{width: {window}, height: {window}{extra}}}\n")
+        result = import_move_base(folder)
+        assert result.preset["params"]["path_points"] == points  # window / 2 / resolution
+        assert "path_clearance" not in result.preset["params"]  # no inflation layer
+    planner = planner_of(result, tmp_path / "out")  # 40 points: a 4 m window at 0.05 m
+    assert export_move_base(planner)[0]["local_costmap"] == {"width": 4.0, "height": 4.0,
+                                                             "resolution": 0.05}
 
 
 # ------------------------------------------------------------------- bad input

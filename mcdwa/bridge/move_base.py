@@ -21,7 +21,11 @@ from mcdwa.dwa.planners import Planner
 PLANNERS = ("TrajectoryPlannerROS", "DWAPlannerROS")
 INFLATION_TYPE = "costmap_2d::InflationLayer"
 DEFAULT_INFLATION = (0.55, 10.0)  # costmap_2d's inflation_radius m, cost_scaling_factor 1/m
-PATH_SPACING = 0.1  # m, as in mcdwa.bridge.nav2
+#: m, costmap_2d's default ``resolution``. base_local_planner's MapGrid re-samples the
+#: global plan at the local costmap's resolution (``adjustPlanResolution(global_plan,
+#: adjusted, costmap.getResolution())`` in setTargetCells / setLocalGoal), so the local
+#: goal half a window ahead is ``window / 2 / resolution`` plan points: ``path_points``.
+DEFAULT_RESOLUTION = 0.05
 #: move_base keys the navigator reads (recoveries, re-planning); kept in ImportResult.ignored
 NAVIGATOR_KEYS = ("controller_patience", "planner_frequency", "planner_patience",
                   "oscillation_timeout", "oscillation_distance", "recovery_behavior_enabled",
@@ -52,8 +56,9 @@ def _load(paths: list[Path]) -> tuple[dict[str, Any], str]:
         if not isinstance(tree, dict):
             raise BridgeError(f"{name}: a move_base params file is a mapping, got "
                               f"{type(tree).__name__}")
-        if path.name.startswith("costmap_common"):
+        if path.name.startswith("costmap_common"):  # move_base loads it into both costmaps
             merged.setdefault("local_costmap", {}).update(tree)
+            merged.setdefault("global_costmap", {}).update(tree)
         else:
             for key, value in tree.items():
                 if isinstance(value, dict) and isinstance(merged.get(key), dict):
@@ -131,17 +136,11 @@ def import_move_base(sources: str | os.PathLike | list[str | os.PathLike], *,
     if plan.has("oscillation_reset_dist"):
         result.unmapped.append(f"{plan.where('oscillation_reset_dist')}: TrajectoryPlanner's "
                                "own oscillation flags; not modelled")
-    cell = 1.0 if plan.flag("meter_scoring", False) else (
-        costmap.number("resolution", 0.05, lo=1e-3, hi=10.0) if costmap is not None else 0.05)
-    radius, scaling = DEFAULT_INFLATION
+    resolution = (costmap.number("resolution", DEFAULT_RESOLUTION, lo=1e-3, hi=10.0)
+                  if costmap is not None else DEFAULT_RESOLUTION)
+    cell = 1.0 if plan.flag("meter_scoring", False) else resolution
+    radius, scaling = _inflation(costmap) or DEFAULT_INFLATION
     if costmap is not None:
-        layers = costmap.data.get("plugins") or []
-        for layer in layers:
-            if isinstance(layer, dict) and layer.get("type") == INFLATION_TYPE:
-                node = costmap.child(str(layer.get("name")), required=False)
-                if node is not None:
-                    radius = node.number("inflation_radius", radius, lo=0.0, hi=10.0)
-                    scaling = node.number("cost_scaling_factor", scaling, lo=0.0, hi=100.0)
         for key in ("obstacle_range", "raytrace_range"):
             if costmap.has(key):
                 result.ignored.append(f"{costmap.where(key)}: the sensing model's")
@@ -157,7 +156,7 @@ def import_move_base(sources: str | os.PathLike | list[str | os.PathLike], *,
                    "yaw_rate_samples": int(plan.number("vtheta_samples", 20, lo=1, hi=400)),
                    "normalization": "none", "collision_horizon": "full",
                    "rollout_model": "constant" if plan.flag("dwa", True) else "ramp",
-                   "path_points": max(2, round(window / 2 / PATH_SPACING))},
+                   "path_points": max(2, round(window / 2 / resolution))},
         "terms": [
             {"term": "path_distance", "weight": plan.number("pdist_scale", 0.6, lo=lo, hi=hi),
              "options": {"cell_size": cell}},
@@ -170,6 +169,11 @@ def import_move_base(sources: str | os.PathLike | list[str | os.PathLike], *,
         ],
         "weight_rule": None,
     }
+    # navfn plans on the global costmap and pays its inflation cost out to its inflation
+    # radius: the clearance our A* prefers (Planner.plan_path)
+    planned = _inflation(root.child("global_costmap", required=False))
+    if planned is not None:
+        result.preset["params"]["path_clearance"] = planned[0]
     for key in NAVIGATOR_KEYS:
         if root.has(key):
             result.ignored.append(f"{key}: the navigator's (re-planning, recoveries)")
@@ -186,6 +190,22 @@ def import_move_base(sources: str | os.PathLike | list[str | os.PathLike], *,
         elif why:
             result.ignored.append(f"{plan.where(key)}: {why}")
     return result
+
+
+def _inflation(costmap: Tree | None) -> tuple[float, float] | None:
+    """(inflation_radius, cost_scaling_factor) of a costmap's InflationLayer plugin
+    (costmap_2d's defaults for keys it does not set), or None without one."""
+    if costmap is None:
+        return None
+    for layer in costmap.data.get("plugins") or []:
+        if isinstance(layer, dict) and layer.get("type") == INFLATION_TYPE:
+            radius, scaling = DEFAULT_INFLATION
+            node = costmap.child(str(layer.get("name")), required=False)
+            if node is not None:
+                radius = node.number("inflation_radius", radius, lo=0.0, hi=10.0)
+                scaling = node.number("cost_scaling_factor", scaling, lo=0.0, hi=100.0)
+            return radius, scaling
+    return None
 
 
 def export_move_base(planner: Planner) -> tuple[dict[str, Any], list[str]]:
@@ -249,8 +269,13 @@ def export_move_base(planner: Planner) -> tuple[dict[str, Any], list[str]]:
         common["inflater_layer"] = {"inflation_radius": options["inflation_radius"]}
         if options["cost_scaling_factor"] != DEFAULT_INFLATION[1]:  # costmap_2d's default
             common["inflater_layer"]["cost_scaling_factor"] = options["cost_scaling_factor"]
-    window = round(2 * p.path_points * PATH_SPACING, 6)
+        if p.path_clearance != options["inflation_radius"]:
+            lost.append(f"path_clearance {p.path_clearance} m: the global costmap inflates "
+                        f"as costmap_common's inflater_layer, {options['inflation_radius']} m")
+    # the local goal half a window ahead: path_points plan points at the resolution
+    window = round(2 * p.path_points * DEFAULT_RESOLUTION, 6)
     return {"TrajectoryPlannerROS": planner_params,
             "costmap_common_params": common,
-            "local_costmap": {"width": window, "height": window},
+            "local_costmap": {"width": window, "height": window,
+                              "resolution": DEFAULT_RESOLUTION},
             "move_base": {"controller_frequency": round(1.0 / p.dt, 6)}}, lost

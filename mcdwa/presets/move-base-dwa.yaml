@@ -10,7 +10,8 @@
 # - path_points 100: TrajectoryPlannerROS's local goal is the last global-plan point inside
 #   the 10 x 10 m local costmap (transformGlobalPlan keeps the plan within half the window,
 #   5 m; setLocalGoal takes its last point): 5 m of path at the 0.05 m spacing our A* gives on
-#   BARN's 0.025 m grid (the importer's 50 assumes 0.1 m spacing);
+#   BARN's 0.025 m grid, which is the local costmap's resolution base_local_planner re-samples
+#   the plan at (MapGrid::adjustPlanResolution): the importer's window / 2 / resolution;
 # - path_clearance 0.30: navfn plans through cells below INSCRIBED_INFLATED_OBSTACLE (the
 #   inscribed radius is lethal, Planner.plan_path) and pays the inflation cost out to the
 #   global costmap's inflation_radius, 0.30 m;
