@@ -558,3 +558,14 @@ def test_cli_export_move_base_into_the_robots_folder_keeps_its_layers(tmp_path):
         original = yaml.safe_load((BARN_CONFIGS / name).read_text())
         merged = yaml.safe_load((out / name).read_text())
         assert merged == original, name
+
+
+def test_mppi_on_a_polygon_robot_exports_consider_footprint():
+    tree, _ = export_nav2(make_planner("mppi", robot="jackal-barn"), distro="jazzy")
+    cost = follow_path(tree)["CostCritic"]
+    assert cost["consider_footprint"] is True  # its critics check the footprint
+    costmap = tree["local_costmap"]["local_costmap"]["ros__parameters"]
+    assert costmap["footprint_padding"] == 0.1 and "robot_radius" not in costmap
+    assert follow_path(tree)["vx_max"] == 0.5 and follow_path(tree)["wz_max"] == 1.57
+    disc, _ = export_nav2(make_planner("mppi"), distro="jazzy")
+    assert follow_path(disc)["CostCritic"]["consider_footprint"] is False

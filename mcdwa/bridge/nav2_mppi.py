@@ -423,8 +423,8 @@ def export_mppi(planner: Any, *, controller: str = "FollowPath",
         for key in UNDOCUMENTED_OPTIONS.get(use.term, ()):
             if options.get(key) == term.option(key).default:
                 options.pop(key)
-        if critic in ("CostCritic", "ObstaclesCritic"):
-            block["consider_footprint"] = False
+        if critic in ("CostCritic", "ObstaclesCritic"):  # a polygon robot is checked as one
+            block["consider_footprint"] = not planner.footprint.is_disc
         for key, value in options.items():
             block[key] = int(value) if key in INT_OPTIONS else float(value)
         if critic == "PathAlignCritic":
