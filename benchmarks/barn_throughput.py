@@ -27,8 +27,14 @@ import time
 from pathlib import Path
 
 from mcdwa.cli import find_maps
-from mcdwa.experiments.barn import JACKAL_BARN, make_barn_tasks, run_barn_task, select_worlds
-from mcdwa.experiments.bench import run_tasks
+from mcdwa.experiments.barn import (
+    BARN_ROBOT,
+    barn_overrides,
+    make_barn_tasks,
+    run_barn_task,
+    select_worlds,
+)
+from mcdwa.experiments.bench import build_planner, run_tasks
 
 FIXTURES = Path(__file__).resolve().parents[1] / ".." / "shared" / "fixtures" / "barn" / "worlds"
 
@@ -57,7 +63,8 @@ def main() -> None:
         began = time.perf_counter()
         result = run_tasks(tasks, workers=args.workers, runner=run_barn_task)
         wall = time.perf_counter() - began
-        simulated = sum((row["TS"] or 0) * JACKAL_BARN["dt"] for row in result.rows)
+        dt = build_planner(name, barn_overrides(), robot=BARN_ROBOT).params.dt
+        simulated = sum((row["TS"] or 0) * dt for row in result.rows)
         episodes = len(result.rows)
         reasons: dict[str, int] = {}
         for row in result.rows:
