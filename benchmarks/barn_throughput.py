@@ -4,7 +4,8 @@ Runs every planner on BARN worlds (default: the first 6 validation worlds of
 ``../shared/fixtures/barn/worlds``, 1 run each) through the bench's own task
 runner on the local executor, and prints, per planner, the episodes, the
 simulated seconds, the wall time, episodes/s and simulated seconds per wall
-second, plus the whole batch, and the machine's load average before and after.
+second, the CPU seconds per episode (this process and its workers), plus the whole batch,
+and the machine's load average before and after.
 Under the protocol a cycle is 0.05 s (20 Hz) and an episode lasts up to 100 s of
 simulated time (2000 cycles).
 
@@ -39,6 +40,14 @@ from mcdwa.experiments.bench import build_planner, run_tasks
 FIXTURES = Path(__file__).resolve().parents[1] / ".." / "shared" / "fixtures" / "barn" / "worlds"
 
 
+def _cpu_seconds() -> float:
+    """User + system CPU time of this process and its finished workers, s (the pool's
+    workers are joined before the figure is read; under load the wall time is not the
+    machine's speed, the CPU time nearly is)."""
+    times = os.times()
+    return times.user + times.system + times.children_user + times.children_system
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", default=str(FIXTURES))
@@ -60,9 +69,9 @@ def main() -> None:
     for name in planners:
         tasks = make_barn_tasks(worlds, [name], 1, sensing=args.sensing,
                                 navigator=args.navigator)
-        began = time.perf_counter()
+        began, cpu_began = time.perf_counter(), _cpu_seconds()
         result = run_tasks(tasks, workers=args.workers, runner=run_barn_task)
-        wall = time.perf_counter() - began
+        wall, cpu = time.perf_counter() - began, _cpu_seconds() - cpu_began
         dt = build_planner(name, barn_overrides(), robot=BARN_ROBOT).params.dt
         simulated = sum((row["TS"] or 0) * dt for row in result.rows)
         episodes = len(result.rows)
@@ -74,7 +83,8 @@ def main() -> None:
                                                  total_sim + simulated, total_wall + wall)
         print(f"{name:10s} {episodes:3d} episodes  {simulated:7.1f} s simulated  "
               f"{wall:6.1f} s wall  {episodes / wall:5.2f} episodes/s  "
-              f"{simulated / wall:6.1f} sim-s/s  ({outcome})")
+              f"{simulated / wall:6.1f} sim-s/s  {cpu / max(episodes, 1):6.1f} CPU s/episode  "
+              f"({outcome})")
     print(f"{'all':10s} {total_episodes:3d} episodes  {total_sim:7.1f} s simulated  "
           f"{total_wall:6.1f} s wall  {total_episodes / total_wall:5.2f} episodes/s  "
           f"{total_sim / total_wall:6.1f} sim-s/s  (load average {os.getloadavg()[0]:.1f} at "

@@ -32,7 +32,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from mcdwa import backend
 from mcdwa.backend import ClearanceTable
@@ -329,8 +328,9 @@ def sparse_clearance_table(grid: GridMap, *, tile: int = SPARSE_TILE) -> Clearan
     any point of B is within ``U = min_S upper(B, S)``, so every S with ``lower(B, S) <= U``
     is kept. The map edge (the frame ring) enters through the frame squares straight across
     from the block's rows and columns (a point's nearest frame square is the one across the
-    nearest edge, in its own row or column), kept per side by the same test. The nearest
-    blocked cell (a KD-tree on their centres) bounds U and so the radius searched.
+    nearest edge, in its own row or column), kept per side by the same test. The lists are
+    the backend's :func:`~mcdwa.backend.numpy_impl.sparse_candidates` (numpy: a KD-tree on
+    the squares' centres; numba: ring after ring of neighbouring blocks; the same lists).
 
     Parameters
     ----------
@@ -341,86 +341,9 @@ def sparse_clearance_table(grid: GridMap, *, tile: int = SPARSE_TILE) -> Clearan
     -------
     ClearanceTable
     """
-    rows, cols = grid.shape
-    h = grid.resolution
-    x_min, y_min, x_max, y_max = grid.bounds
-    framed_rows, framed_cols = rows + 2, cols + 2
-    fx, fy = x_min - h, y_min - h  # framed (0, 0)
-    tile_rows, tile_cols = -(-framed_rows // tile), -(-framed_cols // tile)
-    ti, tj = (a.ravel() for a in np.mgrid[0:tile_rows, 0:tile_cols])
-    row0, col0 = ti * tile, tj * tile
-    row1, col1 = np.minimum(row0 + tile, framed_rows), np.minimum(col0 + tile, framed_cols)
-    # the block's rectangle, clipped to the map (lookups clip their points to it)
-    bx0 = np.clip(fx + col0 * h, x_min, x_max)
-    bx1 = np.clip(fx + col1 * h, x_min, x_max)
-    by0 = np.clip(fy + row0 * h, y_min, y_max)
-    by1 = np.clip(fy + row1 * h, y_min, y_max)
-    # the four edges: lower / upper distance of the block to each
-    wall_lower = np.stack([bx0 - x_min, x_max - bx1, by0 - y_min, y_max - by1], axis=1)
-    wall_upper = np.stack([bx1 - x_min, x_max - bx0, by1 - y_min, y_max - by0], axis=1)
-    bound = wall_upper.min(axis=1)  # (P,)
-    block_rows, block_cols = np.nonzero(grid.blocked)
-    sx0, sy0 = x_min + block_cols * h, y_min + block_rows * h  # squares' lower-left corners
-    half_diagonal = 0.5 * np.hypot(bx1 - bx0, by1 - by0)
-    cx, cy = 0.5 * (bx0 + bx1), 0.5 * (by0 + by1)
-    owner = np.zeros(0, dtype=np.intp)
-    square = np.zeros(0, dtype=np.intp)
-    if len(sx0):
-        tree = cKDTree(np.column_stack([sx0 + 0.5 * h, sy0 + 0.5 * h]))
-        centre_gap, _ = tree.query(np.column_stack([cx, cy]))
-        bound = np.minimum(bound, centre_gap + half_diagonal + h / math.sqrt(2))
-        found = tree.query_ball_point(np.column_stack([cx, cy]),
-                                      bound + half_diagonal + h / math.sqrt(2) + 1e-9)
-        counts = np.fromiter((len(f) for f in found), dtype=np.intp, count=len(found))
-        owner = np.repeat(np.arange(len(found)), counts)
-        square = (np.concatenate([np.asarray(f, dtype=np.intp) for f in found])
-                  if counts.sum() else np.zeros(0, dtype=np.intp))
-    if len(square):
-        gap_x = np.maximum(np.maximum(sx0[square] - bx1[owner], bx0[owner] - sx0[square] - h), 0)
-        gap_y = np.maximum(np.maximum(sy0[square] - by1[owner], by0[owner] - sy0[square] - h), 0)
-        lower = np.hypot(gap_x, gap_y)
-        far_x = np.maximum(np.abs(sx0[square] + 0.5 * h - bx0[owner]),
-                           np.abs(sx0[square] + 0.5 * h - bx1[owner])) - 0.5 * h
-        far_y = np.maximum(np.abs(sy0[square] + 0.5 * h - by0[owner]),
-                           np.abs(sy0[square] + 0.5 * h - by1[owner])) - 0.5 * h
-        upper = np.hypot(np.maximum(far_x, 0), np.maximum(far_y, 0))
-        best = np.full(len(bound), np.inf)
-        np.minimum.at(best, owner, upper)
-        bound = np.minimum(bound, best)
-        keep = lower <= bound[owner] + 1e-9
-        owner, square = owner[keep], square[keep]
-    corner_x, corner_y = [sx0[square]], [sy0[square]]
-    owners = [owner]
-    for side in range(4):  # frame squares across from the block, for the sides that pass
-        take = np.flatnonzero(wall_lower[:, side] <= bound + 1e-9)
-        if side < 2:  # left / right edge: one frame square per framed row of the block
-            span = row1[take] - row0[take]
-            block = np.repeat(take, span)
-            framed_row = np.arange(span.sum()) - np.repeat(np.cumsum(span) - span, span)
-            framed_row += np.repeat(row0[take], span)
-            corner_x.append(np.full(len(block), x_min - h if side == 0 else x_max))
-            corner_y.append(fy + framed_row * h)
-        else:  # bottom / top edge: one per framed column
-            span = col1[take] - col0[take]
-            block = np.repeat(take, span)
-            framed_col = np.arange(span.sum()) - np.repeat(np.cumsum(span) - span, span)
-            framed_col += np.repeat(col0[take], span)
-            corner_x.append(fx + framed_col * h)
-            corner_y.append(np.full(len(block), y_min - h if side == 2 else y_max))
-        owners.append(block)
-    owner = np.concatenate(owners)
-    order = np.argsort(owner, kind="stable")
-    owner = owner[order]
-    all_x, all_y = np.concatenate(corner_x)[order], np.concatenate(corner_y)[order]
-    count = np.bincount(owner, minlength=len(bound))
-    start = np.cumsum(count) - count
-    # each framed cell -> its block's list: the first square, then the rest
-    cell_rows, cell_cols = np.indices((framed_rows, framed_cols))
-    block_of = ((cell_rows // tile) * tile_cols + cell_cols // tile).ravel()
-    first = start[block_of]
-    return ClearanceTable(grid.bounds, h, framed_cols, all_x[first], all_y[first],
-                          (count[block_of] - 1).astype(np.int32),
-                          (first + 1).astype(np.intp), all_x, all_y)
+    arrays = backend.get().sparse_candidates(grid.blocked, grid.bounds, grid.resolution,
+                                             int(tile))
+    return ClearanceTable(grid.bounds, grid.resolution, grid.shape[1] + 2, *arrays)
 
 
 def make_costmap(truth: GridMap, sensing: Any, *, planner: str | None = None

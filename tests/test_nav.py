@@ -278,6 +278,25 @@ def test_replanner_has_the_cost_of_plan_path():
             mcdwa.geometry.path_length(slow), rel=0.05)
 
 
+def test_replanner_reuses_the_last_path_only_when_nothing_it_reads_changed():
+    grid = corridor_map()
+    planner = mcdwa.make_planner("mc-dwa")
+    goal = np.array([9.0, 3.0])
+    replanner = Replanner()
+    first = replanner.plan(planner, grid, np.array([1.0, 3.0]), goal)
+    again = replanner.plan(planner, grid, np.array([1.0, 3.0]), goal)
+    assert replanner.reused == 1 and np.array_equal(again, first)
+    again[0] = (-5.0, -5.0)  # a copy: the caller's edits do not reach the cache
+    fresh = Replanner().plan(planner, grid, np.array([1.0, 3.0]), goal)
+    assert np.array_equal(replanner.plan(planner, grid, np.array([1.0, 3.0]), goal), fresh)
+    assert replanner.reused == 2
+    moved = replanner.plan(planner, grid, np.array([1.0 + 1e-9, 3.0]), goal)  # another start
+    assert replanner.reused == 2 and moved[0, 0] == 1.0 + 1e-9
+    other = grid.with_metadata()  # an equal grid, but another object (a new costmap version)
+    assert np.array_equal(replanner.plan(planner, other, np.array([1.0, 3.0]), goal), fresh)
+    assert replanner.reused == 2
+
+
 def test_bench_rows_carry_the_navigator_columns(tmp_path):
     from mcdwa.experiments.bench import make_tasks, run_tasks
     from mcdwa.experiments.output import read_rows_csv, write_rows_csv

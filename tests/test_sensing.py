@@ -197,6 +197,26 @@ def test_sparse_table_gives_the_exact_clearance(each_backend):
                                    rtol=0, atol=1e-12)
 
 
+@pytest.mark.skipif("numba" not in backend.available(), reason="numba is not installed")
+def test_sparse_candidates_are_the_same_bytes_on_both_backends():
+    # numpy finds each block's squares with a KD-tree, numba ring after ring of blocks
+    rng = np.random.default_rng(3)
+    for case in range(120):
+        rows, cols = rng.integers(2, 60, 2)
+        blocked = rng.random((rows, cols)) < rng.choice([0.0, 0.005, 0.03, 0.2, 0.6])
+        origin = tuple(rng.uniform(-3, 3, 2)) if case % 2 else (0.0, 0.0)
+        grid = GridMap.from_array(blocked, float(rng.choice([0.025, 0.1, 0.15, 1.0])),
+                                  origin=origin)
+        tile = int(rng.integers(1, 10))
+        results = []
+        for name in ("numba", "numpy"):
+            with backend.use(name) as module:
+                results.append(module.sparse_candidates(grid.blocked, grid.bounds,
+                                                        grid.resolution, tile))
+        for fast, slow in zip(*results, strict=True):
+            assert fast.dtype == slow.dtype and np.array_equal(fast, slow)
+
+
 # ------------------------------------------------------------------- the simulation
 def wall_map() -> GridMap:
     """8 x 5 m at 0.1 m; a wall across x = 4.0 .. 4.2 with a gap at the top (y > 3.0)."""

@@ -28,7 +28,7 @@ PRIMITIVES = ("cumulative_sum", "static_clearance", "clearance", "segment_bound"
               "project_onto_polyline", "curvature_ratio", "braking_slack_arc",
               "ramp_sequence", "unicycle", "footprint_margin", "footprint_disc_gap",
               "raycast", "clamp_accelerations", "sum_before_first", "path_align",
-              "savitzky_golay")
+              "savitzky_golay", "sparse_candidates")
 
 
 def _load(name: str) -> ModuleType | None:

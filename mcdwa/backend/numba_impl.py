@@ -619,3 +619,182 @@ def savitzky_golay(sequence: np.ndarray, history: np.ndarray,
         raise ValueError(f"savitzky_golay needs 4 history values and 9 taps, got "
                          f"{history.shape}, {coefficients.shape}")
     _savitzky_golay(sequence, history, coefficients)
+
+
+@_compile
+def _sparse_candidates(blocked, x_min, y_min, x_max, y_max, h, tile):  # see the wrapper
+    rows, cols = blocked.shape
+    framed_rows, framed_cols = rows + 2, cols + 2
+    fx, fy = x_min - h, y_min - h
+    tile_rows, tile_cols = -(-framed_rows // tile), -(-framed_cols // tile)
+    blocks = tile_rows * tile_cols
+    # the blocked squares bucketed by block, row-major within a bucket
+    bucket_count = np.zeros(blocks + 1, dtype=np.intp)
+    for r in range(rows):
+        for c in range(cols):
+            if blocked[r, c]:
+                bucket_count[((r + 1) // tile) * tile_cols + (c + 1) // tile + 1] += 1
+    bucket_start = np.cumsum(bucket_count)  # (blocks + 1,), bucket b is [b, b + 1)
+    fill = bucket_start[:-1].copy()
+    square_flat = np.empty(bucket_start[-1], dtype=np.intp)
+    for r in range(rows):
+        for c in range(cols):
+            if blocked[r, c]:
+                b = ((r + 1) // tile) * tile_cols + (c + 1) // tile
+                square_flat[fill[b]] = r * cols + c
+                fill[b] += 1
+    # each block's Chebyshev distance (in blocks) to the nearest block with a square: the
+    # rings nearer than that are empty and skipped (breadth-first over the 8 neighbours)
+    nearest_ring = np.full(blocks, -1, dtype=np.intp)
+    queue = np.empty(blocks, dtype=np.intp)
+    head, tail = 0, 0
+    for b in range(blocks):
+        if bucket_start[b + 1] > bucket_start[b]:
+            nearest_ring[b] = 0
+            queue[tail] = b
+            tail += 1
+    while head < tail:
+        b = queue[head]
+        head += 1
+        bi, bj = b // tile_cols, b % tile_cols
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                i, j = bi + di, bj + dj
+                if 0 <= i < tile_rows and 0 <= j < tile_cols and nearest_ring[
+                        i * tile_cols + j] < 0:
+                    nearest_ring[i * tile_cols + j] = nearest_ring[b] + 1
+                    queue[tail] = i * tile_cols + j
+                    tail += 1
+    count = np.zeros(blocks, dtype=np.intp)
+    capacity = 16 * blocks + 16
+    out_x, out_y = np.empty(capacity), np.empty(capacity)
+    used = 0
+    chosen = np.empty(square_flat.shape[0] + 1, dtype=np.intp)
+    reach_rings = max(tile_rows, tile_cols)
+    for ti in range(tile_rows):
+        for tj in range(tile_cols):
+            b = ti * tile_cols + tj
+            row0, col0 = ti * tile, tj * tile
+            row1, col1 = min(row0 + tile, framed_rows), min(col0 + tile, framed_cols)
+            bx0 = min(max(fx + col0 * h, x_min), x_max)
+            bx1 = min(max(fx + col1 * h, x_min), x_max)
+            by0 = min(max(fy + row0 * h, y_min), y_max)
+            by1 = min(max(fy + row1 * h, y_min), y_max)
+            lower_0, lower_1, lower_2, lower_3 = bx0 - x_min, x_max - bx1, by0 - y_min, y_max - by1
+            bound = min(min(min(bx1 - x_min, x_max - bx0), by1 - y_min), y_max - by0)
+            # pass 1: the smallest upper distance, ring after ring of blocks (ring k's
+            # squares are at least (k - 1) * tile * h from this block)
+            rings = 0
+            empty = nearest_ring[b] if nearest_ring[b] >= 0 else reach_rings + 1
+            for k in range(empty, reach_rings + 1):
+                if k >= 1 and (k - 1) * tile * h > bound + 1e-6:
+                    break
+                rings = k + 1
+                for di in range(-k, k + 1):
+                    i = ti + di
+                    if i < 0 or i >= tile_rows:
+                        continue
+                    step = 1 if (di == -k or di == k) else 2 * k
+                    for dj in range(-k, k + 1, max(step, 1)):
+                        j = tj + dj
+                        if j < 0 or j >= tile_cols:
+                            continue
+                        other = i * tile_cols + j
+                        for q in range(bucket_start[other], bucket_start[other + 1]):
+                            flat = square_flat[q]
+                            sx0 = x_min + (flat % cols) * h
+                            sy0 = y_min + (flat // cols) * h
+                            far_x = max(max(abs(sx0 + 0.5 * h - bx0),
+                                            abs(sx0 + 0.5 * h - bx1)) - 0.5 * h, 0.0)
+                            far_y = max(max(abs(sy0 + 0.5 * h - by0),
+                                            abs(sy0 + 0.5 * h - by1)) - 0.5 * h, 0.0)
+                            bound = min(bound, math.sqrt(far_x * far_x + far_y * far_y))
+            # pass 2: the squares whose lower distance is within the bound
+            taken = 0
+            for k in range(empty, rings):
+                for di in range(-k, k + 1):
+                    i = ti + di
+                    if i < 0 or i >= tile_rows:
+                        continue
+                    step = 1 if (di == -k or di == k) else 2 * k
+                    for dj in range(-k, k + 1, max(step, 1)):
+                        j = tj + dj
+                        if j < 0 or j >= tile_cols:
+                            continue
+                        other = i * tile_cols + j
+                        for q in range(bucket_start[other], bucket_start[other + 1]):
+                            flat = square_flat[q]
+                            sx0 = x_min + (flat % cols) * h
+                            sy0 = y_min + (flat // cols) * h
+                            gap_x = max(max(sx0 - bx1, bx0 - sx0 - h), 0.0)
+                            gap_y = max(max(sy0 - by1, by0 - sy0 - h), 0.0)
+                            if math.sqrt(gap_x * gap_x + gap_y * gap_y) <= bound + 1e-9:
+                                chosen[taken] = flat
+                                taken += 1
+            for a in range(1, taken):  # row-major order (insertion sort; a few squares)
+                value = chosen[a]
+                z = a - 1
+                while z >= 0 and chosen[z] > value:
+                    chosen[z + 1] = chosen[z]
+                    z -= 1
+                chosen[z + 1] = value
+            sides = 0
+            if lower_0 <= bound + 1e-9:
+                sides += row1 - row0
+            if lower_1 <= bound + 1e-9:
+                sides += row1 - row0
+            if lower_2 <= bound + 1e-9:
+                sides += col1 - col0
+            if lower_3 <= bound + 1e-9:
+                sides += col1 - col0
+            need = used + taken + sides
+            if need > capacity:
+                capacity = 2 * need
+                grown_x, grown_y = np.empty(capacity), np.empty(capacity)
+                grown_x[:used], grown_y[:used] = out_x[:used], out_y[:used]
+                out_x, out_y = grown_x, grown_y
+            for a in range(taken):
+                out_x[used] = x_min + (chosen[a] % cols) * h
+                out_y[used] = y_min + (chosen[a] // cols) * h
+                used += 1
+            if lower_0 <= bound + 1e-9:
+                for r in range(row0, row1):
+                    out_x[used], out_y[used] = x_min - h, fy + r * h
+                    used += 1
+            if lower_1 <= bound + 1e-9:
+                for r in range(row0, row1):
+                    out_x[used], out_y[used] = x_max, fy + r * h
+                    used += 1
+            if lower_2 <= bound + 1e-9:
+                for c in range(col0, col1):
+                    out_x[used], out_y[used] = fx + c * h, y_min - h
+                    used += 1
+            if lower_3 <= bound + 1e-9:
+                for c in range(col0, col1):
+                    out_x[used], out_y[used] = fx + c * h, y_max
+                    used += 1
+            count[b] = taken + sides
+    all_x, all_y = out_x[:used].copy(), out_y[:used].copy()
+    # each framed cell -> its block's list: the first square, then the rest
+    start = np.cumsum(count) - count
+    cells = framed_rows * framed_cols
+    corner_x, corner_y = np.empty(cells), np.empty(cells)
+    extra_count, extra_start = np.empty(cells, dtype=np.int32), np.empty(cells, dtype=np.intp)
+    for r in range(framed_rows):
+        for c in range(framed_cols):
+            b = (r // tile) * tile_cols + c // tile
+            cell = r * framed_cols + c
+            first = start[b]
+            corner_x[cell], corner_y[cell] = all_x[first], all_y[first]
+            extra_count[cell] = count[b] - 1
+            extra_start[cell] = first + 1
+    return corner_x, corner_y, extra_count, extra_start, all_x, all_y
+
+
+def sparse_candidates(blocked: np.ndarray, bounds: tuple[float, float, float, float],
+                      resolution: float, tile: int) -> tuple[np.ndarray, ...]:
+    """See :func:`mcdwa.backend.numpy_impl.sparse_candidates` (here the squares of each
+    block are found ring after ring of neighbouring blocks instead of with a KD-tree)."""
+    x_min, y_min, x_max, y_max = (float(v) for v in bounds)
+    return _sparse_candidates(np.ascontiguousarray(blocked, dtype=np.bool_), x_min, y_min,
+                              x_max, y_max, float(resolution), int(tile))

@@ -146,12 +146,41 @@ class Replanner:
     def __init__(self) -> None:
         self.tree: GoalTree | None = None
         self.searches = 0  # searches run (new GoalTrees)
+        self.reused = 0  # re-plans answered by the last path (nothing they read changed)
+        self._last: tuple | None = None  # (planner, grid, start, goal, clearances, path)
 
     def plan(self, planner, grid: GridMap, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The path from ``start`` to ``goal`` on ``grid`` (ndarray of shape (M, 2), a new
+        array).
+
+        The same start and goal on the same grid object, for the same planner and
+        clearances, give the last path again without smoothing it anew (a robot standing
+        still on an unchanged costmap re-plans at move_base's 20 Hz): the search, the
+        shortcutting and the resampling are deterministic functions of those inputs.
+
+        Raises
+        ------
+        NoPathError
+            As ``planner.plan_path``.
+        """
         p = planner.params
         clearance = (planner.path_clearance_radius() if hasattr(planner, "path_clearance_radius")
                      else p.robot_radius + p.safety_margin)
         preferred = p.path_clearance
+        start = np.array(start, dtype=float)[:2]
+        goal = np.array(goal, dtype=float)[:2]
+        key = (planner, grid, start.tobytes(), goal.tobytes(), clearance, preferred)
+        last = self._last
+        if last is not None and last[0] is planner and last[1] is grid and last[2:6] == key[2:]:
+            self.reused += 1
+            return last[6].copy()
+        path = np.array(self._plan(planner, grid, start, goal, clearance, preferred),
+                        dtype=float)
+        self._last = (*key, path)
+        return path.copy()
+
+    def _plan(self, planner, grid: GridMap, start: np.ndarray, goal: np.ndarray,
+              clearance: float, preferred: float | None) -> np.ndarray:
         tree = self.tree
         if tree is not None and tree.grid is not grid and tree.matches_but_grid(
                 grid, goal, clearance, preferred) and tree.passable_on(grid, start):
