@@ -218,6 +218,9 @@ def main() -> None:
                         help="how many of them play (default all)")
     parser.add_argument("--seconds", type=float, default=20.0, help="measured play time")
     parser.add_argument("--url", default=None, help="ws://host:port of a running serve")
+    parser.add_argument("--profile", default=None, metavar="FILE",
+                        help="py-spy the server over the measured seconds into FILE (raw "
+                             "folded stacks, one thread each; $PY_SPY names the binary)")
     args = parser.parse_args()
     playing = args.clients if args.playing is None else args.playing
     process = None
@@ -226,7 +229,10 @@ def main() -> None:
         process = subprocess.Popen(
             [sys.executable, "-m", "app.cli", "serve", "--viewer-port", str(viewer_port),
              "--api-port", str(api_port), "--max-sandboxes", str(max(40, args.clients))],
-            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            # SIGINT stops it (Ctrl-C), even when this script runs as a background job
+            # (whose shell ignores SIGINT, and a child inherits that)
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         url = f"ws://127.0.0.1:{viewer_port}"
         deadline = time.monotonic() + 60
         while True:
@@ -244,22 +250,35 @@ def main() -> None:
     try:
         for _ in range(args.clients):
             clients.append(ViserClient(url).start())
+        # setup, not measured: the sandboxes open one after another (under load, a few
+        # seconds each), so the wait grows with the class
+        setup = 60.0 + 5.0 * args.clients
         for client in clients:
-            client.click("open my own sandbox", timeout=60)
+            client.click("open my own sandbox", timeout=setup)
         for client in clients:
-            client.wait_for(lambda c=client: c.find("close my sandbox"), 60)
+            client.wait_for(lambda c=client: c.find("close my sandbox"), setup)
         for client in clients[:playing]:
-            client.click("Play", timeout=60)
+            client.click("Play", timeout=setup)
         time.sleep(3.0)  # every sandbox under way
         steps0 = [sandbox_step(c) or 0 for c in clients]
         bytes0 = [c.bytes for c in clients]
         cpu0 = process_stats(process.pid)[1] if process else 0.0
+        own0 = time.process_time()
         began = time.monotonic()
+        spy = None
+        if args.profile and process is not None:
+            spy = subprocess.Popen(
+                [os.environ.get("PY_SPY", "py-spy"), "record", "-p", str(process.pid), "-f",
+                 "raw", "-r", "100", "--threads", "-d", str(max(1, int(args.seconds) - 1)),
+                 "-o", args.profile], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(args.seconds)
         elapsed = time.monotonic() - began
+        own = time.process_time() - own0
         steps = [(sandbox_step(c) or 0) - s for c, s in zip(clients, steps0, strict=True)]
         received = [c.bytes - b for c, b in zip(clients, bytes0, strict=True)]
         rss, cpu1 = process_stats(process.pid) if process else (float("nan"), 0.0)
+        if spy is not None:
+            spy.wait(timeout=60)
     finally:
         for client in clients:
             client.close()
@@ -279,6 +298,13 @@ def main() -> None:
     if process is not None:
         print(f"server RSS {rss0:.0f} MB at start, {rss:.0f} MB with {args.clients} "
               f"sandboxes; server CPU {100 * (cpu1 - cpu0) / elapsed:.0f} % of one core")
+        cycles = sum(steps[:playing])
+        if cycles:  # robust to the machine's load: CPU time, not wall time, per cycle
+            print(f"server CPU per sandbox cycle {1000 * (cpu1 - cpu0) / cycles:.1f} ms "
+                  f"({cycles} cycles)")
+    print(f"these clients' CPU {100 * own / elapsed:.0f} % of one core (one process, "
+          f"{len(clients)} websocket clients)")
+    print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":
