@@ -214,10 +214,9 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                 image[ys + dy, xs + dx] = (20, 20, 20)
     picture = Image.fromarray(image)
     draw = ImageDraw.Draw(picture)
-    font, omega = _font()
     if not zoom:
         draw.rectangle([ix0, iy0, ix1, iy1], outline=(30, 30, 30), width=1)
-        draw.text((ix0 + 3, iy0 + 2), "Vs", fill=(30, 30, 30), font=font)  # top: no cells
+        _stamp(picture, (ix0 + 3, iy0 + 2), "Vs", (30, 30, 30))  # top: no cells
     v0, w0 = float(state[3]), float(state[4])
     if stage >= 2:
         one = (max(v0 - params.accel_max * params.dt, v_lo),
@@ -234,7 +233,7 @@ def velocity_space_figure(decision: Decision, params: Any, state: np.ndarray, *,
                    float(px(min(window.yaw_rate_hi + half_w, w_hi))) + 2,
                    float(py(max(window.v_lo - half_v, v_lo))) + 2]
             draw.rectangle(box, outline=VD_RGB, width=2)
-        _legend(draw, font, ramp=params.rollout_model == "ramp",
+        _legend(picture, ramp=params.rollout_model == "ramp",
                 va=stage >= 5 and grid_ok and bool((decision.rejected_by == "braking").any()))
     if grid_ok and stage >= 4:
         for index, color in ((decision.best if stage >= 9 else -1, (0, 0, 0)),
@@ -305,6 +304,7 @@ def _axes(w_lo: float, w_hi: float, v_lo: float, v_hi: float, width: int,
 _FONT_FILE = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
 
 
+@functools.lru_cache(maxsize=1)
 def _font() -> tuple[Any, str]:
     """DejaVu Sans (has ω and Δ) when installed, else Pillow's own font; and how ω is written."""
     try:
@@ -350,14 +350,36 @@ def _outline_cell(draw: ImageDraw.ImageDraw, decision: Decision, params: Any, in
     draw.rectangle(box, outline=color, width=2)
 
 
-def _legend(draw: ImageDraw.ImageDraw, font: Any, *, ramp: bool, va: bool) -> None:
+def _legend(picture: Image.Image, *, ramp: bool, va: bool) -> None:
     """The key of the window outlines, in the figure's top margin (never over a cell)."""
     x, y = MARGINS[0], 2
     items = [("- - Vd (one Δt)", VD_RGB)] + ([("▭ Vd over T", VD_RGB)] if ramp else [])
     items += [("▭ Va (braking-safe)", VA_RGB)] if va else []
     for text, color in items:
-        draw.text((x, y), text, fill=color, font=font)
-        x += int(draw.textlength(text, font=font)) + 12
+        x += _stamp(picture, (x, y), text, color) + 12
+
+
+@functools.lru_cache(maxsize=64)
+def _text_mask(text: str) -> tuple[Image.Image, int]:
+    """(coverage mask, advance in whole pixels) of ``text`` in the figure's font, as
+    ``ImageDraw.text`` draws it at (0, 0): glyph rendering is most of a figure's cost."""
+    font, _ = _font()
+    _, _, right, bottom = font.getbbox(text)
+    mask = Image.new("L", (int(right) + 2, int(bottom) + 2), 0)
+    draw = ImageDraw.Draw(mask)
+    draw.text((0, 0), text, fill=255, font=font)
+    return mask, int(draw.textlength(text, font=font))
+
+
+def _stamp(picture: Image.Image, xy: tuple[int, int], text: str,
+           color: tuple[int, int, int]) -> int:
+    """Draw ``text`` at integer pixel ``xy`` in ``color`` from its cached mask (the same
+    pixels as ``ImageDraw.text``: it pastes the colour through the same mask); returns
+    the text's advance, pixels."""
+    mask, advance = _text_mask(text)
+    x, y = int(xy[0]), int(xy[1])
+    picture.paste(color, (x, y, x + mask.width, y + mask.height), mask)
+    return advance
 
 
 def _label(draw: ImageDraw.ImageDraw, xy: tuple[float, float], text: str,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -60,6 +61,11 @@ from .state import CAMERA_VIEWS, SERIES
 TABS = ("Run", "Lesson", "Inspect", "Window", "Plots", "Params")
 #: the Params tab's export targets: Nav2 per distribution, or move_base
 EXPORT_TARGETS = ("Nav2 humble", "Nav2 jazzy", "Nav2 kilted", "Nav2 rolling", "move_base")
+
+
+#: s between two updates of the time plots while the simulation plays (each redraws the
+#: whole episode); paused, stepped or frozen, every change is drawn at once
+PLOT_SECONDS_PLAYING = 1.0
 
 
 def export_file(planner: Any, target: str) -> tuple[str, str | None]:
@@ -132,6 +138,7 @@ class Gui:
         self.weight_folders: list[Any] = []
         self.plots: dict[str, Any] = {}
         self._plotted: tuple = ()
+        self._plotted_at = -math.inf  # time.monotonic() of the last plot update
         self._followed_pg: tuple | None = None
         self.message = gui.add_markdown("", order=0)
         self.tab_group = gui.add_tab_group(order=1)
@@ -846,7 +853,10 @@ class Gui:
                      tuple(len(frame.series[key]) for key in robots))
         if signature == self._plotted or not robots:
             return
-        self._plotted = signature
+        now = time.monotonic()
+        if self.viewer.playing and now - self._plotted_at < PLOT_SECONDS_PLAYING:
+            return  # the whole episode again, O(cycles): once a second while it plays
+        self._plotted, self._plotted_at = signature, now
         main_rows = frame.series.get("", [])
         steps = sorted({int(row["step"]) for key in robots for row in frame.series[key]})
         x = np.array(steps, float) * frame.params.dt

@@ -151,8 +151,50 @@ class SceneLayers:
         self.obstacle_handles: list[Any] = []
         self.robot_handles: dict[str, Any] = {}
         self.candidate_handles: dict[str, Any] = {}  # node name -> the handle last drawn
+        #: line-segment layers kept across frames: node name -> (handle, its line style)
+        self.line_handles: dict[str, tuple[Any, tuple]] = {}
         self._samples_shown: bool | None = None
         self.scene.set_up_direction("+z")
+
+    def lines(self, name: str, points: np.ndarray, colors: Any, *, thickness: float,
+              thickness_units: str = "world") -> Any:
+        """A line-segment layer (points (S, 2, 3), colors (S, 2, 3) or one RGB), shown.
+
+        The node is created once; later frames assign its ``points`` and ``colors`` (and
+        ``visible``), so viser sends only what changed (an unchanged array is compared
+        and not sent) and the browser rebuilds only that line's geometry. Re-adding a
+        node per frame cost its creation (viser evaluates a new handle's type hints,
+        ~0.3 ms) and a node teardown in every browser."""
+        style = (float(thickness), thickness_units)
+        known = self.line_handles.get(name)
+        if known is None or known[1] != style or known[0]._impl.removed:
+            handle = self.scene.add_line_segments(name, points, colors=colors,
+                                                  thickness=thickness,
+                                                  thickness_units=thickness_units)
+            self.line_handles[name] = (handle, style)
+            return handle
+        handle = known[0]  # both in one message window (a frame is one atomic block)
+        handle.points = np.asarray(points, dtype=np.float32)
+        handle.colors = np.asarray(colors, dtype=np.uint8)
+        handle.visible = True
+        return handle
+
+    def hide_lines(self, name: str) -> Any:
+        """A line-segment layer hidden (its last points kept, not sent again); created
+        empty and hidden if it was never drawn."""
+        known = self.line_handles.get(name)
+        if known is None or known[0]._impl.removed:
+            handle = self.scene.add_line_segments(name, np.zeros((1, 2, 3)), colors=(0, 0, 0),
+                                                  visible=False)
+            self.line_handles[name] = (handle, (None, None))
+            return handle
+        known[0].visible = False
+        return known[0]
+
+    def remove(self, name: str) -> None:
+        """Remove a node (and the layer's kept handle, if it is one)."""
+        self.line_handles.pop(name, None)
+        self.scene.remove_by_name(name)
 
     # ---------------------------------------------------------------- static
     def draw_map(self, grid: GridMap, *, raised: bool = True, faint: bool = False) -> None:
@@ -196,7 +238,8 @@ class SceneLayers:
         """The last laser scan's beams, up to where each stopped (an evenly spaced
         subset; None: removed)."""
         if scan is None:
-            self.scene.remove_by_name("/sensing/scan")
+            if "/sensing/scan" in self.line_handles:
+                self.hide_lines("/sensing/scan")
             return
         x, y, angles, ranges = scan
         keep = np.unique(np.linspace(0, len(angles) - 1, min(len(angles),
@@ -205,8 +248,8 @@ class SceneLayers:
         ends = np.stack([x + reach * np.cos(angles[keep]), y + reach * np.sin(angles[keep]),
                          np.full(len(keep), SCAN_Z)], axis=1)
         starts = np.tile([x, y, SCAN_Z], (len(keep), 1))
-        self.scene.add_line_segments("/sensing/scan", np.stack([starts, ends], axis=1),
-                                     colors=SCAN_RGB, line_width=1.0)
+        self.lines("/sensing/scan", np.stack([starts, ends], axis=1), SCAN_RGB, thickness=1.0,
+                   thickness_units="screen")
 
     def draw_path(self, path: np.ndarray, *, name: str = "/path/global",
                   color: tuple[int, int, int] = PATH_RGB, height: float = 0.02,
@@ -217,7 +260,7 @@ class SceneLayers:
                 np.zeros((2, 2))
         xyz = np.column_stack([path, np.full(len(path), height)])
         points = np.stack([xyz[:-1], xyz[1:]], axis=1)
-        self.scene.add_line_segments(name, points, colors=color, thickness=thickness)
+        self.lines(name, points, color, thickness=thickness)
 
     def draw_goal(self, goal: np.ndarray, start: np.ndarray) -> None:
         self.scene.add_cylinder("/goal", radius=0.5, height=0.05, color=GOAL_RGB,
@@ -265,9 +308,7 @@ class SceneLayers:
         for name in list(self.robot_handles):
             if name.rsplit("/", 1)[-1] not in keep:
                 self.robot_handles.pop(name)[0].remove()
-                trajectory = f"/trajectory/{name.rsplit('/', 1)[-1]}"
-                self.scene.add_line_segments(trajectory, np.zeros((1, 2, 3)), colors=(0, 0, 0),
-                                             visible=False)
+                self.hide_lines(f"/trajectory/{name.rsplit('/', 1)[-1]}")
 
     def draw_obstacles(self, obstacles: np.ndarray) -> None:
         """Moving obstacles (J, 5) [x, y, vx, vy, radius] as red discs."""
@@ -290,20 +331,17 @@ class SceneLayers:
         """Executed path coloured by speed (viridis over [0, v_max]), or in one ``color``."""
         name = f"/trajectory/{key or 'main'}"
         if len(states) < 2:
-            self.scene.add_line_segments(name, np.zeros((1, 2, 3)), colors=(0, 0, 0),
-                                         visible=False)
+            self.hide_lines(name)
             return
         xyz = np.column_stack([states[:, :2], np.full(len(states), 0.04)])
         points = np.stack([xyz[:-1], xyz[1:]], axis=1)
         colors = speed_colors(states, v_max) if color is None else color
-        self.scene.add_line_segments(name, points, colors=colors,
-                                     thickness=0.08 if color is None else 0.05)
+        self.lines(name, points, colors, thickness=0.08 if color is None else 0.05)
 
     def hide(self, *names: str) -> None:
-        """Empty, invisible line-segment nodes (cheaper than removing and re-adding)."""
+        """Hidden line-segment layers (cheaper than removing and re-adding)."""
         for name in names:
-            self.candidate_handles[name] = self.scene.add_line_segments(
-                name, np.zeros((1, 2, 3)), colors=(0, 0, 0), visible=False)
+            self.candidate_handles[name] = self.hide_lines(name)
 
     def draw_candidates(self, decision: Decision | None, coloring: Coloring | None, *,
                         lift_scale: float = 0.0, visible: bool = True,
@@ -328,9 +366,9 @@ class SceneLayers:
             if not len(rows) or (hide_rejected and name == "/candidates/rejected"):
                 self.hide(name)
                 continue
-            self.candidate_handles[name] = self.scene.add_line_segments(
+            self.candidate_handles[name] = self.lines(
                 name, segments(decision.rollouts[rows], lift=lift[rows], height=height),
-                colors=segment_colors(coloring.colors[rows], steps), thickness=1.5,
+                segment_colors(coloring.colors[rows], steps), thickness=1.5,
                 thickness_units="screen")  # legible at any zoom
         marked = [(i, RUNNER_UP_COLOR) for i in (decision.runner_up,) if picked and i >= 0]
         marked += [(i, CHOSEN_COLOR) for i in (decision.best,) if picked and i >= 0]
@@ -343,12 +381,12 @@ class SceneLayers:
         index = np.array([i for i, _ in marked])
         colors = np.array([c for _, c in marked], dtype=np.uint8)
         rollouts = decision.rollouts[index]
-        self.candidate_handles["/candidates/outline"] = self.scene.add_line_segments(
+        self.candidate_handles["/candidates/outline"] = self.lines(
             "/candidates/outline", segments(rollouts, lift=lift[index], height=OUTLINE_Z),
-            colors=OUTLINE_COLOR, thickness=8.0, thickness_units="screen")
-        self.candidate_handles["/candidates/chosen"] = self.scene.add_line_segments(
+            OUTLINE_COLOR, thickness=8.0, thickness_units="screen")
+        self.candidate_handles["/candidates/chosen"] = self.lines(
             "/candidates/chosen", segments(rollouts, lift=lift[index], height=PICKED_Z),
-            colors=segment_colors(colors, steps), thickness=4.5, thickness_units="screen")
+            segment_colors(colors, steps), thickness=4.5, thickness_units="screen")
 
     def draw_optimal(self, decision: Decision | None, *, visible: bool = True) -> None:
         """MPPI: the optimal (weighted-mean) sequence's rollout, thick orange; DWA: hidden."""
@@ -356,15 +394,14 @@ class SceneLayers:
         if optimal is None or len(optimal) < 2 or not visible:
             self.hide("/candidates/optimal")
             return
-        self.candidate_handles["/candidates/optimal"] = self.scene.add_line_segments(
+        self.candidate_handles["/candidates/optimal"] = self.lines(
             "/candidates/optimal", segments(optimal[None], height=PICKED_Z),
-            colors=OPTIMAL_COLOR, thickness=5.0, thickness_units="screen")
+            OPTIMAL_COLOR, thickness=5.0, thickness_units="screen")
 
     def draw_collisions(self, points: tuple[tuple[float, float, float], ...]) -> None:
         """A red ring and cross where each robot (x, y, radius) collided; none: hidden."""
         if not points:
-            self.scene.add_line_segments("/collisions", np.zeros((1, 2, 3)), colors=(0, 0, 0),
-                                         visible=False)
+            self.hide_lines("/collisions")
             return
         lines = []
         angles = np.linspace(0.0, 2 * np.pi, 25)
@@ -376,9 +413,8 @@ class SceneLayers:
             for sign in (1.0, -1.0):
                 lines.append([[x - r, y - sign * r, COLLISION_Z], [x + r, y + sign * r,
                                                                    COLLISION_Z]])
-        self.scene.add_line_segments("/collisions", np.asarray(lines, np.float32),
-                                     colors=COLLISION_RGB, thickness=6.0,
-                                     thickness_units="screen")
+        self.lines("/collisions", np.asarray(lines, np.float32), COLLISION_RGB, thickness=6.0,
+                   thickness_units="screen")
 
     def draw_samples(self, decision: Decision | None, visible: bool) -> None:
         """Explain mode, stage "samples": where each candidate is after one period."""

@@ -12,7 +12,9 @@ the same scene node, so a slow browser receives fewer frames instead of stalling
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
+import sys
 import threading
 import time
 from collections import deque
@@ -57,6 +59,16 @@ SENT_POSES = 40  # camera poses remembered per browser (2 s of frames at 20 Hz)
 
 #: m: a lesson's framing shows the moving obstacles this close to the main robot as well
 LESSON_OBSTACLE_RADIUS = 6.0
+
+
+def remember_missing_cv2() -> None:
+    """viser encodes an image with OpenCV when it is importable, and tries ``import cv2``
+    for every image it encodes; a failed import is not cached, so without OpenCV each
+    figure frame searched sys.path under the import lock (0.3 ms, and every draw thread
+    of a classroom queued on that lock). Without OpenCV installed, remember it is missing
+    (``sys.modules["cv2"] = None`` makes the import fail at once, as it would anyway)."""
+    if "cv2" not in sys.modules and importlib.util.find_spec("cv2") is None:
+        sys.modules["cv2"] = None
 
 
 def framing_pose(points: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
@@ -197,6 +209,7 @@ class Viewer:
                  sandboxes: bool = True, server: viser.ViserServer | None = None,
                  client: Any = None, driver: Driver | None = None,
                  classroom: Any = None) -> None:
+        remember_missing_cv2()
         self.playground = playground
         self.allows_sandboxes = sandboxes and classroom is not None
         self._threaded = threads
@@ -486,7 +499,7 @@ class Viewer:
                                             color=color if key else None)
             self.layers.remove_robots({key or "main" for key in frame.robots})
             for stale in set(self._drawn_paths) - set(frame.robots):
-                self.scene_api.remove_by_name(f"/path/{stale}")
+                self.layers.remove(f"/path/{stale}")
                 self._drawn_paths.pop(stale)
             self.layers.draw_obstacles(frame.obstacles)
             uses_path = decision is not None and decision.weights.get("path_adherence", 0) > 0
