@@ -220,7 +220,8 @@ def main() -> None:
     parser.add_argument("--url", default=None, help="ws://host:port of a running serve")
     parser.add_argument("--profile", default=None, metavar="FILE",
                         help="py-spy the server over the measured seconds into FILE (raw "
-                             "folded stacks, one thread each; $PY_SPY names the binary)")
+                             "folded stacks of the thread holding the GIL, per thread; "
+                             "$PY_SPY names the binary)")
     args = parser.parse_args()
     playing = args.clients if args.playing is None else args.playing
     process = None
@@ -269,7 +270,7 @@ def main() -> None:
         if args.profile and process is not None:
             spy = subprocess.Popen(
                 [os.environ.get("PY_SPY", "py-spy"), "record", "-p", str(process.pid), "-f",
-                 "raw", "-r", "100", "--threads", "-d", str(max(1, int(args.seconds) - 1)),
+                 "raw", "-r", "100", "--threads", "--gil", "-d", str(max(1, int(args.seconds) - 1)),
                  "-o", args.profile], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(args.seconds)
         elapsed = time.monotonic() - began
