@@ -30,7 +30,7 @@ from mcdwa.dwa.sensitivity import weight_sensitivity
 from .colours import candidate_colors
 from .figures import cell_at, figure_axes, velocity_space_figure
 from .frame import Frame, explain_colouring, rescored, status_text
-from .gui import Gui
+from .gui import PLOT_SECONDS_PLAYING, Gui
 from .scene import (
     GHOST_RGBS,
     LOCAL_PATH_RGB,
@@ -47,6 +47,7 @@ from .state import (
     WindowCard,
     camera_pose,
     ground_point,
+    outcome_of,
     window_card,
 )
 
@@ -240,6 +241,7 @@ class Viewer:
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
         self._shown_decision: Any = None  # the decision last drawn (what a pin refers to)
         self._drawn_collisions: tuple = ()
+        self._metrics: tuple[float, dict[str, dict]] | None = None  # (when, per robot)
         self._sent: dict[int, deque] = {}  # client id -> camera poses recently sent to it
         self._drawn_version = -1
         self._drawn_map: Any = None
@@ -435,9 +437,7 @@ class Viewer:
             note = ""
             if main_record is not None:
                 decision, note = rescored(main_record.decision, pg.planner)
-            metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
-            for index, m in enumerate(metrics.values()):
-                m["color"] = ROBOT_RGB if index == 0 else GHOST_RGBS[(index - 1) % len(GHOST_RGBS)]
+            metrics = self._episode_metrics(runs)
             series = {key: list(rows) for key, rows in pg.series.items()}
             frame = Frame(
                 decision=decision, state=robots[""][4], params=robots[""][3], robots=robots,
@@ -465,6 +465,26 @@ class Viewer:
                                                  pinned=frame.pinned, stage=stage or 9,
                                                  zoom=zoom, coloring=frame.coloring)
         return frame
+
+    def _episode_metrics(self, runs: dict[str, Any]) -> dict[str, dict]:
+        """TS, PL, MSD, PC and outcome per robot (the Metrics table). Each is a pass over
+        the whole trajectory, so while the simulation plays they are recomputed once every
+        :data:`~app.viewer.gui.PLOT_SECONDS_PLAYING` (with the time plots); the outcome
+        (the collision ring) is always the current one. Call under the playground's lock."""
+        pg, now = self.playground, time.monotonic()
+        names = tuple(key or pg.planner_name for key in runs)
+        cached = self._metrics
+        if (self.playing and cached is not None and tuple(cached[1]) == names
+                and now - cached[0] < PLOT_SECONDS_PLAYING):
+            metrics = {name: dict(m) for name, m in cached[1].items()}
+            for name, run in zip(names, runs.values(), strict=True):
+                metrics[name]["outcome"] = outcome_of(run)
+            return metrics
+        metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
+        for index, m in enumerate(metrics.values()):
+            m["color"] = ROBOT_RGB if index == 0 else GHOST_RGBS[(index - 1) % len(GHOST_RGBS)]
+        self._metrics = (now, metrics)
+        return {name: dict(m) for name, m in metrics.items()}
 
     def draw(self) -> None:
         """Redraw every layer that changed, from one consistent snapshot."""
@@ -588,9 +608,12 @@ class Viewer:
         camera = client.camera
         reported = (np.asarray(camera.position, float), np.asarray(camera.look_at, float))
         sent = self._sent.get(getattr(client, "client_id", id(client)))
-        ours = sent is not None and any(
-            np.allclose(reported[0], p, atol=1e-4) and np.allclose(reported[1], q, atol=1e-4)
-            for p, q in sent)
+        ours = False
+        if sent:  # np.allclose(reported, pose, atol=1e-4) for any pose sent, in one array op
+            poses = np.array([np.concatenate(pose) for pose in sent])  # (P, 6)
+            here = np.concatenate(reported)
+            ours = bool(np.any(np.all(np.abs(here - poses) <= 1e-4 + 1e-5 * np.abs(poses),
+                                      axis=1)))
         base = sent[-1] if ours else reported
         self._move_camera(client, base[0] + delta, base[1] + delta)
 
