@@ -189,6 +189,28 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+def thread_cpu(pid: int) -> dict[int, float]:
+    """CPU seconds (user + system) of each thread of a process, by native thread id."""
+    ticks, out = os.sysconf("SC_CLK_TCK"), {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as stat:
+                fields = stat.read().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended
+            continue
+        out[int(tid)] = (int(fields[11]) + int(fields[12])) / ticks
+    return out
+
+
+def thread_names(pid: int, py_spy: str) -> dict[int, str]:
+    """Native thread id -> Python thread name (``py-spy dump``), numbered suffixes cut
+    (``mcdwa-draw``, ``ThreadPoolExecutor-0``; viser's event loop is ``Thread-1 (<lambda>)``)."""
+    dump = subprocess.run([py_spy, "dump", "-p", str(pid)], capture_output=True, text=True,
+                          timeout=60).stdout
+    return {int(m.group(1)): re.sub(r"_\d+$", "", m.group(2))
+            for m in re.finditer(r'Thread (\d+) \([^)]*\): "([^"]*)"', dump)}
+
+
 def process_stats(pid: int) -> tuple[float, float]:
     """(RSS in MB, CPU seconds user + system) of a process, from /proc."""
     with open(f"/proc/{pid}/status") as status:
@@ -266,15 +288,23 @@ def main() -> None:
         cpu0 = process_stats(process.pid)[1] if process else 0.0
         own0 = time.process_time()
         began = time.monotonic()
-        spy = None
+        spy, names, threads0 = None, {}, {}
         if args.profile and process is not None:
+            py_spy = os.environ.get("PY_SPY", "py-spy")
+            names = thread_names(process.pid, py_spy)
+            threads0 = thread_cpu(process.pid)
             spy = subprocess.Popen(
-                [os.environ.get("PY_SPY", "py-spy"), "record", "-p", str(process.pid), "-f",
-                 "raw", "-r", "100", "--threads", "--gil", "-d", str(max(1, int(args.seconds) - 1)),
+                [py_spy, "record", "-p", str(process.pid), "-f", "raw", "-r", "100",
+                 "--threads", "--gil", "-d", str(max(1, int(args.seconds) - 1)),
                  "-o", args.profile], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(args.seconds)
         elapsed = time.monotonic() - began
         own = time.process_time() - own0
+        by_thread: dict[str, float] = {}
+        if threads0:
+            for tid, seconds in thread_cpu(process.pid).items():
+                name = names.get(tid, "(no Python name)")
+                by_thread[name] = by_thread.get(name, 0.0) + seconds - threads0.get(tid, 0.0)
         steps = [(sandbox_step(c) or 0) - s for c, s in zip(clients, steps0, strict=True)]
         received = [c.bytes - b for c, b in zip(clients, bytes0, strict=True)]
         rss, cpu1 = process_stats(process.pid) if process else (float("nan"), 0.0)
@@ -303,6 +333,10 @@ def main() -> None:
         if cycles:  # robust to the machine's load: CPU time, not wall time, per cycle
             print(f"server CPU per sandbox cycle {1000 * (cpu1 - cpu0) / cycles:.1f} ms "
                   f"({cycles} cycles)")
+    if by_thread:
+        print("server CPU by thread (% of one core): " + ", ".join(
+            f"{name} {100 * seconds / elapsed:.0f}" for name, seconds in
+            sorted(by_thread.items(), key=lambda item: -item[1]) if seconds > 0))
     print(f"these clients' CPU {100 * own / elapsed:.0f} % of one core (one process, "
           f"{len(clients)} websocket clients)")
     print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

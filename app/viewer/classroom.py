@@ -56,6 +56,10 @@ CODE_ALPHABET = "ABCDEFGHJKMNPQRSTUVWXYZ23456789"  # no 0/O, 1/I/L
 #: draw-thread budget: each playing view waits at least this many seconds per playing view
 #: between frames, so 30 playing sandboxes share the CPU instead of starving the simulations
 DRAW_SECONDS_PER_PLAYING_VIEW = 0.02
+#: and the playing views' frames together take at most this share of one core: a view waits
+#: the sum of their frame CPU times (Viewer.frame_cpu) divided by it (a busy machine, where
+#: a frame's CPU time grows, draws less often; the simulations keep their pace)
+DRAW_CPU_SHARE = 0.4
 
 
 def _stored(client: Any, key: str) -> str | None:
@@ -308,8 +312,12 @@ class Classroom:
         return sum(1 for view in list(self.views.values()) if view.driver.playing)
 
     def draw_interval(self, display_hz: float) -> float:
-        """s between two frames of a view: 1 / display_hz, longer when many views play."""
-        return max(1.0 / display_hz, self.playing_views() * DRAW_SECONDS_PER_PLAYING_VIEW)
+        """s between two frames of a view: 1 / display_hz, longer when many views play
+        (:data:`DRAW_SECONDS_PER_PLAYING_VIEW` each, and their frames' CPU within
+        :data:`DRAW_CPU_SHARE`)."""
+        playing = [view for view in list(self.views.values()) if view.driver.playing]
+        return max(1.0 / display_hz, len(playing) * DRAW_SECONDS_PER_PLAYING_VIEW,
+                   sum(view.frame_cpu for view in playing) / DRAW_CPU_SHARE)
 
     # ----------------------------------------------------------- scenarios
     def share_code(self, view: Viewer) -> str:

@@ -800,10 +800,11 @@ class Gui:
                 self.breakdown.content = (f"<div style='font-size:0.8em'>{frame.pin_note}"
                                           "</div>" + self.breakdown.content)
                 self.sync_pin()
-            self.vspace.image = frame.figure
-            self.vspace.visible = True
-            label = frame.coloring.label if frame.coloring is not None else "total"
-            self.vspace_caption.content = vspace_caption(decision, frame.stage, label)
+            if frame.figure is not None:  # None: playing, the last figure is recent enough
+                self.vspace.image = frame.figure
+                self.vspace.visible = True
+                label = frame.coloring.label if frame.coloring is not None else "total"
+                self.vspace_caption.content = vspace_caption(decision, frame.stage, label)
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
                                                       frame.state, settings, frame.coloring)
                                          if frame.stage else

@@ -366,10 +366,12 @@ class SceneLayers:
             if not len(rows) or (hide_rejected and name == "/candidates/rejected"):
                 self.hide(name)
                 continue
+            colors = coloring.colors[rows]
+            uniform = bool((colors == colors[0]).all())  # e.g. every rejected one grey
             self.candidate_handles[name] = self.lines(
                 name, segments(decision.rollouts[rows], lift=lift[rows], height=height),
-                segment_colors(coloring.colors[rows], steps), thickness=1.5,
-                thickness_units="screen")  # legible at any zoom
+                colors[0] if uniform else segment_colors(colors, steps), thickness=1.5,
+                thickness_units="screen")  # legible at any zoom; one colour: 3 bytes sent
         marked = [(i, RUNNER_UP_COLOR) for i in (decision.runner_up,) if picked and i >= 0]
         marked += [(i, CHOSEN_COLOR) for i in (decision.best,) if picked and i >= 0]
         if pinned is not None and 0 <= pinned < len(decision.rollouts):

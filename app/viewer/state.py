@@ -688,6 +688,14 @@ class Playground:
         self._replan_preview()
         return True
 
+    @_locked
+    def plan_next(self) -> None:
+        """Plan every running robot's next cycle now (the simulation thread does, after each
+        step while playing: the next step needs it anyway, and a draw thread that found it
+        unplanned would plan it under the lock, inside its frame)."""
+        for simulation in self._runs().values():
+            simulation.decision()
+
     def record(self, step: int, which: str = "") -> CycleRecord | None:
         """The executed cycle ``step`` of a robot ("" = main), or None if not kept
         (older than :data:`HISTORY_CYCLES`, or the robot had stopped)."""

@@ -58,6 +58,11 @@ JUMP_M = 1.5
 SENT_POSES = 40  # camera poses remembered per browser (2 s of frames at 20 Hz)
 
 
+#: s between two (v, ω) figures of the Window tab while the simulation plays (a figure and
+#: its JPEG are a third of a frame's cost); paused, stepped, frozen, in explain mode or
+#: laid in the scene as the card, every frame draws it
+FIGURE_SECONDS_PLAYING = 0.5
+FRAME_CPU_SMOOTHING = 0.2  # weight of the newest frame in Viewer.frame_cpu's moving average
 #: m: a lesson's framing shows the moving obstacles this close to the main robot as well
 LESSON_OBSTACLE_RADIUS = 6.0
 
@@ -168,6 +173,8 @@ class Driver:
             self.cycles += bool(moved)
             if not moved or self.playground.finished:
                 self.playing = False
+            elif self.playing:
+                self.playground.plan_next()  # here, not inside a view's frame
             self.redraw()
             due += period  # on a fixed schedule: a late cycle is caught up, not lost
             self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
@@ -242,6 +249,7 @@ class Viewer:
         self._shown_decision: Any = None  # the decision last drawn (what a pin refers to)
         self._drawn_collisions: tuple = ()
         self._metrics: tuple[float, dict[str, dict]] | None = None  # (when, per robot)
+        self._figure_at = -np.inf  # time.monotonic() the (v, ω) figure was last drawn
         self._sent: dict[int, deque] = {}  # client id -> camera poses recently sent to it
         self._drawn_version = -1
         self._drawn_map: Any = None
@@ -252,6 +260,9 @@ class Viewer:
         self._redraw = threading.Event()
         self._stop = threading.Event()
         self.frames_drawn = 0
+        #: s of CPU one frame of this view takes (moving average of the draw thread's own
+        #: CPU time per draw): a classroom spaces the playing views' frames by it
+        self.frame_cpu = 0.0
         self.gui = Gui(self)
         self._register_clicks()
         self._threads = [threading.Thread(target=self._draw_loop, name="mcdwa-draw",
@@ -404,11 +415,13 @@ class Viewer:
                 break
             if not requested and self.playground.version == self._drawn_version:
                 continue
-            began = time.perf_counter()
+            began, cpu = time.perf_counter(), time.thread_time()
             try:
                 self.draw()
             except Exception as error:  # a drawing bug must not kill the viewer
                 self.gui.show_error(f"drawing failed: {error!r}")
+            spent = time.thread_time() - cpu  # this thread's CPU: the same on a busy machine
+            self.frame_cpu += FRAME_CPU_SMOOTHING * (spent - self.frame_cpu)
             self._stop.wait(max(0.0, interval - (time.perf_counter() - began)))
 
     # ---------------------------------------------------------------- draw
@@ -459,11 +472,17 @@ class Viewer:
                 frame.margins = constraint_margins(decision, pinned)
             if not self.playing:  # the sensitivity of a still cycle (not per frame)
                 frame.sensitivity = weight_sensitivity(decision)
-            zoom = settings.window_zoom
-            frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
-            frame.figure = velocity_space_figure(decision, frame.params, frame.state,
-                                                 pinned=frame.pinned, stage=stage or 9,
-                                                 zoom=zoom, coloring=frame.coloring)
+            now = time.monotonic()
+            if (not self.playing or settings.window_in_scene or stage
+                    or now - self._figure_at >= FIGURE_SECONDS_PLAYING):
+                zoom = settings.window_zoom
+                frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
+                frame.figure = velocity_space_figure(decision, frame.params, frame.state,
+                                                     pinned=frame.pinned, stage=stage or 9,
+                                                     zoom=zoom, coloring=frame.coloring)
+                self._figure_at = now
+            # else: playing, the panel's figure keeps the one drawn less than
+            # FIGURE_SECONDS_PLAYING ago (frame.figure None: the panel leaves it)
         return frame
 
     def _episode_metrics(self, runs: dict[str, Any]) -> dict[str, dict]:
