@@ -215,10 +215,15 @@ def process_stats(pid: int) -> tuple[float, float]:
     """(RSS in MB, CPU seconds user + system) of a process, from /proc."""
     with open(f"/proc/{pid}/status") as status:
         rss = next(int(line.split()[1]) for line in status if line.startswith("VmRSS"))
+    return rss / 1024.0, sum(cpu_split(pid)[:2])
+
+
+def cpu_split(pid: int) -> tuple[float, float, int]:
+    """(user, system) CPU seconds and minor page faults of a process, from /proc."""
     with open(f"/proc/{pid}/stat") as stat:
         fields = stat.read().rsplit(")", 1)[1].split()
     ticks = os.sysconf("SC_CLK_TCK")
-    return rss / 1024.0, (int(fields[11]) + int(fields[12])) / ticks
+    return int(fields[11]) / ticks, int(fields[12]) / ticks, int(fields[7])
 
 
 STEP = re.compile(r"step (\d+)")
@@ -286,6 +291,7 @@ def main() -> None:
         steps0 = [sandbox_step(c) or 0 for c in clients]
         bytes0 = [c.bytes for c in clients]
         cpu0 = process_stats(process.pid)[1] if process else 0.0
+        split0 = cpu_split(process.pid) if process else (0.0, 0.0, 0)
         own0 = time.process_time()
         began = time.monotonic()
         spy, names, threads0 = None, {}, {}
@@ -308,6 +314,7 @@ def main() -> None:
         steps = [(sandbox_step(c) or 0) - s for c, s in zip(clients, steps0, strict=True)]
         received = [c.bytes - b for c, b in zip(clients, bytes0, strict=True)]
         rss, cpu1 = process_stats(process.pid) if process else (float("nan"), 0.0)
+        split1 = cpu_split(process.pid) if process else (0.0, 0.0, 0)
         if spy is not None:
             spy.wait(timeout=60)
     finally:
@@ -328,7 +335,10 @@ def main() -> None:
           f"{sum(received) / elapsed / 2**20:.1f} MB/s")
     if process is not None:
         print(f"server RSS {rss0:.0f} MB at start, {rss:.0f} MB with {args.clients} "
-              f"sandboxes; server CPU {100 * (cpu1 - cpu0) / elapsed:.0f} % of one core")
+              f"sandboxes; server CPU {100 * (cpu1 - cpu0) / elapsed:.0f} % of one core "
+              f"(user {100 * (split1[0] - split0[0]) / elapsed:.0f} %, system "
+              f"{100 * (split1[1] - split0[1]) / elapsed:.0f} %; "
+              f"{(split1[2] - split0[2]) / elapsed / 1000:.0f}k minor page faults/s)")
         cycles = sum(steps[:playing])
         if cycles:  # robust to the machine's load: CPU time, not wall time, per cycle
             print(f"server CPU per sandbox cycle {1000 * (cpu1 - cpu0) / cycles:.1f} ms "

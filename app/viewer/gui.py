@@ -804,7 +804,12 @@ class Gui:
                 self.vspace.image = frame.figure
                 self.vspace.visible = True
                 label = frame.coloring.label if frame.coloring is not None else "total"
-                self.vspace_caption.content = vspace_caption(decision, frame.stage, label)
+                caption = vspace_caption(decision, frame.stage, label)
+                if self.viewer.playing and not self.settings.window_in_scene:
+                    caption += (f"<div style='font-size:0.8em'>Cycle {frame.steps}: while "
+                                "playing, this figure is redrawn about once a second; pause "
+                                "for every cycle.</div>")
+                self.vspace_caption.content = caption
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
                                                       frame.state, settings, frame.coloring)
                                          if frame.stage else

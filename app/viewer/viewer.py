@@ -61,7 +61,7 @@ SENT_POSES = 40  # camera poses remembered per browser (2 s of frames at 20 Hz)
 #: s between two (v, ω) figures of the Window tab while the simulation plays (a figure and
 #: its JPEG are a third of a frame's cost); paused, stepped, frozen, in explain mode or
 #: laid in the scene as the card, every frame draws it
-FIGURE_SECONDS_PLAYING = 0.5
+FIGURE_SECONDS_PLAYING = 1.0
 FRAME_CPU_SMOOTHING = 0.2  # weight of the newest frame in Viewer.frame_cpu's moving average
 #: m: a lesson's framing shows the moving obstacles this close to the main robot as well
 LESSON_OBSTACLE_RADIUS = 6.0
