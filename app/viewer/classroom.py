@@ -180,11 +180,15 @@ class Classroom:
             old.stop()
             client.gui.reset()
             client.scene.reset()
-        view = Viewer(playground, server=self.server, client=client, driver=driver,
-                      classroom=self, display_hz=self.display_hz, threads=self.threads)
-        self.views[client.client_id] = view
-        view.gui.sync_class()
-        view.frame_robot()
+        # one atomic block: the browser gets the panel once every control's callback is
+        # bound (viser drops a click on a control that has none yet; under load a panel
+        # takes seconds to build, and a fast click, or Play, was lost)
+        with client.atomic():
+            view = Viewer(playground, server=self.server, client=client, driver=driver,
+                          classroom=self, display_hz=self.display_hz, threads=self.threads)
+            self.views[client.client_id] = view
+            view.gui.sync_class()
+            view.frame_robot()
         return view
 
     def _on_disconnect(self, client: Any) -> None:

@@ -615,15 +615,12 @@ class Gui:
         sandbox = classroom.in_sandbox(self.viewer)
         with gui.add_folder("Class"):
             self.class_note = gui.add_markdown("")
-            # both hidden until :meth:`sync_class`, after every control's callback is bound:
-            # viser drops a click on a control that has no callback yet, and under load the
-            # panel takes seconds to build (a fast click, or Play, was lost)
             self.sandbox_button = gui.add_button(
-                "open my own sandbox", visible=False,
+                "open my own sandbox", visible=not sandbox,
                 hint="a private simulation, panel and camera for you alone (the shared one "
                      "goes on for everyone else); one per student")
             self.close_sandbox_button = gui.add_button(
-                "close my sandbox", visible=False,
+                "close my sandbox", visible=sandbox,
                 hint="free your sandbox now and watch the shared screen")
             with gui.add_folder("Presenter", expand_by_default=False, visible=not sandbox):
                 self.presenter_token = gui.add_text("presenter token", "",
