@@ -189,14 +189,41 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+def thread_cpu(pid: int) -> dict[int, float]:
+    """CPU seconds (user + system) of each thread of a process, by native thread id."""
+    ticks, out = os.sysconf("SC_CLK_TCK"), {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as stat:
+                fields = stat.read().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended
+            continue
+        out[int(tid)] = (int(fields[11]) + int(fields[12])) / ticks
+    return out
+
+
+def thread_names(pid: int, py_spy: str) -> dict[int, str]:
+    """Native thread id -> Python thread name (``py-spy dump``), numbered suffixes cut
+    (``mcdwa-draw``, ``ThreadPoolExecutor-0``; viser's event loop is ``Thread-1 (<lambda>)``)."""
+    dump = subprocess.run([py_spy, "dump", "-p", str(pid)], capture_output=True, text=True,
+                          timeout=60).stdout
+    return {int(m.group(1)): re.sub(r"_\d+$", "", m.group(2))
+            for m in re.finditer(r'Thread (\d+) \([^)]*\): "([^"]*)"', dump)}
+
+
 def process_stats(pid: int) -> tuple[float, float]:
     """(RSS in MB, CPU seconds user + system) of a process, from /proc."""
     with open(f"/proc/{pid}/status") as status:
         rss = next(int(line.split()[1]) for line in status if line.startswith("VmRSS"))
+    return rss / 1024.0, sum(cpu_split(pid)[:2])
+
+
+def cpu_split(pid: int) -> tuple[float, float, int]:
+    """(user, system) CPU seconds and minor page faults of a process, from /proc."""
     with open(f"/proc/{pid}/stat") as stat:
         fields = stat.read().rsplit(")", 1)[1].split()
     ticks = os.sysconf("SC_CLK_TCK")
-    return rss / 1024.0, (int(fields[11]) + int(fields[12])) / ticks
+    return int(fields[11]) / ticks, int(fields[12]) / ticks, int(fields[7])
 
 
 STEP = re.compile(r"step (\d+)")
@@ -218,6 +245,10 @@ def main() -> None:
                         help="how many of them play (default all)")
     parser.add_argument("--seconds", type=float, default=20.0, help="measured play time")
     parser.add_argument("--url", default=None, help="ws://host:port of a running serve")
+    parser.add_argument("--profile", default=None, metavar="FILE",
+                        help="py-spy the server over the measured seconds into FILE (raw "
+                             "folded stacks of the thread holding the GIL, per thread; "
+                             "$PY_SPY names the binary)")
     args = parser.parse_args()
     playing = args.clients if args.playing is None else args.playing
     process = None
@@ -226,7 +257,10 @@ def main() -> None:
         process = subprocess.Popen(
             [sys.executable, "-m", "app.cli", "serve", "--viewer-port", str(viewer_port),
              "--api-port", str(api_port), "--max-sandboxes", str(max(40, args.clients))],
-            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            # SIGINT stops it (Ctrl-C), even when this script runs as a background job
+            # (whose shell ignores SIGINT, and a child inherits that)
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         url = f"ws://127.0.0.1:{viewer_port}"
         deadline = time.monotonic() + 60
         while True:
@@ -244,22 +278,45 @@ def main() -> None:
     try:
         for _ in range(args.clients):
             clients.append(ViserClient(url).start())
+        # setup, not measured: the sandboxes open one after another (under load, a few
+        # seconds each), so the wait grows with the class
+        setup = 60.0 + 5.0 * args.clients
         for client in clients:
-            client.click("open my own sandbox", timeout=60)
+            client.click("open my own sandbox", timeout=setup)
         for client in clients:
-            client.wait_for(lambda c=client: c.find("close my sandbox"), 60)
+            client.wait_for(lambda c=client: c.find("close my sandbox"), setup)
         for client in clients[:playing]:
-            client.click("Play", timeout=60)
+            client.click("Play", timeout=setup)
         time.sleep(3.0)  # every sandbox under way
         steps0 = [sandbox_step(c) or 0 for c in clients]
         bytes0 = [c.bytes for c in clients]
         cpu0 = process_stats(process.pid)[1] if process else 0.0
+        split0 = cpu_split(process.pid) if process else (0.0, 0.0, 0)
+        own0 = time.process_time()
         began = time.monotonic()
+        spy, names, threads0 = None, {}, {}
+        if args.profile and process is not None:
+            py_spy = os.environ.get("PY_SPY", "py-spy")
+            names = thread_names(process.pid, py_spy)
+            threads0 = thread_cpu(process.pid)
+            spy = subprocess.Popen(
+                [py_spy, "record", "-p", str(process.pid), "-f", "raw", "-r", "100",
+                 "--threads", "--gil", "-d", str(max(1, int(args.seconds) - 1)),
+                 "-o", args.profile], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(args.seconds)
         elapsed = time.monotonic() - began
+        own = time.process_time() - own0
+        by_thread: dict[str, float] = {}
+        if threads0:
+            for tid, seconds in thread_cpu(process.pid).items():
+                name = names.get(tid, "(no Python name)")
+                by_thread[name] = by_thread.get(name, 0.0) + seconds - threads0.get(tid, 0.0)
         steps = [(sandbox_step(c) or 0) - s for c, s in zip(clients, steps0, strict=True)]
         received = [c.bytes - b for c, b in zip(clients, bytes0, strict=True)]
         rss, cpu1 = process_stats(process.pid) if process else (float("nan"), 0.0)
+        split1 = cpu_split(process.pid) if process else (0.0, 0.0, 0)
+        if spy is not None:
+            spy.wait(timeout=60)
     finally:
         for client in clients:
             client.close()
@@ -278,7 +335,21 @@ def main() -> None:
           f"{sum(received) / elapsed / 2**20:.1f} MB/s")
     if process is not None:
         print(f"server RSS {rss0:.0f} MB at start, {rss:.0f} MB with {args.clients} "
-              f"sandboxes; server CPU {100 * (cpu1 - cpu0) / elapsed:.0f} % of one core")
+              f"sandboxes; server CPU {100 * (cpu1 - cpu0) / elapsed:.0f} % of one core "
+              f"(user {100 * (split1[0] - split0[0]) / elapsed:.0f} %, system "
+              f"{100 * (split1[1] - split0[1]) / elapsed:.0f} %; "
+              f"{(split1[2] - split0[2]) / elapsed / 1000:.0f}k minor page faults/s)")
+        cycles = sum(steps[:playing])
+        if cycles:  # robust to the machine's load: CPU time, not wall time, per cycle
+            print(f"server CPU per sandbox cycle {1000 * (cpu1 - cpu0) / cycles:.1f} ms "
+                  f"({cycles} cycles)")
+    if by_thread:
+        print("server CPU by thread (% of one core): " + ", ".join(
+            f"{name} {100 * seconds / elapsed:.0f}" for name, seconds in
+            sorted(by_thread.items(), key=lambda item: -item[1]) if seconds > 0))
+    print(f"these clients' CPU {100 * own / elapsed:.0f} % of one core (one process, "
+          f"{len(clients)} websocket clients)")
+    print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

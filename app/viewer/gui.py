@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -63,6 +64,11 @@ TABS = ("Run", "Lesson", "Inspect", "Window", "Plots", "Params")
 GHOSTS_LABEL = "ghosts (compare mode; DWA presets only)"
 #: the Params tab's export targets: Nav2 per distribution, or move_base
 EXPORT_TARGETS = ("Nav2 humble", "Nav2 jazzy", "Nav2 kilted", "Nav2 rolling", "move_base")
+
+
+#: s between two updates of the time plots while the simulation plays (each redraws the
+#: whole episode); paused, stepped or frozen, every change is drawn at once
+PLOT_SECONDS_PLAYING = 1.0
 
 
 def export_file(planner: Any, target: str) -> tuple[str, str | None]:
@@ -135,6 +141,7 @@ class Gui:
         self.weight_folders: list[Any] = []
         self.plots: dict[str, Any] = {}
         self._plotted: tuple = ()
+        self._plotted_at = -math.inf  # time.monotonic() of the last plot update
         self._followed_pg: tuple | None = None
         self.message = gui.add_markdown("", order=0)
         self.tab_group = gui.add_tab_group(order=1)
@@ -794,10 +801,16 @@ class Gui:
                 self.breakdown.content = (f"<div style='font-size:0.8em'>{frame.pin_note}"
                                           "</div>" + self.breakdown.content)
                 self.sync_pin()
-            self.vspace.image = frame.figure
-            self.vspace.visible = True
-            label = frame.coloring.label if frame.coloring is not None else "total"
-            self.vspace_caption.content = vspace_caption(decision, frame.stage, label)
+            if frame.figure is not None:  # None: playing, the last figure is recent enough
+                self.vspace.image = frame.figure
+                self.vspace.visible = True
+                label = frame.coloring.label if frame.coloring is not None else "total"
+                caption = vspace_caption(decision, frame.stage, label)
+                if self.viewer.playing and not self.settings.window_in_scene:
+                    caption += (f"<div style='font-size:0.8em'>Cycle {frame.steps}: while "
+                                "playing, this figure is redrawn about once a second; pause "
+                                "for every cycle.</div>")
+                self.vspace_caption.content = caption
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
                                                       frame.state, settings, frame.coloring)
                                          if frame.stage else
@@ -850,7 +863,10 @@ class Gui:
                      tuple(len(frame.series[key]) for key in robots))
         if signature == self._plotted or not robots:
             return
-        self._plotted = signature
+        now = time.monotonic()
+        if self.viewer.playing and now - self._plotted_at < PLOT_SECONDS_PLAYING:
+            return  # the whole episode again, O(cycles): once a second while it plays
+        self._plotted, self._plotted_at = signature, now
         main_rows = frame.series.get("", [])
         steps = sorted({int(row["step"]) for key in robots for row in frame.series[key]})
         x = np.array(steps, float) * frame.params.dt

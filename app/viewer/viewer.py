@@ -12,7 +12,9 @@ the same scene node, so a slow browser receives fewer frames instead of stalling
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
+import sys
 import threading
 import time
 from collections import deque
@@ -28,7 +30,7 @@ from mcdwa.dwa.sensitivity import weight_sensitivity
 from .colours import candidate_colors
 from .figures import cell_at, figure_axes, velocity_space_figure
 from .frame import Frame, explain_colouring, rescored, status_text
-from .gui import Gui
+from .gui import PLOT_SECONDS_PLAYING, Gui
 from .scene import (
     GHOST_RGBS,
     LOCAL_PATH_RGB,
@@ -45,6 +47,7 @@ from .state import (
     WindowCard,
     camera_pose,
     ground_point,
+    outcome_of,
     window_card,
 )
 
@@ -55,8 +58,23 @@ JUMP_M = 1.5
 SENT_POSES = 40  # camera poses remembered per browser (2 s of frames at 20 Hz)
 
 
+#: s between two (v, ω) figures of the Window tab while the simulation plays (a figure and
+#: its JPEG are a third of a frame's cost); paused, stepped, frozen, in explain mode or
+#: laid in the scene as the card, every frame draws it
+FIGURE_SECONDS_PLAYING = 1.0
+FRAME_CPU_SMOOTHING = 0.2  # weight of the newest frame in Viewer.frame_cpu's moving average
 #: m: a lesson's framing shows the moving obstacles this close to the main robot as well
 LESSON_OBSTACLE_RADIUS = 6.0
+
+
+def remember_missing_cv2() -> None:
+    """viser encodes an image with OpenCV when it is importable, and tries ``import cv2``
+    for every image it encodes; a failed import is not cached, so without OpenCV each
+    figure frame searched sys.path under the import lock (0.3 ms, and every draw thread
+    of a classroom queued on that lock). Without OpenCV installed, remember it is missing
+    (``sys.modules["cv2"] = None`` makes the import fail at once, as it would anyway)."""
+    if "cv2" not in sys.modules and importlib.util.find_spec("cv2") is None:
+        sys.modules["cv2"] = None
 
 
 def framing_pose(points: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +173,8 @@ class Driver:
             self.cycles += bool(moved)
             if not moved or self.playground.finished:
                 self.playing = False
+            elif self.playing:
+                self.playground.plan_next()  # here, not inside a view's frame
             self.redraw()
             due += period  # on a fixed schedule: a late cycle is caught up, not lost
             self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
@@ -197,6 +217,7 @@ class Viewer:
                  sandboxes: bool = True, server: viser.ViserServer | None = None,
                  client: Any = None, driver: Driver | None = None,
                  classroom: Any = None) -> None:
+        remember_missing_cv2()
         self.playground = playground
         self.allows_sandboxes = sandboxes and classroom is not None
         self._threaded = threads
@@ -227,6 +248,8 @@ class Viewer:
         self._card_shown: tuple[WindowCard, Any, Any, Any] | None = None
         self._shown_decision: Any = None  # the decision last drawn (what a pin refers to)
         self._drawn_collisions: tuple = ()
+        self._metrics: tuple[float, dict[str, dict]] | None = None  # (when, per robot)
+        self._figure_at = -np.inf  # time.monotonic() the (v, ω) figure was last drawn
         self._sent: dict[int, deque] = {}  # client id -> camera poses recently sent to it
         self._drawn_version = -1
         self._drawn_map: Any = None
@@ -237,6 +260,9 @@ class Viewer:
         self._redraw = threading.Event()
         self._stop = threading.Event()
         self.frames_drawn = 0
+        #: s of CPU one frame of this view takes (moving average of the draw thread's own
+        #: CPU time per draw): a classroom spaces the playing views' frames by it
+        self.frame_cpu = 0.0
         self.gui = Gui(self)
         self._register_clicks()
         self._threads = [threading.Thread(target=self._draw_loop, name="mcdwa-draw",
@@ -389,11 +415,13 @@ class Viewer:
                 break
             if not requested and self.playground.version == self._drawn_version:
                 continue
-            began = time.perf_counter()
+            began, cpu = time.perf_counter(), time.thread_time()
             try:
                 self.draw()
             except Exception as error:  # a drawing bug must not kill the viewer
                 self.gui.show_error(f"drawing failed: {error!r}")
+            spent = time.thread_time() - cpu  # this thread's CPU: the same on a busy machine
+            self.frame_cpu += FRAME_CPU_SMOOTHING * (spent - self.frame_cpu)
             self._stop.wait(max(0.0, interval - (time.perf_counter() - began)))
 
     # ---------------------------------------------------------------- draw
@@ -422,9 +450,7 @@ class Viewer:
             note = ""
             if main_record is not None:
                 decision, note = rescored(main_record.decision, pg.planner)
-            metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
-            for index, m in enumerate(metrics.values()):
-                m["color"] = ROBOT_RGB if index == 0 else GHOST_RGBS[(index - 1) % len(GHOST_RGBS)]
+            metrics = self._episode_metrics(runs)
             series = {key: list(rows) for key, rows in pg.series.items()}
             frame = Frame(
                 decision=decision, state=robots[""][4], params=robots[""][3], robots=robots,
@@ -446,12 +472,38 @@ class Viewer:
                 frame.margins = constraint_margins(decision, pinned)
             if not self.playing:  # the sensitivity of a still cycle (not per frame)
                 frame.sensitivity = weight_sensitivity(decision)
-            zoom = settings.window_zoom
-            frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
-            frame.figure = velocity_space_figure(decision, frame.params, frame.state,
-                                                 pinned=frame.pinned, stage=stage or 9,
-                                                 zoom=zoom, coloring=frame.coloring)
+            now = time.monotonic()
+            if (not self.playing or settings.window_in_scene or stage
+                    or now - self._figure_at >= FIGURE_SECONDS_PLAYING):
+                zoom = settings.window_zoom
+                frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
+                frame.figure = velocity_space_figure(decision, frame.params, frame.state,
+                                                     pinned=frame.pinned, stage=stage or 9,
+                                                     zoom=zoom, coloring=frame.coloring)
+                self._figure_at = now
+            # else: playing, the panel's figure keeps the one drawn less than
+            # FIGURE_SECONDS_PLAYING ago (frame.figure None: the panel leaves it)
         return frame
+
+    def _episode_metrics(self, runs: dict[str, Any]) -> dict[str, dict]:
+        """TS, PL, MSD, PC and outcome per robot (the Metrics table). Each is a pass over
+        the whole trajectory, so while the simulation plays they are recomputed once every
+        :data:`~app.viewer.gui.PLOT_SECONDS_PLAYING` (with the time plots); the outcome
+        (the collision ring) is always the current one. Call under the playground's lock."""
+        pg, now = self.playground, time.monotonic()
+        names = tuple(key or pg.planner_name for key in runs)
+        cached = self._metrics
+        if (self.playing and cached is not None and tuple(cached[1]) == names
+                and now - cached[0] < PLOT_SECONDS_PLAYING):
+            metrics = {name: dict(m) for name, m in cached[1].items()}
+            for name, run in zip(names, runs.values(), strict=True):
+                metrics[name]["outcome"] = outcome_of(run)
+            return metrics
+        metrics = {(key or pg.planner_name): pg.metrics(key) for key in runs}
+        for index, m in enumerate(metrics.values()):
+            m["color"] = ROBOT_RGB if index == 0 else GHOST_RGBS[(index - 1) % len(GHOST_RGBS)]
+        self._metrics = (now, metrics)
+        return {name: dict(m) for name, m in metrics.items()}
 
     def draw(self) -> None:
         """Redraw every layer that changed, from one consistent snapshot."""
@@ -486,7 +538,7 @@ class Viewer:
                                             color=color if key else None)
             self.layers.remove_robots({key or "main" for key in frame.robots})
             for stale in set(self._drawn_paths) - set(frame.robots):
-                self.scene_api.remove_by_name(f"/path/{stale}")
+                self.layers.remove(f"/path/{stale}")
                 self._drawn_paths.pop(stale)
             self.layers.draw_obstacles(frame.obstacles)
             uses_path = decision is not None and decision.weights.get("path_adherence", 0) > 0
@@ -575,9 +627,12 @@ class Viewer:
         camera = client.camera
         reported = (np.asarray(camera.position, float), np.asarray(camera.look_at, float))
         sent = self._sent.get(getattr(client, "client_id", id(client)))
-        ours = sent is not None and any(
-            np.allclose(reported[0], p, atol=1e-4) and np.allclose(reported[1], q, atol=1e-4)
-            for p, q in sent)
+        ours = False
+        if sent:  # np.allclose(reported, pose, atol=1e-4) for any pose sent, in one array op
+            poses = np.array([np.concatenate(pose) for pose in sent])  # (P, 6)
+            here = np.concatenate(reported)
+            ours = bool(np.any(np.all(np.abs(here - poses) <= 1e-4 + 1e-5 * np.abs(poses),
+                                      axis=1)))
         base = sent[-1] if ours else reported
         self._move_camera(client, base[0] + delta, base[1] + delta)
 
