@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -151,11 +150,31 @@ class PathMemo:
         return entry[1]
 
 
+class cached_property:  # noqa: N801 (functools' name, its behaviour)
+    """``functools.cached_property`` without Python 3.11's lock: 3.11 holds one lock per
+    attribute across every instance, so the cycles of concurrent planners (a classroom's
+    sandboxes, the API's threads) wait on each other's shared values (3.12 dropped it).
+    The value is kept in the instance's ``__dict__``, which then shadows this descriptor;
+    a Cycle belongs to one thread, so nothing is computed twice."""
+
+    def __init__(self, compute: Callable[[Any], Any]) -> None:
+        self.compute, self.__doc__ = compute, compute.__doc__
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance: Any, owner: type | None = None) -> Any:
+        if instance is None:
+            return self
+        value = instance.__dict__[self.name] = self.compute(instance)
+        return value
+
+
 class Cycle:
     """One planning cycle's inputs and the values terms and constraints share.
 
     Built once per cycle (:meth:`mcdwa.dwa.planners.Controller.plan`). Each shared value
-    is computed the first time something reads it and then kept (``functools.cached_property``),
+    is computed the first time something reads it and then kept (:class:`cached_property`),
     so a term or constraint that needs the edge clearance, the local path or the path
     projection pays for it once per cycle and only if some term asks. Terms may share
     their own prepared work through :meth:`shared`. Nothing here changes during the cycle.
