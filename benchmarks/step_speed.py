@@ -7,7 +7,10 @@ terms (below), the yardstick the full cycle (every term for every candidate,
 every constraint mask, the Decision) is measured against. With numba installed
 (``pip install 'mcdwa[fast]'``) every planner is timed on both backends of
 :mod:`mcdwa.backend` (numba, then numpy; same decisions), and the last lines give each
-backend's mc-dwa median as a ratio of the yardstick's. Run:
+backend's mc-dwa median as a ratio of the yardstick's. A last, interleaved run alternates
+one mc-dwa step and one yardstick step, so that a change of load on a shared machine
+falls on both alike: it prints the medians of wall and of CPU (thread) time, and the
+median of the per-pair ratios. Run:
 ``python benchmarks/step_speed.py [repeats]``.
 """
 
@@ -109,6 +112,41 @@ def main(repeats: int = 300) -> None:
           f"p90 {p90:.3f} ms per step (6 terms, reference)")
     for name_of_backend, value in mc_dwa.items():
         print(f"mc-dwa [{name_of_backend}] / plain-numpy: {value / median:.2f}x")
+    for name_of_backend in backends:
+        print(interleaved(name_of_backend, state, grid, path, obstacles, history, repeats))
+
+
+def interleaved(name_of_backend: str, state, grid, path, obstacles, history,
+                repeats: int) -> str:
+    """Alternate one mc-dwa step on ``name_of_backend`` and one yardstick step (numpy),
+    ``repeats`` pairs; the line with both medians (wall and CPU ms) and the pair ratio."""
+    with backend.use(name_of_backend):
+        planner = make_planner("mc-dwa", v_samples=20, yaw_rate_samples=40, horizon=2.0)
+    runs = {
+        "mc-dwa": (name_of_backend, lambda: planner.step(
+            state, grid, path, (38.0, 20.0), obstacles=obstacles, history=history)),
+        "plain-numpy": ("numpy", lambda: plain_numpy_dwa(state, grid, path, (38.0, 20.0),
+                                                         obstacles)),
+    }
+    wall = {name: [] for name in runs}
+    cpu = {name: [] for name in runs}
+    for pair in range(repeats + 1):  # pair 0 warms up
+        for name, (use, run) in runs.items():
+            with backend.use(use):
+                began, began_cpu = time.perf_counter(), time.thread_time()
+                run()
+                ended, ended_cpu = time.perf_counter(), time.thread_time()
+            if pair:
+                wall[name].append(ended - began)
+                cpu[name].append(ended_cpu - began_cpu)
+    ratio = np.median(np.array(wall["mc-dwa"]) / np.array(wall["plain-numpy"]))
+    return (f"interleaved, {repeats} pairs: mc-dwa [{name_of_backend}] wall "
+            f"{1e3 * np.median(wall['mc-dwa']):.3f} ms, cpu {1e3 * np.median(cpu['mc-dwa']):.3f}"
+            f" ms; plain-numpy wall {1e3 * np.median(wall['plain-numpy']):.3f} ms, cpu "
+            f"{1e3 * np.median(cpu['plain-numpy']):.3f} ms; ratio of medians "
+            f"{np.median(wall['mc-dwa']) / np.median(wall['plain-numpy']):.2f}x (cpu "
+            f"{np.median(cpu['mc-dwa']) / np.median(cpu['plain-numpy']):.2f}x), "
+            f"median pair ratio {ratio:.2f}x")
 
 if __name__ == "__main__":
     main(int(sys.argv[1]) if len(sys.argv) > 1 else 300)

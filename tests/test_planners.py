@@ -1,6 +1,9 @@
 """The five presets, Planner.step on hand scenes, the fuzzy rule and property tests."""
 
+import copy
 import math
+import pickle
+from types import MappingProxyType
 
 import numpy as np
 import pytest
@@ -190,6 +193,26 @@ def test_step_is_deterministic(open_grid):
     assert np.array_equal(first.rejected_by, second.rejected_by)
     assert (first.best, first.runner_up) == (second.best, second.runner_up)
     assert np.array_equal(first.command, second.command)
+
+
+@pytest.mark.parametrize("name, robot", [("mc-dwa", None), ("dwb", None),
+                                         ("move-base-dwa", "jackal-barn"), ("mppi", None)])
+def test_a_planner_pickles_and_deep_copies_and_decides_alike(open_grid, name, robot):
+    # Presets, robot profiles and planners keep their options as read-only mappings, which
+    # pickle refused ("cannot pickle 'mappingproxy' object"): a worker process or a
+    # deepcopy of a planner failed.
+    planner = make_planner(name, robot=robot)
+    path = np.array([[5.0, 5.0], [6.0, 5.0], [7.0, 6.0], [8.0, 6.0]])
+    args = ([5.0, 5.0, 0.2, 0.3, 0.1], open_grid, path, (8.0, 6.0))
+    expected = planner.step(*args)
+    for copied in (pickle.loads(pickle.dumps(planner)), copy.deepcopy(planner)):
+        assert copied == planner and copied is not planner
+        assert all(isinstance(use.options, MappingProxyType) for use in copied.terms)
+        with pytest.raises(TypeError):
+            copied.terms[0].options["x"] = 1  # read-only again after the round trip
+        decision = copied.step(*args)
+        assert np.array_equal(decision.command, expected.command)
+        assert np.array_equal(decision.total, expected.total)
 
 
 def test_v0_above_lowered_v_max_is_no_admissible(open_grid):

@@ -45,6 +45,7 @@ from mcdwa.dwa.registry import TERMS, Term, TermProtocol, get_term
 from mcdwa.dwa.robots import ROBOTS, RobotProfile, load_robot
 from mcdwa.dwa.space import PARAMETERS
 from mcdwa.dwa.window import dynamic_window, rollout, sample_controls
+from mcdwa.frozen import reduce_frozen
 from mcdwa.maps.grid import GridMap
 from mcdwa.world import Footprint
 
@@ -98,6 +99,8 @@ class Planner:
         The robot profile the parameters were built on (None: the Table I defaults).
     """
 
+    __reduce__ = reduce_frozen  # read-only mappings as dicts (mcdwa.frozen)
+
     name: str
     params: Params
     terms: tuple[TermUse, ...]
@@ -142,12 +145,6 @@ class Planner:
             memo = PathMemo()
             object.__setattr__(self, "_memo", memo)  # a cache, not a field (frozen)
         return memo
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = dict(self.__dict__)
-        state.pop("_specs", None)  # rebuilt on first use (a plugin's term may not pickle)
-        state.pop("_memo", None)  # a cache too
-        return state
 
     def with_params(self, **overrides: Any) -> Planner:
         """A copy with parameters, term weights or term options changed and validated.

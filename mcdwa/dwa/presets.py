@@ -44,6 +44,7 @@ from mcdwa.dwa.params import ParameterError, Params, check_weight
 from mcdwa.dwa.registry import get_term
 from mcdwa.dwa.robots import ROBOTS, load_robot
 from mcdwa.dwa.space import MOVED_TO_TERM_OPTIONS, PARAMETERS, spread_option
+from mcdwa.frozen import reduce_frozen
 from mcdwa.geometry import wrap_angle
 
 PRESET_KEYS = ("name", "description", "params", "terms", "weight_rule", "robot")
@@ -120,6 +121,8 @@ def register_weight_rule(name: str, rule: WeightRule) -> None:
 class TermUse:
     """One entry of a preset's term list: a registered term key, its weight, its options."""
 
+    __reduce__ = reduce_frozen  # read-only mappings as dicts (mcdwa.frozen)
+
     term: str
     weight: float
     options: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
@@ -150,6 +153,8 @@ class Preset:
         The robot profile it is written for (a registered name or a profile file path);
         None: the Table I defaults. Its ``params`` apply on top of the profile's.
     """
+
+    __reduce__ = reduce_frozen  # read-only mappings as dicts (mcdwa.frozen)
 
     name: str
     description: str

@@ -49,6 +49,7 @@ from mcdwa.dwa.datafiles import (
 )
 from mcdwa.dwa.params import ParameterError, Params, coerce
 from mcdwa.dwa.space import PARAMETERS
+from mcdwa.frozen import reduce_frozen
 
 #: The Params fields a profile must give (plus robot_radius or footprint).
 ROBOT_FIELDS = ("dt", "v_min", "v_max", "yaw_rate_min", "yaw_rate_max", "accel_max",
@@ -89,6 +90,8 @@ class RobotProfile:
     source : str
         The file it was read from ("" for profiles built in code).
     """
+
+    __reduce__ = reduce_frozen  # read-only mappings as dicts (mcdwa.frozen)
 
     name: str
     description: str

@@ -43,6 +43,7 @@ from mcdwa.dwa.presets import PresetError, TermUse
 from mcdwa.dwa.registry import TERMS, get_term, split_option_key
 from mcdwa.dwa.robots import OPTIONAL_FIELDS, ROBOT_FIELDS, ROBOTS, RobotProfile, load_robot
 from mcdwa.dwa.window import Window
+from mcdwa.frozen import reduce_frozen
 from mcdwa.maps.grid import GridMap
 from mcdwa.motion import UNICYCLE
 from mcdwa.mppi import critics as _critics
@@ -129,6 +130,8 @@ def as_sequence(sequence: Any, steps: int, name: str = "warm_start") -> np.ndarr
 @dataclass(frozen=True)
 class MPPIPreset:
     """An MPPI planner as data: name, description, Params fields, MPPI settings, critics."""
+
+    __reduce__ = reduce_frozen  # read-only mappings as dicts (mcdwa.frozen)
 
     name: str
     description: str
@@ -304,6 +307,8 @@ class MPPIPlanner:
     settings : MPPISettings
     description : str
     """
+
+    __reduce__ = reduce_frozen  # read-only mappings as dicts (mcdwa.frozen)
 
     name: str
     params: Params
