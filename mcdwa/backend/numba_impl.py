@@ -955,6 +955,24 @@ def best_two(total: np.ndarray, admissible: np.ndarray) -> tuple[int, int]:
 
 
 @_compile
+def _ring(ti, tj, k, tile_rows, tile_cols, out):
+    """Write the blocks at Chebyshev distance ``k`` (in blocks) from block (ti, tj) that lie
+    on the grid of blocks into ``out``, row by row; return how many."""
+    count = 0
+    for di in range(-k, k + 1):
+        i = ti + di
+        if i < 0 or i >= tile_rows:
+            continue
+        step = 1 if (di == -k or di == k) else 2 * k
+        for dj in range(-k, k + 1, max(step, 1)):
+            j = tj + dj
+            if 0 <= j < tile_cols:
+                out[count] = i * tile_cols + j
+                count += 1
+    return count
+
+
+@_compile
 def _sparse_candidates(blocked, x_min, y_min, x_max, y_max, h, tile):  # see the wrapper
     rows, cols = blocked.shape
     framed_rows, framed_cols = rows + 2, cols + 2
@@ -1004,6 +1022,7 @@ def _sparse_candidates(blocked, x_min, y_min, x_max, y_max, h, tile):  # see the
     used = 0
     chosen = np.empty(square_flat.shape[0] + 1, dtype=np.intp)
     reach_rings = max(tile_rows, tile_cols)
+    ring = np.empty(8 * reach_rings + 1, dtype=np.intp)  # one ring's blocks (_ring)
     for ti in range(tile_rows):
         for tj in range(tile_cols):
             b = ti * tile_cols + tj
@@ -1023,47 +1042,31 @@ def _sparse_candidates(blocked, x_min, y_min, x_max, y_max, h, tile):  # see the
                 if k >= 1 and (k - 1) * tile * h > bound + 1e-6:
                     break
                 rings = k + 1
-                for di in range(-k, k + 1):
-                    i = ti + di
-                    if i < 0 or i >= tile_rows:
-                        continue
-                    step = 1 if (di == -k or di == k) else 2 * k
-                    for dj in range(-k, k + 1, max(step, 1)):
-                        j = tj + dj
-                        if j < 0 or j >= tile_cols:
-                            continue
-                        other = i * tile_cols + j
-                        for q in range(bucket_start[other], bucket_start[other + 1]):
-                            flat = square_flat[q]
-                            sx0 = x_min + (flat % cols) * h
-                            sy0 = y_min + (flat // cols) * h
-                            far_x = max(max(abs(sx0 + 0.5 * h - bx0),
-                                            abs(sx0 + 0.5 * h - bx1)) - 0.5 * h, 0.0)
-                            far_y = max(max(abs(sy0 + 0.5 * h - by0),
-                                            abs(sy0 + 0.5 * h - by1)) - 0.5 * h, 0.0)
-                            bound = min(bound, math.sqrt(far_x * far_x + far_y * far_y))
+                for n in range(_ring(ti, tj, k, tile_rows, tile_cols, ring)):
+                    other = ring[n]
+                    for q in range(bucket_start[other], bucket_start[other + 1]):
+                        flat = square_flat[q]
+                        sx0 = x_min + (flat % cols) * h
+                        sy0 = y_min + (flat // cols) * h
+                        far_x = max(max(abs(sx0 + 0.5 * h - bx0),
+                                        abs(sx0 + 0.5 * h - bx1)) - 0.5 * h, 0.0)
+                        far_y = max(max(abs(sy0 + 0.5 * h - by0),
+                                        abs(sy0 + 0.5 * h - by1)) - 0.5 * h, 0.0)
+                        bound = min(bound, math.sqrt(far_x * far_x + far_y * far_y))
             # pass 2: the squares whose lower distance is within the bound
             taken = 0
             for k in range(empty, rings):
-                for di in range(-k, k + 1):
-                    i = ti + di
-                    if i < 0 or i >= tile_rows:
-                        continue
-                    step = 1 if (di == -k or di == k) else 2 * k
-                    for dj in range(-k, k + 1, max(step, 1)):
-                        j = tj + dj
-                        if j < 0 or j >= tile_cols:
-                            continue
-                        other = i * tile_cols + j
-                        for q in range(bucket_start[other], bucket_start[other + 1]):
-                            flat = square_flat[q]
-                            sx0 = x_min + (flat % cols) * h
-                            sy0 = y_min + (flat // cols) * h
-                            gap_x = max(max(sx0 - bx1, bx0 - sx0 - h), 0.0)
-                            gap_y = max(max(sy0 - by1, by0 - sy0 - h), 0.0)
-                            if math.sqrt(gap_x * gap_x + gap_y * gap_y) <= bound + 1e-9:
-                                chosen[taken] = flat
-                                taken += 1
+                for n in range(_ring(ti, tj, k, tile_rows, tile_cols, ring)):
+                    other = ring[n]
+                    for q in range(bucket_start[other], bucket_start[other + 1]):
+                        flat = square_flat[q]
+                        sx0 = x_min + (flat % cols) * h
+                        sy0 = y_min + (flat // cols) * h
+                        gap_x = max(max(sx0 - bx1, bx0 - sx0 - h), 0.0)
+                        gap_y = max(max(sy0 - by1, by0 - sy0 - h), 0.0)
+                        if math.sqrt(gap_x * gap_x + gap_y * gap_y) <= bound + 1e-9:
+                            chosen[taken] = flat
+                            taken += 1
             for a in range(1, taken):  # row-major order (insertion sort; a few squares)
                 value = chosen[a]
                 z = a - 1
