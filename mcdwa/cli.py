@@ -365,6 +365,8 @@ def _bench_barn(args: argparse.Namespace) -> int:
                 "overrides": barn.barn_overrides(user), "user_overrides": user,
                 "reference": reference, "resolution": args.resolution,
                 "executor": args.executor, "navigator": args.navigator,
+                "navigators": {p: barn.barn_navigator(args.navigator, p).name
+                               for p in planners},
                 "robot": args.robot or barn.BARN_ROBOT,
                 "sensing": "on" if args.sensing is None else args.sensing}
     table = aggregate(result.rows, planners, reference=reference)
@@ -574,7 +576,9 @@ SENSING_HELP = ("on: the planners see the map only through a laser (BARN's: 720 
                 "builds; contacts are checked on the true map (default: the planner's own, "
                 "on for move-base-dwa, else off; on under --protocol barn)")
 NAVIGATOR_HELP = ("navigator around the planner (mcdwa.nav): none, move-base, nav2 or a YAML "
-                  "file (default: the planner's own, move-base for move-base-dwa, else none)")
+                  "file (default: the planner's own, move-base for move-base-dwa, else none; "
+                  "under --protocol barn each stack's: nav2 for MPPI and dwb, move-base for "
+                  "move-base-dwa and ros-dwa, else none)")
 
 
 def build_parser() -> argparse.ArgumentParser:

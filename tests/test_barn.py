@@ -301,3 +301,46 @@ def test_runs_move_the_start_reproducibly(tmp_path):
     for row in first:
         assert row["barn_path_length"] == pytest.approx(expected)
         assert row["barn_status"] == "succeeded"
+
+
+def test_the_protocol_runs_each_stack_under_its_navigator():
+    # a protocol-level choice: under BARN each deployed stack gets its navigator, the other
+    # splits keep every preset's own (mppi and dwb: none), an explicit --navigator wins
+    from mcdwa.experiments.barn import barn_navigator
+    from mcdwa.experiments.bench import build_planner, planner_navigator
+
+    expected = {"mppi": "nav2", "mppi-table-i": "nav2", "dwb": "nav2",
+                "move-base-dwa": "move-base", "ros-dwa": "move-base", "mc-dwa": "none",
+                "dwa": "none", "dwa-fox": "none"}
+    for name, navigator in expected.items():
+        assert barn_navigator(None, name).name == navigator, name
+        assert barn_navigator("none", name).name == "none", name
+        assert barn_navigator("move-base", name).name == "move-base", name
+        built = build_planner(name, {}, robot=BARN_ROBOT)
+        assert barn_navigator(None, built).name == navigator, name
+    for name in ("mppi", "mppi-table-i", "dwb", "ros-dwa", "mc-dwa"):
+        assert planner_navigator(None, name).name == "none", name  # other splits unchanged
+    assert planner_navigator(None, "move-base-dwa").name == "move-base"
+    # the navigator's goal tolerances are run.py's business under the protocol
+    assert barn_navigator(None, "mppi").goal_xy_tolerance is None
+
+
+def test_mppi_on_barn_re_plans_under_nav2_and_the_csv_says_so(tmp_path):
+    from mcdwa.experiments.barn import make_barn_tasks, run_barn_task, write_barn_csv
+
+    world = tmp_path / "world_4.world"
+    world.write_text(sdf(cylinder("c", -0.5, 8.0)))
+    (tmp_path / "path_files").mkdir()
+    np.save(tmp_path / "path_files" / "path_4.npy", np.array([[15, 0], [15, 29]]))
+    small = {"batch_size": 16, "time_steps": 24}  # a cheap MPPI: the navigator is the point
+    rows = run_barn_task(make_barn_tasks([world], ["mppi"], 1, resolution=0.05,
+                                         overrides=small)[0]).rows
+    assert [(r["planner"], r["navigator"]) for r in rows] == [("mppi", "nav2")]
+    # Nav2's tree re-plans at 1 Hz on what the laser saw: more than one plan in the episode
+    assert rows[0]["reason"] == "goal" and rows[0]["replans"] >= 10
+    write_barn_csv(rows, tmp_path / "barn_episodes.csv")
+    with (tmp_path / "barn_episodes.csv").open() as handle:
+        assert [r["navigator"] for r in csv.DictReader(handle)] == ["nav2"]
+    explicit = run_barn_task(make_barn_tasks([world], ["mppi"], 1, resolution=0.05,
+                                             overrides=small, navigator="none")[0]).rows
+    assert [(r["navigator"], r["replans"]) for r in explicit] == [("none", 0)]

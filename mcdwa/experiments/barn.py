@@ -32,9 +32,10 @@ import csv
 import math
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -55,6 +56,7 @@ from mcdwa.experiments.sim import simulate
 from mcdwa.geometry import path_length
 from mcdwa.maps.barn import BARN_GOAL, BARN_START, is_barn_world, load_barn_world
 from mcdwa.maps.grid import MapError
+from mcdwa.mppi.planner import is_mppi_preset
 
 PROTOCOLS = ("default", "barn")
 SUCCESS_RADIUS = 1.0  # m: run.py ends the run within 1 m of the goal
@@ -77,6 +79,16 @@ BARN_SPLITS = {  # --split under --protocol barn: world index -> in the split
 }
 BARN_COLUMNS = ("barn_status", "barn_time", "barn_path_length", "barn_optimal_time",
                 "barn_metric")
+
+#: Under the protocol each deployed stack runs with its own navigator unless ``--navigator``
+#: names one (BARN scores a whole navigation stack; docs/DECISIONS.md "MPPI, fourth part"):
+#: by planner family, MPPI is Nav2's default controller (bt_navigator's re-planning tree);
+#: by preset name, DWB is Nav2's controller before Jazzy and base_local_planner move_base's.
+#: The paper's planners have no stack and keep ``none``. Only the protocol reads these: the
+#: presets' own navigator on the other splits is :data:`mcdwa.nav.PLANNER_NAVIGATORS`.
+BARN_FAMILY_NAVIGATORS: Mapping[str, str] = MappingProxyType({"mppi": "nav2"})
+BARN_STACK_NAVIGATORS: Mapping[str, str] = MappingProxyType({
+    "move-base-dwa": "move-base", "ros-dwa": "move-base", "dwb": "nav2"})
 
 _WORLD = re.compile(r"^world_(\d+)$")
 
@@ -206,8 +218,9 @@ def make_barn_tasks(world_paths: Sequence[str | os.PathLike], planners: Sequence
         ``runs`` outside 1..1000; :class:`mcdwa.ParameterError` for a bad override or
         navigator.
 
-    ``navigator``: a navigator preset or file for every planner (None: each planner's own,
-    ``move-base`` for ``move-base-dwa``, else ``none``). ``robot``: a profile name or file
+    ``navigator``: a navigator preset or file for every planner (None: each planner's
+    stack's, :func:`stack_navigator`: ``nav2`` for MPPI and dwb, ``move-base`` for
+    move-base-dwa and ros-dwa, else ``none``). ``robot``: a profile name or file
     (None: :data:`BARN_ROBOT`). ``sensing``: ``on`` (the protocol's default: the robot
     sees the world through BARN's laser, :mod:`mcdwa.sensing`), ``off``, or None for each
     planner's own.
@@ -218,7 +231,7 @@ def make_barn_tasks(world_paths: Sequence[str | os.PathLike], planners: Sequence
     robot = BARN_ROBOT if robot is None else robot
     for name in planners:
         build_planner(name, merged, robot=robot)  # ParameterError naming a bad key or value
-        planner_navigator(navigator, name)  # NavigatorError naming a bad navigator
+        barn_navigator(navigator, name)  # NavigatorError naming a bad navigator
         planner_sensing(sensing, name)  # ParameterError naming a bad switch
     frozen = tuple((str(k), str(v)) for k, v in merged.items())
     return [BarnTask(MapTask(index=i, map_path=str(path), planners=tuple(planners),
@@ -241,14 +254,38 @@ def _barn_columns(reason: str, time: float | None, length: float | None) -> dict
             "barn_optimal_time": optimal, "barn_metric": metric}
 
 
-def barn_navigator(navigator: str | None, planner: str):
+def barn_navigator(navigator: str | None, planner: Any):
     """The planner's navigator under the protocol: run.py, not the navigator, decides when the
     goal is reached (within SUCCESS_RADIUS), so the navigator's own goal tolerances are
-    dropped; its re-planning, progress checks and recoveries stay."""
-    config = planner_navigator(navigator, planner)
+    dropped; its re-planning, progress checks and recoveries stay.
+
+    Parameters
+    ----------
+    navigator : str or None
+        The run's ``--navigator`` (it wins); None: the stack's own,
+        :func:`stack_navigator`.
+    planner : Planner, MPPIPlanner or str
+        A built planner (its ``family`` counts) or a preset name.
+    """
+    config = planner_navigator(stack_navigator(navigator, planner),
+                               planner if isinstance(planner, str) else planner.name)
     if config.is_none:
         return config
     return config.replace(goal_xy_tolerance=None, goal_yaw_tolerance=None)
+
+
+def stack_navigator(navigator: str | None, planner: Any) -> str | None:
+    """The navigator a planner runs under the protocol when the run names none: its stack's
+    (:data:`BARN_FAMILY_NAVIGATORS` by family, then :data:`BARN_STACK_NAVIGATORS` by preset
+    name); an explicit ``navigator`` wins; None leaves it to the preset's own
+    (:data:`mcdwa.nav.PLANNER_NAVIGATORS`, else ``none``)."""
+    if navigator is not None:
+        return navigator
+    if isinstance(planner, str):
+        name, family = planner, "mppi" if is_mppi_preset(planner) else "dwa"
+    else:
+        name, family = planner.name, getattr(planner, "family", "dwa")
+    return BARN_FAMILY_NAVIGATORS.get(family) or BARN_STACK_NAVIGATORS.get(name)
 
 
 def run_barn_task(barn: BarnTask) -> MapResult:
@@ -273,8 +310,9 @@ def run_barn_task(barn: BarnTask) -> MapResult:
                            "the world or in the folder above it (BARN's metric needs it)")
     except (MapError, OSError, ValueError) as error:
         for seed in task.seeds:
-            for label in task.planners:
-                row = _row(task, path.stem, 0, None, label, seed, "error", str(error))
+            for label, planner in zip(task.planners, planners, strict=True):
+                row = _row(task, path.stem, 0, None, label, seed, "error", str(error),
+                           navigator=barn_navigator(task.navigator, planner))
                 result.rows.append({**row, **_barn_columns("error", None, None)})
         return result
     grid, length = world.grid, world.path_length
@@ -287,6 +325,7 @@ def run_barn_task(barn: BarnTask) -> MapResult:
                                 key=f"{name}/0", footprint=largest.footprint)
         for planner in planners:
             params = planner.params
+            navigator = barn_navigator(task.navigator, planner)
             key = (start, planner.path_clearance_radius(), params.path_clearance)
             if key not in routes:
                 try:
@@ -295,11 +334,11 @@ def run_barn_task(barn: BarnTask) -> MapResult:
                     routes[key] = str(error)
             route = routes[key]
             if isinstance(route, str):
-                row = _row(task, name, 0, pair, planner, seed, "no_path", route, start=start)
+                row = _row(task, name, 0, pair, planner, seed, "no_path", route, start=start,
+                           navigator=navigator)
                 result.rows.append({**row, **_barn_columns("no_path", None, length)})
                 continue
             steps = math.ceil(round(TIMEOUT / params.dt, 6))
-            navigator = barn_navigator(task.navigator, planner.name)
             sensing = planner_sensing(task.sensing, planner.name)
             try:
                 episode = simulate(grid, start, BARN_GOAL, planner, max_steps=steps, seed=seed,
@@ -312,14 +351,15 @@ def run_barn_task(barn: BarnTask) -> MapResult:
             except Exception as error:  # noqa: BLE001 - one bad episode must not end the run
                 row = _row(task, name, 0, pair, planner, seed, "error",
                            f"{type(error).__name__}: {error}", astar_length=path_length(route),
-                           start=start)
+                           start=start, navigator=navigator)
                 result.rows.append({**row, **_barn_columns("error", None, length)})
                 continue
             positions = episode.states[:, :2]
             elapsed = len(episode.commands) * params.dt - moving_time(positions, params.dt)
             row = _row(task, name, 0, pair, planner, seed, episode.reason,
                        metrics=episode.metrics, astar_length=path_length(route), start=start,
-                       navigation=episode.navigation, sensing=episode.sensing)
+                       navigation=episode.navigation, sensing=episode.sensing,
+                       navigator=navigator)
             result.rows.append({**row, **_barn_columns(episode.reason, elapsed, length)})
             if task.keep_trajectories:
                 result.trajectories.append(Trajectory(

@@ -284,9 +284,11 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
          seed: int, reason: str, message: str = "", metrics: dict | None = None,
          astar_length: float | None = None,
          start: tuple[float, float, float] | None = None,
-         navigation: dict | None = None, sensing: dict | None = None) -> dict[str, Any]:
+         navigation: dict | None = None, sensing: dict | None = None,
+         navigator: NavigatorConfig | None = None) -> dict[str, Any]:
     """One episode row (``start``: the episode's, default the pair's); a built planner also
-    fills the ``w_<term>`` weight columns."""
+    fills the ``w_<term>`` weight columns. ``navigator``: the one the episode ran (None: the
+    run's, else the preset's own, :func:`planner_navigator`)."""
     start = start or (pair.start if pair is not None and pair.start is not None
                       else (None, None, None))
     goal = pair.goal if pair is not None and pair.goal is not None else (None, None)
@@ -305,8 +307,9 @@ def _row(task: MapTask, name: str, pair_index: int, pair: Pair | None, planner: 
     for key in (*METRIC_KEYS, "final_goal_distance", "no_admissible_steps"):
         row[key] = metrics.get(key)
     row["astar_length"] = astar_length
-    row.update(navigation_columns(planner_navigator(task.navigator, label, task.variants),
-                                  navigation))
+    if navigator is None:
+        navigator = planner_navigator(task.navigator, label, task.variants)
+    row.update(navigation_columns(navigator, navigation))
     row.update(sensing_columns(planner_sensing(task.sensing, label, task.variants), sensing))
     row["message"] = message
     if not isinstance(planner, str):
