@@ -232,3 +232,77 @@ def test_the_viewer_draws_mppis_window_and_explain(viewer):
     viewer.draw()
     assert gui.explain_note.content.startswith("**8/9 — softmax.**")
     assert "effective sample size" in gui.explain_note.content
+
+
+# ------------------------------------------------------------ pinning a sample (issue 20)
+def table_rows(html: str, title: str) -> dict[str, list[str]]:
+    """The rows (first cell -> the others) of the breakdown table headed ``title``."""
+    import re
+
+    part = html.split(f"<b>{title}</b>", 1)[1].split("</table>", 1)[0]
+    rows = {}
+    for row in re.findall(r"<tr>(.*?)</tr>", part):
+        cells = [re.sub(r"<.*?>", "", c) for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row)]
+        rows[cells[0]] = cells[1:]
+    return rows
+
+
+def test_pinning_an_mppi_sample_shows_its_per_critic_table():
+    from app.viewer.colours import breakdown_table, raw_text
+
+    # PathFollow at power 2, so the cost is (w · raw)^p and not w · raw
+    playground = Playground("dense_00", "mppi-table-i",
+                            overrides={"batch_size": 60, "mppi_path_follow.cost_power": 2})
+    for _ in range(3):
+        playground.step()
+    decision = playground.decision
+    pinned = 7 if decision.best != 7 else 8
+    html = breakdown_table(decision, pinned=pinned)
+    assert "norm" not in html and "contrib" not in html  # DWA's columns
+    heaviest = int(np.argmax(decision.softmax))
+    assert f"<b>heaviest</b> #{heaviest}:" in html and f"<b>pinned</b> #{pinned}:" in html
+    rows = table_rows(html, "pinned")
+    assert rows["critic"] == ["weight", "power", "raw", "cost", "Δ"]
+    weights = playground.planner.weights
+    powers = {use.term: use.options.get("cost_power", 1) for use in playground.planner.terms}
+    assert powers["mppi_path_follow"] == 2 and decision.powers == powers
+    critic_total = 0.0
+    for key in decision.raw:
+        raw = float(decision.raw[key][pinned])
+        cost = (weights[key] * raw) ** powers[key]  # Nav2: (weight · term)^power
+        critic_total += cost
+        best_cost = (weights[key] * float(decision.raw[key][heaviest])) ** powers[key]
+        assert rows[key][:4] == [f"{weights[key]:.3g}", str(powers[key]), raw_text(key, raw),
+                                 raw_text(key, cost)], key
+        assert float(rows[key][4]) == pytest.approx(cost - best_cost, rel=1e-3, abs=1e-9)
+    # the control cost γ/σ² Σ_t (cv − u)·u per axis: cv the sample's clamped controls, u the
+    # sequence it was sampled around (the warm start: one iteration per cycle)
+    s = playground.planner.settings
+    assert s.iteration_count == 1
+    cv, u = decision.sequences[pinned], decision.warm_start
+    control = s.gamma * (np.sum((cv[:, 0] - u[:, 0]) * u[:, 0]) / s.vx_std ** 2
+                         + np.sum((cv[:, 1] - u[:, 1]) * u[:, 1]) / s.wz_std ** 2)
+    assert float(rows["control cost"][3]) == pytest.approx(control, rel=1e-3, abs=1e-9)
+    total = critic_total + control
+    assert float(rows["total"][3]) == pytest.approx(total, rel=1e-3)
+    # the softmax weight exp(−(c − min c)/λ) / Σ over every sample
+    totals = np.sum([(weights[k] * decision.raw[k]) ** powers[k] for k in decision.raw],
+                    axis=0) + decision.control_costs
+    soft = np.exp(-(totals - totals.min()) / s.temperature)
+    assert float(rows["softmax weight"][3]) == pytest.approx(soft[pinned] / soft.sum(),
+                                                             rel=2e-3)
+    # unpinned: the runner-up (the second-heaviest sample) is shown beside the heaviest
+    assert f"<b>runner-up</b> #{int(np.argsort(-decision.softmax)[1])}:" in \
+        breakdown_table(decision)
+
+
+def test_the_viewer_pins_an_mppi_sample(viewer):
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    playground.step()
+    viewer.draw()
+    viewer.pin(5 if playground.decision.best != 5 else 6)
+    viewer.draw()
+    assert f"<b>pinned</b> #{viewer.settings.pinned}:" in gui.breakdown.content
+    assert "softmax weight" in gui.breakdown.content and "norm" not in gui.breakdown.content

@@ -293,6 +293,8 @@ def breakdown_table(decision: Decision, *, pinned: int | None = None,
     ``margins`` (:func:`mcdwa.dwa.margins.constraint_margins`), by how much each
     constraint is kept or broken.
     """
+    if getattr(decision, "objective", "") == "cost":
+        return mppi_breakdown_table(decision, pinned=pinned)
     if decision.best < 0 and pinned is None:
         rejected = decision.to_dict()["rejected_counts"]
         reasons = ", ".join(f"{k} {v}" for k, v in rejected.items() if v)
@@ -327,6 +329,66 @@ def breakdown_table(decision: Decision, *, pinned: int | None = None,
         out += table(second, title, decision.best if decision.best >= 0 else None)
         if margins:
             out += margins_table(margins)
+    return out
+
+
+def mppi_breakdown_table(decision: Any, *, pinned: int | None = None) -> str:
+    """HTML: an MPPI cycle's heaviest sample (largest softmax weight) per critic, then the
+    pinned sample's (default the runner-up's) with Δ = its cost − the heaviest's.
+
+    Per critic: weight w, cost_power p, raw (Nav2's term), cost = (w · raw)^p; then the
+    control cost γ/σ² Σ u·(cv − u), the total (lower is better) and the sample's softmax
+    weight exp(−(c − min c)/λ) / Σ. No normalisation and no admissibility: MPPI has
+    neither (its limits are the Constraint and Cost critics' costs).
+    """
+    cell = 'style="padding:0 4px;text-align:right;line-height:1.25"'
+    command = decision.command
+    out = _html(f"<b>command</b> v {command[0]:.3f} m/s, ω {command[1]:+.3f} rad/s: the "
+                "first control of the softmax-weighted mean of the samples (smoothed), not "
+                f"one sample's; weights = softmax(−(c − min c)/λ), λ = "
+                f"{decision.temperature:.3g}. Costs: lower is better.")
+    order = np.argsort(-np.asarray(decision.softmax), kind="stable")
+    rank = np.empty(len(order), int)
+    rank[order] = np.arange(1, len(order) + 1)
+
+    def table(index: int, title: str, reference: int | None) -> str:
+        v, w = decision.controls[index]
+        collided = (', <b style="color:#c00">in collision</b>'
+                    if len(decision.collided) > index and decision.collided[index] else "")
+        head = (f"<b>{title}</b> #{index}: first control v {v:.3f} m/s, ω {w:+.3f} rad/s, "
+                f"total cost <b>{raw_text('', decision.total[index])}</b>, softmax weight "
+                f"<b>{decision.softmax[index]:.3g}</b> (rank {rank[index]} of "
+                f"{len(rank)}){collided}")
+        names = ["critic", "weight", "power", "raw", "cost"] + (["Δ"] if reference is not None
+                                                                else [])
+        rows = ["<tr>" + "".join(f"<th {cell}>{n}</th>" for n in names) + "</tr>"]
+
+        def row(values: list[str], key: Any) -> str:
+            if reference is not None:
+                values.append(f"{float(key[index] - key[reference]) + 0.0:+.4g}")
+            return "<tr>" + "".join(f"<td {cell}>{v}</td>" for v in values) + "</tr>"
+
+        for key in decision.raw:
+            rows.append(row([key, _number(decision.weights[key], 3),
+                             str(decision.powers.get(key, "?")),
+                             raw_text(key, decision.raw[key][index]),
+                             raw_text(key, decision.weighted[key][index])],
+                            decision.weighted[key]))
+        rows.append(row(["control cost", "γ/σ²", "1", "—",
+                         raw_text("", decision.control_costs[index])], decision.control_costs))
+        rows.append(row(["<b>total</b>", "", "", "", raw_text("", decision.total[index])],
+                        decision.total))
+        rows.append(row(["softmax weight", "", "", "", f"{decision.softmax[index]:.3g}"],
+                        decision.softmax))
+        return (_html(head) + '<table style="border-collapse:collapse;font-size:0.75em;'
+                f'margin-bottom:3px">{"".join(rows)}</table>')
+
+    if len(decision.controls) == 0:
+        return out
+    out += table(decision.best, "heaviest", None)
+    second = pinned if pinned is not None else decision.runner_up
+    if second is not None and 0 <= second < len(decision.controls) and second != decision.best:
+        out += table(second, "pinned" if pinned is not None else "runner-up", decision.best)
     return out
 
 

@@ -84,6 +84,8 @@ class MPPIDecision(Decision):
     collided : ndarray of shape (K,), bool: a Cost or Obstacles critic found the sample in
         collision (charged its collision_cost); all False without those critics
     temperature : float, the softmax temperature λ
+    powers : dict of critic key -> int, each critic's cost_power (its cost is
+        ``(weights[key] * raw[key]) ** powers[key]``)
     """
 
     sequences: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))
@@ -99,6 +101,7 @@ class MPPIDecision(Decision):
     noise_std: np.ndarray = field(default_factory=lambda: np.zeros(2))
     temperature: float = 0.0
     collided: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    powers: dict[str, int] = field(default_factory=dict)
 
     def to_dict(self, *, include_candidates: bool = False,
                 include_rollouts: bool = True) -> dict[str, Any]:
@@ -678,4 +681,5 @@ class MPPIController:
             optimal_trajectory=optimal, warm_start=start, next_warm_start=shift(sequence),
             control_history=control_history, cycle_index=self.cycle_index,
             noise_std=np.array([settings.vx_std, settings.wz_std]),
-            temperature=settings.temperature, collided=collided)
+            temperature=settings.temperature, collided=collided,
+            powers={use.term: int(self.terms[use.term].power) for use in planner.terms})
