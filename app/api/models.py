@@ -190,6 +190,9 @@ class MPPIPresetIn(Strict):
                                                       "(batch_size, time_steps, ...)")] = {}
     terms: Annotated[list[TermEntry], Field(min_length=1, max_length=100)] = Field(
         description="the critics (mppi_* terms), each with its weight and options")
+    robot: RobotName | None = Field(None, description="the robot profile the preset is "
+                                    "written for (a registered name; then `params` hold "
+                                    "what differs from it); none: `params` are its robot")
 
 
 class ExportRequest(Strict):
@@ -201,8 +204,9 @@ class ExportRequest(Strict):
     format: ExportFormat = Field("nav2", description="nav2 or move-base")
     distro: Distro = Field("humble", description="nav2: the ROS 2 distribution whose keys "
                                                  "are written")
-    robot: RobotName | None = Field(None, description="a DWA-family preset on this robot "
-                                      "profile (an MPPI preset carries its own limits)")
+    robot: RobotName | None = Field(None, description="the preset on this robot profile "
+                                      "(an MPPI preset's robot keys are replaced by the "
+                                      "profile's, as `mcdwa export --robot` does)")
     controller: ControllerName = "FollowPath"
 
 

@@ -627,22 +627,22 @@ def _check_state(grid, state: np.ndarray, planner) -> None:
 # -------------------------------------------------------------- export (issue 21)
 def export_planner(name: str, robot: str | None) -> Any:
     """The registered preset ``name`` (a DWA-family or an MPPI preset) on ``robot``, for
-    an export; 404 for an unknown name, 422 for an unknown robot or a robot with MPPI
-    (its presets carry their robot's limits)."""
+    an export; 404 for an unknown name, 422 for an unknown robot. An MPPI preset on a
+    robot is built as ``make_planner(name, robot=robot)`` builds it (the profile replaces
+    the preset's robot keys: limits, accelerations, footprint)."""
     from mcdwa.mppi.planner import MPPI_PRESETS, make_mppi_planner
 
-    if name in MPPI_PRESETS:
-        if robot is not None:
-            raise ApiError(422, ["query", "robot"], f"MPPI preset {name!r} carries its "
-                           "robot's limits in its params; a robot profile is not applied to "
-                           "it", "parameter_error")
-        return make_mppi_planner(name)
-    if name not in PRESETS:
+    if name not in PRESETS and name not in MPPI_PRESETS:
         known = ", ".join([*PRESETS, *MPPI_PRESETS])
         raise ApiError(404, ["path", "name"], f"unknown planner {name!r}; known: {known}",
                        "not_found")
     if robot is not None and robot not in ROBOTS:
         raise ApiError(422, ["query", "robot"], unknown_robot(robot), "unknown_robot")
+    if name in MPPI_PRESETS:
+        try:
+            return make_mppi_planner(name, robot=robot)
+        except ParameterError as exc:
+            raise ApiError(422, ["query", "robot"], str(exc), "parameter_error") from None
     if robot is None and PRESETS[name].robot not in (None, *ROBOTS):
         raise ApiError(422, ["path", "name"], f"preset {name!r} names the robot file "
                        f"{PRESETS[name].robot!r}; send a registered robot", "unknown_robot")
@@ -656,12 +656,15 @@ def posted_planner(request: Any) -> Any:
 
     spec = request.planner.model_dump(exclude_none=True)
     if spec.get("family") == "mppi":
-        if request.robot is not None:
-            raise ApiError(422, ["body", "robot"], "an MPPI preset carries its robot's "
-                           "limits in its params; a robot profile is not applied to it",
-                           "parameter_error")
+        robot = request.robot
+        if robot is not None and robot not in ROBOTS:
+            raise ApiError(422, ["body", "robot"], unknown_robot(robot), "unknown_robot")
+        named = spec.get("robot")
+        if robot is None and named is not None and named not in ROBOTS:
+            raise ApiError(422, ["body", "planner", "robot"], unknown_robot(named),
+                           "unknown_robot")  # a file path is not read on the server
         try:
-            return make_mppi_planner(MPPIPreset.from_dict(spec, source="planner"))
+            return make_mppi_planner(MPPIPreset.from_dict(spec, source="planner"), robot=robot)
         except ParameterError as exc:
             raise ApiError(422, ["body", "planner"], str(exc), "parameter_error") from None
     return build_planner(request.planner, {}, request.robot)
