@@ -109,7 +109,7 @@ def test_export_of_an_mppi_preset_on_a_robot_profile(client):
     jackal = ROBOTS["jackal-barn"].to_dict()
     follow_path = follow(tree)
     assert (follow_path["vx_min"], follow_path["vx_max"], follow_path["wz_max"]) == (
-        jackal["v_min"], jackal["v_max"], jackal["yaw_rate_max"])  # 0, 0.5, 1.57 (mppi: -0.35, 0.5, 1.9)
+        jackal["v_min"], jackal["v_max"], jackal["yaw_rate_max"])  # mppi: -0.35, 0.5, 1.9
     assert (follow_path["ax_max"], follow_path["az_max"]) == (10.0, 20.0)
     assert follow_path["CostCritic"]["consider_footprint"] is True
     assert follow_path["batch_size"] == 2000 and follow_path["model_dt"] == 0.05
