@@ -569,3 +569,84 @@ def test_mppi_on_a_polygon_robot_exports_consider_footprint():
     assert follow_path(tree)["vx_max"] == 0.5 and follow_path(tree)["wz_max"] == 1.57
     disc, _ = export_nav2(make_planner("mppi"), distro="jazzy")
     assert follow_path(disc)["CostCritic"]["consider_footprint"] is False
+
+
+# ----------------------------------------------- MPPI with a footprint polygon (issue 20)
+POLYGON_MPPI = """
+controller_server:
+  ros__parameters:
+    controller_frequency: 20.0
+    FollowPath:
+      plugin: nav2_mppi_controller::MPPIController
+      vx_max: 0.6
+      vx_min: 0.0
+      wz_max: 1.2
+      critics: [CostCritic, GoalCritic]
+      CostCritic: {{cost_weight: 3.81, consider_footprint: {consider}}}
+      GoalCritic: {{cost_weight: 5.0}}
+local_costmap:
+  local_costmap:
+    ros__parameters:
+      footprint: "[[0.3, 0.2], [0.3, -0.2], [-0.3, -0.2], [-0.3, 0.2]]"
+      footprint_padding: 0.05
+"""
+
+
+def test_mppi_import_keeps_a_footprint_polygon(tmp_path, monkeypatch):
+    result = import_nav2_text(POLYGON_MPPI.format(consider="true"))
+    assert result.unmapped == []
+    assert any("CostCritic.consider_footprint: true: the footprint polygon is checked" in line
+               for line in result.ignored)
+    assert result.robot["footprint"] == [[0.3, 0.2], [0.3, -0.2], [-0.3, -0.2], [-0.3, 0.2]]
+    assert result.robot["footprint_padding"] == 0.05
+    assert result.preset["robot"] == "nav2-followpath-robot.yaml"  # written beside it
+    monkeypatch.chdir(tmp_path.parent)  # the robot file is found beside the preset
+    planner = planner_of(result, tmp_path)
+    footprint = planner.footprint
+    assert not footprint.is_disc
+    # padded by hand: 0.3 + 0.05 by 0.2 + 0.05; inscribed 0.25, circumscribed hypot(.35, .25)
+    np.testing.assert_allclose(np.sort(np.abs(footprint.vertices), axis=0),
+                               [[0.35, 0.25]] * 4)
+    assert footprint.inscribed == pytest.approx(0.25)
+    assert footprint.radius == pytest.approx(np.hypot(0.35, 0.25))
+    assert (planner.params.v_max, planner.params.yaw_rate_max, planner.params.dt) == (
+        0.6, 1.2, 0.05)
+    # export writes it back: the polygon, its padding, CostCritic checking the footprint
+    tree, lost = export_nav2(planner, distro="jazzy")
+    costmap = tree["local_costmap"]["local_costmap"]["ros__parameters"]
+    assert yaml.safe_load(costmap["footprint"]) == result.robot["footprint"]
+    assert costmap["footprint_padding"] == 0.05 and "robot_radius" not in costmap
+    assert follow_path(tree)["CostCritic"]["consider_footprint"] is True
+    # and import(export) is the same planner (a fixed point of the round trip)
+    source = tmp_path / "exported.yaml"
+    source.write_text(yaml.safe_dump(tree))
+    again = planner_of(import_nav2(source), tmp_path / "again")
+    assert again.params == planner.params and again.settings == planner.settings
+    assert again.terms == planner.terms
+    np.testing.assert_array_equal(again.footprint.vertices, footprint.vertices)
+    assert export_nav2(again, distro="jazzy")[0] == tree
+
+
+def test_mppi_import_names_a_centre_check_of_a_polygon_robot():
+    result = import_nav2_text(POLYGON_MPPI.format(consider="false"))
+    assert any("consider_footprint: false with a footprint polygon" in line
+               for line in result.unmapped)
+    with pytest.raises(BridgeError, match="consider_footprint"):
+        result.check_strict("polygon.yaml")
+
+
+@pytest.mark.parametrize("distro", ["humble", "rolling"])
+def test_mppi_on_jackal_round_trips_through_nav2(tmp_path, distro):
+    planner = make_planner("mppi", robot="jackal-barn")
+    tree, lost = export_nav2(planner, distro=distro)
+    assert lost == []
+    source = tmp_path / "exported.yaml"
+    source.write_text(yaml.safe_dump(tree))
+    result = import_nav2(source)
+    assert result.unmapped == []
+    back = planner_of(result, tmp_path)
+    assert back.params == planner.params and back.settings == planner.settings
+    assert back.terms == planner.terms
+    assert back.robot.footprint == load_robot("jackal-barn").footprint
+    assert back.robot.footprint_padding == 0.1
+    np.testing.assert_array_equal(back.footprint.vertices, planner.footprint.vertices)

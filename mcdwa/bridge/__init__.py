@@ -35,8 +35,8 @@ MOVE_BASE_FILES = {"base_local_planner_params.yaml": "TrajectoryPlannerROS",
 
 def write_import(result: ImportResult, folder: str | os.PathLike) -> tuple[Path, Path]:
     """Write the preset and its robot profile (named by the preset's ``robot``; an MPPI
-    preset keeps the limits in its ``params`` and names none: ``<name>-robot.yaml``) into
-    ``folder``; returns their paths."""
+    preset of a disc robot keeps the limits in its ``params`` and names none:
+    ``<name>-robot.yaml``) into ``folder``; returns their paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     preset = folder / f"{result.preset['name']}.yaml"

@@ -6,8 +6,10 @@ the velocity and acceleration limits, the motion model, the critics with their
 (``prune_distance``: the controller's own up to Kilted, the controller server's
 ``PathHandler`` after it) and the local costmap (``robot_radius`` or ``footprint``, the
 inflation layer the Cost and Obstacles critics read). It gives an ``mppi``-family preset
-(self-contained: the robot's limits are in its ``params``, as :mod:`mcdwa.mppi` presets
-keep them) plus a robot profile, and names every value it cannot map.
+plus a robot profile, and names every value it cannot map. A disc robot (``robot_radius``)
+gives a self-contained preset (the robot's limits in its ``params``, as the shipped
+:mod:`mcdwa.mppi` presets keep them); a ``footprint`` polygon gives a preset that names
+its profile (``robot: <name>-robot.yaml``, the polygon and its padding), as DWB's does.
 
 Export writes the keys, types and nesting of Nav2's own files for the chosen distro
 (:data:`DISTROS`): in Humble, Jazzy and Kilted ``motion_model`` is the model's name
@@ -58,6 +60,8 @@ UNDOCUMENTED_OPTIONS = {"mppi_path_align": ("occupancy_check_min_distance",)}
 NEUTRAL_CRITIC_KEYS = {"enabled": True, "consider_footprint": False,
                        "use_path_orientations": False, "symmetric_yaw_tolerance": False,
                        "inflation_layer_name": None}
+#: the critics with ``consider_footprint`` (their collision check follows the robot here)
+FOOTPRINT_CRITICS = ("CostCritic", "ObstaclesCritic")
 #: the Nav2 type of each option (what the bringup file writes): int or float
 INT_OPTIONS = {"cost_power", "near_collision_cost", "trajectory_point_step",
                "offset_from_furthest", "mode"}
@@ -173,13 +177,19 @@ def import_mppi(root: Tree, server: Tree, plan: Tree, costmap: Tree | None, *, c
         Params().replace(**params)
     except ParameterError as exc:
         raise BridgeError(f"{source}: {plan.path}: {exc}") from None
-    terms = _critics(flat, costmap, read, result)
+    polygon = "footprint" in robot
+    terms = _critics(flat, costmap, read, result, polygon=polygon)
     result.preset = {
         "name": name,
         "description": f"imported from {os.path.basename(source)} ({controller}, "
                        f"{MPPI_PLUGIN})",
         "family": "mppi", "params": params, "mppi": mppi, "terms": terms,
     }
+    if polygon:  # the footprint lives in the profile: the preset names it, as DWB's does
+        result.preset = {"name": name, "description": result.preset["description"],
+                         "family": "mppi", "robot": f"{name}-robot.yaml",
+                         "params": {"dt": params["dt"], "horizon": params["horizon"]},
+                         "mppi": mppi, "terms": terms}
     for key in flat.data:
         if key in read:
             continue
@@ -270,6 +280,25 @@ def _robot_size(costmap: Tree | None, robot: dict[str, Any], source: str) -> flo
         raise BridgeError(f"{source}: local_costmap: {exc}") from None
 
 
+def _consider_footprint(flat: Tree, key: str, polygon: bool, result: ImportResult) -> None:
+    """CostCritic / ObstaclesCritic ``consider_footprint``: here the check follows the robot
+    (a polygon profile is checked as its footprint, a disc by its centre), so the value is
+    what this planner does when it matches the robot and named as not modelled otherwise."""
+    value = flat.flag(key, False)
+    where = flat.where(key)
+    if polygon and value:
+        result.ignored.append(f"{where}: true: the footprint polygon is checked (what this "
+                              "planner does for a polygon robot)")
+    elif polygon:
+        result.unmapped.append(f"{where}: false with a footprint polygon: Nav2 checks the "
+                               "centre's cost only; here a polygon robot is always checked "
+                               "as its footprint")
+    else:  # a disc: the centre against the inscribed cost is its footprint check
+        result.ignored.append(f"{where}: {value!r}: a disc robot (robot_radius), checked by "
+                              "its centre, which is its footprint check (what this planner "
+                              "does)")
+
+
 def _inflation(costmap: Tree | None) -> tuple[float, float]:
     if costmap is None:
         return DEFAULT_INFLATION
@@ -284,7 +313,7 @@ def _inflation(costmap: Tree | None) -> tuple[float, float]:
 
 
 def _critics(flat: Tree, costmap: Tree | None, read: set[str],
-             result: ImportResult) -> list[dict[str, Any]]:
+             result: ImportResult, *, polygon: bool = False) -> list[dict[str, Any]]:
     lo, hi = WEIGHT_RANGE
     read.add("critics")
     listed = [critic_class(c) for c in flat.strings("critics")]
@@ -323,6 +352,8 @@ def _critics(flat: Tree, costmap: Tree | None, read: set[str],
                     raise flat.error(key, f"must be a number, got {type(value).__name__} "
                                           f"{value!r}")
                 options[option] = value
+            elif option == "consider_footprint" and critic in FOOTPRINT_CRITICS:
+                _consider_footprint(flat, key, polygon, result)
             elif option in NEUTRAL_CRITIC_KEYS:
                 neutral = NEUTRAL_CRITIC_KEYS[option]
                 if neutral is None or flat.data[key] == neutral:

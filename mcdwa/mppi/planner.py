@@ -273,7 +273,10 @@ def make_mppi_planner(planner: str | MPPIPreset | Mapping[str, Any] = "mppi", *,
     if robot is None and preset.robot is None:
         profile, params = None, Params().replace(**preset.params)
     else:
-        profile = load_robot(preset.robot if robot is None else robot)
+        # a preset's relative robot file is read beside the preset (what write_import writes)
+        folder = (Path(preset.source).parent if robot is None and preset.source
+                  and Path(preset.source).is_file() else None)
+        profile = load_robot(preset.robot if robot is None else robot, relative_to=folder)
         own = {k: v for k, v in preset.params.items()
                if preset.robot is not None or k not in ROBOT_KEYS}
         own.setdefault("dt", settings.model_dt)
