@@ -650,3 +650,63 @@ def test_mppi_on_jackal_round_trips_through_nav2(tmp_path, distro):
     assert back.robot.footprint == load_robot("jackal-barn").footprint
     assert back.robot.footprint_padding == 0.1
     np.testing.assert_array_equal(back.footprint.vertices, planner.footprint.vertices)
+
+
+# ------------------------------------- critics not in the list, none mapped: one helper
+def test_both_importers_share_the_critics_list_check():
+    from mcdwa.bridge.common import ImportResult, Tree, check_listed_critics
+
+    dwb = """
+controller_server:
+  ros__parameters:
+    FollowPath:
+      plugin: dwb_core::DWBLocalPlanner
+      max_vel_x: 0.5
+      max_vel_theta: 1.0
+      acc_lim_x: 2.5
+      acc_lim_theta: 3.2
+      critics: [{critics}]
+      PathDist.scale: 32.0
+      BaseObstacle.scale: 0.02
+      Custom.gain: 2.0
+local_costmap: {{local_costmap: {{ros__parameters: {{robot_radius: 0.3}}}}}}
+"""
+    result = import_nav2_text(dwb.format(critics="PathDist"))
+    assert [line for line in result.ignored if "not in the critics list" in line] == [
+        "controller_server.ros__parameters.FollowPath.BaseObstacle.scale: BaseObstacle is "
+        "not in the critics list",
+        "controller_server.ros__parameters.FollowPath.Custom.gain: Custom is not in the "
+        "critics list"]  # DWB: any Name.option key is a critic's
+    with pytest.raises(BridgeError, match=r"FollowPath.critics: none of the critics maps to "
+                                          r"a term; mapped: Oscillation, BaseObstacle"):
+        import_nav2_text(dwb.format(critics="RotateToGoal"))
+    mppi = """
+controller_server:
+  ros__parameters:
+    FollowPath:
+      plugin: nav2_mppi_controller::MPPIController
+      critics: [{critics}]
+      GoalCritic: {{cost_weight: 5.0}}
+      TwirlingCritic: {{cost_weight: 10.0}}
+      TrajectoryVisualizer: {{trajectory_step: 5}}
+local_costmap: {{local_costmap: {{ros__parameters: {{robot_radius: 0.3}}}}}}
+"""
+    result = import_nav2_text(mppi.format(critics="GoalCritic"))
+    assert [line for line in result.ignored if "not in the critics list" in line] == [
+        "controller_server.ros__parameters.FollowPath.TwirlingCritic.cost_weight: "
+        "TwirlingCritic is not in the critics list"]  # MPPI: only a critic's keys
+    assert any("TrajectoryVisualizer.trajectory_step: visualisation" in line
+               for line in result.ignored)
+    with pytest.raises(BridgeError, match=r"FollowPath.critics: none of the critics maps to "
+                                          r"a term; mapped: ConstraintCritic, CostCritic"):
+        import_nav2_text(mppi.format(critics="RotateCritic"))
+    # the helper itself: what it names, what it returns as read
+    flat = Tree({"A.x": 1, "B.y": 2, "C.z": 3, "plain": 4}, "block", "file.yaml")
+    out = ImportResult(preset={}, robot={})
+    assert check_listed_critics(flat, ["A", "B"], ["A"], terms=[{}], result=out) == {"B.y"}
+    assert out.ignored == ["block.B.y: B is not in the critics list"]
+    assert check_listed_critics(flat, ["A", "B"], ["A"], terms=[{}], result=out,
+                                any_critic=True) == {"B.y", "C.z"}
+    with pytest.raises(BridgeError, match="file.yaml: block.critics: none of the critics "
+                                          "maps to a term; mapped: A, B"):
+        check_listed_critics(flat, ["A", "B"], ["A"], terms=[], result=out)

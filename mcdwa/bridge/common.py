@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -152,3 +152,49 @@ class Tree:
                                    for c in p) for p in value)):
             raise self.error(key, f"must be a list of at least 3 [x, y] points, got {value!r}")
         return [[float(x), float(y)] for x, y in value]
+
+
+def check_listed_critics(flat: Tree, known: Collection[str], listed: Collection[str], *,
+                         terms: Sequence[Any], result: ImportResult,
+                         any_critic: bool = False) -> set[str]:
+    """What the Nav2 importers (DWB, MPPI) do once the listed critics are read: the dotted
+    keys of a critic that is not in the ``critics`` list are named as ignored (Nav2 loads
+    only the listed critics), and a list of which no critic became a term is refused.
+
+    Parameters
+    ----------
+    flat : Tree
+        The controller block, with options as dotted keys (``CostCritic.cost_weight``).
+    known : collection of str
+        The critic names this bridge maps (named in the error).
+    listed : collection of str
+        The ``critics`` list, as the importer matches names.
+    terms : sequence
+        The terms the importer made of the listed critics.
+    result : ImportResult
+        Gets the "not in the critics list" lines in ``ignored``.
+    any_critic : bool
+        Every ``Name.option`` key is a critic's (DWB's block has no other dotted keys);
+        False: only the keys of a ``known`` critic (MPPI's block has other groups: the
+        motion model, the trajectory validator, ...).
+
+    Returns
+    -------
+    set of str
+        The keys named (read).
+
+    Raises
+    ------
+    BridgeError
+        ``terms`` is empty, naming the ``critics`` key and the mapped critics.
+    """
+    read = set()
+    for key in flat.data:
+        head = key.split(".", 1)[0]
+        if "." in key and (any_critic or head in known) and head not in listed:
+            read.add(key)
+            result.ignored.append(f"{flat.where(key)}: {head} is not in the critics list")
+    if not terms:
+        raise BridgeError(f"{flat.source}: {flat.where('critics')}: none of the critics maps "
+                          f"to a term; mapped: {', '.join(known)}")
+    return read

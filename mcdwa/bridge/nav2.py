@@ -21,7 +21,14 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from mcdwa.bridge.common import BridgeError, ImportResult, Tree, parse_tree, read_tree
+from mcdwa.bridge.common import (
+    BridgeError,
+    ImportResult,
+    Tree,
+    check_listed_critics,
+    parse_tree,
+    read_tree,
+)
 from mcdwa.bridge.nav2_mppi import DISTROS as MPPI_DISTROS
 from mcdwa.bridge.nav2_mppi import export_mppi, import_mppi
 from mcdwa.dwa.params import WEIGHT_RANGE, Params
@@ -263,13 +270,8 @@ def _dwb_terms(plan: Tree, costmap: Tree | None, result: ImportResult) -> list[d
             known = {"scale", "sum_scores", "forward_point_distance", *OSCILLATION_OPTIONS}
             if key.startswith(f"{critic}.") and key.split(".", 1)[1] not in known:
                 result.unmapped.append(f"{plan.where(key)}: an option of {critic} not mapped")
-    for key in plan.data:
-        critic = key.split(".", 1)[0]
-        if "." in key and critic not in plan.strings("critics"):
-            result.ignored.append(f"{plan.where(key)}: {critic} is not in the critics list")
-    if not terms:
-        raise BridgeError(f"{plan.source}: {plan.where('critics')}: none of the critics "
-                          f"maps to a term; mapped: {', '.join(DWB_CRITICS)}")
+    check_listed_critics(plan, DWB_CRITICS, plan.strings("critics"), terms=terms,
+                         result=result, any_critic=True)
     return terms
 
 

@@ -27,7 +27,7 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from mcdwa.bridge.common import BridgeError, ImportResult, Tree
+from mcdwa.bridge.common import BridgeError, ImportResult, Tree, check_listed_critics
 from mcdwa.dwa.params import WEIGHT_RANGE, ParameterError, Params
 from mcdwa.dwa.registry import get_term
 
@@ -372,14 +372,7 @@ def _critics(flat: Tree, costmap: Tree | None, read: set[str],
             raise BridgeError(f"{flat.source}: {flat.where(critic)}: {exc}") from None
         terms.append({"term": term.key, "weight": weight,
                       "options": {k: checked[k] for k in options}})
-    for key in flat.data:
-        head = key.split(".", 1)[0]
-        if "." in key and head in CRITICS and head not in listed:
-            read.add(key)
-            result.ignored.append(f"{flat.where(key)}: {head} is not in the critics list")
-    if not terms:
-        raise BridgeError(f"{flat.source}: {flat.where('critics')}: none of the critics maps "
-                          f"to a term; mapped: {', '.join(CRITICS)}")
+    read |= check_listed_critics(flat, CRITICS, listed, terms=terms, result=result)
     return terms
 
 
