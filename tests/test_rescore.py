@@ -154,3 +154,120 @@ def test_margins_by_hand(real_cycle):
         assert all(m["margin"] >= 0 for m in margins.values())
     with pytest.raises(ValueError, match="candidate index 120 is outside"):
         constraint_margins(decision, 120)
+
+
+# --------------------------------------------------------------------- MPPI (issue 20)
+def three_sample_mppi_decision():
+    """Three samples of T = 2 constant controls (v, ω) = (0.1, 0), (0.2, 0.5), (0.3, -0.5);
+    critic a (power 1) raw [1, 0, 2] at weight 1, critic b (power 2) raw [0, 1, 0.5] at
+    weight 2, control costs [0, 0, 0.5]: costs a [1, 0, 2], b (2 r)² = [0, 4, 1], totals
+    [1, 4, 3.5]; temperature 1. T - 1 < 20 (no smoothing) and wide limits (no clipping):
+    the new sequence is the softmax-weighted mean of the samples' controls."""
+    from mcdwa.mppi.planner import MPPIDecision
+
+    controls = np.array([[0.1, 0.0], [0.2, 0.5], [0.3, -0.5]])
+    sequences = np.repeat(controls[:, None, :], 2, axis=1)  # (3, 2, 2)
+    rollouts = np.zeros((3, 3, 5))
+    rollouts[:, 1:, 3:5] = sequences
+    raw = {"a": np.array([1.0, 0.0, 2.0]), "b": np.array([0.0, 1.0, 0.5])}
+    weights, powers = {"a": 1.0, "b": 2.0}, {"a": 1, "b": 2}
+    weighted = {k: (weights[k] * raw[k]) ** powers[k] for k in raw}
+    control_costs = np.array([0.0, 0.0, 0.5])
+    total = weighted["a"] + weighted["b"] + control_costs
+    softmax = np.exp(-(total - total.min())) / np.exp(-(total - total.min())).sum()
+    sequence = np.einsum("k,ktc->tc", softmax, sequences)
+    return MPPIDecision(
+        planner="mppi", controls=controls, rollouts=rollouts, raw=raw,
+        normalised={k: v.copy() for k, v in raw.items()}, weighted=weighted, weights=weights,
+        total=total, constraints={}, admissible=np.ones(3, bool),
+        rejected_by=np.full(3, "", dtype="<U1"), best=0, runner_up=2,
+        command=sequence[0].copy(), status="ok", window=Window(0.0, 1.0, -1.0, 1.0, True),
+        state=np.zeros(5), sequences=sequences, softmax=softmax,
+        control_costs=control_costs, sequence=sequence, temperature=1.0, powers=powers,
+        base_sequence=np.zeros((2, 2)), base_history=np.zeros((4, 2)),
+        limits=(-10.0, 10.0, -10.0, 10.0), accel_limits=(-1e3, 1e3, -1e3, 1e3),
+        model_dt=0.1)
+
+
+def test_mppi_rescore_by_hand():
+    decision = three_sample_mppi_decision()
+    again = rescore(decision, {"a": 3.0, "b": 0.5})
+    # costs: a 3·[1, 0, 2] = [3, 0, 6]; b (0.5·[0, 1, 0.5])² = [0, 0.25, 0.0625]; + [0, 0, 0.5]
+    np.testing.assert_allclose(again.weighted["a"], [3.0, 0.0, 6.0])
+    np.testing.assert_allclose(again.weighted["b"], [0.0, 0.25, 0.0625])
+    np.testing.assert_allclose(again.total, [3.0, 0.25, 6.5625])
+    # softmax(-(c - 0.25) / 1) = [e^-2.75, 1, e^-6.3125] / sum
+    raw_weights = np.array([np.exp(-2.75), 1.0, np.exp(-6.3125)])
+    expected = raw_weights / raw_weights.sum()
+    np.testing.assert_allclose(again.softmax, expected)
+    assert (again.best, again.runner_up) == (1, 0)  # the cheapest, then the next cheapest
+    command = [expected @ [0.1, 0.2, 0.3], expected @ [0.0, 0.5, -0.5]]
+    np.testing.assert_allclose(again.command, command)
+    np.testing.assert_allclose(again.sequence, [command, command])
+    np.testing.assert_allclose(again.next_warm_start, [command, command])
+    assert again.weights == {"a": 3.0, "b": 0.5}
+    # the frozen cycle itself is untouched, and its samples are shared
+    assert decision.best == 0 and again.sequences is decision.sequences
+
+
+def test_mppi_sensitivity_by_hand():
+    table = weight_sensitivity(three_sample_mppi_decision())
+    # a (power 1): cost_k = w·[1, 0, 2] + [0, 4, 1.5]; sample 1 ties at w = 4 (4 = 4);
+    # lowering a only makes sample 0 cheaper than sample 2 (2w + 1.5 > w) within [0, 1]
+    assert table["a"]["increase"] == {"delta": pytest.approx(3.0), "weight": pytest.approx(4.0),
+                                      "candidate": 1}
+    assert table["a"]["decrease"] is None
+    # b (power 2): cost_k = w²·[0, 1, 0.25] + [1, 0, 2.5]; sample 1 ties when w² = 1, w = 1;
+    # raising b only makes the others dearer
+    assert table["b"]["decrease"] == {"delta": pytest.approx(-1.0),
+                                      "weight": pytest.approx(1.0), "candidate": 1}
+    assert table["b"]["increase"] is None
+
+
+@pytest.fixture(scope="module")
+def mppi_cycle():
+    from mcdwa.mppi.planner import make_mppi_planner
+
+    grid = load_map(resolve_map("door_00"))
+    planner = make_mppi_planner("mppi-table-i", batch_size=200)
+    state = np.array([*grid.start, 0.3, 0.0])
+    path = planner.plan_path(grid, state[:2], grid.goal)
+    return planner.step(state, grid, path, grid.goal), grid, planner, state, path
+
+
+def test_mppi_rescore_is_what_the_optimizer_decides_with_the_weight(mppi_cycle):
+    decision, grid, planner, state, path = mppi_cycle
+    same = rescore(decision, decision.weights)
+    for name in ("total", "softmax", "sequence", "command", "optimal_trajectory",
+                 "next_warm_start", "control_history"):
+        np.testing.assert_array_equal(getattr(same, name), getattr(decision, name), name)
+    # the same cycle planned with another weight draws the same noise (seed, cycle 0):
+    # re-weighting the frozen samples must give what the optimizer itself gives
+    key = "mppi_path_align"
+    fresh = planner.with_params(**{key: 3.0}).step(state, grid, path, grid.goal)
+    np.testing.assert_array_equal(fresh.controls, decision.controls)
+    again = rescore(decision, {key: 3.0})
+    for name in ("total", "softmax", "sequence", "command", "optimal_trajectory"):
+        np.testing.assert_allclose(getattr(again, name), getattr(fresh, name), atol=1e-12,
+                                   err_msg=name)
+    assert (again.best, again.runner_up) == (fresh.best, fresh.runner_up)
+
+
+def test_mppi_sensitivity_matches_rescoring_a_real_cycle(mppi_cycle):
+    decision = mppi_cycle[0]
+    table = weight_sensitivity(decision)
+    assert set(table) == set(decision.term_keys)
+    checked = 0
+    for key, row in table.items():
+        for name in ("increase", "decrease"):
+            entry = row[name]
+            if entry is None:
+                continue
+            delta = entry["delta"]
+            before = rescore(decision, {key: row["weight"] + 0.999 * delta})
+            after = rescore(decision, {key: min(max(row["weight"] + 1.001 * delta, 0.0), 100.0)})
+            assert before.best == decision.best, (key, name)
+            assert after.best == entry["candidate"] != decision.best, (key, name)
+            assert int(np.argmin(after.total)) == entry["candidate"], (key, name)
+            checked += 1
+    assert checked >= 2

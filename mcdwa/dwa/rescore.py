@@ -60,8 +60,17 @@ def rescore(decision: Decision, weights: Mapping[str, float]) -> Decision:
     ------
     ParameterError
         See :func:`check_rescore_weights`.
+
+    Notes
+    -----
+    An MPPI cycle (``objective == "cost"``) is re-weighted by
+    :meth:`mcdwa.mppi.planner.MPPIDecision.rescore`: the same samples' costs
+    ``Σ (w · raw) ** power`` plus their control cost, the softmax weights and the
+    optimizer's update from them; ``best`` is then the cheapest sample.
     """
     merged = check_rescore_weights(decision, weights)
+    if getattr(decision, "objective", "") == "cost":  # an MPPI cycle: its own update
+        return decision.rescore(merged)
     weighted = {key: merged[key] * decision.normalised[key] for key in decision.normalised}
     total = (np.sum(list(weighted.values()), axis=0) if weighted
              else np.zeros(len(decision.controls)))

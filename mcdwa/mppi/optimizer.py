@@ -192,6 +192,42 @@ def softmax_weights(costs: np.ndarray, temperature: float) -> np.ndarray:
     return exponent / exponent.sum()
 
 
+def update_sequence(costs: np.ndarray, candidates: np.ndarray, history: np.ndarray,
+                    speed: np.ndarray, limits: tuple, dt: float, accel: tuple,
+                    temperature: float, *, lap: Any = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steps 5 and 6 of an iteration: the samples' softmax weights, their weighted mean,
+    smoothed with the control history and limited from the current speed.
+
+    Parameters
+    ----------
+    costs : ndarray of shape (K,), every sample's whole cost
+    candidates : ndarray of shape (K, T, 2), the (clamped) sampled controls, any layout
+    history : ndarray of shape (4, 2), the SG history before this iteration (not changed)
+    speed : ndarray of shape (2,), the current [v, yaw_rate]
+    limits, accel : see :func:`apply_constraints`
+    temperature : float, the softmax temperature
+    lap : callable(str) or None, called after the softmax and after the smoothing (timings)
+
+    Returns
+    -------
+    weights : ndarray of shape (K,)
+    sequence : ndarray of shape (T, 2), the new optimal sequence
+    history : ndarray of shape (4, 2), the SG history after this iteration
+    """
+    weights = softmax_weights(costs, temperature)
+    sequence = weighted_mean(weights, candidates)
+    if lap is not None:
+        lap("softmax")
+    for axis in range(2):
+        savitzky_golay(sequence[:, axis], history[:, axis])
+    history = np.vstack([history[1:], sequence[0]])
+    apply_constraints(sequence, speed, limits, dt, accel)
+    if lap is not None:
+        lap("smoothing")
+    return weights, sequence, history
+
+
 def noise(rng: np.random.Generator, settings: MPPISettings, *,
           out: np.ndarray | None = None) -> np.ndarray:
     """ε of shape (batch, time_steps, 2): N(0, vx_std) and N(0, wz_std) (into ``out``)."""

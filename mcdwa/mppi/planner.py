@@ -23,6 +23,7 @@ resets (the command then brakes at the acceleration limits).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Mapping
@@ -48,13 +49,10 @@ from mcdwa.motion import UNICYCLE
 from mcdwa.mppi import critics as _critics
 from mcdwa.mppi.optimizer import (
     MPPISettings,
-    apply_constraints,
     control_cost,
     noise,
-    savitzky_golay,
     shift,
-    softmax_weights,
-    weighted_mean,
+    update_sequence,
 )
 from mcdwa.world import Footprint
 
@@ -86,6 +84,12 @@ class MPPIDecision(Decision):
     temperature : float, the softmax temperature λ
     powers : dict of critic key -> int, each critic's cost_power (its cost is
         ``(weights[key] * raw[key]) ** powers[key]``)
+    base_sequence : ndarray of shape (T, 2), the mean u the last iteration sampled around
+        (``sequences`` = u + noise, clamped; ``control_costs`` are relative to it)
+    base_history : ndarray of shape (4, 2), the SG history before the last iteration
+    limits : (v_min, v_max, w_min, w_max), accel_limits : (a_min, a_max, α_min, α_max),
+    model_dt : float, s: what :func:`~mcdwa.mppi.optimizer.update_sequence` was given, so
+        that :meth:`rescore` redoes the last iteration's update exactly
     """
 
     sequences: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))
@@ -102,6 +106,46 @@ class MPPIDecision(Decision):
     temperature: float = 0.0
     collided: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     powers: dict[str, int] = field(default_factory=dict)
+    base_sequence: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    base_history: np.ndarray = field(default_factory=lambda: np.zeros((4, 2)))
+    limits: tuple = ()
+    accel_limits: tuple = ()
+    model_dt: float = 0.0
+
+    def rescore(self, weights: Mapping[str, float]) -> MPPIDecision:
+        """The same samples re-weighted: the last iteration's update redone with other
+        critic weights (see :func:`mcdwa.dwa.rescore.rescore`, which calls this).
+
+        The samples' controls, rollouts, raw critic terms and control costs are kept;
+        each critic's cost becomes ``(weights[key] * raw[key]) ** powers[key]``, ``total``
+        their sum plus the control cost, and :func:`~mcdwa.mppi.optimizer.update_sequence`
+        gives the new softmax weights, sequence and SG history from ``base_history``, as
+        the optimizer would from these samples. ``best`` / ``runner_up`` are the two
+        largest weights (the cheapest samples), ``command`` the new sequence's first
+        control, except after "no_valid_control" (the braking command, which no weight
+        changes). The earlier iterations of a cycle (``iteration_count`` > 1) are not
+        redone: their samples were not kept.
+
+        Parameters
+        ----------
+        weights : mapping of critic key -> float, all of the decision's critics
+        """
+        weighted = {key: critic_cost(weights[key], self.raw[key], self.powers[key])
+                    for key in self.raw}
+        total = np.sum(list(weighted.values()), axis=0) + self.control_costs
+        softmax, sequence, history = update_sequence(
+            total, self.sequences, self.base_history, self.state[3:5], self.limits,
+            self.model_dt, self.accel_limits, self.temperature)
+        order = np.argsort(-softmax, kind="stable")
+        steps = sequence.shape[0]
+        optimal = np.ascontiguousarray(
+            UNICYCLE.propagate(self.state, sequence[None], self.model_dt, steps)[0])
+        command = sequence[0].copy() if self.status == "ok" else self.command
+        return dataclasses.replace(
+            self, weights=dict(weights), weighted=weighted, total=total, softmax=softmax,
+            best=int(order[0]), runner_up=int(order[1]) if len(order) > 1 else -1,
+            command=command, sequence=sequence, optimal_trajectory=optimal,
+            next_warm_start=shift(sequence), control_history=history)
 
     def to_dict(self, *, include_candidates: bool = False,
                 include_rollouts: bool = True) -> dict[str, Any]:
@@ -462,6 +506,11 @@ class MPPIPlanner:
 
 
 # --------------------------------------------------------------------- the controller
+def critic_cost(weight: float, term: np.ndarray, power: int) -> np.ndarray:
+    """A critic's cost (weight · term) ** cost_power, (K,) (CriticManager)."""
+    return (weight * term) ** power
+
+
 def score_critics(uses: tuple[TermUse, ...], instances: Mapping[str, Any], rollouts: np.ndarray,
                   cycle: Cycle, clock: Any = None
                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], bool]:
@@ -473,7 +522,7 @@ def score_critics(uses: tuple[TermUse, ...], instances: Mapping[str, Any], rollo
         critic.prepare(cycle)
         term = get_term(use.term).checked(critic.term(rollouts, cycle), len(rollouts))
         raw[use.term] = term
-        weighted[use.term] = (use.weight * term) ** critic.power
+        weighted[use.term] = critic_cost(use.weight, term, critic.power)
         fail = fail or critic.fail
         if clock is not None:
             clock.lap(use.term)
@@ -637,14 +686,10 @@ class MPPIController:
                 controls_cost = control_cost(clamped, base, settings)
                 total = np.sum(list(weighted.values()), axis=0) + controls_cost
                 clock.lap("control_cost")
-                weights = softmax_weights(total, settings.temperature)
-                sequence = weighted_mean(weights, clamped)
-                clock.lap("softmax")
-                for axis in range(2):
-                    savitzky_golay(sequence[:, axis], control_history[:, axis])
-                control_history = np.vstack([control_history[1:], sequence[0]])
-                apply_constraints(sequence, state[3:5], limits, dt, accel)
-                clock.lap("smoothing")
+                base_history = control_history
+                weights, sequence, control_history = update_sequence(
+                    total, clamped, control_history, state[3:5], limits, dt, accel,
+                    settings.temperature, lap=clock.lap)
             if not fail:
                 break
             attempts += 1  # Optimizer::fallback: a soft reset, then retry
@@ -685,4 +730,6 @@ class MPPIController:
             control_history=control_history, cycle_index=self.cycle_index,
             noise_std=np.array([settings.vx_std, settings.wz_std]),
             temperature=settings.temperature, collided=collided,
-            powers={use.term: int(self.terms[use.term].power) for use in planner.terms})
+            powers={use.term: int(self.terms[use.term].power) for use in planner.terms},
+            base_sequence=base, base_history=base_history, limits=limits,
+            accel_limits=accel, model_dt=dt)
