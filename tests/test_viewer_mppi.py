@@ -306,3 +306,73 @@ def test_the_viewer_pins_an_mppi_sample(viewer):
     viewer.draw()
     assert f"<b>pinned</b> #{viewer.settings.pinned}:" in gui.breakdown.content
     assert "softmax weight" in gui.breakdown.content and "norm" not in gui.breakdown.content
+
+
+def test_a_pinned_mppi_sample_keeps_its_index_and_says_new_cycles_are_new_samples(viewer):
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    playground.step()
+    viewer.draw()
+    first = playground.steps  # the live cycle, executed by the next step
+    pinned = 5 if playground.decision.best != 5 else 6
+    viewer.pin(pinned)
+    viewer.draw()
+    assert viewer.frame().pin_note == ""  # the cycle it was pinned in
+    playground.step()
+    playground.step()
+    frame = viewer.frame()  # a new cycle: fresh samples, the (v, ω) is nobody's any more
+    assert viewer.settings.pinned == pinned and frame.pinned == pinned
+    assert f"sample #{pinned}" in frame.pin_note and "new samples" in frame.pin_note
+    viewer.draw()
+    assert "new samples" in gui.breakdown.content
+    viewer.freeze(first)  # back on the pinned cycle: the very sample, no note
+    frame = viewer.frame()
+    assert frame.pinned == pinned and frame.pin_note == ""
+    # a smaller batch has no such sample: the pin is dropped, and says why
+    gui.mppi_controls["batch_size"].value = 4
+    viewer.freeze(None)
+    playground.step()
+    frame = viewer.frame()
+    assert viewer.settings.pinned is None and frame.pinned is None
+    assert "dropped" in frame.pin_note
+
+
+def test_a_frozen_mppi_cycle_is_re_weighted_and_its_sensitivity_is_the_cheapest_sample(viewer):
+    from mcdwa.dwa.rescore import rescore
+
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    for _ in range(3):
+        playground.step()
+    viewer.freeze(1)
+    frozen = playground.record(1).decision
+    key = "mppi_path_align"
+    playground.set_param(key, 0.5 * frozen.weights[key])  # 14 -> 7 (the slider: 0..20)
+    frame = viewer.frame()
+    decision = frame.decision
+    # the same samples, each critic's cost (w · raw)^p plus the control cost, the cheapest
+    # one marked and the command the softmax-weighted mean's, as the optimizer gives it
+    assert decision.sequences is frozen.sequences
+    expected = sum((playground.planner.weights[k] * frozen.raw[k]) ** frozen.powers[k]
+                   for k in frozen.raw) + frozen.control_costs
+    np.testing.assert_allclose(decision.total, expected)
+    assert decision.best == int(np.argmin(expected))
+    soft = np.exp(-(expected - expected.min()) / frozen.temperature)
+    np.testing.assert_allclose(decision.softmax, soft / soft.sum())
+    np.testing.assert_allclose(decision.command, decision.sequence[0])
+    assert "cheapest sample" in frame.rescore_note and "command" in frame.rescore_note
+    # the sensitivity of the re-weighted cycle: where the cheapest sample changes
+    table = frame.sensitivity
+    assert table and set(table) == set(frozen.term_keys)
+    for name, row in table.items():
+        entry = row["increase"] or row["decrease"]
+        if entry is not None:
+            assert isinstance(entry["delta"], float) and isinstance(entry["weight"], float)
+            # just past the crossing (real samples cross close together)
+            past = rescore(decision, {name: min(max(row["weight"] + 1.00001 * entry["delta"],
+                                                    0.0), 100.0)})
+            assert int(np.argmin(past.total)) == entry["candidate"] != decision.best
+    viewer.draw()
+    assert "cheapest sample" in gui.sensitivity.content

@@ -405,9 +405,10 @@ def margins_table(margins: dict[str, dict[str, Any]]) -> str:
     return _html("Margins (negative = broken by): " + ", ".join(items))
 
 
-def sensitivity_table(table: dict[str, Any]) -> str:
+def sensitivity_table(table: dict[str, Any], *, objective: str = "") -> str:
     """HTML of :func:`mcdwa.dwa.sensitivity.weight_sensitivity`: per weight, the nearest
-    weight below and above at which the choice changes, and to which candidate."""
+    weight below and above at which the choice changes, and to which candidate
+    (``objective`` "cost": an MPPI cycle, where the choice is the cheapest sample)."""
     if not table:
         return _html("No choice to be sensitive about (fewer than two admissible candidates).")
     cell = 'style="padding:1px 5px;text-align:right"'
@@ -421,8 +422,12 @@ def sensitivity_table(table: dict[str, Any]) -> str:
         rows.append(f"<tr><td {cell}>{key}</td><td {cell}>{row['weight']:.3g}</td>"
                     f"<td {cell}>{entry(row['decrease'])}</td>"
                     f"<td {cell}>{entry(row['increase'])}</td></tr>")
-    return (_html("Smallest change of one weight that changes the choice (exact: the total "
-                  "is linear in each weight), and the candidate that takes over:") +
+    intro = ("Smallest change of one weight that changes the cheapest sample (exact: "
+             "each cost is linear in weight^power), and the sample that takes over; the "
+             "command, a weighted mean, moves with every weight:" if objective == "cost" else
+             "Smallest change of one weight that changes the choice (exact: the total "
+             "is linear in each weight), and the candidate that takes over:")
+    return (_html(intro) +
             '<table style="border-collapse:collapse;font-size:0.8em">'
             f'{"".join(rows)}</table>')
 

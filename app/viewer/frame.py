@@ -89,6 +89,11 @@ def rescored(decision: Decision, planner: Planner) -> tuple[Decision, str]:
     moved = ("the choice moves from "
              f"#{decision.best} to #{again.best}" if again.best != decision.best
              else f"the choice stays #{again.best}")
+    if getattr(decision, "objective", "") == "cost":  # MPPI: the same samples re-weighted
+        moved = (moved.replace("the choice", "the cheapest sample") +
+                 "; the softmax-weighted mean of the same samples gives the command "
+                 f"(v, ω) = ({again.command[0]:.3f}, {again.command[1]:+.3f}) (was "
+                 f"({decision.command[0]:.3f}, {decision.command[1]:+.3f}))")
     return again, f"Re-scored with the current weights: {moved}."
 
 

@@ -826,7 +826,9 @@ class Gui:
             self.vspace_caption.content = "No cycle: the main robot's episode has ended."
             self.explain_note.content = ""
         self.sensitivity.content = (
-            sensitivity_table(frame.sensitivity) if frame.sensitivity is not None else
+            sensitivity_table(frame.sensitivity,
+                              objective=getattr(frame.decision, "objective", ""))
+            if frame.sensitivity is not None else
             "<div style='font-size:0.8em'>Pause to see how far each weight can move "
             "before the choice changes.</div>")
         coloring = frame.coloring

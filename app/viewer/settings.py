@@ -42,6 +42,10 @@ class ViewSettings:
     pinned_control : (v, ω) or None
         The command of the pinned candidate when it was pinned: a later cycle pins the
         candidate with the same (v, ω), or drops the pin when none has it.
+    pinned_cycle : int or None
+        An MPPI pin's cycle (``MPPIDecision.cycle_index``): MPPI draws new samples every
+        cycle, so no (v, ω) is kept; the pin stays on the sample index and the panel says
+        when the cycle shown is not the one pinned (None: a DWA pin).
     explain_stage : int
         0 = off, else stage 1..9 of explain-this-cycle.
     window_zoom : bool
@@ -62,6 +66,7 @@ class ViewSettings:
     frozen_step: int | None = None
     pinned: int | None = None
     pinned_control: tuple[float, float] | None = None
+    pinned_cycle: int | None = None
     explain_stage: int = 0
     window_zoom: bool = False
     window_in_scene: bool = False

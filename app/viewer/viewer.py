@@ -96,6 +96,8 @@ def follow_pin(settings: ViewSettings, decision: Any) -> str:
     """Keep the pin on the candidate with the pinned (v, ω) in ``decision`` (a later cycle
     samples another window, so the same index is another command); drop it when no
     candidate is within half a sampling step. Returns a note ("" when nothing moved)."""
+    if settings.pinned is not None and getattr(decision, "objective", "") == "cost":
+        return follow_mppi_pin(settings, decision)
     control = settings.pinned_control
     if settings.pinned is None or control is None:
         return ""
@@ -116,6 +118,23 @@ def follow_pin(settings: ViewSettings, decision: Any) -> str:
     settings.pinned = settings.pinned_control = None
     return (f"Pin dropped: (v, ω) = ({control[0]:.3f}, {control[1]:+.3f}) is outside this "
             "cycle's window.")
+
+
+def follow_mppi_pin(settings: ViewSettings, decision: Any) -> str:
+    """An MPPI pin stays on its sample index: every cycle draws new samples, so no (v, ω)
+    or index names the same sample in another cycle. Returns a note when the cycle shown
+    is not the pinned one, or why the pin was dropped (a smaller batch)."""
+    index, count = settings.pinned, len(decision.controls)
+    if index >= count:
+        settings.pinned = settings.pinned_control = settings.pinned_cycle = None
+        return (f"Pin dropped: this cycle has {count} samples, no #{index}.")
+    if settings.pinned_cycle is not None and decision.cycle_index == settings.pinned_cycle:
+        return ""
+    where = ("a DWA cycle" if settings.pinned_cycle is None
+             else f"MPPI cycle {settings.pinned_cycle}")
+    return (f"Pin on sample #{index} of MPPI cycle {decision.cycle_index}: MPPI draws new "
+            f"samples every cycle, so this is not the sample pinned in {where} (freeze that "
+            "cycle to see it).")
 
 
 class Driver:
@@ -322,13 +341,17 @@ class Viewer:
 
     def pin(self, index: int | None) -> None:
         """Pin candidate ``index`` of the shown cycle (None: unpin); later cycles keep the
-        pin on the candidate with the same (v, ω)."""
+        pin on the candidate with the same (v, ω) (an MPPI sample: on the same index, see
+        :func:`follow_mppi_pin`)."""
         self.settings.pinned = None if index is None or index < 0 else int(index)
         shown = self._shown_decision
         self.settings.pinned_control = (
             tuple(float(c) for c in shown.controls[self.settings.pinned])
             if self.settings.pinned is not None and shown is not None
             and self.settings.pinned < len(shown.controls) else None)
+        self.settings.pinned_cycle = (
+            int(shown.cycle_index) if self.settings.pinned_control is not None
+            and getattr(shown, "objective", "") == "cost" else None)
         self.gui.sync_pin()
         self.request_redraw()
 

@@ -89,8 +89,8 @@ def weight_sensitivity(decision: Decision, *,
             if np.isfinite(reach[j]) and reach[j] <= limit[j] + 1e-12:
                 delta = sign * float(reach[j])
                 if powers is not None:  # back from x to the weight
-                    moved = max(float(position[j]) + delta, 0.0) ** (1.0 / powers[j])
-                    delta = moved - float(weights[j])
+                    moved = max(float(position[j]) + delta, 0.0) ** (1.0 / float(powers[j]))
+                    delta = float(moved) - float(weights[j])
                 out[key][name] = {"delta": delta, "weight": float(weights[j]) + delta,
                                   "candidate": int(first[j])}
             else:
