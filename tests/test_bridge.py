@@ -569,3 +569,144 @@ def test_mppi_on_a_polygon_robot_exports_consider_footprint():
     assert follow_path(tree)["vx_max"] == 0.5 and follow_path(tree)["wz_max"] == 1.57
     disc, _ = export_nav2(make_planner("mppi"), distro="jazzy")
     assert follow_path(disc)["CostCritic"]["consider_footprint"] is False
+
+
+# ----------------------------------------------- MPPI with a footprint polygon (issue 20)
+POLYGON_MPPI = """
+controller_server:
+  ros__parameters:
+    controller_frequency: 20.0
+    FollowPath:
+      plugin: nav2_mppi_controller::MPPIController
+      vx_max: 0.6
+      vx_min: 0.0
+      wz_max: 1.2
+      critics: [CostCritic, GoalCritic]
+      CostCritic: {{cost_weight: 3.81, consider_footprint: {consider}}}
+      GoalCritic: {{cost_weight: 5.0}}
+local_costmap:
+  local_costmap:
+    ros__parameters:
+      footprint: "[[0.3, 0.2], [0.3, -0.2], [-0.3, -0.2], [-0.3, 0.2]]"
+      footprint_padding: 0.05
+"""
+
+
+def test_mppi_import_keeps_a_footprint_polygon(tmp_path, monkeypatch):
+    result = import_nav2_text(POLYGON_MPPI.format(consider="true"))
+    assert result.unmapped == []
+    assert any("CostCritic.consider_footprint: true: the footprint polygon is checked" in line
+               for line in result.ignored)
+    assert result.robot["footprint"] == [[0.3, 0.2], [0.3, -0.2], [-0.3, -0.2], [-0.3, 0.2]]
+    assert result.robot["footprint_padding"] == 0.05
+    assert result.preset["robot"] == "nav2-followpath-robot.yaml"  # written beside it
+    monkeypatch.chdir(tmp_path.parent)  # the robot file is found beside the preset
+    planner = planner_of(result, tmp_path)
+    footprint = planner.footprint
+    assert not footprint.is_disc
+    # padded by hand: 0.3 + 0.05 by 0.2 + 0.05; inscribed 0.25, circumscribed hypot(.35, .25)
+    np.testing.assert_allclose(np.sort(np.abs(footprint.vertices), axis=0),
+                               [[0.35, 0.25]] * 4)
+    assert footprint.inscribed == pytest.approx(0.25)
+    assert footprint.radius == pytest.approx(np.hypot(0.35, 0.25))
+    assert (planner.params.v_max, planner.params.yaw_rate_max, planner.params.dt) == (
+        0.6, 1.2, 0.05)
+    # export writes it back: the polygon, its padding, CostCritic checking the footprint
+    tree, lost = export_nav2(planner, distro="jazzy")
+    costmap = tree["local_costmap"]["local_costmap"]["ros__parameters"]
+    assert yaml.safe_load(costmap["footprint"]) == result.robot["footprint"]
+    assert costmap["footprint_padding"] == 0.05 and "robot_radius" not in costmap
+    assert follow_path(tree)["CostCritic"]["consider_footprint"] is True
+    # and import(export) is the same planner (a fixed point of the round trip)
+    source = tmp_path / "exported.yaml"
+    source.write_text(yaml.safe_dump(tree))
+    again = planner_of(import_nav2(source), tmp_path / "again")
+    assert again.params == planner.params and again.settings == planner.settings
+    assert again.terms == planner.terms
+    np.testing.assert_array_equal(again.footprint.vertices, footprint.vertices)
+    assert export_nav2(again, distro="jazzy")[0] == tree
+
+
+def test_mppi_import_names_a_centre_check_of_a_polygon_robot():
+    result = import_nav2_text(POLYGON_MPPI.format(consider="false"))
+    assert any("consider_footprint: false with a footprint polygon" in line
+               for line in result.unmapped)
+    with pytest.raises(BridgeError, match="consider_footprint"):
+        result.check_strict("polygon.yaml")
+
+
+@pytest.mark.parametrize("distro", ["humble", "rolling"])
+def test_mppi_on_jackal_round_trips_through_nav2(tmp_path, distro):
+    planner = make_planner("mppi", robot="jackal-barn")
+    tree, lost = export_nav2(planner, distro=distro)
+    assert lost == []
+    source = tmp_path / "exported.yaml"
+    source.write_text(yaml.safe_dump(tree))
+    result = import_nav2(source)
+    assert result.unmapped == []
+    back = planner_of(result, tmp_path)
+    assert back.params == planner.params and back.settings == planner.settings
+    assert back.terms == planner.terms
+    assert back.robot.footprint == load_robot("jackal-barn").footprint
+    assert back.robot.footprint_padding == 0.1
+    np.testing.assert_array_equal(back.footprint.vertices, planner.footprint.vertices)
+
+
+# ------------------------------------- critics not in the list, none mapped: one helper
+def test_both_importers_share_the_critics_list_check():
+    from mcdwa.bridge.common import ImportResult, Tree, check_listed_critics
+
+    dwb = """
+controller_server:
+  ros__parameters:
+    FollowPath:
+      plugin: dwb_core::DWBLocalPlanner
+      max_vel_x: 0.5
+      max_vel_theta: 1.0
+      acc_lim_x: 2.5
+      acc_lim_theta: 3.2
+      critics: [{critics}]
+      PathDist.scale: 32.0
+      BaseObstacle.scale: 0.02
+      Custom.gain: 2.0
+local_costmap: {{local_costmap: {{ros__parameters: {{robot_radius: 0.3}}}}}}
+"""
+    result = import_nav2_text(dwb.format(critics="PathDist"))
+    assert [line for line in result.ignored if "not in the critics list" in line] == [
+        "controller_server.ros__parameters.FollowPath.BaseObstacle.scale: BaseObstacle is "
+        "not in the critics list",
+        "controller_server.ros__parameters.FollowPath.Custom.gain: Custom is not in the "
+        "critics list"]  # DWB: any Name.option key is a critic's
+    with pytest.raises(BridgeError, match=r"FollowPath.critics: none of the critics maps to "
+                                          r"a term; mapped: Oscillation, BaseObstacle"):
+        import_nav2_text(dwb.format(critics="RotateToGoal"))
+    mppi = """
+controller_server:
+  ros__parameters:
+    FollowPath:
+      plugin: nav2_mppi_controller::MPPIController
+      critics: [{critics}]
+      GoalCritic: {{cost_weight: 5.0}}
+      TwirlingCritic: {{cost_weight: 10.0}}
+      TrajectoryVisualizer: {{trajectory_step: 5}}
+local_costmap: {{local_costmap: {{ros__parameters: {{robot_radius: 0.3}}}}}}
+"""
+    result = import_nav2_text(mppi.format(critics="GoalCritic"))
+    assert [line for line in result.ignored if "not in the critics list" in line] == [
+        "controller_server.ros__parameters.FollowPath.TwirlingCritic.cost_weight: "
+        "TwirlingCritic is not in the critics list"]  # MPPI: only a critic's keys
+    assert any("TrajectoryVisualizer.trajectory_step: visualisation" in line
+               for line in result.ignored)
+    with pytest.raises(BridgeError, match=r"FollowPath.critics: none of the critics maps to "
+                                          r"a term; mapped: ConstraintCritic, CostCritic"):
+        import_nav2_text(mppi.format(critics="RotateCritic"))
+    # the helper itself: what it names, what it returns as read
+    flat = Tree({"A.x": 1, "B.y": 2, "C.z": 3, "plain": 4}, "block", "file.yaml")
+    out = ImportResult(preset={}, robot={})
+    assert check_listed_critics(flat, ["A", "B"], ["A"], terms=[{}], result=out) == {"B.y"}
+    assert out.ignored == ["block.B.y: B is not in the critics list"]
+    assert check_listed_critics(flat, ["A", "B"], ["A"], terms=[{}], result=out,
+                                any_critic=True) == {"B.y", "C.z"}
+    with pytest.raises(BridgeError, match="file.yaml: block.critics: none of the critics "
+                                          "maps to a term; mapped: A, B"):
+        check_listed_critics(flat, ["A", "B"], ["A"], terms=[], result=out)

@@ -232,3 +232,147 @@ def test_the_viewer_draws_mppis_window_and_explain(viewer):
     viewer.draw()
     assert gui.explain_note.content.startswith("**8/9 — softmax.**")
     assert "effective sample size" in gui.explain_note.content
+
+
+# ------------------------------------------------------------ pinning a sample (issue 20)
+def table_rows(html: str, title: str) -> dict[str, list[str]]:
+    """The rows (first cell -> the others) of the breakdown table headed ``title``."""
+    import re
+
+    part = html.split(f"<b>{title}</b>", 1)[1].split("</table>", 1)[0]
+    rows = {}
+    for row in re.findall(r"<tr>(.*?)</tr>", part):
+        cells = [re.sub(r"<.*?>", "", c) for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row)]
+        rows[cells[0]] = cells[1:]
+    return rows
+
+
+def test_pinning_an_mppi_sample_shows_its_per_critic_table():
+    from app.viewer.colours import breakdown_table, raw_text
+
+    # PathFollow at power 2, so the cost is (w · raw)^p and not w · raw
+    playground = Playground("dense_00", "mppi-table-i",
+                            overrides={"batch_size": 60, "mppi_path_follow.cost_power": 2})
+    for _ in range(3):
+        playground.step()
+    decision = playground.decision
+    pinned = 7 if decision.best != 7 else 8
+    html = breakdown_table(decision, pinned=pinned)
+    assert "norm" not in html and "contrib" not in html  # DWA's columns
+    heaviest = int(np.argmax(decision.softmax))
+    assert f"<b>heaviest</b> #{heaviest}:" in html and f"<b>pinned</b> #{pinned}:" in html
+    rows = table_rows(html, "pinned")
+    assert rows["critic"] == ["weight", "power", "raw", "cost", "Δ"]
+    weights = playground.planner.weights
+    powers = {use.term: use.options.get("cost_power", 1) for use in playground.planner.terms}
+    assert powers["mppi_path_follow"] == 2 and decision.powers == powers
+    critic_total = 0.0
+    for key in decision.raw:
+        raw = float(decision.raw[key][pinned])
+        cost = (weights[key] * raw) ** powers[key]  # Nav2: (weight · term)^power
+        critic_total += cost
+        best_cost = (weights[key] * float(decision.raw[key][heaviest])) ** powers[key]
+        assert rows[key][:4] == [f"{weights[key]:.3g}", str(powers[key]), raw_text(key, raw),
+                                 raw_text(key, cost)], key
+        assert float(rows[key][4]) == pytest.approx(cost - best_cost, rel=1e-3, abs=1e-9)
+    # the control cost γ/σ² Σ_t (cv − u)·u per axis: cv the sample's clamped controls, u the
+    # sequence it was sampled around (the warm start: one iteration per cycle)
+    s = playground.planner.settings
+    assert s.iteration_count == 1
+    cv, u = decision.sequences[pinned], decision.warm_start
+    control = s.gamma * (np.sum((cv[:, 0] - u[:, 0]) * u[:, 0]) / s.vx_std ** 2
+                         + np.sum((cv[:, 1] - u[:, 1]) * u[:, 1]) / s.wz_std ** 2)
+    assert float(rows["control cost"][3]) == pytest.approx(control, rel=1e-3, abs=1e-9)
+    total = critic_total + control
+    assert float(rows["total"][3]) == pytest.approx(total, rel=1e-3)
+    # the softmax weight exp(−(c − min c)/λ) / Σ over every sample
+    totals = np.sum([(weights[k] * decision.raw[k]) ** powers[k] for k in decision.raw],
+                    axis=0) + decision.control_costs
+    soft = np.exp(-(totals - totals.min()) / s.temperature)
+    assert float(rows["softmax weight"][3]) == pytest.approx(soft[pinned] / soft.sum(),
+                                                             rel=2e-3)
+    # unpinned: the runner-up (the second-heaviest sample) is shown beside the heaviest
+    assert f"<b>runner-up</b> #{int(np.argsort(-decision.softmax)[1])}:" in \
+        breakdown_table(decision)
+
+
+def test_the_viewer_pins_an_mppi_sample(viewer):
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    playground.step()
+    viewer.draw()
+    viewer.pin(5 if playground.decision.best != 5 else 6)
+    viewer.draw()
+    assert f"<b>pinned</b> #{viewer.settings.pinned}:" in gui.breakdown.content
+    assert "softmax weight" in gui.breakdown.content and "norm" not in gui.breakdown.content
+
+
+def test_a_pinned_mppi_sample_keeps_its_index_and_says_new_cycles_are_new_samples(viewer):
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    playground.step()
+    viewer.draw()
+    first = playground.steps  # the live cycle, executed by the next step
+    pinned = 5 if playground.decision.best != 5 else 6
+    viewer.pin(pinned)
+    viewer.draw()
+    assert viewer.frame().pin_note == ""  # the cycle it was pinned in
+    playground.step()
+    playground.step()
+    frame = viewer.frame()  # a new cycle: fresh samples, the (v, ω) is nobody's any more
+    assert viewer.settings.pinned == pinned and frame.pinned == pinned
+    assert f"sample #{pinned}" in frame.pin_note and "new samples" in frame.pin_note
+    viewer.draw()
+    assert "new samples" in gui.breakdown.content
+    viewer.freeze(first)  # back on the pinned cycle: the very sample, no note
+    frame = viewer.frame()
+    assert frame.pinned == pinned and frame.pin_note == ""
+    # a smaller batch has no such sample: the pin is dropped, and says why
+    gui.mppi_controls["batch_size"].value = 4
+    viewer.freeze(None)
+    playground.step()
+    frame = viewer.frame()
+    assert viewer.settings.pinned is None and frame.pinned is None
+    assert "dropped" in frame.pin_note
+
+
+def test_a_frozen_mppi_cycle_is_re_weighted_and_its_sensitivity_is_the_cheapest_sample(viewer):
+    from mcdwa.dwa.rescore import rescore
+
+    gui, playground = viewer.gui, viewer.playground
+    gui.planner.value = "mppi-table-i"
+    gui.mppi_controls["batch_size"].value = 100
+    for _ in range(3):
+        playground.step()
+    viewer.freeze(1)
+    frozen = playground.record(1).decision
+    key = "mppi_path_align"
+    playground.set_param(key, 0.5 * frozen.weights[key])  # 14 -> 7 (the slider: 0..20)
+    frame = viewer.frame()
+    decision = frame.decision
+    # the same samples, each critic's cost (w · raw)^p plus the control cost, the cheapest
+    # one marked and the command the softmax-weighted mean's, as the optimizer gives it
+    assert decision.sequences is frozen.sequences
+    expected = sum((playground.planner.weights[k] * frozen.raw[k]) ** frozen.powers[k]
+                   for k in frozen.raw) + frozen.control_costs
+    np.testing.assert_allclose(decision.total, expected)
+    assert decision.best == int(np.argmin(expected))
+    soft = np.exp(-(expected - expected.min()) / frozen.temperature)
+    np.testing.assert_allclose(decision.softmax, soft / soft.sum())
+    np.testing.assert_allclose(decision.command, decision.sequence[0])
+    assert "cheapest sample" in frame.rescore_note and "command" in frame.rescore_note
+    # the sensitivity of the re-weighted cycle: where the cheapest sample changes
+    table = frame.sensitivity
+    assert table and set(table) == set(frozen.term_keys)
+    for name, row in table.items():
+        entry = row["increase"] or row["decrease"]
+        if entry is not None:
+            assert isinstance(entry["delta"], float) and isinstance(entry["weight"], float)
+            # just past the crossing (real samples cross close together)
+            past = rescore(decision, {name: min(max(row["weight"] + 1.00001 * entry["delta"],
+                                                    0.0), 100.0)})
+            assert int(np.argmin(past.total)) == entry["candidate"] != decision.best
+    viewer.draw()
+    assert "cheapest sample" in gui.sensitivity.content
