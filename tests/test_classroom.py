@@ -131,7 +131,7 @@ def test_a_closed_tab_frees_its_sandbox_after_the_grace_period(room):
     again.close()
     tab.close()
     wait(lambda: box.key not in room.sandboxes, timeout=5, what="the sandbox to be freed")
-    assert not box.driver._thread.is_alive()
+    assert box.driver.stopped and box.driver not in room.scheduler.drivers
 
 
 def test_a_scenario_shared_by_code_and_pushed_to_every_sandbox(room):

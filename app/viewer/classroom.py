@@ -6,7 +6,9 @@ viser client handle (``client.scene``, ``client.gui``, ``client.camera``), so it
 camera, messages and refusals are its own. At first it shows the shared simulation,
 read-only: only a browser that entered the presenter token (printed by ``mcdwa serve``)
 may drive it. "Open my own sandbox" gives the browser a private simulation (a copy of the
-shared scenario) with its own :class:`~app.viewer.viewer.Driver`; at most one per browser
+shared scenario) with its own :class:`~app.viewer.viewer.Driver`, stepped in turn with
+every other one by the classroom's one :class:`~app.viewer.viewer.Scheduler` thread (and
+every view drawn by its one :class:`~app.viewer.viewer.Drawer` thread); at most one per browser
 (its key is kept in the browser's localStorage, so a reload within
 :data:`GRACE_S` gets the same sandbox back, and a second tab of the same browser gets
 none). A sandbox whose browser left is freed after the grace period.
@@ -34,7 +36,7 @@ from viser import _messages
 
 from .scenario import ScenarioError, apply_scenario, scenario_of
 from .state import Playground
-from .viewer import DISPLAY_HZ, Driver, Viewer
+from .viewer import DISPLAY_HZ, Drawer, Driver, Scheduler, Viewer
 
 GRACE_S = 30.0  # s a sandbox outlives its browser (a reload gets it back)
 MAX_SANDBOXES = 40
@@ -112,7 +114,11 @@ class Classroom:
         self.display_hz = float(display_hz)
         self.threads = threads
         self.lock = threading.RLock()
-        self.driver = Driver(playground, threads=threads)
+        #: one simulation thread steps the shared simulation and every sandbox in turn, one
+        #: draw thread draws every browser's view in turn (not a thread pair per browser)
+        self.scheduler = Scheduler(threads=threads)
+        self.drawer = Drawer(threads=threads)
+        self.driver = Driver(playground, threads=threads, scheduler=self.scheduler)
         self.views: dict[int, Viewer] = {}
         self.sandboxes: dict[str, Sandbox] = {}
         self.presenters: set[int] = set()
@@ -185,7 +191,8 @@ class Classroom:
         # takes seconds to build, and a fast click, or Play, was lost)
         with client.atomic():
             view = Viewer(playground, server=self.server, client=client, driver=driver,
-                          classroom=self, display_hz=self.display_hz, threads=self.threads)
+                          classroom=self, display_hz=self.display_hz, threads=self.threads,
+                          drawer=self.drawer if self.threads else None)
             self.views[client.client_id] = view
             view.gui.sync_class()
             view.frame_robot()
@@ -231,6 +238,8 @@ class Classroom:
             view._redraw.set()
         for driver in drivers:
             driver._stop.set()
+        self.scheduler.stop()
+        self.drawer.stop()
         for view in views:
             view.stop()
         for driver in drivers:
@@ -288,7 +297,8 @@ class Classroom:
                 own.map_name = self.playground.map_name
                 apply_scenario(own, shared)
                 key = secrets.token_urlsafe(12)
-                mine = Sandbox(key, own, Driver(own, threads=self.threads), client.client_id)
+                mine = Sandbox(key, own, Driver(own, threads=self.threads,
+                                                scheduler=self.scheduler), client.client_id)
                 self.sandboxes[key] = mine
                 self._keys[client.client_id] = key
                 client.local_storage.set_item(STORAGE_KEY, key)

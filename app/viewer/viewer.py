@@ -119,8 +119,10 @@ def follow_pin(settings: ViewSettings, decision: Any) -> str:
 
 
 class Driver:
-    """Steps one :class:`Playground` at the chosen speed on its own thread and tells every
-    view of it to redraw: one driver per simulation, however many browsers watch it.
+    """Steps one :class:`Playground` at the chosen speed and tells every view of it to
+    redraw: one driver per simulation, however many browsers watch it. Alone, a driver
+    steps on its own thread; with a :class:`Scheduler` (a classroom), the scheduler's one
+    thread steps it in turn with every other playing driver.
 
     Attributes
     ----------
@@ -130,16 +132,36 @@ class Driver:
     cycles : int, cycles stepped by this driver (the load benchmark reads it)
     """
 
-    def __init__(self, playground: Playground, *, threads: bool = True) -> None:
+    def __init__(self, playground: Playground, *, threads: bool = True,
+                 scheduler: Scheduler | None = None) -> None:
         self.playground = playground
-        self.playing = False
+        self._playing = False
         self.speed = 1.0
         self.views: set[Viewer] = set()
         self.cycles = 0
+        self.scheduler = scheduler
+        self._due: float | None = None  # when the next cycle is due, perf_counter s
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="mcdwa-sim", daemon=True)
-        if threads:
+        if scheduler is not None:
+            scheduler.add(self)
+        elif threads:
             self._thread.start()
+
+    @property
+    def playing(self) -> bool:
+        return self._playing
+
+    @playing.setter
+    def playing(self, value: bool) -> None:
+        self._playing = bool(value)
+        if self._playing and self.scheduler is not None:
+            self.scheduler.wake()
+
+    @property
+    def stopped(self) -> bool:
+        """Stopped: never stepped again (a closed or freed sandbox)."""
+        return self._stop.is_set()
 
     def redraw(self) -> None:
         for view in list(self.views):
@@ -151,33 +173,200 @@ class Driver:
 
     def stop(self) -> None:
         self._stop.set()
+        if self.scheduler is not None:
+            self.scheduler.remove(self)
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def tick(self, now: float) -> float | None:
+        """Step the playground once if a cycle is due at ``now`` (perf_counter s), on a
+        fixed schedule of period Δt / speed: a late cycle is caught up, not lost, unless
+        more than a whole period late (then the schedule restarts from now). Returns when
+        the next cycle is due, or None when not playing (nothing is due)."""
+        if self._stop.is_set() or not self.playing:
+            self._due = None
+            return None
+        period = self.playground.planner.params.dt / max(self.speed, 1e-3)
+        if self._due is None or now - self._due > period:  # (re)started, or > a cycle late
+            self._due = now
+        if now < self._due:
+            return self._due
+        try:
+            moved = self.playground.step()
+        except (ParameterError, ValueError) as error:  # keep the thread alive
+            self.error(str(error))
+            moved = False
+        self.cycles += bool(moved)
+        if not moved or self.playground.finished:
+            self.playing = False
+        elif self.playing:
+            self.playground.plan_next()  # here, not inside a view's frame
+        self.redraw()
+        self._due += period
+        return self._due
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            due = self.tick(time.perf_counter())
+            if due is None:
+                self._stop.wait(0.01)
+            else:
+                self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
+
+
+class Scheduler:
+    """One simulation thread for many drivers (a classroom's shared simulation and every
+    sandbox): each pass steps every playing driver whose cycle is due, the most overdue
+    first, each on its own schedule (:meth:`Driver.tick`), then sleeps until the earliest
+    next due cycle. One thread instead of one per sandbox: 30 threads each handing the GIL
+    over at every numpy call cost a third of a core in system time.
+
+    Parameters
+    ----------
+    threads : bool, start the thread (False: the caller calls :meth:`run_pass`)
+    """
+
+    IDLE_WAIT_S = 0.25  # s between two passes when no driver plays (a Play wakes it)
+
+    def __init__(self, *, threads: bool = True) -> None:
+        self._drivers: list[Driver] = []
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="mcdwa-sim", daemon=True)
+        if threads:
+            self._thread.start()
+
+    @property
+    def drivers(self) -> list[Driver]:
+        with self._lock:
+            return list(self._drivers)
+
+    def add(self, driver: Driver) -> None:
+        with self._lock:
+            if driver not in self._drivers:
+                self._drivers.append(driver)
+        self.wake()
+
+    def remove(self, driver: Driver) -> None:
+        with self._lock:
+            if driver in self._drivers:
+                self._drivers.remove(driver)
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    def run_pass(self, now: float | None = None) -> float | None:
+        """Step each driver whose cycle is due at ``now`` (perf_counter s; default now) once,
+        the most overdue first. Returns the earliest next due time (None: none plays)."""
+        drivers = self.drivers
+        # just started (no schedule yet) first, then by how long overdue
+        drivers.sort(key=lambda d: -np.inf if d._due is None else d._due)
+        earliest: float | None = None
+        for driver in drivers:
+            if self._stop.is_set():
+                break
+            try:
+                due = driver.tick(time.perf_counter() if now is None else now)
+            except Exception as error:  # one sandbox's bug must not stop every other one
+                driver.playing = False
+                driver.error(f"simulation failed: {error!r}")
+                due = None
+            if due is not None and (earliest is None or due < earliest):
+                earliest = due
+        return earliest
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
 
     def _loop(self) -> None:
-        due: float | None = None  # when the next cycle is due, perf_counter s
         while not self._stop.is_set():
-            if not self.playing:
-                due = None
-                self._stop.wait(0.01)
+            self._wake.clear()
+            earliest = self.run_pass()
+            wait = (self.IDLE_WAIT_S if earliest is None
+                    else max(0.0, earliest - time.perf_counter()))
+            if wait > 0:
+                self._wake.wait(wait)
+
+
+class Drawer:
+    """One draw thread for many views (a classroom's: one per browser): each pass draws, in
+    turn, every view that has something new to show and whose next frame is due
+    (:meth:`Viewer.draw_interval` after its last), the longest-waiting first. One thread
+    instead of one per browser: a frame no longer hands the GIL around 30 threads.
+
+    Parameters
+    ----------
+    threads : bool, start the thread (False: the caller calls :meth:`run_pass`)
+    """
+
+    IDLE_WAIT_S = 0.25  # s between two looks at idle views (their playground may change)
+
+    def __init__(self, *, threads: bool = True) -> None:
+        self._views: list[Viewer] = []
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="mcdwa-draw", daemon=True)
+        if threads:
+            self._thread.start()
+
+    @property
+    def views(self) -> list[Viewer]:
+        with self._lock:
+            return list(self._views)
+
+    def add(self, view: Viewer) -> None:
+        with self._lock:
+            if view not in self._views:
+                self._views.append(view)
+        self.wake()
+
+    def remove(self, view: Viewer) -> None:
+        with self._lock:
+            if view in self._views:
+                self._views.remove(view)
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    def run_pass(self) -> float:
+        """Draw each view that is due; returns when the next one is due (perf_counter s)."""
+        now = time.perf_counter()
+        due, earliest = [], now + self.IDLE_WAIT_S
+        for view in self.views:
+            if view.stopped or not view.wants_frame():
                 continue
-            now = time.perf_counter()
-            period = self.playground.planner.params.dt / max(self.speed, 1e-3)
-            if due is None or now - due > period:  # (re)started, or more than a cycle late
-                due = now
-            try:
-                moved = self.playground.step()
-            except (ParameterError, ValueError) as error:  # keep the thread alive
-                self.error(str(error))
-                moved = False
-            self.cycles += bool(moved)
-            if not moved or self.playground.finished:
-                self.playing = False
-            elif self.playing:
-                self.playground.plan_next()  # here, not inside a view's frame
-            self.redraw()
-            due += period  # on a fixed schedule: a late cycle is caught up, not lost
-            self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
+            if view.next_frame_at <= now:
+                due.append(view)
+            else:
+                earliest = min(earliest, view.next_frame_at)
+        due.sort(key=lambda view: view.next_frame_at)
+        for view in due:
+            if self._stop.is_set():
+                break
+            began = time.perf_counter()
+            view.draw_frame()
+            view.next_frame_at = began + view.draw_interval()
+            earliest = min(earliest, view.next_frame_at)
+        return earliest
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            self._wake.clear()
+            earliest = self.run_pass()
+            wait = earliest - time.perf_counter()
+            if wait > 0:
+                self._wake.wait(wait)
 
 
 class Viewer:
@@ -203,6 +392,8 @@ class Viewer:
         The simulation's driver, shared with the other views of the same playground.
     classroom : Classroom, optional
         Who may drive what (the presenter lock), sandboxes, scenario codes.
+    drawer : Drawer, optional
+        Draw on this shared draw thread (a classroom's) instead of a thread of its own.
 
     Attributes
     ----------
@@ -216,7 +407,7 @@ class Viewer:
                  display_hz: float = DISPLAY_HZ, threads: bool = True,
                  sandboxes: bool = True, server: viser.ViserServer | None = None,
                  client: Any = None, driver: Driver | None = None,
-                 classroom: Any = None) -> None:
+                 classroom: Any = None, drawer: Drawer | None = None) -> None:
         remember_missing_cv2()
         self.playground = playground
         self.allows_sandboxes = sandboxes and classroom is not None
@@ -259,18 +450,24 @@ class Viewer:
         self._drawn_goal: tuple[float, ...] = ()
         self._redraw = threading.Event()
         self._stop = threading.Event()
+        self.drawer = drawer
+        self._draw_lock = threading.Lock()  # held by the shared drawer while it draws this
+        #: perf_counter s the shared drawer may draw this view's next frame
+        self.next_frame_at = -np.inf
         self.frames_drawn = 0
         #: s of CPU one frame of this view takes (moving average of the draw thread's own
         #: CPU time per draw): a classroom spaces the playing views' frames by it
         self.frame_cpu = 0.0
         self.gui = Gui(self)
         self._register_clicks()
-        self._threads = [threading.Thread(target=self._draw_loop, name="mcdwa-draw",
-                                          daemon=True)]
+        self._threads = [] if drawer is not None else [
+            threading.Thread(target=self._draw_loop, name="mcdwa-draw", daemon=True)]
         self.draw()
         self.driver.views.add(self)
         for thread in self._threads if threads else ():
             thread.start()
+        if drawer is not None:
+            drawer.add(self)
 
     @property
     def playing(self) -> bool:
@@ -388,6 +585,37 @@ class Viewer:
 
     def request_redraw(self) -> None:
         self._redraw.set()
+        if self.drawer is not None:
+            self.drawer.wake()
+
+    @property
+    def stopped(self) -> bool:
+        return self._stop.is_set()
+
+    def wants_frame(self) -> bool:
+        """A redraw was asked for, or the playground moved since the last frame."""
+        return self._redraw.is_set() or self.playground.version != self._drawn_version
+
+    def draw_interval(self) -> float:
+        """s from one frame's start to the next: 1 / display_hz, longer in a classroom
+        where many views play (:meth:`Classroom.draw_interval`)."""
+        return (1.0 / self.display_hz if self.classroom is None
+                else self.classroom.draw_interval(self.display_hz))
+
+    def draw_frame(self) -> None:
+        """One frame (the shared drawer's, or this view's draw thread's), timed: a drawing
+        bug shows on the panel instead of killing the thread."""
+        self._redraw.clear()
+        with self._draw_lock:
+            if self._stop.is_set():
+                return
+            cpu = time.thread_time()
+            try:
+                self.draw()
+            except Exception as error:  # a drawing bug must not kill the viewer
+                self.gui.show_error(f"drawing failed: {error!r}")
+            spent = time.thread_time() - cpu  # this thread's CPU: the same on a busy machine
+            self.frame_cpu += FRAME_CPU_SMOOTHING * (spent - self.frame_cpu)
 
     def stop(self) -> None:
         """Stop the draw thread, the simulation's driver if this view owns it and the viser
@@ -395,6 +623,10 @@ class Viewer:
         self.driver.views.discard(self)
         self._stop.set()
         self._redraw.set()
+        if self.drawer is not None:
+            self.drawer.remove(self)
+            if self._draw_lock.acquire(timeout=2.0):  # a frame under way ends first
+                self._draw_lock.release()
         for thread in self._threads:
             if thread.is_alive():
                 thread.join(timeout=2.0)
@@ -406,22 +638,16 @@ class Viewer:
 
     # ------------------------------------------------------------ threads
     def _draw_loop(self) -> None:
+        """This view's own draw thread (no shared :class:`Drawer`)."""
         while not self._stop.is_set():
-            interval = (1.0 / self.display_hz if self.classroom is None
-                        else self.classroom.draw_interval(self.display_hz))
+            interval = self.draw_interval()
             requested = self._redraw.wait(timeout=0.25)
-            self._redraw.clear()
             if self._stop.is_set():
                 break
             if not requested and self.playground.version == self._drawn_version:
                 continue
-            began, cpu = time.perf_counter(), time.thread_time()
-            try:
-                self.draw()
-            except Exception as error:  # a drawing bug must not kill the viewer
-                self.gui.show_error(f"drawing failed: {error!r}")
-            spent = time.thread_time() - cpu  # this thread's CPU: the same on a busy machine
-            self.frame_cpu += FRAME_CPU_SMOOTHING * (spent - self.frame_cpu)
+            began = time.perf_counter()
+            self.draw_frame()
             self._stop.wait(max(0.0, interval - (time.perf_counter() - began)))
 
     # ---------------------------------------------------------------- draw
