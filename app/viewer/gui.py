@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import threading
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -132,8 +133,12 @@ class Gui:
         self.settings = viewer.settings
         gui = viewer.gui_api
         self.gui = gui
-        self._syncing = False
-        self._drawing: set[int] = set()  # ids of controls the draw thread is setting
+        #: what this thread is setting programmatically (:attr:`_syncing`, :attr:`_drawing`):
+        #: viser calls a control's callbacks synchronously on the thread that assigns its
+        #: value, and a browser's edit on one of its executor threads, so a flag shared by
+        #: every thread made a student's edit that arrived while the draw thread synced the
+        #: panel count for nothing
+        self._local = threading.local()
         self.param_controls: dict[str, Any] = {}
         self.weight_controls: dict[str, Any] = {}
         self.control_folders: dict[str, Any] = {}
@@ -403,6 +408,23 @@ class Gui:
             setattr, self.settings, "window_zoom", bool(e.target.value)))
         self.vspace_in_scene.on_update(lambda e: self._guard(
             setattr, self.settings, "window_in_scene", bool(e.target.value)))
+
+    @property
+    def _syncing(self) -> bool:
+        """This thread is setting every control to the playground's state (no callbacks)."""
+        return getattr(self._local, "syncing", False)
+
+    @_syncing.setter
+    def _syncing(self, value: bool) -> None:
+        self._local.syncing = bool(value)
+
+    @property
+    def _drawing(self) -> set[int]:
+        """ids of the controls this thread (the draw thread) is setting."""
+        drawing = getattr(self._local, "drawing", None)
+        if drawing is None:
+            drawing = self._local.drawing = set()
+        return drawing
 
     # ---------------------------------------------------------- callbacks
     def _not_syncing(self, function: Any, *args: Any) -> None:
