@@ -311,3 +311,63 @@ def test_serve_limits_malloc_arenas_unless_the_environment_says(monkeypatch):
     monkeypatch.delenv("MALLOC_ARENA_MAX")
     assert limit_malloc_arenas(8) is (Path("/lib/x86_64-linux-gnu/libc.so.6").exists()
                                       or Path("/usr/lib/x86_64-linux-gnu/libc.so.6").exists())
+
+
+def test_one_scheduler_steps_each_playing_sandbox_at_its_own_speed():
+    """The classroom's one simulation thread (Scheduler.run_pass, called here at chosen
+    times): a driver at speed 1 steps every Δt, one at speed 0.5 every 2 Δt, a paused one
+    never, a stopped (closed) one is dropped."""
+    from app.viewer.viewer import Driver, Scheduler
+
+    scheduler = Scheduler(threads=False)
+    fast, slow, paused, closed = (
+        Driver(Playground("moving_00", "mc-dwa", overrides=SMALL), scheduler=scheduler)
+        for _ in range(4))
+    dt = fast.playground.planner.params.dt
+    assert slow.playground.planner.params.dt == dt
+    fast.playing = slow.playing = closed.playing = True
+    slow.speed = 0.5
+    closed.stop()
+    assert scheduler.drivers == [fast, slow, paused]
+    steps = []
+    for k in range(6):  # passes at 0, Δt, ..., 5 Δt (a hair after, against rounding)
+        earliest = scheduler.run_pass(k * dt + 1e-9)
+        steps.append((fast.cycles, slow.cycles, paused.cycles, closed.cycles))
+        assert earliest == pytest.approx((k + 1) * dt)  # the fast one is due next
+    assert steps == [(1, 1, 0, 0), (2, 1, 0, 0), (3, 2, 0, 0), (4, 2, 0, 0), (5, 3, 0, 0),
+                     (6, 3, 0, 0)]
+    assert (fast.playground.steps, slow.playground.steps, paused.playground.steps) == (6, 3, 0)
+    fast.playing = slow.playing = False  # paused: nothing is due, nothing steps
+    assert scheduler.run_pass(6 * dt + 1e-9) is None
+    assert (fast.cycles, slow.cycles) == (6, 3)
+
+
+def test_one_drawer_draws_each_view_when_it_has_something_new_and_is_due():
+    """The classroom's one draw thread (Drawer.run_pass): a view is drawn when its
+    playground moved or a redraw was asked for, not before its next frame is due; a
+    stopped view is dropped."""
+    from app.viewer.viewer import Drawer, Viewer
+
+    drawer = Drawer(threads=False)
+    views = [Viewer(Playground("moving_00", "mc-dwa", overrides=SMALL), port=free_port(),
+                    threads=False, drawer=drawer) for _ in range(2)]
+    try:
+        first, second = views
+        assert drawer.views == views
+        drawer.run_pass()  # whatever the new views asked for
+        drawn = [view.frames_drawn for view in views]
+        for view in views:
+            view.next_frame_at = 0.0  # both due
+        first.playground.step()  # only the first one's simulation moved
+        drawer.run_pass()
+        assert [v.frames_drawn - d for v, d in zip(views, drawn, strict=True)] == [1, 0]
+        first.playground.step()
+        first.next_frame_at = float("inf")  # moved, but its next frame is not due
+        second.request_redraw()  # asked for
+        drawer.run_pass()
+        assert [v.frames_drawn - d for v, d in zip(views, drawn, strict=True)] == [1, 1]
+        second.stop()
+        assert drawer.views == [first]
+    finally:
+        for view in views:
+            view.stop()
