@@ -61,7 +61,11 @@ DRAW_SECONDS_PER_PLAYING_VIEW = 0.02
 #: and the playing views' frames together take at most this share of one core: a view waits
 #: the sum of their frame CPU times (Viewer.frame_cpu) divided by it (a busy machine, where
 #: a frame's CPU time grows, draws less often; the simulations keep their pace)
-DRAW_CPU_SHARE = 0.4
+DRAW_CPU_SHARE = 0.3
+#: s between two (v, ω) figures of a playing view, per playing view (at least
+#: FIGURE_SECONDS_PLAYING): a figure and its JPEG are a quarter of a frame's CPU, so 30
+#: playing sandboxes redraw theirs every 3 s, 10 or fewer every second
+FIGURE_SECONDS_PER_PLAYING_VIEW = 0.1
 
 
 def _stored(client: Any, key: str) -> str | None:
@@ -332,6 +336,11 @@ class Classroom:
         playing = [view for view in list(self.views.values()) if view.driver.playing]
         return max(1.0 / display_hz, len(playing) * DRAW_SECONDS_PER_PLAYING_VIEW,
                    sum(view.frame_cpu for view in playing) / DRAW_CPU_SHARE)
+
+    def figure_seconds(self) -> float:
+        """s between two (v, ω) figures of a playing view (:data:`FIGURE_SECONDS_PER_PLAYING_VIEW`
+        per playing view)."""
+        return self.playing_views() * FIGURE_SECONDS_PER_PLAYING_VIEW
 
     # ----------------------------------------------------------- scenarios
     def share_code(self, view: Viewer) -> str:

@@ -829,9 +829,12 @@ class Gui:
                 label = frame.coloring.label if frame.coloring is not None else "total"
                 caption = vspace_caption(decision, frame.stage, label)
                 if self.viewer.playing and not self.settings.window_in_scene:
+                    seconds = self.viewer.figure_seconds()
+                    every = ("about once a second" if seconds <= 1.0 else
+                             f"about every {seconds:.0f} s")
                     caption += (f"<div style='font-size:0.8em'>Cycle {frame.steps}: while "
-                                "playing, this figure is redrawn about once a second; pause "
-                                "for every cycle.</div>")
+                                f"playing, this figure is redrawn {every}; pause for every "
+                                "cycle.</div>")
                 self.vspace_caption.content = caption
             self.explain_note.content = (explain_text(frame.stage, decision, frame.params,
                                                       frame.state, settings, frame.coloring)

@@ -602,6 +602,13 @@ class Viewer:
         return (1.0 / self.display_hz if self.classroom is None
                 else self.classroom.draw_interval(self.display_hz))
 
+    def figure_seconds(self) -> float:
+        """s between two (v, ω) figures of the Window tab while the simulation plays:
+        :data:`FIGURE_SECONDS_PLAYING`, longer in a classroom where many views play
+        (:meth:`Classroom.figure_seconds`)."""
+        return (FIGURE_SECONDS_PLAYING if self.classroom is None
+                else max(FIGURE_SECONDS_PLAYING, self.classroom.figure_seconds()))
+
     def draw_frame(self) -> None:
         """One frame (the shared drawer's, or this view's draw thread's), timed: a drawing
         bug shows on the panel instead of killing the thread."""
@@ -700,7 +707,7 @@ class Viewer:
                 frame.sensitivity = weight_sensitivity(decision)
             now = time.monotonic()
             if (not self.playing or settings.window_in_scene or stage
-                    or now - self._figure_at >= FIGURE_SECONDS_PLAYING):
+                    or now - self._figure_at >= self.figure_seconds()):
                 zoom = settings.window_zoom
                 frame.figure_axes = figure_axes(decision, frame.params, frame.state, zoom=zoom)
                 frame.figure = velocity_space_figure(decision, frame.params, frame.state,
@@ -708,7 +715,7 @@ class Viewer:
                                                      zoom=zoom, coloring=frame.coloring)
                 self._figure_at = now
             # else: playing, the panel's figure keeps the one drawn less than
-            # FIGURE_SECONDS_PLAYING ago (frame.figure None: the panel leaves it)
+            # figure_seconds() ago (frame.figure None: the panel leaves it)
         return frame
 
     def _episode_metrics(self, runs: dict[str, Any]) -> dict[str, dict]:
