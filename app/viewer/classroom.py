@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import io
 import secrets
+import sys
 import threading
 import time
 from collections import OrderedDict
@@ -62,6 +63,10 @@ DRAW_SECONDS_PER_PLAYING_VIEW = 0.02
 #: the sum of their frame CPU times (Viewer.frame_cpu) divided by it (a busy machine, where
 #: a frame's CPU time grows, draws less often; the simulations keep their pace)
 DRAW_CPU_SHARE = 0.3
+#: s a thread holding the GIL keeps it while another waits (Python's default 5 ms). The
+#: simulation thread releases the GIL in every numba kernel (nogil) and then waited up to
+#: 5 ms for the draw thread to give it back, several times a cycle
+SWITCH_INTERVAL_S = 0.0005
 #: s between two (v, ω) figures of a playing view, per playing view (at least
 #: FIGURE_SECONDS_PLAYING): a figure and its JPEG are a quarter of a frame's CPU, so 30
 #: playing sandboxes redraw theirs every 3 s, 10 or fewer every second
@@ -118,6 +123,7 @@ class Classroom:
         self.display_hz = float(display_hz)
         self.threads = threads
         self.lock = threading.RLock()
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
         #: one simulation thread steps the shared simulation and every sandbox in turn, one
         #: draw thread draws every browser's view in turn (not a thread pair per browser)
         self.scheduler = Scheduler(threads=threads)
