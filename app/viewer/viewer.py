@@ -7,6 +7,9 @@ however many views show it) steps the playground at the chosen speed (cycles per
 = speed / Δt) and never waits for a browser; each view's *draw* thread redraws, at most
 ``display_hz`` times a second, only the latest state. viser culls queued messages for
 the same scene node, so a slow browser receives fewer frames instead of stalling anything.
+In a classroom (one view per browser, a simulation per sandbox) there are two threads in
+all, not a pair per browser: one :class:`Scheduler` steps every playing driver in turn,
+each on its own schedule, and one :class:`Drawer` draws every view in turn.
 """
 
 from __future__ import annotations
