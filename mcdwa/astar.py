@@ -92,6 +92,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from mcdwa import backend
 from mcdwa.geometry import path_length
 from mcdwa.maps.grid import GridMap
 
@@ -193,9 +194,7 @@ def inflate(grid: GridMap, clearance: float) -> np.ndarray:
     clearance = _as_clearance(clearance)
     if clearance == 0.0:  # clearance_at is never < 0
         return grid.blocked.copy()
-    rows, cols = np.indices(grid.shape)
-    centre_clearance = grid.clearance_at(grid.cell_to_world(rows, cols))
-    return grid.blocked | (centre_clearance < clearance)
+    return grid.blocked | (grid.cell_clearance() < clearance)
 
 
 def plan_path(grid: GridMap, start, goal, *, clearance: float = 0.0, smooth: bool = True,
@@ -447,8 +446,7 @@ def _preferred(value, clearance: float) -> float | None:
 
 def _cell_cost(grid: GridMap, clearance: float, preferred: float) -> np.ndarray:
     """Per-cell cost multiplier ``1 + CLEARANCE_COST * shortfall``, ndarray of shape (H*W,)."""
-    rows, cols = np.indices(grid.shape)
-    centre_clearance = grid.clearance_at(grid.cell_to_world(rows.ravel(), cols.ravel()))
+    centre_clearance = grid.cell_clearance().ravel()
     shortfall = np.clip((preferred - centre_clearance) / (preferred - clearance), 0.0, 1.0)
     return 1.0 + CLEARANCE_COST * shortfall
 
@@ -467,28 +465,8 @@ def _grid_graph(passable: np.ndarray, cell_cost: np.ndarray | None = None) -> cs
         and sqrt(2) (diagonal), in cells, times the mean ``cell_cost`` of the
         two cells when given. Untraversable cells have no edges.
     """
-    height, width = passable.shape
-    n_cells = height * width
-    padded = np.zeros((height + 2, width + 2), dtype=bool)
-    padded[1:-1, 1:-1] = passable
-    valid = np.empty((height, width, len(_NEIGHBOURS)), dtype=bool)  # edge (cell, direction)
-    for k, (d_row, d_col) in enumerate(_NEIGHBOURS):
-        ok = passable & padded[1 + d_row:height + 1 + d_row, 1 + d_col:width + 1 + d_col]
-        if d_row and d_col:  # diagonal: both orthogonal cells must be free (no corner cutting)
-            ok &= padded[1 + d_row:height + 1 + d_row, 1:width + 1]
-            ok &= padded[1:height + 1, 1 + d_col:width + 1 + d_col]
-        valid[:, :, k] = ok
-    valid = valid.reshape(n_cells, len(_NEIGHBOURS))
-    offsets = np.array([d_row * width + d_col for d_row, d_col in _NEIGHBOURS], dtype=np.int32)
-    weights = np.array([SQRT2 if d_row and d_col else 1.0 for d_row, d_col in _NEIGHBOURS])
-    indptr = np.zeros(n_cells + 1, dtype=np.int32)
-    np.cumsum(valid.view(np.uint8).sum(axis=1, dtype=np.int32), out=indptr[1:])
-    edge = np.flatnonzero(valid)  # row-major: grouped by source, sorted within a row
-    indices = (np.arange(n_cells, dtype=np.int32)[:, None] + offsets).ravel()[edge]
-    data = np.tile(weights, n_cells)[edge]
-    if cell_cost is not None:
-        sources = np.repeat(np.arange(n_cells), len(_NEIGHBOURS))[edge]
-        data = data * 0.5 * (cell_cost[sources] + cell_cost[indices])
+    n_cells = passable.size
+    data, indices, indptr = backend.get().grid_graph(passable, cell_cost)
     return csr_matrix((data, indices, indptr), shape=(n_cells, n_cells))
 
 
@@ -558,9 +536,12 @@ def _shortcut(grid: GridMap, points: np.ndarray, wanted: np.ndarray, step: float
 
     A window of long segments is first checked with samples ``step`` apart;
     only the survivors, farthest first, get the fine check (``step /
-    _SUBDIVIDE``), which decides.
+    _SUBDIVIDE``), which decides (the backend's ``farthest_clear``: the farthest
+    segment of the window passing both, the same answer whatever the order the
+    segments are tested in).
     """
     n_points = len(points)
+    table = grid.clearance_table()
     keep = [0]
     current = 0
     while current < n_points - 1:
@@ -570,23 +551,14 @@ def _shortcut(grid: GridMap, points: np.ndarray, wanted: np.ndarray, step: float
         needed[current:] = np.minimum.accumulate(wanted[current:])
         while low < n_points:
             high = min(n_points, low + size)
-            survivors = np.arange(low, high)
-            batch_size = high - low  # one fine pass over the whole window ...
             reach = np.hypot(*(points[high - 1] - points[current]))
-            if reach * (high - low) > _COARSE_ABOVE * step:  # ... unless its segments are long
-                coarse = _segments_min_clearance(grid, points[current], points[low:high], step, 1)
-                survivors = survivors[_is_clear(coarse, needed[survivors])]
-                batch_size = _WINDOW
-            visible = None
-            for end in range(len(survivors), 0, -batch_size):  # farthest survivors first
-                batch = survivors[max(0, end - batch_size):end]
-                fine = _segments_min_clearance(grid, points[current], points[batch], step)
-                passed = batch[_is_clear(fine, needed[batch])]
-                if len(passed):
-                    visible = int(passed[-1])
-                    break
-            if visible is None:
+            coarse = reach * (high - low) > _COARSE_ABOVE * step  # long segments: pre-check
+            found = backend.get().farthest_clear(points[current], points[low:high],
+                                                 needed[low:high], step, _SUBDIVIDE, coarse,
+                                                 table)
+            if found < 0:
                 break
+            visible = low + found
             best = max(best, visible)
             if visible != high - 1:  # the line of sight ends inside this window
                 break

@@ -31,7 +31,8 @@ PRIMITIVES = ("cumulative_sum", "static_clearance", "clearance", "segment_bound"
               "savitzky_golay", "row_mean", "peak_abs_product", "polyline_distance_max",
               "collision_nearest", "minmax_weigh", "first_negative", "best_two",
               "wrapped_abs", "nearest_point", "polyline_turns",
-              "limit_margin", "change_margin", "sparse_candidates")
+              "limit_margin", "change_margin", "sparse_candidates", "farthest_clear",
+              "grid_graph")
 
 
 def _load(name: str) -> ModuleType | None:

@@ -1131,3 +1131,98 @@ def sparse_candidates(blocked: np.ndarray, bounds: tuple[float, float, float, fl
     x_min, y_min, x_max, y_max = (float(v) for v in bounds)
     return _sparse_candidates(np.ascontiguousarray(blocked, dtype=np.bool_), x_min, y_min,
                               x_max, y_max, float(resolution), int(tile))
+
+
+@_compile
+def _segment_clear(start_x, start_y, delta_x, delta_y, length, intervals, needed, table):
+    """One segment's test of numpy_impl.farthest_clear, stopping at the first failure."""
+    h = length / intervals
+    previous = 0.0
+    for k in range(int(intervals) + 1):
+        t = min(k / intervals, 1.0)
+        here = _static_point(table, start_x + t * delta_x, start_y + t * delta_y)
+        if here < needed:
+            return False
+        # 0.5 * min(pairs) > 0 iff every 0.5 * pair > 0 (rounding is monotone)
+        if k > 0 and not 0.5 * (previous + here - h) > 0.0:
+            return False
+        previous = here
+    return True
+
+
+@_compile
+def _farthest_clear(start_x, start_y, delta_x, delta_y, length, fine, coarse, use_coarse,
+                    needed, table):
+    for i in range(delta_x.shape[0] - 1, -1, -1):  # farthest first: the first clear wins
+        if use_coarse and not _segment_clear(start_x, start_y, delta_x[i], delta_y[i],
+                                             length[i], coarse[i], needed[i], table):
+            continue
+        if _segment_clear(start_x, start_y, delta_x[i], delta_y[i], length[i], fine[i],
+                          needed[i], table):
+            return i
+    return -1
+
+
+def farthest_clear(start: np.ndarray, ends: np.ndarray, needed: np.ndarray, step: float,
+                   subdivide: int, coarse: bool, table: ClearanceTable) -> int:
+    """See :func:`mcdwa.backend.numpy_impl.farthest_clear` (here segment after segment,
+    farthest first, each stopping at its first failing sample)."""
+    start = np.asarray(start, dtype=float)
+    delta = np.atleast_2d(ends) - np.atleast_2d(start)  # numpy's arithmetic, as the twin's
+    length = np.hypot(delta[:, 0], delta[:, 1])
+    cells = np.maximum(np.ceil(length / step), 1.0)
+    return int(_farthest_clear(float(start[0]), float(start[1]),
+                               np.ascontiguousarray(delta[:, 0]),
+                               np.ascontiguousarray(delta[:, 1]), length, cells * subdivide,
+                               cells * 1, bool(coarse),
+                               np.ascontiguousarray(needed, dtype=float), table))
+
+
+_NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
+_NEIGHBOUR_COLS = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
+
+
+@_compile
+def _grid_graph(passable, cell_cost, use_cost, neighbour_rows, neighbour_cols, data,
+                indices, indptr):  # returns the edge count
+    height, width = passable.shape
+    diagonal = math.sqrt(2.0)
+    count = 0
+    for row in range(height):
+        for col in range(width):
+            source = row * width + col
+            indptr[source] = count
+            if not passable[row, col]:
+                continue
+            for k in range(8):
+                d_row, d_col = neighbour_rows[k], neighbour_cols[k]
+                r, c = row + d_row, col + d_col
+                if r < 0 or r >= height or c < 0 or c >= width or not passable[r, c]:
+                    continue
+                weight = 1.0
+                if d_row != 0 and d_col != 0:
+                    if not (passable[r, col] and passable[row, c]):
+                        continue
+                    weight = diagonal
+                target = r * width + c
+                if use_cost:
+                    weight = weight * 0.5 * (cell_cost[source] + cell_cost[target])
+                data[count] = weight
+                indices[count] = target
+                count += 1
+    indptr[height * width] = count
+    return count
+
+
+def grid_graph(passable: np.ndarray, cell_cost: np.ndarray | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """See :func:`mcdwa.backend.numpy_impl.grid_graph` (here one pass over the cells)."""
+    passable = np.ascontiguousarray(passable, dtype=np.bool_)
+    n_cells = passable.size
+    data = np.empty(8 * n_cells)
+    indices = np.empty(8 * n_cells, dtype=np.int32)
+    indptr = np.empty(n_cells + 1, dtype=np.int32)
+    cost = np.zeros(1) if cell_cost is None else np.ascontiguousarray(cell_cost, dtype=float)
+    count = _grid_graph(passable, cost, cell_cost is not None, _NEIGHBOUR_ROWS,
+                        _NEIGHBOUR_COLS, data, indices, indptr)
+    return data[:count].copy(), indices[:count].copy(), indptr

@@ -979,3 +979,110 @@ def sparse_candidates(blocked: np.ndarray, bounds: tuple[float, float, float, fl
     first = start[block_of]
     return (all_x[first], all_y[first], (count[block_of] - 1).astype(np.int32),
             (first + 1).astype(np.intp), all_x, all_y)
+
+
+_FINE_BATCH = 8  # segments per fine pass after a coarse one (astar's first window)
+
+
+def _segment_stats(start: np.ndarray, ends: np.ndarray, step: float, subdivide: int,
+                   table: ClearanceTable) -> np.ndarray:
+    """:func:`mcdwa.astar._segments_min_clearance` from one start, on a table: (N, 2)."""
+    a = np.atleast_2d(start)
+    delta = np.atleast_2d(ends) - a
+    length = np.hypot(delta[:, 0], delta[:, 1])
+    intervals = np.maximum(np.ceil(length / step), 1.0) * subdivide
+    k = np.arange(int(intervals.max()) + 1)
+    t = np.minimum(k / intervals[:, None], 1.0)
+    clear = static_clearance(a[:, None, :] + t[:, :, None] * delta[:, None, :], table)
+    pair = clear[:, :-1] + clear[:, 1:] - (length / intervals)[:, None]
+    pair[k[None, :-1] >= intervals[:, None]] = np.inf  # padding pairs
+    return np.stack([clear.min(axis=1), 0.5 * pair.min(axis=1)], axis=1)
+
+
+def farthest_clear(start: np.ndarray, ends: np.ndarray, needed: np.ndarray, step: float,
+                   subdivide: int, coarse: bool, table: ClearanceTable) -> int:
+    """The last segment ``start -> ends[i]`` that is clear, or -1 (the line-of-sight test
+    of :func:`mcdwa.astar._shortcut`'s windows).
+
+    A segment of length L is sampled at the ends of ``n = max(ceil(L / step), 1) *
+    subdivide`` equal intervals of length ``h = L / n`` (clearances ``d_k``); it is clear
+    when every ``d_k >= needed[i]`` and every ``0.5 * (d_k + d_(k+1) - h) > 0`` (nothing
+    blocked is touched between samples: the clearance is 1-Lipschitz). With ``coarse`` a
+    segment must also pass that test with ``subdivide`` 1 (astar's pre-check of long
+    windows; its samples are a subset, its pair bound is not implied).
+
+    Parameters
+    ----------
+    start : ndarray of shape (2,), m
+    ends : ndarray of shape (N, 2), m, N >= 1
+    needed : ndarray of shape (N,), m
+    step : float, m
+    subdivide : int, >= 1
+    coarse : bool
+    table : ClearanceTable
+
+    Returns
+    -------
+    int, in -1 .. N - 1
+    """
+    survivors = np.arange(len(ends))
+    batch = len(ends)  # one fine pass over every segment ...
+    if coarse:  # ... or the coarse survivors, farthest first, a few at a time
+        stats = _segment_stats(start, ends, step, 1, table)
+        survivors = survivors[(stats[:, 0] >= needed) & (stats[:, 1] > 0.0)]
+        batch = _FINE_BATCH
+    for end in range(len(survivors), 0, -batch):
+        chosen = survivors[max(0, end - batch):end]
+        fine = _segment_stats(start, ends[chosen], step, subdivide, table)
+        passed = chosen[(fine[:, 0] >= needed[chosen]) & (fine[:, 1] > 0.0)]
+        if len(passed):
+            return int(passed[-1])
+    return -1
+
+
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def grid_graph(passable: np.ndarray, cell_cost: np.ndarray | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CSR arrays of the 8-connected cell graph (:func:`mcdwa.astar._grid_graph`).
+
+    Parameters
+    ----------
+    passable : ndarray of shape (H, W), bool
+    cell_cost : ndarray of shape (H * W,) or None
+        Per-cell multiplier; an edge weighs its length (1 or sqrt(2) cells) times the mean
+        of its two cells' multipliers.
+
+    Returns
+    -------
+    data : ndarray of shape (E,), float64
+    indices : ndarray of shape (E,), int32, the target cells, sorted within a source
+    indptr : ndarray of shape (H * W + 1,), int32
+        Node = flat cell ``row * W + col``; a diagonal edge needs both orthogonal cells it
+        passes between passable (no corner cutting); impassable cells have no edges.
+    """
+    height, width = passable.shape
+    n_cells = height * width
+    padded = np.zeros((height + 2, width + 2), dtype=bool)
+    padded[1:-1, 1:-1] = passable
+    valid = np.empty((height, width, len(_NEIGHBOURS)), dtype=bool)  # edge (cell, direction)
+    for k, (d_row, d_col) in enumerate(_NEIGHBOURS):
+        ok = passable & padded[1 + d_row:height + 1 + d_row, 1 + d_col:width + 1 + d_col]
+        if d_row and d_col:  # diagonal: both orthogonal cells must be free (no corner cutting)
+            ok &= padded[1 + d_row:height + 1 + d_row, 1:width + 1]
+            ok &= padded[1:height + 1, 1 + d_col:width + 1 + d_col]
+        valid[:, :, k] = ok
+    valid = valid.reshape(n_cells, len(_NEIGHBOURS))
+    offsets = np.array([d_row * width + d_col for d_row, d_col in _NEIGHBOURS], dtype=np.int32)
+    weights = np.array([math.sqrt(2.0) if d_row and d_col else 1.0
+                        for d_row, d_col in _NEIGHBOURS])
+    indptr = np.zeros(n_cells + 1, dtype=np.int32)
+    np.cumsum(valid.view(np.uint8).sum(axis=1, dtype=np.int32), out=indptr[1:])
+    edge = np.flatnonzero(valid)  # row-major: grouped by source, sorted within a row
+    indices = (np.arange(n_cells, dtype=np.int32)[:, None] + offsets).ravel()[edge]
+    data = np.tile(weights, n_cells)[edge]
+    if cell_cost is not None:
+        sources = np.repeat(np.arange(n_cells), len(_NEIGHBOURS))[edge]
+        data = data * 0.5 * (cell_cost[sources] + cell_cost[indices])
+    return data, indices, indptr

@@ -63,6 +63,8 @@ class GridMap:
     # cell (see _nearest_square_candidates), built on the first clearance query.
     _clearance_tables: ClearanceTable | None = field(init=False, repr=False, default=None)
     _occupancy_rows: OccupancyRows | None = field(init=False, repr=False, default=None)
+    _cell_clearance: np.ndarray | None = field(init=False, repr=False, default=None,
+                                               compare=False)
 
     def __post_init__(self) -> None:
         occupancy = np.asarray(self.occupancy)
@@ -118,6 +120,16 @@ class GridMap:
                                 corner_y[extra])
         object.__setattr__(self, "_clearance_tables", tables)
         return tables
+
+    def cell_clearance(self) -> np.ndarray:
+        """:meth:`clearance_at` of every cell centre, ndarray of shape (H, W), m, read-only
+        (computed once: A*'s inflation and its clearance cost both read it)."""
+        if self._cell_clearance is None:
+            rows, cols = np.indices(self.shape)
+            centres = self.clearance_at(self.cell_to_world(rows, cols))
+            centres.setflags(write=False)
+            object.__setattr__(self, "_cell_clearance", centres)
+        return self._cell_clearance
 
     def occupancy_rows(self) -> OccupancyRows:
         """What the backend's polygon-footprint test reads: per-row prefix counts of the
