@@ -308,3 +308,54 @@ def test_viewer_draws_the_polygon_robot():
         assert sorted(shape) == sorted(map(tuple, Footprint.polygon(RECTANGLE).vertices.tolist()))
     finally:
         viewer.stop()
+
+
+def _without_box_precheck(rows):
+    """The same grid with a summed-area table that counts every cell of a rectangle as
+    blocked: the box pre-check never answers, so the strips alone decide (the exact test
+    as it was before the pre-check)."""
+    r, c = np.indices(rows.area.shape)
+    return rows._replace(area=(r * c).astype(np.int32))
+
+
+def test_box_precheck_gives_the_exact_tests_answer_on_random_poses(each_backend):
+    """footprint_margin with the bounding-box pre-check (and, in numba, the row skip) is
+    bit for bit the margin of the strips alone (numpy's vectorised test, no pre-check), on
+    random poses that reach every case: far, inscribed, in contact in the band, free in
+    the band (then every bisection level), and off the map."""
+    rng = np.random.default_rng(19)
+    footprint = Footprint.polygon(RECTANGLE)
+    from mcdwa.backend import numpy_impl
+    cases = {"band": 0, "contact": 0, "free_band": 0}
+    for trial in range(12):
+        resolution = (0.025, 0.05, 0.1)[trial % 3]
+        count = int(round(4.0 / resolution))
+        occupancy = np.zeros((count, count), dtype=np.int8)
+        # cylinders of 0.15 m and isolated cells, as a sensed BARN costmap has
+        for _ in range(6 + trial):
+            row, col = rng.integers(0, count, 2)
+            size = max(1, int(round(0.15 / resolution))) if rng.random() < 0.7 else 1
+            occupancy[row:row + size, col:col + size] = 100
+        grid = GridMap(occupancy, resolution, origin=(-2.0, -2.0, 0.0))
+        poses = np.column_stack([rng.uniform(-2.3, 2.3, 4000), rng.uniform(-2.3, 2.3, 4000),
+                                 rng.uniform(-np.pi, np.pi, 4000)])
+        x, y, yaw = poses.T
+        centre = grid.clearance_at(poses[:, :2])
+        rows = grid.occupancy_rows()
+        args = (x, y, np.cos(yaw), np.sin(yaw), centre, footprint.polygons,
+                footprint.offsets, footprint.inscribed, footprint.radius)
+        margin = backend.get().footprint_margin(*args, rows)
+        exact = numpy_impl.footprint_margin(*args, _without_box_precheck(rows))
+        assert np.array_equal(margin, exact)
+        band = (centre >= footprint.inscribed) & (centre < footprint.radius)
+        cases["band"] += int(band.sum())
+        cases["contact"] += int((band & (margin < 0)).sum())
+        cases["free_band"] += int((band & (margin > 0)).sum())
+        # each level's overlap answer, with and without the pre-check (numpy's own)
+        for level in range(len(footprint.polygons)):
+            polygons = np.broadcast_to(footprint.polygons[level], (len(x), 4, 2))
+            assert np.array_equal(
+                numpy_impl._overlaps(x, y, np.cos(yaw), np.sin(yaw), polygons, rows),
+                numpy_impl._overlaps(x, y, np.cos(yaw), np.sin(yaw), polygons,
+                                     _without_box_precheck(rows)))
+    assert min(cases.values()) > 200, cases  # every case was reached often

@@ -142,16 +142,20 @@ class OccupancyRows(NamedTuple):
     The map framed by a ring of blocked cells (the map edge is a wall), as per-row prefix
     counts of blocked cells: ``prefix[r, j]`` is the number of blocked cells among the
     first ``j`` cells of framed row ``r``, so the blocked cells of columns ``j0..j1`` of a
-    row are ``prefix[r, j1 + 1] - prefix[r, j0]``.
+    row are ``prefix[r, j1 + 1] - prefix[r, j0]``; and their summed-area table:
+    ``area[r, j]`` is the number of blocked cells in framed rows ``< r`` and columns ``< j``
+    (a rectangle's count in four reads: the polygon test's bounding-box pre-check).
 
     Attributes
     ----------
     origin_x, origin_y : float, the lower-left corner of framed cell (0, 0), m
     resolution : float, m per cell
     prefix : ndarray of shape (H + 2, W + 3), int32
+    area : ndarray of shape (H + 3, W + 3), int32
     """
 
     origin_x: float
     origin_y: float
     resolution: float
     prefix: np.ndarray
+    area: np.ndarray

@@ -19,6 +19,7 @@ from mcdwa.backend import ClearanceTable, OccupancyRows
 
 NAME = "numba"
 _compile = numba.njit(cache=True, nogil=True, error_model="numpy")  # x / 0 as numpy: inf, nan
+BOX_SLACK = 1e-9  # m, the polygon test's box margin (numpy_impl.BOX_SLACK)
 
 
 def _inner_last(*arrays):
@@ -245,8 +246,28 @@ def _positions(x0, y0, cos0, sin0, v, cos_heading, sin_heading, dt, x, y):  # (N
 
 
 @_compile
-def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, prefix):
-    """One posed polygon against the framed grid (see numpy_impl._overlaps)."""
+def _box_columns(low_x, high_x, origin_x, res, width):
+    """The framed columns under [low_x, high_x] widened by BOX_SLACK, clipped as the strips'
+    columns are: a superset of every strip's columns (numpy_impl._overlaps)."""
+    box_first = int(min(max(math.floor((low_x - BOX_SLACK - origin_x) / res), 0), width - 1))
+    box_last = int(min(max(math.ceil((high_x + BOX_SLACK - origin_x) / res) - 1, 0),
+                       width - 1))
+    return box_first, box_last
+
+
+@_compile
+def _box_count(area, first, last, box_first, box_last):  # blocked cells of a framed rectangle
+    if box_first > box_last:
+        return 0
+    return (area[last + 1, box_last + 1] - area[first, box_last + 1]
+            - area[last + 1, box_first] + area[first, box_first])
+
+
+@_compile
+def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, prefix,
+                      area):
+    """One posed polygon against the framed grid (see numpy_impl._overlaps; the rows
+    whose part of the bounding box holds no blocked cell are skipped, the same answer)."""
     count = polygon.shape[0]
     height, width = prefix.shape[0], prefix.shape[1] - 1
     vx = np.empty(count)
@@ -257,7 +278,12 @@ def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, 
     low_y, high_y = vy.min(), vy.max()
     first = int(min(max(math.floor((low_y - origin_y) / res), 0), height - 1))
     last = int(min(max(math.ceil((high_y - origin_y) / res) - 1, 0), height - 1))
+    box_first, box_last = _box_columns(vx.min(), vx.max(), origin_x, res, width)
+    if _box_count(area, first, last, box_first, box_last) == 0:
+        return False
     for row in range(first, last + 1):
+        if prefix[row, box_last + 1] - prefix[row, box_first] == 0:
+            continue  # no blocked cell of the row under the box, so none under the strip
         bottom = max(origin_y + row * res, low_y)
         top = min(origin_y + (row + 1) * res, high_y)
         left, right = np.inf, -np.inf
@@ -285,7 +311,8 @@ def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, 
 
 @_compile
 def _footprint_margin(x, y, cos_yaw, sin_yaw, centre, polygons, offsets, inscribed,
-                      circumscribed, origin_x, origin_y, res, prefix, tiny, out):  # (M,)
+                      circumscribed, origin_x, origin_y, res, prefix, area, tiny,
+                      out):  # (M,)
     levels = polygons.shape[0]
     for m in range(x.shape[0]):
         c = centre[m]
@@ -296,13 +323,13 @@ def _footprint_margin(x, y, cos_yaw, sin_yaw, centre, polygons, offsets, inscrib
         if c >= circumscribed:
             continue
         if _polygon_overlaps(x[m], y[m], cos_yaw[m], sin_yaw[m], polygons[0], origin_x,
-                             origin_y, res, prefix):
+                             origin_y, res, prefix, area):
             continue
         low, high = 0, levels
         while high - low > 1:
             middle = (low + high) // 2
             if _polygon_overlaps(x[m], y[m], cos_yaw[m], sin_yaw[m], polygons[middle],
-                                 origin_x, origin_y, res, prefix):
+                                 origin_x, origin_y, res, prefix, area):
                 high = middle
             else:
                 low = middle
@@ -511,7 +538,8 @@ def footprint_margin(x: np.ndarray, y: np.ndarray, cos_yaw: np.ndarray, sin_yaw:
                                                                        centre, polygons,
                                                                        offsets)),
                       float(inscribed), float(circumscribed), float(rows.origin_x),
-                      float(rows.origin_y), float(rows.resolution), rows.prefix, TINY, out)
+                      float(rows.origin_y), float(rows.resolution), rows.prefix, rows.area,
+                      TINY, out)
     return out
 
 

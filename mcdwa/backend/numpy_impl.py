@@ -13,6 +13,8 @@ import numpy as np
 from mcdwa.backend import ClearanceTable, OccupancyRows
 
 NAME = "numpy"
+BOX_SLACK = 1e-9  # m: a strip's edge crossings lie within rounding (~1e-15 m) of the vertices'
+# x-range, so the polygon's x-range widened by this holds every strip's extent
 
 
 def cumulative_sum(values: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -399,6 +401,9 @@ def _overlaps(x: np.ndarray, y: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.nda
     intervals (L, R) and the cell's x-range intersect (a convex body is more than a point
     above every interior point of its projection), so the row's blocked cells of columns
     ``floor((L - x0) / res) .. ceil((R - x0) / res) - 1`` are counted from the prefix sums.
+    Those columns lie inside the bounding box's (the polygon's x-range widened by
+    :data:`BOX_SLACK`), so a polygon whose box holds no blocked cell (four reads of the
+    summed-area table) is answered without the strips.
 
     Parameters
     ----------
@@ -420,6 +425,22 @@ def _overlaps(x: np.ndarray, y: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.nda
     low_y, high_y = vy.min(axis=1), vy.max(axis=1)
     first = np.clip(np.floor((low_y - rows.origin_y) / res), 0, height - 1).astype(np.intp)
     last = np.clip(np.ceil((high_y - rows.origin_y) / res) - 1, 0, height - 1).astype(np.intp)
+    # Pre-check: a polygon whose bounding box (widened by BOX_SLACK) holds no blocked cell
+    # overlaps none; every strip's columns lie inside the box's, so the answer is the same.
+    box_first = np.clip(np.floor((vx.min(axis=1) - BOX_SLACK - rows.origin_x) / res), 0,
+                        width - 1).astype(np.intp)
+    box_last = np.clip(np.ceil((vx.max(axis=1) + BOX_SLACK - rows.origin_x) / res) - 1, 0,
+                       width - 1).astype(np.intp)
+    area = rows.area
+    in_box = np.where(box_first <= box_last,
+                      area[last + 1, box_last + 1] - area[first, box_last + 1]
+                      - area[last + 1, box_first] + area[first, box_first], 0)
+    near = np.flatnonzero(in_box > 0)
+    result = np.zeros(count, dtype=bool)
+    if not len(near):
+        return result
+    vx, vy, low_y, high_y, first, last = (a[near] for a in (vx, vy, low_y, high_y, first,
+                                                             last))
     spans = np.arange(int((last - first).max()) + 1)
     row = first[:, None] + spans[None]  # (M, S)
     valid = row <= last[:, None]
@@ -447,7 +468,8 @@ def _overlaps(x: np.ndarray, y: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.nda
     ok &= col_first <= col_last
     row = np.where(ok, row, 0)
     blocked = prefix[row, col_last + 1] - prefix[row, col_first]
-    return (ok & (blocked > 0)).any(axis=1)
+    result[near] = (ok & (blocked > 0)).any(axis=1)
+    return result
 
 
 def footprint_disc_gap(x: np.ndarray, y: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray,

@@ -139,8 +139,10 @@ class GridMap:
         framed = np.pad(self.blocked, 1, constant_values=True)
         prefix = np.zeros((framed.shape[0], framed.shape[1] + 1), dtype=np.int32)
         np.cumsum(framed, axis=1, out=prefix[:, 1:])
+        area = np.zeros((framed.shape[0] + 1, framed.shape[1] + 1), dtype=np.int32)
+        np.cumsum(prefix[:, 1:], axis=0, out=area[1:, 1:])
         rows = OccupancyRows(self.origin[0] - self.resolution, self.origin[1] - self.resolution,
-                             self.resolution, prefix)
+                             self.resolution, prefix, area)
         object.__setattr__(self, "_occupancy_rows", rows)
         return rows
 
