@@ -480,3 +480,61 @@ def test_planner_decisions_are_bit_identical(name):
             assert_same(fast.raw[key], slow.raw[key])
         for key in fast.constraints:
             assert_same(fast.constraints[key], slow.constraints[key])
+
+
+# ------------------------------------ A*'s line of sight and grid graph (issue 19, speed)
+def _farthest_clear_reference(grid, start, ends, needed, step, coarse):
+    """The last end whose segment passes astar's sampled test (fine, and coarse first when
+    asked), from astar's own statistics: the definition farthest_clear implements."""
+    import importlib
+    astar = importlib.import_module("mcdwa.astar")
+    fine = astar._is_clear(astar._segments_min_clearance(grid, start, ends, step), needed)
+    if coarse:
+        fine &= astar._is_clear(astar._segments_min_clearance(grid, start, ends, step, 1),
+                                needed)
+    passed = np.flatnonzero(fine)
+    return int(passed[-1]) if len(passed) else -1
+
+
+@pytest.mark.parametrize("coarse", [False, True])
+def test_farthest_clear_is_the_last_segment_passing_astars_test(each_backend, rng, coarse):
+    answers = set()
+    for trial in range(40):
+        grid = GridMap.from_array(rng.random((40, 30)) < 0.04 * (trial % 4),
+                                  (0.025, 0.1, 0.5)[trial % 3], origin=(-1.0, 2.0, 0.0))
+        x_min, y_min, x_max, y_max = grid.bounds
+        start = np.array([rng.uniform(x_min, x_max), rng.uniform(y_min, y_max)])
+        ends = np.column_stack([rng.uniform(x_min - 0.5, x_max + 0.5, 12),
+                                rng.uniform(y_min - 0.5, y_max + 0.5, 12)])
+        needed = rng.uniform(0.0, 2.0 * grid.resolution, 12)
+        step = grid.resolution
+        found = backend.get().farthest_clear(start, ends, needed, step, 4, coarse,
+                                             grid.clearance_table())
+        assert found == _farthest_clear_reference(grid, start, ends, needed, step, coarse)
+        answers.add(found >= 0)
+    assert answers == {True, False}  # both outcomes were reached
+
+
+@compiled
+def test_grid_graph_is_bit_identical(rng):
+    for trial in range(30):
+        passable = rng.random(tuple(rng.integers(1, 40, 2))) < rng.random()
+        cost = None if trial % 2 else 1.0 + 4.0 * rng.random(passable.size)
+        fast, slow = both(lambda p=passable, c=cost: backend.get().grid_graph(p, c))
+        for a, b in zip(fast, slow, strict=True):
+            assert a.dtype == b.dtype
+        assert_same(fast, slow)
+
+
+def test_grid_graph_by_hand(each_backend):
+    """A 2 x 2 grid with (1, 1) blocked: (0, 0)-(1, 0) and (0, 0)-(0, 1) edges, no
+    diagonal (it would cut the corner of the blocked cell)."""
+    passable = np.array([[True, True], [True, False]])
+    data, indices, indptr = backend.get().grid_graph(passable, None)
+    np.testing.assert_array_equal(indptr, [0, 2, 3, 4, 4])
+    np.testing.assert_array_equal(indices, [1, 2, 0, 0])
+    np.testing.assert_array_equal(data, [1.0, 1.0, 1.0, 1.0])
+    cost = np.array([1.0, 3.0, 5.0, 7.0])
+    data, _, _ = backend.get().grid_graph(np.ones((2, 2), bool), cost)
+    # from cell 0: to 1 (1 x (1 + 3) / 2), to 2 (1 x 3), to 3 (sqrt 2 x 4)
+    np.testing.assert_allclose(data[:3], [2.0, 3.0, 4.0 * math.sqrt(2.0)])
