@@ -19,6 +19,7 @@ from mcdwa.backend import ClearanceTable, OccupancyRows
 
 NAME = "numba"
 _compile = numba.njit(cache=True, nogil=True, error_model="numpy")  # x / 0 as numpy: inf, nan
+BOX_SLACK = 1e-9  # m, the polygon test's box margin (numpy_impl.BOX_SLACK)
 
 
 def _inner_last(*arrays):
@@ -245,8 +246,28 @@ def _positions(x0, y0, cos0, sin0, v, cos_heading, sin_heading, dt, x, y):  # (N
 
 
 @_compile
-def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, prefix):
-    """One posed polygon against the framed grid (see numpy_impl._overlaps)."""
+def _box_columns(low_x, high_x, origin_x, res, width):
+    """The framed columns under [low_x, high_x] widened by BOX_SLACK, clipped as the strips'
+    columns are: a superset of every strip's columns (numpy_impl._overlaps)."""
+    box_first = int(min(max(math.floor((low_x - BOX_SLACK - origin_x) / res), 0), width - 1))
+    box_last = int(min(max(math.ceil((high_x + BOX_SLACK - origin_x) / res) - 1, 0),
+                       width - 1))
+    return box_first, box_last
+
+
+@_compile
+def _box_count(area, first, last, box_first, box_last):  # blocked cells of a framed rectangle
+    if box_first > box_last:
+        return 0
+    return (area[last + 1, box_last + 1] - area[first, box_last + 1]
+            - area[last + 1, box_first] + area[first, box_first])
+
+
+@_compile
+def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, prefix,
+                      area):
+    """One posed polygon against the framed grid (see numpy_impl._overlaps; the rows
+    whose part of the bounding box holds no blocked cell are skipped, the same answer)."""
     count = polygon.shape[0]
     height, width = prefix.shape[0], prefix.shape[1] - 1
     vx = np.empty(count)
@@ -257,7 +278,12 @@ def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, 
     low_y, high_y = vy.min(), vy.max()
     first = int(min(max(math.floor((low_y - origin_y) / res), 0), height - 1))
     last = int(min(max(math.ceil((high_y - origin_y) / res) - 1, 0), height - 1))
+    box_first, box_last = _box_columns(vx.min(), vx.max(), origin_x, res, width)
+    if _box_count(area, first, last, box_first, box_last) == 0:
+        return False
     for row in range(first, last + 1):
+        if prefix[row, box_last + 1] - prefix[row, box_first] == 0:
+            continue  # no blocked cell of the row under the box, so none under the strip
         bottom = max(origin_y + row * res, low_y)
         top = min(origin_y + (row + 1) * res, high_y)
         left, right = np.inf, -np.inf
@@ -285,7 +311,8 @@ def _polygon_overlaps(x, y, cos_yaw, sin_yaw, polygon, origin_x, origin_y, res, 
 
 @_compile
 def _footprint_margin(x, y, cos_yaw, sin_yaw, centre, polygons, offsets, inscribed,
-                      circumscribed, origin_x, origin_y, res, prefix, tiny, out):  # (M,)
+                      circumscribed, origin_x, origin_y, res, prefix, area, tiny,
+                      out):  # (M,)
     levels = polygons.shape[0]
     for m in range(x.shape[0]):
         c = centre[m]
@@ -296,13 +323,13 @@ def _footprint_margin(x, y, cos_yaw, sin_yaw, centre, polygons, offsets, inscrib
         if c >= circumscribed:
             continue
         if _polygon_overlaps(x[m], y[m], cos_yaw[m], sin_yaw[m], polygons[0], origin_x,
-                             origin_y, res, prefix):
+                             origin_y, res, prefix, area):
             continue
         low, high = 0, levels
         while high - low > 1:
             middle = (low + high) // 2
             if _polygon_overlaps(x[m], y[m], cos_yaw[m], sin_yaw[m], polygons[middle],
-                                 origin_x, origin_y, res, prefix):
+                                 origin_x, origin_y, res, prefix, area):
                 high = middle
             else:
                 low = middle
@@ -511,7 +538,8 @@ def footprint_margin(x: np.ndarray, y: np.ndarray, cos_yaw: np.ndarray, sin_yaw:
                                                                        centre, polygons,
                                                                        offsets)),
                       float(inscribed), float(circumscribed), float(rows.origin_x),
-                      float(rows.origin_y), float(rows.resolution), rows.prefix, TINY, out)
+                      float(rows.origin_y), float(rows.resolution), rows.prefix, rows.area,
+                      TINY, out)
     return out
 
 
@@ -1134,3 +1162,98 @@ def sparse_candidates(blocked: np.ndarray, bounds: tuple[float, float, float, fl
     x_min, y_min, x_max, y_max = (float(v) for v in bounds)
     return _sparse_candidates(np.ascontiguousarray(blocked, dtype=np.bool_), x_min, y_min,
                               x_max, y_max, float(resolution), int(tile))
+
+
+@_compile
+def _segment_clear(start_x, start_y, delta_x, delta_y, length, intervals, needed, table):
+    """One segment's test of numpy_impl.farthest_clear, stopping at the first failure."""
+    h = length / intervals
+    previous = 0.0
+    for k in range(int(intervals) + 1):
+        t = min(k / intervals, 1.0)
+        here = _static_point(table, start_x + t * delta_x, start_y + t * delta_y)
+        if here < needed:
+            return False
+        # 0.5 * min(pairs) > 0 iff every 0.5 * pair > 0 (rounding is monotone)
+        if k > 0 and not 0.5 * (previous + here - h) > 0.0:
+            return False
+        previous = here
+    return True
+
+
+@_compile
+def _farthest_clear(start_x, start_y, delta_x, delta_y, length, fine, coarse, use_coarse,
+                    needed, table):
+    for i in range(delta_x.shape[0] - 1, -1, -1):  # farthest first: the first clear wins
+        if use_coarse and not _segment_clear(start_x, start_y, delta_x[i], delta_y[i],
+                                             length[i], coarse[i], needed[i], table):
+            continue
+        if _segment_clear(start_x, start_y, delta_x[i], delta_y[i], length[i], fine[i],
+                          needed[i], table):
+            return i
+    return -1
+
+
+def farthest_clear(start: np.ndarray, ends: np.ndarray, needed: np.ndarray, step: float,
+                   subdivide: int, coarse: bool, table: ClearanceTable) -> int:
+    """See :func:`mcdwa.backend.numpy_impl.farthest_clear` (here segment after segment,
+    farthest first, each stopping at its first failing sample)."""
+    start = np.asarray(start, dtype=float)
+    delta = np.atleast_2d(ends) - np.atleast_2d(start)  # numpy's arithmetic, as the twin's
+    length = np.hypot(delta[:, 0], delta[:, 1])
+    cells = np.maximum(np.ceil(length / step), 1.0)
+    return int(_farthest_clear(float(start[0]), float(start[1]),
+                               np.ascontiguousarray(delta[:, 0]),
+                               np.ascontiguousarray(delta[:, 1]), length, cells * subdivide,
+                               cells * 1, bool(coarse),
+                               np.ascontiguousarray(needed, dtype=float), table))
+
+
+_NEIGHBOUR_ROWS = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
+_NEIGHBOUR_COLS = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
+
+
+@_compile
+def _grid_graph(passable, cell_cost, use_cost, neighbour_rows, neighbour_cols, data,
+                indices, indptr):  # returns the edge count
+    height, width = passable.shape
+    diagonal = math.sqrt(2.0)
+    count = 0
+    for row in range(height):
+        for col in range(width):
+            source = row * width + col
+            indptr[source] = count
+            if not passable[row, col]:
+                continue
+            for k in range(8):
+                d_row, d_col = neighbour_rows[k], neighbour_cols[k]
+                r, c = row + d_row, col + d_col
+                if r < 0 or r >= height or c < 0 or c >= width or not passable[r, c]:
+                    continue
+                weight = 1.0
+                if d_row != 0 and d_col != 0:
+                    if not (passable[r, col] and passable[row, c]):
+                        continue
+                    weight = diagonal
+                target = r * width + c
+                if use_cost:
+                    weight = weight * 0.5 * (cell_cost[source] + cell_cost[target])
+                data[count] = weight
+                indices[count] = target
+                count += 1
+    indptr[height * width] = count
+    return count
+
+
+def grid_graph(passable: np.ndarray, cell_cost: np.ndarray | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """See :func:`mcdwa.backend.numpy_impl.grid_graph` (here one pass over the cells)."""
+    passable = np.ascontiguousarray(passable, dtype=np.bool_)
+    n_cells = passable.size
+    data = np.empty(8 * n_cells)
+    indices = np.empty(8 * n_cells, dtype=np.int32)
+    indptr = np.empty(n_cells + 1, dtype=np.int32)
+    cost = np.zeros(1) if cell_cost is None else np.ascontiguousarray(cell_cost, dtype=float)
+    count = _grid_graph(passable, cost, cell_cost is not None, _NEIGHBOUR_ROWS,
+                        _NEIGHBOUR_COLS, data, indices, indptr)
+    return data[:count].copy(), indices[:count].copy(), indptr

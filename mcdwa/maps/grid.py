@@ -63,6 +63,8 @@ class GridMap:
     # cell (see _nearest_square_candidates), built on the first clearance query.
     _clearance_tables: ClearanceTable | None = field(init=False, repr=False, default=None)
     _occupancy_rows: OccupancyRows | None = field(init=False, repr=False, default=None)
+    _cell_clearance: np.ndarray | None = field(init=False, repr=False, default=None,
+                                               compare=False)
 
     def __post_init__(self) -> None:
         occupancy = np.asarray(self.occupancy)
@@ -119,6 +121,16 @@ class GridMap:
         object.__setattr__(self, "_clearance_tables", tables)
         return tables
 
+    def cell_clearance(self) -> np.ndarray:
+        """:meth:`clearance_at` of every cell centre, ndarray of shape (H, W), m, read-only
+        (computed once: A*'s inflation and its clearance cost both read it)."""
+        if self._cell_clearance is None:
+            rows, cols = np.indices(self.shape)
+            centres = self.clearance_at(self.cell_to_world(rows, cols))
+            centres.setflags(write=False)
+            object.__setattr__(self, "_cell_clearance", centres)
+        return self._cell_clearance
+
     def occupancy_rows(self) -> OccupancyRows:
         """What the backend's polygon-footprint test reads: per-row prefix counts of the
         blocked cells of the map framed by a ring of blocked cells (built once)."""
@@ -127,8 +139,10 @@ class GridMap:
         framed = np.pad(self.blocked, 1, constant_values=True)
         prefix = np.zeros((framed.shape[0], framed.shape[1] + 1), dtype=np.int32)
         np.cumsum(framed, axis=1, out=prefix[:, 1:])
+        area = np.zeros((framed.shape[0] + 1, framed.shape[1] + 1), dtype=np.int32)
+        np.cumsum(prefix[:, 1:], axis=0, out=area[1:, 1:])
         rows = OccupancyRows(self.origin[0] - self.resolution, self.origin[1] - self.resolution,
-                             self.resolution, prefix)
+                             self.resolution, prefix, area)
         object.__setattr__(self, "_occupancy_rows", rows)
         return rows
 
