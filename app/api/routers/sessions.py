@@ -109,22 +109,38 @@ async def step(request: Request, session_id: SessionId,
 
 
 async def _shared_step(state, session_id: str, body: SessionStepRequest) -> dict:
-    """A step of a shared store's session: its read and its write (store round trips) in
-    the default thread pool, only the cycle on the cycle thread, which then never waits on
-    the store. The session read is this step's own object until its commit."""
+    """A step of a shared store's session in one hop to the cycle thread: its read, the
+    cycle and its write (:func:`_shared_cycle`). A re-plan never holds that thread: the
+    read session comes back with :data:`REPLAN`, its path is planned in the default pool
+    (the path process), then a second hop runs the cycle with it and writes. The session
+    read is this step's own object until its commit."""
     sessions = state.sessions
     async with sessions.step_lock(session_id):
-        session = await anyio.to_thread.run_sync(sessions.get, session_id)
-        cycle = partial(session_cycle, sessions, session, body, commit=False)
-        out = await anyio.to_thread.run_sync(partial(cycle, replan_later=True),
-                                             limiter=state.step_limiter)
-        if out is REPLAN:
+        out = await anyio.to_thread.run_sync(
+            partial(_shared_cycle, sessions, session_id, body), limiter=state.step_limiter)
+        if isinstance(out, tuple):  # (REPLAN, session): off the corridor
+            session = out[1]
             planned = await anyio.to_thread.run_sync(
                 partial(session_path, session, body, paths=state.paths))
-            out = await anyio.to_thread.run_sync(partial(cycle, planned=planned),
-                                                 limiter=state.step_limiter)
-        await anyio.to_thread.run_sync(
-            partial(sessions.commit, session, path_changed=out["replanned"]))
+            out = await anyio.to_thread.run_sync(
+                partial(_shared_cycle, sessions, session_id, body, session=session,
+                        planned=planned), limiter=state.step_limiter)
+    return out
+
+
+def _shared_cycle(sessions, session_id: str, body: SessionStepRequest, *, session=None,
+                  planned=None) -> dict | tuple:
+    """Read (unless ``session`` is given), cycle and commit a shared session's step in
+    this one thread: one hop from the event loop instead of three (each hop is a thread
+    wake-up and a loop wake-up, about 0.1 ms of CPU together, measured). Without
+    ``planned``, an off-corridor state returns ``(REPLAN, session)`` and writes nothing."""
+    if session is None:
+        session = sessions.get(session_id)
+    out = session_cycle(sessions, session, body, planned=planned, replan_later=planned is None,
+                        commit=False)
+    if out is REPLAN:
+        return REPLAN, session
+    sessions.commit(session, path_changed=out["replanned"])
     return out
 
 
@@ -153,3 +169,4 @@ def get(request: Request, session_id: SessionId) -> dict:
 def end(request: Request, session_id: SessionId) -> Response:
     request.app.state.sessions.delete(session_id)
     return Response(status_code=204)
+
