@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 import anyio
 from fastapi import APIRouter, Depends, FastAPI, Path, Request, Response
+from fastapi.exceptions import ResponseValidationError
 from starlette.middleware.exceptions import ExceptionMiddleware
 from starlette.types import ASGIApp, Receive, Scope, Send
 
@@ -212,10 +213,6 @@ class FastSessionStep:
         if match is None:
             await self.app(scope, receive, send)
             return
-        from fastapi.exceptions import ResponseValidationError
-
-        from ..budget import path_process_ready
-
         request = Request(scope, receive)
         await path_process_ready(request)
         parsed = await read_json_body(request, SessionStepRequest)
