@@ -1052,3 +1052,33 @@ def test_a_parse_task_is_timed_from_its_start_not_from_its_queue():
         assert pool.restarts == 0
     finally:
         pool.shutdown()
+
+
+def test_a_shared_session_step_is_one_thread_hop(monkeypatch, tmp_path):
+    """Read, cycle and commit run in one worker-thread call; a re-plan adds the path's
+    hop and the cycle's second one (the cycle thread never waits on the search)."""
+    import anyio.to_thread
+
+    import app.api.routers.sessions as session_routes
+    from app.api.store import DirectoryStore
+
+    hops = []
+    real = anyio.to_thread.run_sync
+
+    async def counted(fn, *args, **kwargs):
+        hops.append(getattr(fn, "func", fn).__name__)
+        return await real(fn, *args, **kwargs)
+
+    app = create_app(**TEST_TIME_LIMITS, store=DirectoryStore(tmp_path / "maps"))
+    with TestClient(app) as client:
+        start = [*client.get("/maps/moving_00").json()["start"], 0.0, 0.0]
+        created = client.post("/sessions", json={"map_id": "moving_00"}).json()
+        monkeypatch.setattr(session_routes.anyio.to_thread, "run_sync", counted)
+        step = f"/sessions/{created['id']}/step"
+        assert client.post(step, json={"state": start}).json()["replanned"] is False
+        assert hops == ["_shared_cycle"]
+        hops.clear()
+        far = off_path_state(created["path"])
+        assert client.post(step, json={"state": far}).json()["replanned"] is True
+        assert hops == ["_shared_cycle", "session_path", "_shared_cycle"]
+        assert client.get(step.removesuffix("/step")).json()["metrics"]["steps"] == 2

@@ -184,7 +184,6 @@ def create_app(*, maps_dir: str | Path | None = None,
     for router in (health.router, planners.router, maps.router, planning.router, scene.router,
                    sessions.router):
         app.include_router(router)
-    sessions.install_fast_step(app)
     return app
 
 

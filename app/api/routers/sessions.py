@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import re
 from functools import partial
-from typing import Annotated, Any
+from typing import Annotated
 
 import anyio
-from fastapi import APIRouter, Depends, FastAPI, Path, Request, Response
-from fastapi.exceptions import ResponseValidationError
-from starlette.middleware.exceptions import ExceptionMiddleware
-from starlette.types import ASGIApp, Receive, Scope, Send
+from fastapi import APIRouter, Depends, Path, Request, Response
 
-from ..body import Parsed, json_body, read_json_body, request_body
+from ..body import Parsed, json_body, request_body
 from ..budget import path_process_ready
 from ..errors import BODY_ERRORS
 from ..models import (
@@ -174,80 +170,3 @@ def end(request: Request, session_id: SessionId) -> Response:
     request.app.state.sessions.delete(session_id)
     return Response(status_code=204)
 
-
-# ------------------------------------------------------------ the session step's fast path
-_STEP_PATH = re.compile(r"/sessions/([^/]{1,100})/step")  # SessionId's lengths
-
-
-class FastSessionStep:
-    """``POST /sessions/{id}/step`` straight to :func:`step`, past FastAPI's routing.
-
-    The hot route of a controller (one request per control period) spent about as much
-    CPU in FastAPI's router, dependency solving and response handling as in the rest of
-    the request outside the planning cycle (measured: about 0.2 ms of 0.25 ms with the
-    cycle stubbed). This layer sits inside Starlette's ``ExceptionMiddleware`` (so every
-    error goes to the app's handlers, as from a route) and inside the app's own
-    middleware (body size, Host check), and does what the FastAPI route does, in its
-    order: :func:`~app.api.budget.path_process_ready`, the body read by
-    :func:`~app.api.body.read_json_body`, :func:`step`, then the answer validated and
-    serialised by the route's own response field into the same bytes and headers. Any
-    other request, an id FastAPI would refuse (over 100 characters) and a request under
-    a ``root_path`` go to the router as before. The FastAPI route stays: it documents
-    the endpoint (OpenAPI) and answers what this layer passes on.
-
-    Parameters
-    ----------
-    app : ASGI app
-        What ``ExceptionMiddleware`` wrapped (FastAPI's exit-stack layer, the router).
-    route : fastapi.routing.APIRoute
-        The ``/sessions/{session_id}/step`` route (its response field).
-    """
-
-    def __init__(self, app: ASGIApp, route: Any) -> None:
-        self.app, self.field = app, route.response_field
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        match = (_STEP_PATH.fullmatch(scope["path"])
-                 if scope["type"] == "http" and scope["method"] == "POST"
-                 and not scope.get("root_path") else None)
-        if match is None:
-            await self.app(scope, receive, send)
-            return
-        request = Request(scope, receive)
-        await path_process_ready(request)
-        parsed = await read_json_body(request, SessionStepRequest)
-        out = await step(request, match[1], parsed)
-        value, errors = self.field.validate(out, {}, loc=("response",))
-        if errors:
-            raise ResponseValidationError(errors=errors, body=out)
-        content = self.field.serialize_json(value, include=None, exclude=None, by_alias=True,
-                                            exclude_unset=False, exclude_defaults=False,
-                                            exclude_none=False)
-        await Response(content=content, media_type="application/json")(scope, receive, send)
-
-
-def install_fast_step(app: FastAPI) -> None:
-    """Put :class:`FastSessionStep` inside the app's ``ExceptionMiddleware`` when the
-    middleware stack is built (at the first request)."""
-    route = _find_step_route(app.router.routes)
-    build = app.build_middleware_stack
-
-    def build_with_fast_step() -> ASGIApp:
-        stack = layer = build()
-        while layer is not None and not isinstance(layer, ExceptionMiddleware):
-            layer = getattr(layer, "app", None)
-        if layer is not None and route is not None:
-            layer.app = FastSessionStep(layer.app, route)
-        return stack
-
-    app.build_middleware_stack = build_with_fast_step
-
-
-def _find_step_route(routes: list) -> Any:
-    for route in routes:
-        inner = getattr(route, "original_router", None)  # FastAPI's included routers
-        found = (_find_step_route(inner.routes) if inner is not None
-                 else route if getattr(route, "endpoint", None) is step else None)
-        if found is not None:
-            return found
-    return None
