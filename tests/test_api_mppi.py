@@ -134,3 +134,37 @@ def test_mppi_parameters_are_checked_by_name(client, grid):
                                      "planner": "mppi", "params": {"batch_size": 6000}})
     assert big.status_code == 422
     assert big.json()["errors"][0]["loc"] == ["body", "params", "batch_size"]
+
+
+def test_stateless_mppi_step_gives_the_weight_sensitivity_of_its_cheapest_sample(client, grid):
+    # An MPPI sample's cost is Σ (w·raw)^p + the control cost, linear in x = w^p: at a
+    # reported weight w' the named sample's cost equals the cheapest one's (checked from
+    # the returned per-sample raw values and costs; PathFollow at power 2).
+    powers = {use.term: use.options["cost_power"]
+              for use in mcdwa.make_planner("mppi-table-i").terms}
+    powers["mppi_path_follow"] = 2
+    request = {"map_id": MAP_ID, "state": state_of(grid), "planner": "mppi-table-i",
+               "params": {**SMALL, "mppi_path_follow.cost_power": 2},
+               "include_candidates": True, "include_sensitivity": True}
+    response = client.post("/step", json=request)
+    assert response.status_code == 200, response.text
+    out = response.json()
+    candidates = out["candidates"]
+    total = np.array(candidates["total"])
+    best = out["best"]
+    assert best == int(np.argmin(total))
+    sensitivity = out["sensitivity"]
+    assert set(sensitivity) == set(out["weights"]) == set(powers)
+    checked = 0
+    for key, entry in sensitivity.items():
+        assert entry["weight"] == pytest.approx(out["weights"][key])
+        raw = np.array(candidates["terms"][key]["raw"])
+        for side in ("increase", "decrease"):
+            if entry[side] is None:
+                continue
+            moved, other = entry[side]["weight"], entry[side]["candidate"]
+            power = powers[key]
+            cost = total + (moved ** power - entry["weight"] ** power) * raw ** power
+            assert cost[other] == pytest.approx(cost[best], rel=1e-9, abs=1e-9)
+            checked += 1
+    assert checked >= 1

@@ -403,7 +403,8 @@ class DecisionDetail(Strict):
     include_sensitivity: StrictBool = Field(
         False, description="for each weight, the smallest change of it alone that changes the "
                            "chosen candidate, and to which candidate (exact: the total is "
-                           "linear in each weight)")
+                           "linear in each weight; MPPI: the cheapest sample, its cost "
+                           "linear in weight ** cost_power)")
 
 
 class StepRequest(DecisionDetail, MapRequest):

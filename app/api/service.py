@@ -258,12 +258,7 @@ def _is_mppi(planner: Any) -> bool:
 
 def checked_warm_start(planner: Any, request: Any) -> np.ndarray | None:
     """The request's ``warm_start`` checked against an MPPI planner's time_steps (422
-    naming the field and the shape), None when absent; ``include_sensitivity`` is refused
-    for MPPI (it averages samples: there is no choice whose weights could flip)."""
-    if _is_mppi(planner) and request.include_sensitivity:
-        raise ApiError(422, ["body", "include_sensitivity"], f"include_sensitivity applies to "
-                       f"DWA planners; {planner.name} (MPPI) averages its samples, it does not "
-                       "choose one", "parameter_error")
+    naming the field and the shape), None when absent."""
     warm = getattr(request, "warm_start", None)
     if warm is None:
         return None
@@ -506,7 +501,7 @@ def session_cycle(sessions: SessionStore, session: Session, request: SessionStep
     params = session.planner.params
     check_work(params, dumped=request.include_candidates and request.include_rollouts,
                mppi=getattr(session.planner, "settings", None))
-    checked_warm_start(session.planner, request)  # refuses include_sensitivity for MPPI
+    checked_warm_start(session.planner, request)
     state = np.asarray(request.state, dtype=float)
     with session.lock:
         _check_state(session.grid, state, session.planner)
