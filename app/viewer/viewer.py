@@ -236,7 +236,68 @@ class Driver:
                 self._stop.wait(max(0.0, due - time.perf_counter()))  # Ctrl-C: no wait
 
 
-class Scheduler:
+class _PassThread:
+    """A thread that runs :meth:`run_pass` over its members (drivers or views) again and
+    again, sleeping until the earliest next due time it returns (:attr:`IDLE_WAIT_S` when
+    it returns None) or until :meth:`wake`. Subclasses give ``run_pass``, ``IDLE_WAIT_S``
+    and ``THREAD_NAME``.
+
+    Parameters
+    ----------
+    threads : bool, start the thread (False: the caller calls :meth:`run_pass`)
+    """
+
+    IDLE_WAIT_S = 0.25
+    THREAD_NAME = "mcdwa-pass"
+
+    def __init__(self, *, threads: bool = True) -> None:
+        self._members: list[Any] = []
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name=self.THREAD_NAME, daemon=True)
+        if threads:
+            self._thread.start()
+
+    @property
+    def members(self) -> list[Any]:
+        with self._lock:
+            return list(self._members)
+
+    def add(self, member: Any) -> None:
+        with self._lock:
+            if member not in self._members:
+                self._members.append(member)
+        self.wake()
+
+    def remove(self, member: Any) -> None:
+        with self._lock:
+            if member in self._members:
+                self._members.remove(member)
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    def run_pass(self) -> float | None:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            self._wake.clear()
+            earliest = self.run_pass()
+            wait = (self.IDLE_WAIT_S if earliest is None
+                    else max(0.0, earliest - time.perf_counter()))
+            if wait > 0:
+                self._wake.wait(wait)
+
+
+class Scheduler(_PassThread):
     """One simulation thread for many drivers (a classroom's shared simulation and every
     sandbox): each pass steps every playing driver whose cycle is due, the most overdue
     first, each on its own schedule (:meth:`Driver.tick`), then sleeps until the earliest
@@ -249,34 +310,11 @@ class Scheduler:
     """
 
     IDLE_WAIT_S = 0.25  # s between two passes when no driver plays (a Play wakes it)
-
-    def __init__(self, *, threads: bool = True) -> None:
-        self._drivers: list[Driver] = []
-        self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, name="mcdwa-sim", daemon=True)
-        if threads:
-            self._thread.start()
+    THREAD_NAME = "mcdwa-sim"
 
     @property
     def drivers(self) -> list[Driver]:
-        with self._lock:
-            return list(self._drivers)
-
-    def add(self, driver: Driver) -> None:
-        with self._lock:
-            if driver not in self._drivers:
-                self._drivers.append(driver)
-        self.wake()
-
-    def remove(self, driver: Driver) -> None:
-        with self._lock:
-            if driver in self._drivers:
-                self._drivers.remove(driver)
-
-    def wake(self) -> None:
-        self._wake.set()
+        return self.members
 
     def run_pass(self, now: float | None = None) -> float | None:
         """Step each driver whose cycle is due at ``now`` (perf_counter s; default now) once,
@@ -298,23 +336,9 @@ class Scheduler:
                 earliest = due
         return earliest
 
-    def stop(self) -> None:
-        self._stop.set()
-        self._wake.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
-
-    def _loop(self) -> None:
-        while not self._stop.is_set():
-            self._wake.clear()
-            earliest = self.run_pass()
-            wait = (self.IDLE_WAIT_S if earliest is None
-                    else max(0.0, earliest - time.perf_counter()))
-            if wait > 0:
-                self._wake.wait(wait)
 
 
-class Drawer:
+class Drawer(_PassThread):
     """One draw thread for many views (a classroom's: one per browser): each pass draws, in
     turn, every view that has something new to show and whose next frame is due
     (:meth:`Viewer.draw_interval` after its last), the longest-waiting first. One thread
@@ -326,34 +350,11 @@ class Drawer:
     """
 
     IDLE_WAIT_S = 0.25  # s between two looks at idle views (their playground may change)
-
-    def __init__(self, *, threads: bool = True) -> None:
-        self._views: list[Viewer] = []
-        self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, name="mcdwa-draw", daemon=True)
-        if threads:
-            self._thread.start()
+    THREAD_NAME = "mcdwa-draw"
 
     @property
     def views(self) -> list[Viewer]:
-        with self._lock:
-            return list(self._views)
-
-    def add(self, view: Viewer) -> None:
-        with self._lock:
-            if view not in self._views:
-                self._views.append(view)
-        self.wake()
-
-    def remove(self, view: Viewer) -> None:
-        with self._lock:
-            if view in self._views:
-                self._views.remove(view)
-
-    def wake(self) -> None:
-        self._wake.set()
+        return self.members
 
     def run_pass(self) -> float:
         """Draw each view that is due; returns when the next one is due (perf_counter s)."""
@@ -376,19 +377,6 @@ class Drawer:
             earliest = min(earliest, view.next_frame_at)
         return earliest
 
-    def stop(self) -> None:
-        self._stop.set()
-        self._wake.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
-
-    def _loop(self) -> None:
-        while not self._stop.is_set():
-            self._wake.clear()
-            earliest = self.run_pass()
-            wait = earliest - time.perf_counter()
-            if wait > 0:
-                self._wake.wait(wait)
 
 
 class Viewer:
